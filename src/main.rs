@@ -1,0 +1,34 @@
+//! `poxel`: the command-line front end (compile shader files, render scenes, merge tiles).
+
+mod compile_cmd;
+mod render_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Poxel: typeless poxel shaders compiled to a packet VM, and a ray tracer that runs them.
+#[derive(Parser)]
+#[command(name = "poxel", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Compile a .pxl file and print its AST, IR, bytecode or statistics.
+    Compile(compile_cmd::CompileArgs),
+    /// Render a scene to PNG or EXR.
+    Render(render_cmd::RenderArgs),
+    /// Assemble tiles rendered with `--tile I/N` into one image.
+    Merge(render_cmd::MergeArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Compile(args) => compile_cmd::run(args),
+        Command::Render(args) => render_cmd::run(args),
+        Command::Merge(args) => render_cmd::merge(args),
+    }
+}

@@ -1,0 +1,23 @@
+//! # poxel-vm
+//!
+//! The register-based packet VM that poxel shader programs compile to.
+#![deny(missing_docs)]
+
+pub mod host;
+mod interp;
+pub mod math;
+pub mod noise;
+pub mod op;
+pub mod packet;
+pub mod program;
+pub mod text;
+pub mod verify;
+
+pub use host::{Host, TestHost, TestLight};
+pub use interp::{Isa, Vm};
+pub use op::{Kind, Op, Reg, Services, Shape};
+pub use packet::{Packet, PacketError, DEFAULT_WIDTH, WIDTHS};
+pub use program::{
+    builtin_field, BuiltinField, FieldSlot, FieldType, Program, RegType, BUILTIN_FIELDS,
+};
+pub use verify::{verify, VerifiedProgram, VerifyError};

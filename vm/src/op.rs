@@ -1,0 +1,571 @@
+//! The instruction set: one [`Op`] enum, generated from one table.
+//!
+//! # Naming scheme
+//!
+//! Every operand is a *register* `rN` (one lane array), a [`Shape`], a jump target (`@pc`), an
+//! immediate or a texture slot. Operand kinds, as written in the table below:
+//!
+//! | kind  | meaning |
+//! |-------|---------|
+//! | `FD`  | float destination, `shape.n()` consecutive registers |
+//! | `FS`  | float source, `shape.n()` consecutive registers, or one register broadcast |
+//! | `F1D`/`F1S` | one float register, whatever the shape |
+//! | `V2S`, `V3S`, `V3D`, `V4D` | 2, 3 or 4 consecutive float registers |
+//! | `MD`/`MS` | one mask register (a lane is active where its bits are non-zero) |
+//! | `PC`  | absolute index of an op in the program |
+//! | `IMM` | an unsigned immediate |
+//! | `TEX` | index into [`Program::textures`](crate::Program::textures) |
+//!
+//! Component-wise ops carry a [`Shape`]: `add.3 r10, r4, r7` adds three components;
+//! a source written `r7.x` is broadcast (the same register for every component).
+//! The first doc line of every variant states its meaning in terms of lanes.
+//!
+//! Constants are registers too: the constant pool of a [`Program`](crate::Program) lives in
+//! read-only registers filled once when a packet is bound, so no op needs an immediate form.
+
+use smallvec::SmallVec;
+use std::fmt;
+
+/// A register index. Registers are lane arrays of `f32` (masks are stored bitwise).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Reg(pub u16);
+
+impl Reg {
+    /// The register `n` places after this one (`self + n`).
+    pub fn offset(self, n: usize) -> usize {
+        self.0 as usize + n
+    }
+    /// The index as `usize`.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// The component count (1–4) of a component-wise op and which of its float sources are
+/// broadcast: bits 0–2 hold the count, bit `3 + i` marks float source `i` as one register.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Shape(pub u8);
+
+impl Shape {
+    /// A shape of `n` components with no broadcast source.
+    pub const fn new(n: u8) -> Shape {
+        Shape(n & 7)
+    }
+    /// One component.
+    pub const SCALAR: Shape = Shape(1);
+    /// Three components.
+    pub const VEC3: Shape = Shape(3);
+    /// The number of components.
+    pub fn n(self) -> usize {
+        (self.0 & 7) as usize
+    }
+    /// True when float source `i` (counting only `FS` operands, from 0) is broadcast.
+    pub fn broadcast(self, i: usize) -> bool {
+        i < 5 && self.0 & (8 << i) != 0
+    }
+    /// This shape with float source `i` broadcast.
+    pub fn with_broadcast(self, i: usize) -> Shape {
+        Shape(self.0 | (8 << i))
+    }
+    /// The register offset of component `c` of float source `i`.
+    #[inline(always)]
+    pub fn src_offset(self, i: usize, c: usize) -> usize {
+        if self.broadcast(i) {
+            0
+        } else {
+            c
+        }
+    }
+}
+
+/// The kind of an operand, as listed in the module documentation.
+#[allow(missing_docs)]
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Shape,
+    FD,
+    FS,
+    F1D,
+    F1S,
+    V2S,
+    V3S,
+    V3D,
+    V4D,
+    MD,
+    MS,
+    PC,
+    IMM,
+    TEX,
+}
+
+impl Kind {
+    /// True for register operands.
+    pub fn is_reg(self) -> bool {
+        !matches!(self, Kind::Shape | Kind::PC | Kind::IMM | Kind::TEX)
+    }
+    /// True for register operands that the op writes.
+    pub fn is_def(self) -> bool {
+        matches!(
+            self,
+            Kind::FD | Kind::F1D | Kind::V3D | Kind::V4D | Kind::MD
+        )
+    }
+    /// True for mask registers.
+    pub fn is_mask(self) -> bool {
+        matches!(self, Kind::MD | Kind::MS)
+    }
+    /// The number of consecutive registers the operand spans, given the op's shape and whether
+    /// it is a broadcast source.
+    pub fn width(self, shape: Shape, broadcast: bool) -> usize {
+        match self {
+            Kind::FD => shape.n(),
+            Kind::FS => {
+                if broadcast {
+                    1
+                } else {
+                    shape.n()
+                }
+            }
+            Kind::V2S => 2,
+            Kind::V3S | Kind::V3D => 3,
+            Kind::V4D => 4,
+            Kind::F1D | Kind::F1S | Kind::MD | Kind::MS => 1,
+            Kind::Shape | Kind::PC | Kind::IMM | Kind::TEX => 0,
+        }
+    }
+}
+
+/// One operand of an op, for generic passes (verifier, disassembler, analyses).
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct Operand {
+    /// What the operand is.
+    pub kind: Kind,
+    /// Its raw value: a register index, a pc, an immediate, a texture slot or the shape's bits.
+    pub value: u32,
+}
+
+macro_rules! kind_ty {
+    (Shape) => {
+        Shape
+    };
+    (PC) => {
+        u32
+    };
+    (IMM) => {
+        u32
+    };
+    (TEX) => {
+        u16
+    };
+    ($other:ident) => {
+        Reg
+    };
+}
+
+macro_rules! to_raw {
+    (Shape, $v:expr) => {
+        $v.0 as u32
+    };
+    (PC, $v:expr) => {
+        *$v
+    };
+    (IMM, $v:expr) => {
+        *$v
+    };
+    (TEX, $v:expr) => {
+        *$v as u32
+    };
+    ($other:ident, $v:expr) => {
+        $v.0 as u32
+    };
+}
+
+macro_rules! from_raw {
+    (Shape, $v:expr) => {
+        u8::try_from($v).ok().map(Shape)
+    };
+    (PC, $v:expr) => {
+        Some($v)
+    };
+    (IMM, $v:expr) => {
+        Some($v)
+    };
+    (TEX, $v:expr) => {
+        u16::try_from($v).ok()
+    };
+    ($other:ident, $v:expr) => {
+        u16::try_from($v).ok().map(Reg)
+    };
+}
+
+macro_rules! define_ops {
+    ($( $(#[$doc:meta])* $name:ident = $mn:literal { $($field:ident : $kind:ident),* $(,)? } )*) => {
+        /// One instruction. See the module documentation for operand kinds.
+        #[derive(Copy, Clone, Debug, PartialEq)]
+        pub enum Op {
+            $( $(#[$doc])* $name { $( #[allow(missing_docs)] $field: kind_ty!($kind) ),* }, )*
+        }
+
+        impl Op {
+            /// The op's mnemonic in the text format.
+            pub fn mnemonic(&self) -> &'static str {
+                match self { $( Op::$name { .. } => $mn, )* }
+            }
+
+            /// The operands in table order.
+            pub fn operands(&self) -> SmallVec<[Operand; 8]> {
+                match self {
+                    $( #[allow(unused_variables, unused_mut)] Op::$name { $($field),* } => {
+                        let mut v = SmallVec::new();
+                        $( v.push(Operand { kind: Kind::$kind, value: to_raw!($kind, $field) }); )*
+                        v
+                    } )*
+                }
+            }
+
+            /// The operand kinds of the op named `mnemonic`, in table order.
+            pub fn signature(mnemonic: &str) -> Option<&'static [Kind]> {
+                match mnemonic {
+                    $( $mn => Some(&[$(Kind::$kind),*]), )*
+                    _ => None,
+                }
+            }
+
+            /// Builds the op named `mnemonic` from raw operand values in table order; `None` if
+            /// the name is unknown, the count is wrong or a value does not fit its field.
+            pub fn from_operands(mnemonic: &str, values: &[u32]) -> Option<Op> {
+                match mnemonic {
+                    $( $mn => {
+                        #[allow(unused_mut, unused_variables)]
+                        let mut it = values.iter().copied();
+                        let op = Op::$name { $( $field: from_raw!($kind, it.next()?)? ),* };
+                        if it.next().is_some() { return None; }
+                        Some(op)
+                    } )*
+                    _ => None,
+                }
+            }
+
+            /// Every mnemonic, in table order.
+            pub const MNEMONICS: &'static [&'static str] = &[$($mn),*];
+        }
+    };
+}
+
+define_ops! {
+    // ---- moves -------------------------------------------------------------------------------
+    /// `d = a` (component-wise copy).
+    Mov = "mov" { s: Shape, d: FD, a: FS }
+    /// `d = m ? a : b` per lane (the mask is one register for every component).
+    Select = "sel" { s: Shape, d: FD, m: MS, a: FS, b: FS }
+
+    // ---- arithmetic, component-wise ----------------------------------------------------------
+    /// `d = a + b`.
+    Add = "add" { s: Shape, d: FD, a: FS, b: FS }
+    /// `d = a - b`.
+    Sub = "sub" { s: Shape, d: FD, a: FS, b: FS }
+    /// `d = a * b`.
+    Mul = "mul" { s: Shape, d: FD, a: FS, b: FS }
+    /// `d = a / b` (IEEE: `x/0 = ±Inf`, `0/0 = NaN`).
+    Div = "div" { s: Shape, d: FD, a: FS, b: FS }
+    /// `d = (a * b) + c`, rounded twice (exactly `mul` then `add`; not a fused multiply-add).
+    Mad = "mad" { s: Shape, d: FD, a: FS, b: FS, c: FS }
+    /// `d = fma(a, b, c)`, rounded once. Not exact against `mul`+`add`: only `-O3` emits it.
+    Fma = "fma" { s: Shape, d: FD, a: FS, b: FS, c: FS }
+    /// `d = min(a, b)`; if either is NaN the other is returned (IEEE minNum).
+    Min = "min" { s: Shape, d: FD, a: FS, b: FS }
+    /// `d = max(a, b)`; if either is NaN the other is returned (IEEE maxNum).
+    Max = "max" { s: Shape, d: FD, a: FS, b: FS }
+    /// `d = a - b * floor(a / b)` (GLSL `mod`: the result has the sign of `b`).
+    Mod = "mod" { s: Shape, d: FD, a: FS, b: FS }
+    /// `d = x < edge ? 0 : 1` (GLSL `step(edge, x)`; NaN `x` gives 1).
+    Step = "step" { s: Shape, d: FD, edge: FS, x: FS }
+    /// `d = pow(a, b)` with the C99 special cases (`pow(x, 0) = 1`, `pow(1, y) = 1`, …).
+    Pow = "pow" { s: Shape, d: FD, a: FS, b: FS }
+    /// `d = atan2(a, b)` (`a` is y, `b` is x), in `[-π, π]`.
+    Atan2 = "atan2" { s: Shape, d: FD, a: FS, b: FS }
+    /// `d = a * (1 - t) + b * t`.
+    Mix = "mix" { s: Shape, d: FD, a: FS, b: FS, t: FS }
+    /// `d = min(max(x, lo), hi)`.
+    Clamp = "clamp" { s: Shape, d: FD, x: FS, lo: FS, hi: FS }
+    /// `d = smoothstep(e0, e1, x)`: `t = clamp((x - e0) / (e1 - e0), 0, 1)`, `t * t * (3 - 2t)`.
+    Smoothstep = "smoothstep" { s: Shape, d: FD, e0: FS, e1: FS, x: FS }
+
+    // ---- unary, component-wise ---------------------------------------------------------------
+    /// `d = -a` (flips the sign bit, also of NaN and 0).
+    Neg = "neg" { s: Shape, d: FD, a: FS }
+    /// `d = |a|`.
+    Abs = "abs" { s: Shape, d: FD, a: FS }
+    /// `d = sign(a)`: -1, 0 (keeping the sign of zero) or 1; NaN stays NaN.
+    Sign = "sign" { s: Shape, d: FD, a: FS }
+    /// `d = floor(a)`.
+    Floor = "floor" { s: Shape, d: FD, a: FS }
+    /// `d = ceil(a)`.
+    Ceil = "ceil" { s: Shape, d: FD, a: FS }
+    /// `d = a - floor(a)`, in `[0, 1]` for finite `a` (1 only where `a` is a tiny negative number
+    /// and the difference rounds up, as in GLSL).
+    Fract = "fract" { s: Shape, d: FD, a: FS }
+    /// `d = sqrt(a)` (correctly rounded; NaN for `a < 0`).
+    Sqrt = "sqrt" { s: Shape, d: FD, a: FS }
+    /// `d = sin(a)`.
+    Sin = "sin" { s: Shape, d: FD, a: FS }
+    /// `d = cos(a)`.
+    Cos = "cos" { s: Shape, d: FD, a: FS }
+    /// `d = tan(a)`.
+    Tan = "tan" { s: Shape, d: FD, a: FS }
+    /// `d = asin(a)`; NaN outside `[-1, 1]`.
+    Asin = "asin" { s: Shape, d: FD, a: FS }
+    /// `d = acos(a)`; NaN outside `[-1, 1]`.
+    Acos = "acos" { s: Shape, d: FD, a: FS }
+    /// `d = atan(a)`.
+    Atan = "atan" { s: Shape, d: FD, a: FS }
+    /// `d = e^a`.
+    Exp = "exp" { s: Shape, d: FD, a: FS }
+    /// `d = ln(a)`; `-Inf` at 0, NaN below.
+    Log = "log" { s: Shape, d: FD, a: FS }
+    /// `d ≈ sin(a)`, a cheap approximation for `-O3` (error documented in `math`).
+    FastSin = "fast_sin" { s: Shape, d: FD, a: FS }
+    /// `d ≈ cos(a)`, a cheap approximation for `-O3`.
+    FastCos = "fast_cos" { s: Shape, d: FD, a: FS }
+    /// `d ≈ e^a`, a cheap approximation for `-O3`.
+    FastExp = "fast_exp" { s: Shape, d: FD, a: FS }
+    /// `d ≈ ln(a)`, a cheap approximation for `-O3`.
+    FastLog = "fast_log" { s: Shape, d: FD, a: FS }
+    /// `d ≈ pow(a, b)`, a cheap approximation for `-O3`.
+    FastPow = "fast_pow" { s: Shape, d: FD, a: FS, b: FS }
+
+    // ---- vectors -----------------------------------------------------------------------------
+    /// `d = dot(a, b)` over `n` components, summed left to right: `((a0 b0 + a1 b1) + a2 b2)`.
+    Dot = "dot" { s: Shape, d: F1D, a: FS, b: FS }
+    /// `d = length(a) = sqrt(dot(a, a))`.
+    Length = "len" { s: Shape, d: F1D, a: FS }
+    /// `d = a / length(a)`; a zero vector stays zero (not NaN), Inf/NaN components give NaN.
+    Normalize = "norm" { s: Shape, d: FD, a: FS }
+    /// `d = cross(a, b)` (three components).
+    Cross = "cross" { d: V3D, a: V3S, b: V3S }
+    /// `d = i - 2 * dot(n, i) * n` (`n` assumed unit length).
+    Reflect = "reflect" { s: Shape, d: FD, i: FS, n: FS }
+    /// `d = refract(i, n, eta)` as in GLSL; zero on total internal reflection.
+    Refract = "refract" { d: V3D, i: V3S, n: V3S, eta: F1S }
+    /// `d = dot(nref, i) < 0 ? n : -n`.
+    Faceforward = "faceforward" { s: Shape, d: FD, n: FS, i: FS, nref: FS }
+
+    // ---- procedural --------------------------------------------------------------------------
+    /// `d = noise(p)`: gradient noise of `s.n()` (1–3) dimensions, in about `[-1, 1]`.
+    Noise = "noise" { s: Shape, d: F1D, p: FS }
+    /// `d = fbm(p, octaves)`: sum of `octaves` (clamped to `[0, 16]`, truncated) octaves of
+    /// noise, lacunarity 2, gain 0.5.
+    Fbm = "fbm" { s: Shape, d: F1D, p: FS, octaves: F1S }
+
+    // ---- comparisons and masks ---------------------------------------------------------------
+    /// `d = a < b` (false if either is NaN).
+    Lt = "lt" { d: MD, a: F1S, b: F1S }
+    /// `d = a <= b`.
+    Le = "le" { d: MD, a: F1S, b: F1S }
+    /// `d = a > b`.
+    Gt = "gt" { d: MD, a: F1S, b: F1S }
+    /// `d = a >= b`.
+    Ge = "ge" { d: MD, a: F1S, b: F1S }
+    /// `d = a == b` (false for NaN, true for `0 == -0`).
+    Eq = "eq" { d: MD, a: F1S, b: F1S }
+    /// `d = a != b` (true for NaN).
+    Ne = "ne" { d: MD, a: F1S, b: F1S }
+    /// `d = a && b`.
+    And = "and" { d: MD, a: MS, b: MS }
+    /// `d = a || b`.
+    Or = "or" { d: MD, a: MS, b: MS }
+    /// `d = a != b` for masks.
+    Xor = "xor" { d: MD, a: MS, b: MS }
+    /// `d = !a`.
+    Not = "not" { d: MD, a: MS }
+    /// `d = m` as a mask copy.
+    MovMask = "movm" { d: MD, a: MS }
+    /// `d = m ? 1.0 : 0.0`.
+    MaskToFloat = "m2f" { d: F1D, m: MS }
+    /// `d = a != 0` (NaN counts as true).
+    FloatToMask = "f2m" { d: MD, a: F1S }
+
+    // ---- structured control flow -------------------------------------------------------------
+    /// Begins a masked `if`: lanes where `m` holds run the `then` part; if none do, jumps to
+    /// `else_pc` (the matching `else` or `endif`).
+    If = "if" { m: MS, else_pc: PC }
+    /// Switches to the lanes of the enclosing `if` where its mask did not hold; if none, jumps
+    /// to `end_pc` (the matching `endif`).
+    Else = "else" { end_pc: PC }
+    /// Ends an `if`, restoring the lanes active before it.
+    EndIf = "endif" {}
+    /// Begins a loop that runs its body at most `max` times; `end_pc` is the matching
+    /// `endloop`.
+    Loop = "loop" { max: IMM, end_pc: PC }
+    /// Loop test: lanes where `m` fails leave the loop; when no lane is left or the bound is
+    /// reached, jumps past `end_pc` and restores the lanes active before the loop.
+    LoopIf = "loopif" { m: MS, end_pc: PC }
+    /// Ends a loop body: jumps back to `head_pc` (the op after the matching `loop`).
+    EndLoop = "endloop" { head_pc: PC }
+
+    // ---- host services -----------------------------------------------------------------------
+    /// `d = texture(tex, uv)`: filtered RGBA lookup; `width` is the filter footprint in uv
+    /// units (0 for the finest level).
+    Texture = "tex" { d: V4D, tex: TEX, uv: V2S, width: F1S }
+    /// `d = visible(p, l, dist)`: true where a shadow ray from `p` along `l` reaches `dist`.
+    Visible = "visible" { d: MD, p: V3S, l: V3S, dist: F1S }
+    /// `d = trace(o, dir)`: radiance arriving at `o` from direction `dir` (depth-limited).
+    Trace = "trace" { d: V3D, o: V3S, dir: V3S }
+    /// `d = radiosity(p, n)`: the radiosity solution at the shaded point.
+    Radiosity = "radiosity" { d: V3D, p: V3S, n: V3S }
+    /// `d = number of lights` (the same in every lane).
+    LightCount = "nlights" { d: F1D }
+    /// Samples light `index` from `p` with normal `n`: `l` unit direction to the light, `cl`
+    /// the light arriving, `dist` the distance to the sampled point.
+    LightSample = "light" { l: V3D, cl: V3D, dist: F1D, index: F1S, p: V3S, n: V3S }
+}
+
+/// The host services an op may call, as a bit set (see [`Op::service`]).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Default)]
+pub struct Services(pub u8);
+
+impl Services {
+    /// `texture()`.
+    pub const TEXTURE: Services = Services(1);
+    /// `visible()` (shadow rays).
+    pub const VISIBLE: Services = Services(2);
+    /// `trace()` (secondary rays).
+    pub const TRACE: Services = Services(4);
+    /// `radiosity()`.
+    pub const RADIOSITY: Services = Services(8);
+    /// The light loop: `nlights` and `light`.
+    pub const LIGHTS: Services = Services(16);
+
+    /// No service.
+    pub const NONE: Services = Services(0);
+    /// Every service with its name.
+    pub const ALL: [(Services, &'static str); 5] = [
+        (Services::TEXTURE, "texture"),
+        (Services::VISIBLE, "visible"),
+        (Services::TRACE, "trace"),
+        (Services::RADIOSITY, "radiosity"),
+        (Services::LIGHTS, "lights"),
+    ];
+
+    /// True if every service in `other` is in `self`.
+    pub fn contains(self, other: Services) -> bool {
+        self.0 & other.0 == other.0
+    }
+    /// The union.
+    pub fn union(self, other: Services) -> Services {
+        Services(self.0 | other.0)
+    }
+    /// The names of the services in the set.
+    pub fn names(self) -> Vec<&'static str> {
+        Services::ALL
+            .iter()
+            .filter(|(s, _)| self.contains(*s))
+            .map(|(_, n)| *n)
+            .collect()
+    }
+}
+
+impl Op {
+    /// The host service this op calls, if any.
+    pub fn service(&self) -> Services {
+        match self {
+            Op::Texture { .. } => Services::TEXTURE,
+            Op::Visible { .. } => Services::VISIBLE,
+            Op::Trace { .. } => Services::TRACE,
+            Op::Radiosity { .. } => Services::RADIOSITY,
+            Op::LightCount { .. } | Op::LightSample { .. } => Services::LIGHTS,
+            _ => Services::NONE,
+        }
+    }
+
+    /// The shape of a component-wise op, or `Shape::SCALAR` for ops without one.
+    pub fn shape(&self) -> Shape {
+        self.operands()
+            .iter()
+            .find(|o| o.kind == Kind::Shape)
+            .map(|o| Shape(o.value as u8))
+            .unwrap_or(Shape::SCALAR)
+    }
+
+    /// Calls `f(register, count, kind)` for every register range the op reads or writes,
+    /// with `count` consecutive registers starting at `register`.
+    pub fn for_each_reg(&self, mut f: impl FnMut(Reg, usize, Kind)) {
+        let ops = self.operands();
+        let shape = self.shape();
+        let mut fs = 0;
+        for o in &ops {
+            if !o.kind.is_reg() {
+                continue;
+            }
+            let broadcast = o.kind == Kind::FS && shape.broadcast(fs);
+            if o.kind == Kind::FS {
+                fs += 1;
+            }
+            f(Reg(o.value as u16), o.kind.width(shape, broadcast), o.kind);
+        }
+    }
+}
+
+impl fmt::Display for Op {
+    /// The text form: `mnemonic[.n] operand, operand, …` (see the module documentation).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let ops = self.operands();
+        let shape = self.shape();
+        f.write_str(self.mnemonic())?;
+        if ops.iter().any(|o| o.kind == Kind::Shape) {
+            write!(f, ".{}", shape.n())?;
+        }
+        let mut first = true;
+        let mut fs = 0;
+        for o in &ops {
+            if o.kind == Kind::Shape {
+                continue;
+            }
+            f.write_str(if first { " " } else { ", " })?;
+            first = false;
+            match o.kind {
+                Kind::PC => write!(f, "@{}", o.value)?,
+                Kind::IMM => write!(f, "{}", o.value)?,
+                Kind::TEX => write!(f, "t{}", o.value)?,
+                Kind::FS => {
+                    write!(f, "r{}", o.value)?;
+                    if shape.broadcast(fs) {
+                        f.write_str(".x")?;
+                    }
+                    fs += 1;
+                }
+                _ => write!(f, "r{}", o.value)?,
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn op_stays_small() {
+        // The interpreter streams ops; keep them in one 16-byte slot.
+        assert!(
+            std::mem::size_of::<Op>() <= 16,
+            "{}",
+            std::mem::size_of::<Op>()
+        );
+    }
+
+    #[test]
+    fn operands_round_trip_through_from_operands() {
+        let op = Op::Mad {
+            s: Shape::new(3).with_broadcast(1),
+            d: Reg(10),
+            a: Reg(1),
+            b: Reg(4),
+            c: Reg(7),
+        };
+        let values: Vec<u32> = op.operands().iter().map(|o| o.value).collect();
+        assert_eq!(Op::from_operands("mad", &values), Some(op));
+        assert_eq!(op.to_string(), "mad.3 r10, r1, r4.x, r7");
+    }
+}

@@ -1,0 +1,208 @@
+//! [`Program`]: bytecode plus everything an embedder needs to run it — register types, the
+//! poxel fields bound to registers, the constant pool, texture names and host services.
+
+use crate::op::{Op, Reg, Services};
+use std::fmt;
+
+/// The class of a register: float lanes or a lane mask.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum RegType {
+    /// One `f32` per lane.
+    Float,
+    /// One mask per lane (all bits set for true, zero for false).
+    Mask,
+}
+
+/// The type of a poxel field.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum FieldType {
+    /// One float.
+    Float,
+    /// An integer, held exactly in a float register (|n| ≤ 2^24).
+    Int,
+    /// A boolean, held in a mask register.
+    Bool,
+    /// Two floats.
+    Vec2,
+    /// Three floats.
+    Vec3,
+    /// Three floats (linear RGB).
+    Color,
+}
+
+impl FieldType {
+    /// The number of registers a value of this type occupies.
+    pub fn components(self) -> usize {
+        match self {
+            FieldType::Float | FieldType::Int | FieldType::Bool => 1,
+            FieldType::Vec2 => 2,
+            FieldType::Vec3 | FieldType::Color => 3,
+        }
+    }
+    /// The register class of its components.
+    pub fn reg_type(self) -> RegType {
+        match self {
+            FieldType::Bool => RegType::Mask,
+            _ => RegType::Float,
+        }
+    }
+    /// The type's name in the language and the text format.
+    pub fn name(self) -> &'static str {
+        match self {
+            FieldType::Float => "float",
+            FieldType::Int => "int",
+            FieldType::Bool => "bool",
+            FieldType::Vec2 => "vec2",
+            FieldType::Vec3 => "vec3",
+            FieldType::Color => "color",
+        }
+    }
+    /// The type named `name`.
+    pub fn from_name(name: &str) -> Option<FieldType> {
+        Some(match name {
+            "float" => FieldType::Float,
+            "int" => FieldType::Int,
+            "bool" => FieldType::Bool,
+            "vec2" => FieldType::Vec2,
+            "vec3" => FieldType::Vec3,
+            "color" => FieldType::Color,
+            _ => return None,
+        })
+    }
+}
+
+/// A built-in poxel field: name, type and group (G geometry, M material, L lighting, C colour).
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct BuiltinField {
+    /// The field's name in the language.
+    pub name: &'static str,
+    /// Its type.
+    pub ty: FieldType,
+    /// `'G'`, `'M'`, `'L'` or `'C'`.
+    pub group: char,
+    /// What it holds.
+    pub doc: &'static str,
+}
+
+macro_rules! builtins {
+    ($( $name:literal : $ty:ident, $group:literal, $doc:literal; )*) => {
+        /// The built-in fields of the poxel (LANGUAGE.md). A renderer fills only those a
+        /// program reads.
+        pub const BUILTIN_FIELDS: &[BuiltinField] = &[
+            $( BuiltinField { name: $name, ty: FieldType::$ty, group: $group, doc: $doc }, )*
+        ];
+    };
+}
+
+builtins! {
+    "P": Vec3, 'G', "position of the shaded point (world space)";
+    "N": Vec3, 'G', "shading normal (unit, facing the viewer)";
+    "Ng": Vec3, 'G', "geometric normal (unit, facing the viewer)";
+    "uv": Vec2, 'G', "texture coordinates";
+    "dPdu": Vec3, 'G', "tangent along u";
+    "dPdv": Vec3, 'G', "tangent along v";
+    "I": Vec3, 'G', "unit direction from the point towards the viewer";
+    "eye": Vec3, 'G', "origin of the ray that hit the point (the camera for primary rays)";
+    "t": Float, 'G', "hit distance along the ray";
+    "duvdx": Vec2, 'G', "change of uv per pixel step in x (ray differential)";
+    "duvdy": Vec2, 'G', "change of uv per pixel step in y (ray differential)";
+    "kd": Color, 'M', "diffuse colour";
+    "ks": Color, 'M', "specular colour";
+    "roughness": Float, 'M', "microfacet roughness (GGX alpha = roughness²)";
+    "ior": Float, 'M', "index of refraction";
+    "opacity": Float, 'M', "1 opaque, 0 invisible (the renderer continues the ray behind)";
+    "emission": Color, 'M', "emitted radiance";
+    "L": Vec3, 'L', "unit direction to the current light sample";
+    "Cl": Color, 'L', "light arriving from the current light sample";
+    "Ldist": Float, 'L', "distance to the current light sample";
+    "light": Int, 'L', "index of the current light";
+    "C": Color, 'C', "the result colour (radiance towards the viewer)";
+    "depth": Int, 'C', "ray depth (0 for camera rays)";
+}
+
+/// Looks up a built-in field by name.
+pub fn builtin_field(name: &str) -> Option<&'static BuiltinField> {
+    BUILTIN_FIELDS.iter().find(|f| f.name == name)
+}
+
+/// A poxel field bound to registers `reg .. reg + ty.components()`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FieldSlot {
+    /// The field's name (built-in or user-declared).
+    pub name: String,
+    /// Its type.
+    pub ty: FieldType,
+    /// Its first register.
+    pub reg: Reg,
+    /// The program reads the value the host puts there.
+    pub read: bool,
+    /// The program writes it (the host may read the result).
+    pub written: bool,
+}
+
+/// A bytecode program: what a compiler produces and what the VM runs once verified.
+///
+/// Registers `0..regs.len()` hold, by convention, the fields first, then the constants, then
+/// temporaries; only `fields` and `consts` give registers a meaning, so any layout verifies.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Program {
+    /// The instructions.
+    pub code: Vec<Op>,
+    /// The class of every register.
+    pub regs: Vec<RegType>,
+    /// Fields bound to registers.
+    pub fields: Vec<FieldSlot>,
+    /// Constant registers and their values, filled when a packet is bound; never written.
+    pub consts: Vec<(Reg, f32)>,
+    /// Texture file names, indexed by the `tex` ops' slot.
+    pub textures: Vec<String>,
+}
+
+impl Program {
+    /// The host services the code calls.
+    pub fn services(&self) -> Services {
+        self.code
+            .iter()
+            .fold(Services::NONE, |s, op| s.union(op.service()))
+    }
+
+    /// The field bound under `name`.
+    pub fn field(&self, name: &str) -> Option<&FieldSlot> {
+        self.fields.iter().find(|f| f.name == name)
+    }
+
+    /// Recomputes every field's `read` and `written` flags from the code: a field is read if
+    /// any op uses one of its registers as a source, written if any op defines one.
+    pub fn derive_field_access(&mut self) {
+        let mut read = vec![false; self.regs.len()];
+        let mut written = vec![false; self.regs.len()];
+        for op in &self.code {
+            op.for_each_reg(|r, n, kind| {
+                for i in r.index()..(r.index() + n).min(self.regs.len()) {
+                    if kind.is_def() {
+                        written[i] = true;
+                    } else {
+                        read[i] = true;
+                    }
+                }
+            });
+        }
+        for f in &mut self.fields {
+            let range = f.reg.index()..(f.reg.index() + f.ty.components()).min(self.regs.len());
+            f.read = range.clone().any(|i| read[i]);
+            f.written = range.into_iter().any(|i| written[i]);
+        }
+    }
+
+    /// The number of registers.
+    pub fn reg_count(&self) -> usize {
+        self.regs.len()
+    }
+}
+
+impl fmt::Display for Program {
+    /// The text form (see [`crate::text`]); `Program::from_str` parses it back.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        crate::text::write_program(self, f)
+    }
+}
