@@ -319,7 +319,8 @@ fn mask2<const W: usize>(
     store(&mut r[d.index()], &out, ex);
 }
 
-/// Reads `n` consecutive registers from `base` (a vector operand).
+/// Reads the `min(s.n(), N)` components of a vector operand from `base`; the rest stay 0
+/// (reading all `N` would run past the operand, and past the register file, for short shapes).
 #[inline(always)]
 fn vec<const W: usize, const N: usize>(
     r: &[[f32; W]],
@@ -328,7 +329,7 @@ fn vec<const W: usize, const N: usize>(
     src: usize,
 ) -> [[f32; W]; N] {
     let mut v = [[0.0; W]; N];
-    for (c, vc) in v.iter_mut().enumerate() {
+    for (c, vc) in v.iter_mut().enumerate().take(s.n()) {
         *vc = r[base.offset(s.src_offset(src, c))];
     }
     v
@@ -531,10 +532,10 @@ fn run_ops<const W: usize>(
                     let mut out = [0.0; W];
                     for i in 0..W {
                         // Zero stays zero; Inf or NaN components give NaN (Inf / Inf).
-                        out[i] = if m[i] > 0.0 {
-                            (vc[i] / m[i]) / acc[i].sqrt()
-                        } else {
+                        out[i] = if m[i] == 0.0 {
                             vc[i] * 0.0
+                        } else {
+                            (vc[i] / m[i]) / acc[i].sqrt()
                         };
                     }
                     store(&mut r[d.offset(c)], &out, &ex);

@@ -3,6 +3,7 @@
 //! The register-based packet VM that poxel shader programs compile to.
 #![deny(missing_docs)]
 
+pub mod asm;
 pub mod host;
 mod interp;
 pub mod math;
