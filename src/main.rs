@@ -1,5 +1,6 @@
 //! `poxel`: the command-line front end (compile shader files, render scenes, merge tiles).
 
+mod bench;
 mod compile_cmd;
 mod render_cmd;
 
