@@ -1,11 +1,590 @@
-//! The text format (skeleton: the `verify` helper writes the full printer and parser).
-use crate::program::Program;
-use std::fmt;
+//! The text format of a [`Program`]: a disassembler ([`write_program`], behind
+//! `impl Display for Program`) and a parser back ([`parse_program`], `Program::from_str`).
+//!
+//! Printing and parsing do not verify: every program, valid or not, prints and parses back to
+//! itself (constants bit for bit), and printing a parsed text gives the canonical form.
+//!
+//! ```text
+//! .poxel 1                        ; header: format version (optional when parsing)
+//! .regs 14                        ; register count; all float ...
+//! .mask r12 r13                   ; ... except these (at most 16 per line)
+//! .field P vec3 r0 read           ; name type first-register [read] [write]
+//! .field "my field" float r3 write  ; names that are not plain words are quoted
+//! .const r4 0.5                   ; f32 as Rust's `{:?}` prints it (-0.0, inf, NaN, 1e-45)
+//! .const r5 0x7fc00001            ; a NaN other than the canonical one, as its bits
+//! .texture t0 "tex/wood \"2\".png" ; slots in order; \" \\ \n \r \t \u{..} escapes
+//!    0: add.3 r6, r0, r4.x        ; code: [index:] op as `Op`'s Display writes it
+//!    1: lt r12, r0, r4
+//! ```
+//!
+//! Comments run from `;` to the end of the line. A component-wise op whose shape has broadcast
+//! bits for float sources it does not have (only invalid programs do) prints its raw shape byte
+//! as `.sHH` in hex instead of `.N`, e.g. `add.s81 r1, r2, r3`.
+
+use crate::op::{Kind, Op};
+use crate::program::{FieldSlot, FieldType, Program, RegType};
+use crate::Reg;
+use std::fmt::{self, Write as _};
+use std::str::FromStr;
+use thiserror::Error;
+
+/// The format version written in the header.
+pub const VERSION: u32 = 1;
+/// The largest `.regs` count the parser accepts (it allocates one entry per register).
+pub const MAX_PARSED_REGISTERS: usize = 1 << 24;
+/// How many registers one `.mask` line lists.
+const MASKS_PER_LINE: usize = 16;
+
+/// A syntax error in program text.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("line {line}: {message}")]
+pub struct TextError {
+    /// The line, counting from 1.
+    pub line: usize,
+    /// What was expected and what was found.
+    pub message: String,
+}
 
 /// Writes `program` in the text format.
 pub fn write_program(program: &Program, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+    writeln!(f, ".poxel {VERSION}")?;
+    writeln!(f, ".regs {}", program.regs.len())?;
+    let masks: Vec<usize> = (0..program.regs.len())
+        .filter(|&r| program.regs[r] == RegType::Mask)
+        .collect();
+    for line in masks.chunks(MASKS_PER_LINE) {
+        f.write_str(".mask")?;
+        for r in line {
+            write!(f, " r{r}")?;
+        }
+        f.write_char('\n')?;
+    }
+    for field in &program.fields {
+        f.write_str(".field ")?;
+        write_name(&field.name, f)?;
+        write!(f, " {} r{}", field.ty.name(), field.reg.0)?;
+        if field.read {
+            f.write_str(" read")?;
+        }
+        if field.written {
+            f.write_str(" write")?;
+        }
+        f.write_char('\n')?;
+    }
+    for &(reg, value) in &program.consts {
+        write!(f, ".const r{} ", reg.0)?;
+        write_f32(value, f)?;
+        f.write_char('\n')?;
+    }
+    for (slot, path) in program.textures.iter().enumerate() {
+        write!(f, ".texture t{slot} ")?;
+        write_quoted(path, f)?;
+        f.write_char('\n')?;
+    }
     for (i, op) in program.code.iter().enumerate() {
-        writeln!(f, "{i:4}: {op}")?;
+        write!(f, "{i:4}: ")?;
+        write_op(op, f)?;
+        f.write_char('\n')?;
     }
     Ok(())
+}
+
+/// Writes one op: `Op`'s Display, or the raw-shape form for stray broadcast bits.
+fn write_op(op: &Op, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+    let operands = op.operands();
+    let shape = op.shape();
+    let float_sources = operands.iter().filter(|o| o.kind == Kind::FS).count();
+    let stray = operands.iter().any(|o| o.kind == Kind::Shape)
+        && (float_sources..5).any(|i| shape.broadcast(i));
+    if !stray {
+        return write!(f, "{op}");
+    }
+    let text = op.to_string();
+    let mnemonic = op.mnemonic();
+    // The Display form is `mnemonic.N…` with one digit N (the count has three bits).
+    write!(
+        f,
+        "{mnemonic}.s{:02x}{}",
+        shape.0,
+        &text[mnemonic.len() + 2..]
+    )
+}
+
+/// Writes `v` so that parsing gives back the same bits.
+fn write_f32(v: f32, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+    if v.is_nan() && v.to_bits() != f32::NAN.to_bits() {
+        write!(f, "0x{:08x}", v.to_bits())
+    } else {
+        write!(f, "{v:?}")
+    }
+}
+
+/// True for names printed without quotes.
+fn is_plain_word(s: &str) -> bool {
+    !s.is_empty() && s.chars().all(|c| c.is_alphanumeric() || c == '_')
+}
+
+fn write_name(s: &str, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+    if is_plain_word(s) {
+        f.write_str(s)
+    } else {
+        write_quoted(s, f)
+    }
+}
+
+fn write_quoted(s: &str, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+    f.write_char('"')?;
+    for c in s.chars() {
+        match c {
+            '"' => f.write_str("\\\"")?,
+            '\\' => f.write_str("\\\\")?,
+            '\n' => f.write_str("\\n")?,
+            '\r' => f.write_str("\\r")?,
+            '\t' => f.write_str("\\t")?,
+            c if c.is_control() => write!(f, "\\u{{{:x}}}", c as u32)?,
+            c => f.write_char(c)?,
+        }
+    }
+    f.write_char('"')
+}
+
+impl FromStr for Program {
+    type Err = TextError;
+    /// Parses the text format (see [`crate::text`]).
+    fn from_str(text: &str) -> Result<Program, TextError> {
+        parse_program(text)
+    }
+}
+
+/// Parses a program from the text format.
+pub fn parse_program(text: &str) -> Result<Program, TextError> {
+    let mut parser = Parser::default();
+    for (n, raw) in text.lines().enumerate() {
+        let line = n + 1;
+        let fail = |message: String| TextError { line, message };
+        let content = strip_comment(raw).map_err(fail)?.trim();
+        if content.is_empty() {
+            continue;
+        }
+        let result = if content.starts_with('.') {
+            parser.directive(content)
+        } else {
+            parser.code_line(content)
+        };
+        result.map_err(fail)?;
+        parser.seen_line = true;
+    }
+    Ok(parser.program)
+}
+
+#[derive(Default)]
+struct Parser {
+    program: Program,
+    seen_regs: bool,
+    seen_line: bool,
+}
+
+/// A token of a directive line.
+enum Token<'a> {
+    Word(&'a str),
+    Quoted(String),
+}
+
+impl Token<'_> {
+    fn describe(&self) -> String {
+        match self {
+            Token::Word(w) => format!("`{w}`"),
+            Token::Quoted(s) => format!("the string {s:?}"),
+        }
+    }
+}
+
+impl Parser {
+    fn directive(&mut self, content: &str) -> Result<(), String> {
+        let tokens = tokenize(content)?;
+        let Some(Token::Word(name)) = tokens.first() else {
+            unreachable!("a directive line starts with its name");
+        };
+        let args = &tokens[1..];
+        match *name {
+            ".poxel" => {
+                if self.seen_line {
+                    return Err("the `.poxel` header must be the first line".into());
+                }
+                let [version] = args else {
+                    return Err("expected `.poxel VERSION`".into());
+                };
+                let v = word(version, "a version number")?;
+                if v != VERSION.to_string() {
+                    return Err(format!(
+                        "format version {v} is not supported (this parser reads {VERSION})"
+                    ));
+                }
+            }
+            ".regs" => {
+                if self.seen_regs {
+                    return Err("`.regs` given twice".into());
+                }
+                let [count] = args else {
+                    return Err("expected `.regs COUNT`".into());
+                };
+                let count: usize = number(word(count, "a register count")?, "a register count")?;
+                if count > MAX_PARSED_REGISTERS {
+                    return Err(format!(
+                        "{count} registers (the parser takes at most {MAX_PARSED_REGISTERS})"
+                    ));
+                }
+                self.program.regs = vec![RegType::Float; count];
+                self.seen_regs = true;
+            }
+            ".mask" => {
+                if !self.seen_regs {
+                    return Err("`.mask` before `.regs`".into());
+                }
+                if args.is_empty() {
+                    return Err("expected mask registers after `.mask`".into());
+                }
+                for t in args {
+                    let w = word(t, "a register like `r5`")?;
+                    let r: usize = prefixed(w, 'r', "a register like `r5`")?;
+                    match self.program.regs.get_mut(r) {
+                        None => {
+                            return Err(format!(
+                                "mask register r{r} is outside the {} registers of `.regs`",
+                                self.program.regs.len()
+                            ))
+                        }
+                        Some(RegType::Mask) => return Err(format!("r{r} is listed twice")),
+                        Some(class) => *class = RegType::Mask,
+                    }
+                }
+            }
+            ".field" => self.field(args)?,
+            ".const" => {
+                let [reg, value] = args else {
+                    return Err("expected `.const rN VALUE`".into());
+                };
+                let reg = register(word(reg, "a register like `r5`")?)?;
+                let value = parse_f32(word(value, "a number")?)?;
+                self.program.consts.push((reg, value));
+            }
+            ".texture" => {
+                let [slot, path] = args else {
+                    return Err("expected `.texture tN \"path\"`".into());
+                };
+                let slot: usize =
+                    prefixed(word(slot, "a slot like `t0`")?, 't', "a slot like `t0`")?;
+                let expected = self.program.textures.len();
+                if slot != expected {
+                    return Err(format!(
+                        "texture slot t{slot} out of order: expected t{expected}"
+                    ));
+                }
+                let Token::Quoted(path) = path else {
+                    return Err(format!("expected a quoted path, found {}", path.describe()));
+                };
+                self.program.textures.push(path.clone());
+            }
+            other => {
+                return Err(format!(
+                    "unknown directive `{other}` (expected .poxel, .regs, .mask, .field, \
+                     .const or .texture)"
+                ))
+            }
+        }
+        Ok(())
+    }
+
+    fn field(&mut self, args: &[Token]) -> Result<(), String> {
+        let [name, ty, reg, flags @ ..] = args else {
+            return Err("expected `.field NAME TYPE rN [read] [write]`".into());
+        };
+        let name = match name {
+            Token::Word(w) => w.to_string(),
+            Token::Quoted(s) => s.clone(),
+        };
+        let ty_name = word(ty, "a field type")?;
+        let ty = FieldType::from_name(ty_name).ok_or_else(|| {
+            format!(
+                "unknown field type `{ty_name}` (expected float, int, bool, vec2, vec3 or color)"
+            )
+        })?;
+        let reg = register(word(reg, "a register like `r5`")?)?;
+        let (mut read, mut written) = (false, false);
+        for flag in flags {
+            let seen = match word(flag, "`read` or `write`")? {
+                "read" => &mut read,
+                "write" => &mut written,
+                other => return Err(format!("expected `read` or `write`, found `{other}`")),
+            };
+            if *seen {
+                return Err("a field flag is given twice".into());
+            }
+            *seen = true;
+        }
+        self.program.fields.push(FieldSlot {
+            name,
+            ty,
+            reg,
+            read,
+            written,
+        });
+        Ok(())
+    }
+
+    fn code_line(&mut self, content: &str) -> Result<(), String> {
+        let expected = self.program.code.len();
+        let body = match content.split_once(':') {
+            Some((index, body)) => {
+                let index = index.trim();
+                let i: usize = index
+                    .parse()
+                    .map_err(|_| format!("expected an op index before `:`, found `{index}`"))?;
+                if i != expected {
+                    return Err(format!("op index {i} out of sequence: expected {expected}"));
+                }
+                body.trim()
+            }
+            None => content,
+        };
+        self.program.code.push(parse_op(body)?);
+        Ok(())
+    }
+}
+
+/// Parses `mnemonic[.suffix] operand, operand, …`.
+fn parse_op(body: &str) -> Result<Op, String> {
+    let (head, rest) = match body.find(char::is_whitespace) {
+        Some(i) => (&body[..i], body[i..].trim()),
+        None => (body, ""),
+    };
+    let (mnemonic, suffix) = match head.split_once('.') {
+        Some((m, s)) => (m, Some(s)),
+        None => (head, None),
+    };
+    let Some(kinds) = Op::signature(mnemonic) else {
+        return Err(format!("unknown op `{mnemonic}`"));
+    };
+    let has_shape = kinds.contains(&Kind::Shape);
+    let mut shape: u8 = match (has_shape, suffix) {
+        (true, None) => {
+            return Err(format!(
+                "`{mnemonic}` needs a component count, e.g. `{mnemonic}.3`"
+            ))
+        }
+        (false, Some(s)) => {
+            return Err(format!(
+                "`{mnemonic}` takes no component count, found `.{s}`"
+            ))
+        }
+        (false, None) => 0,
+        (true, Some(s)) => {
+            if let Some(hex) = s.strip_prefix('s') {
+                u8::from_str_radix(hex, 16)
+                    .map_err(|_| format!("expected a raw shape byte like `.s83`, found `.{s}`"))?
+            } else {
+                match s.parse::<u8>() {
+                    Ok(n) if n <= 7 => n,
+                    _ => {
+                        return Err(format!(
+                            "expected a component count 0 to 7 after `{mnemonic}.`, found `{s}`"
+                        ))
+                    }
+                }
+            }
+        }
+    };
+    let operand_kinds: Vec<Kind> = kinds
+        .iter()
+        .copied()
+        .filter(|&k| k != Kind::Shape)
+        .collect();
+    let texts: Vec<&str> = if rest.is_empty() {
+        Vec::new()
+    } else {
+        rest.split(',').map(str::trim).collect()
+    };
+    if texts.len() != operand_kinds.len() {
+        let names: Vec<String> = operand_kinds.iter().map(|k| format!("{k:?}")).collect();
+        return Err(format!(
+            "`{mnemonic}` takes {} operand{} ({}), found {}",
+            operand_kinds.len(),
+            if operand_kinds.len() == 1 { "" } else { "s" },
+            names.join(", "),
+            texts.len()
+        ));
+    }
+    let mut values = Vec::with_capacity(kinds.len());
+    let mut operand = 0;
+    let mut float_source = 0;
+    for &kind in kinds {
+        if kind == Kind::Shape {
+            values.push(0); // filled in below, once the broadcast markers are known
+            continue;
+        }
+        let text = texts[operand];
+        let context = |what: &str| {
+            format!(
+                "operand {} of `{mnemonic}`: expected {what}, found `{text}`",
+                operand + 1
+            )
+        };
+        let value = match kind {
+            Kind::PC => prefixed::<u32>(text, '@', "a jump target like `@12`")
+                .map_err(|_| context("a jump target like `@12`"))?,
+            Kind::IMM => text
+                .parse::<u32>()
+                .map_err(|_| context("an unsigned number"))?,
+            Kind::TEX => prefixed::<u16>(text, 't', "a texture slot like `t0`")
+                .map_err(|_| context("a texture slot like `t0`"))? as u32,
+            Kind::FS => {
+                let (reg, broadcast) = match text.strip_suffix(".x") {
+                    Some(r) => (r, true),
+                    None => (text, false),
+                };
+                if broadcast {
+                    shape |= 8 << float_source;
+                }
+                float_source += 1;
+                register(reg)
+                    .map_err(|_| context("a register like `r4` or `r4.x`"))?
+                    .0 as u32
+            }
+            _ => {
+                register(text)
+                    .map_err(|_| context("a register like `r4`"))?
+                    .0 as u32
+            }
+        };
+        values.push(value);
+        operand += 1;
+    }
+    if let Some(i) = kinds.iter().position(|&k| k == Kind::Shape) {
+        values[i] = shape as u32;
+    }
+    Op::from_operands(mnemonic, &values)
+        .ok_or_else(|| format!("operands of `{mnemonic}` do not fit their fields"))
+}
+
+/// Removes a `;` comment (outside quotes) from a line.
+fn strip_comment(line: &str) -> Result<&str, String> {
+    let mut quoted = false;
+    let mut escaped = false;
+    for (i, c) in line.char_indices() {
+        if quoted {
+            match (escaped, c) {
+                (true, _) => escaped = false,
+                (false, '\\') => escaped = true,
+                (false, '"') => quoted = false,
+                _ => {}
+            }
+        } else if c == '"' {
+            quoted = true;
+        } else if c == ';' {
+            return Ok(&line[..i]);
+        }
+    }
+    if quoted {
+        return Err("unterminated string".into());
+    }
+    Ok(line)
+}
+
+/// Splits a directive line into words and quoted strings.
+fn tokenize(content: &str) -> Result<Vec<Token<'_>>, String> {
+    let mut tokens = Vec::new();
+    let mut rest = content.trim_start();
+    while !rest.is_empty() {
+        if let Some(after) = rest.strip_prefix('"') {
+            let (s, len) = unquote(after)?;
+            tokens.push(Token::Quoted(s));
+            rest = &after[len..];
+            if rest.starts_with(|c: char| !c.is_whitespace()) {
+                return Err("expected a space after a closing quote".into());
+            }
+        } else {
+            let end = rest.find(char::is_whitespace).unwrap_or(rest.len());
+            tokens.push(Token::Word(&rest[..end]));
+            rest = &rest[end..];
+        }
+        rest = rest.trim_start();
+    }
+    Ok(tokens)
+}
+
+/// Decodes a string body after its opening quote; returns it and the bytes consumed
+/// (including the closing quote).
+fn unquote(s: &str) -> Result<(String, usize), String> {
+    let mut out = String::new();
+    let mut chars = s.char_indices();
+    while let Some((i, c)) = chars.next() {
+        match c {
+            '"' => return Ok((out, i + 1)),
+            '\\' => {
+                let Some((_, e)) = chars.next() else { break };
+                match e {
+                    '"' => out.push('"'),
+                    '\\' => out.push('\\'),
+                    'n' => out.push('\n'),
+                    'r' => out.push('\r'),
+                    't' => out.push('\t'),
+                    'u' => {
+                        let rest = &s[i + 2..];
+                        let close = rest
+                            .strip_prefix('{')
+                            .and_then(|r| r.find('}'))
+                            .ok_or("expected `\\u{HEX}`")?;
+                        let hex = &rest[1..close + 1];
+                        let ch = u32::from_str_radix(hex, 16)
+                            .ok()
+                            .and_then(char::from_u32)
+                            .ok_or_else(|| format!("`\\u{{{hex}}}` is not a character"))?;
+                        out.push(ch);
+                        // Skip `{HEX}`.
+                        for _ in 0..close + 2 {
+                            chars.next();
+                        }
+                    }
+                    other => return Err(format!("unknown escape `\\{other}` in a string")),
+                }
+            }
+            c => out.push(c),
+        }
+    }
+    Err("unterminated string".into())
+}
+
+fn word<'a>(t: &'a Token, what: &str) -> Result<&'a str, String> {
+    match t {
+        Token::Word(w) => Ok(w),
+        Token::Quoted(_) => Err(format!("expected {what}, found {}", t.describe())),
+    }
+}
+
+fn number<T: FromStr>(s: &str, what: &str) -> Result<T, String> {
+    s.parse()
+        .map_err(|_| format!("expected {what}, found `{s}`"))
+}
+
+/// Parses `<prefix><number>`, e.g. `r12`, `t0`, `@7`.
+fn prefixed<T: FromStr>(s: &str, prefix: char, what: &str) -> Result<T, String> {
+    match s.strip_prefix(prefix) {
+        Some(n) if n.bytes().all(|b| b.is_ascii_digit()) => number(n, what),
+        _ => Err(format!("expected {what}, found `{s}`")),
+    }
+}
+
+fn register(s: &str) -> Result<Reg, String> {
+    prefixed::<u16>(s, 'r', "a register like `r5` (at most r65535)").map(Reg)
+}
+
+fn parse_f32(s: &str) -> Result<f32, String> {
+    if let Some(hex) = s.strip_prefix("0x") {
+        return u32::from_str_radix(hex, 16)
+            .map(f32::from_bits)
+            .map_err(|_| format!("expected 8 hex digits of f32 bits after `0x`, found `{s}`"));
+    }
+    s.parse::<f32>().map_err(|_| {
+        format!("expected a number (like 0.5, -0.0, inf, NaN or 0x7fc00001), found `{s}`")
+    })
 }

@@ -1,15 +1,393 @@
-//! The verifier (skeleton: the `verify` helper fills in the checks).
-use crate::program::Program;
+//! The verifier: the checks that make bytecode from anywhere safe and deterministic to run.
+//!
+//! [`verify`] turns a [`Program`] into a [`VerifiedProgram`], the only thing the interpreter
+//! runs. A verified program
+//!
+//! * **cannot panic or index out of bounds** in the interpreter: every register of every operand
+//!   (all `shape.n()` registers of a vector operand) exists and has the class the operand
+//!   needs, every texture slot exists, and the structured control flow is well nested with
+//!   every jump target pointing at its matching op, so the control stack never underflows and
+//!   never outgrows [`VerifiedProgram::max_depth`] frames;
+//! * **terminates within [`VerifiedProgram::cost_bound`] op executions** per packet: every
+//!   loop has a bound of at most [`MAX_LOOP_ITERATIONS`] and exactly one `loopif` at its top
+//!   level, which counts the bound down, and the static worst case is at most [`MAX_COST`];
+//! * **is deterministic**: it never reads a temporary register before writing it on every
+//!   path, so results do not depend on values a previous packet left behind, and no op reads
+//!   a source register it has already overwritten (see *Overlap* below).
+//!
+//! # Rules
+//!
+//! *Registers.* A program has at most [`MAX_REGISTERS`] registers. Fields and constants must
+//! lie inside the register file with the right class (float, or mask for `bool` fields); fields
+//! do not share registers with each other or with constants; a constant register is listed once
+//! and never written.
+//!
+//! *Shapes.* A component-wise op has `1..=4` components (`noise` and `fbm`: `1..=3`), and
+//! broadcast bits only on float sources the op has.
+//!
+//! *Overlap.* Component-wise ops read and write one component at a time, so a destination
+//! range may coincide with a source range (same first register) or be disjoint from it, but
+//! not overlap it partially, and a broadcast source may lie inside the destination only for one
+//! component. `cross`, `refract`, `reflect`, `norm`, `dot`, `len`, `noise`, `fbm`, the
+//! comparisons, mask ops and host services read all their sources before writing anything, so
+//! any overlap with them is fine; `faceforward` reads `i` and `nref` first but `n`
+//! component by component, so only `n` follows the component-wise rule. The three
+//! destinations of `light` must not overlap each other.
+//!
+//! *Control flow.* `if m, @e` … [`else @x` …] `endif`: `e` is the index of the matching `else`
+//! (or of the `endif` when there is none) and `x` that of the `endif`. `loop max, @x` … `endloop
+//! @h`: `x` is the index of the matching `endloop`, `h` the index just after the `loop`, and the
+//! body holds exactly one `loopif m, @x` at its own level (not inside an `if` of the body).
+//! Nesting is at most [`MAX_NESTING_DEPTH`] frames.
+//!
+//! *Cost.* The interpreter leaves a loop at its `loopif` once the counter, set to `max` on
+//! entry and decremented by every `loopif` that continues, reaches zero, so each op of a loop
+//! body runs at most `max + 1` times per entry. The bound is the sum over all ops of the
+//! product of `max + 1` over the loops enclosing the op.
+//!
+//! *Definite assignment.* Constants and the fields marked `read` (the host fills them) hold
+//! values on entry; every other register — temporaries and fields the program only writes —
+//! must be written before it is read on every path. Writes in one branch of an `if` count
+//! after the `endif` only if the other branch writes too; a loop body is checked from the state
+//! at loop entry, and after the loop only the writes made before its `loopif` count (the ops
+//! before the `loopif` always run once, for every lane that entered the loop).
+
+use crate::op::{Kind, Op};
+use crate::program::{Program, RegType};
+use std::fmt;
 use thiserror::Error;
 
+/// The most registers a program may have (every register a 16-bit index can name).
+pub const MAX_REGISTERS: usize = 1 << 16;
+/// The largest `max` a `loop` may have.
+pub const MAX_LOOP_ITERATIONS: u32 = 1 << 16;
+/// The largest static worst-case number of op executions per packet
+/// ([`VerifiedProgram::cost_bound`]).
+pub const MAX_COST: u64 = 1 << 32;
+/// The deepest nesting of `if` and `loop` frames (the interpreter keeps two masks per frame).
+pub const MAX_NESTING_DEPTH: usize = 1024;
+
+/// Why a program was rejected.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Reason {
+    /// The program has more registers than [`MAX_REGISTERS`].
+    TooManyRegisters {
+        /// Its register count.
+        count: usize,
+    },
+    /// A field's registers do not all exist.
+    FieldOutOfRange {
+        /// The field.
+        field: String,
+    },
+    /// A field register has the wrong class for the field's type.
+    FieldClass {
+        /// The field.
+        field: String,
+        /// The register.
+        reg: u16,
+        /// The class its type needs.
+        expected: RegType,
+    },
+    /// Two fields have the same name.
+    DuplicateField {
+        /// The name.
+        field: String,
+    },
+    /// Two fields share a register.
+    FieldsOverlap {
+        /// The first field.
+        first: String,
+        /// The second field.
+        second: String,
+        /// A register both use.
+        reg: u16,
+    },
+    /// A constant's register does not exist.
+    ConstOutOfRange {
+        /// The register.
+        reg: u16,
+    },
+    /// A constant's register is a mask register.
+    ConstClass {
+        /// The register.
+        reg: u16,
+    },
+    /// Two constants name the same register.
+    DuplicateConst {
+        /// The register.
+        reg: u16,
+    },
+    /// A constant's register belongs to a field.
+    ConstIsField {
+        /// The register.
+        reg: u16,
+        /// The field.
+        field: String,
+    },
+    /// A component-wise op's component count is not in `1..=4`.
+    ShapeCount {
+        /// The count.
+        n: usize,
+    },
+    /// `noise`/`fbm` with more components than they take.
+    ShapeTooWide {
+        /// The count.
+        n: usize,
+        /// The most the op takes.
+        max: usize,
+    },
+    /// A broadcast bit for a float source the op does not have.
+    StrayBroadcast {
+        /// The float source index of the bit.
+        source: usize,
+    },
+    /// An operand's registers do not all exist.
+    RegisterOutOfRange {
+        /// The operand's position in the op's text form (0 = first after the mnemonic).
+        operand: usize,
+        /// Its first register.
+        reg: u16,
+        /// How many consecutive registers it spans.
+        width: usize,
+        /// The program's register count.
+        count: usize,
+    },
+    /// An operand register has the wrong class.
+    RegisterClass {
+        /// The register.
+        reg: u16,
+        /// The class the operand needs.
+        expected: RegType,
+    },
+    /// An op writes a constant register.
+    WriteToConstant {
+        /// The register.
+        reg: u16,
+    },
+    /// A destination range overlaps a source range in a way that makes the op read a value
+    /// it has already overwritten.
+    SourceOverlapsDestination {
+        /// The destination's first register.
+        dst: u16,
+        /// The source's first register.
+        src: u16,
+    },
+    /// Two destinations of one op overlap.
+    DestinationsOverlap {
+        /// The first destination's first register.
+        first: u16,
+        /// The second destination's first register.
+        second: u16,
+    },
+    /// A texture slot beyond the program's textures.
+    TextureOutOfRange {
+        /// The slot.
+        slot: u16,
+        /// The number of textures.
+        count: usize,
+    },
+    /// A `loop` bound above [`MAX_LOOP_ITERATIONS`].
+    LoopBoundTooLarge {
+        /// The bound.
+        max: u32,
+    },
+    /// More nested `if`/`loop` frames than [`MAX_NESTING_DEPTH`].
+    NestingTooDeep,
+    /// An `else`, `endif`, `loopif` or `endloop` with no open structure of its kind.
+    Unopened {
+        /// The op's mnemonic.
+        closer: &'static str,
+    },
+    /// An `else`/`endif` closing a `loop`, or an `endloop` closing an `if`.
+    WrongClose {
+        /// The op's mnemonic.
+        closer: &'static str,
+        /// What is open: `"if"` or `"loop"`.
+        open: &'static str,
+        /// Where it was opened.
+        at: usize,
+    },
+    /// A second `else` for one `if`.
+    SecondElse {
+        /// The first `else`.
+        first: usize,
+    },
+    /// A jump target that is not the matching op.
+    WrongTarget {
+        /// The operand: `"else_pc"`, `"end_pc"` or `"head_pc"`.
+        operand: &'static str,
+        /// The value in the op.
+        found: u32,
+        /// The index of the matching op.
+        expected: usize,
+    },
+    /// A `loopif` inside an `if` of the loop body.
+    LoopIfInsideIf {
+        /// The `if`.
+        if_at: usize,
+    },
+    /// A second `loopif` in one loop.
+    SecondLoopIf {
+        /// The first one.
+        first: usize,
+    },
+    /// A loop without a `loopif`, which would never stop.
+    LoopWithoutLoopIf,
+    /// An `if` or `loop` without its `endif`/`endloop`.
+    Unclosed {
+        /// `"if"` or `"loop"`.
+        open: &'static str,
+    },
+    /// The worst-case op count is above [`MAX_COST`].
+    CostTooHigh {
+        /// The bound.
+        bound: u64,
+    },
+    /// A temporary register read before it is written on every path.
+    UninitializedRead {
+        /// The register.
+        reg: u16,
+    },
+    /// A field register read before it is written, of a field not marked `read` (the host
+    /// would not fill it).
+    FieldNotMarkedRead {
+        /// The field.
+        field: String,
+        /// The register.
+        reg: u16,
+    },
+}
+
+fn class_name(c: RegType) -> &'static str {
+    match c {
+        RegType::Float => "float",
+        RegType::Mask => "mask",
+    }
+}
+
+impl fmt::Display for Reason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        use Reason::*;
+        match self {
+            TooManyRegisters { count } => {
+                write!(f, "{count} registers (at most {MAX_REGISTERS})")
+            }
+            FieldOutOfRange { field } => {
+                write!(f, "field `{field}` lies outside the register file")
+            }
+            FieldClass {
+                field,
+                reg,
+                expected,
+            } => write!(
+                f,
+                "field `{field}` needs {} register r{reg}",
+                class_name(*expected)
+            ),
+            DuplicateField { field } => write!(f, "field `{field}` is declared twice"),
+            FieldsOverlap { first, second, reg } => {
+                write!(f, "fields `{first}` and `{second}` share register r{reg}")
+            }
+            ConstOutOfRange { reg } => {
+                write!(f, "constant register r{reg} is outside the register file")
+            }
+            ConstClass { reg } => write!(f, "constant register r{reg} is a mask register"),
+            DuplicateConst { reg } => write!(f, "constant register r{reg} is listed twice"),
+            ConstIsField { reg, field } => {
+                write!(f, "constant register r{reg} belongs to field `{field}`")
+            }
+            ShapeCount { n } => write!(f, "component count {n} (must be 1 to 4)"),
+            ShapeTooWide { n, max } => {
+                write!(f, "component count {n} (this op takes 1 to {max})")
+            }
+            StrayBroadcast { source } => write!(
+                f,
+                "broadcast bit for float source {source}, which the op does not have"
+            ),
+            RegisterOutOfRange {
+                operand,
+                reg,
+                width,
+                count,
+            } => write!(
+                f,
+                "operand {operand} (r{reg}, {width} register{}) is outside the {count} registers",
+                if *width == 1 { "" } else { "s" }
+            ),
+            RegisterClass { reg, expected } => {
+                write!(f, "r{reg} is not a {} register", class_name(*expected))
+            }
+            WriteToConstant { reg } => write!(f, "writes constant register r{reg}"),
+            SourceOverlapsDestination { dst, src } => write!(
+                f,
+                "destination r{dst} overlaps source r{src} (the op would read a component it \
+                 already overwrote)"
+            ),
+            DestinationsOverlap { first, second } => {
+                write!(f, "destinations r{first} and r{second} overlap")
+            }
+            TextureOutOfRange { slot, count } => {
+                write!(f, "texture slot t{slot} (the program has {count} textures)")
+            }
+            LoopBoundTooLarge { max } => write!(
+                f,
+                "loop bound {max} is above the limit {MAX_LOOP_ITERATIONS}"
+            ),
+            NestingTooDeep => write!(
+                f,
+                "if/loop nesting deeper than {MAX_NESTING_DEPTH} frames"
+            ),
+            Unopened { closer } => write!(f, "`{closer}` without an open structure"),
+            WrongClose { closer, open, at } => {
+                write!(f, "`{closer}` inside the `{open}` opened at op {at}")
+            }
+            SecondElse { first } => write!(f, "second `else` (the first is op {first})"),
+            WrongTarget {
+                operand,
+                found,
+                expected,
+            } => write!(
+                f,
+                "{operand} is @{found}, the matching op is @{expected}"
+            ),
+            LoopIfInsideIf { if_at } => write!(
+                f,
+                "`loopif` inside the `if` at op {if_at} (it must be at the loop's own level)"
+            ),
+            SecondLoopIf { first } => {
+                write!(f, "second `loopif` in one loop (the first is op {first})")
+            }
+            LoopWithoutLoopIf => write!(f, "loop without a `loopif`: it would never end"),
+            Unclosed { open } => write!(f, "`{open}` is never closed"),
+            CostTooHigh { bound } => write!(
+                f,
+                "worst case of {bound} op executions per packet (the limit is {MAX_COST})"
+            ),
+            UninitializedRead { reg } => write!(
+                f,
+                "reads r{reg} before it is written on every path"
+            ),
+            FieldNotMarkedRead { field, reg } => write!(
+                f,
+                "reads r{reg} of field `{field}` before writing it, but the field is not marked read"
+            ),
+        }
+    }
+}
+
 /// Why a program was rejected: the op index (if any) and the reason.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[error("op {op:?}: {reason}")]
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("{}: {reason}", match .op { Some(i) => format!("op {i}"), None => "program".to_string() })]
 pub struct VerifyError {
     /// Index of the offending op, `None` for program-level problems.
     pub op: Option<usize>,
     /// What is wrong.
-    pub reason: String,
+    pub reason: Reason,
+}
+
+fn err<T>(op: Option<usize>, reason: Reason) -> Result<T, VerifyError> {
+    Err(VerifyError { op, reason })
 }
 
 /// A program that passed [`verify`]: the interpreter runs only these.
@@ -17,6 +395,7 @@ pub struct VerifyError {
 pub struct VerifiedProgram {
     program: Program,
     max_depth: usize,
+    cost_bound: u64,
 }
 
 impl VerifiedProgram {
@@ -24,25 +403,564 @@ impl VerifiedProgram {
     pub fn program(&self) -> &Program {
         &self.program
     }
-    /// The deepest nesting of `if`/`loop` in the code.
+    /// The verified program, by value.
+    pub fn into_program(self) -> Program {
+        self.program
+    }
+    /// The deepest nesting of `if`/`loop` frames in the code.
     pub fn max_depth(&self) -> usize {
         self.max_depth
     }
+    /// An upper bound of the ops one packet executes (see the module documentation).
+    pub fn cost_bound(&self) -> u64 {
+        self.cost_bound
+    }
 }
 
-/// Checks `program` and returns it as a [`VerifiedProgram`].
+/// Checks `program` against every rule of the module documentation and returns it as a
+/// [`VerifiedProgram`], or the first violation found (program-level checks first, then the
+/// ops in order, then definite assignment).
 pub fn verify(program: Program) -> Result<VerifiedProgram, VerifyError> {
-    let mut depth = 0usize;
-    let mut max_depth = 0;
-    for op in &program.code {
-        match op {
-            crate::Op::If { .. } | crate::Op::Loop { .. } => {
-                depth += 1;
-                max_depth = max_depth.max(depth);
+    let owners = check_layout(&program)?;
+    let (max_depth, cost_bound) = check_code(&program, &owners)?;
+    check_assignment(&program, &owners)?;
+    Ok(VerifiedProgram {
+        program,
+        max_depth,
+        cost_bound,
+    })
+}
+
+/// What a register is, for the checks that care.
+#[derive(Copy, Clone, PartialEq, Eq)]
+enum Owner {
+    Temporary,
+    /// Field number `i`.
+    Field(usize),
+    Const,
+}
+
+/// Checks the register file, fields and constants; returns the owner of every register.
+fn check_layout(p: &Program) -> Result<Vec<Owner>, VerifyError> {
+    let count = p.regs.len();
+    if count > MAX_REGISTERS {
+        return err(None, Reason::TooManyRegisters { count });
+    }
+    let mut owners = vec![Owner::Temporary; count];
+    for (fi, field) in p.fields.iter().enumerate() {
+        if p.fields[..fi].iter().any(|g| g.name == field.name) {
+            return err(
+                None,
+                Reason::DuplicateField {
+                    field: field.name.clone(),
+                },
+            );
+        }
+        let start = field.reg.index();
+        if start + field.ty.components() > count {
+            return err(
+                None,
+                Reason::FieldOutOfRange {
+                    field: field.name.clone(),
+                },
+            );
+        }
+        let span = start..start + field.ty.components();
+        for (r, (class, owner)) in p.regs[span.clone()]
+            .iter()
+            .zip(&mut owners[span])
+            .enumerate()
+        {
+            let r = start + r;
+            if *class != field.ty.reg_type() {
+                return err(
+                    None,
+                    Reason::FieldClass {
+                        field: field.name.clone(),
+                        reg: r as u16,
+                        expected: field.ty.reg_type(),
+                    },
+                );
             }
-            crate::Op::EndIf {} | crate::Op::EndLoop { .. } => depth = depth.saturating_sub(1),
+            if let Owner::Field(other) = *owner {
+                return err(
+                    None,
+                    Reason::FieldsOverlap {
+                        first: p.fields[other].name.clone(),
+                        second: field.name.clone(),
+                        reg: r as u16,
+                    },
+                );
+            }
+            *owner = Owner::Field(fi);
+        }
+    }
+    for &(reg, _) in &p.consts {
+        let r = reg.index();
+        if r >= count {
+            return err(None, Reason::ConstOutOfRange { reg: reg.0 });
+        }
+        if p.regs[r] != RegType::Float {
+            return err(None, Reason::ConstClass { reg: reg.0 });
+        }
+        match owners[r] {
+            Owner::Const => return err(None, Reason::DuplicateConst { reg: reg.0 }),
+            Owner::Field(fi) => {
+                return err(
+                    None,
+                    Reason::ConstIsField {
+                        reg: reg.0,
+                        field: p.fields[fi].name.clone(),
+                    },
+                )
+            }
+            Owner::Temporary => owners[r] = Owner::Const,
+        }
+    }
+    Ok(owners)
+}
+
+/// An open structure during [`check_code`].
+enum Frame {
+    If {
+        at: usize,
+        else_at: Option<usize>,
+    },
+    Loop {
+        at: usize,
+        loop_if: Option<usize>,
+        /// How often one op of the body may run per packet: the product of `max + 1` over
+        /// this and the enclosing loops.
+        multiplier: u64,
+    },
+}
+
+/// Checks every op on its own and the control structure; returns the deepest nesting and
+/// the cost bound.
+fn check_code(p: &Program, owners: &[Owner]) -> Result<(usize, u64), VerifyError> {
+    let mut stack: Vec<Frame> = Vec::new();
+    let mut max_depth = 0;
+    let mut cost: u64 = 0;
+    for (i, op) in p.code.iter().enumerate() {
+        check_operands(p, owners, op).map_err(|reason| VerifyError {
+            op: Some(i),
+            reason,
+        })?;
+        let at = Some(i);
+        let multiplier = stack
+            .iter()
+            .rev()
+            .find_map(|f| match f {
+                Frame::Loop { multiplier, .. } => Some(*multiplier),
+                Frame::If { .. } => None,
+            })
+            .unwrap_or(1);
+        cost = cost.saturating_add(multiplier);
+        match *op {
+            Op::If { .. } | Op::Loop { .. } => {
+                if stack.len() == MAX_NESTING_DEPTH {
+                    return err(at, Reason::NestingTooDeep);
+                }
+                stack.push(match *op {
+                    Op::Loop { max, .. } => {
+                        if max > MAX_LOOP_ITERATIONS {
+                            return err(at, Reason::LoopBoundTooLarge { max });
+                        }
+                        Frame::Loop {
+                            at: i,
+                            loop_if: None,
+                            multiplier: multiplier.saturating_mul(max as u64 + 1),
+                        }
+                    }
+                    _ => Frame::If {
+                        at: i,
+                        else_at: None,
+                    },
+                });
+                max_depth = max_depth.max(stack.len());
+            }
+            Op::Else { .. } => match stack.last_mut() {
+                None => return err(at, Reason::Unopened { closer: "else" }),
+                Some(Frame::Loop { at: l, .. }) => {
+                    return err(
+                        at,
+                        Reason::WrongClose {
+                            closer: "else",
+                            open: "loop",
+                            at: *l,
+                        },
+                    )
+                }
+                Some(Frame::If {
+                    else_at: Some(first),
+                    ..
+                }) => return err(at, Reason::SecondElse { first: *first }),
+                Some(Frame::If { else_at, .. }) => *else_at = Some(i),
+            },
+            Op::EndIf {} => match stack.pop() {
+                None => return err(at, Reason::Unopened { closer: "endif" }),
+                Some(Frame::Loop { at: l, .. }) => {
+                    return err(
+                        at,
+                        Reason::WrongClose {
+                            closer: "endif",
+                            open: "loop",
+                            at: l,
+                        },
+                    )
+                }
+                Some(Frame::If { at: if_at, else_at }) => {
+                    let Op::If { else_pc, .. } = p.code[if_at] else {
+                        unreachable!("an if frame is opened by an if");
+                    };
+                    target(if_at, "else_pc", else_pc, else_at.unwrap_or(i))?;
+                    if let Some(e) = else_at {
+                        let Op::Else { end_pc } = p.code[e] else {
+                            unreachable!("else_at is an else");
+                        };
+                        target(e, "end_pc", end_pc, i)?;
+                    }
+                }
+            },
+            Op::LoopIf { .. } => {
+                let innermost_if = match stack.last() {
+                    Some(Frame::If { at, .. }) => Some(*at),
+                    _ => None,
+                };
+                match stack.iter_mut().rev().find_map(|f| match f {
+                    Frame::Loop { loop_if, .. } => Some(loop_if),
+                    Frame::If { .. } => None,
+                }) {
+                    None => return err(at, Reason::Unopened { closer: "loopif" }),
+                    Some(_) if innermost_if.is_some() => {
+                        return err(
+                            at,
+                            Reason::LoopIfInsideIf {
+                                if_at: innermost_if.unwrap_or_default(),
+                            },
+                        )
+                    }
+                    Some(Some(first)) => return err(at, Reason::SecondLoopIf { first: *first }),
+                    Some(loop_if) => *loop_if = Some(i),
+                }
+            }
+            Op::EndLoop { head_pc } => match stack.pop() {
+                None => return err(at, Reason::Unopened { closer: "endloop" }),
+                Some(Frame::If { at: if_at, .. }) => {
+                    return err(
+                        at,
+                        Reason::WrongClose {
+                            closer: "endloop",
+                            open: "if",
+                            at: if_at,
+                        },
+                    )
+                }
+                Some(Frame::Loop {
+                    at: loop_at,
+                    loop_if,
+                    ..
+                }) => {
+                    let Op::Loop { end_pc, .. } = p.code[loop_at] else {
+                        unreachable!("a loop frame is opened by a loop");
+                    };
+                    target(loop_at, "end_pc", end_pc, i)?;
+                    target(i, "head_pc", head_pc, loop_at + 1)?;
+                    let Some(li) = loop_if else {
+                        return err(Some(loop_at), Reason::LoopWithoutLoopIf);
+                    };
+                    let Op::LoopIf { end_pc, .. } = p.code[li] else {
+                        unreachable!("loop_if is a loopif");
+                    };
+                    target(li, "end_pc", end_pc, i)?;
+                }
+            },
             _ => {}
         }
     }
-    Ok(VerifiedProgram { program, max_depth })
+    if let Some(frame) = stack.last() {
+        let (open, at) = match frame {
+            Frame::If { at, .. } => ("if", *at),
+            Frame::Loop { at, .. } => ("loop", *at),
+        };
+        return err(Some(at), Reason::Unclosed { open });
+    }
+    if cost > MAX_COST {
+        return err(None, Reason::CostTooHigh { bound: cost });
+    }
+    Ok((max_depth, cost))
+}
+
+/// Checks that jump operand `operand` of op `at` holds `expected`.
+fn target(
+    at: usize,
+    operand: &'static str,
+    found: u32,
+    expected: usize,
+) -> Result<(), VerifyError> {
+    if found as usize != expected {
+        return err(
+            Some(at),
+            Reason::WrongTarget {
+                operand,
+                found,
+                expected,
+            },
+        );
+    }
+    Ok(())
+}
+
+/// A register operand with its extent.
+#[derive(Copy, Clone)]
+struct Range {
+    kind: Kind,
+    start: usize,
+    width: usize,
+    /// For `FS` operands: its index among the op's float sources.
+    float_source: Option<usize>,
+    broadcast: bool,
+}
+
+impl Range {
+    fn overlaps(&self, other: &Range) -> bool {
+        self.start < other.start + other.width && other.start < self.start + self.width
+    }
+}
+
+/// The register operands of `op` in table order (the op's shape must be valid).
+fn ranges(op: &Op) -> smallvec::SmallVec<[Range; 8]> {
+    let shape = op.shape();
+    let mut fs = 0;
+    let mut out = smallvec::SmallVec::new();
+    for o in op.operands().iter().filter(|o| o.kind.is_reg()) {
+        let (float_source, broadcast) = if o.kind == Kind::FS {
+            fs += 1;
+            (Some(fs - 1), shape.broadcast(fs - 1))
+        } else {
+            (None, false)
+        };
+        out.push(Range {
+            kind: o.kind,
+            start: o.value as usize,
+            width: o.kind.width(shape, broadcast),
+            float_source,
+            broadcast,
+        });
+    }
+    out
+}
+
+/// Checks one op's shape, registers, texture slot and overlaps.
+fn check_operands(p: &Program, owners: &[Owner], op: &Op) -> Result<(), Reason> {
+    let operands = op.operands();
+    if operands.iter().any(|o| o.kind == Kind::Shape) {
+        let shape = op.shape();
+        let n = shape.n();
+        if !(1..=4).contains(&n) {
+            return Err(Reason::ShapeCount { n });
+        }
+        if matches!(op, Op::Noise { .. } | Op::Fbm { .. }) && n > 3 {
+            return Err(Reason::ShapeTooWide { n, max: 3 });
+        }
+        let float_sources = operands.iter().filter(|o| o.kind == Kind::FS).count();
+        if let Some(source) = (float_sources..5).find(|&s| shape.broadcast(s)) {
+            return Err(Reason::StrayBroadcast { source });
+        }
+    }
+    let count = p.regs.len();
+    let regs = ranges(op);
+    for (operand, r) in regs.iter().enumerate() {
+        if r.start + r.width > count {
+            return Err(Reason::RegisterOutOfRange {
+                operand: text_position(op, operand),
+                reg: r.start as u16,
+                width: r.width,
+                count,
+            });
+        }
+        let expected = if r.kind.is_mask() {
+            RegType::Mask
+        } else {
+            RegType::Float
+        };
+        if let Some(bad) = (r.start..r.start + r.width).find(|&x| p.regs[x] != expected) {
+            return Err(Reason::RegisterClass {
+                reg: bad as u16,
+                expected,
+            });
+        }
+        if r.kind.is_def() {
+            if let Some(c) = (r.start..r.start + r.width).find(|&x| owners[x] == Owner::Const) {
+                return Err(Reason::WriteToConstant { reg: c as u16 });
+            }
+        }
+    }
+    if let Op::Texture { tex, .. } = *op {
+        if tex as usize >= p.textures.len() {
+            return Err(Reason::TextureOutOfRange {
+                slot: tex,
+                count: p.textures.len(),
+            });
+        }
+    }
+    check_overlap(op, &regs)
+}
+
+/// The position in the op's text form (operands after the mnemonic, from 0) of its
+/// `reg_index`-th register operand.
+fn text_position(op: &Op, reg_index: usize) -> usize {
+    op.operands()
+        .iter()
+        .filter(|o| o.kind != Kind::Shape)
+        .enumerate()
+        .filter(|(_, o)| o.kind.is_reg())
+        .nth(reg_index)
+        .map(|(pos, _)| pos)
+        .unwrap_or(reg_index)
+}
+
+/// Checks that no op reads a register it has already overwritten, and that the destinations
+/// of `light` are disjoint (see *Overlap* in the module documentation).
+fn check_overlap(op: &Op, regs: &[Range]) -> Result<(), Reason> {
+    let dsts: smallvec::SmallVec<[&Range; 3]> = regs.iter().filter(|r| r.kind.is_def()).collect();
+    for (k, a) in dsts.iter().enumerate() {
+        if let Some(b) = dsts[k + 1..].iter().find(|b| a.overlaps(b)) {
+            return Err(Reason::DestinationsOverlap {
+                first: a.start as u16,
+                second: b.start as u16,
+            });
+        }
+    }
+    // Which float sources an op reads component by component, interleaved with its writes.
+    let stepwise = |source: usize| match op {
+        Op::Normalize { .. } | Op::Reflect { .. } => false,
+        Op::Faceforward { .. } => source == 0,
+        _ => true,
+    };
+    for d in dsts.iter().filter(|d| d.kind == Kind::FD && d.width > 1) {
+        for s in regs.iter() {
+            let Some(source) = s.float_source else {
+                continue;
+            };
+            if !stepwise(source) || !d.overlaps(s) {
+                continue;
+            }
+            // Same first register: component c reads register c before writing it. A
+            // broadcast source inside the destination is overwritten before later components
+            // read it.
+            if s.broadcast || s.start != d.start {
+                return Err(Reason::SourceOverlapsDestination {
+                    dst: d.start as u16,
+                    src: s.start as u16,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A set of registers.
+#[derive(Clone, PartialEq)]
+struct RegSet(Vec<u64>);
+
+impl RegSet {
+    fn new(count: usize) -> RegSet {
+        RegSet(vec![0; count.div_ceil(64)])
+    }
+    fn contains(&self, r: usize) -> bool {
+        self.0[r / 64] & (1 << (r % 64)) != 0
+    }
+    fn insert(&mut self, r: usize) {
+        self.0[r / 64] |= 1 << (r % 64);
+    }
+    fn intersect(&mut self, other: &RegSet) {
+        for (a, b) in self.0.iter_mut().zip(&other.0) {
+            *a &= b;
+        }
+    }
+}
+
+/// An open structure during [`check_assignment`].
+enum AssignFrame {
+    If {
+        /// The registers assigned when the `if` was entered.
+        entry: RegSet,
+        /// The registers assigned at the end of the `then` part, once its `else` is reached.
+        then_part: Option<RegSet>,
+    },
+    Loop {
+        /// The registers assigned when the `loopif` is first reached.
+        at_loop_if: Option<RegSet>,
+    },
+}
+
+/// Definite assignment (the code's structure must already be verified).
+fn check_assignment(p: &Program, owners: &[Owner]) -> Result<(), VerifyError> {
+    let mut assigned = RegSet::new(p.regs.len());
+    for (r, owner) in owners.iter().enumerate() {
+        let input = match *owner {
+            Owner::Const => true,
+            Owner::Field(fi) => p.fields[fi].read,
+            Owner::Temporary => false,
+        };
+        if input {
+            assigned.insert(r);
+        }
+    }
+    let mut stack: Vec<AssignFrame> = Vec::new();
+    for (i, op) in p.code.iter().enumerate() {
+        for r in ranges(op).iter().filter(|r| !r.kind.is_def()) {
+            if let Some(reg) = (r.start..r.start + r.width).find(|&x| !assigned.contains(x)) {
+                let reason = match owners[reg] {
+                    Owner::Field(fi) => Reason::FieldNotMarkedRead {
+                        field: p.fields[fi].name.clone(),
+                        reg: reg as u16,
+                    },
+                    _ => Reason::UninitializedRead { reg: reg as u16 },
+                };
+                return err(Some(i), reason);
+            }
+        }
+        for r in ranges(op).iter().filter(|r| r.kind.is_def()) {
+            for x in r.start..r.start + r.width {
+                assigned.insert(x);
+            }
+        }
+        match op {
+            Op::If { .. } => stack.push(AssignFrame::If {
+                entry: assigned.clone(),
+                then_part: None,
+            }),
+            Op::Else { .. } => {
+                if let Some(AssignFrame::If { entry, then_part }) = stack.last_mut() {
+                    *then_part = Some(std::mem::replace(&mut assigned, entry.clone()));
+                }
+            }
+            Op::EndIf {} => {
+                if let Some(AssignFrame::If { entry, then_part }) = stack.pop() {
+                    match then_part {
+                        Some(t) => assigned.intersect(&t),
+                        None => assigned = entry,
+                    }
+                }
+            }
+            Op::Loop { .. } => stack.push(AssignFrame::Loop { at_loop_if: None }),
+            Op::LoopIf { .. } => {
+                if let Some(AssignFrame::Loop { at_loop_if }) = stack.last_mut() {
+                    *at_loop_if = Some(assigned.clone());
+                }
+            }
+            Op::EndLoop { .. } => {
+                if let Some(AssignFrame::Loop {
+                    at_loop_if: Some(s),
+                }) = stack.pop()
+                {
+                    assigned = s;
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
