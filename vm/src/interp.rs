@@ -11,6 +11,9 @@
 //! no lane enters is skipped, and while every lane of the packet is active ops store their
 //! results unmasked. Inactive lanes keep their old register values.
 
+// Lane loops index several arrays with one lane index; iterators would obscure that.
+#![allow(clippy::needless_range_loop)]
+
 use crate::host::Host;
 use crate::math;
 use crate::noise;
@@ -203,120 +206,122 @@ fn store<const W: usize>(dst: &mut [f32; W], v: &[f32; W], ex: &Exec<W>) {
     }
 }
 
-#[inline(always)]
-fn un<const W: usize>(
-    r: &mut [[f32; W]],
-    ex: &Exec<W>,
-    s: Shape,
-    d: Reg,
-    a: Reg,
-    f: impl Fn(&[f32; W], &mut [f32; W]),
-) {
-    for c in 0..s.n() {
-        let x = r[a.offset(s.src_offset(0, c))];
-        let mut out = [0.0; W];
-        f(&x, &mut out);
-        store(&mut r[d.offset(c)], &out, ex);
-    }
-}
+// Handlers are macros, not functions taking closures: a closure that LLVM leaves outlined is
+// called per lane and compiled without the AVX2 features of the packet loop it came from.
 
-#[inline(always)]
-fn lanes1<const W: usize>(f: impl Fn(f32) -> f32) -> impl Fn(&[f32; W], &mut [f32; W]) {
-    move |x, out| {
-        for i in 0..W {
-            out[i] = f(x[i]);
+/// Component-wise unary op: `|x, o| body` with `x: &[f32; W]` (a copy of the source) and
+/// `o: &mut [f32; W]` (the destination itself when every lane is active).
+macro_rules! un {
+    ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, lanes1(|$x:ident| $e:expr) $(,)?) => {
+        un!($r, $ex, $s, $d, $a, |xs, o| for i in 0..W {
+            let $x = xs[i];
+            o[i] = $e;
+        })
+    };
+    ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, lanes1($f:path)) => {
+        un!($r, $ex, $s, $d, $a, |xs, o| for i in 0..W {
+            o[i] = $f(xs[i]);
+        })
+    };
+    ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, |$x:ident, $o:ident| $body:expr) => {
+        for c in 0..$s.n() {
+            let xv = $r[$a.offset($s.src_offset(0, c))];
+            let $x = &xv;
+            if $ex.full {
+                let $o = &mut $r[$d.offset(c)];
+                $body;
+            } else {
+                let mut out = [0.0; W];
+                {
+                    let $o = &mut out;
+                    $body;
+                }
+                store(&mut $r[$d.offset(c)], &out, &$ex);
+            }
         }
-    }
+    };
 }
 
-#[inline(always)]
-fn bin<const W: usize>(
-    r: &mut [[f32; W]],
-    ex: &Exec<W>,
-    s: Shape,
-    d: Reg,
-    a: Reg,
-    b: Reg,
-    f: impl Fn(&[f32; W], &[f32; W], &mut [f32; W]),
-) {
-    for c in 0..s.n() {
-        let x = r[a.offset(s.src_offset(0, c))];
-        let y = r[b.offset(s.src_offset(1, c))];
-        let mut out = [0.0; W];
-        f(&x, &y, &mut out);
-        store(&mut r[d.offset(c)], &out, ex);
-    }
-}
-
-#[inline(always)]
-fn lanes2<const W: usize>(
-    f: impl Fn(f32, f32) -> f32,
-) -> impl Fn(&[f32; W], &[f32; W], &mut [f32; W]) {
-    move |x, y, out| {
-        for i in 0..W {
-            out[i] = f(x[i], y[i]);
+/// Component-wise binary op, as [`un!`] with two sources.
+macro_rules! bin {
+    ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, $b:ident, lanes2(|$x:ident, $y:ident| $e:expr) $(,)?) => {
+        bin!($r, $ex, $s, $d, $a, $b, |xs, ys, o| for i in 0..W {
+            let $x = xs[i];
+            let $y = ys[i];
+            o[i] = $e;
+        })
+    };
+    ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, $b:ident, lanes2($f:path)) => {
+        bin!($r, $ex, $s, $d, $a, $b, |xs, ys, o| for i in 0..W {
+            o[i] = $f(xs[i], ys[i]);
+        })
+    };
+    ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, $b:ident, |$x:ident, $y:ident, $o:ident| $body:expr) => {
+        for c in 0..$s.n() {
+            let xv = $r[$a.offset($s.src_offset(0, c))];
+            let yv = $r[$b.offset($s.src_offset(1, c))];
+            let ($x, $y) = (&xv, &yv);
+            if $ex.full {
+                let $o = &mut $r[$d.offset(c)];
+                $body;
+            } else {
+                let mut out = [0.0; W];
+                {
+                    let $o = &mut out;
+                    $body;
+                }
+                store(&mut $r[$d.offset(c)], &out, &$ex);
+            }
         }
-    }
+    };
 }
 
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn tern<const W: usize>(
-    r: &mut [[f32; W]],
-    ex: &Exec<W>,
-    s: Shape,
-    d: Reg,
-    a: Reg,
-    b: Reg,
-    c3: Reg,
-    f: impl Fn(f32, f32, f32) -> f32,
-) {
-    for c in 0..s.n() {
-        let x = r[a.offset(s.src_offset(0, c))];
-        let y = r[b.offset(s.src_offset(1, c))];
-        let z = r[c3.offset(s.src_offset(2, c))];
+/// Component-wise ternary op on lanes: `|x, y, z| expr` or a function path.
+macro_rules! tern {
+    ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, $b:ident, $c3:ident, |$x:ident, $y:ident, $z:ident| $e:expr) => {
+        for c in 0..$s.n() {
+            let xv = $r[$a.offset($s.src_offset(0, c))];
+            let yv = $r[$b.offset($s.src_offset(1, c))];
+            let zv = $r[$c3.offset($s.src_offset(2, c))];
+            let mut out = [0.0; W];
+            for i in 0..W {
+                let ($x, $y, $z) = (xv[i], yv[i], zv[i]);
+                out[i] = $e;
+            }
+            store(&mut $r[$d.offset(c)], &out, &$ex);
+        }
+    };
+    ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, $b:ident, $c3:ident, $f:path) => {
+        tern!($r, $ex, $s, $d, $a, $b, $c3, |x, y, z| $f(x, y, z))
+    };
+}
+
+/// Scalar comparison into a mask: `|x, y| bool`.
+macro_rules! cmp {
+    ($r:ident, $ex:ident, $d:ident, $a:ident, $b:ident, |$x:ident, $y:ident| $e:expr) => {{
+        let xv = $r[$a.index()];
+        let yv = $r[$b.index()];
         let mut out = [0.0; W];
         for i in 0..W {
-            out[i] = f(x[i], y[i], z[i]);
+            let ($x, $y) = (xv[i], yv[i]);
+            out[i] = mask_value($e);
         }
-        store(&mut r[d.offset(c)], &out, ex);
-    }
+        store(&mut $r[$d.index()], &out, &$ex);
+    }};
 }
 
-#[inline(always)]
-fn cmp<const W: usize>(
-    r: &mut [[f32; W]],
-    ex: &Exec<W>,
-    d: Reg,
-    a: Reg,
-    b: Reg,
-    f: impl Fn(f32, f32) -> bool,
-) {
-    let x = r[a.index()];
-    let y = r[b.index()];
-    let mut out = [0.0; W];
-    for i in 0..W {
-        out[i] = mask_value(f(x[i], y[i]));
-    }
-    store(&mut r[d.index()], &out, ex);
-}
-
-#[inline(always)]
-fn mask2<const W: usize>(
-    r: &mut [[f32; W]],
-    ex: &Exec<W>,
-    d: Reg,
-    a: Reg,
-    b: Reg,
-    f: impl Fn(u32, u32) -> u32,
-) {
-    let x = r[a.index()];
-    let y = r[b.index()];
-    let mut out = [0.0; W];
-    for i in 0..W {
-        out[i] = f32::from_bits(f(x[i].to_bits(), y[i].to_bits()));
-    }
-    store(&mut r[d.index()], &out, ex);
+/// Mask op on the lanes' bits: `|x, y| u32`.
+macro_rules! mask2 {
+    ($r:ident, $ex:ident, $d:ident, $a:ident, $b:ident, |$x:ident, $y:ident| $e:expr) => {{
+        let xv = $r[$a.index()];
+        let yv = $r[$b.index()];
+        let mut out = [0.0; W];
+        for i in 0..W {
+            let ($x, $y) = (xv[i].to_bits(), yv[i].to_bits());
+            out[i] = f32::from_bits($e);
+        }
+        store(&mut $r[$d.index()], &out, &$ex);
+    }};
 }
 
 /// Reads the `min(s.n(), N)` components of a vector operand from `base`; the rest stay 0
@@ -408,7 +413,7 @@ fn run_ops<const W: usize>(
         let op = code[pc];
         pc += 1;
         match op {
-            Op::Mov { s, d, a } => un(r, &ex, s, d, a, |x, o| *o = *x),
+            Op::Mov { s, d, a } => un!(r, ex, s, d, a, |x, o| *o = *x),
             Op::Select { s, d, m, a, b } => {
                 let mk = mask_of(&r[m.index()]);
                 for c in 0..s.n() {
@@ -421,48 +426,50 @@ fn run_ops<const W: usize>(
                     store(&mut r[d.offset(c)], &out, &ex);
                 }
             }
-            Op::Add { s, d, a, b } => bin(r, &ex, s, d, a, b, lanes2(|x, y| x + y)),
-            Op::Sub { s, d, a, b } => bin(r, &ex, s, d, a, b, lanes2(|x, y| x - y)),
-            Op::Mul { s, d, a, b } => bin(r, &ex, s, d, a, b, lanes2(|x, y| x * y)),
-            Op::Div { s, d, a, b } => bin(r, &ex, s, d, a, b, lanes2(|x, y| x / y)),
-            Op::Mad { s, d, a, b, c } => tern(r, &ex, s, d, a, b, c, |x, y, z| x * y + z),
-            Op::Fma { s, d, a, b, c } => tern(r, &ex, s, d, a, b, c, f32::mul_add),
-            Op::Min { s, d, a, b } => bin(r, &ex, s, d, a, b, lanes2(f32::min)),
-            Op::Max { s, d, a, b } => bin(r, &ex, s, d, a, b, lanes2(f32::max)),
+            Op::Add { s, d, a, b } => bin!(r, ex, s, d, a, b, lanes2(|x, y| x + y)),
+            Op::Sub { s, d, a, b } => bin!(r, ex, s, d, a, b, lanes2(|x, y| x - y)),
+            Op::Mul { s, d, a, b } => bin!(r, ex, s, d, a, b, lanes2(|x, y| x * y)),
+            Op::Div { s, d, a, b } => bin!(r, ex, s, d, a, b, lanes2(|x, y| x / y)),
+            Op::Mad { s, d, a, b, c } => tern!(r, ex, s, d, a, b, c, |x, y, z| x * y + z),
+            Op::Fma { s, d, a, b, c } => tern!(r, ex, s, d, a, b, c, f32::mul_add),
+            Op::Min { s, d, a, b } => bin!(r, ex, s, d, a, b, lanes2(f32::min)),
+            Op::Max { s, d, a, b } => bin!(r, ex, s, d, a, b, lanes2(f32::max)),
             Op::Mod { s, d, a, b } => {
-                bin(r, &ex, s, d, a, b, |x, y, o| math::modulo_lanes(x, y, o))
+                bin!(r, ex, s, d, a, b, |x, y, o| math::modulo_lanes(x, y, o))
             }
-            Op::Step { s, d, edge, x } => bin(
+            Op::Step { s, d, edge, x } => bin!(
                 r,
-                &ex,
+                ex,
                 s,
                 d,
                 edge,
                 x,
                 lanes2(|e, x| if x < e { 0.0 } else { 1.0 }),
             ),
-            Op::Pow { s, d, a, b } => bin(r, &ex, s, d, a, b, |x, y, o| math::pow_lanes(x, y, o)),
+            Op::Pow { s, d, a, b } => bin!(r, ex, s, d, a, b, |x, y, o| math::pow_lanes(x, y, o)),
             Op::Atan2 { s, d, a, b } => {
-                bin(r, &ex, s, d, a, b, |x, y, o| math::atan2_lanes(x, y, o))
+                bin!(r, ex, s, d, a, b, |x, y, o| math::atan2_lanes(x, y, o))
             }
             Op::FastPow { s, d, a, b } => {
-                bin(r, &ex, s, d, a, b, |x, y, o| math::fast_pow_lanes(x, y, o))
+                bin!(r, ex, s, d, a, b, |x, y, o| math::fast_pow_lanes(x, y, o))
             }
             Op::Mix { s, d, a, b, t } => {
-                tern(r, &ex, s, d, a, b, t, |x, y, t| x * (1.0 - t) + y * t)
+                tern!(r, ex, s, d, a, b, t, |x, y, t| x * (1.0 - t) + y * t)
             }
             Op::Clamp { s, d, x, lo, hi } => {
-                tern(r, &ex, s, d, x, lo, hi, |x, lo, hi| x.max(lo).min(hi))
+                tern!(r, ex, s, d, x, lo, hi, |x, lo, hi| x.max(lo).min(hi))
             }
-            Op::Smoothstep { s, d, e0, e1, x } => tern(r, &ex, s, d, e0, e1, x, |e0, e1, x| {
+            Op::Smoothstep { s, d, e0, e1, x } => tern!(r, ex, s, d, e0, e1, x, |e0, e1, x| {
+                // max/min, not clamp: a NaN ratio (e0 == e1) becomes 0 instead of NaN.
+                #[allow(clippy::manual_clamp)]
                 let t = ((x - e0) / (e1 - e0)).max(0.0).min(1.0);
                 t * t * (3.0 - 2.0 * t)
             }),
-            Op::Neg { s, d, a } => un(r, &ex, s, d, a, lanes1(|x| -x)),
-            Op::Abs { s, d, a } => un(r, &ex, s, d, a, lanes1(f32::abs)),
-            Op::Sign { s, d, a } => un(
+            Op::Neg { s, d, a } => un!(r, ex, s, d, a, lanes1(|x| -x)),
+            Op::Abs { s, d, a } => un!(r, ex, s, d, a, lanes1(f32::abs)),
+            Op::Sign { s, d, a } => un!(
                 r,
-                &ex,
+                ex,
                 s,
                 d,
                 a,
@@ -476,22 +483,22 @@ fn run_ops<const W: usize>(
                     }
                 }),
             ),
-            Op::Floor { s, d, a } => un(r, &ex, s, d, a, |x, o| math::floor_lanes(x, o)),
-            Op::Ceil { s, d, a } => un(r, &ex, s, d, a, |x, o| math::ceil_lanes(x, o)),
-            Op::Fract { s, d, a } => un(r, &ex, s, d, a, |x, o| math::fract_lanes(x, o)),
-            Op::Sqrt { s, d, a } => un(r, &ex, s, d, a, lanes1(f32::sqrt)),
-            Op::Sin { s, d, a } => un(r, &ex, s, d, a, |x, o| math::sin_lanes(x, o)),
-            Op::Cos { s, d, a } => un(r, &ex, s, d, a, |x, o| math::cos_lanes(x, o)),
-            Op::Tan { s, d, a } => un(r, &ex, s, d, a, |x, o| math::tan_lanes(x, o)),
-            Op::Asin { s, d, a } => un(r, &ex, s, d, a, |x, o| math::asin_lanes(x, o)),
-            Op::Acos { s, d, a } => un(r, &ex, s, d, a, |x, o| math::acos_lanes(x, o)),
-            Op::Atan { s, d, a } => un(r, &ex, s, d, a, |x, o| math::atan_lanes(x, o)),
-            Op::Exp { s, d, a } => un(r, &ex, s, d, a, |x, o| math::exp_lanes(x, o)),
-            Op::Log { s, d, a } => un(r, &ex, s, d, a, |x, o| math::log_lanes(x, o)),
-            Op::FastSin { s, d, a } => un(r, &ex, s, d, a, |x, o| math::fast_sin_lanes(x, o)),
-            Op::FastCos { s, d, a } => un(r, &ex, s, d, a, |x, o| math::fast_cos_lanes(x, o)),
-            Op::FastExp { s, d, a } => un(r, &ex, s, d, a, |x, o| math::fast_exp_lanes(x, o)),
-            Op::FastLog { s, d, a } => un(r, &ex, s, d, a, |x, o| math::fast_log_lanes(x, o)),
+            Op::Floor { s, d, a } => un!(r, ex, s, d, a, |x, o| math::floor_lanes(x, o)),
+            Op::Ceil { s, d, a } => un!(r, ex, s, d, a, |x, o| math::ceil_lanes(x, o)),
+            Op::Fract { s, d, a } => un!(r, ex, s, d, a, |x, o| math::fract_lanes(x, o)),
+            Op::Sqrt { s, d, a } => un!(r, ex, s, d, a, lanes1(f32::sqrt)),
+            Op::Sin { s, d, a } => un!(r, ex, s, d, a, |x, o| math::sin_lanes(x, o)),
+            Op::Cos { s, d, a } => un!(r, ex, s, d, a, |x, o| math::cos_lanes(x, o)),
+            Op::Tan { s, d, a } => un!(r, ex, s, d, a, |x, o| math::tan_lanes(x, o)),
+            Op::Asin { s, d, a } => un!(r, ex, s, d, a, |x, o| math::asin_lanes(x, o)),
+            Op::Acos { s, d, a } => un!(r, ex, s, d, a, |x, o| math::acos_lanes(x, o)),
+            Op::Atan { s, d, a } => un!(r, ex, s, d, a, |x, o| math::atan_lanes(x, o)),
+            Op::Exp { s, d, a } => un!(r, ex, s, d, a, |x, o| math::exp_lanes(x, o)),
+            Op::Log { s, d, a } => un!(r, ex, s, d, a, |x, o| math::log_lanes(x, o)),
+            Op::FastSin { s, d, a } => un!(r, ex, s, d, a, |x, o| math::fast_sin_lanes(x, o)),
+            Op::FastCos { s, d, a } => un!(r, ex, s, d, a, |x, o| math::fast_cos_lanes(x, o)),
+            Op::FastExp { s, d, a } => un!(r, ex, s, d, a, |x, o| math::fast_exp_lanes(x, o)),
+            Op::FastLog { s, d, a } => un!(r, ex, s, d, a, |x, o| math::fast_log_lanes(x, o)),
 
             Op::Dot { s, d, a, b } => {
                 let out = dot_n(r, s, a, b);
@@ -619,17 +626,17 @@ fn run_ops<const W: usize>(
                 store(&mut r[d.index()], &out, &ex);
             }
 
-            Op::Lt { d, a, b } => cmp(r, &ex, d, a, b, |x, y| x < y),
-            Op::Le { d, a, b } => cmp(r, &ex, d, a, b, |x, y| x <= y),
-            Op::Gt { d, a, b } => cmp(r, &ex, d, a, b, |x, y| x > y),
-            Op::Ge { d, a, b } => cmp(r, &ex, d, a, b, |x, y| x >= y),
-            Op::Eq { d, a, b } => cmp(r, &ex, d, a, b, |x, y| x == y),
-            Op::Ne { d, a, b } => cmp(r, &ex, d, a, b, |x, y| x != y),
-            Op::And { d, a, b } => mask2(r, &ex, d, a, b, |x, y| canon(x) & canon(y)),
-            Op::Or { d, a, b } => mask2(r, &ex, d, a, b, |x, y| canon(x) | canon(y)),
-            Op::Xor { d, a, b } => mask2(r, &ex, d, a, b, |x, y| canon(x) ^ canon(y)),
-            Op::Not { d, a } => mask2(r, &ex, d, a, a, |x, _| !canon(x)),
-            Op::MovMask { d, a } => mask2(r, &ex, d, a, a, |x, _| canon(x)),
+            Op::Lt { d, a, b } => cmp!(r, ex, d, a, b, |x, y| x < y),
+            Op::Le { d, a, b } => cmp!(r, ex, d, a, b, |x, y| x <= y),
+            Op::Gt { d, a, b } => cmp!(r, ex, d, a, b, |x, y| x > y),
+            Op::Ge { d, a, b } => cmp!(r, ex, d, a, b, |x, y| x >= y),
+            Op::Eq { d, a, b } => cmp!(r, ex, d, a, b, |x, y| x == y),
+            Op::Ne { d, a, b } => cmp!(r, ex, d, a, b, |x, y| x != y),
+            Op::And { d, a, b } => mask2!(r, ex, d, a, b, |x, y| canon(x) & canon(y)),
+            Op::Or { d, a, b } => mask2!(r, ex, d, a, b, |x, y| canon(x) | canon(y)),
+            Op::Xor { d, a, b } => mask2!(r, ex, d, a, b, |x, y| canon(x) ^ canon(y)),
+            Op::Not { d, a } => mask2!(r, ex, d, a, a, |x, _y| !canon(x)),
+            Op::MovMask { d, a } => mask2!(r, ex, d, a, a, |x, _y| canon(x)),
             Op::MaskToFloat { d, m } => {
                 let x = r[m.index()];
                 let mut out = [0.0; W];

@@ -47,14 +47,13 @@ fn inputs(n: usize, seed: u64) -> Vec<f32> {
     v
 }
 
+/// Builds the op under test: gets the assembler and the three input registers, returns the
+/// first output register and the number of outputs.
+type Builder<'a> = dyn Fn(&mut Assembler, Reg, Reg, Reg) -> (Reg, usize) + 'a;
+
 /// Runs a program with float inputs `a`, `b`, `c` (one register each) and float output
 /// registers `out` (count `n_out`), lane by lane over `xs`, at `width`, with `isa`.
-fn run_scalar_op(
-    build: &dyn Fn(&mut Assembler, Reg, Reg, Reg) -> (Reg, usize),
-    xs: &[[f32; 3]],
-    width: usize,
-    isa: Isa,
-) -> Vec<Vec<f32>> {
+fn run_scalar_op(build: &Builder, xs: &[[f32; 3]], width: usize, isa: Isa) -> Vec<Vec<f32>> {
     let mut a = Assembler::new();
     let ra = a.field("a", FieldType::Float);
     let rb = a.field("b", FieldType::Float);
@@ -653,7 +652,8 @@ fn masks_through_nested_if_and_bounded_loops() {
             let mut xv = x0;
             let mut nv = 0.0;
             for _ in 0..4 {
-                if !(xv < 10.0) {
+                let below = xv < 10.0; // false for NaN, as in the VM
+                if !below {
                     break;
                 }
                 xv += 1.0;
