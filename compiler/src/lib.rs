@@ -1,1 +1,61 @@
-//! placeholder
+//! # poxel-compiler
+//!
+//! The poxel shading language: `.pxl` source → AST → checked shader declarations → one IR
+//! [`ir::Function`] per material (every shader call inlined, control shaders lowered to
+//! structured masked control flow) → VM bytecode ([`codegen`]).
+//!
+//! The pipeline an embedder calls:
+//!
+//! ```
+//! use poxel_compiler::{codegen, Session};
+//! let mut s = Session::new(); // the standard library is always loaded
+//! s.add_source("scene.pxl", "material m = shadowed(lambert());").unwrap();
+//! let f = s.lower("m", &[]).unwrap();
+//! let program = poxel_vm::verify(codegen(&f)).unwrap();
+//! assert!(program.program().field("C").unwrap().written);
+//! ```
+//!
+//! Shaders are typeless functions poxel → poxel: a primitive shader is a body of statements
+//! over the poxel's fields, a composite shader an expression of shaders (`a >> b`,
+//! `if c then a else b`, `while c max 8 do a`, `each_light(a)`); shader-typed parameters make
+//! shaders higher-order. Lowering inlines everything with the arguments bound, so a material
+//! is one straight program the optimizer and the VM see whole. See `docs/language.md`.
+#![deny(missing_docs)]
+
+pub mod ast;
+
+mod builtins;
+pub mod codegen;
+pub mod diag;
+pub mod ir;
+
+pub mod lexer;
+pub mod lower;
+pub mod parser;
+mod renumber;
+mod session;
+pub mod stdlib;
+pub mod types;
+
+pub use codegen::codegen;
+pub use diag::{Diagnostic, Diagnostics, Span};
+pub use session::{LowerStats, Session};
+pub use types::Type;
+
+/// A scene-supplied parameter value (an override of a material's parameter). `Vec3` is also
+/// accepted for `color` parameters and `Int` for `float`; `Float` for `int` is an error.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Value {
+    /// A float.
+    Float(f32),
+    /// An integer.
+    Int(i32),
+    /// A boolean.
+    Bool(bool),
+    /// Two floats.
+    Vec2([f32; 2]),
+    /// Three floats (also for colours).
+    Vec3([f32; 3]),
+    /// A string (a file name).
+    Str(String),
+}

@@ -1,0 +1,757 @@
+//! Codegen: IR → VM bytecode, with liveness-based register allocation.
+//!
+//! Steps:
+//! 1. Number every statement in program order and record where values are defined and last
+//!    used; a value live into a loop stays live to the loop's end (the next iteration may
+//!    read it again).
+//! 2. Give values a location without code where possible: constants live in the constant
+//!    pool (deduplicated by bit pattern), swizzles of consecutive components alias part of
+//!    their operand, and a load aliases the field or variable it reads when nothing stores
+//!    there while the load's value is live.
+//! 3. Fields take the first registers, constants the next; the rest is a linear scan over
+//!    live intervals: a value takes the lowest run of `width` consecutive registers of its
+//!    class that are free before its definition, so dead registers are reused. A destination
+//!    never overlaps a source of the same op (sources die only after the op).
+//! 4. Emit ops, patching the jump targets of structured control flow.
+
+use crate::ir::{Block, Function, Inst, Opcode, Stmt, Storage, Value};
+use crate::types::Type;
+use poxel_vm::{FieldSlot, Op, Program, Reg, RegType, Shape};
+use std::collections::HashMap;
+
+#[derive(Copy, Clone, Debug, PartialEq)]
+enum Loc {
+    /// Registers of its own (assigned in step 3).
+    Own,
+    /// Part of another value.
+    Value(Value, u16),
+    /// Part of a field or variable.
+    Storage(Storage, u16),
+    /// A constant-pool entry.
+    Const(usize),
+}
+
+struct Analysis {
+    def: Vec<usize>,
+    last: Vec<usize>,
+    loops: Vec<(usize, usize)>,
+    stores: HashMap<Storage, Vec<usize>>,
+    var_first: HashMap<Storage, usize>,
+    var_last: HashMap<Storage, usize>,
+}
+
+fn class(ty: Type) -> RegType {
+    if ty == Type::Bool {
+        RegType::Mask
+    } else {
+        RegType::Float
+    }
+}
+
+/// Compiles `f` to a program. The IR must be well formed (as lowering and the IR parser
+/// produce it).
+pub fn codegen(f: &Function) -> Program {
+    let n = f.values.len();
+    let mut a = Analysis {
+        def: vec![0; n],
+        last: vec![0; n],
+        loops: Vec::new(),
+        stores: HashMap::new(),
+        var_first: HashMap::new(),
+        var_last: HashMap::new(),
+    };
+    let mut pos = 0;
+    analyse(f, &f.body, &mut a, &mut pos);
+    extend_over_loops(&a.def.clone(), &mut a.last, &a.loops);
+
+    // Step 2: locations.
+    let mut loc = vec![Loc::Own; n];
+    let mut consts: Vec<(Vec<u32>, RegType)> = Vec::new();
+    let mut const_index: HashMap<(Vec<u32>, bool), usize> = HashMap::new();
+    for (i, d) in f.values.iter().enumerate() {
+        match &d.inst {
+            Inst::Const(c) => {
+                let bits: Vec<u32> = if d.ty == Type::Bool {
+                    c.iter()
+                        .map(|x| if *x != 0.0 { u32::MAX } else { 0 })
+                        .collect()
+                } else {
+                    c.iter().map(|x| x.to_bits()).collect()
+                };
+                let key = (bits.clone(), d.ty == Type::Bool);
+                let idx = *const_index.entry(key).or_insert_with(|| {
+                    consts.push((bits, class(d.ty)));
+                    consts.len() - 1
+                });
+                loc[i] = Loc::Const(idx);
+            }
+            Inst::Swizzle(src, comps) => {
+                let consecutive = comps.windows(2).all(|w| w[1] == w[0] + 1);
+                if consecutive && !comps.is_empty() {
+                    loc[i] = Loc::Value(*src, comps[0] as u16);
+                }
+            }
+            _ => {}
+        }
+    }
+    // Effective last use of a root includes the uses of everything aliasing it (aliases come
+    // after their roots in the arena).
+    let mut eff = a.last.clone();
+    for i in (0..n).rev() {
+        if let Loc::Value(src, _) = loc[i] {
+            let s = src.0 as usize;
+            eff[s] = eff[s].max(eff[i]);
+        }
+    }
+    for (i, d) in f.values.iter().enumerate() {
+        if let Inst::Load(s) = d.inst {
+            let (from, to) = (a.def[i], eff[i]);
+            let clobbered = a
+                .stores
+                .get(&s)
+                .is_some_and(|st| st.iter().any(|&p| p > from && p <= to));
+            if !clobbered {
+                loc[i] = Loc::Storage(s, 0);
+                if let Storage::Var(_) = s {
+                    let e = a.var_last.entry(s).or_insert(to);
+                    *e = (*e).max(to);
+                }
+            }
+        }
+    }
+    // Resolve chains of aliases to a root (a value with registers, a storage or a constant).
+    let resolve = |v: Value, loc: &[Loc]| -> (Loc, u16) {
+        let mut cur = v;
+        let mut off = 0u16;
+        loop {
+            match loc[cur.0 as usize] {
+                Loc::Value(src, o) => {
+                    off += o;
+                    cur = src;
+                }
+                Loc::Storage(s, o) => return (Loc::Storage(s, 0), off + o),
+                Loc::Const(c) => return (Loc::Const(c), off),
+                Loc::Own => return (Loc::Value(cur, 0), off),
+            }
+        }
+    };
+
+    // Step 3: registers.
+    let mut regs: Vec<RegType> = Vec::new();
+    let mut field_regs = Vec::with_capacity(f.fields.len());
+    for fd in &f.fields {
+        field_regs.push(regs.len());
+        for _ in 0..fd.ty.width() {
+            regs.push(class(fd.ty));
+        }
+    }
+    let mut const_regs = Vec::with_capacity(consts.len());
+    let mut pool = Vec::new();
+    for (bits, cls) in &consts {
+        const_regs.push(regs.len());
+        for b in bits {
+            pool.push((Reg(regs.len() as u16), f32::from_bits(*b)));
+            regs.push(*cls);
+        }
+    }
+    let temp_base = regs.len();
+    // Intervals: (start, end, width, class, what).
+    enum Who {
+        Val(usize),
+        Var(usize),
+    }
+    let mut intervals: Vec<(usize, usize, usize, RegType, Who)> = Vec::new();
+    for (i, d) in f.values.iter().enumerate() {
+        if loc[i] == Loc::Own {
+            intervals.push((
+                a.def[i],
+                eff[i].max(a.def[i]),
+                d.ty.width(),
+                class(d.ty),
+                Who::Val(i),
+            ));
+        }
+    }
+    for (vi, vd) in f.vars.iter().enumerate() {
+        let s = Storage::Var(crate::ir::VarId(vi as u32));
+        if let Some(&start) = a.var_first.get(&s) {
+            let end = a.var_last.get(&s).copied().unwrap_or(start).max(start);
+            intervals.push((start, end, vd.ty.width(), class(vd.ty), Who::Var(vi)));
+        }
+    }
+    // Variables are live over loops like values.
+    {
+        let starts: Vec<usize> = intervals.iter().map(|x| x.0).collect();
+        let mut ends: Vec<usize> = intervals.iter().map(|x| x.1).collect();
+        extend_over_loops(&starts, &mut ends, &a.loops);
+        for (iv, e) in intervals.iter_mut().zip(ends) {
+            iv.1 = e;
+        }
+    }
+    intervals.sort_by_key(|x| (x.0, x.1));
+    let mut free_after: Vec<Option<usize>> = Vec::new(); // per temp register: busy until
+    let mut value_reg = vec![u16::MAX; n];
+    let mut var_reg = vec![u16::MAX; f.vars.len()];
+    for (start, end, width, cls, who) in intervals {
+        let width = width.max(1);
+        let mut base = 0;
+        loop {
+            let ok = (0..width).all(|k| {
+                let r = base + k;
+                r >= free_after.len()
+                    || (regs[temp_base + r] == cls && free_after[r].is_none_or(|e| e < start))
+            });
+            if ok {
+                break;
+            }
+            base += 1;
+        }
+        for k in 0..width {
+            let r = base + k;
+            if r >= free_after.len() {
+                free_after.push(None);
+                regs.push(cls);
+            }
+            free_after[r] = Some(end);
+        }
+        let reg = (temp_base + base) as u16;
+        match who {
+            Who::Val(i) => value_reg[i] = reg,
+            Who::Var(i) => var_reg[i] = reg,
+        }
+    }
+
+    let storage_reg = |s: Storage| -> u16 {
+        match s {
+            Storage::Field(fid) => field_regs[fid.0 as usize] as u16,
+            Storage::Var(v) => var_reg[v.0 as usize],
+        }
+    };
+    let reg_of = |v: Value| -> Reg {
+        let (root, off) = resolve(v, &loc);
+        Reg(match root {
+            Loc::Storage(s, _) => storage_reg(s) + off,
+            Loc::Const(c) => const_regs[c] as u16 + off,
+            Loc::Value(r, _) => value_reg[r.0 as usize] + off,
+            Loc::Own => unreachable!("resolve never returns Own"),
+        })
+    };
+
+    // Step 4: code.
+    let mut e = Emitter {
+        f,
+        code: Vec::new(),
+        reg_of: &reg_of,
+        storage_reg: &storage_reg,
+        loc: &loc,
+    };
+    e.block(&f.body);
+    let code = e.code;
+    let mut program = Program {
+        code,
+        regs,
+        fields: f
+            .fields
+            .iter()
+            .zip(&field_regs)
+            .filter_map(|(fd, &r)| {
+                Some(FieldSlot {
+                    name: fd.name.clone(),
+                    ty: fd.ty.field_type()?,
+                    reg: Reg(r as u16),
+                    read: false,
+                    written: false,
+                })
+            })
+            .collect(),
+        consts: pool,
+        textures: f.textures.clone(),
+    };
+    program.derive_field_access();
+    program.fields.retain(|fs| fs.read || fs.written);
+    program
+}
+
+fn analyse(f: &Function, b: &Block, a: &mut Analysis, pos: &mut usize) {
+    let use_at = |a: &mut Analysis, v: Value, p: usize| {
+        let l = &mut a.last[v.0 as usize];
+        *l = (*l).max(p);
+    };
+    for s in b {
+        *pos += 1;
+        let p = *pos;
+        match s {
+            Stmt::Def(v) => {
+                a.def[v.0 as usize] = p;
+                a.last[v.0 as usize] = p;
+                match &f.value(*v).inst {
+                    Inst::Const(_) => {}
+                    Inst::Load(st) => {
+                        if let Storage::Var(_) = st {
+                            let e = a.var_last.entry(*st).or_insert(p);
+                            *e = (*e).max(p);
+                        }
+                    }
+                    Inst::Op(_, args) => {
+                        for x in args.iter() {
+                            use_at(a, *x, p);
+                        }
+                    }
+                    Inst::Construct(args) => {
+                        for x in args.iter() {
+                            use_at(a, *x, p);
+                        }
+                    }
+                    Inst::Swizzle(x, _) => use_at(a, *x, p),
+                    Inst::Texture(_, uv, w) => {
+                        use_at(a, *uv, p);
+                        use_at(a, *w, p);
+                    }
+                }
+            }
+            Stmt::Store(st, v) => {
+                use_at(a, *v, p);
+                a.stores.entry(*st).or_default().push(p);
+                if let Storage::Var(_) = st {
+                    a.var_first.entry(*st).or_insert(p);
+                    let e = a.var_last.entry(*st).or_insert(p);
+                    *e = (*e).max(p);
+                }
+            }
+            Stmt::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                use_at(a, *cond, p);
+                analyse(f, then, a, pos);
+                *pos += 1; // else
+                analyse(f, otherwise, a, pos);
+                *pos += 1; // endif
+            }
+            Stmt::Loop {
+                header, cond, body, ..
+            } => {
+                let start = p;
+                analyse(f, header, a, pos);
+                *pos += 1; // loopif
+                use_at(a, *cond, *pos);
+                analyse(f, body, a, pos);
+                *pos += 1; // endloop
+                a.loops.push((start, *pos));
+            }
+        }
+    }
+}
+
+/// A value defined before a loop and used inside it stays live to the loop's end.
+fn extend_over_loops(def: &[usize], last: &mut [usize], loops: &[(usize, usize)]) {
+    let mut changed = true;
+    while changed {
+        changed = false;
+        for (d, l) in def.iter().zip(last.iter_mut()) {
+            for &(s, e) in loops {
+                if *d < s && *l >= s && *l < e {
+                    *l = e;
+                    changed = true;
+                }
+            }
+        }
+    }
+}
+
+struct Emitter<'e> {
+    f: &'e Function,
+    code: Vec<Op>,
+    reg_of: &'e dyn Fn(Value) -> Reg,
+    storage_reg: &'e dyn Fn(Storage) -> u16,
+    loc: &'e [Loc],
+}
+
+impl Emitter<'_> {
+    fn width(&self, v: Value) -> usize {
+        self.f.ty(v).width()
+    }
+
+    fn mov(&mut self, ty: Type, d: Reg, a: Reg, n: usize, broadcast: bool) {
+        if d == a && !broadcast {
+            return;
+        }
+        if ty == Type::Bool {
+            self.code.push(Op::MovMask { d, a });
+        } else {
+            let mut s = Shape::new(n as u8);
+            if broadcast && n > 1 {
+                s = s.with_broadcast(0);
+            }
+            self.code.push(Op::Mov { s, d, a });
+        }
+    }
+
+    fn block(&mut self, b: &Block) {
+        for s in b {
+            match s {
+                Stmt::Def(v) => self.def(*v),
+                Stmt::Store(st, v) => {
+                    let d = Reg((self.storage_reg)(*st));
+                    let a = (self.reg_of)(*v);
+                    let ty = self.f.storage_ty(*st);
+                    let bc = self.width(*v) == 1 && ty.width() > 1;
+                    self.mov(ty, d, a, ty.width(), bc);
+                }
+                Stmt::If {
+                    cond,
+                    then,
+                    otherwise,
+                } => {
+                    let m = (self.reg_of)(*cond);
+                    let at = self.code.len();
+                    self.code.push(Op::If { m, else_pc: 0 });
+                    self.block(then);
+                    if otherwise.is_empty() {
+                        let end = self.code.len() as u32;
+                        self.code[at] = Op::If { m, else_pc: end };
+                        self.code.push(Op::EndIf {});
+                    } else {
+                        let el = self.code.len();
+                        self.code[at] = Op::If {
+                            m,
+                            else_pc: el as u32,
+                        };
+                        self.code.push(Op::Else { end_pc: 0 });
+                        self.block(otherwise);
+                        let end = self.code.len() as u32;
+                        self.code[el] = Op::Else { end_pc: end };
+                        self.code.push(Op::EndIf {});
+                    }
+                }
+                Stmt::Loop {
+                    max,
+                    header,
+                    cond,
+                    body,
+                } => {
+                    let at = self.code.len();
+                    self.code.push(Op::Loop {
+                        max: *max,
+                        end_pc: 0,
+                    });
+                    self.block(header);
+                    let test = self.code.len();
+                    let m = (self.reg_of)(*cond);
+                    self.code.push(Op::LoopIf { m, end_pc: 0 });
+                    self.block(body);
+                    let end = self.code.len() as u32;
+                    self.code.push(Op::EndLoop {
+                        head_pc: at as u32 + 1,
+                    });
+                    self.code[at] = Op::Loop {
+                        max: *max,
+                        end_pc: end,
+                    };
+                    self.code[test] = Op::LoopIf { m, end_pc: end };
+                }
+            }
+        }
+    }
+
+    fn def(&mut self, v: Value) {
+        if self.loc[v.0 as usize] != Loc::Own {
+            return;
+        }
+        let d = (self.reg_of)(v);
+        let data = self.f.value(v);
+        let ty = data.ty;
+        match &data.inst {
+            Inst::Const(_) => {}
+            Inst::Load(s) => {
+                let a = Reg((self.storage_reg)(*s));
+                self.mov(ty, d, a, ty.width(), false);
+            }
+            Inst::Swizzle(src, comps) => {
+                let a = (self.reg_of)(*src);
+                let bool_src = self.f.ty(*src) == Type::Bool;
+                for (k, c) in comps.iter().enumerate() {
+                    let t = if bool_src { Type::Bool } else { Type::Float };
+                    self.mov(t, Reg(d.0 + k as u16), Reg(a.0 + *c as u16), 1, false);
+                }
+            }
+            Inst::Construct(parts) => {
+                let first = parts[0];
+                if parts.len() == ty.width()
+                    && parts.iter().all(|p| *p == first)
+                    && self.width(first) == 1
+                {
+                    let a = (self.reg_of)(first);
+                    self.mov(ty, d, a, ty.width(), true);
+                    return;
+                }
+                let mut k = 0;
+                for p in parts {
+                    let w = self.width(*p).max(1);
+                    let a = (self.reg_of)(*p);
+                    self.mov(self.f.ty(*p), Reg(d.0 + k), a, w, false);
+                    k += w as u16;
+                }
+            }
+            Inst::Texture(tex, uv, w) => {
+                let uv = (self.reg_of)(*uv);
+                let width = (self.reg_of)(*w);
+                self.code.push(Op::Texture {
+                    d,
+                    tex: *tex,
+                    uv,
+                    width,
+                });
+            }
+            Inst::Op(op, args) => self.op(*op, ty, d, args),
+        }
+    }
+
+    fn op(&mut self, op: Opcode, ty: Type, d: Reg, args: &[Value]) {
+        let r: Vec<Reg> = args.iter().map(|a| (self.reg_of)(*a)).collect();
+        let n = ty.width().max(1);
+        // Component-wise shape: broadcast scalar sources of a vector op.
+        let shape = |widths: &[usize], n: usize| {
+            let mut s = Shape::new(n as u8);
+            for (i, w) in widths.iter().enumerate() {
+                if *w == 1 && n > 1 {
+                    s = s.with_broadcast(i);
+                }
+            }
+            s
+        };
+        let w: Vec<usize> = args.iter().map(|a| self.width(*a)).collect();
+        let arg_n = w.iter().copied().max().unwrap_or(1);
+        use Opcode as O;
+        let o = match op {
+            O::Add
+            | O::Sub
+            | O::Mul
+            | O::Div
+            | O::Min
+            | O::Max
+            | O::Mod
+            | O::Step
+            | O::Pow
+            | O::Atan2
+            | O::FastPow => {
+                let s = shape(&w, n);
+                let (a, b) = (r[0], r[1]);
+                match op {
+                    O::Add => Op::Add { s, d, a, b },
+                    O::Sub => Op::Sub { s, d, a, b },
+                    O::Mul => Op::Mul { s, d, a, b },
+                    O::Div => Op::Div { s, d, a, b },
+                    O::Min => Op::Min { s, d, a, b },
+                    O::Max => Op::Max { s, d, a, b },
+                    O::Mod => Op::Mod { s, d, a, b },
+                    O::Step => Op::Step {
+                        s,
+                        d,
+                        edge: a,
+                        x: b,
+                    },
+                    O::Pow => Op::Pow { s, d, a, b },
+                    O::Atan2 => Op::Atan2 { s, d, a, b },
+                    _ => Op::FastPow { s, d, a, b },
+                }
+            }
+            O::Mad | O::Fma | O::Mix | O::Clamp | O::Smoothstep => {
+                let s = shape(&w, n);
+                let (a, b, c) = (r[0], r[1], r[2]);
+                match op {
+                    O::Mad => Op::Mad { s, d, a, b, c },
+                    O::Fma => Op::Fma { s, d, a, b, c },
+                    O::Mix => Op::Mix { s, d, a, b, t: c },
+                    O::Clamp => Op::Clamp {
+                        s,
+                        d,
+                        x: a,
+                        lo: b,
+                        hi: c,
+                    },
+                    _ => Op::Smoothstep {
+                        s,
+                        d,
+                        e0: a,
+                        e1: b,
+                        x: c,
+                    },
+                }
+            }
+            O::Neg
+            | O::Abs
+            | O::Sign
+            | O::Floor
+            | O::Ceil
+            | O::Fract
+            | O::Sqrt
+            | O::Sin
+            | O::Cos
+            | O::Tan
+            | O::Asin
+            | O::Acos
+            | O::Atan
+            | O::Exp
+            | O::Log
+            | O::FastSin
+            | O::FastCos
+            | O::FastExp
+            | O::FastLog
+            | O::Normalize => {
+                let s = shape(&w, n);
+                let a = r[0];
+                match op {
+                    O::Neg => Op::Neg { s, d, a },
+                    O::Abs => Op::Abs { s, d, a },
+                    O::Sign => Op::Sign { s, d, a },
+                    O::Floor => Op::Floor { s, d, a },
+                    O::Ceil => Op::Ceil { s, d, a },
+                    O::Fract => Op::Fract { s, d, a },
+                    O::Sqrt => Op::Sqrt { s, d, a },
+                    O::Sin => Op::Sin { s, d, a },
+                    O::Cos => Op::Cos { s, d, a },
+                    O::Tan => Op::Tan { s, d, a },
+                    O::Asin => Op::Asin { s, d, a },
+                    O::Acos => Op::Acos { s, d, a },
+                    O::Atan => Op::Atan { s, d, a },
+                    O::Exp => Op::Exp { s, d, a },
+                    O::Log => Op::Log { s, d, a },
+                    O::FastSin => Op::FastSin { s, d, a },
+                    O::FastCos => Op::FastCos { s, d, a },
+                    O::FastExp => Op::FastExp { s, d, a },
+                    O::FastLog => Op::FastLog { s, d, a },
+                    _ => Op::Normalize { s, d, a },
+                }
+            }
+            O::Dot => Op::Dot {
+                s: shape(&w, arg_n),
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::Length => Op::Length {
+                s: Shape::new(arg_n as u8),
+                d,
+                a: r[0],
+            },
+            O::Noise => Op::Noise {
+                s: Shape::new(w[0] as u8),
+                d,
+                p: r[0],
+            },
+            O::Fbm => Op::Fbm {
+                s: Shape::new(w[0] as u8),
+                d,
+                p: r[0],
+                octaves: r[1],
+            },
+            O::Cross => Op::Cross {
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::Reflect => Op::Reflect {
+                s: shape(&w, n),
+                d,
+                i: r[0],
+                n: r[1],
+            },
+            O::Refract => Op::Refract {
+                d,
+                i: r[0],
+                n: r[1],
+                eta: r[2],
+            },
+            O::Faceforward => Op::Faceforward {
+                s: shape(&w, n),
+                d,
+                n: r[0],
+                i: r[1],
+                nref: r[2],
+            },
+            O::Lt => Op::Lt {
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::Le => Op::Le {
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::Gt => Op::Gt {
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::Ge => Op::Ge {
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::Eq => Op::Eq {
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::Ne => Op::Ne {
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::And => Op::And {
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::Or => Op::Or {
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::Xor => Op::Xor {
+                d,
+                a: r[0],
+                b: r[1],
+            },
+            O::Not => Op::Not { d, a: r[0] },
+            O::MaskToFloat => Op::MaskToFloat { d, m: r[0] },
+            O::FloatToMask => Op::FloatToMask { d, a: r[0] },
+            O::Select => Op::Select {
+                s: shape(&w[1..], n),
+                d,
+                m: r[0],
+                a: r[1],
+                b: r[2],
+            },
+            O::Visible => Op::Visible {
+                d,
+                p: r[0],
+                l: r[1],
+                dist: r[2],
+            },
+            O::Trace => Op::Trace {
+                d,
+                o: r[0],
+                dir: r[1],
+            },
+            O::Radiosity => Op::Radiosity {
+                d,
+                p: r[0],
+                n: r[1],
+            },
+            O::LightCount => Op::LightCount { d },
+            O::LightSample => Op::LightSample {
+                l: d,
+                cl: Reg(d.0 + 3),
+                dist: Reg(d.0 + 6),
+                index: r[0],
+                p: r[1],
+                n: r[2],
+            },
+        };
+        self.code.push(o);
+    }
+}

@@ -1,0 +1,252 @@
+//! Diagnostics: spans into source files, errors with labels, notes and hints, rendered with
+//! ariadne (file, line, column, the offending span underlined).
+
+use std::fmt;
+use std::sync::Arc;
+
+/// A byte range in one source file of a [`SourceMap`].
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Default)]
+pub struct Span {
+    /// Index of the file in the source map.
+    pub file: u32,
+    /// First byte.
+    pub start: u32,
+    /// One past the last byte.
+    pub end: u32,
+}
+
+impl Span {
+    /// A span of `file` covering `start..end`.
+    pub fn new(file: u32, start: usize, end: usize) -> Span {
+        Span {
+            file,
+            start: start as u32,
+            end: end.max(start) as u32,
+        }
+    }
+    /// The smallest span covering both (same file assumed).
+    pub fn to(self, other: Span) -> Span {
+        Span {
+            file: self.file,
+            start: self.start.min(other.start),
+            end: self.end.max(other.end),
+        }
+    }
+}
+
+/// One source file: its display name and text.
+#[derive(Clone, Debug)]
+pub struct SourceFile {
+    /// The name shown in diagnostics (a path or `<std>/x.pxl`).
+    pub name: String,
+    /// The text.
+    pub text: Arc<str>,
+}
+
+/// The files a session has seen, indexed by [`Span::file`].
+#[derive(Clone, Debug, Default)]
+pub struct SourceMap {
+    /// The files.
+    pub files: Vec<SourceFile>,
+}
+
+impl SourceMap {
+    /// Adds a file and returns its index.
+    pub fn add(&mut self, name: &str, text: &str) -> u32 {
+        self.files.push(SourceFile {
+            name: name.to_string(),
+            text: Arc::from(text),
+        });
+        (self.files.len() - 1) as u32
+    }
+    /// The 1-based line and column (in characters) of a byte offset.
+    pub fn line_col(&self, file: u32, offset: u32) -> (usize, usize) {
+        let Some(f) = self.files.get(file as usize) else {
+            return (1, 1);
+        };
+        let off = (offset as usize).min(f.text.len());
+        let before = &f.text.as_bytes()[..off];
+        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+        let line_start = before
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |p| p + 1);
+        let col = String::from_utf8_lossy(&before[line_start..])
+            .chars()
+            .count()
+            + 1;
+        (line, col)
+    }
+}
+
+/// How serious a diagnostic is.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Severity {
+    /// Compilation fails.
+    Error,
+    /// Compilation goes on.
+    Warning,
+}
+
+/// One error or warning.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diagnostic {
+    /// Error or warning.
+    pub severity: Severity,
+    /// The headline, e.g. "unknown field `Nx`".
+    pub message: String,
+    /// Where, with a label saying what was found or expected.
+    pub span: Span,
+    /// The label under the span.
+    pub label: String,
+    /// Further spans with labels (e.g. the earlier definition).
+    pub secondary: Vec<(Span, String)>,
+    /// A hint ("help: …").
+    pub help: Option<String>,
+    /// A note ("note: …").
+    pub note: Option<String>,
+}
+
+impl Diagnostic {
+    /// An error at `span` with headline `message` and label `label`.
+    pub fn error(span: Span, message: impl Into<String>, label: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            severity: Severity::Error,
+            message: message.into(),
+            span,
+            label: label.into(),
+            secondary: Vec::new(),
+            help: None,
+            note: None,
+        }
+    }
+    /// Adds a hint.
+    pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
+        self.help = Some(help.into());
+        self
+    }
+    /// Adds a note.
+    pub fn with_note(mut self, note: impl Into<String>) -> Diagnostic {
+        self.note = Some(note.into());
+        self
+    }
+    /// Adds a secondary labelled span.
+    pub fn with_secondary(mut self, span: Span, label: impl Into<String>) -> Diagnostic {
+        self.secondary.push((span, label.into()));
+        self
+    }
+}
+
+/// A batch of diagnostics with the sources they point into. `Display` renders them with
+/// ariadne, without colour (callers writing to a terminal may use [`Diagnostics::render`]).
+#[derive(Clone, Debug, Default)]
+pub struct Diagnostics {
+    /// The diagnostics, in the order found.
+    pub items: Vec<Diagnostic>,
+    sources: SourceMap,
+}
+
+impl Diagnostics {
+    /// Diagnostics over `sources`.
+    pub fn new(items: Vec<Diagnostic>, sources: &SourceMap) -> Diagnostics {
+        Diagnostics {
+            items,
+            sources: sources.clone(),
+        }
+    }
+    /// One error without a source position (e.g. an unknown material asked for by API).
+    pub fn message(message: impl Into<String>) -> Diagnostics {
+        let mut sources = SourceMap::default();
+        sources.add("<api>", "");
+        Diagnostics {
+            items: vec![Diagnostic::error(Span::default(), message, "")],
+            sources,
+        }
+    }
+    /// True if any item is an error.
+    pub fn has_errors(&self) -> bool {
+        self.items.iter().any(|d| d.severity == Severity::Error)
+    }
+    /// True if there is no item.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+    /// The number of items.
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+    /// The source map the spans point into.
+    pub fn sources(&self) -> &SourceMap {
+        &self.sources
+    }
+    /// Renders every item, with colour if `color`.
+    pub fn render(&self, color: bool) -> String {
+        let mut out = Vec::new();
+        for d in &self.items {
+            render_one(d, &self.sources, color, &mut out);
+        }
+        String::from_utf8_lossy(&out).into_owned()
+    }
+}
+
+impl fmt::Display for Diagnostics {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.render(false))
+    }
+}
+
+impl std::error::Error for Diagnostics {}
+
+fn clamp(span: Span, sources: &SourceMap) -> (usize, std::ops::Range<usize>) {
+    let file = (span.file as usize).min(sources.files.len().saturating_sub(1));
+    let len = sources.files.get(file).map_or(0, |f| f.text.len());
+    let start = (span.start as usize).min(len);
+    let end = (span.end as usize).clamp(start, len);
+    (file, start..end)
+}
+
+fn render_one(d: &Diagnostic, sources: &SourceMap, color: bool, out: &mut Vec<u8>) {
+    use ariadne::{Config, IndexType, Label, Report, ReportKind};
+    if sources.files.is_empty() {
+        out.extend_from_slice(format!("error: {}\n", d.message).as_bytes());
+        return;
+    }
+    let kind = match d.severity {
+        Severity::Error => ReportKind::Error,
+        Severity::Warning => ReportKind::Warning,
+    };
+    let (file, range) = clamp(d.span, sources);
+    let name = |i: usize| sources.files[i].name.clone();
+    let (line, col) = sources.line_col(file as u32, range.start as u32);
+    let mut report = Report::build(kind, (name(file), range.clone()))
+        .with_config(
+            Config::default()
+                .with_color(color)
+                .with_index_type(IndexType::Byte),
+        )
+        .with_message(format!("{} ({}:{}:{})", d.message, name(file), line, col));
+    let mut label = Label::new((name(file), range));
+    if !d.label.is_empty() {
+        label = label.with_message(&d.label);
+    }
+    report = report.with_label(label);
+    for (span, text) in &d.secondary {
+        let (f, r) = clamp(*span, sources);
+        report = report.with_label(Label::new((name(f), r)).with_message(text));
+    }
+    if let Some(h) = &d.help {
+        report = report.with_help(h);
+    }
+    if let Some(n) = &d.note {
+        report = report.with_note(n);
+    }
+    let cache = ariadne::sources(
+        sources
+            .files
+            .iter()
+            .map(|f| (f.name.clone(), f.text.to_string())),
+    );
+    if report.finish().write(cache, &mut *out).is_err() {
+        out.extend_from_slice(format!("error: {}\n", d.message).as_bytes());
+    }
+}

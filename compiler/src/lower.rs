@@ -1,0 +1,1582 @@
+//! Name resolution, type checking and inlining: the AST of a material (or a shader) becomes
+//! one IR [`Function`].
+//!
+//! One walker does both jobs. In [`Mode::Check`] it visits every shader once with its
+//! parameters bound to placeholders, reporting errors without inlining callees; in
+//! [`Mode::Lower`] it inlines every call, binds shader-typed arguments as closures (an
+//! expression plus the environment of the call), and drops the branch of a composite `if`
+//! whose condition is a compile-time constant (counted in `shaders_removed`).
+
+use crate::ast::*;
+use crate::diag::{Diagnostic, Span};
+use crate::ir::{Block, Function, Inst, Opcode, Stmt as IrStmt, Storage, Value};
+use crate::types::Type;
+use smallvec::{smallvec, SmallVec};
+use std::collections::HashMap;
+use std::rc::Rc;
+
+/// The most lights one `each_light` visits (the loop bound of the light loop).
+pub const MAX_LIGHTS: u32 = 64;
+/// The largest bound a `while … max N` may give.
+pub const MAX_LOOP_BOUND: i64 = 65536;
+/// The deepest chain of shader calls inlined into one another.
+pub const MAX_INLINE_DEPTH: usize = 64;
+
+/// Whether the walker checks or lowers.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Check one declaration; callees are not inlined.
+    Check,
+    /// Inline everything into one function.
+    Lower,
+}
+
+/// Everything visible by name: shaders, user fields, materials.
+#[derive(Default)]
+pub struct Symbols<'a> {
+    /// Shader declarations by name.
+    pub shaders: HashMap<&'a str, &'a ShaderDecl>,
+    /// User fields: type and default.
+    pub fields: HashMap<&'a str, (Type, &'a Expr, Span)>,
+    /// Materials by name.
+    pub materials: HashMap<&'a str, &'a Expr>,
+}
+
+/// A shader expression with the environment it was written in.
+pub struct Closure<'a> {
+    expr: Option<&'a Expr>,
+    env: Env<'a>,
+}
+
+/// What a name is bound to.
+#[derive(Clone)]
+pub enum Binding<'a> {
+    /// An immutable value.
+    Val(Value),
+    /// A mutable local.
+    Var(crate::ir::VarId),
+    /// A file name (`None` while checking: not known yet).
+    Str(Option<String>),
+    /// A shader.
+    Shader(Rc<Closure<'a>>),
+    /// Bound to something that failed to check.
+    Error,
+}
+
+/// Names in scope.
+pub type Env<'a> = HashMap<String, Binding<'a>>;
+
+/// The result of an expression.
+#[derive(Clone)]
+pub enum Lowered<'a> {
+    /// A value.
+    Val(Value),
+    /// A string.
+    Str(Option<String>),
+    /// A shader, not yet run.
+    Shader(Rc<Closure<'a>>),
+    /// An error was reported.
+    Error,
+}
+
+/// An override of a top-level parameter, already converted to a constant.
+pub struct Override {
+    /// The parameter name.
+    pub name: String,
+    /// Its value: components, or a string.
+    pub value: OverrideValue,
+    /// Set when some top-level shader used it.
+    pub used: std::cell::Cell<bool>,
+}
+
+/// The value of an [`Override`].
+pub enum OverrideValue {
+    /// Numbers with a type.
+    Num(Type, SmallVec<[f32; 4]>),
+    /// A string.
+    Str(String),
+}
+
+/// The walker.
+pub struct Lowerer<'a, 's> {
+    syms: &'s Symbols<'a>,
+    /// The function being built.
+    pub f: Function,
+    blocks: Vec<Block>,
+    /// Errors found.
+    pub errors: Vec<Diagnostic>,
+    mode: Mode,
+    depth: usize,
+    /// Shader calls inlined.
+    pub inlined: usize,
+    /// Shaders dropped because a condition was constant.
+    pub removed: usize,
+    overrides: Option<&'s [Override]>,
+    /// The next expression is wanted as a value: a name that is both a built-in and a
+    /// shader (`radiosity`) means the built-in.
+    prefer_value: std::cell::Cell<bool>,
+}
+
+impl<'a, 's> Lowerer<'a, 's> {
+    /// A walker building a function named `name`.
+    pub fn new(syms: &'s Symbols<'a>, mode: Mode, name: &str) -> Lowerer<'a, 's> {
+        Lowerer {
+            syms,
+            f: Function::new(name),
+            blocks: vec![Vec::new()],
+            errors: Vec::new(),
+            mode,
+            depth: 0,
+            inlined: 0,
+            removed: 0,
+            overrides: None,
+            prefer_value: std::cell::Cell::new(false),
+        }
+    }
+
+    /// Sets the overrides applied to the top-level shader calls of the next [`Self::run_top`].
+    pub fn set_overrides(&mut self, o: &'s [Override]) {
+        self.overrides = Some(o);
+    }
+
+    /// Finishes: the body is the outermost block; user fields read get their defaults first.
+    pub fn finish(mut self) -> (Function, Vec<Diagnostic>) {
+        let body = self.blocks.pop().unwrap_or_default();
+        // User fields start from their declared defaults at the top of the program.
+        let user: Vec<(String, Type)> = self
+            .f
+            .fields
+            .iter()
+            .filter(|fd| self.syms.fields.contains_key(fd.name.as_str()))
+            .map(|fd| (fd.name.clone(), fd.ty))
+            .collect();
+        self.blocks.push(Vec::new());
+        for (name, ty) in user {
+            if let Some((_, default, _)) = self.syms.fields.get(name.as_str()) {
+                let env = Env::new();
+                if let Some(v) = self.value_of(default, &env, ty) {
+                    let id = self.f.field(&name, ty);
+                    self.push(IrStmt::Store(Storage::Field(id), v));
+                }
+            }
+        }
+        let mut prologue = self.blocks.pop().unwrap_or_default();
+        prologue.extend(body);
+        self.f.body = prologue;
+        crate::renumber::renumber(&mut self.f);
+        (self.f, self.errors)
+    }
+
+    // ---- emission ----------------------------------------------------------------------------
+
+    fn push(&mut self, s: IrStmt) {
+        if let Some(b) = self.blocks.last_mut() {
+            b.push(s);
+        }
+    }
+
+    /// Emits a value.
+    pub fn emit(&mut self, ty: Type, inst: Inst) -> Value {
+        let v = self.f.add_value(ty, inst);
+        self.push(IrStmt::Def(v));
+        v
+    }
+
+    /// A float constant.
+    pub fn cf(&mut self, x: f32) -> Value {
+        self.emit(Type::Float, Inst::Const(smallvec![x]))
+    }
+
+    /// A constant of type `ty`.
+    pub fn cconst(&mut self, ty: Type, c: &[f32]) -> Value {
+        self.emit(ty, Inst::Const(c.iter().copied().collect()))
+    }
+
+    /// The constant bool of `v`, if it is one.
+    fn const_bool(&self, v: Value) -> Option<bool> {
+        match &self.f.value(v).inst {
+            Inst::Const(c) if self.f.ty(v) == Type::Bool => Some(c[0] != 0.0),
+            _ => None,
+        }
+    }
+
+    fn const_scalar(&self, v: Value) -> Option<f32> {
+        match &self.f.value(v).inst {
+            Inst::Const(c) if c.len() == 1 => Some(c[0]),
+            _ => None,
+        }
+    }
+
+    /// Emits `op` over `args` with result type `ty`. While lowering, comparisons and boolean
+    /// logic over constants fold (exact), so conditions on constant parameters pick a branch.
+    pub fn op(&mut self, op: Opcode, ty: Type, args: &[Value]) -> Value {
+        if self.mode == Mode::Lower {
+            let k: Option<Vec<f32>> = args.iter().map(|a| self.const_scalar(*a)).collect();
+            if let Some(k) = k {
+                let b = match (op, k.as_slice()) {
+                    (Opcode::Lt, [a, b]) => Some(a < b),
+                    (Opcode::Le, [a, b]) => Some(a <= b),
+                    (Opcode::Gt, [a, b]) => Some(a > b),
+                    (Opcode::Ge, [a, b]) => Some(a >= b),
+                    (Opcode::Eq, [a, b]) => Some(a == b),
+                    (Opcode::Ne, [a, b]) => Some(a != b),
+                    (Opcode::And, [a, b]) => Some(*a != 0.0 && *b != 0.0),
+                    (Opcode::Or, [a, b]) => Some(*a != 0.0 || *b != 0.0),
+                    (Opcode::Xor, [a, b]) => Some((*a != 0.0) != (*b != 0.0)),
+                    (Opcode::Not, [a]) => Some(*a == 0.0),
+                    _ => None,
+                };
+                if let Some(b) = b {
+                    return self.cconst(Type::Bool, &[b as u8 as f32]);
+                }
+            }
+        }
+        self.emit(ty, Inst::Op(op, args.iter().copied().collect()))
+    }
+
+    fn load(&mut self, s: Storage) -> Value {
+        let ty = self.f.storage_ty(s);
+        self.emit(ty, Inst::Load(s))
+    }
+
+    /// Loads a field by name.
+    pub fn load_field_pub(&mut self, name: &str) -> Value {
+        self.load_field(name)
+    }
+
+    fn load_field(&mut self, name: &str) -> Value {
+        let ty = poxel_vm::builtin_field(name)
+            .map(|b| Type::of_field(b.ty))
+            .or_else(|| self.syms.fields.get(name).map(|f| f.0))
+            .unwrap_or(Type::Float);
+        let id = self.f.field(name, ty);
+        self.load(Storage::Field(id))
+    }
+
+    fn store_field(&mut self, name: &str, v: Value) {
+        let ty = poxel_vm::builtin_field(name)
+            .map(|b| Type::of_field(b.ty))
+            .unwrap_or(Type::Float);
+        let id = self.f.field(name, ty);
+        self.push(IrStmt::Store(Storage::Field(id), v));
+    }
+
+    fn swizzle(&mut self, v: Value, ty: Type, comps: &[u8]) -> Value {
+        self.emit(ty, Inst::Swizzle(v, comps.iter().copied().collect()))
+    }
+
+    /// Runs `f` in a new block and returns the block.
+    fn block(&mut self, f: impl FnOnce(&mut Self)) -> Block {
+        self.blocks.push(Vec::new());
+        f(self);
+        self.blocks.pop().unwrap_or_default()
+    }
+
+    fn error(&mut self, d: Diagnostic) {
+        // One error per span and message is enough (a closure checked twice reports once).
+        if !self
+            .errors
+            .iter()
+            .any(|e| e.span == d.span && e.message == d.message)
+        {
+            self.errors.push(d);
+        }
+    }
+
+    // ---- types -------------------------------------------------------------------------------
+
+    /// Converts `v` (type `from`) to `to`, or `None` if it cannot be.
+    pub fn coerce(&mut self, v: Value, to: Type) -> Option<Value> {
+        let from = self.f.ty(v);
+        if from == to || from == Type::Error || to == Type::Error {
+            return Some(v);
+        }
+        match (from, to) {
+            (Type::Int, Type::Float) => Some(self.swizzle(v, Type::Float, &[0])),
+            (Type::Int | Type::Float, Type::Vec2 | Type::Vec3 | Type::Color) => {
+                let v = if from == Type::Int {
+                    self.swizzle(v, Type::Float, &[0])
+                } else {
+                    v
+                };
+                let n = to.width();
+                Some(self.emit(to, Inst::Construct((0..n).map(|_| v).collect())))
+            }
+            _ => None,
+        }
+    }
+
+    fn mismatch(&mut self, span: Span, expected: Type, found: Type, what: &str) {
+        if found == Type::Error || expected == Type::Error {
+            return;
+        }
+        let mut d = Diagnostic::error(
+            span,
+            format!("mismatched types: {what} expects `{expected}`, found `{found}`"),
+            format!("this is a `{found}`"),
+        );
+        d = match (expected, found) {
+            (Type::Color, Type::Vec3) => d.with_help("convert with `color(…)`"),
+            (Type::Vec3, Type::Color) => d.with_help("convert with `vec3(…)`"),
+            (Type::Int, Type::Float) => d.with_help("convert with `int(…)` (rounds towards zero)"),
+            (Type::Bool, _) => d.with_help("compare it, e.g. `x > 0.0`"),
+            _ => d,
+        };
+        self.error(d);
+    }
+
+    /// Lowers `e` as a value of type `ty` (with conversions), reporting mismatches.
+    pub fn value_of(&mut self, e: &'a Expr, env: &Env<'a>, ty: Type) -> Option<Value> {
+        self.prefer_value.set(true);
+        match self.expr(e, env) {
+            Lowered::Val(v) => {
+                let found = self.f.ty(v);
+                match self.coerce(v, ty) {
+                    Some(v) => Some(v),
+                    None => {
+                        self.mismatch(e.span, ty, found, "this");
+                        None
+                    }
+                }
+            }
+            Lowered::Error => None,
+            Lowered::Str(_) => {
+                self.mismatch(e.span, ty, Type::Str, "this");
+                None
+            }
+            Lowered::Shader(_) => {
+                self.shader_as_value(e.span);
+                None
+            }
+        }
+    }
+
+    fn shader_as_value(&mut self, span: Span) {
+        self.error(
+            Diagnostic::error(span, "a shader is used as a value", "this is a shader")
+                .with_help("shaders run in sequence with `>>` or as statements; values are numbers, vectors, colours and booleans"),
+        );
+    }
+
+    /// Lowers `e` as any value (numeric or bool).
+    pub fn any_value(&mut self, e: &'a Expr, env: &Env<'a>) -> Option<Value> {
+        self.prefer_value.set(true);
+        match self.expr(e, env) {
+            Lowered::Val(v) => Some(v),
+            Lowered::Error => None,
+            Lowered::Str(_) => {
+                self.error(
+                    Diagnostic::error(e.span, "a string is used as a value", "this is a string")
+                        .with_help("strings name files, e.g. `texture(\"wood.png\", uv)`"),
+                );
+                None
+            }
+            Lowered::Shader(_) => {
+                self.shader_as_value(e.span);
+                None
+            }
+        }
+    }
+
+    // ---- shaders -----------------------------------------------------------------------------
+
+    /// Lowers a material or composite body: runs `e` as a shader.
+    pub fn run_top(&mut self, e: &'a Expr, env: &Env<'a>) {
+        self.run_expr(e, env);
+    }
+
+    /// Runs the shader `decl` with all parameters defaulted (or overridden).
+    pub fn run_decl(&mut self, decl: &'a ShaderDecl, span: Span) {
+        let env = Env::new();
+        self.call_shader(decl, &[], span, &env, true);
+    }
+
+    /// Checks `decl`: its defaults and body, with parameters as placeholders.
+    pub fn check_decl(&mut self, decl: &'a ShaderDecl) {
+        let mut env = Env::new();
+        for p in &decl.params {
+            let ty = self.param_type(&p.ty);
+            if let Some(d) = &p.default {
+                self.bind_param(p, ty, d, &env, d.span);
+            }
+            env.insert(p.name.name.clone(), self.placeholder(ty));
+        }
+        self.run_body(decl, &env);
+    }
+
+    fn placeholder(&mut self, ty: Option<Type>) -> Binding<'a> {
+        match ty {
+            Some(Type::Shader) => Binding::Shader(Rc::new(Closure {
+                expr: None,
+                env: Env::new(),
+            })),
+            Some(Type::Str) => Binding::Str(None),
+            Some(t) => {
+                let zeros = vec![0.0; t.width()];
+                Binding::Val(self.cconst(t, &zeros))
+            }
+            None => Binding::Error,
+        }
+    }
+
+    /// The type a parameter declares, reporting unknown types.
+    pub fn param_type(&mut self, t: &TypeName) -> Option<Type> {
+        match Type::from_name(&t.name.name) {
+            Some(ty) if !matches!(ty, Type::Vec4 | Type::Light | Type::Error) => Some(ty),
+            _ => {
+                self.error(
+                    Diagnostic::error(
+                        t.name.span,
+                        format!("unknown type `{}`", t.name.name),
+                        "not a type",
+                    )
+                    .with_help("types are float, int, bool, vec2, vec3, color, string and shader"),
+                );
+                None
+            }
+        }
+    }
+
+    fn run_body(&mut self, decl: &'a ShaderDecl, env: &Env<'a>) {
+        match &decl.body {
+            ShaderBody::Block(stmts) => {
+                let mut env = env.clone();
+                self.stmts(stmts, &mut env);
+            }
+            ShaderBody::Composite(e) => self.run_expr(e, env),
+        }
+    }
+
+    fn run_closure(&mut self, c: &Rc<Closure<'a>>) {
+        if let Some(e) = c.expr {
+            let env = c.env.clone();
+            self.run_shader_expr(e, &env);
+        }
+    }
+
+    /// Runs `e`, which must be a shader.
+    fn run_expr(&mut self, e: &'a Expr, env: &Env<'a>) {
+        match self.expr(e, env) {
+            Lowered::Shader(c) => self.run_closure(&c),
+            Lowered::Error => {}
+            Lowered::Val(v) => {
+                let ty = self.f.ty(v);
+                self.value_as_shader(e.span, ty);
+            }
+            Lowered::Str(_) => self.value_as_shader(e.span, Type::Str),
+        }
+    }
+
+    fn value_as_shader(&mut self, span: Span, ty: Type) {
+        if ty == Type::Error {
+            return;
+        }
+        self.error(
+            Diagnostic::error(span, "expected a shader, found a value", format!("this is a `{ty}`, not a shader"))
+                .with_help("call a shader, e.g. `lambert()`, or assign the value in a shader body: `shader s() { C = …; }`"),
+        );
+    }
+
+    /// True if `e` denotes a shader (decided by its form and the names it uses).
+    fn is_shader_expr(&self, e: &Expr, env: &Env<'a>) -> bool {
+        match &e.kind {
+            ExprKind::Binary(BinOp::Seq, ..) | ExprKind::While { .. } | ExprKind::EachLight(_) => {
+                true
+            }
+            ExprKind::If(_, t, _) => self.is_shader_expr(t, env),
+            ExprKind::Name(n) => match env.get(n) {
+                Some(Binding::Shader(_)) => true,
+                Some(_) => false,
+                None => !self.is_field(n) && self.syms.shaders.contains_key(n.as_str()),
+            },
+            ExprKind::Call { callee, .. } => {
+                !env.contains_key(&callee.name)
+                    && self.syms.shaders.contains_key(callee.name.as_str())
+                    && !(self.prefer_value.get() && crate::builtins::is_builtin(&callee.name))
+            }
+            _ => false,
+        }
+    }
+
+    fn is_field(&self, n: &str) -> bool {
+        poxel_vm::builtin_field(n).is_some() || self.syms.fields.contains_key(n)
+    }
+
+    /// Runs a shader expression (already known to be one).
+    fn run_shader_expr(&mut self, e: &'a Expr, env: &Env<'a>) {
+        match &e.kind {
+            ExprKind::Binary(BinOp::Seq, a, b) => {
+                self.run_expr(a, env);
+                self.run_expr(b, env);
+            }
+            ExprKind::If(c, t, o) => {
+                let Some(cond) = self.value_of(c, env, Type::Bool) else {
+                    // Still check the branches.
+                    let _ = self.block(|s| {
+                        s.run_expr(t, env);
+                        if let Some(o) = o {
+                            s.run_expr(o, env);
+                        }
+                    });
+                    return;
+                };
+                if self.mode == Mode::Lower {
+                    if let Some(b) = self.const_bool(cond) {
+                        if b {
+                            self.run_expr(t, env);
+                            self.removed += o.as_ref().map_or(0, |o| count_shaders(o));
+                        } else {
+                            self.removed += count_shaders(t);
+                            if let Some(o) = o {
+                                self.run_expr(o, env);
+                            }
+                        }
+                        return;
+                    }
+                }
+                let then = self.block(|s| s.run_expr(t, env));
+                let otherwise = self.block(|s| {
+                    if let Some(o) = o {
+                        s.run_expr(o, env)
+                    }
+                });
+                self.push(IrStmt::If {
+                    cond,
+                    then,
+                    otherwise,
+                });
+            }
+            ExprKind::While { cond, max, body } => {
+                let bound = match max {
+                    None => {
+                        self.error(
+                            Diagnostic::error(e.span, "unbounded loop", "this `while` has no bound")
+                                .with_help("give the most iterations it may run: `while cond max 16 do shader`")
+                                .with_note("every loop must be bounded so that every render terminates"),
+                        );
+                        1
+                    }
+                    Some((n, span)) if *n < 1 || *n > MAX_LOOP_BOUND => {
+                        self.error(Diagnostic::error(
+                            *span,
+                            "loop bound out of range",
+                            format!("must be between 1 and {MAX_LOOP_BOUND}"),
+                        ));
+                        1
+                    }
+                    Some((n, _)) => *n as u32,
+                };
+                let mut cv = None;
+                let header = self.block(|s| cv = s.value_of(cond, env, Type::Bool));
+                let body = self.block(|s| s.run_expr(body, env));
+                if let Some(cond) = cv {
+                    self.push(IrStmt::Loop {
+                        max: bound,
+                        header,
+                        cond,
+                        body,
+                    });
+                }
+            }
+            ExprKind::EachLight(body) => self.each_light(|s| s.run_expr(body, env)),
+            ExprKind::Name(n) => match env.get(n) {
+                Some(Binding::Shader(c)) => {
+                    let c = c.clone();
+                    self.run_closure(&c)
+                }
+                _ => {
+                    if let Some(decl) = self.syms.shaders.get(n.as_str()).copied() {
+                        let top = self.overrides.is_some() && self.depth == 0;
+                        self.call_shader(decl, &[], e.span, env, top);
+                    }
+                }
+            },
+            ExprKind::Call { callee, args } => {
+                if let Some(decl) = self.syms.shaders.get(callee.name.as_str()).copied() {
+                    let top = self.overrides.is_some() && self.depth == 0;
+                    self.call_shader(decl, args, e.span, env, top);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// `each_light(body)`: a bounded loop over the lights that sets `L`, `Cl`, `Ldist` and
+    /// `light` before each run of the body.
+    pub fn each_light(&mut self, body: impl FnOnce(&mut Self)) {
+        let n = self.op(Opcode::LightCount, Type::Float, &[]);
+        let i = self.f.var("light_index", Type::Int);
+        let zero = self.cconst(Type::Int, &[0.0]);
+        self.push(IrStmt::Store(Storage::Var(i), zero));
+        let mut cond = None;
+        let header = self.block(|s| {
+            let iv = s.load(Storage::Var(i));
+            cond = Some(s.op(Opcode::Lt, Type::Bool, &[iv, n]));
+        });
+        let body = self.block(|s| {
+            let iv = s.load(Storage::Var(i));
+            let p = s.load_field("P");
+            let nn = s.load_field("N");
+            let sample = s.op(Opcode::LightSample, Type::Light, &[iv, p, nn]);
+            let l = s.swizzle(sample, Type::Vec3, &[0, 1, 2]);
+            let cl = s.swizzle(sample, Type::Color, &[3, 4, 5]);
+            let dist = s.swizzle(sample, Type::Float, &[6]);
+            s.store_field("L", l);
+            s.store_field("Cl", cl);
+            s.store_field("Ldist", dist);
+            s.store_field("light", iv);
+            body(s);
+            let iv = s.load(Storage::Var(i));
+            let one = s.cconst(Type::Int, &[1.0]);
+            let next = s.op(Opcode::Add, Type::Int, &[iv, one]);
+            s.push(IrStmt::Store(Storage::Var(i), next));
+        });
+        if let Some(cond) = cond {
+            self.push(IrStmt::Loop {
+                max: MAX_LIGHTS,
+                header,
+                cond,
+                body,
+            });
+        }
+    }
+
+    /// Binds the arguments of a call to `decl` and, when lowering, inlines its body.
+    fn call_shader(
+        &mut self,
+        decl: &'a ShaderDecl,
+        args: &'a [Arg],
+        span: Span,
+        env: &Env<'a>,
+        top: bool,
+    ) {
+        let mut bound: Vec<Option<&'a Arg>> = vec![None; decl.params.len()];
+        let mut ok = true;
+        let mut positional = 0;
+        for a in args {
+            match &a.name {
+                None => {
+                    if positional >= decl.params.len() {
+                        self.error(
+                            Diagnostic::error(
+                                a.value.span,
+                                format!(
+                                    "too many arguments: `{}` takes {} parameter{}",
+                                    decl.name.name,
+                                    decl.params.len(),
+                                    if decl.params.len() == 1 { "" } else { "s" }
+                                ),
+                                "unexpected argument",
+                            )
+                            .with_secondary(decl.name.span, "declared here"),
+                        );
+                        ok = false;
+                    } else {
+                        bound[positional] = Some(a);
+                    }
+                    positional += 1;
+                }
+                Some(n) => match decl.params.iter().position(|p| p.name.name == n.name) {
+                    None => {
+                        let names: Vec<&str> =
+                            decl.params.iter().map(|p| p.name.name.as_str()).collect();
+                        self.error(
+                            Diagnostic::error(
+                                n.span,
+                                format!("`{}` has no parameter `{}`", decl.name.name, n.name),
+                                "unknown parameter",
+                            )
+                            .with_help(if names.is_empty() {
+                                format!("`{}` takes no parameters", decl.name.name)
+                            } else {
+                                format!("its parameters are: {}", names.join(", "))
+                            }),
+                        );
+                        ok = false;
+                    }
+                    Some(i) if bound[i].is_some() => {
+                        self.error(Diagnostic::error(
+                            n.span,
+                            format!("parameter `{}` is given twice", n.name),
+                            "given again here",
+                        ));
+                        ok = false;
+                    }
+                    Some(i) => bound[i] = Some(a),
+                },
+            }
+        }
+        let mut callee_env = Env::new();
+        for (i, p) in decl.params.iter().enumerate() {
+            let ty = self.param_type(&p.ty);
+            let Some(ty) = ty else {
+                callee_env.insert(p.name.name.clone(), Binding::Error);
+                continue;
+            };
+            let ov = if top {
+                self.overrides
+                    .and_then(|o| o.iter().find(|o| o.name == p.name.name))
+            } else {
+                None
+            };
+            let b = if let Some(ov) = ov {
+                ov.used.set(true);
+                match &ov.value {
+                    OverrideValue::Str(s) => Binding::Str(Some(s.clone())),
+                    OverrideValue::Num(t, c) => {
+                        let fits = *t == ty
+                            || (*t == Type::Int && ty == Type::Float)
+                            || (*t == Type::Vec3 && ty == Type::Color);
+                        if fits {
+                            let c = c.clone();
+                            Binding::Val(self.cconst(ty, &c))
+                        } else {
+                            self.error(
+                                Diagnostic::error(
+                                    p.name.span,
+                                    format!(
+                                        "override of `{}` has the wrong type: expected `{ty}`, found `{t}`",
+                                        p.name.name
+                                    ),
+                                    "parameter declared here",
+                                )
+                                .with_help("scene overrides must match the parameter's type"),
+                            );
+                            Binding::Error
+                        }
+                    }
+                }
+            } else if let Some(a) = bound[i] {
+                self.bind_param(p, Some(ty), &a.value, env, a.value.span)
+            } else if let Some(d) = &p.default {
+                let denv = callee_env.clone();
+                self.bind_param(p, Some(ty), d, &denv, d.span)
+            } else {
+                self.error(
+                    Diagnostic::error(
+                        span,
+                        format!("missing argument `{}` of `{}`", p.name.name, decl.name.name),
+                        format!("`{}: {}` has no default", p.name.name, ty),
+                    )
+                    .with_secondary(p.name.span, "parameter declared here"),
+                );
+                ok = false;
+                Binding::Error
+            };
+            callee_env.insert(p.name.name.clone(), b);
+        }
+        if !ok || self.mode == Mode::Check {
+            return;
+        }
+        if self.depth >= MAX_INLINE_DEPTH {
+            self.error(Diagnostic::error(
+                span,
+                "shader calls nested too deeply",
+                format!("more than {MAX_INLINE_DEPTH} nested calls"),
+            ));
+            return;
+        }
+        self.depth += 1;
+        self.inlined += 1;
+        self.run_body(decl, &callee_env);
+        self.depth -= 1;
+    }
+
+    /// Evaluates the argument (or default) `e` for parameter `p` in `env`.
+    fn bind_param(
+        &mut self,
+        p: &'a Param,
+        ty: Option<Type>,
+        e: &'a Expr,
+        env: &Env<'a>,
+        span: Span,
+    ) -> Binding<'a> {
+        let Some(ty) = ty else {
+            return Binding::Error;
+        };
+        match ty {
+            Type::Shader => match self.expr(e, env) {
+                Lowered::Shader(c) => {
+                    if self.mode == Mode::Check {
+                        // Check the argument now: callees are not inlined while checking.
+                        let _ = self.block(|s| s.run_closure(&c));
+                    }
+                    Binding::Shader(c)
+                }
+                Lowered::Error => Binding::Error,
+                Lowered::Val(v) => {
+                    let t = self.f.ty(v);
+                    if t != Type::Error {
+                        self.error(
+                            Diagnostic::error(
+                                span,
+                                format!(
+                                    "parameter `{}` expects a shader, found a value",
+                                    p.name.name
+                                ),
+                                format!("this is a `{t}`"),
+                            )
+                            .with_secondary(p.name.span, "parameter declared here"),
+                        );
+                    }
+                    Binding::Error
+                }
+                Lowered::Str(_) => {
+                    self.error(Diagnostic::error(
+                        span,
+                        format!(
+                            "parameter `{}` expects a shader, found a string",
+                            p.name.name
+                        ),
+                        "this is a string",
+                    ));
+                    Binding::Error
+                }
+            },
+            Type::Str => match self.expr(e, env) {
+                Lowered::Str(s) => Binding::Str(s),
+                Lowered::Error => Binding::Error,
+                Lowered::Val(v) => {
+                    let t = self.f.ty(v);
+                    self.mismatch(span, Type::Str, t, &format!("parameter `{}`", p.name.name));
+                    Binding::Error
+                }
+                Lowered::Shader(_) => {
+                    self.shader_as_value(span);
+                    Binding::Error
+                }
+            },
+            _ => match self.expr(e, env) {
+                Lowered::Val(v) => {
+                    let found = self.f.ty(v);
+                    match self.coerce(v, ty) {
+                        Some(v) => Binding::Val(v),
+                        None => {
+                            self.mismatch(span, ty, found, &format!("parameter `{}`", p.name.name));
+                            Binding::Error
+                        }
+                    }
+                }
+                Lowered::Error => Binding::Error,
+                Lowered::Str(_) => {
+                    self.mismatch(span, ty, Type::Str, &format!("parameter `{}`", p.name.name));
+                    Binding::Error
+                }
+                Lowered::Shader(_) => {
+                    self.shader_as_value(span);
+                    Binding::Error
+                }
+            },
+        }
+    }
+
+    // ---- statements --------------------------------------------------------------------------
+
+    fn stmts(&mut self, stmts: &'a [Stmt], env: &mut Env<'a>) {
+        for (i, s) in stmts.iter().enumerate() {
+            match s {
+                Stmt::Let { name, value } => {
+                    let b = match self.expr(value, env) {
+                        Lowered::Val(v) => {
+                            if assigns(&stmts[i + 1..], &name.name) {
+                                let ty = self.f.ty(v);
+                                let var = self.f.var(&name.name, ty);
+                                self.push(IrStmt::Store(Storage::Var(var), v));
+                                Binding::Var(var)
+                            } else {
+                                Binding::Val(v)
+                            }
+                        }
+                        Lowered::Str(s) => Binding::Str(s),
+                        Lowered::Shader(c) => Binding::Shader(c),
+                        Lowered::Error => Binding::Error,
+                    };
+                    env.insert(name.name.clone(), b);
+                }
+                Stmt::Assign {
+                    target,
+                    swizzle,
+                    op,
+                    value,
+                } => self.assign(target, swizzle.as_ref(), *op, value, env),
+                Stmt::If {
+                    cond,
+                    then,
+                    otherwise,
+                    ..
+                } => {
+                    let c = self.value_of(cond, env, Type::Bool);
+                    let folded = if self.mode == Mode::Lower {
+                        c.and_then(|c| self.const_bool(c))
+                    } else {
+                        None
+                    };
+                    match folded {
+                        Some(true) => self.stmts(then, &mut env.clone()),
+                        Some(false) => self.stmts(otherwise, &mut env.clone()),
+                        None => {
+                            let t = self.block(|s| s.stmts(then, &mut env.clone()));
+                            let o = self.block(|s| s.stmts(otherwise, &mut env.clone()));
+                            if let Some(cond) = c {
+                                self.push(IrStmt::If {
+                                    cond,
+                                    then: t,
+                                    otherwise: o,
+                                });
+                            }
+                        }
+                    }
+                }
+                Stmt::Expr(e) => {
+                    if self.is_shader_expr(e, env) {
+                        self.run_expr(e, env);
+                    } else {
+                        match self.expr(e, env) {
+                            Lowered::Error => {}
+                            _ => self.error(
+                                Diagnostic::error(
+                                    e.span,
+                                    "this expression does nothing",
+                                    "its value is not used",
+                                )
+                                .with_help(
+                                    "assign it to a field (`C = …;`) or a local (`let x = …;`)",
+                                ),
+                            ),
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn assign(
+        &mut self,
+        target: &'a Ident,
+        swizzle: Option<&'a Ident>,
+        op: AssignOp,
+        value: &'a Expr,
+        env: &Env<'a>,
+    ) {
+        let storage = match env.get(&target.name) {
+            Some(Binding::Var(v)) => Some(Storage::Var(*v)),
+            Some(Binding::Error) => return,
+            Some(_) if !self.is_field(&target.name) => {
+                self.error(
+                    Diagnostic::error(
+                        target.span,
+                        format!("cannot assign to `{}`", target.name),
+                        "parameters and shaders are read-only",
+                    )
+                    .with_help(format!(
+                        "copy it into a local first: `let {0}2 = {0};`",
+                        target.name
+                    )),
+                );
+                return;
+            }
+            _ => None,
+        };
+        let storage = match storage {
+            Some(s) => s,
+            None => {
+                if let Some(b) = poxel_vm::builtin_field(&target.name) {
+                    let id = self.f.field(&target.name, Type::of_field(b.ty));
+                    Storage::Field(id)
+                } else if let Some((ty, _, _)) = self.syms.fields.get(target.name.as_str()) {
+                    let id = self.f.field(&target.name, *ty);
+                    Storage::Field(id)
+                } else {
+                    self.unknown_name(&target.name, target.span, env, "field or variable");
+                    let _ = self.any_value(value, env);
+                    return;
+                }
+            }
+        };
+        let tty = self.f.storage_ty(storage);
+        let (comps, part_ty) = match swizzle {
+            None => (None, tty),
+            Some(sw) => match self.swizzle_comps(tty, sw) {
+                Some((c, t)) => {
+                    if has_duplicates(&c) {
+                        self.error(Diagnostic::error(
+                            sw.span,
+                            "a component is assigned twice",
+                            "repeated component",
+                        ));
+                        return;
+                    }
+                    (Some(c), t)
+                }
+                None => return,
+            },
+        };
+        let Some(mut v) = self.any_value(value, env) else {
+            return;
+        };
+        if op != AssignOp::Set {
+            let cur = self.load(storage);
+            let cur = match &comps {
+                Some(c) => self.swizzle(cur, part_ty, c),
+                None => cur,
+            };
+            let bop = match op {
+                AssignOp::Add => BinOp::Add,
+                AssignOp::Sub => BinOp::Sub,
+                AssignOp::Mul => BinOp::Mul,
+                _ => BinOp::Div,
+            };
+            match self.arith(bop, cur, v, value.span) {
+                Some(r) => v = r,
+                None => return,
+            }
+        }
+        let found = self.f.ty(v);
+        let Some(v) = self.coerce(v, part_ty) else {
+            self.mismatch(
+                value.span,
+                part_ty,
+                found,
+                &format!("assigning to `{}`", target.name),
+            );
+            return;
+        };
+        let v = match comps {
+            None => v,
+            Some(c) => {
+                // Rebuild the whole value with the assigned components replaced.
+                let cur = self.load(storage);
+                let mut parts: SmallVec<[Value; 4]> = SmallVec::new();
+                for k in 0..tty.width() as u8 {
+                    let part = match c.iter().position(|&x| x == k) {
+                        Some(_) if c.len() == 1 => v,
+                        Some(j) => self.swizzle(v, Type::Float, &[j as u8]),
+                        None => self.swizzle(cur, Type::Float, &[k]),
+                    };
+                    parts.push(part);
+                }
+                self.emit(tty, Inst::Construct(parts))
+            }
+        };
+        self.push(IrStmt::Store(storage, v));
+    }
+
+    /// Components and result type of swizzle `sw` on a value of type `ty`.
+    fn swizzle_comps(&mut self, ty: Type, sw: &Ident) -> Option<(SmallVec<[u8; 4]>, Type)> {
+        let n = ty.width();
+        if !matches!(ty, Type::Vec2 | Type::Vec3 | Type::Color | Type::Vec4) {
+            if ty != Type::Error {
+                self.error(
+                    Diagnostic::error(
+                        sw.span,
+                        format!("`{ty}` has no components"),
+                        "swizzle of a non-vector",
+                    )
+                    .with_help("swizzles such as `.x` or `.rgb` apply to vec2, vec3 and color"),
+                );
+            }
+            return None;
+        }
+        let mut comps = SmallVec::new();
+        for ch in sw.name.chars() {
+            let k = match ch {
+                'x' | 'r' => 0,
+                'y' | 'g' => 1,
+                'z' | 'b' => 2,
+                'w' | 'a' => 3,
+                _ => 9,
+            };
+            if k >= n || sw.name.len() > 4 {
+                self.error(
+                    Diagnostic::error(
+                        sw.span,
+                        format!("no component `{}` in `{ty}`", sw.name),
+                        "unknown component",
+                    )
+                    .with_help(format!(
+                        "a `{ty}` has components {}",
+                        ["x", "y", "z", "w"][..n.min(4)].join(", ")
+                    )),
+                );
+                return None;
+            }
+            comps.push(k as u8);
+        }
+        let rty = match comps.len() {
+            1 => Type::Float,
+            2 => Type::Vec2,
+            3 if ty == Type::Color || (ty == Type::Vec4 && sw.name.starts_with('r')) => Type::Color,
+            3 => Type::Vec3,
+            _ => Type::Vec4,
+        };
+        Some((comps, rty))
+    }
+
+    // ---- expressions -------------------------------------------------------------------------
+
+    /// Lowers an expression: a value, a string, or a shader (not yet run).
+    pub fn expr(&mut self, e: &'a Expr, env: &Env<'a>) -> Lowered<'a> {
+        let is_shader = self.is_shader_expr(e, env);
+        self.prefer_value.set(false);
+        if is_shader {
+            return Lowered::Shader(Rc::new(Closure {
+                expr: Some(e),
+                env: env.clone(),
+            }));
+        }
+        match &e.kind {
+            ExprKind::Int(n) => Lowered::Val(self.cconst(Type::Int, &[*n as f32])),
+            ExprKind::Float(x) => Lowered::Val(self.cf(*x as f32)),
+            ExprKind::Bool(b) => Lowered::Val(self.cconst(Type::Bool, &[*b as u8 as f32])),
+            ExprKind::Str(s) => Lowered::Str(Some(s.clone())),
+            ExprKind::Name(n) => self.name(n, e.span, env),
+            ExprKind::Call { callee, args } => self.call(callee, args, e.span, env),
+            ExprKind::Swizzle(x, sw) => {
+                let Some(v) = self.any_value(x, env) else {
+                    return Lowered::Error;
+                };
+                let ty = self.f.ty(v);
+                match self.swizzle_comps(ty, sw) {
+                    Some((c, t)) => Lowered::Val(self.swizzle(v, t, &c)),
+                    None => Lowered::Error,
+                }
+            }
+            ExprKind::Neg(x) => {
+                let Some(v) = self.any_value(x, env) else {
+                    return Lowered::Error;
+                };
+                let ty = self.f.ty(v);
+                if !ty.is_numeric() {
+                    self.error(
+                        Diagnostic::error(
+                            x.span,
+                            format!("cannot negate a `{ty}`"),
+                            "not a number",
+                        )
+                        .with_help("for booleans use `!` or `not`"),
+                    );
+                    return Lowered::Error;
+                }
+                Lowered::Val(self.op(Opcode::Neg, ty, &[v]))
+            }
+            ExprKind::Not(x) => match self.value_of(x, env, Type::Bool) {
+                Some(v) => Lowered::Val(self.op(Opcode::Not, Type::Bool, &[v])),
+                None => Lowered::Error,
+            },
+            ExprKind::Binary(op, a, b) => self.binary(*op, a, b, env),
+            ExprKind::If(c, t, o) => self.value_if(e, c, t, o.as_deref(), env),
+            ExprKind::While { .. } | ExprKind::EachLight(_) => Lowered::Error,
+        }
+    }
+
+    fn name(&mut self, n: &str, span: Span, env: &Env<'a>) -> Lowered<'a> {
+        match env.get(n) {
+            Some(Binding::Val(v)) => return Lowered::Val(*v),
+            Some(Binding::Var(v)) => {
+                let v = *v;
+                return Lowered::Val(self.load(Storage::Var(v)));
+            }
+            Some(Binding::Str(s)) => return Lowered::Str(s.clone()),
+            Some(Binding::Shader(c)) => return Lowered::Shader(c.clone()),
+            Some(Binding::Error) => return Lowered::Error,
+            None => {}
+        }
+        if self.is_field(n) {
+            return Lowered::Val(self.load_field(n));
+        }
+        match n {
+            "PI" => return Lowered::Val(self.cf(std::f32::consts::PI)),
+            "TAU" => return Lowered::Val(self.cf(std::f32::consts::TAU)),
+            _ => {}
+        }
+        if crate::builtins::is_builtin(n) {
+            self.error(
+                Diagnostic::error(
+                    span,
+                    format!("`{n}` is a function, not a value"),
+                    "used without arguments",
+                )
+                .with_help(format!("call it: `{n}(…)`")),
+            );
+            return Lowered::Error;
+        }
+        self.unknown_name(n, span, env, "name");
+        Lowered::Error
+    }
+
+    /// Reports an unknown name with the closest known one as a hint.
+    pub fn unknown_name(&mut self, n: &str, span: Span, env: &Env<'a>, what: &str) {
+        let mut candidates: Vec<&str> = env.keys().map(|s| s.as_str()).collect();
+        candidates.extend(poxel_vm::BUILTIN_FIELDS.iter().map(|f| f.name));
+        candidates.extend(self.syms.fields.keys().copied());
+        if what != "field or variable" {
+            candidates.extend(self.syms.shaders.keys().copied());
+            candidates.extend(crate::builtins::BUILTINS.iter().copied());
+        }
+        let mut d = Diagnostic::error(
+            span,
+            format!("unknown {what} `{n}`"),
+            "not found in this scope",
+        );
+        if let Some(best) = closest(n, &candidates) {
+            d = d.with_help(format!("did you mean `{best}`?"));
+        }
+        self.error(d);
+    }
+
+    fn call(
+        &mut self,
+        callee: &'a Ident,
+        args: &'a [Arg],
+        span: Span,
+        env: &Env<'a>,
+    ) -> Lowered<'a> {
+        if let Some(b) = env.get(&callee.name) {
+            let what = match b {
+                Binding::Shader(_) => "a shader parameter",
+                Binding::Str(_) => "a string",
+                _ => "a value",
+            };
+            self.error(
+                Diagnostic::error(
+                    callee.span,
+                    format!("`{}` cannot be called", callee.name),
+                    format!("this is {what}"),
+                )
+                .with_help(if matches!(b, Binding::Shader(_)) {
+                    format!("a shader parameter is run by naming it: `{}`", callee.name)
+                } else {
+                    "only shaders and built-in functions take arguments".to_string()
+                }),
+            );
+            return Lowered::Error;
+        }
+        if callee.name == "each_light" {
+            self.error(
+                Diagnostic::error(
+                    span,
+                    "`each_light` takes exactly one shader",
+                    "wrong arguments",
+                )
+                .with_help("write `each_light(lambert())`"),
+            );
+            return Lowered::Error;
+        }
+        if let Some(r) = self.builtin(callee, args, span, env) {
+            return r;
+        }
+        self.unknown_name(&callee.name, callee.span, env, "function or shader");
+        for a in args {
+            let _ = self.expr(&a.value, env);
+        }
+        Lowered::Error
+    }
+
+    fn value_if(
+        &mut self,
+        e: &'a Expr,
+        c: &'a Expr,
+        t: &'a Expr,
+        o: Option<&'a Expr>,
+        env: &Env<'a>,
+    ) -> Lowered<'a> {
+        let Some(o) = o else {
+            self.error(
+                Diagnostic::error(e.span, "a value `if` needs an `else`", "no `else` branch")
+                    .with_help("add `else …` with the value for lanes where the condition fails"),
+            );
+            return Lowered::Error;
+        };
+        let Some(cond) = self.value_of(c, env, Type::Bool) else {
+            return Lowered::Error;
+        };
+        if self.mode == Mode::Lower {
+            if let Some(b) = self.const_bool(cond) {
+                return match self.any_value(if b { t } else { o }, env) {
+                    Some(v) => Lowered::Val(v),
+                    None => Lowered::Error,
+                };
+            }
+        }
+        let mut tv = None;
+        let mut ov = None;
+        let then = self.block(|s| tv = s.any_value(t, env));
+        let otherwise = self.block(|s| ov = s.any_value(o, env));
+        let (Some(tv), Some(ov)) = (tv, ov) else {
+            return Lowered::Error;
+        };
+        let (tt, ot) = (self.f.ty(tv), self.f.ty(ov));
+        let ty = match unify(tt, ot) {
+            Some(t) => t,
+            None => {
+                self.error(
+                    Diagnostic::error(
+                        o.span,
+                        format!("the branches of `if` differ: `{tt}` and `{ot}`"),
+                        format!("this is a `{ot}`"),
+                    )
+                    .with_secondary(t.span, format!("this is a `{tt}`")),
+                );
+                return Lowered::Error;
+            }
+        };
+        // Both branches store into one variable, zeroed first so it is defined on every path.
+        let var = self.f.var("if_value", ty);
+        let zeros = vec![0.0; ty.width()];
+        let z = self.cconst(ty, &zeros);
+        self.push(IrStmt::Store(Storage::Var(var), z));
+        let mut then = then;
+        let mut otherwise = otherwise;
+        self.blocks.push(std::mem::take(&mut then));
+        let tv = self.coerce(tv, ty).unwrap_or(tv);
+        self.push(IrStmt::Store(Storage::Var(var), tv));
+        then = self.blocks.pop().unwrap_or_default();
+        self.blocks.push(std::mem::take(&mut otherwise));
+        let ov = self.coerce(ov, ty).unwrap_or(ov);
+        self.push(IrStmt::Store(Storage::Var(var), ov));
+        otherwise = self.blocks.pop().unwrap_or_default();
+        self.push(IrStmt::If {
+            cond,
+            then,
+            otherwise,
+        });
+        Lowered::Val(self.load(Storage::Var(var)))
+    }
+
+    fn binary(&mut self, op: BinOp, a: &'a Expr, b: &'a Expr, env: &Env<'a>) -> Lowered<'a> {
+        match op {
+            BinOp::Seq => unreachable!("sequences are shaders"),
+            BinOp::And | BinOp::Or => {
+                let x = self.value_of(a, env, Type::Bool);
+                let y = self.value_of(b, env, Type::Bool);
+                let (Some(x), Some(y)) = (x, y) else {
+                    return Lowered::Error;
+                };
+                let o = if op == BinOp::And {
+                    Opcode::And
+                } else {
+                    Opcode::Or
+                };
+                Lowered::Val(self.op(o, Type::Bool, &[x, y]))
+            }
+            BinOp::Eq | BinOp::Ne | BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => {
+                let x = self.any_value(a, env);
+                let y = self.any_value(b, env);
+                let (Some(x), Some(y)) = (x, y) else {
+                    return Lowered::Error;
+                };
+                let (tx, ty) = (self.f.ty(x), self.f.ty(y));
+                if tx == Type::Bool && ty == Type::Bool && matches!(op, BinOp::Eq | BinOp::Ne) {
+                    let d = self.op(Opcode::Xor, Type::Bool, &[x, y]);
+                    return Lowered::Val(if op == BinOp::Eq {
+                        self.op(Opcode::Not, Type::Bool, &[d])
+                    } else {
+                        d
+                    });
+                }
+                for (t, e) in [(tx, a), (ty, b)] {
+                    if !t.is_scalar() && t != Type::Error {
+                        self.error(
+                            Diagnostic::error(
+                                e.span,
+                                format!("`{}` compares numbers, found `{t}`", op.symbol()),
+                                format!("this is a `{t}`"),
+                            )
+                            .with_help("compare components (`v.x`) or lengths (`length(v)`)"),
+                        );
+                        return Lowered::Error;
+                    }
+                }
+                let o = match op {
+                    BinOp::Eq => Opcode::Eq,
+                    BinOp::Ne => Opcode::Ne,
+                    BinOp::Lt => Opcode::Lt,
+                    BinOp::Le => Opcode::Le,
+                    BinOp::Gt => Opcode::Gt,
+                    _ => Opcode::Ge,
+                };
+                Lowered::Val(self.op(o, Type::Bool, &[x, y]))
+            }
+            _ => {
+                let x = self.any_value(a, env);
+                let y = self.any_value(b, env);
+                let (Some(x), Some(y)) = (x, y) else {
+                    return Lowered::Error;
+                };
+                match self.arith(op, x, y, a.span.to(b.span)) {
+                    Some(v) => Lowered::Val(v),
+                    None => Lowered::Error,
+                }
+            }
+        }
+    }
+
+    /// `x op y` for arithmetic operators, with scalar broadcast.
+    pub fn arith(&mut self, op: BinOp, x: Value, y: Value, span: Span) -> Option<Value> {
+        let (tx, ty) = (self.f.ty(x), self.f.ty(y));
+        let Some(mut rt) = unify(tx, ty).filter(|t| t.is_numeric()) else {
+            if tx != Type::Error && ty != Type::Error {
+                let mut d = Diagnostic::error(
+                    span,
+                    format!("cannot apply `{}` to `{tx}` and `{ty}`", op.symbol()),
+                    "mismatched operands",
+                );
+                if matches!(
+                    (tx, ty),
+                    (Type::Vec3, Type::Color) | (Type::Color, Type::Vec3)
+                ) {
+                    d = d.with_help("convert one side with `color(…)` or `vec3(…)`");
+                } else if tx == Type::Bool || ty == Type::Bool {
+                    d = d.with_help("turn a condition into a number with `float(…)`");
+                }
+                self.error(d);
+            }
+            return None;
+        };
+        if op == BinOp::Div && rt == Type::Int {
+            rt = Type::Float;
+        }
+        let o = match op {
+            BinOp::Add => Opcode::Add,
+            BinOp::Sub => Opcode::Sub,
+            BinOp::Mul => Opcode::Mul,
+            BinOp::Div => Opcode::Div,
+            _ => Opcode::Mod,
+        };
+        Some(self.op(o, rt, &[x, y]))
+    }
+}
+
+/// The common type of two operands: equal types, a scalar with a vector, int with float.
+pub fn unify(a: Type, b: Type) -> Option<Type> {
+    if a == Type::Error || b == Type::Error {
+        return Some(Type::Error);
+    }
+    if a == b {
+        return Some(a);
+    }
+    match (a, b) {
+        (Type::Int, Type::Float) | (Type::Float, Type::Int) => Some(Type::Float),
+        (s, v) | (v, s) if s.is_scalar() && v.is_numeric() && !v.is_scalar() => Some(v),
+        _ => None,
+    }
+}
+
+fn has_duplicates(c: &[u8]) -> bool {
+    c.iter().enumerate().any(|(i, x)| c[..i].contains(x))
+}
+
+/// True if any statement (recursively) assigns to `name` before it is shadowed.
+fn assigns(stmts: &[Stmt], name: &str) -> bool {
+    for s in stmts {
+        match s {
+            Stmt::Assign { target, .. } if target.name == name => return true,
+            Stmt::Let { name: n, .. } if n.name == name => return false,
+            Stmt::If {
+                then, otherwise, ..
+            } => {
+                if assigns(then, name) || assigns(otherwise, name) {
+                    return true;
+                }
+            }
+            _ => {}
+        }
+    }
+    false
+}
+
+/// The number of shader calls written in `e` (for `shaders_removed`).
+fn count_shaders(e: &Expr) -> usize {
+    match &e.kind {
+        ExprKind::Call { .. } | ExprKind::Name(_) => 1,
+        ExprKind::Binary(_, a, b) => count_shaders(a) + count_shaders(b),
+        ExprKind::If(_, t, o) => count_shaders(t) + o.as_ref().map_or(0, |o| count_shaders(o)),
+        ExprKind::While { body, .. } | ExprKind::EachLight(body) => 1 + count_shaders(body),
+        _ => 0,
+    }
+}
+
+/// The candidate nearest to `n` by edit distance, if near enough to be a likely typo.
+pub fn closest<'c>(n: &str, candidates: &[&'c str]) -> Option<&'c str> {
+    let mut best: Option<(usize, &str)> = None;
+    for c in candidates {
+        let d = edit_distance(n, c);
+        if d <= (n.len().max(2) / 3).max(1)
+            && best.is_none_or(|(bd, bc)| d < bd || (d == bd && *c < bc))
+        {
+            best = Some((d, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
+fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().take(64).collect();
+    let b: Vec<char> = b.chars().take(64).collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.iter().enumerate() {
+        let mut cur = vec![i + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(!ca.eq_ignore_ascii_case(cb));
+            cur.push(sub.min(prev[j + 1] + 1).min(cur[j] + 1));
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// Collects the shader names `e` refers to (for recursion detection).
+pub fn shader_refs<'e>(e: &'e Expr, out: &mut Vec<(&'e str, Span)>) {
+    match &e.kind {
+        ExprKind::Name(n) => {
+            if poxel_vm::builtin_field(n).is_none() {
+                out.push((n, e.span))
+            }
+        }
+        ExprKind::Call { callee, args } => {
+            out.push((&callee.name, callee.span));
+            for a in args {
+                shader_refs(&a.value, out);
+            }
+        }
+        ExprKind::Swizzle(x, _) | ExprKind::Neg(x) | ExprKind::Not(x) | ExprKind::EachLight(x) => {
+            shader_refs(x, out)
+        }
+        ExprKind::Binary(_, a, b) => {
+            shader_refs(a, out);
+            shader_refs(b, out);
+        }
+        ExprKind::If(c, t, o) => {
+            shader_refs(c, out);
+            shader_refs(t, out);
+            if let Some(o) = o {
+                shader_refs(o, out);
+            }
+        }
+        ExprKind::While { cond, body, .. } => {
+            shader_refs(cond, out);
+            shader_refs(body, out);
+        }
+        _ => {}
+    }
+}
+
+/// Collects the shader names a block refers to.
+pub fn stmt_refs<'e>(stmts: &'e [Stmt], out: &mut Vec<(&'e str, Span)>) {
+    for s in stmts {
+        match s {
+            Stmt::Let { value, .. } | Stmt::Assign { value, .. } => shader_refs(value, out),
+            Stmt::If {
+                cond,
+                then,
+                otherwise,
+                ..
+            } => {
+                shader_refs(cond, out);
+                stmt_refs(then, out);
+                stmt_refs(otherwise, out);
+            }
+            Stmt::Expr(e) => shader_refs(e, out),
+        }
+    }
+}
