@@ -603,12 +603,13 @@ const FAST_SIN_P: [f32; 4] = [
     0.008333242135096938,
     -0.16666665963821187,
 ];
-/// (e^r − 1 − r)/r² on r ∈ [−ln2/2, ln2/2].
-const FAST_EXP_E: [f32; 4] = [
-    0.008357200148445668,
-    0.041833804078406464,
-    0.16666630825186785,
-    0.49999748990027465,
+/// (e^r − 1 − r)/r² on r ∈ [−ln2/2, ln2/2]; absolute error 6.5e-8 (mpmath chebyfit).
+const FAST_EXP_E: [f32; 5] = [
+    0.001392617611993558,
+    0.008363173074513711,
+    0.041666554662050534,
+    0.1666657702559799,
+    0.5,
 ];
 /// (ln(1+f) − f + f²/2)/f³ on f ∈ [√½−1, √2−1]; absolute error 1.1e-6.
 const FAST_LOG_L: [f32; 7] = [
@@ -818,20 +819,20 @@ unary! {
     /// log(x < 0) = NaN, log(+∞) = +∞, log(−∞) = NaN, log(NaN) = NaN.
     log, log_lanes, log_core;
     /// Fast sine: f32 reduction by π and a degree-9 polynomial, clamped to [−1, 1].
-    /// Measured absolute error ≤ 1.2e-7 for |x| ≤ 100 and ≤ 3.4e-7 for |x| ≤ 10⁴; beyond, the
-    /// reduction error grows like |x|·2e-11 (meaningless past |x| ≈ 2·10⁵, but always in
-    /// [−1, 1]). fast_sin(±∞) = NaN, fast_sin(NaN) = NaN; the sign of a zero is not kept.
+    /// Measured absolute error 1.3e-7 for |x| ≤ 100 and 1.5e-7 for |x| ≤ 10⁴ (tests assert
+    /// 1.5e-7 and 2e-7); beyond, the reduction error grows like |x|·2e-11 (meaningless past
+    /// |x| ≈ 2·10⁵, but always in [−1, 1]). fast_sin(±∞) = NaN, fast_sin(NaN) = NaN; the sign of a zero is not kept.
     fast_sin, fast_sin_lanes, fast_sin_core;
     /// Fast cosine, same method and error bounds as [`fast_sin`]. fast_cos(±∞) = NaN,
     /// fast_cos(NaN) = NaN.
     fast_cos, fast_cos_lanes, fast_cos_core;
-    /// Fast e^x: f32 reduction by ln 2 and a degree-5 polynomial. Measured relative error
-    /// ≤ 3e-7 (≈ 4 ulp) for normal results; subnormal results (x < −87.34) are computed with
+    /// Fast e^x: f32 reduction by ln 2 and a degree-6 polynomial. Measured relative error
+    /// 1.2e-7 (≈ 2 ulp) for normal results; subnormal results (x < −87.34) are computed with
     /// the same relative error before the final rounding. Overflow to +∞ for x > 88.72,
     /// +0 for x < −104; fast_exp(+∞) = +∞, fast_exp(−∞) = +0, fast_exp(NaN) = NaN.
     fast_exp, fast_exp_lanes, fast_exp_core;
     /// Fast natural logarithm: f32 exponent split and a degree-9 polynomial. Measured absolute
-    /// error ≤ 1.5e-7 for x ∈ [0.5, 2], relative error ≤ 2.5e-7 elsewhere. Special values as
+    /// error 6.3e-8 for x ∈ [0.5, 2], relative error 1.2e-7 elsewhere (subnormals included). Special values as
     /// [`log`]: ±0 → −∞, x < 0 → NaN, +∞ → +∞, NaN → NaN.
     fast_log, fast_log_lanes, fast_log_core;
 }
@@ -845,7 +846,8 @@ binary! {
     /// ≤ 1 ulp for all finite inputs, including subnormal and overflowing results.
     pow, pow_lanes, pow_core;
     /// Fast a^b = fast_exp(b · fast_log(|a|)) with the same special cases as [`pow`]. The relative
-    /// error is about 2.5e-7·(1 + |b·ln a|) (measured ≤ 2e-6 for a ∈ [1e-3, 1e3], b ∈ [−8, 8]).
+    /// error is below 3e-7 + 1.5e-7·|b·ln a| (measured max 3.8e-6 for a ∈ [1e-3, 1e3],
+    /// b ∈ [−8, 8]): the f32 product b·ln a carries an absolute error that exp turns relative.
     fast_pow, fast_pow_lanes, fast_pow_core;
     /// atan2(a, b): the angle of the point (x = b, y = a) in [−π, π], ≤ 1 ulp, with the C99
     /// special cases: atan2(±0, +0) = ±0, atan2(±0, −0) = ±π, atan2(±0, b<0) = ±π,

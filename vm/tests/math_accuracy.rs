@@ -839,3 +839,59 @@ fn print_accuracy_table() {
         w.input
     );
 }
+
+/// Nanoseconds per call of `f` (a 64-lane kernel), best of several runs.
+fn time_per_call(mut f: impl FnMut()) -> f64 {
+    let reps = 20_000;
+    (0..5)
+        .map(|_| {
+            let start = std::time::Instant::now();
+            for _ in 0..reps {
+                f();
+            }
+            start.elapsed().as_nanos() as f64 / reps as f64
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+#[ignore = "prints rough ns per 64-lane call (SSE2 baseline and AVX2) to check vectorization; asserts nothing"]
+fn print_lane_timings() {
+    let mut rng = Rng(1);
+    let mut x = [0.0f32; LANES];
+    let mut y = [0.0f32; LANES];
+    for i in 0..LANES {
+        x[i] = rng.uniform(0.1, 10.0);
+        y[i] = rng.uniform(-3.0, 3.0);
+    }
+    println!("| kernel | SSE2 ns/64 lanes | AVX2 ns/64 lanes |");
+    for (name, _, baseline, avx2) in unary_table() {
+        let mut out = [0.0; LANES];
+        let base = time_per_call(|| baseline(std::hint::black_box(&x), &mut out));
+        let wide = avx2.map(|k| {
+            // Safety: only returned when the CPU has AVX2 and FMA.
+            time_per_call(|| unsafe { k(std::hint::black_box(&x), &mut out) })
+        });
+        std::hint::black_box(out);
+        println!("| {name} | {base:.1} | {:.1} |", wide.unwrap_or(f64::NAN));
+    }
+    for (name, _, baseline, avx2) in binary_table() {
+        let mut out = [0.0; LANES];
+        let base = time_per_call(|| baseline(std::hint::black_box(&x), &y, &mut out));
+        let wide = avx2.map(|k| {
+            // Safety: only returned when the CPU has AVX2 and FMA.
+            time_per_call(|| unsafe { k(std::hint::black_box(&x), &y, &mut out) })
+        });
+        std::hint::black_box(out);
+        println!("| {name} | {base:.1} | {:.1} |", wide.unwrap_or(f64::NAN));
+    }
+    let mut out = [0.0; LANES];
+    let libm = time_per_call(|| {
+        let x = std::hint::black_box(&x);
+        for i in 0..LANES {
+            out[i] = x[i].sin();
+        }
+        std::hint::black_box(&mut out);
+    });
+    println!("| std f32::sin loop (libm) | {libm:.1} | |");
+}
