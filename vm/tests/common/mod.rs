@@ -7,7 +7,7 @@
 //! are mutated or fully random so that every rejection path is too.
 #![allow(dead_code)]
 
-use poxel_vm::{FieldSlot, FieldType, Kind, Op, Program, Reg, RegType};
+use poxel_vm::{FieldSlot, FieldType, Kind, Op, Program, Reg, RegType, Shape};
 
 /// A source of choices.
 pub struct Tape<'a> {
@@ -385,6 +385,20 @@ impl Gen<'_, '_> {
 /// A random program, mostly well formed.
 pub fn program(t: &mut Tape) -> Program {
     let mut p = layout(t);
+    let lazy = t.chance(35);
+    // Lazy programs get an observer field: their epilogue folds temporaries into it, so that a
+    // temporary read before it is written everywhere would show in the results.
+    let observer = Reg(p.regs.len() as u16);
+    if lazy {
+        p.regs.extend([RegType::Float; 2]);
+        p.fields.push(FieldSlot {
+            name: "obs".into(),
+            ty: FieldType::Vec2,
+            reg: observer,
+            read: true,
+            written: true,
+        });
+    }
     let sloppy = t.chance(50);
     let regs = Regs::new(&p, if sloppy { 3 } else { 0 });
     if t.chance(10) {
@@ -396,7 +410,8 @@ pub fn program(t: &mut Tape) -> Program {
         return p;
     }
     let mut code = Vec::new();
-    // Initialize every temporary (sometimes not, for definite assignment to catch).
+    // Initialize every temporary (sometimes not, for definite assignment to catch). Lazy
+    // programs skip this, so their reads rely on writes in the body, across ifs and loops.
     let mut assigned: Vec<u32> = p
         .consts
         .iter()
@@ -415,7 +430,7 @@ pub fn program(t: &mut Tape) -> Program {
                 .iter()
                 .any(|f| (f.reg.index()..f.reg.index() + f.ty.components()).contains(&r))
     };
-    for r in (0..p.regs.len()).filter(|&r| is_temp(r) && p.regs[r] == RegType::Float) {
+    for r in (0..p.regs.len()).filter(|&r| !lazy && is_temp(r) && p.regs[r] == RegType::Float) {
         if sloppy && t.chance(4) {
             continue;
         }
@@ -424,7 +439,7 @@ pub fn program(t: &mut Tape) -> Program {
             Op::LightCount { d }
         } else {
             Op::Mov {
-                s: poxel_vm::Shape::SCALAR,
+                s: Shape::SCALAR,
                 d,
                 a: Reg(t.pick(&assigned) as u16),
             }
@@ -451,6 +466,29 @@ pub fn program(t: &mut Tape) -> Program {
     };
     gen.block(0);
     let Gen { t, mut code, .. } = gen;
+    if lazy {
+        let temps: Vec<usize> = (0..p.regs.len()).filter(|&r| is_temp(r)).collect();
+        for _ in 0..1 + t.below(2) {
+            let r = Reg(t.pick(&temps) as u16);
+            let (x, scratch) = (observer, Reg(observer.0 + 1));
+            if p.regs[r.index()] == RegType::Mask {
+                code.push(Op::MaskToFloat { d: scratch, m: r });
+                code.push(Op::Add {
+                    s: Shape::SCALAR,
+                    d: x,
+                    a: x,
+                    b: scratch,
+                });
+            } else {
+                code.push(Op::Add {
+                    s: Shape::SCALAR,
+                    d: x,
+                    a: x,
+                    b: r,
+                });
+            }
+        }
+    }
     if sloppy && t.chance(40) {
         for _ in 0..1 + t.below(3) {
             mutate(t, &mut p, &mut code);
