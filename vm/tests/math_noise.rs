@@ -263,3 +263,46 @@ fn lanes_match_scalar_and_avx2_matches_baseline() {
         }
     }
 }
+
+#[test]
+#[ignore = "prints rough ns per 64-lane call (SSE2 baseline and AVX2) to check vectorization; asserts nothing"]
+fn print_noise_timings() {
+    let mut rng = Rng(2);
+    let mut p = [[0.0f32; LANES]; 3];
+    for lane in 0..LANES {
+        let q = rng.point(100.0);
+        for d in 0..3 {
+            p[d][lane] = q[d];
+        }
+    }
+    let octaves = [4.0f32; LANES];
+    let time = |f: &mut dyn FnMut()| {
+        let reps = 20_000;
+        (0..5)
+            .map(|_| {
+                let start = std::time::Instant::now();
+                for _ in 0..reps {
+                    f();
+                }
+                start.elapsed().as_nanos() as f64 / reps as f64
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut out = [0.0f32; LANES];
+    for dims in 1..=3 {
+        let base = time(&mut || noise_baseline(std::hint::black_box(&p), dims, &mut out));
+        let fbm = time(&mut || fbm_baseline(std::hint::black_box(&p), dims, &octaves, &mut out));
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+            // Safety: AVX2 and FMA were detected just above.
+            let wide =
+                time(&mut || unsafe { noise_avx2(std::hint::black_box(&p), dims, &mut out) });
+            // Safety: as above.
+            let wide_fbm = time(&mut || unsafe {
+                fbm_avx2(std::hint::black_box(&p), dims, &octaves, &mut out)
+            });
+            println!("noise {dims}-D: SSE2 {base:.0} ns, AVX2 {wide:.0} ns; fbm 4 octaves: SSE2 {fbm:.0} ns, AVX2 {wide_fbm:.0} ns (per 64 lanes)");
+        }
+    }
+    std::hint::black_box(out);
+}
