@@ -268,13 +268,8 @@ fn lanes_match_scalar_and_avx2_matches_baseline() {
 #[ignore = "prints rough ns per 64-lane call (SSE2 baseline and AVX2) to check vectorization; asserts nothing"]
 fn print_noise_timings() {
     let mut rng = Rng(2);
-    let mut p = [[0.0f32; LANES]; 3];
-    for lane in 0..LANES {
-        let q = rng.point(100.0);
-        for d in 0..3 {
-            p[d][lane] = q[d];
-        }
-    }
+    let points: Vec<[f32; 3]> = (0..LANES).map(|_| rng.point(100.0)).collect();
+    let p: [[f32; LANES]; 3] = std::array::from_fn(|d| std::array::from_fn(|lane| points[lane][d]));
     let octaves = [4.0f32; LANES];
     let time = |f: &mut dyn FnMut()| {
         let reps = 20_000;
