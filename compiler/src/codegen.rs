@@ -68,17 +68,22 @@ pub fn codegen(f: &Function) -> Program {
     let mut loc = vec![Loc::Own; n];
     let mut consts: Vec<(Vec<u32>, RegType)> = Vec::new();
     let mut const_index: HashMap<(Vec<u32>, bool), usize> = HashMap::new();
+    let mut zero_const = None;
     for (i, d) in f.values.iter().enumerate() {
         match &d.inst {
+            Inst::Const(_) if d.ty == Type::Bool => {
+                // Constant registers hold floats only: a boolean constant is computed as
+                // `0 == 0` or `0 != 0` from the float constant 0 where it is defined.
+                let key = (vec![0u32], false);
+                let idx = *const_index.entry(key).or_insert_with(|| {
+                    consts.push((vec![0], RegType::Float));
+                    consts.len() - 1
+                });
+                zero_const = Some(idx);
+            }
             Inst::Const(c) => {
-                let bits: Vec<u32> = if d.ty == Type::Bool {
-                    c.iter()
-                        .map(|x| if *x != 0.0 { u32::MAX } else { 0 })
-                        .collect()
-                } else {
-                    c.iter().map(|x| x.to_bits()).collect()
-                };
-                let key = (bits.clone(), d.ty == Type::Bool);
+                let bits: Vec<u32> = c.iter().map(|x| x.to_bits()).collect();
+                let key = (bits.clone(), false);
                 let idx = *const_index.entry(key).or_insert_with(|| {
                     consts.push((bits, class(d.ty)));
                     consts.len() - 1
@@ -238,8 +243,10 @@ pub fn codegen(f: &Function) -> Program {
     };
 
     // Step 4: code.
+    let zero_reg = zero_const.map(|c| Reg(const_regs[c] as u16));
     let mut e = Emitter {
         f,
+        zero_reg,
         code: Vec::new(),
         reg_of: &reg_of,
         storage_reg: &storage_reg,
@@ -362,6 +369,7 @@ fn extend_over_loops(def: &[usize], last: &mut [usize], loops: &[(usize, usize)]
 
 struct Emitter<'e> {
     f: &'e Function,
+    zero_reg: Option<Reg>,
     code: Vec<Op>,
     reg_of: &'e dyn Fn(Value) -> Reg,
     storage_reg: &'e dyn Fn(Storage) -> u16,
@@ -463,7 +471,16 @@ impl Emitter<'_> {
         let data = self.f.value(v);
         let ty = data.ty;
         match &data.inst {
-            Inst::Const(_) => {}
+            Inst::Const(c) => {
+                // Only boolean constants have registers of their own (see `codegen`).
+                if let Some(z) = self.zero_reg {
+                    self.code.push(if c[0] != 0.0 {
+                        Op::Eq { d, a: z, b: z }
+                    } else {
+                        Op::Ne { d, a: z, b: z }
+                    });
+                }
+            }
             Inst::Load(s) => {
                 let a = Reg((self.storage_reg)(*s));
                 self.mov(ty, d, a, ty.width(), false);

@@ -1474,11 +1474,7 @@ fn assigns(stmts: &[Stmt], name: &str) -> bool {
             Stmt::Let { name: n, .. } if n.name == name => return false,
             Stmt::If {
                 then, otherwise, ..
-            } => {
-                if assigns(then, name) || assigns(otherwise, name) {
-                    return true;
-                }
-            }
+            } if assigns(then, name) || assigns(otherwise, name) => return true,
             _ => {}
         }
     }
@@ -1528,11 +1524,7 @@ fn edit_distance(a: &str, b: &str) -> usize {
 /// Collects the shader names `e` refers to (for recursion detection).
 pub fn shader_refs<'e>(e: &'e Expr, out: &mut Vec<(&'e str, Span)>) {
     match &e.kind {
-        ExprKind::Name(n) => {
-            if poxel_vm::builtin_field(n).is_none() {
-                out.push((n, e.span))
-            }
-        }
+        ExprKind::Name(n) if poxel_vm::builtin_field(n).is_none() => out.push((n, e.span)),
         ExprKind::Call { callee, args } => {
             out.push((&callee.name, callee.span));
             for a in args {
