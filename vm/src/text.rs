@@ -157,6 +157,16 @@ impl FromStr for Program {
 }
 
 /// Parses a program from the text format.
+///
+/// ```
+/// use poxel_vm::Program;
+///
+/// let p: Program = ".regs 2\n.const r0 0.5\nadd.1 r1, r0, r0.x".parse().unwrap();
+/// assert_eq!(p.to_string(), ".poxel 1\n.regs 2\n.const r0 0.5\n   0: add.1 r1, r0, r0.x\n");
+///
+/// let e = ".regs 2\nadd.1 r1".parse::<Program>().unwrap_err();
+/// assert_eq!(e.to_string(), "line 2: `add` takes 3 operands (FD, FS, FS), found 1");
+/// ```
 pub fn parse_program(text: &str) -> Result<Program, TextError> {
     let mut parser = Parser::default();
     for (n, raw) in text.lines().enumerate() {

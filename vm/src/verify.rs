@@ -144,7 +144,7 @@ pub enum Reason {
     },
     /// An operand's registers do not all exist.
     RegisterOutOfRange {
-        /// The operand's position in the op's text form (0 = first after the mnemonic).
+        /// The operand's position in the op's text form, from 1 (the first after the mnemonic).
         operand: usize,
         /// Its first register.
         reg: u16,
@@ -420,6 +420,20 @@ impl VerifiedProgram {
 /// Checks `program` against every rule of the module documentation and returns it as a
 /// [`VerifiedProgram`], or the first violation found (program-level checks first, then the
 /// ops in order, then definite assignment).
+///
+/// ```
+/// use poxel_vm::verify::Reason;
+/// use poxel_vm::{verify, Program};
+///
+/// let ok: Program = ".regs 2\n.const r0 0.5\nadd.1 r1, r0, r0".parse().unwrap();
+/// let verified = verify(ok).unwrap();
+/// assert_eq!((verified.max_depth(), verified.cost_bound()), (0, 1));
+///
+/// let bad: Program = ".regs 2\n.const r0 0.5\nadd.1 r0, r1, r1".parse().unwrap();
+/// let e = verify(bad).unwrap_err();
+/// assert_eq!((e.op, &e.reason), (Some(0), &Reason::WriteToConstant { reg: 0 }));
+/// assert_eq!(e.to_string(), "op 0: writes constant register r0");
+/// ```
 pub fn verify(program: Program) -> Result<VerifiedProgram, VerifyError> {
     let owners = check_layout(&program)?;
     let (max_depth, cost_bound) = check_code(&program, &owners)?;
@@ -447,8 +461,9 @@ fn check_layout(p: &Program) -> Result<Vec<Owner>, VerifyError> {
         return err(None, Reason::TooManyRegisters { count });
     }
     let mut owners = vec![Owner::Temporary; count];
+    let mut names = std::collections::HashSet::new();
     for (fi, field) in p.fields.iter().enumerate() {
-        if p.fields[..fi].iter().any(|g| g.name == field.name) {
+        if !names.insert(field.name.as_str()) {
             return err(
                 None,
                 Reason::DuplicateField {
@@ -623,25 +638,17 @@ fn check_code(p: &Program, owners: &[Owner]) -> Result<(usize, u64), VerifyError
                 }
             },
             Op::LoopIf { .. } => {
-                let innermost_if = match stack.last() {
-                    Some(Frame::If { at, .. }) => Some(*at),
-                    _ => None,
-                };
-                match stack.iter_mut().rev().find_map(|f| match f {
-                    Frame::Loop { loop_if, .. } => Some(loop_if),
-                    Frame::If { .. } => None,
-                }) {
-                    None => return err(at, Reason::Unopened { closer: "loopif" }),
-                    Some(_) if innermost_if.is_some() => {
-                        return err(
-                            at,
-                            Reason::LoopIfInsideIf {
-                                if_at: innermost_if.unwrap_or_default(),
-                            },
-                        )
+                let in_loop = stack.iter().any(|f| matches!(f, Frame::Loop { .. }));
+                match stack.last_mut() {
+                    Some(Frame::Loop {
+                        loop_if: Some(first),
+                        ..
+                    }) => return err(at, Reason::SecondLoopIf { first: *first }),
+                    Some(Frame::Loop { loop_if, .. }) => *loop_if = Some(i),
+                    Some(Frame::If { at: if_at, .. }) if in_loop => {
+                        return err(at, Reason::LoopIfInsideIf { if_at: *if_at })
                     }
-                    Some(Some(first)) => return err(at, Reason::SecondLoopIf { first: *first }),
-                    Some(loop_if) => *loop_if = Some(i),
+                    _ => return err(at, Reason::Unopened { closer: "loopif" }),
                 }
             }
             Op::EndLoop { head_pc } => match stack.pop() {
@@ -807,8 +814,8 @@ fn check_operands(p: &Program, owners: &[Owner], op: &Op) -> Result<(), Reason> 
     check_overlap(op, &regs)
 }
 
-/// The position in the op's text form (operands after the mnemonic, from 0) of its
-/// `reg_index`-th register operand.
+/// The position in the op's text form (operands after the mnemonic, from 1) of its
+/// `reg_index`-th register operand (from 0).
 fn text_position(op: &Op, reg_index: usize) -> usize {
     op.operands()
         .iter()
@@ -816,8 +823,8 @@ fn text_position(op: &Op, reg_index: usize) -> usize {
         .enumerate()
         .filter(|(_, o)| o.kind.is_reg())
         .nth(reg_index)
-        .map(|(pos, _)| pos)
-        .unwrap_or(reg_index)
+        .map_or(reg_index, |(pos, _)| pos)
+        + 1
 }
 
 /// Checks that no op reads a register it has already overwritten, and that the destinations

@@ -218,19 +218,19 @@ fn every_register_of_an_operand_is_range_checked() {
         width,
         count: 16,
     };
-    rejects("add.3 r14, r0, r0", Some(0), out(0, 14, 3));
-    rejects("add.2 r8, r0, r15", Some(0), out(2, 15, 2));
-    rejects("add.1 r8, r0, r16", Some(0), out(2, 16, 1));
-    rejects("cross r8, r0, r14", Some(0), out(2, 14, 3));
-    rejects("refract r14, r0, r0, r6", Some(0), out(0, 14, 3));
-    rejects("tex r13, t0, r0, r6", Some(0), out(0, 13, 4));
-    rejects("tex r8, t0, r15, r6", Some(0), out(2, 15, 2));
-    rejects("visible r15, r0, r14, r6", Some(0), out(2, 14, 3));
-    rejects("light r8, r11, r16, r6, r0, r0", Some(0), out(2, 16, 1));
-    rejects("if r16, @1\nendif", Some(0), out(0, 16, 1));
+    rejects("add.3 r14, r0, r0", Some(0), out(1, 14, 3));
+    rejects("add.2 r8, r0, r15", Some(0), out(3, 15, 2));
+    rejects("add.1 r8, r0, r16", Some(0), out(3, 16, 1));
+    rejects("cross r8, r0, r14", Some(0), out(3, 14, 3));
+    rejects("refract r14, r0, r0, r6", Some(0), out(1, 14, 3));
+    rejects("tex r13, t0, r0, r6", Some(0), out(1, 13, 4));
+    rejects("tex r8, t0, r15, r6", Some(0), out(3, 15, 2));
+    rejects("visible r15, r0, r14, r6", Some(0), out(3, 14, 3));
+    rejects("light r8, r11, r16, r6, r0, r0", Some(0), out(3, 16, 1));
+    rejects("if r16, @1\nendif", Some(0), out(1, 16, 1));
     // A broadcast source is one register.
     accepts("mov.1 r13, r6\nadd.3 r8, r0, r13.x");
-    rejects("mov.1 r13, r6\nadd.3 r8, r0, r14", Some(1), out(2, 14, 3));
+    rejects("mov.1 r13, r6\nadd.3 r8, r0, r14", Some(1), out(3, 14, 3));
 }
 
 #[test]
@@ -396,6 +396,11 @@ fn unopened_and_mismatched_structures() {
     rejects("else @1\nendif", Some(0), unopened("else"));
     rejects("endif", Some(0), unopened("endif"));
     rejects("loopif r14, @1", Some(0), unopened("loopif"));
+    rejects(
+        "if r14, @2\nloopif r14, @2\nendif",
+        Some(1),
+        unopened("loopif"),
+    );
     rejects("endloop @0", Some(0), unopened("endloop"));
     rejects(
         "loop 1, @2\nloopif r14, @2\nendif",
