@@ -35,6 +35,48 @@ fn random(n: usize, seed: u64) -> Vec<f32> {
         .collect()
 }
 
+/// Defines `fn $name` that runs its body compiled for AVX2+FMA when the CPU has them and for
+/// the baseline otherwise — the same dispatch the VM does, so native code and VM get the same
+/// instruction set.
+macro_rules! dispatched {
+    (fn $name:ident($($arg:ident: $ty:ty),*) $body:block) => {
+        fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2,fma")]
+            unsafe fn fast($($arg: $ty),*) $body
+            fn base($($arg: $ty),*) $body
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                // Safety: the CPU has AVX2 and FMA (checked just above).
+                return unsafe { fast($($arg),*) };
+            }
+            base($($arg),*)
+        }
+    };
+}
+
+dispatched! {
+    fn chain_scalar_all(u: &[f32], v: &[f32], out: &mut [f32]) {
+        for i in 0..u.len() {
+            out[i] = chain_scalar(u[i], v[i]);
+        }
+    }
+}
+
+dispatched! {
+    fn chain_packet_all(u: &[f32], v: &[f32], out: &mut [f32]) {
+        for ((uc, vc), oc) in u
+            .as_chunks::<64>()
+            .0
+            .iter()
+            .zip(v.as_chunks::<64>().0)
+            .zip(out.as_chunks_mut::<64>().0)
+        {
+            chain_packet::<64>(uc, vc, oc);
+        }
+    }
+}
+
 // ---- math_chain_256 ------------------------------------------------------------------------
 
 fn chain_program() -> VerifiedProgram {
@@ -75,6 +117,7 @@ fn chain_program() -> VerifiedProgram {
     verify(a.finish()).expect("chain verifies")
 }
 
+#[inline(always)]
 fn chain_scalar(u: f32, v: f32) -> f32 {
     let mut t = u;
     for k in 0..CHAIN {
@@ -88,6 +131,7 @@ fn chain_scalar(u: f32, v: f32) -> f32 {
     t
 }
 
+#[inline(always)]
 fn chain_packet<const W: usize>(u: &[f32; W], v: &[f32; W], out: &mut [f32; W]) {
     let mut t = *u;
     let mut tmp = [0.0; W];
@@ -161,23 +205,13 @@ fn bench_chain(c: &mut Criterion) {
     });
     g.bench_function("native_scalar", |b| {
         b.iter(|| {
-            for i in 0..SAMPLES {
-                out[i] = chain_scalar(black_box(u[i]), v[i]);
-            }
+            chain_scalar_all(black_box(&u), &v, &mut out);
             black_box(&out);
         })
     });
     g.bench_function("native_packet", |b| {
         b.iter(|| {
-            for ((uc, vc), oc) in u
-                .as_chunks::<64>()
-                .0
-                .iter()
-                .zip(v.as_chunks::<64>().0)
-                .zip(out.as_chunks_mut::<64>().0)
-            {
-                chain_packet::<64>(black_box(uc), vc, oc);
-            }
+            chain_packet_all(black_box(&u), &v, &mut out);
             black_box(&out);
         })
     });
@@ -430,6 +464,7 @@ fn shading_inputs() -> Shading {
     }
 }
 
+#[inline(always)]
 fn phong_scalar(s: &Shading, k: usize, lights: &[TestLight]) -> f32 {
     let kd = [s.uv[0][k], s.uv[1][k], 0.0];
     let mut c = 0.0f32;
@@ -451,6 +486,7 @@ fn phong_scalar(s: &Shading, k: usize, lights: &[TestLight]) -> f32 {
     c
 }
 
+#[inline(always)]
 fn phong_packet<const W: usize>(s: &Shading, start: usize, host: &mut TestHost, out: &mut [f32]) {
     let sl = |v: &[f32]| -> [f32; W] { v[start..start + W].try_into().unwrap() };
     let (p, n, iv) = (
@@ -533,18 +569,14 @@ fn bench_phong(c: &mut Criterion) {
     });
     g.bench_function("native_scalar", |b| {
         b.iter(|| {
-            for k in 0..SAMPLES {
-                out[k] = phong_scalar(black_box(&s), k, &lights);
-            }
+            phong_scalar_all(black_box(&s), &lights, &mut out);
             black_box(&out);
         })
     });
     g.bench_function("native_packet", |b| {
         let mut host = lights_host();
         b.iter(|| {
-            for start in (0..SAMPLES).step_by(64) {
-                phong_packet::<64>(black_box(&s), start, &mut host, &mut out);
-            }
+            phong_packet_all(black_box(&s), &mut host, &mut out);
             black_box(&out);
         })
     });
@@ -570,6 +602,22 @@ fn bench_phong(c: &mut Criterion) {
             "{k}: {} vs {want}",
             vm_out[k]
         );
+    }
+}
+
+dispatched! {
+    fn phong_scalar_all(s: &Shading, lights: &[TestLight], out: &mut [f32]) {
+        for k in 0..SAMPLES {
+            out[k] = phong_scalar(s, k, lights);
+        }
+    }
+}
+
+dispatched! {
+    fn phong_packet_all(s: &Shading, host: &mut TestHost, out: &mut [f32]) {
+        for start in (0..SAMPLES).step_by(64) {
+            phong_packet::<64>(s, start, host, out);
+        }
     }
 }
 
@@ -635,34 +683,41 @@ fn bench_fbm(c: &mut Criterion) {
     });
     g.bench_function("native_scalar", |b| {
         b.iter(|| {
-            for k in 0..SAMPLES {
-                let q = [p[0][k] * 4.0, p[1][k] * 4.0, p[2][k] * 4.0];
-                out[k] = noise::fbm(black_box(q), 3, 4.0);
-            }
+            fbm_scalar_all(black_box(&p), &mut out);
             black_box(&out);
         })
     });
     g.bench_function("native_packet", |b| {
         b.iter(|| {
-            for start in (0..SAMPLES).step_by(64) {
-                let q: [[f32; 64]; 3] = [0, 1, 2].map(|j| {
-                    let mut a = [0.0; 64];
-                    for k in 0..64 {
-                        a[k] = p[j][start + k] * 4.0;
-                    }
-                    a
-                });
-                noise::fbm_lanes(
-                    [&q[0], &q[1], &q[2]],
-                    3,
-                    &[4.0; 64],
-                    &mut out[start..start + 64],
-                );
-            }
+            fbm_packet_all(black_box(&p), &mut out);
             black_box(&out);
         })
     });
     g.finish();
+}
+
+dispatched! {
+    fn fbm_scalar_all(p: &[Vec<f32>; 3], out: &mut [f32]) {
+        for k in 0..SAMPLES {
+            let q = [p[0][k] * 4.0, p[1][k] * 4.0, p[2][k] * 4.0];
+            out[k] = noise::fbm(q, 3, 4.0);
+        }
+    }
+}
+
+dispatched! {
+    fn fbm_packet_all(p: &[Vec<f32>; 3], out: &mut [f32]) {
+        for start in (0..SAMPLES).step_by(64) {
+            let q: [[f32; 64]; 3] = [0, 1, 2].map(|j| {
+                let mut a = [0.0; 64];
+                for k in 0..64 {
+                    a[k] = p[j][start + k] * 4.0;
+                }
+                a
+            });
+            noise::fbm_lanes([&q[0], &q[1], &q[2]], 3, &[4.0; 64], &mut out[start..start + 64]);
+        }
+    }
 }
 
 criterion_group!(benches, bench_chain, bench_phong, bench_fbm);
