@@ -1,1 +1,113 @@
-//! placeholder
+//! # poxel-renderer
+//!
+//! The ray tracer that drives the poxel VM. A render goes:
+//!
+//! 1. [`scene::load`] reads a TOML scene (camera, lights, materials, OBJ/MTL and built-in
+//!    objects) into a [`Scene`] of world-space triangles;
+//! 2. [`material::prepare`] compiles every material (std library + the scene's shader files,
+//!    MTL materials mapped onto std shaders) through [`material::compile_material`], loads the
+//!    textures the programs name, builds the BVH ([`geometry`]), collects the lights
+//!    ([`lights`]) and solves radiosity if a program reads it ([`radiosity`]);
+//! 3. [`Renderer::render`] traces camera rays tile by tile (rayon), shades hits in packets
+//!    sorted by material ([`shade`]) and accumulates a [`film::Film`];
+//! 4. [`film`] writes PNG (clamped, sRGB) or OpenEXR (linear), atomically.
+//!
+//! The integrator is what the shaders make of it: the renderer provides direct light samples
+//! (`light()`/`visible()`), secondary rays (`trace()`), textures and radiosity; shaders such as
+//! std's `mirror`/`glass` call `trace`, so reflections and refractions are as deep as
+//! `max_depth` allows. There is no implicit path tracing of diffuse interreflection; the
+//! radiosity solution provides it for the shaders that ask for it.
+#![deny(missing_docs)]
+
+pub mod camera;
+pub mod error;
+pub mod film;
+pub mod geometry;
+pub mod lights;
+// material: compiled through poxel-compiler once its Session lands.
+pub mod prepare;
+pub mod radiosity;
+pub mod render;
+pub mod sampling;
+pub mod scene;
+pub mod shade;
+pub mod texture;
+
+pub use error::SceneError;
+pub use render::{RenderOptions, Stats};
+pub use scene::Scene;
+
+use geometry::Geometry;
+use lights::Light;
+use shade::Material;
+use texture::Texture;
+
+/// A scene prepared for rendering: compiled materials, textures, BVH, lights, radiosity.
+pub struct Renderer {
+    /// The scene.
+    pub scene: Scene,
+    /// Its geometry.
+    pub geometry: Geometry,
+    /// Its lights (explicit ones first, then emissive materials).
+    pub lights: Vec<Light>,
+    /// Materials, indexed like [`Scene::materials`].
+    pub materials: Vec<Material>,
+    /// Textures, referenced by [`Material::textures`].
+    pub textures: Vec<Texture>,
+    /// The radiosity solution, when some program reads `radiosity()`.
+    pub radiosity: Option<radiosity::Solution>,
+    /// Lanes per packet.
+    pub packet_width: usize,
+    /// A distance beyond the whole scene (the distance of directional lights).
+    pub far: f32,
+    /// Seconds spent building the BVH and solving radiosity.
+    pub prepare_seconds: (f64, f64),
+}
+
+impl Renderer {
+    /// Assembles a renderer from a scene and its prepared materials (one per
+    /// [`Scene::materials`] entry) and textures. Builds the BVH and the light list, and solves
+    /// radiosity if any material reads it.
+    pub fn new(
+        scene: Scene,
+        materials: Vec<Material>,
+        textures: Vec<Texture>,
+    ) -> Result<Renderer, SceneError> {
+        if materials.len() != scene.materials.len() {
+            return Err(SceneError::Material {
+                material: "<all>".into(),
+                message: format!(
+                    "{} programs for {} materials",
+                    materials.len(),
+                    scene.materials.len()
+                ),
+            });
+        }
+        let geometry = Geometry::build(&scene.triangles);
+        let bvh_seconds = geometry.build_time.as_secs_f64();
+        let lights = lights::collect(&scene);
+        let (centre, radius) = geometry.bounds();
+        let far = 4.0 * (radius + centre.abs().max_element()) + 1.0;
+        let wants_radiosity = materials
+            .iter()
+            .any(|m| m.services.contains(poxel_vm::Services::RADIOSITY));
+        let start = std::time::Instant::now();
+        let radiosity = if wants_radiosity {
+            Some(radiosity::Solution::solve(&scene, &geometry)?)
+        } else {
+            None
+        };
+        let radiosity_seconds = start.elapsed().as_secs_f64();
+        Ok(Renderer {
+            scene,
+            geometry,
+            lights,
+            materials,
+            textures,
+            radiosity,
+            packet_width: poxel_vm::DEFAULT_WIDTH,
+            far,
+            prepare_seconds: (bvh_seconds, radiosity_seconds),
+        })
+    }
+}

@@ -1,0 +1,96 @@
+//! [`SceneError`]: everything that can go wrong between a scene file and a finished image.
+
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// An error loading a scene, compiling its materials, rendering or writing the image.
+///
+/// Every variant names the file it concerns (and the line where one is known), so the CLI can
+/// print it as is and exit with status 2.
+#[derive(Debug, Error)]
+pub enum SceneError {
+    /// A file could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The scene file is not valid TOML or does not match the scene schema.
+    #[error("{}:{line}:{column}: {message}", path.display())]
+    Syntax {
+        /// The scene file.
+        path: PathBuf,
+        /// 1-based line of the error.
+        line: usize,
+        /// 1-based column of the error.
+        column: usize,
+        /// What the TOML parser or schema said.
+        message: String,
+    },
+    /// A value in the scene is out of range (NaN, infinite, negative size, …).
+    #[error("{}: {field}: {message}", path.display())]
+    Invalid {
+        /// The scene file.
+        path: PathBuf,
+        /// Where in the scene (`camera.fov`, `objects[2].radius`, …).
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// An OBJ or MTL file could not be loaded.
+    #[error("{}: cannot load OBJ/MTL: {message}", path.display())]
+    Mesh {
+        /// The file.
+        path: PathBuf,
+        /// What tobj reported, or what was wrong with the data.
+        message: String,
+    },
+    /// A texture that a material needs does not exist or does not decode.
+    #[error("{}: cannot load texture: {message}", path.display())]
+    Texture {
+        /// The image file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+    /// A material's shader did not compile.
+    #[error("material `{material}`: {message}")]
+    Material {
+        /// The scene's material name.
+        material: String,
+        /// The compiler's diagnostics, rendered.
+        message: String,
+    },
+    /// The output image could not be written.
+    #[error("{}: cannot write image: {message}", path.display())]
+    Output {
+        /// The output file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+}
+
+impl SceneError {
+    /// A [`SceneError::Read`] for `path`.
+    pub fn read(path: impl Into<PathBuf>, source: std::io::Error) -> SceneError {
+        SceneError::Read {
+            path: path.into(),
+            source,
+        }
+    }
+    /// A [`SceneError::Invalid`] for `path`.
+    pub fn invalid(
+        path: impl Into<PathBuf>,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> SceneError {
+        SceneError::Invalid {
+            path: path.into(),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}

@@ -1,0 +1,311 @@
+//! Lights as the shaders' light loop sees them: point, directional, quad area lights and
+//! emissive meshes (MTL `Ke` or a scene material's `emission`), each sampled per shading point.
+//!
+//! A sample returns `Cl`, the irradiance it delivers at normal incidence (API.md): for a point
+//! light `I / d²`; for an area light sampled uniformly over its area `A`,
+//! `Le · cos θ_light · A / d²` (the Monte Carlo estimate of its irradiance), zero from behind a
+//! one-sided emitter.
+
+use crate::scene::{LightSpec, Scene};
+use glam::Vec3;
+
+/// An emissive triangle of a mesh light.
+#[derive(Copy, Clone, Debug)]
+pub struct EmitterTri {
+    /// First vertex.
+    pub v0: Vec3,
+    /// Edge to the second vertex.
+    pub e1: Vec3,
+    /// Edge to the third vertex.
+    pub e2: Vec3,
+    /// Unit winding normal (the emitting side).
+    pub normal: Vec3,
+}
+
+/// A light.
+#[derive(Clone, Debug)]
+pub enum Light {
+    /// A point light.
+    Point {
+        /// Position.
+        position: Vec3,
+        /// Intensity.
+        intensity: Vec3,
+    },
+    /// A directional light.
+    Directional {
+        /// Unit direction towards the light (opposite to the travel direction).
+        to_light: Vec3,
+        /// Irradiance.
+        irradiance: Vec3,
+    },
+    /// A uniform environment, sampled cosine-weighted about the shading normal; `Cl` is
+    /// `π · Le / cos θ` so that `Cl · cos θ` is the irradiance estimate `π · Le`.
+    Environment {
+        /// Radiance.
+        radiance: Vec3,
+    },
+    /// A parallelogram area light.
+    Quad {
+        /// Corner.
+        corner: Vec3,
+        /// First edge.
+        edge_u: Vec3,
+        /// Second edge.
+        edge_v: Vec3,
+        /// Unit normal (the emitting side).
+        normal: Vec3,
+        /// Area.
+        area: f32,
+        /// Radiance.
+        radiance: Vec3,
+        /// Emits on both sides.
+        two_sided: bool,
+    },
+    /// The emissive triangles of one material, sampled by area.
+    Mesh {
+        /// The material they belong to.
+        material: u32,
+        /// The triangles (emitting towards their winding normal).
+        tris: Vec<EmitterTri>,
+        /// Cumulative areas.
+        cdf: Vec<f32>,
+        /// Total area.
+        area: f32,
+        /// Radiance.
+        radiance: Vec3,
+    },
+}
+
+/// One light sample as seen from a shading point.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct LightSample {
+    /// Unit direction to the sampled point.
+    pub l: Vec3,
+    /// Irradiance at normal incidence (zero if the point sees the emitter's back).
+    pub cl: Vec3,
+    /// Distance to the sampled point.
+    pub dist: f32,
+}
+
+impl Light {
+    /// Samples the light from `p` (shading normal `n`) with three uniform numbers. `far` is a
+    /// distance beyond the whole scene (for directional and environment lights).
+    pub fn sample(&self, p: Vec3, n: Vec3, u: [f32; 3], far: f32) -> LightSample {
+        let towards = |q: Vec3| -> (Vec3, f32) {
+            let d = q - p;
+            let dist = d.length();
+            if dist > 0.0 {
+                (d / dist, dist)
+            } else {
+                (Vec3::ZERO, 0.0)
+            }
+        };
+        match self {
+            Light::Point {
+                position,
+                intensity,
+            } => {
+                let (l, dist) = towards(*position);
+                let cl = if dist > 0.0 {
+                    *intensity / (dist * dist)
+                } else {
+                    Vec3::ZERO
+                };
+                LightSample { l, cl, dist }
+            }
+            Light::Directional {
+                to_light,
+                irradiance,
+            } => LightSample {
+                l: *to_light,
+                cl: *irradiance,
+                dist: far,
+            },
+            Light::Environment { radiance } => {
+                let n = n.normalize_or_zero();
+                if n == Vec3::ZERO || !n.is_finite() {
+                    return LightSample {
+                        l: Vec3::ZERO,
+                        cl: Vec3::ZERO,
+                        dist: far,
+                    };
+                }
+                // Cosine-weighted direction (Malley's method) in the frame of n.
+                let (t, b) = n.any_orthonormal_pair();
+                let r = u[0].sqrt();
+                let phi = 2.0 * std::f32::consts::PI * u[1];
+                let (x, y) = (r * phi.cos(), r * phi.sin());
+                let z = (1.0 - u[0]).max(0.0).sqrt();
+                let l = (t * x + b * y + n * z).normalize();
+                let cos = n.dot(l);
+                let cl = if cos > 1e-6 {
+                    *radiance * (std::f32::consts::PI / cos)
+                } else {
+                    Vec3::ZERO
+                };
+                LightSample { l, cl, dist: far }
+            }
+            Light::Quad {
+                corner,
+                edge_u,
+                edge_v,
+                normal,
+                area,
+                radiance,
+                two_sided,
+            } => {
+                let q = *corner + *edge_u * u[0] + *edge_v * u[1];
+                let (l, dist) = towards(q);
+                let mut cos = -normal.dot(l);
+                if *two_sided {
+                    cos = cos.abs();
+                }
+                area_sample(l, dist, cos, *area, *radiance)
+            }
+            Light::Mesh {
+                tris,
+                cdf,
+                area,
+                radiance,
+                ..
+            } => {
+                let target = u[2] * area;
+                let i = cdf.partition_point(|&c| c <= target).min(tris.len() - 1);
+                let t = tris[i];
+                // Uniform point in the triangle (square-root parameterization).
+                let su = u[0].sqrt();
+                let (b1, b2) = (su * (1.0 - u[1]), su * u[1]);
+                let q = t.v0 + t.e1 * b1 + t.e2 * b2;
+                let (l, dist) = towards(q);
+                area_sample(l, dist, -t.normal.dot(l), *area, *radiance)
+            }
+        }
+    }
+}
+
+fn area_sample(l: Vec3, dist: f32, cos: f32, area: f32, radiance: Vec3) -> LightSample {
+    let cl = if cos > 0.0 && dist > 0.0 {
+        radiance * (cos * area / (dist * dist))
+    } else {
+        Vec3::ZERO
+    };
+    LightSample { l, cl, dist }
+}
+
+/// The scene's lights: its explicit lights, then one mesh light per emissive material.
+pub fn collect(scene: &Scene) -> Vec<Light> {
+    let mut out: Vec<Light> = scene
+        .lights
+        .iter()
+        .map(|l| match *l {
+            LightSpec::Point {
+                position,
+                intensity,
+            } => Light::Point {
+                position,
+                intensity,
+            },
+            LightSpec::Directional {
+                direction,
+                irradiance,
+            } => Light::Directional {
+                to_light: -direction,
+                irradiance,
+            },
+            LightSpec::Environment { radiance } => Light::Environment { radiance },
+            LightSpec::Quad {
+                corner,
+                edge_u,
+                edge_v,
+                radiance,
+                two_sided,
+            } => {
+                let n = edge_u.cross(edge_v);
+                Light::Quad {
+                    corner,
+                    edge_u,
+                    edge_v,
+                    normal: n.normalize(),
+                    area: n.length(),
+                    radiance,
+                    two_sided,
+                }
+            }
+        })
+        .collect();
+    for (m, spec) in scene.materials.iter().enumerate() {
+        if !spec.fields.emits() {
+            continue;
+        }
+        let mut tris = Vec::new();
+        let mut cdf = Vec::new();
+        let mut area = 0.0f32;
+        for t in scene.triangles.iter().filter(|t| t.material == m as u32) {
+            let (e1, e2) = (t.p[1] - t.p[0], t.p[2] - t.p[0]);
+            let n = e1.cross(e2);
+            let a = 0.5 * n.length();
+            if a.is_nan() || a <= 0.0 {
+                continue;
+            }
+            area += a;
+            cdf.push(area);
+            tris.push(EmitterTri {
+                v0: t.p[0],
+                e1,
+                e2,
+                normal: n.normalize(),
+            });
+        }
+        if !tris.is_empty() {
+            out.push(Light::Mesh {
+                material: m as u32,
+                tris,
+                cdf,
+                area,
+                radiance: Vec3::from(spec.fields.emission),
+            });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn point_light_falls_off_with_distance_squared() {
+        let l = Light::Point {
+            position: Vec3::new(0.0, 2.0, 0.0),
+            intensity: Vec3::splat(8.0),
+        };
+        let s = l.sample(Vec3::ZERO, Vec3::Y, [0.5; 3], 100.0);
+        assert_eq!(s.l, Vec3::Y);
+        assert_eq!(s.cl, Vec3::splat(2.0));
+        assert_eq!(s.dist, 2.0);
+    }
+
+    #[test]
+    fn small_quad_light_matches_the_disk_form_factor() {
+        // Irradiance from a Lambertian emitter of radiance Le seen as a small square straight
+        // above at height h: E ≈ Le · π · F with F = R²/(1+R²) → Le · A / h² for small A.
+        let l = Light::Quad {
+            corner: Vec3::new(-0.005, 1.0, -0.005),
+            edge_u: Vec3::new(0.0, 0.0, 0.01),
+            edge_v: Vec3::new(0.01, 0.0, 0.0),
+            normal: -Vec3::Y,
+            area: 1e-4,
+            radiance: Vec3::ONE,
+            two_sided: false,
+        };
+        let s = l.sample(Vec3::ZERO, Vec3::Y, [0.5, 0.5, 0.0], 10.0);
+        assert!((s.cl.x - 1e-4).abs() < 1e-8, "{}", s.cl);
+        // From above the quad sees its back: nothing.
+        assert_eq!(
+            l.sample(Vec3::new(0.0, 2.0, 0.0), Vec3::Y, [0.5; 3], 10.0)
+                .cl,
+            Vec3::ZERO
+        );
+    }
+}

@@ -1,0 +1,16 @@
+//! Radiosity: the scene's triangles subdivided into patches, form factors estimated by ray
+//! casting with BVH visibility, a progressive-refinement (shooting) solver, and the solution
+//! interpolated at patch vertices — what `radiosity()` returns to shaders.
+//!
+//! Units: the solution is the diffuse *radiance* leaving each surface (radiosity / π),
+//! emission included, so `L = Le + ρ Σ F·L` and a closed enclosure of uniform reflectance ρ
+//! and emission Le converges to `Le / (1 − ρ)`. Patches are two-sided (both faces carry the
+//! same value). Reflectance is the material's `kd` field, emission its `emission` field.
+//!
+//! Only computed when some program calls `radiosity()`.
+
+mod patches;
+mod solve;
+
+pub use patches::{Patch, Patches};
+pub use solve::{point_to_patch_form_factor, Solution};

@@ -1,0 +1,422 @@
+//! Geometry sources: OBJ/MTL files through tobj, and the built-in shapes (sphere, quad, box).
+
+use super::{Builder, MaterialFields, MaterialSource, MaterialSpec, MtlMaterial, Triangle};
+use crate::error::SceneError;
+use glam::{Affine3A, Vec2, Vec3};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The file name inside an MTL texture statement such as `-bm 3 bump.jpg` or
+/// `-imfchan r bump2.jpg -bm 1.5`: tobj keeps the option flags in the name, so they are
+/// skipped here with their arguments. `None` if no file name is left.
+pub fn parse_texture_option_string(s: &str) -> Option<String> {
+    let tokens: Vec<&str> = s.split_whitespace().collect();
+    let mut i = 0;
+    let mut name = None;
+    while i < tokens.len() {
+        let t = tokens[i];
+        // Options with a fixed number of arguments, then those with up to three numbers.
+        let fixed = match t {
+            "-blendu" | "-blendv" | "-bm" | "-boost" | "-cc" | "-clamp" | "-imfchan"
+            | "-texres" | "-type" => Some(1),
+            "-mm" => Some(2),
+            _ => None,
+        };
+        if let Some(n) = fixed {
+            i += 1 + n;
+            continue;
+        }
+        if matches!(t, "-o" | "-s" | "-t") {
+            i += 1;
+            let mut taken = 0;
+            while taken < 3 && i < tokens.len() && tokens[i].parse::<f32>().is_ok() {
+                i += 1;
+                taken += 1;
+            }
+            continue;
+        }
+        name = Some(t.to_string());
+        i += 1;
+    }
+    name
+}
+
+/// Loads an OBJ with its MTL into the builder's triangles and materials.
+pub(super) fn load_obj(
+    b: &mut Builder,
+    path: &Path,
+    xf: &Affine3A,
+    forced: Option<u32>,
+    mapped: &BTreeMap<String, u32>,
+) -> Result<(), SceneError> {
+    if !path.is_file() {
+        return Err(SceneError::Mesh {
+            path: path.to_path_buf(),
+            message: "the file does not exist".into(),
+        });
+    }
+    let (models, mtls) =
+        tobj::load_obj(path, &tobj::GPU_LOAD_OPTIONS).map_err(|e| SceneError::Mesh {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    let obj_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let file_name = path
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mtls = match mtls {
+        Ok(m) => m,
+        Err(e) => {
+            b.warnings.push(format!(
+                "{}: its MTL file could not be loaded ({e}); faces use the default material",
+                path.display()
+            ));
+            Vec::new()
+        }
+    };
+    // MTL material index → scene material, created on first use.
+    let mut mtl_ids: Vec<Option<u32>> = vec![None; mtls.len()];
+    let mut dropped = 0usize;
+    let mut fixed_normals = 0usize;
+    let normal_xf = normal_matrix(xf);
+    for model in &models {
+        let mesh = &model.mesh;
+        if mesh.positions.iter().any(|x| !x.is_finite()) {
+            return Err(SceneError::Mesh {
+                path: path.to_path_buf(),
+                message: format!("object `{}` has a non-finite vertex position", model.name),
+            });
+        }
+        let material = if let Some(m) = forced {
+            m
+        } else if let Some(id) = mesh.material_id.filter(|&i| i < mtls.len()) {
+            if let Some(&m) = mapped.get(&mtls[id].name) {
+                m
+            } else if let Some(&m) = mapped.get(&model.name) {
+                m
+            } else if let Some(m) = mtl_ids[id] {
+                m
+            } else {
+                let spec = mtl_material(b, &obj_dir, &file_name, &mtls[id]);
+                let m = b.push_material(spec);
+                mtl_ids[id] = Some(m);
+                m
+            }
+        } else if let Some(&m) = mapped.get(&model.name) {
+            m
+        } else {
+            default_material(b)
+        };
+        let has_n = mesh.normals.len() == mesh.positions.len();
+        let has_uv = mesh.texcoords.len() / 2 == mesh.positions.len() / 3;
+        let pos = |i: u32| -> Vec3 {
+            let i = i as usize * 3;
+            xf.transform_point3(Vec3::new(
+                mesh.positions[i],
+                mesh.positions[i + 1],
+                mesh.positions[i + 2],
+            ))
+        };
+        for tri in mesh.indices.chunks_exact(3) {
+            let tri = [tri[0], tri[1], tri[2]];
+            if tri
+                .iter()
+                .any(|&i| i as usize * 3 + 2 >= mesh.positions.len())
+            {
+                return Err(SceneError::Mesh {
+                    path: path.to_path_buf(),
+                    message: format!("object `{}` has a vertex index out of range", model.name),
+                });
+            }
+            let p = [pos(tri[0]), pos(tri[1]), pos(tri[2])];
+            let ng = (p[1] - p[0]).cross(p[2] - p[0]);
+            if !ng.is_finite() || ng.length() <= 0.0 {
+                dropped += 1;
+                continue;
+            }
+            let ng = ng.normalize();
+            let n = has_n.then(|| {
+                tri.map(|i| {
+                    let i = i as usize * 3;
+                    let n = normal_xf
+                        * Vec3::new(mesh.normals[i], mesh.normals[i + 1], mesh.normals[i + 2]);
+                    let n = n.normalize_or_zero();
+                    if n == Vec3::ZERO || !n.is_finite() {
+                        fixed_normals += 1;
+                        ng
+                    } else {
+                        n
+                    }
+                })
+            });
+            let uv = has_uv.then(|| {
+                tri.map(|i| {
+                    let i = i as usize * 2;
+                    let uv = Vec2::new(mesh.texcoords[i], mesh.texcoords[i + 1]);
+                    if uv.is_finite() {
+                        uv
+                    } else {
+                        Vec2::ZERO
+                    }
+                })
+            });
+            b.triangles.push(Triangle { p, n, uv, material });
+        }
+    }
+    if dropped > 0 {
+        b.warnings.push(format!(
+            "{}: dropped {dropped} zero-area triangle(s)",
+            path.display()
+        ));
+    }
+    if fixed_normals > 0 {
+        b.warnings.push(format!(
+            "{}: {fixed_normals} zero or invalid vertex normal(s) replaced by face normals",
+            path.display()
+        ));
+    }
+    Ok(())
+}
+
+/// The inverse transpose of `xf`'s linear part (normals transform with it).
+fn normal_matrix(xf: &Affine3A) -> glam::Mat3 {
+    glam::Mat3::from(xf.matrix3).inverse().transpose()
+}
+
+/// The scene material for faces without one: MTL defaults (Kd 0.8, illum 1).
+fn default_material(b: &mut Builder) -> u32 {
+    const NAME: &str = "default:mtl";
+    if let Some(&id) = b.by_name.get(NAME) {
+        return id;
+    }
+    let m = MtlMaterial {
+        kd: [0.8; 3],
+        ks: [0.0; 3],
+        ns: 10.0,
+        ni: 1.5,
+        d: 1.0,
+        ke: [0.0; 3],
+        illum: 1,
+        diffuse_texture: None,
+        normal_texture: None,
+    };
+    let fields = mtl_fields(&m);
+    b.push_material(MaterialSpec {
+        name: NAME.into(),
+        source: MaterialSource::Mtl(m),
+        overrides: Vec::new(),
+        fields,
+    })
+}
+
+fn mtl_fields(m: &MtlMaterial) -> MaterialFields {
+    MaterialFields {
+        kd: m.kd,
+        ks: m.ks,
+        roughness: (2.0 / (m.ns + 2.0)).sqrt().clamp(0.0, 1.0),
+        ior: m.ni,
+        opacity: m.d,
+        emission: m.ke,
+    }
+}
+
+/// Turns an MTL material into a scene material, checking its textures (a missing or
+/// undecodable texture is dropped with a warning).
+fn mtl_material(b: &mut Builder, dir: &Path, file_name: &str, m: &tobj::Material) -> MaterialSpec {
+    let clean = |c: Option<[f32; 3]>, default: [f32; 3]| {
+        let c = c.unwrap_or(default);
+        if c.iter().all(|x| x.is_finite()) {
+            c.map(|x| x.max(0.0))
+        } else {
+            default
+        }
+    };
+    let num = |x: Option<f32>, default: f32, lo: f32, hi: f32| {
+        x.filter(|x| x.is_finite()).unwrap_or(default).clamp(lo, hi)
+    };
+    let mut texture = |what: &str, name: &Option<String>| -> Option<PathBuf> {
+        let raw = name.as_ref()?;
+        let Some(file) = parse_texture_option_string(raw) else {
+            b.warnings.push(format!(
+                "{file_name}: material `{}`: {what} `{raw}` names no file; ignored",
+                m.name
+            ));
+            return None;
+        };
+        let path = dir.join(file.replace('\\', "/"));
+        match crate::texture::check_image(&path) {
+            Ok(()) => Some(path),
+            Err(e) => {
+                b.warnings.push(format!(
+                    "{e} (material `{}` of {file_name}: {what} ignored)",
+                    m.name
+                ));
+                None
+            }
+        }
+    };
+    let diffuse_texture = texture("map_Kd", &m.diffuse_texture);
+    let normal_texture = texture("map_Bump", &m.normal_texture);
+    // Textures the mapping does not use are still checked, so a broken reference is reported.
+    let _ = texture("map_Ka", &m.ambient_texture);
+    let mtl = MtlMaterial {
+        kd: clean(m.diffuse, [0.8; 3]),
+        ks: clean(m.specular, [0.0; 3]),
+        ns: num(m.shininess, 10.0, 0.0, 10000.0),
+        ni: num(m.optical_density, 1.5, 1e-3, 100.0),
+        d: num(m.dissolve, 1.0, 0.0, 1.0),
+        ke: clean(m.emissive, [0.0; 3]),
+        illum: m.illumination_model.unwrap_or(2).min(10),
+        diffuse_texture,
+        normal_texture,
+    };
+    let fields = mtl_fields(&mtl);
+    MaterialSpec {
+        name: format!("{file_name}:{}", m.name),
+        source: MaterialSource::Mtl(mtl),
+        overrides: Vec::new(),
+        fields,
+    }
+}
+
+/// Two triangles for the parallelogram `corner + s·u + t·v`, uv = (s, t).
+pub(super) fn quad(corner: Vec3, u: Vec3, v: Vec3, material: u32) -> [Triangle; 2] {
+    let p = [corner, corner + u, corner + u + v, corner + v];
+    let uv = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
+    [
+        Triangle {
+            p: [p[0], p[1], p[2]],
+            n: None,
+            uv: Some([uv[0], uv[1], uv[2]]),
+            material,
+        },
+        Triangle {
+            p: [p[0], p[2], p[3]],
+            n: None,
+            uv: Some([uv[0], uv[2], uv[3]]),
+            material,
+        },
+    ]
+}
+
+/// The twelve triangles of the box `lo..hi`, wound so normals point outwards.
+pub(super) fn cuboid(lo: Vec3, hi: Vec3, material: u32) -> Vec<Triangle> {
+    let d = hi - lo;
+    let (x, y, z) = (Vec3::X * d.x, Vec3::Y * d.y, Vec3::Z * d.z);
+    let faces = [
+        (lo, y, x),     // -z
+        (lo + z, x, y), // +z
+        (lo, z, y),     // -x
+        (lo + x, y, z), // +x
+        (lo, x, z),     // -y
+        (lo + y, z, x), // +y
+    ];
+    faces
+        .iter()
+        .flat_map(|&(c, u, v)| quad(c, u, v, material))
+        .collect()
+}
+
+/// `t` moved by `xf` (normals by its inverse transpose).
+pub(super) fn transformed(t: Triangle, xf: &Affine3A) -> Triangle {
+    let nm = normal_matrix(xf);
+    Triangle {
+        p: t.p.map(|p| xf.transform_point3(p)),
+        n: t.n.map(|n| n.map(|n| (nm * n).normalize_or_zero())),
+        ..t
+    }
+}
+
+/// A UV sphere with `rings` latitude bands and `2·rings` longitude segments, smooth normals and
+/// uv = (longitude / 2π, latitude / π).
+pub(super) fn sphere(c: Vec3, r: f32, rings: u32, material: u32) -> Vec<Triangle> {
+    let segs = rings * 2;
+    let vertex = |i: u32, j: u32| -> (Vec3, Vec3, Vec2) {
+        let theta = std::f32::consts::PI * i as f32 / rings as f32;
+        let phi = 2.0 * std::f32::consts::PI * j as f32 / segs as f32;
+        // Exact poles, so the pole triangles are exactly degenerate and get dropped.
+        let (st, ct) = match i {
+            0 => (0.0, 1.0),
+            _ if i == rings => (0.0, -1.0),
+            _ => (theta.sin(), theta.cos()),
+        };
+        let n = Vec3::new(st * phi.cos(), ct, st * phi.sin());
+        (
+            c + n * r,
+            n,
+            Vec2::new(j as f32 / segs as f32, 1.0 - i as f32 / rings as f32),
+        )
+    };
+    let mut out = Vec::with_capacity((rings * segs * 2) as usize);
+    for i in 0..rings {
+        for j in 0..segs {
+            let a = vertex(i, j);
+            let b = vertex(i + 1, j);
+            let cc = vertex(i + 1, j + 1);
+            let d = vertex(i, j + 1);
+            for tri in [[a, d, cc], [a, cc, b]] {
+                let p = tri.map(|v| v.0);
+                if (p[1] - p[0]).cross(p[2] - p[0]).length() > 0.0 {
+                    out.push(Triangle {
+                        p,
+                        n: Some(tri.map(|v| v.1)),
+                        uv: Some(tri.map(|v| v.2)),
+                        material,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn texture_options_are_skipped() {
+        assert_eq!(
+            parse_texture_option_string("a.png").as_deref(),
+            Some("a.png")
+        );
+        assert_eq!(
+            parse_texture_option_string("-bm 3 bumpmap.jpg").as_deref(),
+            Some("bumpmap.jpg")
+        );
+        assert_eq!(
+            parse_texture_option_string("-s 0.1 0.2 specular.jpg").as_deref(),
+            Some("specular.jpg")
+        );
+        assert_eq!(
+            parse_texture_option_string("-imfchan r bumpmap2.jpg -bm 1.5").as_deref(),
+            Some("bumpmap2.jpg")
+        );
+        assert_eq!(
+            parse_texture_option_string("-type cube_top specular.jpg").as_deref(),
+            Some("specular.jpg")
+        );
+        assert_eq!(parse_texture_option_string("-bm 3"), None);
+    }
+
+    #[test]
+    fn sphere_faces_outwards() {
+        for t in sphere(Vec3::ZERO, 2.0, 8, 0) {
+            let ng = (t.p[1] - t.p[0]).cross(t.p[2] - t.p[0]);
+            let centre = (t.p[0] + t.p[1] + t.p[2]) / 3.0;
+            assert!(ng.dot(centre) > 0.0, "{t:?}");
+        }
+    }
+
+    #[test]
+    fn cuboid_faces_outwards() {
+        let tris = cuboid(Vec3::ZERO, Vec3::ONE, 0);
+        assert_eq!(tris.len(), 12);
+        for t in tris {
+            let ng = (t.p[1] - t.p[0]).cross(t.p[2] - t.p[0]);
+            let centre = (t.p[0] + t.p[1] + t.p[2]) / 3.0 - Vec3::splat(0.5);
+            assert!(ng.dot(centre) > 0.0, "{t:?}");
+        }
+    }
+}

@@ -1,0 +1,719 @@
+//! Scenes: the TOML file ([`schema`]), validated and loaded into a [`Scene`] — camera, lights,
+//! material specifications and a flat list of world-space triangles.
+//!
+//! Paths in a scene are relative to the scene file. Bad input gives a [`SceneError`] naming
+//! the file (and, for TOML syntax and schema errors, the line and column); problems with a
+//! documented fallback become warnings in [`Scene::warnings`]:
+//!
+//! - a zero-area (or non-finite) triangle is dropped;
+//! - a zero or non-finite vertex normal is replaced by the face's geometric normal;
+//! - an MTL texture that does not exist or does not decode is ignored (the material keeps its
+//!   constant `Kd`); textures named by shader source are errors instead.
+
+mod mesh;
+pub mod schema;
+
+use crate::camera::Camera;
+use crate::error::SceneError;
+use glam::{Vec2, Vec3};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+pub use mesh::parse_texture_option_string;
+
+/// Largest accepted image side, samples per pixel and ray depth: beyond these a scene is more
+/// likely a typo than a request.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// See [`MAX_IMAGE_SIDE`].
+pub const MAX_SPP: u32 = 1 << 16;
+/// See [`MAX_IMAGE_SIDE`].
+pub const MAX_DEPTH: u32 = 64;
+/// Coordinates beyond this magnitude are rejected (the ray offsets assume `f32` headroom).
+pub const MAX_COORDINATE: f32 = 1e7;
+
+/// One world-space triangle with its optional vertex attributes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Triangle {
+    /// Vertex positions.
+    pub p: [Vec3; 3],
+    /// Vertex normals (unit), if the mesh has them.
+    pub n: Option<[Vec3; 3]>,
+    /// Vertex texture coordinates, if the mesh has them.
+    pub uv: Option<[Vec2; 3]>,
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+}
+
+/// A shader parameter value given by the scene (converted to the compiler's `Value`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamValue {
+    /// A float.
+    Float(f32),
+    /// An integer.
+    Int(i32),
+    /// A boolean.
+    Bool(bool),
+    /// Two floats.
+    Vec2([f32; 2]),
+    /// Three floats (also a colour).
+    Vec3([f32; 3]),
+    /// A string (file names are resolved against the scene's directory).
+    Str(String),
+}
+
+/// The material fields (group M) the renderer fills before a material's program runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialFields {
+    /// Diffuse colour.
+    pub kd: [f32; 3],
+    /// Specular colour.
+    pub ks: [f32; 3],
+    /// Roughness.
+    pub roughness: f32,
+    /// Index of refraction.
+    pub ior: f32,
+    /// Opacity.
+    pub opacity: f32,
+    /// Emitted radiance; non-zero makes the material's surfaces area lights.
+    pub emission: [f32; 3],
+}
+
+impl Default for MaterialFields {
+    fn default() -> Self {
+        MaterialFields {
+            kd: [0.8; 3],
+            ks: [0.0; 3],
+            roughness: 0.5,
+            ior: 1.5,
+            opacity: 1.0,
+            emission: [0.0; 3],
+        }
+    }
+}
+
+impl MaterialFields {
+    /// True if the material emits light.
+    pub fn emits(&self) -> bool {
+        self.emission.iter().any(|&e| e > 0.0)
+    }
+}
+
+/// An MTL material, to be mapped onto std shaders (API.md).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MtlMaterial {
+    /// `Kd`.
+    pub kd: [f32; 3],
+    /// `Ks`.
+    pub ks: [f32; 3],
+    /// `Ns`.
+    pub ns: f32,
+    /// `Ni`.
+    pub ni: f32,
+    /// `d`.
+    pub d: f32,
+    /// `Ke`.
+    pub ke: [f32; 3],
+    /// `illum`.
+    pub illum: u8,
+    /// `map_Kd`, resolved and checked to decode.
+    pub diffuse_texture: Option<PathBuf>,
+    /// `map_Bump` / `bump` (a tangent-space normal map), resolved and checked.
+    pub normal_texture: Option<PathBuf>,
+}
+
+/// Where a material's shader comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MaterialSource {
+    /// A poxel shader expression or material name from the scene.
+    Expr(String),
+    /// An MTL material.
+    Mtl(MtlMaterial),
+}
+
+/// A material as the scene specifies it; `material::compile_material` turns it into a program.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialSpec {
+    /// Its name (scene name, or `file.obj:mtlname` for MTL materials).
+    pub name: String,
+    /// The shader.
+    pub source: MaterialSource,
+    /// Parameter overrides.
+    pub overrides: Vec<(String, ParamValue)>,
+    /// Initial material fields.
+    pub fields: MaterialFields,
+}
+
+/// An explicit light of the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LightSpec {
+    /// A point light.
+    Point {
+        /// Position.
+        position: Vec3,
+        /// Intensity.
+        intensity: Vec3,
+    },
+    /// A directional light.
+    Directional {
+        /// Unit direction the light travels.
+        direction: Vec3,
+        /// Irradiance at normal incidence.
+        irradiance: Vec3,
+    },
+    /// A uniform environment.
+    Environment {
+        /// Radiance from every direction.
+        radiance: Vec3,
+    },
+    /// A quad area light.
+    Quad {
+        /// A corner.
+        corner: Vec3,
+        /// First edge.
+        edge_u: Vec3,
+        /// Second edge.
+        edge_v: Vec3,
+        /// Emitted radiance.
+        radiance: Vec3,
+        /// Emits on both faces.
+        two_sided: bool,
+    },
+}
+
+/// Radiosity settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RadiositySettings {
+    /// Largest patch edge (0: automatic).
+    pub patch_size: f32,
+    /// Convergence: unshot power relative to emitted power.
+    pub tolerance: f32,
+    /// Rays per form factor.
+    pub rays: u32,
+}
+
+/// Render settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Deepest secondary ray.
+    pub max_depth: u32,
+    /// Radiance of rays that escape.
+    pub background: Vec3,
+    /// Radiosity settings.
+    pub radiosity: RadiositySettings,
+}
+
+/// A loaded, validated scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The scene file.
+    pub path: PathBuf,
+    /// Its directory (what relative paths are relative to).
+    pub dir: PathBuf,
+    /// Render settings.
+    pub settings: Settings,
+    /// The camera.
+    pub camera: Camera,
+    /// Explicit lights (emissive surfaces become lights when the scene is prepared).
+    pub lights: Vec<LightSpec>,
+    /// Materials, indexed by [`Triangle::material`].
+    pub materials: Vec<MaterialSpec>,
+    /// Shader files to compile with the std library.
+    pub shader_files: Vec<PathBuf>,
+    /// All geometry, in world space.
+    pub triangles: Vec<Triangle>,
+    /// Problems that had a fallback.
+    pub warnings: Vec<String>,
+}
+
+/// Reads and validates the scene at `path`, loading every OBJ/MTL it references.
+pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError::read(path, e))?;
+    load_str(path, &text)
+}
+
+/// Like [`load`], with the scene text given (`path` names it and anchors relative paths).
+pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
+    let file: schema::SceneFile = toml::from_str(text).map_err(|e| {
+        let (line, column) = e
+            .span()
+            .map(|s| line_column(text, s.start))
+            .unwrap_or((1, 1));
+        SceneError::Syntax {
+            path: path.to_path_buf(),
+            line,
+            column,
+            message: e.message().to_string(),
+        }
+    })?;
+    let dir = path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    let mut b = Builder {
+        path: path.to_path_buf(),
+        dir: dir.clone(),
+        materials: Vec::new(),
+        by_name: BTreeMap::new(),
+        triangles: Vec::new(),
+        warnings: Vec::new(),
+    };
+    let settings = b.settings(&file.render)?;
+    let camera = b.camera(&file.camera, settings.width, settings.height)?;
+    for (name, m) in &file.materials {
+        b.add_scene_material(name, m)?;
+    }
+    let mut lights = Vec::new();
+    for (i, l) in file.lights.iter().enumerate() {
+        lights.push(b.light(i, l)?);
+    }
+    for (i, o) in file.objects.iter().enumerate() {
+        b.object(i, o)?;
+    }
+    let shader_files = file.shaders.iter().map(|s| dir.join(s)).collect();
+    Ok(Scene {
+        path: path.to_path_buf(),
+        dir,
+        settings,
+        camera,
+        lights,
+        materials: b.materials,
+        shader_files,
+        triangles: b.triangles,
+        warnings: b.warnings,
+    })
+}
+
+/// 1-based line and column of byte offset `at` in `text`.
+fn line_column(text: &str, at: usize) -> (usize, usize) {
+    let before = &text[..at.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// State while a scene is being assembled.
+struct Builder {
+    path: PathBuf,
+    dir: PathBuf,
+    materials: Vec<MaterialSpec>,
+    by_name: BTreeMap<String, u32>,
+    triangles: Vec<Triangle>,
+    warnings: Vec<String>,
+}
+
+impl Builder {
+    fn invalid(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
+        SceneError::invalid(&self.path, field, message)
+    }
+
+    fn finite<const N: usize>(&self, field: &str, v: [f32; N]) -> Result<[f32; N], SceneError> {
+        for x in v {
+            if !x.is_finite() {
+                return Err(self.invalid(field, format!("{x} is not a finite number")));
+            }
+            if x.abs() > MAX_COORDINATE {
+                return Err(self.invalid(
+                    field,
+                    format!("{x} is out of range (magnitude above {MAX_COORDINATE:e})"),
+                ));
+            }
+        }
+        Ok(v)
+    }
+
+    fn vec3(&self, field: &str, v: [f32; 3]) -> Result<Vec3, SceneError> {
+        self.finite(field, v).map(Vec3::from)
+    }
+
+    fn colour(&self, field: &str, v: [f32; 3]) -> Result<Vec3, SceneError> {
+        let c = self.vec3(field, v)?;
+        if c.min_element() < 0.0 {
+            return Err(self.invalid(field, "colours and intensities must not be negative"));
+        }
+        Ok(c)
+    }
+
+    fn direction(&self, field: &str, v: [f32; 3]) -> Result<Vec3, SceneError> {
+        let d = self.vec3(field, v)?;
+        let n = d.normalize_or_zero();
+        if n == Vec3::ZERO || !n.is_finite() {
+            return Err(self.invalid(field, "a direction must not be the zero vector"));
+        }
+        Ok(n)
+    }
+
+    fn settings(&self, r: &schema::RenderSection) -> Result<Settings, SceneError> {
+        let [w, h] = r.size;
+        if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+            return Err(self.invalid(
+                "render.size",
+                format!("{w}x{h}: each side must be between 1 and {MAX_IMAGE_SIDE}"),
+            ));
+        }
+        if r.spp == 0 || r.spp > MAX_SPP {
+            return Err(self.invalid(
+                "render.spp",
+                format!("{}: must be between 1 and {MAX_SPP}", r.spp),
+            ));
+        }
+        if r.max_depth > MAX_DEPTH {
+            return Err(self.invalid(
+                "render.max_depth",
+                format!("{}: at most {MAX_DEPTH}", r.max_depth),
+            ));
+        }
+        let rad = &r.radiosity;
+        if !(rad.patch_size.is_finite() && rad.patch_size >= 0.0) {
+            return Err(self.invalid("render.radiosity.patch_size", "must be ≥ 0"));
+        }
+        if !(rad.tolerance.is_finite() && rad.tolerance > 0.0 && rad.tolerance < 1.0) {
+            return Err(self.invalid("render.radiosity.tolerance", "must be in (0, 1)"));
+        }
+        if rad.rays == 0 || rad.rays > 4096 {
+            return Err(self.invalid("render.radiosity.rays", "must be in 1..=4096"));
+        }
+        Ok(Settings {
+            width: w,
+            height: h,
+            spp: r.spp,
+            max_depth: r.max_depth,
+            background: self.colour("render.background", r.background)?,
+            radiosity: RadiositySettings {
+                patch_size: rad.patch_size,
+                tolerance: rad.tolerance,
+                rays: rad.rays,
+            },
+        })
+    }
+
+    fn camera(&self, c: &schema::CameraSection, w: u32, h: u32) -> Result<Camera, SceneError> {
+        let position = self.vec3("camera.position", c.position)?;
+        let look_at = self.vec3("camera.look_at", c.look_at)?;
+        let up = self.direction("camera.up", c.up)?;
+        let forward = (look_at - position).normalize_or_zero();
+        if forward == Vec3::ZERO {
+            return Err(self.invalid("camera.look_at", "must differ from camera.position"));
+        }
+        if forward.cross(up).length() < 1e-6 {
+            return Err(self.invalid("camera.up", "must not be parallel to the view direction"));
+        }
+        match c.kind.as_deref().unwrap_or("perspective") {
+            "perspective" => {
+                if !(c.fov.is_finite() && c.fov > 0.0 && c.fov < 179.0) {
+                    return Err(self.invalid(
+                        "camera.fov",
+                        format!("{}: must be between 0 and 179 degrees", c.fov),
+                    ));
+                }
+                Ok(Camera::perspective(position, look_at, up, c.fov, w, h))
+            }
+            "orthographic" => {
+                let height = c.height.ok_or_else(|| {
+                    self.invalid("camera.height", "an orthographic camera needs `height`")
+                })?;
+                if !(height.is_finite() && height > 0.0 && height < MAX_COORDINATE) {
+                    return Err(self.invalid("camera.height", "must be a positive number"));
+                }
+                Ok(Camera::orthographic(position, look_at, up, height, w, h))
+            }
+            other => Err(self.invalid(
+                "camera.type",
+                format!("unknown camera type `{other}` (perspective or orthographic)"),
+            )),
+        }
+    }
+
+    fn add_scene_material(
+        &mut self,
+        name: &str,
+        m: &schema::MaterialSection,
+    ) -> Result<u32, SceneError> {
+        let field = |f: &str| format!("materials.{name}.{f}");
+        let mut fields = MaterialFields::default();
+        if let Some(kd) = m.kd {
+            fields.kd = self.colour(&field("kd"), kd)?.into();
+        }
+        if let Some(ks) = m.ks {
+            fields.ks = self.colour(&field("ks"), ks)?.into();
+        }
+        if let Some(e) = m.emission {
+            fields.emission = self.colour(&field("emission"), e)?.into();
+        }
+        for (f, v, lo, hi) in [
+            ("roughness", m.roughness, 0.0, 1.0),
+            ("ior", m.ior, 1e-3, 100.0),
+            ("opacity", m.opacity, 0.0, 1.0),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                    return Err(self.invalid(field(f), format!("{v}: must be in [{lo}, {hi}]")));
+                }
+            }
+        }
+        fields.roughness = m.roughness.unwrap_or(fields.roughness);
+        fields.ior = m.ior.unwrap_or(fields.ior);
+        fields.opacity = m.opacity.unwrap_or(fields.opacity);
+        let mut overrides = Vec::new();
+        for (k, v) in &m.params {
+            overrides.push((k.clone(), self.param(&field(&format!("params.{k}")), v)?));
+        }
+        if m.shader.trim().is_empty() {
+            return Err(self.invalid(field("shader"), "must not be empty"));
+        }
+        Ok(self.push_material(MaterialSpec {
+            name: name.to_string(),
+            source: MaterialSource::Expr(m.shader.clone()),
+            overrides,
+            fields,
+        }))
+    }
+
+    fn param(&self, field: &str, v: &toml::Value) -> Result<ParamValue, SceneError> {
+        let num = |x: &toml::Value| -> Option<f32> {
+            match x {
+                toml::Value::Float(f) => Some(*f as f32),
+                toml::Value::Integer(i) => Some(*i as f32),
+                _ => None,
+            }
+        };
+        let value = match v {
+            toml::Value::Float(f) => ParamValue::Float(self.finite(field, [*f as f32])?[0]),
+            toml::Value::Integer(i) => {
+                ParamValue::Int(i32::try_from(*i).map_err(|_| {
+                    self.invalid(field, format!("{i} does not fit a 32-bit integer"))
+                })?)
+            }
+            toml::Value::Boolean(b) => ParamValue::Bool(*b),
+            toml::Value::String(s) => ParamValue::Str(s.clone()),
+            toml::Value::Array(a) if a.len() == 2 || a.len() == 3 => {
+                let xs: Option<Vec<f32>> = a.iter().map(num).collect();
+                let xs = xs.ok_or_else(|| self.invalid(field, "array elements must be numbers"))?;
+                if xs.len() == 2 {
+                    ParamValue::Vec2(self.finite(field, [xs[0], xs[1]])?)
+                } else {
+                    ParamValue::Vec3(self.finite(field, [xs[0], xs[1], xs[2]])?)
+                }
+            }
+            _ => {
+                return Err(self.invalid(
+                    field,
+                    "expected a number, boolean, string or an array of 2 or 3 numbers",
+                ))
+            }
+        };
+        Ok(value)
+    }
+
+    fn push_material(&mut self, spec: MaterialSpec) -> u32 {
+        let id = self.materials.len() as u32;
+        self.by_name.insert(spec.name.clone(), id);
+        self.materials.push(spec);
+        id
+    }
+
+    fn material_id(&self, field: &str, name: &str) -> Result<u32, SceneError> {
+        self.by_name.get(name).copied().ok_or_else(|| {
+            let known: Vec<&str> = self
+                .by_name
+                .keys()
+                .filter(|k| !k.contains(':'))
+                .map(String::as_str)
+                .collect();
+            self.invalid(
+                field,
+                format!(
+                    "no material named `{name}` (the scene defines: {})",
+                    if known.is_empty() {
+                        "none".to_string()
+                    } else {
+                        known.join(", ")
+                    }
+                ),
+            )
+        })
+    }
+
+    fn light(&mut self, i: usize, l: &schema::LightSection) -> Result<LightSpec, SceneError> {
+        let f = |n: &str| format!("lights[{i}].{n}");
+        Ok(match l {
+            schema::LightSection::Point {
+                position,
+                intensity,
+            } => LightSpec::Point {
+                position: self.vec3(&f("position"), *position)?,
+                intensity: self.colour(&f("intensity"), *intensity)?,
+            },
+            schema::LightSection::Directional {
+                direction,
+                irradiance,
+            } => LightSpec::Directional {
+                direction: self.direction(&f("direction"), *direction)?,
+                irradiance: self.colour(&f("irradiance"), *irradiance)?,
+            },
+            schema::LightSection::Environment { radiance } => LightSpec::Environment {
+                radiance: self.colour(&f("radiance"), *radiance)?,
+            },
+            schema::LightSection::Quad {
+                corner,
+                edge_u,
+                edge_v,
+                radiance,
+                two_sided,
+                material,
+            } => {
+                let corner = self.vec3(&f("corner"), *corner)?;
+                let edge_u = self.vec3(&f("edge_u"), *edge_u)?;
+                let edge_v = self.vec3(&f("edge_v"), *edge_v)?;
+                if edge_u.cross(edge_v).length() <= 0.0 {
+                    return Err(self.invalid(f("edge_v"), "the quad has zero area"));
+                }
+                if let Some(m) = material {
+                    let id = self.material_id(&f("material"), m)?;
+                    self.triangles
+                        .extend(mesh::quad(corner, edge_u, edge_v, id));
+                }
+                LightSpec::Quad {
+                    corner,
+                    edge_u,
+                    edge_v,
+                    radiance: self.colour(&f("radiance"), *radiance)?,
+                    two_sided: *two_sided,
+                }
+            }
+        })
+    }
+
+    fn object(&mut self, i: usize, o: &schema::ObjectSection) -> Result<(), SceneError> {
+        let f = |n: &str| format!("objects[{i}].{n}");
+        match o {
+            schema::ObjectSection::Obj {
+                file,
+                material,
+                materials,
+                transform,
+            } => {
+                let xf = self.transform(&f("transform"), transform)?;
+                let forced = match material {
+                    Some(m) => Some(self.material_id(&f("material"), m)?),
+                    None => None,
+                };
+                let mut mapped = BTreeMap::new();
+                for (k, v) in materials {
+                    mapped.insert(
+                        k.clone(),
+                        self.material_id(&f(&format!("materials.{k}")), v)?,
+                    );
+                }
+                let path = self.dir.join(file);
+                mesh::load_obj(self, &path, &xf, forced, &mapped)?;
+            }
+            schema::ObjectSection::Sphere {
+                center,
+                radius,
+                material,
+                rings,
+            } => {
+                let c = self.vec3(&f("center"), *center)?;
+                let r = self.finite(&f("radius"), [*radius])?[0];
+                if r <= 0.0 {
+                    return Err(self.invalid(f("radius"), format!("{r}: must be positive")));
+                }
+                let rings = rings.unwrap_or(64);
+                if !(3..=4096).contains(&rings) {
+                    return Err(self.invalid(f("rings"), "must be in 3..=4096"));
+                }
+                let id = self.material_id(&f("material"), material)?;
+                self.triangles.extend(mesh::sphere(c, r, rings, id));
+            }
+            schema::ObjectSection::Plane {
+                point,
+                normal,
+                size,
+                material,
+            } => {
+                let p = self.vec3(&f("point"), *point)?;
+                let n = self.direction(&f("normal"), *normal)?;
+                let s = self.finite(&f("size"), [*size])?[0];
+                if s <= 0.0 {
+                    return Err(self.invalid(f("size"), "must be positive"));
+                }
+                let id = self.material_id(&f("material"), material)?;
+                let (t, b) = n.any_orthonormal_pair();
+                let corner = p - (t + b) * (s * 0.5);
+                self.triangles.extend(mesh::quad(corner, t * s, b * s, id));
+            }
+            schema::ObjectSection::Quad {
+                corner,
+                edge_u,
+                edge_v,
+                material,
+            } => {
+                let c = self.vec3(&f("corner"), *corner)?;
+                let u = self.vec3(&f("edge_u"), *edge_u)?;
+                let v = self.vec3(&f("edge_v"), *edge_v)?;
+                if u.cross(v).length() <= 0.0 {
+                    return Err(self.invalid(f("edge_v"), "the quad has zero area"));
+                }
+                let id = self.material_id(&f("material"), material)?;
+                self.triangles.extend(mesh::quad(c, u, v, id));
+            }
+            schema::ObjectSection::Box {
+                min,
+                max,
+                material,
+                transform,
+            } => {
+                let lo = self.vec3(&f("min"), *min)?;
+                let hi = self.vec3(&f("max"), *max)?;
+                if !(hi.cmpgt(lo).all()) {
+                    return Err(self.invalid(f("max"), "every component must exceed `min`'s"));
+                }
+                let xf = self.transform(&f("transform"), transform)?;
+                let id = self.material_id(&f("material"), material)?;
+                let tris = mesh::cuboid(lo, hi, id);
+                self.triangles
+                    .extend(tris.into_iter().map(|t| mesh::transformed(t, &xf)));
+            }
+        }
+        Ok(())
+    }
+
+    fn transform(
+        &self,
+        field: &str,
+        t: &schema::TransformSection,
+    ) -> Result<glam::Affine3A, SceneError> {
+        let translate = self.vec3(
+            &format!("{field}.translate"),
+            t.translate.unwrap_or([0.0; 3]),
+        )?;
+        let rotate = self.vec3(&format!("{field}.rotate"), t.rotate.unwrap_or([0.0; 3]))?;
+        let scale = match &t.scale {
+            None => Vec3::ONE,
+            Some(v) => match self.param(&format!("{field}.scale"), v)? {
+                ParamValue::Float(s) => Vec3::splat(s),
+                ParamValue::Int(s) => Vec3::splat(s as f32),
+                ParamValue::Vec3(s) => Vec3::from(s),
+                _ => {
+                    return Err(
+                        self.invalid(format!("{field}.scale"), "expected a number or [x, y, z]")
+                    )
+                }
+            },
+        };
+        if scale.cmpeq(Vec3::ZERO).any() {
+            return Err(self.invalid(format!("{field}.scale"), "a scale must not be zero"));
+        }
+        let r = rotate * (std::f32::consts::PI / 180.0);
+        let rotation = glam::Quat::from_euler(glam::EulerRot::ZYX, r.z, r.y, r.x);
+        Ok(glam::Affine3A::from_scale_rotation_translation(
+            scale, rotation, translate,
+        ))
+    }
+}

@@ -1,0 +1,287 @@
+//! The TOML scene format, as serde types. `scene::load` validates these and turns them into a
+//! [`Scene`](super::Scene). See `docs/scenes.md` for the format with examples.
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// The whole scene file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Shader files (`.pxl`) to load besides the standard library, relative to the scene file.
+    #[serde(default)]
+    pub shaders: Vec<String>,
+    /// Render settings.
+    #[serde(default)]
+    pub render: RenderSection,
+    /// The camera.
+    pub camera: CameraSection,
+    /// Explicit lights (emissive surfaces are added to these automatically).
+    #[serde(default)]
+    pub lights: Vec<LightSection>,
+    /// Named materials.
+    #[serde(default)]
+    pub materials: BTreeMap<String, MaterialSection>,
+    /// The objects.
+    #[serde(default)]
+    pub objects: Vec<ObjectSection>,
+}
+
+/// `[render]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderSection {
+    /// `[width, height]` in pixels.
+    #[serde(default = "default_size")]
+    pub size: [u32; 2],
+    /// Samples per pixel.
+    #[serde(default = "default_spp")]
+    pub spp: u32,
+    /// The deepest secondary ray (`trace` from a shader at depth `max_depth` returns black).
+    #[serde(default = "default_max_depth")]
+    pub max_depth: u32,
+    /// Radiance of rays that hit nothing.
+    #[serde(default)]
+    pub background: [f32; 3],
+    /// Radiosity settings (used only when some material reads `radiosity()`).
+    #[serde(default)]
+    pub radiosity: RadiositySection,
+}
+
+impl Default for RenderSection {
+    fn default() -> Self {
+        RenderSection {
+            size: default_size(),
+            spp: default_spp(),
+            max_depth: default_max_depth(),
+            background: [0.0; 3],
+            radiosity: RadiositySection::default(),
+        }
+    }
+}
+
+/// `[render.radiosity]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RadiositySection {
+    /// Largest patch edge, in scene units (0: a tenth of the scene's bounding-box diagonal).
+    #[serde(default)]
+    pub patch_size: f32,
+    /// Stop shooting when the largest unshot power is below this fraction of the emitted power.
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f32,
+    /// Rays per form factor estimate (from each receiving patch to the shooter).
+    #[serde(default = "default_ff_rays")]
+    pub rays: u32,
+}
+
+impl Default for RadiositySection {
+    fn default() -> Self {
+        RadiositySection {
+            patch_size: 0.0,
+            tolerance: default_tolerance(),
+            rays: default_ff_rays(),
+        }
+    }
+}
+
+fn default_size() -> [u32; 2] {
+    [512, 512]
+}
+fn default_spp() -> u32 {
+    16
+}
+fn default_max_depth() -> u32 {
+    5
+}
+fn default_tolerance() -> f32 {
+    0.01
+}
+fn default_ff_rays() -> u32 {
+    16
+}
+
+/// `[camera]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSection {
+    /// `"perspective"` (default) or `"orthographic"`.
+    #[serde(default, rename = "type")]
+    pub kind: Option<String>,
+    /// The eye.
+    pub position: [f32; 3],
+    /// The point the camera looks at.
+    pub look_at: [f32; 3],
+    /// The up direction.
+    #[serde(default = "default_up")]
+    pub up: [f32; 3],
+    /// Vertical field of view in degrees (perspective).
+    #[serde(default = "default_fov")]
+    pub fov: f32,
+    /// Height of the view in scene units (orthographic).
+    #[serde(default)]
+    pub height: Option<f32>,
+}
+
+fn default_up() -> [f32; 3] {
+    [0.0, 1.0, 0.0]
+}
+fn default_fov() -> f32 {
+    45.0
+}
+
+/// One `[[lights]]` entry.
+#[derive(Debug, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+pub enum LightSection {
+    /// A point light: `intensity` is the radiant intensity (irradiance at distance 1).
+    Point {
+        /// Where.
+        position: [f32; 3],
+        /// Intensity per colour channel.
+        intensity: [f32; 3],
+    },
+    /// A directional light (sun): `direction` is the way the light travels.
+    Directional {
+        /// Direction of travel.
+        direction: [f32; 3],
+        /// Irradiance on a surface facing the light.
+        irradiance: [f32; 3],
+    },
+    /// A uniform environment of radiance `radiance` surrounding the scene, sampled
+    /// cosine-weighted about the shading normal (set `render.background` to match, so camera
+    /// rays that escape see it too).
+    Environment {
+        /// Radiance arriving from every direction.
+        radiance: [f32; 3],
+    },
+    /// A one-sided quad area light `corner + s·edge_u + t·edge_v`, emitting towards
+    /// `cross(edge_u, edge_v)` (or both ways with `two_sided`).
+    Quad {
+        /// One corner.
+        corner: [f32; 3],
+        /// The first edge.
+        edge_u: [f32; 3],
+        /// The second edge.
+        edge_v: [f32; 3],
+        /// Emitted radiance.
+        radiance: [f32; 3],
+        /// Emit from both faces.
+        #[serde(default)]
+        two_sided: bool,
+        /// Also add the quad as visible geometry with this material (it should emit).
+        #[serde(default)]
+        material: Option<String>,
+    },
+}
+
+/// One `[materials.NAME]` entry.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSection {
+    /// A poxel shader expression (`shadowed(lambert())`, `mtl_illum(2)`) or the name of a
+    /// `material` from a shader file.
+    pub shader: String,
+    /// Overrides of the top-level shader's parameters.
+    #[serde(default)]
+    pub params: BTreeMap<String, toml::Value>,
+    /// Initial diffuse colour.
+    #[serde(default)]
+    pub kd: Option<[f32; 3]>,
+    /// Initial specular colour.
+    #[serde(default)]
+    pub ks: Option<[f32; 3]>,
+    /// Initial roughness.
+    #[serde(default)]
+    pub roughness: Option<f32>,
+    /// Initial index of refraction.
+    #[serde(default)]
+    pub ior: Option<f32>,
+    /// Initial opacity.
+    #[serde(default)]
+    pub opacity: Option<f32>,
+    /// Emitted radiance; a material with non-zero emission turns its surfaces into area lights.
+    #[serde(default)]
+    pub emission: Option<[f32; 3]>,
+}
+
+/// A transform applied to an object: scale, then rotate about x, y, z (degrees), then translate.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransformSection {
+    /// Translation.
+    #[serde(default)]
+    pub translate: Option<[f32; 3]>,
+    /// Uniform or per-axis scale.
+    #[serde(default)]
+    pub scale: Option<toml::Value>,
+    /// Rotation in degrees about x, y and z, applied in that order.
+    #[serde(default)]
+    pub rotate: Option<[f32; 3]>,
+}
+
+/// One `[[objects]]` entry.
+#[derive(Debug, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+pub enum ObjectSection {
+    /// An OBJ file with its MTL materials.
+    Obj {
+        /// The OBJ file, relative to the scene.
+        file: String,
+        /// A scene material for every face (overrides the MTL).
+        #[serde(default)]
+        material: Option<String>,
+        /// MTL material name (or OBJ object name) → scene material.
+        #[serde(default)]
+        materials: BTreeMap<String, String>,
+        /// Placement.
+        #[serde(default)]
+        transform: TransformSection,
+    },
+    /// A sphere (tessellated).
+    Sphere {
+        /// Centre.
+        center: [f32; 3],
+        /// Radius.
+        radius: f32,
+        /// Scene material.
+        material: String,
+        /// Latitude rings (default 64).
+        #[serde(default)]
+        rings: Option<u32>,
+    },
+    /// A square piece of plane through `point` with normal `normal`, `size` on a side.
+    Plane {
+        /// A point on the plane (the centre of the square).
+        point: [f32; 3],
+        /// The normal (the side that faces the viewer does not matter).
+        normal: [f32; 3],
+        /// Edge length.
+        size: f32,
+        /// Scene material.
+        material: String,
+    },
+    /// A parallelogram `corner + s·edge_u + t·edge_v`, uv = (s, t).
+    Quad {
+        /// One corner.
+        corner: [f32; 3],
+        /// The first edge.
+        edge_u: [f32; 3],
+        /// The second edge.
+        edge_v: [f32; 3],
+        /// Scene material.
+        material: String,
+    },
+    /// An axis-aligned box (before `transform`).
+    Box {
+        /// The smallest corner.
+        min: [f32; 3],
+        /// The largest corner.
+        max: [f32; 3],
+        /// Scene material.
+        material: String,
+        /// Placement.
+        #[serde(default)]
+        transform: TransformSection,
+    },
+}

@@ -1,0 +1,691 @@
+//! The packet path: rays → closest hits → hits sorted by material → packets of the VM's width
+//! with only the fields each program reads filled in → the VM → radiance. Host services
+//! (textures, shadow rays, secondary rays, radiosity, the light loop) are answered per packet
+//! by [`PacketHost`]; `trace` re-enters [`Renderer::shade_rays`] one level deeper.
+
+use crate::camera::DiffRay;
+use crate::geometry::{offset_origin, Hit};
+use crate::sampling::Rng;
+use crate::scene::{MaterialFields, Triangle};
+use crate::Renderer;
+use glam::{Vec2, Vec3};
+use poxel_vm::host::{Vec3Lanes, Vec3LanesMut};
+use poxel_vm::{Host, Packet, Reg, Services, VerifiedProgram, Vm};
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+/// How many transparent layers (`opacity < 1`) a ray passes through before it stops.
+pub const MAX_LAYERS: u8 = 16;
+
+/// The registers of the built-in fields a program reads (and of `C`/`opacity`, which the
+/// renderer reads back).
+#[derive(Clone, Debug, Default)]
+pub struct FieldRegs {
+    p: Option<Reg>,
+    n: Option<Reg>,
+    ng: Option<Reg>,
+    uv: Option<Reg>,
+    dpdu: Option<Reg>,
+    dpdv: Option<Reg>,
+    i: Option<Reg>,
+    eye: Option<Reg>,
+    t: Option<Reg>,
+    duvdx: Option<Reg>,
+    duvdy: Option<Reg>,
+    kd: Option<Reg>,
+    ks: Option<Reg>,
+    roughness: Option<Reg>,
+    ior: Option<Reg>,
+    opacity: Option<Reg>,
+    emission: Option<Reg>,
+    depth: Option<Reg>,
+    /// `C`, if the program writes it.
+    c_out: Option<Reg>,
+    /// `opacity`, if the program writes it.
+    opacity_out: Option<Reg>,
+}
+
+impl FieldRegs {
+    /// The read built-in fields of `program` (user fields start at zero, as the packet binds).
+    pub fn of(program: &poxel_vm::Program) -> FieldRegs {
+        let mut f = FieldRegs::default();
+        for slot in &program.fields {
+            let expect = poxel_vm::builtin_field(&slot.name).map(|b| b.ty);
+            if expect.is_none() || expect != Some(slot.ty) {
+                continue;
+            }
+            if slot.written {
+                match slot.name.as_str() {
+                    "C" => f.c_out = Some(slot.reg),
+                    "opacity" => f.opacity_out = Some(slot.reg),
+                    _ => {}
+                }
+            }
+            if !slot.read {
+                continue;
+            }
+            let r = Some(slot.reg);
+            match slot.name.as_str() {
+                "P" => f.p = r,
+                "N" => f.n = r,
+                "Ng" => f.ng = r,
+                "uv" => f.uv = r,
+                "dPdu" => f.dpdu = r,
+                "dPdv" => f.dpdv = r,
+                "I" => f.i = r,
+                "eye" => f.eye = r,
+                "t" => f.t = r,
+                "duvdx" => f.duvdx = r,
+                "duvdy" => f.duvdy = r,
+                "kd" => f.kd = r,
+                "ks" => f.ks = r,
+                "roughness" => f.roughness = r,
+                "ior" => f.ior = r,
+                "opacity" => f.opacity = r,
+                "emission" => f.emission = r,
+                "depth" => f.depth = r,
+                _ => {}
+            }
+        }
+        f
+    }
+
+    fn needs_uv(&self) -> bool {
+        self.uv.is_some() || self.needs_differentials()
+    }
+    fn needs_tangents(&self) -> bool {
+        self.dpdu.is_some() || self.dpdv.is_some() || self.needs_differentials()
+    }
+    fn needs_differentials(&self) -> bool {
+        self.duvdx.is_some() || self.duvdy.is_some()
+    }
+}
+
+/// A material ready to shade: its verified program and what the renderer must provide.
+pub struct Material {
+    /// The scene's name for it.
+    pub name: String,
+    /// The program.
+    pub program: VerifiedProgram,
+    /// Initial values of the material fields.
+    pub fields: MaterialFields,
+    /// Field registers.
+    pub regs: FieldRegs,
+    /// Index into [`Renderer::textures`] of each of the program's texture slots.
+    pub textures: Vec<usize>,
+    /// The host services the program calls.
+    pub services: Services,
+}
+
+impl Material {
+    /// Prepares `program` for shading.
+    pub fn new(
+        name: impl Into<String>,
+        program: VerifiedProgram,
+        fields: MaterialFields,
+        textures: Vec<usize>,
+    ) -> Material {
+        let regs = FieldRegs::of(program.program());
+        let services = program.program().services();
+        Material {
+            name: name.into(),
+            program,
+            fields,
+            regs,
+            textures,
+            services,
+        }
+    }
+}
+
+/// A ray to shade.
+#[derive(Copy, Clone, Debug)]
+pub struct RayQuery {
+    /// The ray and its differentials.
+    pub ray: DiffRay,
+    /// The sample's random stream.
+    pub rng: Rng,
+    /// Transparent layers passed so far.
+    pub layers: u8,
+}
+
+/// Counters and timers of one worker, summed over workers at the end.
+#[derive(Clone, Debug, Default)]
+pub struct WorkerStats {
+    /// Rays traced (camera, shadow, secondary, continuation).
+    pub rays: u64,
+    /// Samples shaded, per material.
+    pub samples: Vec<u64>,
+    /// Non-finite results, per material.
+    pub nonfinite: Vec<u64>,
+    /// Time inside the VM (outermost calls only).
+    pub shade: Duration,
+}
+
+impl WorkerStats {
+    /// Adds `other` into `self`.
+    pub fn merge(&mut self, other: &WorkerStats) {
+        self.rays += other.rays;
+        self.shade += other.shade;
+        for (dst, src) in [
+            (&mut self.samples, &other.samples),
+            (&mut self.nonfinite, &other.nonfinite),
+        ] {
+            if dst.len() < src.len() {
+                dst.resize(src.len(), 0);
+            }
+            for (d, s) in dst.iter_mut().zip(src) {
+                *d += s;
+            }
+        }
+    }
+}
+
+/// Per-thread scratch: VMs and packets are reused across packets (one in use per ray depth).
+#[derive(Default)]
+pub struct Worker {
+    vms: Vec<Vm>,
+    packets: Vec<Packet>,
+    in_vm: bool,
+    /// The counters.
+    pub stats: WorkerStats,
+}
+
+/// What the host needs to know about one lane of a packet.
+#[derive(Copy, Clone, Debug)]
+struct LaneInfo {
+    ng: Vec3,
+    triangle: u32,
+    b1: f32,
+    b2: f32,
+    rng: Rng,
+    dpdx: Vec3,
+    dpdy: Vec3,
+    dddx: Vec3,
+    dddy: Vec3,
+}
+
+/// Surface attributes at a hit.
+#[derive(Copy, Clone, Debug, Default)]
+struct Surface {
+    p: Vec3,
+    ng: Vec3,
+    n: Vec3,
+    uv: Vec2,
+    dpdu: Vec3,
+    dpdv: Vec3,
+    dpdx: Vec3,
+    dpdy: Vec3,
+    duvdx: Vec2,
+    duvdy: Vec2,
+}
+
+fn surface(tri: &Triangle, hit: &Hit, ray: &DiffRay, regs: &FieldRegs) -> Surface {
+    let (b1, b2) = (hit.b1, hit.b2);
+    let b0 = 1.0 - b1 - b2;
+    let [p0, p1, p2] = tri.p;
+    let p = p0 * b0 + p1 * b1 + p2 * b2;
+    let mut ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+    // Face the viewer: the shading normal is flipped with the geometric one.
+    let flip = ng.dot(ray.dir) > 0.0;
+    if flip {
+        ng = -ng;
+    }
+    let n = match tri.n {
+        Some([n0, n1, n2]) if regs.n.is_some() || regs.needs_tangents() => {
+            let n = (n0 * b0 + n1 * b1 + n2 * b2).normalize_or_zero();
+            if n == Vec3::ZERO {
+                ng
+            } else if flip {
+                -n
+            } else {
+                n
+            }
+        }
+        _ => ng,
+    };
+    let mut s = Surface {
+        p,
+        ng,
+        n,
+        ..Surface::default()
+    };
+    let uvs = tri.uv;
+    if regs.needs_uv() {
+        if let Some([t0, t1, t2]) = uvs {
+            s.uv = t0 * b0 + t1 * b1 + t2 * b2;
+        } else {
+            s.uv = Vec2::new(b1, b2);
+        }
+    }
+    if regs.needs_tangents() {
+        let (dpdu, dpdv) = uvs
+            .and_then(|[t0, t1, t2]| {
+                let (duv02, duv12) = (t0 - t2, t1 - t2);
+                let (dp02, dp12) = (p0 - p2, p1 - p2);
+                let det = duv02.x * duv12.y - duv02.y * duv12.x;
+                if det.abs() < 1e-20 {
+                    return None;
+                }
+                let inv = 1.0 / det;
+                let dpdu = (dp02 * duv12.y - dp12 * duv02.y) * inv;
+                let dpdv = (dp12 * duv02.x - dp02 * duv12.x) * inv;
+                (dpdu.is_finite() && dpdv.is_finite()).then_some((dpdu, dpdv))
+            })
+            .unwrap_or_else(|| n.any_orthonormal_pair());
+        s.dpdu = dpdu;
+        s.dpdv = dpdv;
+    }
+    // Where the neighbouring pixels' rays meet the tangent plane (pbrt's ray differentials).
+    let on_plane = |o: Vec3, d: Vec3| -> Vec3 {
+        let den = ng.dot(d);
+        let t = ng.dot(p - o) / den;
+        let q = o + d * t;
+        if den != 0.0 && q.is_finite() {
+            q - p
+        } else {
+            Vec3::ZERO
+        }
+    };
+    s.dpdx = on_plane(ray.origin + ray.dodx, ray.dir + ray.dddx);
+    s.dpdy = on_plane(ray.origin + ray.dody, ray.dir + ray.dddy);
+    if regs.needs_differentials() {
+        let (a, b, c) = (s.dpdu.dot(s.dpdu), s.dpdu.dot(s.dpdv), s.dpdv.dot(s.dpdv));
+        let det = a * c - b * b;
+        let solve = |d: Vec3| -> Vec2 {
+            let (r1, r2) = (s.dpdu.dot(d), s.dpdv.dot(d));
+            let v = Vec2::new(c * r1 - b * r2, a * r2 - b * r1) / det;
+            if v.is_finite() {
+                v
+            } else {
+                Vec2::ZERO
+            }
+        };
+        s.duvdx = solve(s.dpdx);
+        s.duvdy = solve(s.dpdy);
+    }
+    s
+}
+
+#[inline]
+fn put(p: &mut Packet, r: Option<Reg>, lane: usize, v: &[f32]) {
+    if let Some(r) = r {
+        for (c, &x) in v.iter().enumerate() {
+            p.lanes_mut(Reg(r.0 + c as u16))[lane] = x;
+        }
+    }
+}
+
+impl Renderer {
+    /// Radiance along each ray of `rays` at secondary-ray depth `depth`, into `out`.
+    pub fn shade_rays(&self, worker: &mut Worker, rays: &[RayQuery], depth: u32, out: &mut [Vec3]) {
+        debug_assert_eq!(rays.len(), out.len());
+        let nmat = self.materials.len();
+        if worker.stats.samples.len() < nmat {
+            worker.stats.samples.resize(nmat, 0);
+            worker.stats.nonfinite.resize(nmat, 0);
+        }
+        worker.stats.rays += rays.len() as u64;
+        // Step 1: closest hits; misses see the background. Hits are bucketed by material.
+        let mut hits: Vec<Option<Hit>> = Vec::with_capacity(rays.len());
+        let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); nmat];
+        for (i, q) in rays.iter().enumerate() {
+            let h = self
+                .geometry
+                .closest_hit(q.ray.origin, q.ray.dir, f32::INFINITY);
+            match h {
+                Some(h) => {
+                    let m = self.scene.triangles[h.triangle as usize].material as usize;
+                    buckets[m.min(nmat.saturating_sub(1))].push(i as u32);
+                }
+                None => out[i] = self.scene.settings.background,
+            }
+            hits.push(h);
+        }
+        // Step 2: shade each material's hits in packets; collect rays that continue behind
+        // partly transparent surfaces.
+        let mut behind: Vec<(u32, f32)> = Vec::new();
+        let mut behind_rays: Vec<RayQuery> = Vec::new();
+        let width = self.packet_width;
+        for (m, bucket) in buckets.iter().enumerate() {
+            if bucket.is_empty() {
+                continue;
+            }
+            let mat = &self.materials[m];
+            let mut packet = match worker.packets.pop() {
+                Some(mut p) if p.width() == width => {
+                    p.bind(&mat.program);
+                    p
+                }
+                _ => Packet::new(&mat.program, width).expect("packet width is checked"),
+            };
+            let mut vm = worker.vms.pop().unwrap_or_default();
+            let mut lanes: Vec<LaneInfo> = Vec::with_capacity(width);
+            for chunk in bucket.chunks(width) {
+                packet.bind(&mat.program);
+                packet.set_len(chunk.len()).expect("chunk fits the packet");
+                lanes.clear();
+                for (lane, &ri) in chunk.iter().enumerate() {
+                    let q = &rays[ri as usize];
+                    let hit = hits[ri as usize].as_ref().expect("bucketed rays hit");
+                    let tri = &self.scene.triangles[hit.triangle as usize];
+                    let s = surface(tri, hit, &q.ray, &mat.regs);
+                    self.fill(&mut packet, mat, lane, &s, q, hit, depth);
+                    let mut rng = q.rng;
+                    lanes.push(LaneInfo {
+                        ng: s.ng,
+                        triangle: hit.triangle,
+                        b1: hit.b1,
+                        b2: hit.b2,
+                        rng: rng.fork(),
+                        dpdx: s.dpdx,
+                        dpdy: s.dpdy,
+                        dddx: q.ray.dddx,
+                        dddy: q.ray.dddy,
+                    });
+                }
+                let outermost = !worker.in_vm;
+                worker.in_vm = true;
+                let start = outermost.then(Instant::now);
+                {
+                    let mut host = PacketHost {
+                        renderer: self,
+                        worker,
+                        material: m,
+                        lanes: &mut lanes,
+                        depth,
+                    };
+                    vm.run(&mat.program, &mut packet, &mut host);
+                }
+                if let Some(start) = start {
+                    worker.stats.shade += start.elapsed();
+                    worker.in_vm = false;
+                }
+                worker.stats.samples[m] += chunk.len() as u64;
+                for (lane, &ri) in chunk.iter().enumerate() {
+                    let ri = ri as usize;
+                    let c = match mat.regs.c_out {
+                        Some(r) => Vec3::new(
+                            packet.lanes(r)[lane],
+                            packet.lanes(Reg(r.0 + 1))[lane],
+                            packet.lanes(Reg(r.0 + 2))[lane],
+                        ),
+                        None => Vec3::ZERO,
+                    };
+                    out[ri] = if c.is_finite() {
+                        c
+                    } else {
+                        worker.stats.nonfinite[m] += 1;
+                        Vec3::ZERO
+                    };
+                    let opacity = match mat.regs.opacity_out {
+                        Some(r) => packet.lanes(r)[lane],
+                        None => mat.fields.opacity,
+                    };
+                    let q = &rays[ri];
+                    if opacity < 1.0 && q.layers < MAX_LAYERS {
+                        // NaN opacity counts as opaque (the comparison fails).
+                        let opacity = opacity.max(0.0);
+                        let hit = hits[ri].as_ref().expect("shaded rays hit");
+                        let tri = &self.scene.triangles[hit.triangle as usize];
+                        let s = surface(tri, hit, &q.ray, &FieldRegs::default());
+                        let mut rng = lanes[lane].rng;
+                        behind.push((ri as u32, opacity));
+                        behind_rays.push(RayQuery {
+                            ray: DiffRay {
+                                origin: offset_origin(s.p, s.ng, q.ray.dir),
+                                dodx: s.dpdx,
+                                dody: s.dpdy,
+                                ..q.ray
+                            },
+                            rng: rng.fork(),
+                            layers: q.layers + 1,
+                        });
+                    }
+                }
+            }
+            worker.packets.push(packet);
+            worker.vms.push(vm);
+        }
+        // Step 3: what lies behind transparent surfaces, blended by opacity.
+        if !behind_rays.is_empty() {
+            let mut radiance = vec![Vec3::ZERO; behind_rays.len()];
+            self.shade_rays(worker, &behind_rays, depth, &mut radiance);
+            for (&(ri, opacity), l) in behind.iter().zip(radiance) {
+                let c = out[ri as usize];
+                out[ri as usize] = c * opacity + l * (1.0 - opacity);
+            }
+        }
+    }
+
+    /// Writes the fields `mat` reads for one lane.
+    #[allow(clippy::too_many_arguments)]
+    fn fill(
+        &self,
+        p: &mut Packet,
+        mat: &Material,
+        lane: usize,
+        s: &Surface,
+        q: &RayQuery,
+        hit: &Hit,
+        depth: u32,
+    ) {
+        let r = &mat.regs;
+        let f = &mat.fields;
+        put(p, r.p, lane, &s.p.to_array());
+        put(p, r.n, lane, &s.n.to_array());
+        put(p, r.ng, lane, &s.ng.to_array());
+        put(p, r.uv, lane, &s.uv.to_array());
+        put(p, r.dpdu, lane, &s.dpdu.to_array());
+        put(p, r.dpdv, lane, &s.dpdv.to_array());
+        put(p, r.i, lane, &(-q.ray.dir).to_array());
+        put(p, r.eye, lane, &q.ray.origin.to_array());
+        put(p, r.t, lane, &[hit.t]);
+        put(p, r.duvdx, lane, &s.duvdx.to_array());
+        put(p, r.duvdy, lane, &s.duvdy.to_array());
+        put(p, r.kd, lane, &f.kd);
+        put(p, r.ks, lane, &f.ks);
+        put(p, r.roughness, lane, &[f.roughness]);
+        put(p, r.ior, lane, &[f.ior]);
+        put(p, r.opacity, lane, &[f.opacity]);
+        put(p, r.emission, lane, &f.emission);
+        put(p, r.depth, lane, &[depth as f32]);
+    }
+}
+
+/// The [`Host`] for one packet: answers service calls lane by lane.
+struct PacketHost<'a> {
+    renderer: &'a Renderer,
+    worker: &'a mut Worker,
+    material: usize,
+    lanes: &'a mut [LaneInfo],
+    depth: u32,
+}
+
+impl Host for PacketHost<'_> {
+    fn texture(
+        &mut self,
+        tex: u32,
+        active: &[bool],
+        uv: [&[f32]; 2],
+        width: &[f32],
+        out: [&mut [f32]; 4],
+    ) {
+        let mat = &self.renderer.materials[self.material];
+        let texture = mat
+            .textures
+            .get(tex as usize)
+            .and_then(|&t| self.renderer.textures.get(t));
+        let [r, g, b, a] = out;
+        for i in 0..self.lanes.len().min(active.len()) {
+            if !active[i] {
+                continue;
+            }
+            let v = texture.map_or([0.0; 4], |t| t.sample(uv[0][i], uv[1][i], width[i]));
+            r[i] = v[0];
+            g[i] = v[1];
+            b[i] = v[2];
+            a[i] = v[3];
+        }
+    }
+
+    fn visible(
+        &mut self,
+        active: &[bool],
+        p: Vec3Lanes,
+        l: Vec3Lanes,
+        dist: &[f32],
+        out: &mut [bool],
+    ) {
+        for i in 0..self.lanes.len().min(active.len()) {
+            if !active[i] {
+                continue;
+            }
+            let pos = Vec3::new(p[0][i], p[1][i], p[2][i]);
+            let dir = Vec3::new(l[0][i], l[1][i], l[2][i]);
+            let d = dist[i];
+            out[i] = if d.is_nan()
+                || d <= 0.0
+                || !pos.is_finite()
+                || !dir.is_finite()
+                || dir == Vec3::ZERO
+            {
+                // Nothing to test: a light at the point itself, or a broken direction.
+                true
+            } else {
+                let dir = dir.normalize();
+                let o = offset_origin(pos, self.lanes[i].ng, dir);
+                // Stop short of the sampled point so the emitter itself does not occlude.
+                let end = (d - (o - pos).length()) * (1.0 - 1e-4);
+                self.worker.stats.rays += 1;
+                end <= 0.0 || self.renderer.geometry.unoccluded(o, dir, end.min(f32::MAX))
+            };
+        }
+    }
+
+    fn trace(&mut self, active: &[bool], o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
+        let n = self.lanes.len().min(active.len());
+        let [or, og, ob] = out;
+        let mut which = Vec::new();
+        let mut queries = Vec::new();
+        for i in 0..n {
+            if !active[i] {
+                continue;
+            }
+            or[i] = 0.0;
+            og[i] = 0.0;
+            ob[i] = 0.0;
+            let pos = Vec3::new(o[0][i], o[1][i], o[2][i]);
+            let d = Vec3::new(dir[0][i], dir[1][i], dir[2][i]).normalize_or_zero();
+            if self.depth + 1 > self.renderer.scene.settings.max_depth
+                || d == Vec3::ZERO
+                || !d.is_finite()
+                || !pos.is_finite()
+            {
+                continue;
+            }
+            let lane = &mut self.lanes[i];
+            which.push(i);
+            queries.push(RayQuery {
+                ray: DiffRay {
+                    origin: offset_origin(pos, lane.ng, d),
+                    dir: d,
+                    dodx: lane.dpdx,
+                    dody: lane.dpdy,
+                    dddx: lane.dddx,
+                    dddy: lane.dddy,
+                },
+                rng: lane.rng.fork(),
+                layers: 0,
+            });
+        }
+        if queries.is_empty() {
+            return;
+        }
+        let mut radiance = vec![Vec3::ZERO; queries.len()];
+        self.renderer
+            .shade_rays(self.worker, &queries, self.depth + 1, &mut radiance);
+        for (&i, c) in which.iter().zip(radiance) {
+            or[i] = c.x;
+            og[i] = c.y;
+            ob[i] = c.z;
+        }
+    }
+
+    /// The solution at the lane's hit point (the position and normal the shader passes are
+    /// not needed: the hit's triangle and barycentrics locate the patch exactly).
+    fn radiosity(&mut self, active: &[bool], _p: Vec3Lanes, _n: Vec3Lanes, out: Vec3LanesMut) {
+        let [or, og, ob] = out;
+        for i in 0..self.lanes.len().min(active.len()) {
+            if !active[i] {
+                continue;
+            }
+            let lane = &self.lanes[i];
+            let b = match &self.renderer.radiosity {
+                Some(sol) => sol.lookup(lane.triangle, lane.b1, lane.b2),
+                None => Vec3::ZERO,
+            };
+            or[i] = b.x;
+            og[i] = b.y;
+            ob[i] = b.z;
+        }
+    }
+
+    fn light_count(&mut self) -> u32 {
+        self.renderer.lights.len() as u32
+    }
+
+    fn light_sample(
+        &mut self,
+        active: &[bool],
+        index: &[f32],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        l: Vec3LanesMut,
+        cl: Vec3LanesMut,
+        dist: &mut [f32],
+    ) {
+        let [lx, ly, lz] = l;
+        let [cr, cg, cb] = cl;
+        let far = self.renderer.far;
+        for i in 0..self.lanes.len().min(active.len()) {
+            if !active[i] {
+                continue;
+            }
+            let idx = index[i];
+            let light = (idx >= 0.0 && idx.is_finite())
+                .then(|| self.renderer.lights.get(idx as usize))
+                .flatten();
+            let rng = &mut self.lanes[i].rng;
+            let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+            let pos = Vec3::new(p[0][i], p[1][i], p[2][i]);
+            let nor = Vec3::new(n[0][i], n[1][i], n[2][i]);
+            let s = match light {
+                Some(light) if pos.is_finite() => light.sample(pos, nor, u, far),
+                _ => crate::lights::LightSample {
+                    l: Vec3::ZERO,
+                    cl: Vec3::ZERO,
+                    dist: 0.0,
+                },
+            };
+            lx[i] = s.l.x;
+            ly[i] = s.l.y;
+            lz[i] = s.l.z;
+            cr[i] = s.cl.x;
+            cg[i] = s.cl.y;
+            cb[i] = s.cl.z;
+            dist[i] = s.dist;
+        }
+    }
+}
+
+/// The names and counts of materials with non-zero counters.
+pub fn per_material(materials: &[Material], counts: &[u64]) -> BTreeMap<String, u64> {
+    let mut out = BTreeMap::new();
+    for (m, &c) in materials.iter().zip(counts) {
+        if c > 0 {
+            *out.entry(m.name.clone()).or_insert(0) += c;
+        }
+    }
+    out
+}
