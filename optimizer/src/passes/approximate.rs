@@ -1,0 +1,89 @@
+//! Approximations for `-O3`, each applied only if its documented error fits the budget.
+
+use crate::walk::{defined_values, is_const_bits};
+use crate::PassContext;
+use poxel_compiler::ir::{Function, Inst, Opcode};
+
+/// One approximation rule: the exact op, its replacement and the bound on the error it adds
+/// per application, from `poxel_vm::math`'s documentation (relative, or absolute for
+/// results in [−1, 1]).
+pub struct Approximation {
+    /// The op replaced.
+    pub exact: Opcode,
+    /// The cheaper op.
+    pub fast: Opcode,
+    /// The largest error one application adds (see `docs/optimizer.md`).
+    pub max_error: f32,
+}
+
+/// The table of cheaper math ops, with the error bounds the VM documents (measured in
+/// `vm/src/math.rs`): `fast_sin`/`fast_cos` ≤ 3.4e-7 absolute for |x| ≤ 10⁴, `fast_exp`
+/// ≤ 3e-7 relative, `fast_log` ≤ 2.5e-7 relative (1.5e-7 absolute near 1), `fast_pow`
+/// ≈ 2.5e-7·(1 + |b ln a|), ≤ 2e-6 for a ∈ [1e-3, 1e3], b ∈ [−8, 8].
+pub const APPROXIMATIONS: &[Approximation] = &[
+    Approximation {
+        exact: Opcode::Sin,
+        fast: Opcode::FastSin,
+        max_error: 3.4e-7,
+    },
+    Approximation {
+        exact: Opcode::Cos,
+        fast: Opcode::FastCos,
+        max_error: 3.4e-7,
+    },
+    Approximation {
+        exact: Opcode::Exp,
+        fast: Opcode::FastExp,
+        max_error: 3e-7,
+    },
+    Approximation {
+        exact: Opcode::Log,
+        fast: Opcode::FastLog,
+        max_error: 2.5e-7,
+    },
+    Approximation {
+        exact: Opcode::Pow,
+        fast: Opcode::FastPow,
+        max_error: 2e-6,
+    },
+];
+
+/// The error of contracting `mad` into `fma`: one rounding of the product less, at most half
+/// an ulp of the product (2^-24 relative to |a·b|).
+pub const FMA_ERROR: f32 = 5.97e-8;
+
+/// Rewrites within `cx.error_budget` (the largest error one rewritten operation may add):
+/// math ops to their `fast_*` versions, `mad` to `fma` (one rounding), and the finite-math
+/// folds `x * 0 → 0`, `0 * x → 0` and `x - x → 0` (exact for finite inputs but for the sign of a
+/// zero, wrong
+/// for NaN/Inf: `-O3` assumes finite values; their error bound is 0 under that assumption).
+/// Returns 0 (no shader is removed).
+pub fn approximate(f: &mut Function, cx: &PassContext) -> usize {
+    let budget = cx.error_budget;
+    for v in defined_values(&f.body) {
+        let width = f.ty(v).width();
+        let Inst::Op(op, args) = f.value(v).inst.clone() else {
+            continue;
+        };
+        if let Some(a) = APPROXIMATIONS.iter().find(|a| a.exact == op) {
+            if a.max_error <= budget {
+                f.values[v.0 as usize].inst = Inst::Op(a.fast, args);
+            }
+            continue;
+        }
+        let zero = || Inst::Const((0..width).map(|_| 0.0).collect());
+        match (op, args.as_slice()) {
+            (Opcode::Mad, _) if FMA_ERROR <= budget => {
+                f.values[v.0 as usize].inst = Inst::Op(Opcode::Fma, args);
+            }
+            // 0 * x == 0 for finite x ≥ 0 (−0 for negative x: a sign-of-zero error, value 0).
+            (Opcode::Mul, &[a, b]) if is_const_bits(f, a, 0.0) || is_const_bits(f, b, 0.0) => {
+                f.values[v.0 as usize].inst = zero();
+            }
+            // x - x == 0 for finite x.
+            (Opcode::Sub, &[a, b]) if a == b => f.values[v.0 as usize].inst = zero(),
+            _ => {}
+        }
+    }
+    0
+}

@@ -1,0 +1,13 @@
+//! The passes, one per file; each is `fn(&mut Function, &PassContext) -> shaders removed`.
+
+pub mod approximate;
+pub mod eliminate_dead_code;
+pub mod eliminate_dead_stores;
+pub mod fold_branches;
+pub mod fold_constants;
+pub mod forward_stores;
+pub mod fuse_mad;
+pub mod number_values;
+pub mod simplify;
+pub mod specialize_facts;
+pub mod unroll_loops;

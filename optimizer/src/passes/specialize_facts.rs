@@ -1,0 +1,39 @@
+//! Specialization on scene facts: the light count and the host services that exist.
+
+use crate::walk::defined_values;
+use crate::PassContext;
+use poxel_compiler::ir::{Function, Inst, Opcode};
+use poxel_vm::Services;
+
+/// Replaces service calls by what the host returns when it lacks the service (the `Host`
+/// trait's defaults: black texels, nothing occludes so `visible` is true, black `trace` and
+/// `radiosity`, no lights) and `nlights` by `Facts::light_count`.
+///
+/// Exact given true facts: the replaced call returns exactly that constant for every lane.
+/// Material parameters need no pass: `Session::lower` binds them (and scene overrides) as
+/// constants, and `fold_constants` propagates them.
+pub fn specialize_facts(f: &mut Function, cx: &PassContext) -> usize {
+    let facts = cx.facts;
+    for v in defined_values(&f.body) {
+        let width = f.ty(v).width();
+        let constant = |x: f32| Some(Inst::Const((0..width).map(|_| x).collect()));
+        let has = |s: Services| facts.services.is_none_or(|have| have.contains(s));
+        let new = match &f.value(v).inst {
+            Inst::Texture(..) if !has(Services::TEXTURE) => constant(0.0),
+            Inst::Op(op, _) => match op {
+                Opcode::Visible if !has(Services::VISIBLE) => constant(1.0),
+                Opcode::Trace if !has(Services::TRACE) => constant(0.0),
+                Opcode::Radiosity if !has(Services::RADIOSITY) => constant(0.0),
+                Opcode::LightSample if !has(Services::LIGHTS) => constant(0.0),
+                Opcode::LightCount if !has(Services::LIGHTS) => constant(0.0),
+                Opcode::LightCount => facts.light_count.and_then(|n| constant(n as f32)),
+                _ => None,
+            },
+            _ => None,
+        };
+        if let Some(inst) = new {
+            f.values[v.0 as usize].inst = inst;
+        }
+    }
+    0
+}

@@ -1,0 +1,168 @@
+//! Shared helpers of the optimizer's integration tests: running programs on the VM and
+//! comparing results bit for bit.
+#![allow(dead_code)]
+
+use poxel_vm::{FieldType, Packet, Program, TestHost, TestLight, Vm};
+
+/// Interesting floats: specials, extremes, denormals and ordinary values.
+pub const SPECIALS: &[f32] = &[
+    0.0,
+    -0.0,
+    1.0,
+    -1.0,
+    0.5,
+    2.0,
+    f32::NAN,
+    f32::INFINITY,
+    f32::NEG_INFINITY,
+    1e-40,
+    -1e-40,
+    f32::MIN_POSITIVE,
+    1e38,
+    -1e38,
+    1e-38,
+    3.0e38,
+    0.25,
+    0.75,
+];
+
+/// A small deterministic generator (xorshift), so tests need no seed plumbing.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u32(&mut self) -> u32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 16) as u32
+    }
+    /// A float that is special a quarter of the time, else in [-2, 2].
+    pub fn float(&mut self, specials: bool) -> f32 {
+        let r = self.next_u32();
+        if specials && r.is_multiple_of(4) {
+            SPECIALS[(r as usize / 4) % SPECIALS.len()]
+        } else {
+            (self.next_u32() as f32 / u32::MAX as f32) * 4.0 - 2.0
+        }
+    }
+}
+
+/// A host with two lights and an occluder, the same for every run.
+pub fn host() -> TestHost {
+    TestHost {
+        lights: vec![
+            TestLight {
+                position: [1.0, 4.0, 2.0],
+                intensity: [10.0, 9.0, 8.0],
+            },
+            TestLight {
+                position: [-3.0, 2.0, 1.0],
+                intensity: [2.0, 3.0, 4.0],
+            },
+        ],
+        occluder_y: Some(1.5),
+        radiosity: [0.1, 0.2, 0.3],
+        calls: [0; 5],
+    }
+}
+
+/// Random inputs for every field the program reads: `lanes` samples, one `Vec<f32>` per
+/// field (its components) per sample, by field name.
+pub fn inputs(
+    p: &Program,
+    lanes: usize,
+    rng: &mut Rng,
+    specials: bool,
+) -> Vec<Vec<(String, Vec<f32>)>> {
+    (0..lanes)
+        .map(|_| {
+            p.fields
+                .iter()
+                .filter(|f| f.read)
+                .map(|f| {
+                    let n = f.ty.components();
+                    let v: Vec<f32> = match f.ty {
+                        FieldType::Bool => (0..n).map(|_| (rng.next_u32() % 2) as f32).collect(),
+                        FieldType::Int => (0..n).map(|_| (rng.next_u32() % 4) as f32).collect(),
+                        _ => (0..n).map(|_| rng.float(specials)).collect(),
+                    };
+                    (f.name.clone(), v)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Runs `p` on the samples and returns, per sample, the final value of every field the
+/// sample or the program has (name, components), sorted by name: a field the program does not
+/// write keeps its input value, one nobody set reads as zero.
+pub fn run(p: &Program, samples: &[Vec<(String, Vec<f32>)>]) -> Vec<Vec<(String, Vec<f32>)>> {
+    let vp = poxel_vm::verify(p.clone()).expect("the program verifies");
+    let mut packet = Packet::new(&vp, 8).expect("a packet");
+    let mut out = Vec::new();
+    let mut vm = Vm::new();
+    let mut h = host();
+    for chunk in samples.chunks(8) {
+        packet.bind(&vp);
+        packet.set_len(chunk.len()).unwrap();
+        for (lane, s) in chunk.iter().enumerate() {
+            for (name, v) in s {
+                if let Some(slot) = p.field(name) {
+                    packet.set(slot, lane, v);
+                }
+            }
+        }
+        vm.run(&vp, &mut packet, &mut h);
+        for (lane, s) in chunk.iter().enumerate() {
+            let mut fields: Vec<(String, Vec<f32>)> = s.clone();
+            for f in p.fields.iter().filter(|f| f.written) {
+                let v = packet.get(f, lane)[..f.ty.components()].to_vec();
+                match fields.iter_mut().find(|x| x.0 == f.name) {
+                    Some(x) => x.1 = v,
+                    None => fields.push((f.name.clone(), v)),
+                }
+            }
+            fields.sort_by(|a, b| a.0.cmp(&b.0));
+            out.push(fields);
+        }
+    }
+    out
+}
+
+/// The names of the fields `p` writes.
+pub fn written(p: &Program) -> Vec<String> {
+    p.fields
+        .iter()
+        .filter(|f| f.written)
+        .map(|f| f.name.clone())
+        .collect()
+}
+
+/// Bit-identical, except that any NaN equals any NaN.
+pub fn same_bits(a: f32, b: f32) -> bool {
+    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+}
+
+/// Compares two runs on the fields `names`; returns a description of the first difference.
+pub fn compare_exact(
+    a: &[Vec<(String, Vec<f32>)>],
+    b: &[Vec<(String, Vec<f32>)>],
+    names: &[String],
+) -> Result<(), String> {
+    let zero = vec![0.0; 3];
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        for n in names {
+            let get = |s: &[(String, Vec<f32>)]| {
+                s.iter()
+                    .find(|f| f.0 == *n)
+                    .map(|f| f.1.clone())
+                    .unwrap_or(zero.clone())
+            };
+            let (p, q) = (get(x), get(y));
+            if !p.iter().zip(&q).all(|(p, q)| same_bits(*p, *q)) {
+                return Err(format!("sample {i}: {n} = {p:?} vs {q:?}"));
+            }
+        }
+    }
+    Ok(())
+}
