@@ -476,3 +476,29 @@ fn every_mnemonic_round_trips() {
         });
     }
 }
+
+#[test]
+fn register_count_limit_of_the_parser() {
+    use poxel_vm::text::MAX_PARSED_REGISTERS;
+    let p: Program = format!(".regs {MAX_PARSED_REGISTERS}").parse().unwrap();
+    assert_eq!(p.regs.len(), MAX_PARSED_REGISTERS);
+    fails(
+        &format!(".regs {}", MAX_PARSED_REGISTERS + 1),
+        1,
+        &format!("at most {MAX_PARSED_REGISTERS}"),
+    );
+}
+
+#[test]
+fn mask_lines_hold_sixteen_registers() {
+    let p = Program {
+        regs: vec![RegType::Mask; 33],
+        ..Program::default()
+    };
+    let text = p.to_string();
+    let masks: Vec<&str> = text.lines().filter(|l| l.starts_with(".mask")).collect();
+    assert_eq!(masks.len(), 3);
+    assert_eq!(masks[0].split(' ').count(), 17);
+    assert_eq!(masks[2], ".mask r32");
+    round_trip(&p);
+}
