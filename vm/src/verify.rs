@@ -34,7 +34,7 @@
 //! component by component, so only `n` follows the component-wise rule. The three
 //! destinations of `light` must not overlap each other.
 //!
-//! *Control flow.* `if m, @e` … [`else @x` …] `endif`: `e` is the index of the matching `else`
+//! *Control flow.* `if m, @e` … (`else @x` …) `endif`: `e` is the index of the matching `else`
 //! (or of the `endif` when there is none) and `x` that of the `endif`. `loop max, @x` … `endloop
 //! @h`: `x` is the index of the matching `endloop`, `h` the index just after the `loop`, and the
 //! body holds exactly one `loopif m, @x` at its own level (not inside an `if` of the body).
