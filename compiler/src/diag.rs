@@ -200,8 +200,15 @@ impl std::error::Error for Diagnostics {}
 fn clamp(span: Span, sources: &SourceMap) -> (usize, std::ops::Range<usize>) {
     let file = (span.file as usize).min(sources.files.len().saturating_sub(1));
     let len = sources.files.get(file).map_or(0, |f| f.text.len());
-    let start = (span.start as usize).min(len);
-    let end = (span.end as usize).clamp(start, len);
+    let text = sources.files.get(file).map_or("", |f| &f.text[..]);
+    let mut start = (span.start as usize).min(len);
+    while !text.is_char_boundary(start) {
+        start -= 1;
+    }
+    let mut end = (span.end as usize).clamp(start, len);
+    while !text.is_char_boundary(end) {
+        end += 1;
+    }
     (file, start..end)
 }
 

@@ -123,7 +123,7 @@ impl Session {
                 let start = String::from_utf8_lossy(&e.as_bytes()[..valid]).len();
                 errs.push(
                     Diagnostic::error(
-                        Span::new(id, start, start + 1),
+                        Span::new(id, start, start + char::REPLACEMENT_CHARACTER.len_utf8()),
                         "the file is not valid UTF-8",
                         "invalid byte here",
                     )
