@@ -113,12 +113,34 @@ impl Session {
         };
         self.loaded.insert(key.clone());
         let name = path.display().to_string();
+        let dir = path.parent().map(Path::to_path_buf);
+        if !self.add_bytes_inner(&name, bytes, dir, errs) {
+            self.loaded.remove(&key);
+        }
+    }
+
+    /// Adds a file's raw bytes under `name` (reported, not added, if not UTF-8).
+    pub fn add_bytes(&mut self, name: &str, bytes: &[u8]) -> Result<(), Diagnostics> {
+        let mark = self.units.len();
+        let mut errs = Vec::new();
+        let dir = Path::new(name).parent().map(Path::to_path_buf);
+        self.add_bytes_inner(name, bytes.to_vec(), dir, &mut errs);
+        self.finish_add(mark, errs)
+    }
+
+    fn add_bytes_inner(
+        &mut self,
+        name: &str,
+        bytes: Vec<u8>,
+        dir: Option<PathBuf>,
+        errs: &mut Vec<Diagnostic>,
+    ) -> bool {
         let text = match String::from_utf8(bytes) {
             Ok(t) => t,
             Err(e) => {
                 let valid = e.utf8_error().valid_up_to();
                 let lossy = String::from_utf8_lossy(e.as_bytes()).into_owned();
-                let id = self.sources.add(&name, &lossy);
+                let id = self.sources.add(name, &lossy);
                 // The replacement character may be longer than the bad byte; point at it.
                 let start = String::from_utf8_lossy(&e.as_bytes()[..valid]).len();
                 errs.push(
@@ -129,14 +151,15 @@ impl Session {
                     )
                     .with_help("save the file as UTF-8"),
                 );
-                self.loaded.remove(&key);
-                return;
+                return false;
             }
         };
-        let dir = path.parent().map(Path::to_path_buf);
-        if let Err(d) = self.add_unit(&name, &text, dir, false) {
-            errs.extend(d.items);
-            self.loaded.remove(&key);
+        match self.add_unit(name, &text, dir, false) {
+            Ok(()) => true,
+            Err(d) => {
+                errs.extend(d.items);
+                false
+            }
         }
     }
 
