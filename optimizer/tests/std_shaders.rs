@@ -11,7 +11,7 @@ fn levels_agree(session: &Session, name: &str, facts: &Facts) -> Result<(), Stri
     let p0 = poxel_compiler::codegen(&f);
     let mut rng = common::Rng(0x9e37_79b9_7f4a_7c15);
     let samples = common::inputs(&p0, 64, &mut rng, true);
-    let r0 = common::run(&p0, &samples);
+    let r0 = common::run_on(&p0, &samples, &mut common::host_for(facts));
     let outputs = common::written(&p0);
     for level in [Level::O1, Level::O2] {
         let o = Options {
@@ -21,7 +21,7 @@ fn levels_agree(session: &Session, name: &str, facts: &Facts) -> Result<(), Stri
         let (g, _) = optimize_verified(f.clone(), &o)
             .map_err(|(p, e)| format!("{name} {level:?}: verify after {p}: {e}"))?;
         let p = poxel_compiler::codegen(&g);
-        let r = common::run(&p, &samples);
+        let r = common::run_on(&p, &samples, &mut common::host_for(facts));
         common::compare_exact(&r0, &r, &outputs)
             .map_err(|e| format!("{name} at {level:?}: {e}\n{g}"))?;
     }

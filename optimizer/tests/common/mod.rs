@@ -2,7 +2,8 @@
 //! comparing results bit for bit.
 #![allow(dead_code)]
 
-use poxel_vm::{FieldType, Packet, Program, TestHost, TestLight, Vm};
+use poxel_vm::host::{Vec3Lanes, Vec3LanesMut};
+use poxel_vm::{FieldType, Host, Packet, Program, Services, TestHost, TestLight, Vm};
 
 /// Interesting floats: specials, extremes, denormals and ordinary values.
 pub const SPECIALS: &[f32] = &[
@@ -97,11 +98,19 @@ pub fn inputs(
 /// sample or the program has (name, components), sorted by name: a field the program does not
 /// write keeps its input value, one nobody set reads as zero.
 pub fn run(p: &Program, samples: &[Vec<(String, Vec<f32>)>]) -> Vec<Vec<(String, Vec<f32>)>> {
+    run_on(p, samples, &mut host())
+}
+
+/// [`run`] with a chosen host.
+pub fn run_on(
+    p: &Program,
+    samples: &[Vec<(String, Vec<f32>)>],
+    h: &mut dyn Host,
+) -> Vec<Vec<(String, Vec<f32>)>> {
     let vp = poxel_vm::verify(p.clone()).expect("the program verifies");
     let mut packet = Packet::new(&vp, 8).expect("a packet");
     let mut out = Vec::new();
     let mut vm = Vm::new();
-    let mut h = host();
     for chunk in samples.chunks(8) {
         packet.bind(&vp);
         packet.set_len(chunk.len()).unwrap();
@@ -112,7 +121,7 @@ pub fn run(p: &Program, samples: &[Vec<(String, Vec<f32>)>]) -> Vec<Vec<(String,
                 }
             }
         }
-        vm.run(&vp, &mut packet, &mut h);
+        vm.run(&vp, &mut packet, h);
         for (lane, s) in chunk.iter().enumerate() {
             let mut fields: Vec<(String, Vec<f32>)> = s.clone();
             for f in p.fields.iter().filter(|f| f.written) {
@@ -165,4 +174,102 @@ pub fn compare_exact(
         }
     }
     Ok(())
+}
+
+/// A host that has only `services` (the others behave as the `Host` defaults: the empty
+/// scene) and `lights` of the test lights: what scene facts describe.
+pub struct FactHost {
+    pub inner: TestHost,
+    pub services: Services,
+}
+
+/// The host the facts describe.
+pub fn host_for(facts: &poxel_optimizer::Facts) -> FactHost {
+    let mut inner = host();
+    if let Some(n) = facts.light_count {
+        inner.lights.truncate(n as usize);
+        while inner.lights.len() < n as usize {
+            let k = inner.lights.len() as f32;
+            inner.lights.push(TestLight {
+                position: [k, 3.0 + k, -k],
+                intensity: [1.0 + k, 2.0, 3.0],
+            });
+        }
+    }
+    FactHost {
+        inner,
+        services: facts.services.unwrap_or(Services(0xff)),
+    }
+}
+
+/// The empty scene of the `Host` defaults.
+struct Empty;
+impl Host for Empty {}
+
+impl Host for FactHost {
+    fn texture(
+        &mut self,
+        tex: u32,
+        active: &[bool],
+        uv: [&[f32]; 2],
+        width: &[f32],
+        out: [&mut [f32]; 4],
+    ) {
+        if self.services.contains(Services::TEXTURE) {
+            self.inner.texture(tex, active, uv, width, out)
+        } else {
+            Empty.texture(tex, active, uv, width, out)
+        }
+    }
+    fn visible(
+        &mut self,
+        active: &[bool],
+        p: Vec3Lanes,
+        l: Vec3Lanes,
+        dist: &[f32],
+        out: &mut [bool],
+    ) {
+        if self.services.contains(Services::VISIBLE) {
+            self.inner.visible(active, p, l, dist, out)
+        } else {
+            Empty.visible(active, p, l, dist, out)
+        }
+    }
+    fn trace(&mut self, active: &[bool], o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
+        if self.services.contains(Services::TRACE) {
+            self.inner.trace(active, o, dir, out)
+        } else {
+            Empty.trace(active, o, dir, out)
+        }
+    }
+    fn radiosity(&mut self, active: &[bool], p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
+        if self.services.contains(Services::RADIOSITY) {
+            self.inner.radiosity(active, p, n, out)
+        } else {
+            Empty.radiosity(active, p, n, out)
+        }
+    }
+    fn light_count(&mut self) -> u32 {
+        if self.services.contains(Services::LIGHTS) {
+            self.inner.light_count()
+        } else {
+            0
+        }
+    }
+    fn light_sample(
+        &mut self,
+        active: &[bool],
+        index: &[f32],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        l: Vec3LanesMut,
+        cl: Vec3LanesMut,
+        dist: &mut [f32],
+    ) {
+        if self.services.contains(Services::LIGHTS) {
+            self.inner.light_sample(active, index, p, n, l, cl, dist)
+        } else {
+            Empty.light_sample(active, index, p, n, l, cl, dist)
+        }
+    }
 }
