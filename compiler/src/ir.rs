@@ -20,6 +20,8 @@ use crate::types::Type;
 use smallvec::SmallVec;
 use std::fmt;
 
+pub use crate::ir_parse::{parse, ParseError};
+
 /// A value handle: an index into [`Function::values`].
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Value(pub u32);

@@ -28,6 +28,7 @@ mod builtins;
 pub mod codegen;
 pub mod diag;
 pub mod ir;
+mod ir_parse;
 
 pub mod lexer;
 pub mod lower;

@@ -116,9 +116,8 @@ impl<'a, 's> Lowerer<'a, 's> {
                 if let Some(b) = poxel_vm::builtin_field(&target.name) {
                     let id = self.f.field(&target.name, Type::of_field(b.ty));
                     Storage::Field(id)
-                } else if let Some((ty, _, _)) = self.syms.fields.get(target.name.as_str()) {
-                    let id = self.f.field(&target.name, *ty);
-                    Storage::Field(id)
+                } else if self.syms.fields.contains_key(target.name.as_str()) {
+                    self.field_storage(&target.name)
                 } else {
                     self.unknown_name(&target.name, target.span, env, "field or variable");
                     let _ = self.any_value(value, env);

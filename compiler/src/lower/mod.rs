@@ -117,6 +117,8 @@ pub struct Lowerer<'a, 's> {
     /// The next expression is wanted as a value: a name that is both a built-in and a
     /// shader (`radiosity`) means the built-in.
     prefer_value: std::cell::Cell<bool>,
+    /// User fields used so far and the variables holding them.
+    user_vars: Vec<(String, crate::ir::VarId)>,
 }
 
 impl<'a, 's> Lowerer<'a, 's> {
@@ -133,6 +135,7 @@ impl<'a, 's> Lowerer<'a, 's> {
             removed: 0,
             overrides: None,
             prefer_value: std::cell::Cell::new(false),
+            user_vars: Vec::new(),
         }
     }
 
@@ -145,20 +148,13 @@ impl<'a, 's> Lowerer<'a, 's> {
     pub fn finish(mut self) -> (Function, Vec<Diagnostic>) {
         let body = self.blocks.pop().unwrap_or_default();
         // User fields start from their declared defaults at the top of the program.
-        let user: Vec<(String, Type)> = self
-            .f
-            .fields
-            .iter()
-            .filter(|fd| self.syms.fields.contains_key(fd.name.as_str()))
-            .map(|fd| (fd.name.clone(), fd.ty))
-            .collect();
+        let user = std::mem::take(&mut self.user_vars);
         self.blocks.push(Vec::new());
-        for (name, ty) in user {
-            if let Some((_, default, _)) = self.syms.fields.get(name.as_str()) {
+        for (name, var) in user {
+            if let Some((ty, default, _)) = self.syms.fields.get(name.as_str()) {
                 let env = Env::new();
-                if let Some(v) = self.value_of(default, &env, ty) {
-                    let id = self.f.field(&name, ty);
-                    self.push(IrStmt::Store(Storage::Field(id), v));
+                if let Some(v) = self.value_of(default, &env, *ty) {
+                    self.push(IrStmt::Store(Storage::Var(var), v));
                 }
             }
         }
@@ -247,12 +243,24 @@ impl<'a, 's> Lowerer<'a, 's> {
     }
 
     fn load_field(&mut self, name: &str) -> Value {
-        let ty = poxel_vm::builtin_field(name)
-            .map(|b| Type::of_field(b.ty))
-            .or_else(|| self.syms.fields.get(name).map(|f| f.0))
-            .unwrap_or(Type::Float);
-        let id = self.f.field(name, ty);
-        self.load(Storage::Field(id))
+        let s = self.field_storage(name);
+        self.load(s)
+    }
+
+    /// Where field `name` lives: a built-in field's registers, or for a user field a
+    /// variable that starts at the field's default (user fields live for one run of the
+    /// program; the renderer never sees them).
+    pub(crate) fn field_storage(&mut self, name: &str) -> Storage {
+        if let Some(b) = poxel_vm::builtin_field(name) {
+            return Storage::Field(self.f.field(name, Type::of_field(b.ty)));
+        }
+        if let Some(v) = self.user_vars.iter().find(|(n, _)| n == name) {
+            return Storage::Var(v.1);
+        }
+        let ty = self.syms.fields.get(name).map_or(Type::Float, |f| f.0);
+        let v = self.f.var(name, ty);
+        self.user_vars.push((name.to_string(), v));
+        Storage::Var(v)
     }
 
     fn store_field(&mut self, name: &str, v: Value) {
