@@ -24,7 +24,7 @@ pub mod error;
 pub mod film;
 pub mod geometry;
 pub mod lights;
-// material: compiled through poxel-compiler once its Session lands.
+pub mod material;
 pub mod prepare;
 pub mod radiosity;
 pub mod render;

@@ -224,3 +224,24 @@ fn subtract(a: &mut WorkerStats, b: &WorkerStats) {
         *x -= y;
     }
 }
+
+/// A progress bar on stderr if stderr is a terminal (else `None`, so logs stay clean).
+pub fn terminal_progress() -> Option<Box<dyn Fn(u64, u64) + Send + Sync>> {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar =
+        indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr());
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} tiles {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    Some(Box::new(move |done, total| {
+        bar.set_length(total);
+        bar.set_position(done);
+        if done == total {
+            bar.finish_and_clear();
+        }
+    }))
+}

@@ -1,0 +1,199 @@
+//! Compiling a scene's materials: the std library plus the scene's shader files in one
+//! compiler [`Session`], MTL materials turned into std-shader source (API.md), every material
+//! compiled by [`compile_material`] — the one place the pipeline
+//! `lower → optimize → codegen → verify` is called.
+
+use crate::error::SceneError;
+use crate::scene::{MaterialSource, MaterialSpec, MtlMaterial, ParamValue, Scene};
+use crate::Renderer;
+use poxel_compiler::{Session, Value};
+use poxel_optimizer::{Facts, Level, Options};
+use poxel_vm::{Services, VerifiedProgram};
+use std::fmt::Write;
+use std::path::Path;
+use std::time::Instant;
+
+/// A string literal in poxel source.
+fn quote(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+fn colour(c: [f32; 3]) -> String {
+    // `{:?}` prints the shortest representation that reads back to the same f32.
+    format!("color({:?}, {:?}, {:?})", c[0], c[1], c[2])
+}
+
+fn absolute(p: &Path) -> String {
+    std::fs::canonicalize(p)
+        .unwrap_or_else(|_| p.to_path_buf())
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// The poxel source of the shader an MTL material maps to (API.md):
+/// `mtl_material(…) [>> mtl_texture(kd map)] [>> normal_map(bump map)] >> mtl_illum(illum)`.
+pub fn mtl_source(m: &MtlMaterial) -> String {
+    let mut s = format!(
+        "mtl_material(kd: {}, ks: {}, ns: {:?}, ni: {:?}, d: {:?}, ke: {})",
+        colour(m.kd),
+        colour(m.ks),
+        m.ns,
+        m.ni,
+        m.d,
+        colour(m.ke)
+    );
+    if let Some(t) = &m.diffuse_texture {
+        let _ = write!(s, " >> mtl_texture({})", quote(&absolute(t)));
+    }
+    if let Some(t) = &m.normal_texture {
+        let _ = write!(s, " >> normal_map({})", quote(&absolute(t)));
+    }
+    let _ = write!(s, " >> mtl_illum({})", m.illum);
+    s
+}
+
+fn value(v: &ParamValue) -> Value {
+    match v {
+        ParamValue::Float(x) => Value::Float(*x),
+        ParamValue::Int(x) => Value::Int(*x),
+        ParamValue::Bool(x) => Value::Bool(*x),
+        ParamValue::Vec2(x) => Value::Vec2(*x),
+        ParamValue::Vec3(x) => Value::Vec3(*x),
+        ParamValue::Str(x) => Value::Str(x.clone()),
+    }
+}
+
+/// The session every material of `scene` compiles in: std, the scene's shader files, and a
+/// generated source unit defining one `material` per scene material that is not simply the
+/// name of an existing material. Returns the session and the name to compile for each
+/// material.
+pub fn session_for(scene: &Scene) -> Result<(Session, Vec<String>), SceneError> {
+    let mut session = Session::new();
+    for f in &scene.shader_files {
+        if !f.is_file() {
+            return Err(SceneError::read(
+                f,
+                std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    "the shader file does not exist",
+                ),
+            ));
+        }
+        session.add_file(f).map_err(|d| SceneError::Material {
+            material: format!("(shader file {})", f.display()),
+            message: d.to_string(),
+        })?;
+    }
+    let existing = session.materials();
+    let mut names = Vec::with_capacity(scene.materials.len());
+    let unit = scene.dir.join("scene-materials.pxl");
+    for (i, m) in scene.materials.iter().enumerate() {
+        let expr = match &m.source {
+            MaterialSource::Expr(e) if existing.iter().any(|x| x == e.trim()) => {
+                names.push(e.trim().to_string());
+                continue;
+            }
+            MaterialSource::Expr(e) => e.clone(),
+            MaterialSource::Mtl(mtl) => mtl_source(mtl),
+        };
+        // One source unit per material, so an error names the scene material it is in.
+        let name = format!("scene_material_{i}");
+        let text = format!("material {name} = {expr};\n");
+        let unit_name = format!("{}#{}", unit.display(), m.name);
+        session
+            .add_source(&unit_name, &text)
+            .map_err(|d| SceneError::Material {
+                material: m.name.clone(),
+                message: format!("in `{}`:\n{d}", expr.trim()),
+            })?;
+        names.push(name);
+    }
+    Ok((session, names))
+}
+
+/// Compiles material `name` of `session` with the scene's parameter `overrides` at `level`:
+/// `lower → optimize → codegen → verify`. Every material of every render goes through here.
+pub fn compile_material(
+    session: &Session,
+    spec: &MaterialSpec,
+    name: &str,
+    level: Level,
+    light_count: u32,
+) -> Result<VerifiedProgram, SceneError> {
+    let overrides: Vec<(String, Value)> = spec
+        .overrides
+        .iter()
+        .map(|(k, v)| (k.clone(), value(v)))
+        .collect();
+    let options = Options {
+        facts: Facts {
+            light_count: Some(light_count),
+            services: Some(Services(
+                Services::ALL.iter().fold(0, |acc, (s, _)| acc | s.0),
+            )),
+            outputs: Some(vec!["C".into(), "opacity".into()]),
+        },
+        ..Options::level(level)
+    };
+    let compiled = poxel_optimizer::compile(session, name, &overrides, &options).map_err(|d| {
+        SceneError::Material {
+            material: spec.name.clone(),
+            message: d.to_string(),
+        }
+    })?;
+    poxel_vm::verify(compiled.program).map_err(|e| SceneError::Material {
+        material: spec.name.clone(),
+        message: format!("the compiled program does not verify: {e}"),
+    })
+}
+
+/// Compiles every material of `scene` at `level`, loads textures, builds the BVH and lights
+/// and solves radiosity if needed. Returns the renderer and the seconds spent compiling.
+pub fn prepare(scene: Scene, level: Level) -> Result<(Renderer, f64), SceneError> {
+    let start = Instant::now();
+    let (session, names) = session_for(&scene)?;
+    let light_count = crate::lights::collect(&scene).len() as u32;
+    let mut programs = Vec::with_capacity(names.len());
+    for (spec, name) in scene.materials.iter().zip(&names) {
+        programs.push(compile_material(&session, spec, name, level, light_count)?);
+    }
+    let compile_seconds = start.elapsed().as_secs_f64();
+    Ok((Renderer::from_programs(scene, programs)?, compile_seconds))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mtl_source_follows_the_api_mapping() {
+        let m = MtlMaterial {
+            kd: [0.5, 0.25, 1.0],
+            ks: [0.0; 3],
+            ns: 10.0,
+            ni: 1.5,
+            d: 1.0,
+            ke: [0.0; 3],
+            illum: 2,
+            diffuse_texture: None,
+            normal_texture: None,
+        };
+        assert_eq!(
+            mtl_source(&m),
+            "mtl_material(kd: color(0.5, 0.25, 1.0), ks: color(0.0, 0.0, 0.0), ns: 10.0, \
+             ni: 1.5, d: 1.0, ke: color(0.0, 0.0, 0.0)) >> mtl_illum(2)"
+        );
+        assert_eq!(quote("a\"b\\c"), "\"a\\\"b\\\\c\"");
+    }
+}
