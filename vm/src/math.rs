@@ -346,11 +346,18 @@ fn asin_half(t: f64) -> f64 {
 fn atan_core(x: f32) -> f32 {
     let a = (x as f64).abs();
     let invert = a > 1.0;
-    let t = if invert { 1.0 / a } else { a };
+    // min/max rather than a select of 1/a: LLVM's SSE2 cost model leaves the select form scalar.
+    // Same value: a/1 or 1/a exactly. (min/max turn NaN into 1; restored below.)
+    let t = a.min(1.0) / a.max(1.0);
     let p = atan_unit(t);
     let v = if invert { FRAC_PI_2 - p } else { p };
-    // v ≥ 0 (or NaN): OR-ing the sign bit is copysign.
-    f32::from_bits((v as f32).to_bits() | (x.to_bits() & 0x8000_0000))
+    // v ≥ 0: OR-ing the sign bit is copysign.
+    let v = f32::from_bits((v as f32).to_bits() | (x.to_bits() & 0x8000_0000));
+    if x.is_nan() {
+        x
+    } else {
+        v
+    }
 }
 
 /// asin: |x| ≤ 1/2 directly; otherwise asin|x| = π/2 − 2·asin √((1−|x|)/2).

@@ -895,3 +895,43 @@ fn print_lane_timings() {
     });
     println!("| std f32::sin loop (libm) | {libm:.1} | |");
 }
+
+/// Every f32 bit pattern through the 64-lane kernels of the functions named in
+/// `POXEL_MATH_EXHAUSTIVE` (comma-separated, e.g. `exp,log`); prints the max ulp.
+#[test]
+#[ignore = "exhaustive over all 2^32 inputs: about a minute per function in release"]
+fn exhaustive_unary() {
+    let wanted = std::env::var("POXEL_MATH_EXHAUSTIVE").unwrap_or_default();
+    let lanes: Vec<_> = unary_table();
+    for (name, f, reference, _) in accurate_unary() {
+        if !wanted.split(',').any(|w| w == name) {
+            continue;
+        }
+        let kernel = lanes.iter().find(|k| k.0 == name).expect("kernel").2;
+        let start = std::time::Instant::now();
+        let (mut worst, mut at) = (0.0f64, 0.0f32);
+        let mut x = [0.0f32; LANES];
+        let mut out = [0.0f32; LANES];
+        for block in 0..(1u64 << 32) / LANES as u64 {
+            for (i, v) in x.iter_mut().enumerate() {
+                *v = f32::from_bits((block as u32).wrapping_mul(LANES as u32) + i as u32);
+            }
+            kernel(&x, &mut out);
+            for i in 0..LANES {
+                let e = ulp_error(out[i], reference(x[i] as f64));
+                if e > worst {
+                    (worst, at) = (e, x[i]);
+                }
+            }
+        }
+        assert_eq!(f(at).to_bits(), {
+            let mut one = [at; LANES];
+            kernel(&[at; LANES], &mut one);
+            one[0].to_bits()
+        });
+        println!(
+            "| {name} | all 2^32 | {worst:.6} | {at:e} | {:.0} s |",
+            start.elapsed().as_secs_f64()
+        );
+    }
+}
