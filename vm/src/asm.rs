@@ -34,7 +34,7 @@ pub struct Assembler {
 #[derive(Debug)]
 enum Open {
     If { at: usize, else_at: Option<usize> },
-    Loop { at: usize, tests: Vec<usize> },
+    Loop { at: usize, test: Option<usize> },
 }
 
 impl Assembler {
@@ -154,17 +154,18 @@ impl Assembler {
     /// [`loop_if`](Assembler::loop_if), the body and [`end_loop`](Assembler::end_loop).
     pub fn begin_loop(&mut self, max: u32) {
         let at = self.push(Op::Loop { max, end_pc: 0 });
-        self.open.push(Open::Loop {
-            at,
-            tests: Vec::new(),
-        });
+        self.open.push(Open::Loop { at, test: None });
     }
 
     /// The loop test of the innermost open loop: lanes where `m` fails leave it.
     pub fn loop_if(&mut self, m: Reg) {
         let at = self.push(Op::LoopIf { m, end_pc: 0 });
         match self.open.last_mut() {
-            Some(Open::Loop { tests, .. }) => tests.push(at),
+            // The verifier accepts exactly one test per loop, at the loop's own level.
+            Some(Open::Loop {
+                test: test @ None, ..
+            }) => *test = Some(at),
+            Some(Open::Loop { .. }) => panic!("a loop has exactly one loop_if"),
             _ => panic!("loop_if outside a loop"),
         }
     }
@@ -172,14 +173,14 @@ impl Assembler {
     /// Closes the innermost open loop, patching its jump targets.
     pub fn end_loop(&mut self) {
         match self.open.pop() {
-            Some(Open::Loop { at, tests }) => {
+            Some(Open::Loop { at, test }) => {
                 let end = self.push(Op::EndLoop {
                     head_pc: at as u32 + 1,
                 }) as u32;
                 if let Op::Loop { max, .. } = self.program.code[at] {
                     self.program.code[at] = Op::Loop { max, end_pc: end };
                 }
-                for t in tests {
+                if let Some(t) = test {
                     if let Op::LoopIf { m, .. } = self.program.code[t] {
                         self.program.code[t] = Op::LoopIf { m, end_pc: end };
                     }
