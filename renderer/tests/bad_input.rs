@@ -1,0 +1,269 @@
+//! Bad input never panics: it gives an error naming the file (and line where known) or a
+//! warning with a documented fallback; and no partial output file is ever left behind.
+
+mod common;
+
+use common::*;
+use poxel_renderer::{film::Film, material, scene, SceneError};
+use std::path::{Path, PathBuf};
+
+/// A fresh scratch directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("poxel-renderer-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const CAMERA: &str = r#"
+[camera]
+position = [0.0, 0.0, -4.0]
+look_at = [0.0, 0.0, 0.0]
+"#;
+
+fn load_err(text: &str) -> SceneError {
+    match scene::load_str(Path::new("bad.toml"), text) {
+        Ok(_) => panic!("the scene loaded"),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn missing_scene_names_the_file() {
+    let e = scene::load(Path::new("/nonexistent/scene.toml")).unwrap_err();
+    assert!(matches!(e, SceneError::Read { .. }));
+    assert!(e.to_string().contains("/nonexistent/scene.toml"), "{e}");
+}
+
+#[test]
+fn malformed_toml_gives_line_and_column() {
+    let e = load_err("[render]\nsize = [64, 64]\nspp = = 3\n");
+    let s = e.to_string();
+    assert!(matches!(e, SceneError::Syntax { line: 3, .. }), "{s}");
+    assert!(s.starts_with("bad.toml:3:"), "{s}");
+}
+
+#[test]
+fn schema_errors_give_line_and_column() {
+    let text = format!("{CAMERA}\n[render]\nsamples = 4\n");
+    let e = load_err(&text);
+    assert!(matches!(e, SceneError::Syntax { line: 7, .. }), "{e}");
+    assert!(e.to_string().contains("samples"), "{e}");
+    let e = load_err("[camera]\nposition = [0.0, 0.0]\nlook_at = [0.0, 0.0, 1.0]\n");
+    assert!(matches!(e, SceneError::Syntax { line: 2, .. }), "{e}");
+}
+
+#[test]
+fn nan_and_absurd_numbers_are_rejected() {
+    let cases = [
+        (
+            "[camera]\nposition = [nan, 0.0, 0.0]\nlook_at = [0.0, 0.0, 1.0]\n",
+            "camera.position",
+        ),
+        (
+            "[camera]\nposition = [inf, 0.0, 0.0]\nlook_at = [0.0, 0.0, 1.0]\n",
+            "camera.position",
+        ),
+        (
+            "[camera]\nposition = [1e30, 0.0, 0.0]\nlook_at = [0.0, 0.0, 1.0]\n",
+            "camera.position",
+        ),
+        (
+            "[camera]\nposition = [0.0, 0.0, 0.0]\nlook_at = [0.0, 0.0, 0.0]\n",
+            "camera.look_at",
+        ),
+        (
+            "[camera]\nposition = [0.0, 0.0, 0.0]\nlook_at = [0.0, 0.0, 1.0]\nfov = 200.0\n",
+            "camera.fov",
+        ),
+        (
+            "[camera]\nposition = [0.0, 0.0, 0.0]\nlook_at = [0.0, 1.0, 0.0]\n",
+            "camera.up",
+        ),
+    ];
+    for (text, field) in cases {
+        let e = load_err(text);
+        assert!(e.to_string().contains(field), "{field}: {e}");
+    }
+    for (render, field) in [
+        ("size = [100000, 10]", "render.size"),
+        ("size = [0, 10]", "render.size"),
+        ("spp = 0", "render.spp"),
+        ("max_depth = 1000", "render.max_depth"),
+        ("background = [-1.0, 0.0, 0.0]", "render.background"),
+    ] {
+        let e = load_err(&format!("{CAMERA}\n[render]\n{render}\n"));
+        assert!(e.to_string().contains(field), "{field}: {e}");
+    }
+    let sphere = |r: &str| {
+        format!(
+            "{CAMERA}\n[materials.m]\nshader = \"lambert()\"\n[[objects]]\ntype = \"sphere\"\n\
+             center = [0.0, 0.0, 0.0]\nradius = {r}\nmaterial = \"m\"\n"
+        )
+    };
+    assert!(load_err(&sphere("nan"))
+        .to_string()
+        .contains("objects[0].radius"));
+    assert!(load_err(&sphere("-1.0"))
+        .to_string()
+        .contains("objects[0].radius"));
+    let e = load_err(&format!(
+        "{CAMERA}\n[[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"nope\"\n"
+    ));
+    assert!(e.to_string().contains("no material named `nope`"), "{e}");
+    let e = load_err(&format!(
+        "{CAMERA}\n[materials.m]\nshader = \"lambert()\"\nkd = [nan, 0.0, 0.0]\n"
+    ));
+    assert!(e.to_string().contains("materials.m.kd"), "{e}");
+}
+
+#[test]
+fn missing_and_malformed_obj_name_the_file() {
+    let dir = scratch("obj");
+    let scene = |obj: &str| format!("{CAMERA}\n[[objects]]\ntype = \"obj\"\nfile = \"{obj}\"\n");
+    let path = dir.join("s.toml");
+    let e = scene::load_str(&path, &scene("missing.obj")).unwrap_err();
+    assert!(matches!(e, SceneError::Mesh { .. }));
+    assert!(e.to_string().contains("missing.obj"), "{e}");
+    std::fs::write(dir.join("bad.obj"), "v 1 2 x\nv 0 0 0\nv 1 1 1\nf 1 2 3\n").unwrap();
+    let e = scene::load_str(&path, &scene("bad.obj")).unwrap_err();
+    assert!(e.to_string().contains("bad.obj"), "{e}");
+    std::fs::write(
+        dir.join("nan.obj"),
+        "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let e = scene::load_str(&path, &scene("nan.obj")).unwrap_err();
+    assert!(
+        e.to_string().contains("nan.obj") && e.to_string().contains("non-finite"),
+        "{e}"
+    );
+    std::fs::write(dir.join("idx.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
+    match scene::load_str(&path, &scene("idx.obj")) {
+        Ok(_) => panic!("an index out of range loaded"),
+        Err(e) => assert!(e.to_string().contains("idx.obj"), "{e}"),
+    }
+}
+
+#[test]
+fn zero_area_triangles_and_zero_normals_fall_back_with_warnings() {
+    let dir = scratch("degenerate");
+    std::fs::write(
+        dir.join("d.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nvn 0 0 0\nvn 0 0 1\n\
+         f 1//1 2//2 3//2\nf 1//2 2//2 4//2\n",
+    )
+    .unwrap();
+    let text = format!("{CAMERA}\n[[objects]]\ntype = \"obj\"\nfile = \"d.obj\"\n");
+    let s = scene::load_str(&dir.join("s.toml"), &text).unwrap();
+    assert_eq!(s.triangles.len(), 1, "the collinear triangle is dropped");
+    let n = s.triangles[0].n.unwrap();
+    assert!(n.iter().all(|n| (n.length() - 1.0).abs() < 1e-6), "{n:?}");
+    let w = s.warnings.join("\n");
+    assert!(w.contains("zero-area") && w.contains("d.obj"), "{w}");
+    assert!(w.contains("normal"), "{w}");
+}
+
+#[test]
+fn missing_mtl_textures_warn_and_are_dropped() {
+    // bullet's cube.mtl names map_Ka cube.tga, which does not exist; map_Kd cube.png does.
+    let text =
+        format!("{CAMERA}\n[[objects]]\ntype = \"obj\"\nfile = \"bullet_textured/cube.obj\"\n");
+    let s = scene::load_str(&examples_dir().join("t.toml"), &text).unwrap();
+    let w = s.warnings.join("\n");
+    assert!(
+        w.contains("cube.tga") && w.contains("does not exist"),
+        "{w}"
+    );
+    let mtl = s
+        .materials
+        .iter()
+        .find_map(|m| match &m.source {
+            scene::MaterialSource::Mtl(m) => Some(m.clone()),
+            _ => None,
+        })
+        .unwrap();
+    assert!(mtl.diffuse_texture.unwrap().ends_with("cube.png"));
+}
+
+#[test]
+fn texture_option_strings_and_missing_maps_warn() {
+    for obj in ["texture-options-issue-85.obj", "map-bump.obj"] {
+        let text =
+            format!("{CAMERA}\n[[objects]]\ntype = \"obj\"\nfile = \"parser_edge_cases/{obj}\"\n");
+        let s = scene::load_str(&examples_dir().join("t.toml"), &text).unwrap();
+        let w = s.warnings.join("\n");
+        assert!(
+            !w.contains("-bm") && !w.contains("-o 0.1"),
+            "option text leaked: {w}"
+        );
+        if obj.starts_with("texture") {
+            assert!(
+                w.contains("diffuse.jpg") && w.contains("bumpmap.jpg"),
+                "{w}"
+            );
+        } else {
+            assert!(w.contains("bump.jpg"), "{w}");
+        }
+    }
+}
+
+#[test]
+fn undecodable_and_missing_shader_textures_are_errors() {
+    let dir = scratch("tex");
+    std::fs::write(dir.join("broken.png"), b"this is not a png").unwrap();
+    for (name, expect) in [("broken.png", "broken.png"), ("absent.png", "absent.png")] {
+        let text = format!(
+            "{CAMERA}\n[materials.m]\nshader = \"lambert()\"\n[[objects]]\ntype = \"quad\"\n\
+             corner = [0.0, 0.0, 0.0]\nedge_u = [1.0, 0.0, 0.0]\nedge_v = [0.0, 1.0, 0.0]\n\
+             material = \"m\"\n"
+        );
+        let s = scene::load_str(&dir.join("s.toml"), &text).unwrap();
+        let e = match poxel_renderer::Renderer::from_programs(s, vec![textured(name)]) {
+            Ok(_) => panic!("a bad texture loaded"),
+            Err(e) => e,
+        };
+        assert!(matches!(e, SceneError::Texture { .. }));
+        assert!(e.to_string().contains(expect), "{e}");
+    }
+}
+
+#[test]
+fn shader_errors_name_the_material() {
+    let text = format!(
+        "{CAMERA}\n[materials.shiny]\nshader = \"lambert() >> no_such_shader()\"\n\
+         [[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"shiny\"\n"
+    );
+    let s = scene::load_str(Path::new("s.toml"), &text).unwrap();
+    let e = match material::prepare(s, poxel_optimizer::Level::O0) {
+        Ok(_) => panic!("an unknown shader compiled"),
+        Err(e) => e,
+    };
+    assert!(e.to_string().contains("shiny"), "{e}");
+    assert!(e.to_string().contains("no_such_shader"), "{e}");
+    let text = format!("shaders = [\"missing.pxl\"]\n{CAMERA}");
+    let s = scene::load_str(Path::new("s.toml"), &text).unwrap();
+    let e = match material::prepare(s, poxel_optimizer::Level::O0) {
+        Ok(_) => panic!("a missing shader file loaded"),
+        Err(e) => e,
+    };
+    assert!(e.to_string().contains("missing.pxl"), "{e}");
+}
+
+#[test]
+fn failed_writes_leave_no_file() {
+    let dir = scratch("write");
+    let film = Film::new(4, 4, 0, 4);
+    let e = film.write(&dir.join("nodir/x.png")).unwrap_err();
+    assert!(e.to_string().contains("x.png"), "{e}");
+    let e = film.write(&dir.join("x.jpg")).unwrap_err();
+    assert!(e.to_string().contains(".png or .exr"), "{e}");
+    film.write(&dir.join("ok.png")).unwrap();
+    film.write(&dir.join("ok.exr")).unwrap();
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["ok.exr", "ok.png"], "no temporary files remain");
+}

@@ -1,0 +1,125 @@
+//! Whole frames through the real pipeline (compiler + optimizer + renderer): tile determinism,
+//! merge byte-identity, thread-count independence, and every example scene rendering without
+//! a non-finite sample, identically at -O0, -O1 and -O2.
+
+mod common;
+
+use common::examples_dir;
+use poxel_optimizer::Level;
+use poxel_renderer::film::{self, Film, Format};
+use poxel_renderer::{material, scene, RenderOptions, Renderer};
+
+fn prepare(name: &str, level: Level) -> Renderer {
+    let s = scene::load(&examples_dir().join(name)).unwrap_or_else(|e| panic!("{e}"));
+    material::prepare(s, level)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .0
+}
+
+fn small(size: (u32, u32), spp: u32) -> RenderOptions {
+    RenderOptions {
+        size: Some(size),
+        spp: Some(spp),
+        ..RenderOptions::default()
+    }
+}
+
+#[test]
+fn a_tile_renders_identically_alone_and_in_the_frame() {
+    let r = prepare("cornell_box.toml", Level::O0);
+    let (full, _) = r.render(&small((40, 30), 4)).unwrap();
+    let n = 4;
+    let mut tiles = Vec::new();
+    for i in 0..n {
+        let (tile, _) = r
+            .render(&RenderOptions {
+                tile: Some((i, n)),
+                ..small((40, 30), 4)
+            })
+            .unwrap();
+        for y in tile.y0..tile.y0 + tile.rows {
+            for x in 0..40 {
+                let (a, b) = (tile.get(x, y), full.get(x, y));
+                assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits), "pixel {x},{y}");
+            }
+        }
+        tiles.push(tile);
+    }
+    // Bands cover the frame exactly once.
+    assert_eq!(tiles.iter().map(|t| t.rows).sum::<u32>(), 30);
+
+    // Merging the encoded bands gives the single render's file, byte for byte.
+    let dir = std::env::temp_dir().join(format!("poxel-merge-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for format in [Format::Png, Format::Exr] {
+        let ext = if format == Format::Png { "png" } else { "exr" };
+        let paths: Vec<_> = tiles
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let p = dir.join(format!("band_{i}.{ext}"));
+                t.write(&p).unwrap();
+                p
+            })
+            .collect();
+        let merged = dir.join(format!("merged.{ext}"));
+        film::merge(&paths, &merged).unwrap();
+        let single = full.encode(format).unwrap();
+        assert_eq!(std::fs::read(&merged).unwrap(), single, "{ext}");
+    }
+}
+
+#[test]
+fn thread_count_does_not_change_the_image() {
+    let r = prepare("cornell_box.toml", Level::O0);
+    let one = r
+        .render(&RenderOptions {
+            threads: Some(1),
+            ..small((24, 24), 2)
+        })
+        .unwrap()
+        .0;
+    let two = r
+        .render(&RenderOptions {
+            threads: Some(2),
+            ..small((24, 24), 2)
+        })
+        .unwrap()
+        .0;
+    assert_eq!(one, two);
+}
+
+fn bits(f: &Film) -> Vec<u32> {
+    f.pixels.iter().flatten().map(|x| x.to_bits()).collect()
+}
+
+#[test]
+fn every_example_renders_finite_and_identically_at_exact_levels() {
+    let mut names: Vec<String> = std::fs::read_dir(examples_dir())
+        .unwrap()
+        .filter_map(|e| {
+            let n = e.unwrap().file_name().to_string_lossy().into_owned();
+            n.ends_with(".toml").then_some(n)
+        })
+        .collect();
+    names.sort();
+    assert!(names.iter().any(|n| n == "cornell_box.toml"));
+    for name in &names {
+        let mut reference: Option<Vec<u32>> = None;
+        for level in [Level::O0, Level::O1, Level::O2] {
+            let r = prepare(name, level);
+            let (film, stats) = r.render(&small((32, 32), 2)).unwrap();
+            assert_eq!(
+                stats.nonfinite, 0,
+                "{name} at {level:?}: {:?}",
+                stats.nonfinite_materials
+            );
+            assert!(stats.shading_samples > 0, "{name}: nothing was shaded");
+            let b = bits(&film);
+            match &reference {
+                None => reference = Some(b),
+                Some(r0) => assert!(*r0 == b, "{name}: {level:?} differs from O0"),
+            }
+        }
+    }
+}
