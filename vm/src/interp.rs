@@ -35,6 +35,9 @@ pub enum Isa {
 #[derive(Debug, Default)]
 pub struct Vm {
     isa: Isa,
+    /// Dynamic optimization off: every region runs masked, even when no lane or every lane
+    /// takes it (results are the same; for measuring what skipping saves).
+    always_masked: bool,
     /// Saved exec masks and `else` masks of the control stack, `2 * width` per frame.
     masks: Vec<u32>,
     /// Remaining iterations of each loop frame.
@@ -53,6 +56,12 @@ impl Vm {
             isa,
             ..Vm::default()
         }
+    }
+
+    /// Switches dynamic optimization — skipping regions no lane enters and storing unmasked
+    /// while every lane is active — on (the default) or off. Results are identical either way.
+    pub fn set_dynamic(&mut self, on: bool) {
+        self.always_masked = !on;
     }
 
     /// The instruction set this VM runs with on this CPU: `"avx2+fma"` or `"baseline"`.
@@ -108,6 +117,10 @@ impl Vm {
         host: &mut dyn Host,
     ) {
         let avx2 = self.use_avx2();
+        let lanes = Lanes {
+            len,
+            dynamic: !self.always_masked,
+        };
         let regs = packet.registers_mut().as_chunks_mut::<W>().0;
         let (masks, _) = self.masks.as_chunks_mut::<W>();
         #[cfg(target_arch = "x86_64")]
@@ -119,7 +132,7 @@ impl Vm {
                     regs,
                     masks,
                     &mut self.counters,
-                    len,
+                    lanes,
                     host,
                 )
             };
@@ -130,7 +143,7 @@ impl Vm {
             regs,
             masks,
             &mut self.counters,
-            len,
+            lanes,
             host,
         );
     }
@@ -143,10 +156,17 @@ unsafe fn run_avx2<const W: usize>(
     r: &mut [[f32; W]],
     masks: &mut [[u32; W]],
     counters: &mut [u32],
-    len: usize,
+    lanes: Lanes,
     host: &mut dyn Host,
 ) {
-    run_ops::<W>(code, r, masks, counters, len, host)
+    run_ops::<W>(code, r, masks, counters, lanes, host)
+}
+
+/// How many lanes hold samples, and whether dynamic optimization is on.
+#[derive(Copy, Clone)]
+struct Lanes {
+    len: usize,
+    dynamic: bool,
 }
 
 /// The lanes an op affects.
@@ -155,6 +175,8 @@ struct Exec<const W: usize> {
     /// Every lane of the packet is active: store without blending.
     full: bool,
     entry: [u32; W],
+    /// Dynamic optimization on: `full` may hold and empty regions are skipped.
+    dynamic: bool,
 }
 
 impl<const W: usize> Exec<W> {
@@ -165,7 +187,7 @@ impl<const W: usize> Exec<W> {
         for i in 0..W {
             full &= (mask[i] & self.entry[i]) == self.entry[i];
         }
-        self.full = full;
+        self.full = full && self.dynamic;
     }
     #[inline(always)]
     fn active(&self) -> [bool; W] {
@@ -392,17 +414,19 @@ fn run_ops<const W: usize>(
     r: &mut [[f32; W]],
     masks: &mut [[u32; W]],
     counters: &mut [u32],
-    len: usize,
+    lanes: Lanes,
     host: &mut dyn Host,
 ) {
+    let len = lanes.len;
     let mut entry = [0u32; W];
     for (i, e) in entry.iter_mut().enumerate() {
         *e = if i < len { u32::MAX } else { 0 };
     }
     let mut ex = Exec {
         mask: entry,
-        full: true,
+        full: lanes.dynamic,
         entry,
+        dynamic: lanes.dynamic,
     };
     if len == 0 {
         return;
@@ -666,7 +690,7 @@ fn run_ops<const W: usize>(
                 masks[2 * depth] = ex.mask;
                 masks[2 * depth + 1] = other;
                 depth += 1;
-                if none(&then) {
+                if ex.dynamic && none(&then) {
                     pc = else_pc as usize;
                 } else {
                     ex.set(then);
@@ -674,7 +698,7 @@ fn run_ops<const W: usize>(
             }
             Op::Else { end_pc } => {
                 let other = masks[2 * depth - 1];
-                if none(&other) {
+                if ex.dynamic && none(&other) {
                     pc = end_pc as usize;
                 } else {
                     ex.set(other);

@@ -914,3 +914,41 @@ fn isa_and_width_do_not_change_results() {
         }
     }
 }
+
+/// Dynamic optimization (skipping empty regions, unmasked stores) changes no result.
+#[test]
+fn dynamic_optimization_off_gives_the_same_results() {
+    let (p, x, y, n) = nested_program();
+    let xs = [
+        -1.0,
+        0.0,
+        3.0,
+        6.0,
+        9.5,
+        12.0,
+        f32::NAN,
+        7.0,
+        100.0,
+        -5.0,
+        2.0,
+    ];
+    let run = |dynamic: bool, values: &[f32]| {
+        let mut packet = Packet::new(&p, 16).unwrap();
+        packet.set_len(values.len()).unwrap();
+        packet.lanes_mut(x)[..values.len()].copy_from_slice(values);
+        let mut vm = Vm::new();
+        vm.set_dynamic(dynamic);
+        vm.run(&p, &mut packet, &mut TestHost::default());
+        let lanes = values.len();
+        [x, y, n].map(|r| packet.lanes(r)[..lanes].to_vec())
+    };
+    // Mixed lanes, then packets where every lane or no lane takes the branches.
+    for values in [&xs[..], &[7.0; 16][..], &[-3.0; 16][..]] {
+        let (on, off) = (run(true, values), run(false, values));
+        for k in 0..3 {
+            for (a, b) in on[k].iter().zip(&off[k]) {
+                assert!(same(*a, *b), "{values:?}: {a} vs {b}");
+            }
+        }
+    }
+}
