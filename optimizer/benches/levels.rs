@@ -1,1 +1,250 @@
-fn main() {}
+//! VM time per sample at each optimization level for the std/example materials, and the
+//! fraction of VM ops each level removes.
+//!
+//! `cargo bench -p poxel-optimizer --bench levels` prints a summary table first (median of
+//! repeated timed runs, the numbers in `docs/optimizer.md`), then runs the criterion groups
+//! `levels/<material>/O<n>` (throughput in samples).
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use poxel_compiler::Session;
+use poxel_compiler::Value;
+use poxel_optimizer::{compile, split_on_param, Facts, Level, Options};
+use poxel_vm::{Packet, Services, TestHost, TestLight, VerifiedProgram, Vm};
+use std::hint::black_box;
+use std::time::Instant;
+
+/// The example materials: the Cornell box's, the MTL illumination models the renderer maps
+/// OBJ materials to, and the std lighting and procedural shaders.
+const MATERIALS: &[(&str, &str)] = &[
+    (
+        "cornell_white",
+        "shadowed(lambert()) >> ambient(color(0.02))",
+    ),
+    ("cornell_light", "emission()"),
+    (
+        "mtl_illum1",
+        "mtl_material(kd: color(0.6, 0.5, 0.4)) >> mtl_illum(1)",
+    ),
+    (
+        "mtl_illum2",
+        "mtl_material(kd: color(0.6, 0.5, 0.4), ks: color(0.3), ns: 60.0) >> mtl_illum(2)",
+    ),
+    (
+        "mtl_illum3",
+        "mtl_material(kd: color(0.2), ks: color(0.7), ns: 200.0) >> mtl_illum(3)",
+    ),
+    (
+        "mtl_illum7",
+        "mtl_material(kd: color(0.1), ks: color(0.9), ni: 1.5, d: 0.3) >> mtl_illum(7)",
+    ),
+    (
+        "mtl_textured",
+        "mtl_material(kd: color(0.8)) >> mtl_texture(\"wood.png\") >> mtl_illum(2)",
+    ),
+    ("phong", "shadowed(phong()) >> ambient()"),
+    ("cook_torrance", "shadowed(cook_torrance()) >> ambient()"),
+    ("marble", "marble() >> shadowed(lambert())"),
+];
+
+const WIDTH: usize = 64;
+
+fn host() -> TestHost {
+    TestHost {
+        lights: vec![
+            TestLight {
+                position: [1.0, 4.0, 2.0],
+                intensity: [10.0, 9.0, 8.0],
+            },
+            TestLight {
+                position: [-3.0, 2.0, 1.0],
+                intensity: [2.0, 3.0, 4.0],
+            },
+        ],
+        occluder_y: Some(-5.0),
+        radiosity: [0.1, 0.2, 0.3],
+        calls: [0; 5],
+    }
+}
+
+fn options(level: Level) -> Options {
+    Options {
+        facts: Facts {
+            light_count: Some(2),
+            services: Some(Services(0x1f)),
+            outputs: Some(vec!["C".to_string(), "opacity".to_string()]),
+        },
+        ..Options::level(level)
+    }
+}
+
+fn session() -> Session {
+    let mut s = Session::new();
+    let src: String = MATERIALS
+        .iter()
+        .map(|(n, e)| format!("material {n} = {e};\n"))
+        .collect();
+    s.add_source("bench.pxl", &src)
+        .expect("bench materials compile");
+    s
+}
+
+/// A packet of plausible shading inputs (unit normals facing up, uv in [0,1]).
+fn packet(p: &VerifiedProgram) -> Packet {
+    let mut packet = Packet::new(p, WIDTH).unwrap();
+    for lane in 0..WIDTH {
+        let t = lane as f32 / WIDTH as f32;
+        for f in &p.program().fields {
+            let v: Vec<f32> = match f.name.as_str() {
+                "N" | "Ng" => vec![0.1 * t, 1.0, 0.0],
+                "I" => vec![0.0, 0.6, -0.8],
+                "P" => vec![t, 0.0, 1.0 - t],
+                "uv" => vec![t, 1.0 - t],
+                _ => vec![0.5 + 0.1 * t; 3],
+            };
+            packet.set(f, lane, &v);
+        }
+    }
+    packet
+}
+
+fn programs(s: &Session, name: &str) -> Vec<(Level, VerifiedProgram, usize)> {
+    [Level::O0, Level::O1, Level::O2, Level::O3]
+        .into_iter()
+        .map(|l| {
+            let c = compile(s, name, &[], &options(l)).expect("compiles");
+            let ops = c.program.code.len();
+            (l, poxel_vm::verify(c.program).expect("verifies"), ops)
+        })
+        .collect()
+}
+
+/// Nanoseconds per sample: the median of 15 timed batches.
+fn ns_per_sample(p: &VerifiedProgram) -> f64 {
+    let mut vm = Vm::new();
+    let mut h = host();
+    let mut pk = packet(p);
+    let mut times = Vec::new();
+    for _ in 0..15 {
+        let runs = 200;
+        let start = Instant::now();
+        for _ in 0..runs {
+            pk.bind(p);
+            vm.run(p, black_box(&mut pk), &mut h);
+        }
+        times.push(start.elapsed().as_secs_f64() / (runs * WIDTH) as f64 * 1e9);
+    }
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+fn summary(s: &Session) {
+    println!("| material | ops O0/O1/O2/O3 | ns/sample O0 | O1 | O2 | O3 | O0/O2 |");
+    println!("|---|---|---|---|---|---|---|");
+    let mut speedups = Vec::new();
+    let mut removed = Vec::new();
+    for (name, _) in MATERIALS {
+        let ps = programs(s, name);
+        let ns: Vec<f64> = ps.iter().map(|(_, p, _)| ns_per_sample(p)).collect();
+        let ops: Vec<String> = ps.iter().map(|(_, _, n)| n.to_string()).collect();
+        speedups.push(ns[0] / ns[2]);
+        removed.push(1.0 - ps[2].2 as f64 / ps[0].2 as f64);
+        println!(
+            "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2}× |",
+            ops.join("/"),
+            ns[0],
+            ns[1],
+            ns[2],
+            ns[3],
+            ns[0] / ns[2]
+        );
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    println!(
+        "\nmean O0/O2 speed-up {:.2}×, mean fraction of VM ops removed at O2 {:.0}%",
+        mean(&speedups),
+        100.0 * mean(&removed)
+    );
+}
+
+/// Re-shading: the variant part of `split_on_param` per frame against the whole program.
+fn reshade_summary() {
+    let mut s = Session::new();
+    s.add_source(
+        "reshade.pxl",
+        "shader tint(gain: float = 1.0) { C = C * gain + kd * (0.1 * gain); }\n\
+         material m = mtl_material(kd: color(0.6, 0.5, 0.4), ks: color(0.3), ns: 60.0)\n\
+             >> shadowed(lambert() >> blinn_phong()) >> tint();",
+    )
+    .unwrap();
+    let o = options(Level::O2);
+    let values = [Value::Float(1.0), Value::Float(2.0)];
+    let split = split_on_param(&s, "m", &[], "gain", &values, &o).unwrap();
+    let whole = poxel_vm::verify(compile(&s, "m", &[], &o).unwrap().program).unwrap();
+    let inv = poxel_vm::verify(poxel_compiler::codegen(&split.invariant)).unwrap();
+    let var = poxel_vm::verify(poxel_compiler::codegen(&split.variant)).unwrap();
+    // Fill the variant's cache fields from one run of the invariant part.
+    let mut pi = packet(&inv);
+    Vm::new().run(&inv, &mut pi, &mut host());
+    let mut pv = packet(&var);
+    for name in &split.cache_fields {
+        if let (Some(a), Some(b)) = (inv.program().field(name), var.program().field(name)) {
+            for lane in 0..WIDTH {
+                let v = pi.get(a, lane);
+                pv.set(b, lane, &v[..a.ty.components()]);
+            }
+        }
+    }
+    let (t_whole, t_var) = (ns_per_sample(&whole), ns_per_packet(&var, &mut pv));
+    println!(
+        "\nre-shading (--vary m.gain): whole program {} ops {t_whole:.1} ns/sample, variant part \
+         {} ops {t_var:.1} ns/sample: {:.1}× per further frame",
+        whole.program().code.len(),
+        var.program().code.len(),
+        t_whole / t_var
+    );
+}
+
+/// Like [`ns_per_sample`] on a prepared packet (not rebound: the cache fields stay).
+fn ns_per_packet(p: &VerifiedProgram, pk: &mut Packet) -> f64 {
+    let mut vm = Vm::new();
+    let mut h = host();
+    let mut times = Vec::new();
+    for _ in 0..15 {
+        let runs = 200;
+        let start = Instant::now();
+        for _ in 0..runs {
+            vm.run(p, black_box(&mut *pk), &mut h);
+        }
+        times.push(start.elapsed().as_secs_f64() / (runs * WIDTH) as f64 * 1e9);
+    }
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+fn bench(c: &mut Criterion) {
+    let s = session();
+    summary(&s);
+    reshade_summary();
+    for (name, _) in MATERIALS {
+        let mut g = c.benchmark_group(format!("levels/{name}"));
+        g.throughput(Throughput::Elements(WIDTH as u64));
+        g.sample_size(10);
+        g.warm_up_time(std::time::Duration::from_millis(200));
+        g.measurement_time(std::time::Duration::from_millis(600));
+        for (level, p, _) in programs(&s, name) {
+            let mut vm = Vm::new();
+            let mut h = host();
+            let mut pk = packet(&p);
+            g.bench_function(format!("{level:?}"), |b| {
+                b.iter(|| {
+                    pk.bind(&p);
+                    vm.run(&p, black_box(&mut pk), &mut h);
+                })
+            });
+        }
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

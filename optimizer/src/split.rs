@@ -47,10 +47,14 @@ pub struct Split {
 /// Splits `f` on the field `varying`. Values that do not depend on it (data or control)
 /// and are defined outside loops and outside `if`s on dependent conditions are computed by
 /// the invariant part; those the variant part needs are passed through cache fields. Both
-/// halves are then optimized with `options` (the invariant one with the cache fields as its
-/// only outputs). Run it on `-O2` code with a known light count so the light loop is
-/// unrolled and its light samples and shadow rays land in the invariant part.
+/// halves are optimized with `options` (the invariant one with the cache fields as its only
+/// outputs). `f` is optimized with `options` first: use `-O2` with a known light count, so
+/// the light loop unrolls and its light samples and shadow rays land in the invariant part.
 pub fn split_on_field(f: &Function, varying: &str, options: &Options) -> Result<Split, SplitError> {
+    // Step 0: optimize first, so constants fold and loops with a known trip count unroll
+    // (a value inside a loop cannot be cached: it changes per iteration).
+    let (f, _) = optimize(f.clone(), options);
+    let f = &f;
     let vf = f
         .fields
         .iter()
