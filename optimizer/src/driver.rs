@@ -51,6 +51,12 @@ pub const PASSES: &[Pass] = &[
         exact: true,
     },
     Pass {
+        name: "hoist_invariants",
+        doc: "move pure code out of ifs and loops when its operands come from outside",
+        run: hoist_invariants::hoist_invariants,
+        exact: true,
+    },
+    Pass {
         name: "number_values",
         doc: "value numbering: reuse an earlier identical pure computation",
         run: number_values::number_values,
@@ -116,9 +122,11 @@ pub fn pipeline(level: Level) -> Vec<&'static str> {
         Level::O2 | Level::O3 => {
             p.push("specialize_facts");
             p.extend(CLEANUP);
-            p.push("number_values");
             p.push("unroll_loops");
+            p.push("hoist_invariants");
+            p.push("number_values");
             p.extend(CLEANUP);
+            p.push("hoist_invariants");
             p.push("number_values");
             p.push("forward_stores");
             p.extend(CLEANUP);

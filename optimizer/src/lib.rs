@@ -180,9 +180,10 @@ pub struct Compiled {
     pub program: poxel_vm::Program,
     /// What each pass did.
     pub passes: Vec<PassStats>,
-    /// Shader calls inlined by the front end (0 until the compiler reports them).
+    /// Shader calls the front end inlined.
     pub shaders_inlined: usize,
-    /// Shaders the passes removed.
+    /// Shaders removed: by the front end (an `if` on a compile-time constant) plus by the
+    /// passes (`PassStats::shaders_removed`).
     pub shaders_removed: usize,
 }
 
@@ -214,14 +215,15 @@ pub fn compile(
     overrides: &[(String, Value)],
     options: &Options,
 ) -> Result<Compiled, Diagnostics> {
-    let f = session.lower(name, overrides)?;
+    let (f, lowered) = session.lower_with_stats(name, overrides)?;
     let (f, passes) = optimize(f, options);
     let program = poxel_compiler::codegen(&f);
-    let shaders_removed = passes.iter().map(|p| p.shaders_removed).sum();
+    let shaders_removed =
+        lowered.shaders_removed + passes.iter().map(|p| p.shaders_removed).sum::<usize>();
     Ok(Compiled {
         program,
         passes,
-        shaders_inlined: 0,
+        shaders_inlined: lowered.shaders_inlined,
         shaders_removed,
     })
 }

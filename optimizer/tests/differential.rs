@@ -233,7 +233,25 @@ impl Builder {
                 } else {
                     o
                 };
-                let then = vec![Stmt::Store(o, a), Stmt::Store(Storage::Var(self.var), b2)];
+                // The branch computes something of its own from outer values (hoistable) and
+                // from a load of what it stores (not hoistable).
+                let op = F_BIN[k as usize % F_BIN.len()];
+                let inner = self
+                    .f
+                    .add_value(Type::Float, Inst::Op(op, smallvec![a, b2]));
+                let acc = Storage::Var(self.var);
+                let old = self.f.add_value(Type::Float, Inst::Load(acc));
+                let sum = self
+                    .f
+                    .add_value(Type::Float, Inst::Op(Opcode::Add, smallvec![old, inner]));
+                let then = vec![
+                    Stmt::Def(inner),
+                    Stmt::Store(o, inner),
+                    Stmt::Def(old),
+                    Stmt::Store(acc, b2),
+                    Stmt::Def(sum),
+                    Stmt::Store(acc, sum),
+                ];
                 let otherwise = if j % 2 == 0 {
                     vec![Stmt::Store(o, c)]
                 } else {

@@ -42,8 +42,11 @@ fn every_std_shader_is_bit_identical_at_o0_o1_o2() {
             continue; // a parameter without a default
         }
         tested += 1;
-        if let Err(e) = levels_agree(&session, &name, &facts) {
-            failures.push(e);
+        // With a known light count (the light loop unrolls) and without (it stays a loop).
+        for facts in [&facts, &Facts::default()] {
+            if let Err(e) = levels_agree(&session, &name, facts) {
+                failures.push(e);
+            }
         }
     }
     assert!(tested >= 10, "only {tested} std shaders lowered");

@@ -7,6 +7,7 @@ pub mod fold_branches;
 pub mod fold_constants;
 pub mod forward_stores;
 pub mod fuse_mad;
+pub mod hoist_invariants;
 pub mod number_values;
 pub mod simplify;
 pub mod specialize_facts;
