@@ -1,17 +1,287 @@
-//! `poxel compile` (owned by the compiler work).
+//! `poxel compile`: compile a `.pxl` file and print its AST, IR, bytecode or statistics.
+use poxel_compiler::{codegen, Session};
+use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
+
+/// What `poxel compile` prints.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Emit {
+    /// The syntax tree of the file.
+    Ast,
+    /// The IR of each material.
+    Ir,
+    /// The VM bytecode of each material.
+    Bytecode,
+    /// One JSON object per material: sizes, fields, host calls, inlining.
+    Stats,
+}
 
 /// Arguments of `poxel compile`.
 #[derive(clap::Args)]
 pub struct CompileArgs {
     /// The .pxl file.
     pub file: std::path::PathBuf,
+    /// Compile only this material (or shader whose parameters all have defaults).
+    #[arg(long)]
+    pub material: Option<String>,
+    /// Optimization level 0–3 (`-O2`). The optimizer is not wired in yet: every level compiles
+    /// as -O0, and `--emit stats` says so.
+    #[arg(short = 'O', default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=3))]
+    pub opt_level: u8,
+    /// What to print.
+    #[arg(long, value_enum, default_value_t = Emit::Bytecode)]
+    pub emit: Emit,
 }
 
+/// Runs `poxel compile`: exit code 0 on success, 1 when the source has errors, 2 when the
+/// compiler itself failed (a program that does not verify).
 pub fn run(args: CompileArgs) -> ExitCode {
-    eprintln!(
-        "error: `poxel compile {}` is not implemented yet",
-        args.file.display()
-    );
-    ExitCode::from(2)
+    let color = std::io::stderr().is_terminal();
+    let mut out = std::io::stdout().lock();
+    let mut err = std::io::stderr().lock();
+    ExitCode::from(compile(&args, color, &mut out, &mut err))
+}
+
+/// [`run`] writing to `out` and `err`; returns the exit code.
+fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn Write) -> u8 {
+    let mut session = Session::new();
+    if let Err(d) = session.add_file(&args.file) {
+        let _ = write!(err, "{}", d.render(color));
+        return 1;
+    }
+    let (materials, shaders) = definitions(&session);
+    if args.emit == Emit::Ast {
+        for (name, items) in session.user_files() {
+            for item in items {
+                let item_name = item_name(item);
+                if args.material.is_none() || args.material.as_deref() == item_name.as_deref() {
+                    let _ = writeln!(out, "// {name}");
+                    let _ = writeln!(out, "{item:#?}");
+                }
+            }
+        }
+        return 0;
+    }
+    let targets: Vec<String> = match &args.material {
+        Some(m) => vec![m.clone()],
+        None if !materials.is_empty() => materials,
+        None => shaders,
+    };
+    if targets.is_empty() {
+        let _ = writeln!(
+            err,
+            "note: {} defines no material and no shader whose parameters all have defaults",
+            args.file.display()
+        );
+    }
+    let mut status = 0;
+    for name in targets {
+        let (f, stats) = match session.lower_with_stats(&name, &[]) {
+            Ok(r) => r,
+            Err(d) => {
+                let _ = write!(err, "{}", d.render(color));
+                status = 1;
+                continue;
+            }
+        };
+        let program = codegen(&f);
+        let verified = match poxel_vm::verify(program.clone()) {
+            Ok(v) => v,
+            Err(e) => {
+                let _ = writeln!(
+                    err,
+                    "internal compiler error: the program for `{name}` does not verify: {e}"
+                );
+                return 2;
+            }
+        };
+        match args.emit {
+            Emit::Ast => unreachable!("handled above"),
+            Emit::Ir => {
+                let _ = write!(out, "{f}");
+            }
+            Emit::Bytecode => {
+                let _ = writeln!(out, "; material {name}");
+                let _ = write!(out, "{program}");
+            }
+            Emit::Stats => {
+                let p = verified.program();
+                let names = |pred: fn(&poxel_vm::FieldSlot) -> bool| -> Vec<&str> {
+                    p.fields
+                        .iter()
+                        .filter(|s| pred(s))
+                        .map(|s| s.name.as_str())
+                        .collect()
+                };
+                let host_calls = p
+                    .code
+                    .iter()
+                    .filter(|op| op.service() != poxel_vm::Services::NONE)
+                    .count();
+                let json = serde_json::json!({
+                    "material": name,
+                    "level": args.opt_level,
+                    "optimized": false,
+                    "instructions": p.code.len(),
+                    "registers": p.reg_count(),
+                    "constants": p.consts.len(),
+                    "fields_read": names(|s| s.read),
+                    "fields_written": names(|s| s.written),
+                    "host_calls": host_calls,
+                    "services": p.services().names(),
+                    "textures": p.textures,
+                    "shaders_inlined": stats.shaders_inlined,
+                    "shaders_removed": stats.shaders_removed,
+                });
+                let _ = writeln!(out, "{json}");
+            }
+        }
+    }
+    status
+}
+
+/// The materials of the user files and, for files without materials, the shaders that can
+/// be compiled on their own (every parameter defaulted).
+fn definitions(session: &Session) -> (Vec<String>, Vec<String>) {
+    use poxel_compiler::ast::Item;
+    let mut materials = Vec::new();
+    let mut shaders = Vec::new();
+    for (_, items) in session.user_files() {
+        for item in items {
+            match item {
+                Item::Material { name, .. } => materials.push(name.name.clone()),
+                Item::Shader(d) if d.params.iter().all(|p| p.default.is_some()) => {
+                    shaders.push(d.name.name.clone())
+                }
+                _ => {}
+            }
+        }
+    }
+    (materials, shaders)
+}
+
+fn item_name(item: &poxel_compiler::ast::Item) -> Option<String> {
+    use poxel_compiler::ast::Item;
+    match item {
+        Item::Shader(d) => Some(d.name.name.clone()),
+        Item::Material { name, .. } | Item::Field { name, .. } => Some(name.name.clone()),
+        Item::Import { .. } => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run_on(src: &str, extra: &[&str]) -> (u8, String, String) {
+        let path = std::env::temp_dir().join(format!(
+            "poxel-cli-{}-{}.pxl",
+            std::process::id(),
+            src.len()
+        ));
+        std::fs::write(&path, src).unwrap();
+        let mut argv = vec!["compile".to_string(), path.display().to_string()];
+        argv.extend(extra.iter().map(|s| s.to_string()));
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(subcommand)]
+            c: Sub,
+        }
+        #[derive(clap::Subcommand)]
+        enum Sub {
+            Compile(CompileArgs),
+        }
+        use clap::Parser;
+        let cli = Cli::try_parse_from(std::iter::once("poxel".to_string()).chain(argv)).unwrap();
+        let Sub::Compile(args) = cli.c;
+        let (mut out, mut err) = (Vec::new(), Vec::new());
+        let code = compile(&args, false, &mut out, &mut err);
+        std::fs::remove_file(&path).ok();
+        (
+            code,
+            String::from_utf8(out).unwrap(),
+            String::from_utf8(err).unwrap(),
+        )
+    }
+
+    #[test]
+    fn stats_are_one_json_object_per_material() {
+        let (code, out, _) = run_on(
+            "material a = shadowed(lambert());\nmaterial b = mtl_material() >> mtl_illum(1);",
+            &["--emit", "stats", "-O2"],
+        );
+        assert_eq!(code, 0);
+        let lines: Vec<serde_json::Value> = out
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(lines.len(), 2);
+        assert_eq!(lines[0]["material"], "a");
+        assert_eq!(lines[0]["level"], 2);
+        assert_eq!(lines[0]["optimized"], false);
+        for key in [
+            "instructions",
+            "registers",
+            "host_calls",
+            "shaders_inlined",
+            "shaders_removed",
+        ] {
+            assert!(lines[0][key].as_u64().is_some(), "{key}");
+        }
+        assert!(lines[0]["fields_read"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|f| f == "kd"));
+        assert!(lines[0]["fields_written"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|f| f == "C"));
+        assert_eq!(lines[0]["shaders_inlined"], 2);
+        // mtl_illum(1) keeps one branch of five.
+        assert!(lines[1]["shaders_removed"].as_u64().unwrap() >= 4);
+    }
+
+    #[test]
+    fn a_library_without_materials_compiles_every_defaulted_shader() {
+        let (code, out, _) = run_on(
+            "shader a(k: float = 2.0) { C *= k; }\nshader b(s: shader) = s;\nshader c() = a(3.0);",
+            &["--emit", "ir"],
+        );
+        assert_eq!(code, 0);
+        assert!(
+            out.contains("function a {")
+                && out.contains("function c {")
+                && !out.contains("function b")
+        );
+    }
+
+    #[test]
+    fn errors_exit_with_1_and_render_diagnostics() {
+        let (code, out, err) = run_on("material m = lamber();", &["--emit", "bytecode"]);
+        assert_eq!(code, 1);
+        assert!(out.is_empty());
+        assert!(
+            err.contains("unknown function or shader `lamber`")
+                && err.contains("did you mean `lambert`?"),
+            "{err}"
+        );
+        let (code, _, err) = run_on("material m = lambert();", &["--material", "x"]);
+        assert_eq!(code, 1);
+        assert!(err.contains("no material or shader named `x`"), "{err}");
+    }
+
+    #[test]
+    fn ast_and_bytecode() {
+        let (code, out, _) = run_on("material m = lambert();", &["--emit", "ast"]);
+        assert_eq!(code, 0);
+        assert!(out.contains("Material {"));
+        let (code, out, _) = run_on("material m = lambert();", &[]);
+        assert_eq!(code, 0);
+        assert!(
+            out.contains("; material m") && out.contains(".field C color"),
+            "{out}"
+        );
+    }
 }

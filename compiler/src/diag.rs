@@ -16,6 +16,12 @@ pub struct Span {
 }
 
 impl Span {
+    /// No position (errors about the API call or the command line, not about source text).
+    pub const NOWHERE: Span = Span {
+        file: u32::MAX,
+        start: 0,
+        end: 0,
+    };
     /// A span of `file` covering `start..end`.
     pub fn new(file: u32, start: usize, end: usize) -> Span {
         Span {
@@ -157,10 +163,9 @@ impl Diagnostics {
     /// One error without a source position (e.g. an unknown material asked for by API).
     pub fn message(message: impl Into<String>) -> Diagnostics {
         let mut sources = SourceMap::default();
-        sources.add("<api>", "");
         Diagnostics {
-            items: vec![Diagnostic::error(Span::default(), message, "")],
-            sources,
+            items: vec![Diagnostic::error(Span::NOWHERE, message, "")],
+            sources: SourceMap::default(),
         }
     }
     /// True if any item is an error.
@@ -214,8 +219,15 @@ fn clamp(span: Span, sources: &SourceMap) -> (usize, std::ops::Range<usize>) {
 
 fn render_one(d: &Diagnostic, sources: &SourceMap, color: bool, out: &mut Vec<u8>) {
     use ariadne::{Config, IndexType, Label, Report, ReportKind};
-    if sources.files.is_empty() {
-        out.extend_from_slice(format!("error: {}\n", d.message).as_bytes());
+    if sources.files.is_empty() || d.span.file == Span::NOWHERE.file {
+        let kind = match d.severity {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        };
+        out.extend_from_slice(format!("{kind}: {}\n", d.message).as_bytes());
+        if let Some(h) = &d.help {
+            out.extend_from_slice(format!("help: {h}\n").as_bytes());
+        }
         return;
     }
     let kind = match d.severity {

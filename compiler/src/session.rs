@@ -103,10 +103,7 @@ impl Session {
                         Diagnostic::error(span, msg, "imported here")
                             .with_help("import paths are relative to the importing file"),
                     ),
-                    None => {
-                        let id = self.sources.add(&path.display().to_string(), "");
-                        errs.push(Diagnostic::error(Span::new(id, 0, 0), msg, ""));
-                    }
+                    None => errs.push(Diagnostic::error(Span::NOWHERE, msg, "")),
                 }
                 return;
             }
@@ -486,7 +483,7 @@ impl Session {
         for o in &ovs {
             if !o.used.get() {
                 errs.push(Diagnostic::error(
-                    Span::default(),
+                    Span::NOWHERE,
                     format!(
                         "`{name}` has no top-level parameter `{}` to override",
                         o.name
@@ -504,11 +501,7 @@ impl Session {
                 },
             ))
         } else {
-            let mut sources = self.sources.clone();
-            if errs.iter().any(|e| e.span == Span::default()) && sources.files.is_empty() {
-                sources.add("<api>", "");
-            }
-            Err(Diagnostics::new(errs, &sources))
+            Err(Diagnostics::new(errs, &self.sources))
         }
     }
 
