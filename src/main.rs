@@ -3,6 +3,7 @@
 mod bench;
 mod compile_cmd;
 mod render_cmd;
+mod stress;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +24,10 @@ enum Command {
     Render(render_cmd::RenderArgs),
     /// Assemble tiles rendered with `--tile I/N` into one image.
     Merge(render_cmd::MergeArgs),
+    /// Measure run time against error over optimization levels, sample counts and strategies.
+    Bench(bench::BenchArgs),
+    /// Stress numerical stability: random shader graphs on extreme poxels, extreme scenes.
+    Stress(stress::StressArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,5 +36,7 @@ fn main() -> ExitCode {
         Command::Compile(args) => compile_cmd::run(args),
         Command::Render(args) => render_cmd::run(args),
         Command::Merge(args) => render_cmd::merge(args),
+        Command::Bench(args) => bench::run(args),
+        Command::Stress(args) => stress::run(args),
     }
 }

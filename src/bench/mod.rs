@@ -1,3 +1,297 @@
-//! `poxel bench`: run time against error (issue 6).
+//! `poxel bench`: run time against error. Renders a reference (`-O0`, many samples), then every
+//! strategy × level × spp, and reports time and error against the reference as CSV, JSON, an
+//! SVG plot with the Pareto front, and a table on stdout.
+
 pub mod metrics;
 pub mod plot;
+pub mod strategy;
+
+use metrics::{compare, pareto_front, ErrorMetrics};
+use plot::{write_time_error_plot, PlotPoint};
+use poxel_optimizer::Level;
+use poxel_renderer::{film, material, scene, RenderOptions, Renderer, SceneError};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use strategy::Strategy;
+
+/// Arguments of `poxel bench`.
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// The scene file (TOML).
+    pub scene: PathBuf,
+    /// Optimization levels, comma-separated.
+    #[arg(long, default_value = "0,1,2,3", value_delimiter = ',')]
+    pub levels: Vec<String>,
+    /// Samples per pixel, comma-separated.
+    #[arg(long, default_value = "1,4,16", value_delimiter = ',')]
+    pub spp: Vec<u32>,
+    /// Image size WxH (default: the scene's).
+    #[arg(long, value_parser = crate::render_cmd::parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Strategies, comma-separated (see `docs/bench.md`): default, no-fold, no-dce, no-cse,
+    /// no-specialize, no-dynamic, width8 … width64, passes:a+b+c.
+    #[arg(long, default_value = "default", value_delimiter = ',')]
+    pub strategies: Vec<String>,
+    /// Samples per pixel of the reference render (rendered at -O0).
+    #[arg(long, default_value_t = 256)]
+    pub reference_spp: u32,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Timed repetitions per run; the fastest counts.
+    #[arg(long, default_value_t = 1)]
+    pub repeat: u32,
+    /// Output directory for runs.csv, runs.json and time_error.svg.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// One measured run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Run {
+    /// Optimization level (0–3).
+    pub level: u8,
+    /// Strategy name.
+    pub strategy: String,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Wall-clock seconds of the render (fastest repetition).
+    pub seconds: f64,
+    /// Seconds inside the VM, summed over threads.
+    pub shade_seconds: f64,
+    /// Seconds compiling the materials.
+    pub compile_seconds: f64,
+    /// VM instructions over all materials.
+    pub instructions: usize,
+    /// Errors against the reference.
+    #[serde(flatten)]
+    pub error: ErrorMetrics,
+    /// On the Pareto front of (seconds, rmse).
+    pub pareto: bool,
+}
+
+/// Runs `poxel bench`.
+pub fn run(args: BenchArgs) -> ExitCode {
+    match bench(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn bench(args: &BenchArgs) -> Result<(), String> {
+    let levels: Vec<Level> = args
+        .levels
+        .iter()
+        .map(|l| l.parse::<Level>().map_err(|e| e.to_string()))
+        .collect::<Result<_, _>>()?;
+    let strategies: Vec<Strategy> = args
+        .strategies
+        .iter()
+        .map(|s| Strategy::parse(s))
+        .collect::<Result<_, _>>()?;
+    if args.spp.contains(&0) || args.reference_spp == 0 {
+        return Err("samples per pixel must be at least 1".into());
+    }
+    let scene = scene::load(&args.scene).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let options = |spp| RenderOptions {
+        size: args.size,
+        spp: Some(spp),
+        threads: args.threads,
+        ..RenderOptions::default()
+    };
+
+    eprintln!("reference: -O0, {} spp", args.reference_spp);
+    let (reference_renderer, _) = prepare(&scene, Level::O0, &Strategy::default())?;
+    let (reference, _) = render(&reference_renderer, &options(args.reference_spp))?;
+
+    let mut runs = Vec::new();
+    for strategy in &strategies {
+        for &level in &levels {
+            let (renderer, compile_seconds) = prepare(&scene, level, strategy)?;
+            let instructions = renderer
+                .materials
+                .iter()
+                .map(|m| m.program.program().code.len())
+                .sum();
+            for &spp in &args.spp {
+                let mut best: Option<(Vec<f32>, poxel_renderer::Stats)> = None;
+                for _ in 0..args.repeat.max(1) {
+                    let (image, stats) = render(&renderer, &options(spp))?;
+                    if best
+                        .as_ref()
+                        .is_none_or(|(_, b)| stats.seconds.render < b.seconds.render)
+                    {
+                        best = Some((image, stats));
+                    }
+                }
+                let (image, stats) = best.expect("at least one repetition");
+                let error = compare(&image, &reference);
+                eprintln!(
+                    "{:>14} -O{} {:>4} spp: {:.4} s, rmse {:.5}",
+                    strategy.name, level as u8, spp, stats.seconds.render, error.rmse
+                );
+                runs.push(Run {
+                    level: level as u8,
+                    strategy: strategy.name.clone(),
+                    spp,
+                    seconds: stats.seconds.render,
+                    shade_seconds: stats.seconds.shade,
+                    compile_seconds,
+                    instructions,
+                    error,
+                    pareto: false,
+                });
+            }
+        }
+    }
+    let points: Vec<(f64, f64)> = runs.iter().map(|r| (r.seconds, r.error.rmse)).collect();
+    for i in pareto_front(&points) {
+        runs[i].pareto = true;
+    }
+    write_outputs(&args.out, &args.scene, &runs)?;
+    print!("{}", table(&runs));
+    Ok(())
+}
+
+fn prepare(
+    scene: &scene::Scene,
+    level: Level,
+    strategy: &Strategy,
+) -> Result<(Renderer, f64), String> {
+    let (mut renderer, seconds) =
+        material::prepare_with(scene.clone(), &strategy.options(level), strategy.specialize)
+            .map_err(|e| e.to_string())?;
+    strategy.configure(&mut renderer);
+    Ok((renderer, seconds))
+}
+
+fn render(
+    renderer: &Renderer,
+    options: &RenderOptions,
+) -> Result<(Vec<f32>, poxel_renderer::Stats), String> {
+    let (film, stats) = renderer
+        .render(options)
+        .map_err(|e: SceneError| e.to_string())?;
+    let image = film.pixels.iter().flatten().copied().collect();
+    Ok((image, stats))
+}
+
+/// The CSV header and one line per run.
+fn csv(runs: &[Run]) -> String {
+    let mut s = String::from(
+        "level,strategy,spp,seconds,shade_seconds,compile_seconds,instructions,rmse,rel_mse,max_abs,psnr,pareto\n",
+    );
+    for r in runs {
+        let _ = writeln!(
+            s,
+            "{},{},{},{:.6},{:.6},{:.6},{},{:.8},{:.8},{:.8},{:.4},{}",
+            r.level,
+            r.strategy,
+            r.spp,
+            r.seconds,
+            r.shade_seconds,
+            r.compile_seconds,
+            r.instructions,
+            r.error.rmse,
+            r.error.rel_mse,
+            r.error.max_abs,
+            r.error.psnr,
+            r.pareto
+        );
+    }
+    s
+}
+
+/// The table printed on stdout.
+fn table(runs: &[Run]) -> String {
+    let mut s = format!(
+        "{:<16} {:>5} {:>5} {:>10} {:>10} {:>10} {:>9} {:>8} {}\n",
+        "strategy", "level", "spp", "seconds", "shade s", "rmse", "max abs", "psnr", "pareto"
+    );
+    for r in runs {
+        let _ = writeln!(
+            s,
+            "{:<16} {:>5} {:>5} {:>10.4} {:>10.4} {:>10.6} {:>9.4} {:>8.2} {}",
+            r.strategy,
+            format!("-O{}", r.level),
+            r.spp,
+            r.seconds,
+            r.shade_seconds,
+            r.error.rmse,
+            r.error.max_abs,
+            r.error.psnr,
+            if r.pareto { "*" } else { "" }
+        );
+    }
+    s
+}
+
+fn write_outputs(dir: &Path, scene: &Path, runs: &[Run]) -> Result<(), String> {
+    let io = |p: &Path, e: SceneError| format!("{}: {e}", p.display());
+    let csv_path = dir.join("runs.csv");
+    film::write_atomically(&csv_path, csv(runs).as_bytes()).map_err(|e| io(&csv_path, e))?;
+    let json_path = dir.join("runs.json");
+    let json = serde_json::json!({ "scene": scene.display().to_string(), "runs": runs });
+    film::write_atomically(&json_path, json.to_string().as_bytes())
+        .map_err(|e| io(&json_path, e))?;
+    let points: Vec<PlotPoint> = runs
+        .iter()
+        .map(|r| PlotPoint {
+            seconds: r.seconds,
+            error: r.error.rmse,
+            level: r.level,
+            on_front: r.pareto,
+        })
+        .collect();
+    let title = format!(
+        "{}: time against error",
+        scene
+            .file_stem()
+            .map_or("scene".into(), |s| s.to_string_lossy())
+    );
+    write_time_error_plot(&dir.join("time_error.svg"), &title, &points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(level: u8, seconds: f64, rmse: f64) -> Run {
+        Run {
+            level,
+            strategy: "default".into(),
+            spp: 4,
+            seconds,
+            shade_seconds: seconds / 2.0,
+            compile_seconds: 0.001,
+            instructions: 10,
+            error: ErrorMetrics {
+                rmse,
+                rel_mse: rmse,
+                max_abs: rmse,
+                psnr: 20.0,
+            },
+            pareto: level == 2,
+        }
+    }
+
+    #[test]
+    fn csv_has_the_required_columns_and_one_row_per_run() {
+        let text = csv(&[run(0, 1.0, 0.1), run(2, 0.5, 0.1)]);
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        for column in ["level", "strategy", "spp", "seconds", "rmse"] {
+            assert!(header.contains(&column), "{column}");
+        }
+        let rows: Vec<&str> = lines.collect();
+        assert_eq!(rows.len(), 2);
+        assert!(rows[1].starts_with("2,default,4,0.500000,"));
+        assert!(rows[1].ends_with(",true"));
+    }
+}

@@ -1,0 +1,162 @@
+//! Optimization strategies `poxel bench` compares: named pass pipelines and runtime switches.
+
+use poxel_optimizer::{Level, Options};
+use poxel_renderer::Renderer;
+
+/// A strategy: changes to the level's pass pipeline and to the renderer's runtime settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Strategy {
+    /// The name given on the command line.
+    pub name: String,
+    /// Exactly these passes instead of the level's pipeline.
+    pub passes: Option<Vec<String>>,
+    /// Passes switched off.
+    pub disable: Vec<String>,
+    /// Scene facts given to the optimizer.
+    pub specialize: bool,
+    /// The VM's packet width (`None`: the default).
+    pub width: Option<usize>,
+    /// Uniform-branch skipping and unmasked execution in the VM.
+    pub dynamic: bool,
+}
+
+impl Default for Strategy {
+    fn default() -> Strategy {
+        Strategy {
+            name: "default".into(),
+            passes: None,
+            disable: Vec::new(),
+            specialize: true,
+            width: None,
+            dynamic: true,
+        }
+    }
+}
+
+/// The names `Strategy::parse` knows, with what they do (for errors and docs).
+pub const STRATEGIES: &[(&str, &str)] = &[
+    (
+        "default",
+        "the level's pipeline, scene facts, dynamic optimization, packet width 64",
+    ),
+    ("no-fold", "without fold_constants and fold_branches"),
+    (
+        "no-dce",
+        "without eliminate_dead_code and eliminate_dead_stores",
+    ),
+    ("no-cse", "without number_values"),
+    (
+        "no-specialize",
+        "without scene facts (light count, services, outputs)",
+    ),
+    (
+        "no-dynamic",
+        "the VM runs every branch masked, even when no lane or every lane takes it",
+    ),
+    ("width8, width16, width32, width64", "the VM's packet width"),
+    ("passes:a+b+c", "exactly the passes a, b, c in that order"),
+];
+
+impl Strategy {
+    /// Parses a strategy name (see [`STRATEGIES`]).
+    pub fn parse(name: &str) -> Result<Strategy, String> {
+        let mut s = Strategy {
+            name: name.to_string(),
+            ..Strategy::default()
+        };
+        let off = |names: &[&str]| names.iter().map(|n| n.to_string()).collect();
+        match name {
+            "default" => {}
+            "no-fold" => s.disable = off(&["fold_constants", "fold_branches"]),
+            "no-dce" => s.disable = off(&["eliminate_dead_code", "eliminate_dead_stores"]),
+            "no-cse" => s.disable = off(&["number_values"]),
+            "no-specialize" => {
+                s.specialize = false;
+                s.disable = off(&["specialize_facts"]);
+            }
+            "no-dynamic" => s.dynamic = false,
+            _ => {
+                if let Some(w) = name.strip_prefix("width") {
+                    let width: usize = w.parse().map_err(|_| unknown(name))?;
+                    if !poxel_vm::WIDTHS.contains(&width) {
+                        return Err(format!(
+                            "strategy `{name}`: the packet width must be 8, 16, 32 or 64"
+                        ));
+                    }
+                    s.width = Some(width);
+                } else if let Some(list) = name.strip_prefix("passes:") {
+                    s.passes = Some(
+                        list.split('+')
+                            .filter(|p| !p.is_empty())
+                            .map(String::from)
+                            .collect(),
+                    );
+                } else {
+                    return Err(unknown(name));
+                }
+            }
+        }
+        let probe = s.options(Level::O2);
+        probe
+            .validate()
+            .map_err(|e| format!("strategy `{name}`: {e}"))?;
+        Ok(s)
+    }
+
+    /// The optimizer options of this strategy at `level` (the renderer adds the scene's facts
+    /// when [`specialize`](Strategy::specialize) holds).
+    pub fn options(&self, level: Level) -> Options {
+        Options {
+            passes: self.passes.clone(),
+            disable: self.disable.clone(),
+            ..Options::level(level)
+        }
+    }
+
+    /// Applies the runtime switches to a prepared renderer.
+    pub fn configure(&self, renderer: &mut Renderer) {
+        if let Some(w) = self.width {
+            renderer.packet_width = w;
+        }
+        renderer.dynamic = self.dynamic;
+    }
+}
+
+fn unknown(name: &str) -> String {
+    let known: Vec<&str> = STRATEGIES.iter().map(|(n, _)| *n).collect();
+    format!(
+        "unknown strategy `{name}`; the strategies are: {}",
+        known.join(", ")
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strategies_parse_into_switches() {
+        assert_eq!(Strategy::parse("default").unwrap(), Strategy::default());
+        assert_eq!(Strategy::parse("width16").unwrap().width, Some(16));
+        assert!(!Strategy::parse("no-dynamic").unwrap().dynamic);
+        assert_eq!(
+            Strategy::parse("no-fold").unwrap().disable,
+            ["fold_constants", "fold_branches"]
+        );
+        let p = Strategy::parse("passes:fold_constants+eliminate_dead_code").unwrap();
+        assert_eq!(p.passes.unwrap(), ["fold_constants", "eliminate_dead_code"]);
+    }
+
+    #[test]
+    fn bad_strategies_are_errors() {
+        assert!(Strategy::parse("width12")
+            .unwrap_err()
+            .contains("8, 16, 32 or 64"));
+        assert!(Strategy::parse("fast")
+            .unwrap_err()
+            .contains("unknown strategy"));
+        assert!(Strategy::parse("passes:no_such_pass")
+            .unwrap_err()
+            .contains("unknown pass"));
+    }
+}
