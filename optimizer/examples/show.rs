@@ -1,5 +1,6 @@
 //! Prints a material's IR before and after optimization, the per-pass statistics and the VM
-//! code: `cargo run -p poxel-optimizer --example show -- "shadowed(lambert())" 2 [lights]`.
+//! code: `cargo run -p poxel-optimizer --example show -- "shadowed(lambert())" 2 [lights]`
+//! (`OUTPUTS=C,opacity` sets `Facts::outputs`).
 
 use poxel_optimizer::{optimize, Facts, Level, Options};
 
@@ -30,6 +31,9 @@ fn main() {
     let options = Options {
         facts: Facts {
             light_count: lights,
+            outputs: std::env::var("OUTPUTS")
+                .ok()
+                .map(|o| o.split(',').map(str::to_string).collect()),
             ..Facts::default()
         },
         ..Options::level(level)

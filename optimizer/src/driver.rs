@@ -81,6 +81,12 @@ pub const PASSES: &[Pass] = &[
         exact: true,
     },
     Pass {
+        name: "convert_ifs",
+        doc: "turn small ifs of pure code into straight-line code and selects",
+        run: convert_ifs::convert_ifs,
+        exact: true,
+    },
+    Pass {
         name: "fuse_mad",
         doc: "fuse mul + add into mad (two roundings: exact)",
         run: fuse_mad::fuse_mad,
@@ -130,6 +136,8 @@ pub fn pipeline(level: Level) -> Vec<&'static str> {
             p.push("number_values");
             p.push("forward_stores");
             p.extend(CLEANUP);
+            // `convert_ifs` is not in the pipeline: measured slower (a `sel` per stored
+            // component costs more than the VM's `if`/`endif` when most lanes enter).
             p.push("fuse_mad");
             if level == Level::O3 {
                 p.extend(["approximate", "fold_constants", "simplify"]);

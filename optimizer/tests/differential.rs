@@ -406,6 +406,16 @@ proptest! {
                 prop_assert!(false, "{level:?}: {e}\nbefore:\n{f}\nafter:\n{g}");
             }
         }
+        // Every exact pass, `convert_ifs` (in no level's pipeline) included.
+        let mut passes: Vec<String> =
+            poxel_optimizer::driver::pipeline(Level::O2).iter().map(|s| s.to_string()).collect();
+        passes.insert(passes.len() - 1, "convert_ifs".to_string());
+        let o = Options { passes: Some(passes), ..Options::level(Level::O2) };
+        let (g, _) = optimize_verified(f.clone(), &o).unwrap_or_else(|(p, e)| panic!("{p}: {e}"));
+        let r = common::run(&poxel_compiler::codegen(&g), &samples);
+        if let Err(e) = common::compare_exact(&r0, &r, &outputs) {
+            prop_assert!(false, "with convert_ifs: {e}\nbefore:\n{f}\nafter:\n{g}");
+        }
     }
 
     #[test]

@@ -18,8 +18,7 @@ pub struct Approximation {
 
 /// The table of cheaper math ops, with the error bounds the VM documents (measured in
 /// `vm/src/math.rs`): `fast_sin`/`fast_cos` ≤ 3.4e-7 absolute for |x| ≤ 10⁴, `fast_exp`
-/// ≤ 3e-7 relative, `fast_log` ≤ 2.5e-7 relative (1.5e-7 absolute near 1), `fast_pow`
-/// ≈ 2.5e-7·(1 + |b ln a|), ≤ 2e-6 for a ∈ [1e-3, 1e3], b ∈ [−8, 8].
+/// ≤ 3e-7 relative, `fast_log` ≤ 2.5e-7 relative (1.5e-7 absolute near 1).
 pub const APPROXIMATIONS: &[Approximation] = &[
     Approximation {
         exact: Opcode::Sin,
@@ -41,11 +40,9 @@ pub const APPROXIMATIONS: &[Approximation] = &[
         fast: Opcode::FastLog,
         max_error: 2.5e-7,
     },
-    Approximation {
-        exact: Opcode::Pow,
-        fast: Opcode::FastPow,
-        max_error: 2e-6,
-    },
+    // Not `pow → fast_pow`: its error grows like 2.5e-7·(1 + |b ln a|), documented only for
+    // b ∈ [−8, 8] (shading exponents reach 60 and more), and in the VM's packet loop it
+    // measured slower than `pow` (`benches/levels.rs`: mtl_illum2 28 → 33 ns/sample).
 ];
 
 /// The error of contracting `mad` into `fma`: one rounding of the product less, at most half

@@ -1,6 +1,7 @@
 //! The passes, one per file; each is `fn(&mut Function, &PassContext) -> shaders removed`.
 
 pub mod approximate;
+pub mod convert_ifs;
 pub mod eliminate_dead_code;
 pub mod eliminate_dead_stores;
 pub mod fold_branches;
