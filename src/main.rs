@@ -26,6 +26,8 @@ enum Command {
     Merge(render_cmd::MergeArgs),
     /// Measure run time against error over optimization levels, sample counts and strategies.
     Bench(bench::BenchArgs),
+    /// Regenerate the performance report in docs/report (bench on every example scene).
+    Report(bench::report::ReportArgs),
     /// Stress numerical stability: random shader graphs on extreme poxels, extreme scenes.
     Stress(stress::StressArgs),
 }
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
         Command::Render(args) => render_cmd::run(args),
         Command::Merge(args) => render_cmd::merge(args),
         Command::Bench(args) => bench::run(args),
+        Command::Report(args) => bench::report::run(args),
         Command::Stress(args) => stress::run(args),
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod metrics;
 pub mod plot;
+pub mod report;
 pub mod strategy;
 
 use metrics::{compare, pareto_front, ErrorMetrics};
@@ -74,7 +75,7 @@ pub struct Run {
 /// Runs `poxel bench`.
 pub fn run(args: BenchArgs) -> ExitCode {
     match bench(&args) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(2)
@@ -82,7 +83,8 @@ pub fn run(args: BenchArgs) -> ExitCode {
     }
 }
 
-fn bench(args: &BenchArgs) -> Result<(), String> {
+/// Runs the benchmark of `args` and returns its runs (also written to `args.out`).
+pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     let levels: Vec<Level> = args
         .levels
         .iter()
@@ -156,7 +158,7 @@ fn bench(args: &BenchArgs) -> Result<(), String> {
     }
     write_outputs(&args.out, &args.scene, &runs)?;
     print!("{}", table(&runs));
-    Ok(())
+    Ok(runs)
 }
 
 fn prepare(
