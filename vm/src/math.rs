@@ -16,6 +16,20 @@
 //!
 //! **Fast kernels** (`fast_*`) are `f32` polynomials with fewer terms, for the optimizer's `-O3`;
 //! each documents its measured error.
+//!
+//! ```
+//! use poxel_vm::math;
+//! let x = [0.5f32, -2.0, 1e30, f32::NAN, 0.0, 3.0, -0.0, 100.0];
+//! let mut out = [0.0f32; 8];
+//! math::sin_lanes(&x, &mut out);
+//! for (lane, &v) in x.iter().enumerate() {
+//!     // The lane loop and the scalar function agree bit for bit.
+//!     assert_eq!(out[lane].to_bits(), math::sin(v).to_bits());
+//! }
+//! assert_eq!(math::sin(0.5), 0.5f64.sin() as f32); // correctly rounded here
+//! assert_eq!(math::pow(-2.0, 3.0), -8.0);
+//! assert_eq!(math::modulo(-1.0, 3.0), 2.0);
+//! ```
 // Indexed loops over equal-length slices are the form LLVM vectorizes most reliably.
 #![allow(clippy::excessive_precision, clippy::needless_range_loop)]
 

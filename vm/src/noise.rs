@@ -206,7 +206,7 @@ pub fn noise_lanes(p: [&[f32]; 3], dims: usize, out: &mut [f32]) {
 const FBM_BLOCK: usize = 64;
 
 /// Fractal Brownian motion over lanes: Σ_{o < n} 2^−(o+1) · noise(2^o · p), with
-/// n = trunc(clamp(octaves[i], 0, 16)) per lane (NaN octaves count as 0; zero octaves give +0).
+/// n = trunc(clamp(`octaves[i]`, 0, 16)) per lane (NaN octaves count as 0; zero octaves give +0).
 /// Lacunarity 2 and gain 1/2, so the result stays within the noise range. `dims` as in
 /// [`noise_lanes`]; `octaves` must be at least as long as `out`.
 #[inline(always)]
