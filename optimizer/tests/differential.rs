@@ -493,3 +493,52 @@ fn facts_do_not_change_fact_free_programs() {
     let outputs: Vec<String> = OUTPUTS.iter().map(|s| s.to_string()).collect();
     common::compare_exact(&r0, &r, &outputs).unwrap();
 }
+
+/// Runs `f` on the reference interpreter (one sample at a time, `eval_op` semantics).
+fn run_reference(
+    f: &Function,
+    samples: &[Vec<(String, Vec<f32>)>],
+) -> Vec<Vec<(String, Vec<f32>)>> {
+    let mut h = common::host();
+    samples
+        .iter()
+        .map(|s| {
+            let mut st = poxel_optimizer::reference::Sample::new(f);
+            for (name, v) in s {
+                if let Some(i) = f.fields.iter().position(|d| d.name == *name) {
+                    st.fields[i] = v.iter().copied().collect();
+                }
+            }
+            poxel_optimizer::reference::run(f, &mut st, &mut h);
+            let mut out: Vec<(String, Vec<f32>)> = f
+                .fields
+                .iter()
+                .zip(&st.fields)
+                .map(|(d, v)| (d.name.clone(), v.to_vec()))
+                .collect();
+            out.sort_by(|a, b| a.0.cmp(&b.0));
+            out
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Constant folding is only as exact as `eval_op`: the reference interpreter built on it
+    /// must agree bit for bit with the VM on every random program and extreme input.
+    #[test]
+    fn the_reference_interpreter_agrees_with_the_vm(
+        genes in proptest::collection::vec(any::<Gene>(), 1..40),
+        seed in any::<u64>(),
+    ) {
+        let f = build(&genes, true);
+        let samples = samples_for(&f, seed, true);
+        let outputs: Vec<String> = OUTPUTS.iter().map(|s| s.to_string()).collect();
+        let vm = run_level(&f, Level::O0, &samples);
+        let reference = run_reference(&f, &samples);
+        if let Err(e) = common::compare_exact(&vm, &reference, &outputs) {
+            prop_assert!(false, "VM vs reference: {e}\n{f}");
+        }
+    }
+}

@@ -13,6 +13,30 @@ fn levels_agree(session: &Session, name: &str, facts: &Facts) -> Result<(), Stri
     let samples = common::inputs(&p0, 64, &mut rng, true);
     let r0 = common::run_on(&p0, &samples, &mut common::host_for(facts));
     let outputs = common::written(&p0);
+    // The reference interpreter (the semantics constant folding uses) agrees with the VM.
+    let mut h = common::host_for(facts);
+    let reference: Vec<Vec<(String, Vec<f32>)>> = samples
+        .iter()
+        .map(|s| {
+            let mut st = poxel_optimizer::reference::Sample::new(&f);
+            for (name, v) in s {
+                if let Some(i) = f.fields.iter().position(|d| d.name == *name) {
+                    st.fields[i] = v.iter().copied().collect();
+                }
+            }
+            poxel_optimizer::reference::run(&f, &mut st, &mut h);
+            let mut out: Vec<(String, Vec<f32>)> = f
+                .fields
+                .iter()
+                .zip(&st.fields)
+                .map(|(d, v)| (d.name.clone(), v.to_vec()))
+                .collect();
+            out.sort_by(|a, b| a.0.cmp(&b.0));
+            out
+        })
+        .collect();
+    common::compare_exact(&r0, &reference, &outputs)
+        .map_err(|e| format!("{name}: VM vs reference interpreter: {e}"))?;
     for level in [Level::O1, Level::O2] {
         let o = Options {
             facts: facts.clone(),
