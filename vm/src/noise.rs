@@ -10,8 +10,8 @@
 //! Properties (tested in `vm/tests/math_noise.rs`):
 //! - zero at every lattice point, C² continuous (quintic fade), deterministic;
 //! - range: 1-D and 2-D are bounded by [−1, 1] by construction (gradient magnitudes ≤ 2 in 1-D;
-//!   length-√2 gradients in 2-D); 3-D uses the 12 edge gradients of improved Perlin noise, with
-//!   a measured maximum |n| of 0.976 (tests assert ≤ 1.04; figures in `docs/math.md`).
+//!   length-√2 gradients in 2-D); 3-D uses the 12 edge gradients of improved Perlin noise and
+//!   reaches about ±1.03 (hill-climbed maximum 1.029; tests assert ≤ 1.04; see `docs/math.md`).
 //! - [`noise`] and [`fbm`] are bit-identical to their lane versions.
 
 // Indexed loops over equal-length slices are the form LLVM vectorizes most reliably.
