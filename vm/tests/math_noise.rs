@@ -45,6 +45,40 @@ fn range_is_about_unit() {
 }
 
 #[test]
+fn hill_climbed_maximum_stays_in_range() {
+    // Random search misses the extremes; climbing |n| from many starts finds them. 1-D and 2-D
+    // reach exactly 1 in exact arithmetic; allow rounding.
+    for (dims, bound) in [(1, 1.000001), (2, 1.000001), (3, 1.04)] {
+        let mut rng = Rng(90 + dims as u64);
+        let mut best = 0.0f32;
+        for _ in 0..3000 {
+            let mut p = rng.point(100.0);
+            let mut v = noise::noise(p, dims).abs();
+            let mut step = 0.05f32;
+            while step > 1e-4 {
+                let mut improved = false;
+                for d in 0..dims {
+                    for sign in [-1.0f32, 1.0] {
+                        let mut q = p;
+                        q[d] += sign * step;
+                        let w = noise::noise(q, dims).abs();
+                        if w > v {
+                            (v, p, improved) = (w, q, true);
+                        }
+                    }
+                }
+                if !improved {
+                    step *= 0.5;
+                }
+            }
+            best = best.max(v);
+        }
+        println!("noise {dims}-D: hill-climbed max |n| = {best}");
+        assert!(best <= bound, "{dims}-D reaches {best}");
+    }
+}
+
+#[test]
 fn statistics_look_like_noise() {
     for dims in 1..=3 {
         let mut rng = Rng(40 + dims as u64);
