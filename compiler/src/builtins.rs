@@ -760,7 +760,11 @@ impl<'a> Lowerer<'a, '_> {
         let opb2 = self.op(Opcode::Add, Type::Float, &[one, b2]);
         let ha2 = self.op(Opcode::Mul, Type::Float, &[half, a2]);
         let f = self.op(Opcode::Mul, Type::Float, &[ha2, opb2]);
-        self.op(Opcode::Select, Type::Float, &[tir, one, f])
+        // g + c = 0 only at grazing incidence on a matched interface (eta = 1, cos = 0), where
+        // the formula is 0/0: take the grazing limit of every eta > 1, total reflection.
+        let grazing = self.op(Opcode::Le, Type::Bool, &[gpc, zero]);
+        let reflect_all = self.op(Opcode::Or, Type::Bool, &[tir, grazing]);
+        self.op(Opcode::Select, Type::Float, &[reflect_all, one, f])
     }
 }
 

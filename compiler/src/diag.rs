@@ -162,7 +162,6 @@ impl Diagnostics {
     }
     /// One error without a source position (e.g. an unknown material asked for by API).
     pub fn message(message: impl Into<String>) -> Diagnostics {
-        let mut sources = SourceMap::default();
         Diagnostics {
             items: vec![Diagnostic::error(Span::NOWHERE, message, "")],
             sources: SourceMap::default(),

@@ -23,6 +23,7 @@
 #![deny(missing_docs)]
 
 pub mod ast;
+pub mod builder;
 
 mod builtins;
 pub mod codegen;

@@ -10,7 +10,7 @@ use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 /// One parsed and checked file.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct Unit {
     name: String,
     items: Vec<Item>,
@@ -26,11 +26,12 @@ pub struct LowerStats {
     pub shaders_removed: usize,
 }
 
-/// The standard library (always loaded) and the user files added to it, checked.
-#[derive(Debug)]
+/// The standard library (always loaded) and the user files added to it, checked. Cloning
+/// is cheap next to loading the library again.
+#[derive(Debug, Clone)]
 pub struct Session {
     sources: SourceMap,
-    units: Vec<Unit>,
+    units: Vec<std::sync::Arc<Unit>>,
     loaded: HashSet<PathBuf>,
 }
 
@@ -188,7 +189,7 @@ impl Session {
             items,
             std,
         };
-        self.units.push(unit);
+        self.units.push(std::sync::Arc::new(unit));
         let idx = self.units.len() - 1;
         errs.extend(self.check_unit(idx));
         if errs.is_empty() {
@@ -362,6 +363,16 @@ impl Session {
             }
         }
         errs
+    }
+
+    /// Adds the items built with [`crate::builder`] under the name `name`, as if they were a
+    /// file (printed as source, so diagnostics can show lines).
+    pub fn add_graph(
+        &mut self,
+        name: &str,
+        graph: &crate::builder::Graph,
+    ) -> Result<(), Diagnostics> {
+        self.add_source(name, &graph.to_string())
     }
 
     /// The names of every `material`, in definition order.
