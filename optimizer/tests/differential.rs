@@ -388,7 +388,7 @@ fn samples_for(f: &Function, seed: u64, specials: bool) -> Vec<Vec<(String, Vec<
 const OUTPUTS: [&str; 3] = ["out0", "out1", "out2"];
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 500, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn o1_and_o2_are_bit_identical_to_o0(
@@ -523,7 +523,7 @@ fn run_reference(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 500, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// Constant folding is only as exact as `eval_op`: the reference interpreter built on it
     /// must agree bit for bit with the VM on every random program and extreme input.
