@@ -277,6 +277,31 @@ mod tests {
         assert_eq!(a.cases, 40);
     }
 
+    /// Found by `poxel stress`: the exact Fresnel term was 0/0 at grazing incidence on a
+    /// matched interface (`glass(eta: 1.0)` with N·I = 0), so glass returned NaN.
+    #[test]
+    fn regression_glass_fresnel_grazing_matched_interface() {
+        let mut session = Session::new();
+        let mut report = Report::default();
+        let mut rng = Rng::new(11);
+        for (case, class) in [Class::Grazing, Class::ZeroVectors, Class::DenormalVectors]
+            .into_iter()
+            .enumerate()
+        {
+            let graph = "ambient(color(0.2, 0.3, 0.4)) >> glass(eta: 1.0)";
+            run_case(
+                &mut session,
+                case as u32,
+                graph,
+                class,
+                &mut rng,
+                &mut report,
+            )
+            .unwrap();
+        }
+        assert_eq!(report.nonfinite, 0, "{:?}", report.findings);
+    }
+
     #[test]
     fn the_generator_covers_the_std_shaders() {
         let mut rng = Rng::new(3);
