@@ -8,6 +8,8 @@
 //!    pool (deduplicated by bit pattern), swizzles of consecutive components alias part of
 //!    their operand, and a load aliases the field or variable it reads when nothing stores
 //!    there while the load's value is live.
+//!    A value computed only to be stored, in the same block, into a field or variable that
+//!    nothing reads or writes in between, is computed in the destination's registers.
 //! 3. Fields take the first registers, constants the next; the rest is a linear scan over
 //!    live intervals: a value takes the lowest run of `width` consecutive registers of its
 //!    class that are free before its definition, so dead registers are reused. A destination
@@ -29,6 +31,8 @@ enum Loc {
     Storage(Storage, u16),
     /// A constant-pool entry.
     Const(usize),
+    /// Computed by its own op directly into a field or variable (a coalesced store).
+    Into(Storage),
 }
 
 struct Analysis {
@@ -51,6 +55,17 @@ fn class(ty: Type) -> RegType {
 /// Compiles `f` to a program. The IR must be well formed (as lowering and the IR parser
 /// produce it).
 pub fn codegen(f: &Function) -> Program {
+    generate(f, true)
+}
+
+/// Codegen without the copy-avoiding locations of step 2: every value gets registers of its
+/// own and every load and store is a move. The result computes the same bits as
+/// [`codegen`]'s; tests compare the two.
+pub fn codegen_plain(f: &Function) -> Program {
+    generate(f, false)
+}
+
+fn generate(f: &Function, aliases: bool) -> Program {
     let n = f.values.len();
     let mut a = Analysis {
         def: vec![0; n],
@@ -90,7 +105,7 @@ pub fn codegen(f: &Function) -> Program {
                 });
                 loc[i] = Loc::Const(idx);
             }
-            Inst::Swizzle(src, comps) => {
+            Inst::Swizzle(src, comps) if aliases => {
                 let consecutive = comps.windows(2).all(|w| w[1] == w[0] + 1);
                 if consecutive && !comps.is_empty() {
                     loc[i] = Loc::Value(*src, comps[0] as u16);
@@ -109,7 +124,7 @@ pub fn codegen(f: &Function) -> Program {
         }
     }
     for (i, d) in f.values.iter().enumerate() {
-        if let Inst::Load(s) = d.inst {
+        if let (Inst::Load(s), true) = (d.inst.clone(), aliases) {
             let (from, to) = (a.def[i], eff[i]);
             let clobbered = a
                 .stores
@@ -124,6 +139,9 @@ pub fn codegen(f: &Function) -> Program {
             }
         }
     }
+    if aliases {
+        coalesce_stores(f, &a, &eff, &mut loc);
+    }
     // Resolve chains of aliases to a root (a value with registers, a storage or a constant).
     let resolve = |v: Value, loc: &[Loc]| -> (Loc, u16) {
         let mut cur = v;
@@ -135,6 +153,7 @@ pub fn codegen(f: &Function) -> Program {
                     cur = src;
                 }
                 Loc::Storage(s, o) => return (Loc::Storage(s, 0), off + o),
+                Loc::Into(s) => return (Loc::Storage(s, 0), off),
                 Loc::Const(c) => return (Loc::Const(c), off),
                 Loc::Own => return (Loc::Value(cur, 0), off),
             }
@@ -238,7 +257,7 @@ pub fn codegen(f: &Function) -> Program {
             Loc::Storage(s, _) => storage_reg(s) + off,
             Loc::Const(c) => const_regs[c] as u16 + off,
             Loc::Value(r, _) => value_reg[r.0 as usize] + off,
-            Loc::Own => unreachable!("resolve never returns Own"),
+            Loc::Own | Loc::Into(_) => unreachable!("resolve returns roots only"),
         })
     };
 
@@ -464,7 +483,7 @@ impl Emitter<'_> {
     }
 
     fn def(&mut self, v: Value) {
-        if self.loc[v.0 as usize] != Loc::Own {
+        if !matches!(self.loc[v.0 as usize], Loc::Own | Loc::Into(_)) {
             return;
         }
         let d = (self.reg_of)(v);
@@ -770,5 +789,124 @@ impl Emitter<'_> {
             },
         };
         self.code.push(o);
+    }
+}
+
+/// The root storage a value's location aliases, if any (through swizzle aliases).
+fn storage_root(v: Value, loc: &[Loc]) -> Option<(Storage, u16)> {
+    let mut cur = v;
+    let mut off = 0;
+    loop {
+        match loc[cur.0 as usize] {
+            Loc::Value(src, o) => {
+                off += o;
+                cur = src;
+            }
+            Loc::Storage(s, o) => return Some((s, off + o)),
+            Loc::Into(s) => return Some((s, off)),
+            _ => return None,
+        }
+    }
+}
+
+/// Step 2, last part: `v = op(…); store S, v` computes `op` into S directly when that is
+/// unobservable: same block, `v` used no later than the store, nothing stores to or loads
+/// from S in between, no value aliasing S is live across the definition except an operand
+/// covering S exactly (component-wise ops read component c before writing it).
+fn coalesce_stores(f: &Function, a: &Analysis, eff: &[usize], loc: &mut [Loc]) {
+    // Store positions, in program order, with their block-local definitions.
+    let mut pairs: Vec<(Value, Storage, usize)> = Vec::new();
+    let mut pos = 0;
+    collect_pairs(&f.body, &mut pos, &mut pairs);
+    for (v, s, store_pos) in pairs {
+        let vi = v.0 as usize;
+        let d = f.value(v);
+        if loc[vi] != Loc::Own || !matches!(d.inst, Inst::Op(..)) {
+            continue;
+        }
+        let sty = f.storage_ty(s);
+        if d.ty.width() != sty.width() || class(d.ty) != class(sty) || eff[vi] != store_pos {
+            continue;
+        }
+        let def = a.def[vi];
+        if let Storage::Var(_) = s {
+            if a.var_first.get(&s).is_none_or(|&first| first >= def) {
+                continue;
+            }
+        }
+        if a.stores
+            .get(&s)
+            .is_some_and(|st| st.iter().any(|&p| p > def && p < store_pos))
+        {
+            continue;
+        }
+        let Inst::Op(_, args) = &d.inst else { continue };
+        let mut ok = true;
+        for (wi, wd) in f.values.iter().enumerate() {
+            let touches_s = match storage_root(Value(wi as u32), loc) {
+                Some((root, _)) => root == s,
+                None => matches!(wd.inst, Inst::Load(l) if l == s) && loc[wi] == Loc::Own,
+            };
+            if !touches_s || wi == vi {
+                continue;
+            }
+            let (wdef, wlast) = (a.def[wi], eff[wi]);
+            if loc[wi] == Loc::Own {
+                // A copy of S made between the definition and the store would see v early.
+                if wdef > def && wdef < store_pos {
+                    ok = false;
+                }
+                continue;
+            }
+            if wdef < def && wlast > def {
+                ok = false;
+            } else if wdef <= def && wlast == def {
+                // Read by v's own op: fine only as an exact, non-broadcast operand.
+                let exact = storage_root(Value(wi as u32), loc) == Some((s, 0))
+                    && wd.ty.width() == sty.width();
+                let only_exact = args.iter().filter(|x| x.0 as usize == wi).all(|_| exact);
+                let used_by_others = args.iter().all(|x| x.0 as usize != wi);
+                if !only_exact || used_by_others {
+                    ok = false;
+                }
+            } else if wdef > def && wdef < store_pos {
+                // A read of S after the definition would see v early.
+                ok = false;
+            }
+        }
+        if ok {
+            loc[vi] = Loc::Into(s);
+        }
+    }
+}
+
+fn collect_pairs(b: &Block, pos: &mut usize, out: &mut Vec<(Value, Storage, usize)>) {
+    let mut defs: HashMap<Value, ()> = HashMap::new();
+    for stmt in b {
+        *pos += 1;
+        match stmt {
+            Stmt::Def(v) => {
+                defs.insert(*v, ());
+            }
+            Stmt::Store(s, v) => {
+                if defs.contains_key(v) {
+                    out.push((*v, *s, *pos));
+                }
+            }
+            Stmt::If {
+                then, otherwise, ..
+            } => {
+                collect_pairs(then, pos, out);
+                *pos += 1;
+                collect_pairs(otherwise, pos, out);
+                *pos += 1;
+            }
+            Stmt::Loop { header, body, .. } => {
+                collect_pairs(header, pos, out);
+                *pos += 1;
+                collect_pairs(body, pos, out);
+                *pos += 1;
+            }
+        }
     }
 }

@@ -39,7 +39,7 @@ mod session;
 pub mod stdlib;
 pub mod types;
 
-pub use codegen::codegen;
+pub use codegen::{codegen, codegen_plain};
 pub use diag::{Diagnostic, Diagnostics, Span};
 pub use session::{LowerStats, Session};
 pub use types::Type;

@@ -1,0 +1,123 @@
+//! Register allocation and copy avoidance change no result: every std shader, example and
+//! fuzzed program computes the same bits with `codegen` as with `codegen_plain` (every value
+//! in its own registers, every load and store a move), on random field values.
+
+use poxel_compiler::{codegen, codegen_plain, ir::Function, Session};
+use poxel_vm::{Packet, TestHost, TestLight, Vm};
+use proptest::prelude::*;
+
+fn outputs(f: &Function, plain: bool, seed: u64) -> Vec<(String, Vec<u32>)> {
+    let p = if plain { codegen_plain(f) } else { codegen(f) };
+    let vp = poxel_vm::verify(p).unwrap_or_else(|e| panic!("{e}\n{f}"));
+    let mut packet = Packet::new(&vp, 8).unwrap();
+    let mut x = seed | 1;
+    for slot in vp.program().fields.iter().filter(|s| s.read) {
+        for lane in 0..8 {
+            let mut v = [0.0f32; 3];
+            for c in v.iter_mut() {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                *c = (x % 2000) as f32 / 1000.0 - 1.0;
+            }
+            packet.set(slot, lane, &v);
+        }
+    }
+    let mut host = TestHost {
+        lights: vec![
+            TestLight {
+                position: [1.0, 2.0, 0.5],
+                intensity: [3.0, 2.0, 1.0],
+            },
+            TestLight {
+                position: [-2.0, 1.0, 1.0],
+                intensity: [1.0, 1.0, 1.0],
+            },
+        ],
+        occluder_y: Some(1.5),
+        radiosity: [0.1, 0.2, 0.3],
+        ..TestHost::default()
+    };
+    Vm::new().run(&vp, &mut packet, &mut host);
+    let mut out: Vec<(String, Vec<u32>)> = vp
+        .program()
+        .fields
+        .iter()
+        .filter(|s| s.written)
+        .map(|s| {
+            let bits = (0..8)
+                .flat_map(|lane| packet.get(s, lane)[..s.ty.components()].to_vec())
+                .map(|v| if v.is_nan() { u32::MAX } else { v.to_bits() })
+                .collect();
+            (s.name.clone(), bits)
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+fn check(f: &Function, seed: u64) {
+    assert_eq!(outputs(f, false, seed), outputs(f, true, seed), "{f}");
+}
+
+#[test]
+fn std_shaders_and_examples_agree() {
+    let s = Session::new();
+    for (name, params) in s.std_shaders() {
+        if params.iter().all(|(_, t)| t != "shader" && t != "string") {
+            let f = s.lower(&name, &[]).unwrap();
+            for seed in 0..4 {
+                check(&f, seed);
+            }
+        }
+    }
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/compiler");
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "pxl") {
+            let mut s = Session::new();
+            s.add_file(&p).unwrap();
+            for m in s.materials() {
+                let f = s.lower(&m, &[]).unwrap();
+                check(&f, 7);
+            }
+        }
+    }
+}
+
+const PIECES: &[&str] = &[
+    "C += kd * 0.5;",
+    "C = C * C;",
+    "kd = C;",
+    "uv = vec2(uv.y, uv.x);",
+    "let t = C; C = kd; kd = t;",
+    "C.r = C.g + C.b;",
+    "N = normalize(N + L);",
+    "let k = 1.0; if C.r > 0.0 { k = k + C.g; } C *= k;",
+    "C = if kd.r > 0.2 then C + kd else C - kd;",
+    "let q = N; N = L; L = q;",
+    "P = P + N * 0.5;",
+    "C += texture(\"t.png\", uv);",
+    "C = color(C.g, C.b, C.r);",
+    "opacity = opacity * 0.5 + 0.1;",
+];
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+    #[test]
+    fn random_bodies_agree(picks in prop::collection::vec(0..PIECES.len(), 1..8), wrap in 0..4usize, seed in any::<u64>()) {
+        let body: Vec<&str> = picks.iter().map(|&i| PIECES[i]).collect();
+        let inner = "s()";
+        let material = match wrap {
+            0 => inner.to_string(),
+            1 => format!("shadowed({inner})"),
+            2 => format!("while C.r < 2.0 max 3 do {inner}"),
+            _ => format!("{inner} >> (if C.g > 0.0 then mirror(0.5) else {inner})"),
+        };
+        let src = format!("shader s() {{ {} }}\nmaterial m = {material};", body.join(" "));
+        let mut s = Session::new();
+        s.add_source("x.pxl", &src).unwrap_or_else(|d| panic!("{d}\n{src}"));
+        let f = s.lower("m", &[]).unwrap();
+        check(&f, seed);
+    }
+}
