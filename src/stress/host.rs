@@ -12,10 +12,16 @@ pub struct StressHost {
     lights: [([f32; 3], f32); 2],
 }
 
-/// A value in [0, 1) determined by `seed` and the bits of `inputs`.
+/// A value in [0, 1) determined by `seed` and the bits of `inputs`, every NaN counting as
+/// the same value (the optimizer may change which NaN comes out, never whether one does).
 fn hashed(seed: u64, inputs: &[f32]) -> f32 {
     let mut rng = Rng::new(inputs.iter().fold(seed, |h, x| {
-        (h ^ x.to_bits() as u64).wrapping_mul(0x100_0000_01b3)
+        let bits = if x.is_nan() {
+            f32::NAN.to_bits()
+        } else {
+            x.to_bits()
+        };
+        (h ^ bits as u64).wrapping_mul(0x100_0000_01b3)
     }));
     rng.unit()
 }
