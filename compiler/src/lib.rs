@@ -19,7 +19,8 @@
 //! over the poxel's fields, a composite shader an expression of shaders (`a >> b`,
 //! `if c then a else b`, `while c max 8 do a`, `each_light(a)`); shader-typed parameters make
 //! shaders higher-order. Lowering inlines everything with the arguments bound, so a material
-//! is one straight program the optimizer and the VM see whole. See `docs/language.md`.
+//! is one straight program the optimizer and the VM see whole. The language is described in
+//! `compiler/README.md`.
 #![deny(missing_docs)]
 
 pub mod ast;
