@@ -114,10 +114,13 @@ fn generate(f: &Function, aliases: bool) -> Program {
             _ => {}
         }
     }
-    // Effective last use of a root includes the uses of everything aliasing it (aliases come
-    // after their roots in the arena).
+    // Effective last use of a root includes the uses of everything aliasing it. An alias is
+    // defined after its root, so walking definitions backwards sees an alias first (the arena
+    // order may differ from the program order after optimizer passes).
     let mut eff = a.last.clone();
-    for i in (0..n).rev() {
+    let mut by_def: Vec<usize> = (0..n).filter(|&i| a.def[i] > 0).collect();
+    by_def.sort_by_key(|&i| std::cmp::Reverse(a.def[i]));
+    for i in by_def {
         if let Loc::Value(src, _) = loc[i] {
             let s = src.0 as usize;
             eff[s] = eff[s].max(eff[i]);
@@ -186,7 +189,8 @@ fn generate(f: &Function, aliases: bool) -> Program {
     }
     let mut intervals: Vec<(usize, usize, usize, RegType, Who)> = Vec::new();
     for (i, d) in f.values.iter().enumerate() {
-        if loc[i] == Loc::Own {
+        // Values no statement defines (left in the arena by a pass) need no registers.
+        if loc[i] == Loc::Own && a.def[i] > 0 {
             intervals.push((
                 a.def[i],
                 eff[i].max(a.def[i]),
@@ -755,6 +759,14 @@ impl Emitter<'_> {
             O::Not => Op::Not { d, a: r[0] },
             O::MaskToFloat => Op::MaskToFloat { d, m: r[0] },
             O::FloatToMask => Op::FloatToMask { d, a: r[0] },
+            O::Select if ty == Type::Bool => {
+                // Masks have no `sel`: m ? a : b == b ^ (m & (a ^ b)); d is disjoint from
+                // the sources, so it can hold the partial results.
+                let (m, a, b) = (r[0], r[1], r[2]);
+                self.code.push(Op::Xor { d, a, b });
+                self.code.push(Op::And { d, a: m, b: d });
+                Op::Xor { d, a: b, b: d }
+            }
             O::Select => Op::Select {
                 s: shape(&w[1..], n),
                 d,

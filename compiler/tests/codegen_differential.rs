@@ -121,3 +121,23 @@ proptest! {
         check(&f, seed);
     }
 }
+
+#[test]
+fn boolean_select_from_hand_written_ir() {
+    // The optimizer may produce `sel` on booleans; masks have no `sel` op.
+    let text = "function f {\n  field N: vec3\n  field C: color\n  v0: vec3 = load N\n  v1: float = swizzle v0, 0\n  v2: float = swizzle v0, 1\n  v3: float = const 0.0\n  v4: bool = gt v1, v3\n  v5: bool = gt v2, v3\n  v6: bool = lt v1, v2\n  v7: bool = sel v4, v5, v6\n  v8: float = m2f v7\n  v9: color = construct v8, v8, v8\n  store C, v9\n}\n";
+    let f = poxel_compiler::ir::parse(text).unwrap();
+    let vp = poxel_vm::verify(codegen(&f)).unwrap();
+    for (n, want) in [
+        ([1.0f32, 2.0, 0.0], 1.0f32),
+        ([1.0, -2.0, 0.0], 0.0),
+        ([-1.0, 2.0, 0.0], 1.0),
+        ([-3.0, -2.0, 0.0], 1.0),
+        ([-1.0, -2.0, 0.0], 0.0),
+    ] {
+        let mut p = Packet::new(&vp, 8).unwrap();
+        p.set(vp.program().field("N").unwrap(), 0, &n);
+        Vm::new().run(&vp, &mut p, &mut TestHost::default());
+        assert_eq!(p.get(vp.program().field("C").unwrap(), 0)[0], want, "{n:?}");
+    }
+}
