@@ -144,7 +144,7 @@ impl Diagnostic {
 }
 
 /// A batch of diagnostics with the sources they point into. `Display` renders them with
-/// ariadne, without colour (callers writing to a terminal may use [`Diagnostics::render`]).
+/// ariadne (colour only when stderr is a terminal); [`Diagnostics::render`] chooses.
 #[derive(Clone, Debug, Default)]
 pub struct Diagnostics {
     /// The diagnostics, in the order found.
@@ -194,8 +194,12 @@ impl Diagnostics {
 }
 
 impl fmt::Display for Diagnostics {
+    /// Renders every item, in colour only when stderr is a terminal and `NO_COLOR` is unset
+    /// (use [`Diagnostics::render`] to choose).
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.render(false))
+        use std::io::IsTerminal;
+        let color = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+        f.write_str(&self.render(color))
     }
 }
 

@@ -9,7 +9,7 @@ fn lower(setup: impl FnOnce(&mut Session), name: &str) -> String {
     let mut s = Session::new();
     setup(&mut s);
     s.lower(name, &[])
-        .unwrap_or_else(|d| panic!("{d}"))
+        .unwrap_or_else(|d| panic!("{}", d.render(false)))
         .to_string()
 }
 
@@ -61,5 +61,9 @@ fn builder_errors_are_diagnostics() {
     g.material("m", call("lamber", []));
     let mut s = Session::new();
     let d = s.add_graph("graph", &g).unwrap_err();
-    assert!(d.to_string().contains("did you mean `lambert`?"), "{d}");
+    assert!(
+        d.render(false).contains("did you mean `lambert`?"),
+        "{}",
+        d.render(false)
+    );
 }

@@ -28,7 +28,7 @@ fn render(name: &str, text: &str) -> (String, Vec<String>) {
         Ok(()) => panic!("{name}.pxl compiled without errors"),
         Err(d) => {
             let heads = d.items.iter().map(|i| i.message.clone()).collect();
-            (d.to_string(), heads)
+            (d.render(false), heads)
         }
     }
 }
@@ -89,7 +89,7 @@ fn invalid_utf8_files_are_reported_with_a_position() {
     std::fs::write(&path, b"shader s() {\n    C = kd; \xff\xfe\n}\n").unwrap();
     let mut s = Session::new();
     let d = s.add_file(&path).unwrap_err();
-    let text = d.to_string();
+    let text = d.render(false);
     assert!(
         text.contains("not valid UTF-8") && text.contains(":2:13"),
         "{text}"
@@ -104,7 +104,7 @@ fn missing_files_are_reported() {
         .add_file(std::path::Path::new("/no/such/dir/x.pxl"))
         .unwrap_err();
     assert!(
-        d.to_string().contains("cannot read `/no/such/dir/x.pxl`"),
+        d.render(false).contains("cannot read `/no/such/dir/x.pxl`"),
         "{d}"
     );
 }

@@ -12,7 +12,7 @@ pub fn compile_everything(bytes: &[u8]) {
     match s.add_bytes("fuzz.pxl", bytes) {
         Err(d) => {
             assert!(d.has_errors());
-            let text = d.to_string();
+            let text = d.render(false);
             assert!(
                 text.contains("fuzz.pxl"),
                 "diagnostics name the file: {text}"

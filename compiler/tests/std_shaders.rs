@@ -520,8 +520,10 @@ fn every_std_shader_compiles_on_its_own_or_in_a_material() {
         };
         let mut s2 = poxel_compiler::Session::new();
         s2.add_source("t.pxl", &src)
-            .unwrap_or_else(|d| panic!("{name}: {d}"));
-        let f = s2.lower("m", &[]).unwrap_or_else(|d| panic!("{name}: {d}"));
+            .unwrap_or_else(|d| panic!("{name}: {}", d.render(false)));
+        let f = s2
+            .lower("m", &[])
+            .unwrap_or_else(|d| panic!("{name}: {}", d.render(false)));
         poxel_vm::verify(poxel_compiler::codegen(&f))
             .unwrap_or_else(|e| panic!("{name}: {e}\n{f}"));
     }

@@ -6,8 +6,10 @@ use poxel_vm::{Packet, TestHost, TestLight, Vm};
 fn run(src: &str, material: &str, setup: &[(&str, &[f32])], host: &mut TestHost) -> Packet {
     let mut s = Session::new();
     s.add_source("test.pxl", src)
-        .unwrap_or_else(|d| panic!("{d}"));
-    let f = s.lower(material, &[]).unwrap_or_else(|d| panic!("{d}"));
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
+    let f = s
+        .lower(material, &[])
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
     let p = codegen(&f);
     let vp = poxel_vm::verify(p).unwrap_or_else(|e| panic!("{e}\n{f}"));
     let mut packet = Packet::new(&vp, 8).unwrap();

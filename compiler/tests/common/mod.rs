@@ -38,10 +38,10 @@ pub fn run_with(
 ) -> Run {
     let mut s = Session::new();
     s.add_source("test.pxl", src)
-        .unwrap_or_else(|d| panic!("{d}"));
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
     let f = s
         .lower(material, overrides)
-        .unwrap_or_else(|d| panic!("{d}"));
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
     let ir = f.to_string();
     let program = poxel_vm::verify(codegen(&f))
         .unwrap_or_else(|e| panic!("verify: {e}\n{ir}\n{}", codegen(&f)));
