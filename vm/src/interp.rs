@@ -639,14 +639,25 @@ fn run_ops<const W: usize>(
             Op::Noise { s, d, p } => {
                 let pv = point(r, p, s);
                 let mut out = [0.0; W];
-                noise::noise_lanes([&pv[0], &pv[1], &pv[2]], s.n().min(3), &mut out);
+                let p3 = [&pv[0][..], &pv[1][..], &pv[2][..]];
+                // A constant dimension per call site lets each kernel specialize.
+                match s.n() {
+                    1 => noise::noise_lanes(p3, 1, &mut out),
+                    2 => noise::noise_lanes(p3, 2, &mut out),
+                    _ => noise::noise_lanes(p3, 3, &mut out),
+                }
                 store(&mut r[d.index()], &out, &ex);
             }
             Op::Fbm { s, d, p, octaves } => {
                 let pv = point(r, p, s);
                 let oct = r[octaves.index()];
                 let mut out = [0.0; W];
-                noise::fbm_lanes([&pv[0], &pv[1], &pv[2]], s.n().min(3), &oct, &mut out);
+                let p3 = [&pv[0][..], &pv[1][..], &pv[2][..]];
+                match s.n() {
+                    1 => noise::fbm_lanes(p3, 1, &oct, &mut out),
+                    2 => noise::fbm_lanes(p3, 2, &oct, &mut out),
+                    _ => noise::fbm_lanes(p3, 3, &oct, &mut out),
+                }
                 store(&mut r[d.index()], &out, &ex);
             }
 
