@@ -1,0 +1,110 @@
+//! The `Session` API the renderer calls (API.md): files and imports, materials, overrides.
+
+use poxel_compiler::{Session, Value};
+
+#[test]
+fn materials_and_shaders_are_listed() {
+    let mut s = Session::new();
+    assert!(s.has_shader("lambert") && s.has_shader("mtl_illum") && !s.has_shader("nope"));
+    assert!(s.materials().is_empty());
+    s.add_source("a.pxl", "shader glow(k: float = 1.0) { C += emission * k; }\nmaterial m1 = glow();\nmaterial m2 = glow(2.0) >> lambert();").unwrap();
+    assert_eq!(s.materials(), vec!["m1".to_string(), "m2".to_string()]);
+    assert!(s.has_shader("glow"));
+    // A failed addition leaves the session as it was.
+    assert!(s
+        .add_source("b.pxl", "material m3 = glow(); material m4 = nope();")
+        .is_err());
+    assert_eq!(s.materials().len(), 2);
+    assert!(s.lower("m1", &[]).is_ok());
+    // A shader with defaulted parameters lowers on its own.
+    assert!(s.lower("glow", &[]).is_ok());
+    let d = s.lower("shadowed", &[]).unwrap_err();
+    assert!(
+        d.render(false).contains("parameter `lit` has no default"),
+        "{}",
+        d.render(false)
+    );
+}
+
+#[test]
+fn imports_resolve_relative_to_the_importing_file() {
+    let dir = std::env::temp_dir().join(format!("poxel-import-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("lib")).unwrap();
+    std::fs::write(
+        dir.join("lib/tint.pxl"),
+        "shader tint(c: color = color(1.0, 0.5, 0.0)) { C *= c; }\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("lib/again.pxl"),
+        "import \"tint.pxl\";\nshader twice() = tint() >> tint();\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("scene.pxl"), "import \"lib/tint.pxl\";\nimport \"lib/again.pxl\";\nmaterial m = emission() >> twice();\n").unwrap();
+    let mut s = Session::new();
+    s.add_file(&dir.join("scene.pxl"))
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
+    let f = s.lower("m", &[]).unwrap();
+    assert!(f.to_string().contains("field emission"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn overrides_are_checked() {
+    let mut s = Session::new();
+    s.add_source(
+        "a.pxl",
+        "material m = mtl_material(kd: color(0.5)) >> mtl_illum(2);",
+    )
+    .unwrap();
+    // Vec3 for a color, Int for an int: fine.
+    assert!(s
+        .lower(
+            "m",
+            &[
+                ("kd".into(), Value::Vec3([1.0, 0.0, 0.0])),
+                ("illum".into(), Value::Int(1))
+            ]
+        )
+        .is_ok());
+    // Float for int: an error.
+    let d = s
+        .lower("m", &[("illum".into(), Value::Float(1.0))])
+        .unwrap_err();
+    assert!(
+        d.render(false).contains("expected `int`, found `float`"),
+        "{}",
+        d.render(false)
+    );
+    // Unknown parameter.
+    let d = s
+        .lower("m", &[("shininess".into(), Value::Float(1.0))])
+        .unwrap_err();
+    assert!(
+        d.render(false)
+            .contains("no top-level parameter `shininess`"),
+        "{}",
+        d.render(false)
+    );
+    // Unknown material.
+    let d = s.lower("mm", &[]).unwrap_err();
+    assert!(
+        d.render(false)
+            .contains("no material or shader named `mm` (did you mean `m`?)"),
+        "{}",
+        d.render(false)
+    );
+}
+
+#[test]
+fn an_override_changes_the_program() {
+    let mut s = Session::new();
+    s.add_source("a.pxl", "material m = mtl_material() >> mtl_illum(2);")
+        .unwrap();
+    let a = s.lower("m", &[]).unwrap();
+    let b = s.lower("m", &[("illum".into(), Value::Int(4))]).unwrap();
+    let pa = poxel_compiler::codegen(&a);
+    let pb = poxel_compiler::codegen(&b);
+    assert!(!pa.services().contains(poxel_vm::Services::TRACE));
+    assert!(pb.services().contains(poxel_vm::Services::TRACE));
+}
