@@ -58,6 +58,9 @@ pub struct Renderer {
     pub radiosity: Option<radiosity::Solution>,
     /// Lanes per packet.
     pub packet_width: usize,
+    /// Dynamic optimization in the VM (skipping regions no lane enters; see
+    /// `poxel_vm::Vm::set_dynamic`). On by default; results are the same either way.
+    pub dynamic: bool,
     /// A distance beyond the whole scene (the distance of directional lights).
     pub far: f32,
     /// Seconds spent building the BVH and solving radiosity.
@@ -106,6 +109,7 @@ impl Renderer {
             textures,
             radiosity,
             packet_width: poxel_vm::DEFAULT_WIDTH,
+            dynamic: true,
             far,
             prepare_seconds: (bvh_seconds, radiosity_seconds),
         })

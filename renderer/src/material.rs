@@ -131,20 +131,46 @@ pub fn compile_material(
     level: Level,
     light_count: u32,
 ) -> Result<VerifiedProgram, SceneError> {
+    compile_material_with(
+        session,
+        spec,
+        name,
+        &Options::level(level),
+        true,
+        light_count,
+    )
+}
+
+/// As [`compile_material`] with the optimizer options `base` (pass selection, error budget),
+/// adding the scene's facts (light count, services, outputs) when `scene_facts` holds. The
+/// benchmark harness compares strategies through this.
+pub fn compile_material_with(
+    session: &Session,
+    spec: &MaterialSpec,
+    name: &str,
+    base: &Options,
+    scene_facts: bool,
+    light_count: u32,
+) -> Result<VerifiedProgram, SceneError> {
     let overrides: Vec<(String, Value)> = spec
         .overrides
         .iter()
         .map(|(k, v)| (k.clone(), value(v)))
         .collect();
-    let options = Options {
-        facts: Facts {
+    let facts = if scene_facts {
+        Facts {
             light_count: Some(light_count),
             services: Some(Services(
                 Services::ALL.iter().fold(0, |acc, (s, _)| acc | s.0),
             )),
             outputs: Some(vec!["C".into(), "opacity".into()]),
-        },
-        ..Options::level(level)
+        }
+    } else {
+        Facts::default()
+    };
+    let options = Options {
+        facts,
+        ..base.clone()
     };
     let compiled = poxel_optimizer::compile(session, name, &overrides, &options).map_err(|d| {
         SceneError::Material {
@@ -161,12 +187,28 @@ pub fn compile_material(
 /// Compiles every material of `scene` at `level`, loads textures, builds the BVH and lights
 /// and solves radiosity if needed. Returns the renderer and the seconds spent compiling.
 pub fn prepare(scene: Scene, level: Level) -> Result<(Renderer, f64), SceneError> {
+    prepare_with(scene, &Options::level(level), true)
+}
+
+/// As [`prepare`] with optimizer options `options` (see [`compile_material_with`]).
+pub fn prepare_with(
+    scene: Scene,
+    options: &Options,
+    scene_facts: bool,
+) -> Result<(Renderer, f64), SceneError> {
     let start = Instant::now();
     let (session, names) = session_for(&scene)?;
     let light_count = crate::lights::collect(&scene).len() as u32;
     let mut programs = Vec::with_capacity(names.len());
     for (spec, name) in scene.materials.iter().zip(&names) {
-        programs.push(compile_material(&session, spec, name, level, light_count)?);
+        programs.push(compile_material_with(
+            &session,
+            spec,
+            name,
+            options,
+            scene_facts,
+            light_count,
+        )?);
     }
     let compile_seconds = start.elapsed().as_secs_f64();
     Ok((Renderer::from_programs(scene, programs)?, compile_seconds))

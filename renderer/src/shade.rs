@@ -360,6 +360,7 @@ impl Renderer {
                 _ => Packet::new(&mat.program, width).expect("packet width is checked"),
             };
             let mut vm = worker.vms.pop().unwrap_or_default();
+            vm.set_dynamic(self.dynamic);
             let mut lanes: Vec<LaneInfo> = Vec::with_capacity(width);
             for chunk in bucket.chunks(width) {
                 packet.bind(&mat.program);

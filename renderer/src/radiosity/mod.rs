@@ -1,5 +1,5 @@
-//! Radiosity: the scene's triangles subdivided into patches, form factors estimated by ray
-//! casting with BVH visibility, a progressive-refinement (shooting) solver, and the solution
+//! Radiosity: the scene's triangles subdivided into patches, form factors from the exact
+//! point-to-polygon contour integral with visibility estimated by ray casting through the BVH, a progressive-refinement (shooting) solver, and the solution
 //! interpolated at patch vertices — what `radiosity()` returns to shaders.
 //!
 //! Units: the solution is the diffuse *radiance* leaving each surface (radiosity / π),

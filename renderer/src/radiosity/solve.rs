@@ -11,13 +11,54 @@ use std::collections::HashMap;
 
 /// At most this many patches: a finer `patch_size` is coarsened to stay below it.
 pub const MAX_PATCHES: usize = 20_000;
-/// At most this many shots, whatever the tolerance.
-pub const MAX_SHOTS: usize = 20_000;
+/// At most this many shots, whatever the tolerance (and at most 64 per patch while the form
+/// factors are cached, 4 per patch when each shot must recompute them).
+pub const MAX_SHOTS: usize = 500_000;
+/// Form factors are cached (one row per shooter) while the full matrix has at most this many
+/// entries (64 MB of `f32`).
+pub const MAX_CACHED_FORM_FACTORS: usize = 16 << 20;
 
-/// The form factor from the differential area at `p` (normal `n`) to `shooter`, estimated
-/// with `samples` stratified points on the shooter, each weighted by Wallace et al.'s
-/// disk approximation `cos θ_p cos θ_s dA / (π r² + dA)` and tested for visibility through
-/// `geometry` (if given). Both sides of both surfaces count (patches are two-sided).
+/// The unoccluded form factor from the differential area at `p` with unit normal `n` to the
+/// polygon `poly` that lies on the positive side of the plane (Lambert's contour formula):
+/// `F = 1/(2π) · Σ_edges γ_e · n·ĝ_e`, with `γ_e` the angle the edge subtends and `ĝ_e` the
+/// unit normal of the plane through `p` and the edge.
+fn contour_form_factor(p: Vec3, n: Vec3, poly: &[Vec3]) -> f32 {
+    let mut sum = 0.0f32;
+    for k in 0..poly.len() {
+        let a = (poly[k] - p).normalize_or_zero();
+        let b = (poly[(k + 1) % poly.len()] - p).normalize_or_zero();
+        let c = a.cross(b);
+        let len = c.length();
+        if len <= 0.0 || !len.is_finite() {
+            continue;
+        }
+        let gamma = len.atan2(a.dot(b));
+        sum += gamma * n.dot(c / len);
+    }
+    (sum / (2.0 * std::f32::consts::PI)).abs()
+}
+
+/// The part of triangle `v` with `n·(x − p) ≥ 0` (Sutherland–Hodgman against one plane).
+fn clip_above(p: Vec3, n: Vec3, v: &[Vec3; 3]) -> Vec<Vec3> {
+    let mut out = Vec::with_capacity(4);
+    for k in 0..3 {
+        let (a, b) = (v[k], v[(k + 1) % 3]);
+        let (da, db) = (n.dot(a - p), n.dot(b - p));
+        if da >= 0.0 {
+            out.push(a);
+        }
+        if (da >= 0.0) != (db >= 0.0) {
+            let t = da / (da - db);
+            out.push(a + (b - a) * t);
+        }
+    }
+    out
+}
+
+/// The form factor from the differential area at `p` (normal `n`) to `shooter`: exact for the
+/// unoccluded part (Lambert's contour integral over the shooter clipped to each side of the
+/// receiver's plane; both sides count, since patches are two-sided), times the fraction of
+/// `samples` stratified points on the shooter that rays through `geometry` reach (if given).
 pub fn point_to_patch_form_factor(
     geometry: Option<&Geometry>,
     p: Vec3,
@@ -26,11 +67,38 @@ pub fn point_to_patch_form_factor(
     samples: u32,
     seed: u64,
 ) -> f32 {
+    // A shooter in the receiver's own plane (coplanar, possibly overlapping geometry such as
+    // the Cornell floor's block footprints) exchanges nothing; without this test the contour
+    // integral of a polygon around `p` at a rounding-error height would be 1.
+    let size = (shooter.v[1] - shooter.v[0])
+        .length()
+        .max((shooter.v[2] - shooter.v[0]).length());
+    let height = shooter
+        .v
+        .iter()
+        .map(|v| n.dot(*v - p).abs())
+        .fold(0.0f32, f32::max);
+    if height <= size * 1e-4 {
+        return 0.0;
+    }
+    let above = clip_above(p, n, &shooter.v);
+    let below = clip_above(p, -n, &shooter.v);
+    let mut f = 0.0;
+    if above.len() >= 3 {
+        f += contour_form_factor(p, n, &above);
+    }
+    if below.len() >= 3 {
+        f += contour_form_factor(p, -n, &below);
+    }
+    let Some(g) = geometry else {
+        return f;
+    };
+    if f <= 0.0 {
+        return 0.0;
+    }
     let side = (samples as f32).sqrt().ceil().max(1.0) as u32;
-    let count = side * side;
-    let da = shooter.area / count as f32;
     let [a, b, c] = shooter.v;
-    let mut sum = 0.0f32;
+    let (mut seen, mut total) = (0u32, 0u32);
     let mut state = seed;
     for sy in 0..side {
         for sx in 0..side {
@@ -45,27 +113,23 @@ pub fn point_to_patch_form_factor(
             let su = u1.sqrt();
             let q = a * (1.0 - su) + b * (su * (1.0 - u2)) + c * (su * u2);
             let d = q - p;
-            let r2 = d.length_squared();
-            if r2.is_nan() || r2 <= 0.0 {
+            let dist = d.length();
+            if dist.is_nan() || dist <= 0.0 {
                 continue;
             }
-            let dir = d / r2.sqrt();
-            let cos_p = n.dot(dir).abs();
-            let cos_s = shooter.normal.dot(dir).abs();
-            if cos_p == 0.0 || cos_s == 0.0 {
-                continue;
+            let dir = d / dist;
+            total += 1;
+            let o = offset_origin(p, n, dir);
+            let end = (q - o).length() * (1.0 - 1e-3);
+            if g.unoccluded(o, dir, end) {
+                seen += 1;
             }
-            if let Some(g) = geometry {
-                let o = offset_origin(p, n, dir);
-                let end = (q - o).length() * (1.0 - 1e-3);
-                if !g.unoccluded(o, dir, end) {
-                    continue;
-                }
-            }
-            sum += cos_p * cos_s * da / (std::f32::consts::PI * r2 + da);
         }
     }
-    sum
+    if total == 0 {
+        return 0.0;
+    }
+    f * seen as f32 / total as f32
 }
 
 /// A converged radiosity solution.
@@ -137,7 +201,7 @@ impl Solution {
     }
 
     /// Progressive refinement: repeatedly shoot the patch with the most unshot power to all
-    /// others, until the largest unshot power is below `tolerance` times the emitted power.
+    /// others, until the total unshot power is below `tolerance` times the emitted power.
     pub fn shoot(
         patches: Patches,
         geometry: Option<&Geometry>,
@@ -151,43 +215,81 @@ impl Solution {
         let emitted: f32 = ps.iter().map(|p| luminance(p.emission) * p.area).sum();
         let mut shots = 0;
         let mut residual = 0.0;
+        let cached = ps.len() * ps.len() <= MAX_CACHED_FORM_FACTORS;
+        let mut rows: Vec<Option<std::sync::Arc<Vec<f32>>>> = if cached {
+            vec![None; ps.len()]
+        } else {
+            Vec::new()
+        };
+        let max_shots = if cached { 64 * ps.len() } else { 4 * ps.len() }.clamp(16, MAX_SHOTS);
         if emitted > 0.0 {
             loop {
-                let (i, power) = unshot
-                    .iter()
-                    .zip(ps)
-                    .map(|(u, p)| luminance(*u) * p.area)
-                    .enumerate()
-                    .fold(
-                        (0, -1.0f32),
-                        |best, (i, w)| if w > best.1 { (i, w) } else { best },
-                    );
-                residual = power / emitted;
-                if residual < tolerance || shots >= MAX_SHOTS {
+                let powers = unshot.iter().zip(ps).map(|(u, p)| luminance(*u) * p.area);
+                let (mut i, mut best, mut left) = (0, -1.0f32, 0.0f32);
+                for (k, w) in powers.enumerate() {
+                    left += w;
+                    if w > best {
+                        (i, best) = (k, w);
+                    }
+                }
+                residual = left / emitted;
+                if residual < tolerance || shots >= max_shots {
                     break;
                 }
                 shots += 1;
                 let shooter = ps[i];
                 let du = unshot[i];
                 unshot[i] = Vec3::ZERO;
-                let gains: Vec<Vec3> = ps
-                    .par_iter()
-                    .enumerate()
-                    .map(|(j, r)| {
-                        if j == i || r.rho == Vec3::ZERO {
-                            return Vec3::ZERO;
-                        }
-                        let seed = mix64((shots as u64) << 32 ^ j as u64);
-                        let f = point_to_patch_form_factor(
-                            geometry, r.centre, r.normal, &shooter, rays, seed,
+                // The form factors from every patch to the shooter: computed on its first shot,
+                // reused on later ones when the whole matrix fits the cache.
+                let row = match rows.get(i).and_then(|r| r.as_ref()) {
+                    Some(r) => r.clone(),
+                    None => {
+                        let r: std::sync::Arc<Vec<f32>> = std::sync::Arc::new(
+                            ps.par_iter()
+                                .enumerate()
+                                .map(|(j, r)| {
+                                    if j == i || r.rho == Vec3::ZERO {
+                                        return 0.0;
+                                    }
+                                    let seed = mix64((i as u64) << 32 ^ j as u64);
+                                    point_to_patch_form_factor(
+                                        geometry, r.centre, r.normal, &shooter, rays, seed,
+                                    )
+                                })
+                                .collect(),
                         );
-                        r.rho * du * f
-                    })
+                        if let Some(slot) = rows.get_mut(i) {
+                            *slot = Some(r.clone());
+                        }
+                        r
+                    }
+                };
+                let gains: Vec<Vec3> = ps
+                    .iter()
+                    .zip(row.iter())
+                    .map(|(r, &f)| r.rho * du * f)
                     .collect();
                 for (j, g) in gains.into_iter().enumerate() {
                     radiance[j] += g;
                     unshot[j] += g;
                 }
+            }
+        }
+        // Cohen et al.'s ambient term: the power still unshot, spread uniformly and
+        // interreflected with the mean reflectance, so stopping early darkens nothing.
+        let total_area: f32 = ps.iter().map(|p| p.area).sum();
+        if total_area > 0.0 {
+            let mean_rho = ps.iter().map(|p| p.rho * p.area).sum::<Vec3>() / total_area;
+            let unshot_mean = ps
+                .iter()
+                .zip(&unshot)
+                .map(|(p, u)| *u * p.area)
+                .sum::<Vec3>()
+                / total_area;
+            let ambient = unshot_mean / (Vec3::ONE - mean_rho).max(Vec3::splat(1e-3));
+            for (l, p) in radiance.iter_mut().zip(ps) {
+                *l += p.rho * ambient;
             }
         }
         let vertex_radiance = interpolate(&patches, &radiance, patch_size);

@@ -67,7 +67,7 @@ pub struct RadiositySection {
     /// Largest patch edge, in scene units (0: a tenth of the scene's bounding-box diagonal).
     #[serde(default)]
     pub patch_size: f32,
-    /// Stop shooting when the largest unshot power is below this fraction of the emitted power.
+    /// Stop shooting when the total unshot power is below this fraction of the emitted power.
     #[serde(default = "default_tolerance")]
     pub tolerance: f32,
     /// Rays per form factor estimate (from each receiving patch to the shooter).
