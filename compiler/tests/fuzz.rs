@@ -259,3 +259,48 @@ fn huge_literals_and_truncations() {
         compile_everything(&src.as_bytes()[..n]);
     }
 }
+
+#[test]
+fn the_deepest_accepted_nesting_compiles_in_a_test_thread() {
+    // Just under the parser's limit: lowering and codegen recurse as deep without overflow
+    // (test threads have 2 MiB of stack).
+    for (open, close) in [
+        ("(", ")"),
+        ("-(", ")"),
+        ("abs(", ")"),
+        ("(1.0 + ", ")"),
+        ("(if C.r > 0.5 then ", " else 0.0)"),
+    ] {
+        let n = 60;
+        let src = format!(
+            "shader s() {{ C = color({}1.0{}); }}",
+            open.repeat(n),
+            close.repeat(n)
+        );
+        let mut s = Session::new();
+        s.add_source("deep.pxl", &src)
+            .unwrap_or_else(|d| panic!("{}", d.render(false)));
+        let f = s.lower("s", &[]).unwrap();
+        poxel_vm::verify(codegen(&f)).unwrap();
+    }
+    // Shaders calling shaders, 60 deep.
+    let mut src = String::from("shader s0() { C += kd; }\n");
+    for i in 1..60 {
+        src.push_str(&format!(
+            "shader s{i}() = s{}() >> if C.r > 1.0 then s{}();\n",
+            i - 1,
+            i - 1
+        ));
+    }
+    src.push_str("material m = s59();\n");
+    let mut s = Session::new();
+    s.add_source("calls.pxl", &src)
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
+    // Each level inlines the one below twice: 2^59 copies. Lowering stops at its size limit.
+    let d = s.lower("m", &[]).unwrap_err();
+    assert!(
+        d.render(false).contains("too large after inlining"),
+        "{}",
+        d.render(false)
+    );
+}

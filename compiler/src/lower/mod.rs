@@ -23,6 +23,11 @@ pub const MAX_LIGHTS: u32 = 64;
 pub const MAX_LOOP_BOUND: i64 = 65536;
 /// The deepest chain of shader calls inlined into one another.
 pub const MAX_INLINE_DEPTH: usize = 64;
+/// The most iterations nested loops may multiply to (the VM's cost bound is 2^32 op runs).
+pub const MAX_NESTED_ITERATIONS: u64 = 1 << 22;
+/// The most IR values one material may inline into (calls that double per level grow
+/// exponentially; this stops them early).
+pub const MAX_IR_VALUES: usize = 200_000;
 
 /// Whether the walker checks or lowers.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -119,6 +124,10 @@ pub struct Lowerer<'a, 's> {
     prefer_value: std::cell::Cell<bool>,
     /// User fields used so far and the variables holding them.
     user_vars: Vec<(String, crate::ir::VarId)>,
+    /// The size limit was hit (reported once).
+    too_large: bool,
+    /// The product of the bounds (+1) of the loops being lowered.
+    loop_iterations: u64,
 }
 
 impl<'a, 's> Lowerer<'a, 's> {
@@ -136,6 +145,8 @@ impl<'a, 's> Lowerer<'a, 's> {
             overrides: None,
             prefer_value: std::cell::Cell::new(false),
             user_vars: Vec::new(),
+            too_large: false,
+            loop_iterations: 1,
         }
     }
 
@@ -578,7 +589,9 @@ impl<'a, 's> Lowerer<'a, 's> {
                 };
                 let mut cv = None;
                 let header = self.block(|s| cv = s.value_of(cond, env, Type::Bool));
+                let outer = self.enter_loop(bound, e.span);
                 let body = self.block(|s| s.run_expr(body, env));
+                self.loop_iterations = outer;
                 if let Some(cond) = cv {
                     self.push(IrStmt::Loop {
                         max: bound,
@@ -588,7 +601,7 @@ impl<'a, 's> Lowerer<'a, 's> {
                     });
                 }
             }
-            ExprKind::EachLight(body) => self.each_light(|s| s.run_expr(body, env)),
+            ExprKind::EachLight(body) => self.each_light(e.span, |s| s.run_expr(body, env)),
             ExprKind::Name(n) => match env.get(n) {
                 Some(Binding::Shader(c)) => {
                     let c = c.clone();
@@ -613,7 +626,8 @@ impl<'a, 's> Lowerer<'a, 's> {
 
     /// `each_light(body)`: a bounded loop over the lights that sets `L`, `Cl`, `Ldist` and
     /// `light` before each run of the body.
-    pub fn each_light(&mut self, body: impl FnOnce(&mut Self)) {
+    pub fn each_light(&mut self, span: Span, body: impl FnOnce(&mut Self)) {
+        let outer = self.enter_loop(MAX_LIGHTS, span);
         let n = self.op(Opcode::LightCount, Type::Float, &[]);
         let i = self.f.var("light_index", Type::Int);
         let zero = self.cconst(Type::Int, &[0.0]);
@@ -641,6 +655,7 @@ impl<'a, 's> Lowerer<'a, 's> {
             let next = s.op(Opcode::Add, Type::Int, &[iv, one]);
             s.push(IrStmt::Store(Storage::Var(i), next));
         });
+        self.loop_iterations = outer;
         if let Some(cond) = cond {
             self.push(IrStmt::Loop {
                 max: MAX_LIGHTS,
@@ -649,6 +664,21 @@ impl<'a, 's> Lowerer<'a, 's> {
                 body,
             });
         }
+    }
+
+    /// Enters a loop of at most `bound` iterations; returns the enclosing loops' product to
+    /// restore afterwards. Nested loops whose bounds multiply beyond
+    /// [`MAX_NESTED_ITERATIONS`] are an error: the VM would refuse the program as too costly.
+    fn enter_loop(&mut self, bound: u32, span: Span) -> u64 {
+        let outer = self.loop_iterations;
+        self.loop_iterations = outer.saturating_mul(bound as u64 + 1);
+        if self.loop_iterations > MAX_NESTED_ITERATIONS && outer <= MAX_NESTED_ITERATIONS {
+            self.error(
+                Diagnostic::error(span, "nested loops may run too long", format!("up to {} iterations of this loop's body", self.loop_iterations))
+                    .with_help(format!("the bounds of nested loops (each_light counts {MAX_LIGHTS}) may multiply to at most {MAX_NESTED_ITERATIONS}")),
+            );
+        }
+        outer
     }
 
     /// Binds the arguments of a call to `decl` and, when lowering, inlines its body.
@@ -776,6 +806,20 @@ impl<'a, 's> Lowerer<'a, 's> {
             callee_env.insert(p.name.name.clone(), b);
         }
         if !ok || self.mode == Mode::Check {
+            return;
+        }
+        if self.f.values.len() > MAX_IR_VALUES {
+            if !self.too_large {
+                self.too_large = true;
+                self.error(
+                    Diagnostic::error(
+                        span,
+                        "the material is too large after inlining",
+                        format!("inlining this call exceeds {MAX_IR_VALUES} IR values"),
+                    )
+                    .with_help("a shader used twice per level doubles with every level; share work with `let` or loops"),
+                );
+            }
             return;
         }
         if self.depth >= MAX_INLINE_DEPTH {
