@@ -1,27 +1,31 @@
-//! Prints the IR and bytecode of a material: `cargo run -p poxel-compiler --example dump -- FILE MATERIAL`.
-fn main() {
+//! Prints the IR and bytecode of one material of a file, and whether it verifies:
+//! `cargo run -p poxel-compiler --example dump -- FILE MATERIAL`.
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
+    let (Some(file), Some(material)) = (args.get(1), args.get(2)) else {
+        eprintln!("usage: dump FILE MATERIAL");
+        return ExitCode::from(2);
+    };
     let mut s = poxel_compiler::Session::new();
-    let text = std::fs::read_to_string(&args[1]).unwrap();
-    if let Err(d) = s.add_source(&args[1], &text) {
-        eprintln!("{d}");
-        return;
+    if let Err(d) = s.add_file(std::path::Path::new(file)) {
+        eprint!("{d}");
+        return ExitCode::from(1);
     }
-    match s.lower(&args[2], &[]) {
-        Ok(f) => {
-            println!("{f}");
-            let p = poxel_compiler::codegen(&f);
-            println!("{p}");
-            println!(
-                "regs {} fields {:?}",
-                p.regs.len(),
-                p.fields
-                    .iter()
-                    .map(|f| (&f.name, f.reg.0, f.read, f.written))
-                    .collect::<Vec<_>>()
-            );
-            println!("{:?}", poxel_vm::verify(p).err());
+    let f = match s.lower(material, &[]) {
+        Ok(f) => f,
+        Err(d) => {
+            eprint!("{d}");
+            return ExitCode::from(1);
         }
-        Err(d) => eprintln!("{d}"),
+    };
+    println!("{f}");
+    let p = poxel_compiler::codegen(&f);
+    print!("{p}");
+    match poxel_vm::verify(p) {
+        Ok(_) => println!("; verifies"),
+        Err(e) => println!("; does not verify: {e}"),
     }
+    ExitCode::SUCCESS
 }
