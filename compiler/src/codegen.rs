@@ -52,8 +52,9 @@ fn class(ty: Type) -> RegType {
     }
 }
 
-/// Compiles `f` to a program. The IR must be well formed (as lowering and the IR parser
-/// produce it).
+/// Compiles `f` to a program. The IR must be well formed, as lowering and the IR parser
+/// produce it: every op has [`Opcode::arity`] operands, each value is defined before it is
+/// used and is used only inside the block that defines it (or blocks nested in it).
 pub fn codegen(f: &Function) -> Program {
     generate(f, true)
 }
@@ -181,6 +182,8 @@ fn generate(f: &Function, aliases: bool) -> Program {
             regs.push(*cls);
         }
     }
+    // Register numbers are 16-bit; a program needing more keeps its true count in `regs`, so
+    // the verifier rejects it (indices wrap rather than panic).
     let temp_base = regs.len();
     // Intervals: (start, end, width, class, what).
     enum Who {
@@ -258,9 +261,9 @@ fn generate(f: &Function, aliases: bool) -> Program {
     let reg_of = |v: Value| -> Reg {
         let (root, off) = resolve(v, &loc);
         Reg(match root {
-            Loc::Storage(s, _) => storage_reg(s) + off,
-            Loc::Const(c) => const_regs[c] as u16 + off,
-            Loc::Value(r, _) => value_reg[r.0 as usize] + off,
+            Loc::Storage(s, _) => storage_reg(s).wrapping_add(off),
+            Loc::Const(c) => (const_regs[c] as u16).wrapping_add(off),
+            Loc::Value(r, _) => value_reg[r.0 as usize].wrapping_add(off),
             Loc::Own | Loc::Into(_) => unreachable!("resolve returns roots only"),
         })
     };
@@ -513,7 +516,13 @@ impl Emitter<'_> {
                 let bool_src = self.f.ty(*src) == Type::Bool;
                 for (k, c) in comps.iter().enumerate() {
                     let t = if bool_src { Type::Bool } else { Type::Float };
-                    self.mov(t, Reg(d.0 + k as u16), Reg(a.0 + *c as u16), 1, false);
+                    self.mov(
+                        t,
+                        Reg(d.0.wrapping_add(k as u16)),
+                        Reg(a.0.wrapping_add(*c as u16)),
+                        1,
+                        false,
+                    );
                 }
             }
             Inst::Construct(parts) => {
@@ -530,7 +539,7 @@ impl Emitter<'_> {
                 for p in parts {
                     let w = self.width(*p).max(1);
                     let a = (self.reg_of)(*p);
-                    self.mov(self.f.ty(*p), Reg(d.0 + k), a, w, false);
+                    self.mov(self.f.ty(*p), Reg(d.0.wrapping_add(k)), a, w, false);
                     k += w as u16;
                 }
             }
@@ -793,8 +802,8 @@ impl Emitter<'_> {
             O::LightCount => Op::LightCount { d },
             O::LightSample => Op::LightSample {
                 l: d,
-                cl: Reg(d.0 + 3),
-                dist: Reg(d.0 + 6),
+                cl: Reg(d.0.wrapping_add(3)),
+                dist: Reg(d.0.wrapping_add(6)),
                 index: r[0],
                 p: r[1],
                 n: r[2],

@@ -206,6 +206,52 @@ opcodes! {
     LightSample = "light",
 }
 
+impl Opcode {
+    /// The number of operands the opcode takes.
+    pub fn arity(self) -> usize {
+        use Opcode as O;
+        match self {
+            O::LightCount => 0,
+            O::Neg
+            | O::Abs
+            | O::Sign
+            | O::Floor
+            | O::Ceil
+            | O::Fract
+            | O::Sqrt
+            | O::Sin
+            | O::Cos
+            | O::Tan
+            | O::Asin
+            | O::Acos
+            | O::Atan
+            | O::Exp
+            | O::Log
+            | O::FastSin
+            | O::FastCos
+            | O::FastExp
+            | O::FastLog
+            | O::Length
+            | O::Normalize
+            | O::Noise
+            | O::Not
+            | O::MaskToFloat
+            | O::FloatToMask => 1,
+            O::Mad
+            | O::Fma
+            | O::Mix
+            | O::Clamp
+            | O::Smoothstep
+            | O::Refract
+            | O::Faceforward
+            | O::Select
+            | O::Visible
+            | O::LightSample => 3,
+            _ => 2,
+        }
+    }
+}
+
 /// How a value is computed.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Inst {

@@ -276,6 +276,12 @@ impl<'t> P<'t> {
             }
             m => match Opcode::from_mnemonic(m) {
                 Some(op) => {
+                    if args.len() != op.arity() {
+                        return err(
+                            ln,
+                            format!("`{m}` takes {} operands, found {}", op.arity(), args.len()),
+                        );
+                    }
                     let mut a = SmallVec::new();
                     for x in &args {
                         a.push(self.value(ln, x)?);

@@ -109,7 +109,7 @@ fn block(g: &mut Gen, f: &mut Function, live: &mut Vec<Value>, depth: usize) -> 
             }
             3 | 4 if !live.is_empty() => {
                 let op = OPS[g.below(OPS.len())];
-                let n = g.below(4);
+                let n = op.arity();
                 let args: SmallVec<[Value; 3]> =
                     (0..n).map(|_| live[g.below(live.len())]).collect();
                 let v = f.add_value(TYPES[g.below(TYPES.len())], Inst::Op(op, args));
@@ -205,6 +205,9 @@ proptest! {
         let text = f.to_string();
         let back = ir::parse(&text).map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
         prop_assert!(same(&f, &back), "{text}\n---\n{back}");
+        // Loosely typed random IR still compiles without a panic (the verifier judges it).
+        let _ = poxel_vm::verify(poxel_compiler::codegen(&f));
+        let _ = poxel_vm::verify(poxel_compiler::codegen_plain(&f));
     }
 
     #[test]
