@@ -413,7 +413,10 @@ impl<'a> Lowerer<'a, '_> {
                 let ly = self.op(Opcode::Length, Type::Float, &[dy]);
                 let width = self.op(Opcode::Max, Type::Float, &[lx, ly]);
                 let slot = match file.flatten() {
-                    Some(f) => self.f.texture(&f),
+                    Some(f) => {
+                        self.check_texture_file(&f, span);
+                        self.f.texture(&f)
+                    }
                     None => self.f.texture("<parameter>"),
                 };
                 let t = self.emit(Type::Vec4, Inst::Texture(slot, uv, width));

@@ -33,6 +33,7 @@ pub struct Session {
     sources: SourceMap,
     units: Vec<std::sync::Arc<Unit>>,
     loaded: HashSet<PathBuf>,
+    check_textures: bool,
 }
 
 impl Default for Session {
@@ -48,6 +49,7 @@ impl Session {
             sources: SourceMap::default(),
             units: Vec::new(),
             loaded: HashSet::new(),
+            check_textures: false,
         };
         for (name, text) in crate::stdlib::FILES {
             if let Err(d) = s.add_unit(name, text, None, true) {
@@ -375,6 +377,13 @@ impl Session {
         self.add_source(name, &graph.to_string())
     }
 
+    /// When on, [`Session::lower`] reports texture files that do not exist (a relative name
+    /// resolves against the folder of the file that wrote it), so a scene fails at load
+    /// instead of rendering black. Off by default.
+    pub fn set_check_textures(&mut self, on: bool) {
+        self.check_textures = on;
+    }
+
     /// The names of every `material`, in definition order.
     pub fn materials(&self) -> Vec<String> {
         self.units
@@ -460,6 +469,9 @@ impl Session {
             })
             .collect();
         let mut l = Lowerer::new(&syms, Mode::Lower, name);
+        if self.check_textures {
+            l.check_textures(&self.sources);
+        }
         l.set_overrides(&ovs);
         if let Some(body) = syms.materials.get(name) {
             l.run_top(body, &Default::default());

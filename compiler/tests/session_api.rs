@@ -108,3 +108,26 @@ fn an_override_changes_the_program() {
     assert!(!pa.services().contains(poxel_vm::Services::TRACE));
     assert!(pb.services().contains(poxel_vm::Services::TRACE));
 }
+
+#[test]
+fn missing_texture_files_are_reported_at_lowering_when_asked() {
+    let dir = std::env::temp_dir().join(format!("poxel-tex-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("wood.png"), b"not really a png").unwrap();
+    let scene = dir.join("scene.pxl");
+    std::fs::write(&scene, "material ok = texture_map(\"wood.png\");\nmaterial bad = texture_map(\"nope.png\") >> bump(\"wood.png\");\n").unwrap();
+    let mut s = Session::new();
+    s.add_file(&scene).unwrap();
+    // Off by default: names are not looked up.
+    assert!(s.lower("bad", &[]).is_ok());
+    s.set_check_textures(true);
+    assert!(s.lower("ok", &[]).is_ok());
+    let d = s.lower("bad", &[]).unwrap_err();
+    let text = d.render(false);
+    assert!(
+        text.contains("nope.png` not found") && text.contains("scene.pxl:2:28"),
+        "{text}"
+    );
+    assert_eq!(d.len(), 1);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -260,7 +260,10 @@ impl<'a, 's> Lowerer<'a, 's> {
             ExprKind::Int(n) => Lowered::Val(self.cconst(Type::Int, &[*n as f32])),
             ExprKind::Float(x) => Lowered::Val(self.cf(*x as f32)),
             ExprKind::Bool(b) => Lowered::Val(self.cconst(Type::Bool, &[*b as u8 as f32])),
-            ExprKind::Str(s) => Lowered::Str(Some(s.clone())),
+            ExprKind::Str(s) => {
+                self.string_spans.entry(s.clone()).or_insert(e.span);
+                Lowered::Str(Some(s.clone()))
+            }
             ExprKind::Name(n) => self.name(n, e.span, env),
             ExprKind::Call { callee, args } => self.call(callee, args, e.span, env),
             ExprKind::Swizzle(x, sw) => {

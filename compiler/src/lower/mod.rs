@@ -128,6 +128,12 @@ pub struct Lowerer<'a, 's> {
     too_large: bool,
     /// The product of the bounds (+1) of the loops being lowered.
     loop_iterations: u64,
+    /// Where each string literal was first written (texture names resolve against the
+    /// folder of that file).
+    pub(crate) string_spans: HashMap<String, Span>,
+    /// When set, texture files must exist; relative names resolve against the folder of the
+    /// file that wrote them. `sources` names the files.
+    texture_files: Option<&'s crate::diag::SourceMap>,
 }
 
 impl<'a, 's> Lowerer<'a, 's> {
@@ -147,6 +153,47 @@ impl<'a, 's> Lowerer<'a, 's> {
             user_vars: Vec::new(),
             too_large: false,
             loop_iterations: 1,
+            string_spans: HashMap::new(),
+            texture_files: None,
+        }
+    }
+
+    /// Makes lowering report texture files that do not exist (names of `sources`' files
+    /// give the folders relative names resolve against).
+    pub fn check_textures(&mut self, sources: &'s crate::diag::SourceMap) {
+        self.texture_files = Some(sources);
+    }
+
+    /// Reports `file` if texture checking is on and it does not exist.
+    pub(crate) fn check_texture_file(&mut self, file: &str, call: Span) {
+        let (Some(sources), Mode::Lower) = (self.texture_files, self.mode) else {
+            return;
+        };
+        let span = self.string_spans.get(file).copied().unwrap_or(call);
+        let path = std::path::Path::new(file);
+        let resolved = if path.is_absolute() {
+            path.to_path_buf()
+        } else {
+            let dir = sources
+                .files
+                .get(span.file as usize)
+                .and_then(|f| {
+                    std::path::Path::new(&f.name)
+                        .parent()
+                        .map(|p| p.to_path_buf())
+                })
+                .unwrap_or_default();
+            dir.join(path)
+        };
+        if !resolved.is_file() {
+            self.error(
+                Diagnostic::error(
+                    span,
+                    format!("texture file `{}` not found", resolved.display()),
+                    "no such file",
+                )
+                .with_help("texture paths are relative to the file that names them"),
+            );
         }
     }
 
