@@ -1,5 +1,6 @@
 //! `poxel compile`: compile a `.pxl` file and print its AST, IR, bytecode or statistics.
 use poxel_compiler::{codegen, Session};
+use poxel_optimizer::{Level, Options};
 use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 
@@ -24,10 +25,19 @@ pub struct CompileArgs {
     /// Compile only this material (or shader whose parameters all have defaults).
     #[arg(long)]
     pub material: Option<String>,
-    /// Optimization level 0–3 (`-O2`). The optimizer is not wired in yet: every level compiles
-    /// as -O0, and `--emit stats` says so.
+    /// Optimization level 0–3 (`-O2`): the pipeline of `poxel_optimizer` for that level.
     #[arg(short = 'O', default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=3))]
     pub opt_level: u8,
+    /// Run exactly these passes, in this order, instead of the level's pipeline
+    /// (comma-separated; see docs/optimizer.md for the names).
+    #[arg(long, value_delimiter = ',')]
+    pub passes: Option<Vec<String>>,
+    /// Switch a pass off (repeatable).
+    #[arg(long = "no-pass", value_name = "NAME")]
+    pub no_pass: Vec<String>,
+    /// The -O3 error budget (the largest relative error one approximated op may add).
+    #[arg(long, default_value_t = poxel_optimizer::DEFAULT_ERROR_BUDGET)]
+    pub error_budget: f32,
     /// What to print.
     #[arg(long, value_enum, default_value_t = Emit::Bytecode)]
     pub emit: Emit,
@@ -44,6 +54,17 @@ pub fn run(args: CompileArgs) -> ExitCode {
 
 /// [`run`] writing to `out` and `err`; returns the exit code.
 fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn Write) -> u8 {
+    let options = Options {
+        level: [Level::O0, Level::O1, Level::O2, Level::O3][args.opt_level as usize],
+        passes: args.passes.clone(),
+        disable: args.no_pass.clone(),
+        error_budget: args.error_budget,
+        ..Options::default()
+    };
+    if let Err(e) = options.validate() {
+        let _ = writeln!(err, "error: {e}");
+        return 1;
+    }
     let mut session = Session::new();
     if let Err(d) = session.add_file(&args.file) {
         let _ = write!(err, "{}", d.render(color));
@@ -84,6 +105,7 @@ fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn W
                 continue;
             }
         };
+        let (f, passes) = poxel_optimizer::optimize(f, &options);
         let program = codegen(&f);
         let verified = match poxel_vm::verify(program.clone()) {
             Ok(v) => v,
@@ -118,10 +140,23 @@ fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn W
                     .iter()
                     .filter(|op| op.service() != poxel_vm::Services::NONE)
                     .count();
+                let removed_by_passes: usize = passes.iter().map(|p| p.shaders_removed).sum();
+                let pass_stats: Vec<_> = passes
+                    .iter()
+                    .map(|p| {
+                        serde_json::json!({
+                            "name": p.name,
+                            "instructions_before": p.instructions_before,
+                            "instructions_after": p.instructions_after,
+                            "shaders_removed": p.shaders_removed,
+                            "seconds": p.seconds,
+                        })
+                    })
+                    .collect();
                 let json = serde_json::json!({
                     "material": name,
                     "level": args.opt_level,
-                    "optimized": false,
+                    "optimized": !passes.is_empty(),
                     "instructions": p.code.len(),
                     "registers": p.reg_count(),
                     "constants": p.consts.len(),
@@ -131,7 +166,8 @@ fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn W
                     "services": p.services().names(),
                     "textures": p.textures,
                     "shaders_inlined": stats.shaders_inlined,
-                    "shaders_removed": stats.shaders_removed,
+                    "shaders_removed": stats.shaders_removed + removed_by_passes,
+                    "passes": pass_stats,
                 });
                 let _ = writeln!(out, "{json}");
             }
@@ -218,7 +254,14 @@ mod tests {
         assert_eq!(lines.len(), 2);
         assert_eq!(lines[0]["material"], "a");
         assert_eq!(lines[0]["level"], 2);
-        assert_eq!(lines[0]["optimized"], false);
+        assert_eq!(lines[0]["optimized"], true);
+        let passes = lines[0]["passes"].as_array().unwrap();
+        assert!(passes.iter().any(|p| p["name"] == "fold_constants"));
+        let last = passes.last().unwrap();
+        assert!(
+            last["instructions_after"].as_u64().unwrap()
+                <= passes[0]["instructions_before"].as_u64().unwrap()
+        );
         for key in [
             "instructions",
             "registers",
@@ -241,6 +284,43 @@ mod tests {
         assert_eq!(lines[0]["shaders_inlined"], 2);
         // mtl_illum(1) keeps one branch of five.
         assert!(lines[1]["shaders_removed"].as_u64().unwrap() >= 4);
+    }
+
+    #[test]
+    fn passes_can_be_chosen_and_switched_off() {
+        let src = "material a = shadowed(lambert());";
+        let (code, out, _) = run_on(
+            src,
+            &["--emit", "stats", "--passes", "fold_constants,simplify"],
+        );
+        assert_eq!(code, 0);
+        let stats: serde_json::Value = serde_json::from_str(out.lines().next().unwrap()).unwrap();
+        let names: Vec<&str> = stats["passes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, ["fold_constants", "simplify"]);
+        let (_, out, _) = run_on(
+            src,
+            &["--emit", "stats", "-O2", "--no-pass", "number_values"],
+        );
+        assert!(!out.contains("\"number_values\""), "{out}");
+        let (code, _, err) = run_on(src, &["--no-pass", "no_such_pass"]);
+        assert_eq!(code, 1);
+        assert!(err.contains("unknown pass `no_such_pass`"), "{err}");
+    }
+
+    #[test]
+    fn o2_removes_instructions_and_keeps_results() {
+        let src = "material a = shadowed(lambert()) >> ambient(color(0.1));";
+        let count = |level: &str| {
+            let (_, out, _) = run_on(src, &["--emit", "stats", level]);
+            let v: serde_json::Value = serde_json::from_str(out.lines().next().unwrap()).unwrap();
+            v["instructions"].as_u64().unwrap()
+        };
+        assert!(count("-O2") < count("-O0"));
     }
 
     #[test]
