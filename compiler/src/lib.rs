@@ -2,7 +2,7 @@
 //!
 //! The poxel shading language: `.pxl` source → AST → checked shader declarations → one IR
 //! [`ir::Function`] per material (every shader call inlined, control shaders lowered to
-//! structured masked control flow) → VM bytecode ([`codegen`]).
+//! structured masked control flow) → VM bytecode ([`codegen()`]).
 //!
 //! The pipeline an embedder calls:
 //!
