@@ -14,6 +14,9 @@ pub const MAX_PATCHES: usize = 20_000;
 /// At most this many shots, whatever the tolerance (and at most 64 per patch while the form
 /// factors are cached, 4 per patch when each shot must recompute them).
 pub const MAX_SHOTS: usize = 500_000;
+/// The most visibility rays one solve may cast, bounding its time on any scene (a few
+/// seconds on two cores); the ambient term stands in for the light not yet shot.
+pub const MAX_SOLVE_RAYS: u64 = 10_000_000;
 /// Form factors are cached (one row per shooter) while the full matrix has at most this many
 /// entries (64 MB of `f32`).
 pub const MAX_CACHED_FORM_FACTORS: usize = 16 << 20;
@@ -221,6 +224,7 @@ impl Solution {
         } else {
             Vec::new()
         };
+        let mut ray_budget = MAX_SOLVE_RAYS;
         let max_shots = if cached { 64 * ps.len() } else { 4 * ps.len() }.clamp(16, MAX_SHOTS);
         if emitted > 0.0 {
             loop {
@@ -233,7 +237,7 @@ impl Solution {
                     }
                 }
                 residual = left / emitted;
-                if residual < tolerance || shots >= max_shots {
+                if residual < tolerance || shots >= max_shots || ray_budget == 0 {
                     break;
                 }
                 shots += 1;
@@ -245,6 +249,7 @@ impl Solution {
                 let row = match rows.get(i).and_then(|r| r.as_ref()) {
                     Some(r) => r.clone(),
                     None => {
+                        ray_budget = ray_budget.saturating_sub(ps.len() as u64 * rays as u64);
                         let r: std::sync::Arc<Vec<f32>> = std::sync::Arc::new(
                             ps.par_iter()
                                 .enumerate()
