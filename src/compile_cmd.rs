@@ -210,11 +210,10 @@ mod tests {
     use super::*;
 
     fn run_on(src: &str, extra: &[&str]) -> (u8, String, String) {
-        let path = std::env::temp_dir().join(format!(
-            "poxel-cli-{}-{}.pxl",
-            std::process::id(),
-            src.len()
-        ));
+        // A file of its own per call: the tests run in parallel.
+        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!("poxel-cli-{}-{n}.pxl", std::process::id()));
         std::fs::write(&path, src).unwrap();
         let mut argv = vec!["compile".to_string(), path.display().to_string()];
         argv.extend(extra.iter().map(|s| s.to_string()));
