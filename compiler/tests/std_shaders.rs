@@ -185,6 +185,15 @@ fn fresnel_matches_the_reference_table() {
         let got = r.get("C")[0] as f64;
         assert!((got - want).abs() < 2e-5, "θ = {deg}: {got} vs {want}");
     }
+    // Grazing incidence: F = 1, also on a matched interface where the formula is 0/0 (the
+    // limit of every eta > 1); at normal incidence a matched interface reflects nothing.
+    let r = run(
+        "shader t() { C = color(fresnel(0.0, 1.5), fresnel(0.0, 1.0), fresnel(1.0, 1.0)); }",
+        "t",
+        &[],
+        &mut TestHost::default(),
+    );
+    assert_eq!(r.get("C"), [1.0, 1.0, 0.0]);
     // Brewster: Rp = 0, so F = Rs / 2; total internal reflection from inside beyond 41.81°.
     let r = run(
         "shader t() { C = color(fresnel(cos(50.0 * PI / 180.0), 1.0 / 1.5)); }",
