@@ -11,6 +11,9 @@
 //! subtract in turn, each with `uv.y` as second operand), `phong_textured_2lights`,
 //! `fbm_4oct`, and `packet_width` (the chain on the VM at every packet width).
 
+// Sample loops index several parallel arrays with one index, as the VM's lane loops do.
+#![allow(clippy::needless_range_loop)]
+
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use poxel_vm::asm::Assembler;
 use poxel_vm::{
