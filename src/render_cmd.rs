@@ -50,7 +50,7 @@ fn parse_level(s: &str) -> Result<Level, String> {
     Level::from_str(s).map_err(|e| e.to_string())
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("`{s}`: expected WIDTHxHEIGHT, e.g. 640x480"))?;
