@@ -56,8 +56,10 @@ pub struct Hit {
 /// The BVH over a scene's triangles.
 pub struct Geometry {
     bvh: Option<CwBvh>,
-    /// Triangles in BVH primitive order.
+    /// Triangles in BVH primitive order, for barycentrics of the final hit.
     tris: Vec<TriEdges>,
+    /// The same in obvhs' intersection layout, for traversal (the test obvhs is tuned for).
+    rt: Vec<obvhs::rt_triangle::RtTriangle>,
     /// Scene triangle index of each BVH primitive.
     order: Vec<u32>,
     /// The centre and half diagonal of the scene's bounding box.
@@ -111,6 +113,7 @@ impl Geometry {
             return Geometry {
                 bvh: None,
                 tris: Vec::new(),
+                rt: Vec::new(),
                 order: Vec::new(),
                 bounds,
                 scale,
@@ -123,6 +126,10 @@ impl Geometry {
             &mut Duration::default(),
         );
         let order = bvh.primitive_indices.clone();
+        let rt = order
+            .iter()
+            .map(|&i| obvhs::rt_triangle::RtTriangle::from(&tris[i as usize]))
+            .collect();
         let tris = order
             .iter()
             .map(|&i| {
@@ -137,6 +144,7 @@ impl Geometry {
         Geometry {
             bvh: Some(bvh),
             tris,
+            rt,
             order,
             bounds,
             scale,
@@ -155,15 +163,12 @@ impl Geometry {
         let (o, d) = (Vec3A::from(origin) * self.scale, positive_zeros(dir));
         let ray = Ray::new(o, d, 0.0, tmax * self.scale);
         let mut hit = RayHit::none();
-        let tris = &self.tris;
-        if !bvh.ray_traverse(ray, &mut hit, |r, id| {
-            tris[id]
-                .intersect(r.origin, r.direction, r.tmin, r.tmax)
-                .map_or(f32::INFINITY, |h| h.0)
-        }) {
+        let rt = &self.rt;
+        if !bvh.ray_traverse(ray, &mut hit, |r, id| rt[id].intersect(r)) {
             return None;
         }
         let prim = hit.primitive_id as usize;
+        let tris = &self.tris;
         // Barycentrics of the winner (traversal only keeps t); tmax is widened by one ulp-ish
         // margin so the recomputation cannot reject the hit it just found.
         let (t, b1, b2) =
@@ -189,12 +194,8 @@ impl Geometry {
             0.0,
             tmax * self.scale,
         );
-        let tris = &self.tris;
-        bvh.ray_traverse_miss(ray, |r, id| {
-            tris[id]
-                .intersect(r.origin, r.direction, r.tmin, r.tmax)
-                .map_or(f32::INFINITY, |h| h.0)
-        })
+        let rt = &self.rt;
+        bvh.ray_traverse_miss(ray, |r, id| rt[id].intersect(r))
     }
 
     /// The factor (a power of two) between scene and BVH coordinates.
@@ -204,14 +205,8 @@ impl Geometry {
 
     /// Bare obvhs traversal with obvhs' own triangle test, for benchmarking the overhead
     /// (in internal coordinates: multiply ray origins by [`Geometry::internal_scale`]).
-    pub fn bare_bvh(&self) -> Option<(&CwBvh, Vec<obvhs::rt_triangle::RtTriangle>)> {
-        let bvh = self.bvh.as_ref()?;
-        let tris = self
-            .tris
-            .iter()
-            .map(|t| obvhs::rt_triangle::RtTriangle::new(t.v0, t.v0 + t.e1, t.v0 + t.e2))
-            .collect();
-        Some((bvh, tris))
+    pub fn bare_bvh(&self) -> Option<(&CwBvh, &[obvhs::rt_triangle::RtTriangle])> {
+        Some((self.bvh.as_ref()?, &self.rt))
     }
 }
 
