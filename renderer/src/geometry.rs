@@ -158,6 +158,7 @@ impl Geometry {
     }
 
     /// The closest hit along `origin + t·dir` for `t` in `[0, tmax]`.
+    #[inline]
     pub fn closest_hit(&self, origin: Vec3, dir: Vec3, tmax: f32) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
         let (o, d) = (Vec3A::from(origin) * self.scale, positive_zeros(dir));
@@ -184,6 +185,7 @@ impl Geometry {
     }
 
     /// True if nothing lies on `origin + t·dir` for `t` in `[0, tmax]`.
+    #[inline]
     pub fn unoccluded(&self, origin: Vec3, dir: Vec3, tmax: f32) -> bool {
         let Some(bvh) = self.bvh.as_ref() else {
             return true;

@@ -135,3 +135,51 @@ fn point_light_inside_a_sphere() {
         assert!((p[0] - 0.5).abs() < 0.005, "{p:?}");
     }
 }
+
+/// Single-scatter GGX (F = 1, height-correlated Smith) loses energy: in a uniform environment
+/// of radiance 1, std's `cook_torrance` with kd = 0 and ks = 1 shows its directional albedo,
+/// E(0°) = 0.6878 for α = 0.5 and 0.3069 for α = 1 (REFERENCES.md), never more than 1.
+#[test]
+fn ggx_directional_albedo_in_a_furnace() {
+    for (alpha, want) in [(0.5f32, 0.6878f32), (1.0, 0.3069)] {
+        let text = format!(
+            r#"
+            [render]
+            size = [8, 8]
+            spp = 256
+            [camera]
+            type = "orthographic"
+            position = [0.0, 0.0, -5.0]
+            look_at = [0.0, 0.0, 0.0]
+            height = 0.2
+            [[lights]]
+            type = "environment"
+            radiance = [1.0, 1.0, 1.0]
+            [materials.metal]
+            shader = "shadowed(cook_torrance())"
+            kd = [0.0, 0.0, 0.0]
+            ks = [1.0, 1.0, 1.0]
+            roughness = {}
+            [[objects]]
+            type = "sphere"
+            center = [0.0, 0.0, 0.0]
+            radius = 1.0
+            material = "metal"
+            rings = 128
+            "#,
+            alpha.sqrt()
+        );
+        let s = load(&text, "ggx.toml");
+        let r = poxel_renderer::material::prepare(s, poxel_optimizer::Level::O0)
+            .unwrap()
+            .0;
+        let (film, stats) = r.render(&RenderOptions::default()).unwrap();
+        assert_eq!(stats.nonfinite, 0);
+        let mean: f32 = film.pixels.iter().map(|p| p[0]).sum::<f32>() / film.pixels.len() as f32;
+        assert!(mean <= 1.0);
+        assert!(
+            (mean - want).abs() / want < 0.03,
+            "α = {alpha}: {mean} vs {want}"
+        );
+    }
+}
