@@ -267,3 +267,45 @@ fn failed_writes_leave_no_file() {
     names.sort();
     assert_eq!(names, ["ok.exr", "ok.png"], "no temporary files remain");
 }
+
+#[test]
+fn empty_and_unlit_scenes_render() {
+    // No objects: every pixel is the background.
+    let text = format!("[render]\nsize = [8, 8]\nspp = 1\nbackground = [0.25, 0.5, 1.0]\n{CAMERA}");
+    let s = scene::load_str(Path::new("empty.toml"), &text).unwrap();
+    let r = poxel_renderer::Renderer::from_programs(s, Vec::new()).unwrap();
+    let (film, stats) = r.render(&Default::default()).unwrap();
+    assert!(film.pixels.iter().all(|p| *p == [0.25, 0.5, 1.0]));
+    assert_eq!(stats.shading_samples, 0);
+    // Objects but no lights: black, finite.
+    let text = format!(
+        "[render]\nsize = [8, 8]\nspp = 1\n{CAMERA}\n[materials.m]\nshader = \"shadowed(lambert())\"\n\
+         [[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 3.0\nmaterial = \"m\"\n"
+    );
+    let s = scene::load_str(Path::new("unlit.toml"), &text).unwrap();
+    let r = material::prepare(s, poxel_optimizer::Level::O2).unwrap().0;
+    let (film, stats) = r.render(&Default::default()).unwrap();
+    assert!(film.pixels.iter().all(|p| *p == [0.0; 3]));
+    assert_eq!(stats.nonfinite, 0);
+    assert_eq!(stats.shading_samples, 64);
+}
+
+#[test]
+fn nan_shader_results_are_counted_and_kept_out_of_the_image() {
+    let text = format!(
+        "[render]\nsize = [16, 16]\nspp = 1\n[camera]\nposition = [0.5, 0.5, -2.0]\n\
+         look_at = [0.5, 0.5, 0.0]\nfov = 20.0\n[materials.buggy]\nshader = \"constant()\"\n\
+         [[objects]]\ntype = \"quad\"\ncorner = [-1.0, -1.0, 0.0]\nedge_u = [3.0, 0.0, 0.0]\n\
+         edge_v = [0.0, 3.0, 0.0]\nmaterial = \"buggy\"\n"
+    );
+    let s = scene::load_str(Path::new("nan.toml"), &text).unwrap();
+    let r = renderer_with(s, |_| half_nan());
+    let (film, stats) = r.render(&Default::default()).unwrap();
+    assert!(stats.nonfinite > 0);
+    assert_eq!(
+        stats.nonfinite_materials.get("buggy"),
+        Some(&stats.nonfinite)
+    );
+    assert!(film.pixels.iter().flatten().all(|c| c.is_finite()));
+    assert!(film.pixels.iter().any(|p| *p == [1.0; 3]));
+}
