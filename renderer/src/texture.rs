@@ -135,6 +135,7 @@ impl Texture {
     }
 
     /// A texture from linear RGBA texels (row 0 at the top), for tests and procedural images.
+    /// Panics if `texels.len() != width * height` (a programming error, not input).
     pub fn from_texels(width: usize, height: usize, texels: Vec<[f32; 4]>) -> Texture {
         assert_eq!(texels.len(), width * height);
         Texture::from_level(

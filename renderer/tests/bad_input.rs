@@ -292,13 +292,11 @@ fn empty_and_unlit_scenes_render() {
 
 #[test]
 fn nan_shader_results_are_counted_and_kept_out_of_the_image() {
-    let text = format!(
-        "[render]\nsize = [16, 16]\nspp = 1\n[camera]\nposition = [0.5, 0.5, -2.0]\n\
+    let text = "[render]\nsize = [16, 16]\nspp = 1\n[camera]\nposition = [0.5, 0.5, -2.0]\n\
          look_at = [0.5, 0.5, 0.0]\nfov = 20.0\n[materials.buggy]\nshader = \"constant()\"\n\
          [[objects]]\ntype = \"quad\"\ncorner = [-1.0, -1.0, 0.0]\nedge_u = [3.0, 0.0, 0.0]\n\
-         edge_v = [0.0, 3.0, 0.0]\nmaterial = \"buggy\"\n"
-    );
-    let s = scene::load_str(Path::new("nan.toml"), &text).unwrap();
+         edge_v = [0.0, 3.0, 0.0]\nmaterial = \"buggy\"\n";
+    let s = scene::load_str(Path::new("nan.toml"), text).unwrap();
     let r = renderer_with(s, |_| half_nan());
     let (film, stats) = r.render(&Default::default()).unwrap();
     assert!(stats.nonfinite > 0);
@@ -307,5 +305,5 @@ fn nan_shader_results_are_counted_and_kept_out_of_the_image() {
         Some(&stats.nonfinite)
     );
     assert!(film.pixels.iter().flatten().all(|c| c.is_finite()));
-    assert!(film.pixels.iter().any(|p| *p == [1.0; 3]));
+    assert!(film.pixels.contains(&[1.0; 3]));
 }

@@ -192,7 +192,7 @@ fn closed_uniform_enclosure_converges_to_e_over_one_minus_rho() {
     let rho = 0.5;
     let e = Vec3::new(1.0, 0.5, 0.25);
     let patches = Patches::build(&tris, 0.5, &[Vec3::splat(rho)], &[e]);
-    let sol = Solution::shoot(patches, Some(&geometry), 16, 1e-3, 0.5);
+    let sol = Solution::shoot(patches, Some(&geometry), 16, 1e-3, u64::MAX, 0.5);
     let want = e / (1.0 - rho);
     let mut worst = 0.0f32;
     for l in &sol.radiance {

@@ -14,9 +14,6 @@ pub const MAX_PATCHES: usize = 20_000;
 /// At most this many shots, whatever the tolerance (and at most 64 per patch while the form
 /// factors are cached, 4 per patch when each shot must recompute them).
 pub const MAX_SHOTS: usize = 500_000;
-/// The most visibility rays one solve may cast, bounding its time on any scene (a few
-/// seconds on two cores); the ambient term stands in for the light not yet shot.
-pub const MAX_SOLVE_RAYS: u64 = 10_000_000;
 /// Form factors are cached (one row per shooter) while the full matrix has at most this many
 /// entries (64 MB of `f32`).
 pub const MAX_CACHED_FORM_FACTORS: usize = 16 << 20;
@@ -199,17 +196,20 @@ impl Solution {
             Some(geometry),
             settings.rays,
             settings.tolerance,
+            settings.max_rays,
             size,
         ))
     }
 
     /// Progressive refinement: repeatedly shoot the patch with the most unshot power to all
-    /// others, until the total unshot power is below `tolerance` times the emitted power.
+    /// others, until the total unshot power is below `tolerance` times the emitted power (or
+    /// `max_rays` visibility rays are spent; the rest becomes an ambient term).
     pub fn shoot(
         patches: Patches,
         geometry: Option<&Geometry>,
         rays: u32,
         tolerance: f32,
+        max_rays: u64,
         patch_size: f32,
     ) -> Solution {
         let ps = &patches.patches;
@@ -224,7 +224,7 @@ impl Solution {
         } else {
             Vec::new()
         };
-        let mut ray_budget = MAX_SOLVE_RAYS;
+        let mut ray_budget = max_rays;
         let max_shots = if cached { 64 * ps.len() } else { 4 * ps.len() }.clamp(16, MAX_SHOTS);
         if emitted > 0.0 {
             loop {

@@ -189,6 +189,8 @@ pub struct RadiositySettings {
     pub tolerance: f32,
     /// Rays per form factor.
     pub rays: u32,
+    /// Visibility rays the whole solve may cast.
+    pub max_rays: u64,
 }
 
 /// Render settings.
@@ -378,6 +380,9 @@ impl Builder {
         if rad.rays == 0 || rad.rays > 4096 {
             return Err(self.invalid("render.radiosity.rays", "must be in 1..=4096"));
         }
+        if rad.max_rays == 0 || rad.max_rays > 1 << 40 {
+            return Err(self.invalid("render.radiosity.max_rays", "must be in 1..=2^40"));
+        }
         Ok(Settings {
             width: w,
             height: h,
@@ -388,6 +393,7 @@ impl Builder {
                 patch_size: rad.patch_size,
                 tolerance: rad.tolerance,
                 rays: rad.rays,
+                max_rays: rad.max_rays,
             },
         })
     }

@@ -73,6 +73,10 @@ pub struct RadiositySection {
     /// Rays per form factor estimate (from each receiving patch to the shooter).
     #[serde(default = "default_ff_rays")]
     pub rays: u32,
+    /// The most visibility rays the solve may cast (it bounds the solve's time; the light not
+    /// yet shot is added as an ambient term).
+    #[serde(default = "default_max_rays")]
+    pub max_rays: u64,
 }
 
 impl Default for RadiositySection {
@@ -81,6 +85,7 @@ impl Default for RadiositySection {
             patch_size: 0.0,
             tolerance: default_tolerance(),
             rays: default_ff_rays(),
+            max_rays: default_max_rays(),
         }
     }
 }
@@ -96,6 +101,9 @@ fn default_max_depth() -> u32 {
 }
 fn default_tolerance() -> f32 {
     0.01
+}
+fn default_max_rays() -> u64 {
+    10_000_000
 }
 fn default_ff_rays() -> u32 {
     16
