@@ -241,6 +241,40 @@ fn glass_weights_reflection_and_refraction_by_fresnel() {
     close(r.get("C"), want, 2e-5);
 }
 
+/// Leaving the glass (`backface`: the renderer flipped N towards the viewer inside the
+/// object), the ratio of indices inverts: total internal reflection past 41.81°, and below it
+/// the ray bends away from the normal (sin t = 1.5 sin i).
+#[test]
+fn glass_leaving_the_object_inverts_the_ratio_of_indices() {
+    let inside = |deg: f64| {
+        let th = deg.to_radians();
+        let i = [th.sin(), th.cos(), 0.0];
+        let r = run(
+            "material m = glass(1.5);",
+            "m",
+            &[("N", &N_UP), ("I", &f(i)), ("backface", &[1.0])],
+            &mut TestHost::default(),
+        );
+        (th, r.get("C"))
+    };
+    // 45° from inside: total internal reflection, C is the reflected direction.
+    let (th, c) = inside(45.0);
+    close(c, [-th.sin(), th.cos(), 0.0], 1e-6);
+    // 30° from inside: exact Fresnel for n1 = 1.5, n2 = 1, refraction at asin(0.75).
+    let (th, c) = inside(30.0);
+    let t = (1.5 * th.sin()).asin();
+    let (ci, ct) = (th.cos(), t.cos());
+    let rs = (1.5 * ci - ct) / (1.5 * ci + ct);
+    let rp = (ci - 1.5 * ct) / (ci + 1.5 * ct);
+    let f_ = 0.5 * (rs * rs + rp * rp);
+    let want = [
+        -f_ * th.sin() - (1.0 - f_) * t.sin(),
+        f_ * th.cos() - (1.0 - f_) * t.cos(),
+        0.0,
+    ];
+    close(c, want, 2e-5);
+}
+
 #[test]
 fn radiosity_adds_the_host_solution() {
     let mut host = TestHost {

@@ -104,6 +104,7 @@ builtins! {
     "I": Vec3, 'G', "unit direction from the point towards the viewer";
     "eye": Vec3, 'G', "origin of the ray that hit the point (the camera for primary rays)";
     "t": Float, 'G', "hit distance along the ray";
+    "backface": Bool, 'G', "the ray hit the back of the surface (N and Ng were flipped to face the viewer): it leaves a closed object";
     "duvdx": Vec2, 'G', "change of uv per pixel step in x (ray differential)";
     "duvdy": Vec2, 'G', "change of uv per pixel step in y (ray differential)";
     "kd": Color, 'M', "diffuse colour";
