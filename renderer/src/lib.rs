@@ -28,6 +28,7 @@ pub mod material;
 pub mod prepare;
 pub mod radiosity;
 pub mod render;
+pub mod reshade;
 pub mod sampling;
 pub mod scene;
 pub mod shade;

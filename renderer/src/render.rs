@@ -19,7 +19,7 @@ use std::time::Instant;
 /// Side of the square tiles the frame is split into for the threads.
 pub const TILE: u32 = 16;
 /// About how many camera rays are shaded together (per tile, per batch of samples).
-const RAYS_PER_BATCH: usize = 4096;
+pub(crate) const RAYS_PER_BATCH: usize = 4096;
 
 /// Overrides and execution settings for a render.
 #[derive(Default)]

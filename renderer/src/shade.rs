@@ -32,6 +32,7 @@ pub struct FieldRegs {
     t: Option<Reg>,
     duvdx: Option<Reg>,
     duvdy: Option<Reg>,
+    backface: Option<Reg>,
     kd: Option<Reg>,
     ks: Option<Reg>,
     roughness: Option<Reg>,
@@ -77,6 +78,7 @@ impl FieldRegs {
                 "t" => f.t = r,
                 "duvdx" => f.duvdx = r,
                 "duvdy" => f.duvdy = r,
+                "backface" => f.backface = r,
                 "kd" => f.kd = r,
                 "ks" => f.ks = r,
                 "roughness" => f.roughness = r,
@@ -189,6 +191,39 @@ pub struct Worker {
     in_vm: bool,
     /// The counters.
     pub stats: WorkerStats,
+    /// Re-shading hook (`crate::reshade`): record the inputs of the variant program for the
+    /// camera-ray hits of one material. `None` in ordinary renders.
+    pub(crate) capture: Option<Capture>,
+}
+
+/// What [`Renderer::shade_rays`] records for re-shading (`crate::reshade`): for each packet of
+/// depth-0 hits of `material` (whose program is the invariant part of a split), the registers
+/// the variant part reads, filled as an ordinary render would fill them, with the cache fields
+/// copied from the invariant program's packet.
+pub(crate) struct Capture {
+    /// The material whose hits are recorded.
+    pub material: usize,
+    /// The variant program, with the fields it reads (filled like any material).
+    pub variant: std::sync::Arc<Material>,
+    /// (register in the invariant packet, register in the variant packet) per cache-field
+    /// component.
+    pub copies: Vec<(Reg, Reg)>,
+    /// The variant registers recorded per lane, in order.
+    pub inputs: Vec<Reg>,
+    /// The recorded packets, in shading order.
+    pub packets: Vec<CapturedPacket>,
+    /// Set when a camera ray met a partly transparent surface (of any material): what lies
+    /// behind it may be the varied material, so the frame cannot be re-shaded.
+    pub transparent: bool,
+}
+
+/// One recorded packet: the rays (indices into the `rays` of that `shade_rays` call) and the
+/// variant's input registers, `inputs.len()` registers of `rays.len()` lanes each.
+pub(crate) struct CapturedPacket {
+    /// Ray index of each lane.
+    pub rays: Vec<u32>,
+    /// Register-major lane values.
+    pub values: Vec<f32>,
 }
 
 /// What the host needs to know about one lane of a packet.
@@ -218,6 +253,8 @@ struct Surface {
     dpdy: Vec3,
     duvdx: Vec2,
     duvdy: Vec2,
+    /// The normals were flipped to face the viewer.
+    backface: bool,
 }
 
 fn surface(tri: &Triangle, hit: &Hit, ray: &DiffRay, regs: &FieldRegs) -> Surface {
@@ -248,6 +285,7 @@ fn surface(tri: &Triangle, hit: &Hit, ray: &DiffRay, regs: &FieldRegs) -> Surfac
         p,
         ng,
         n,
+        backface: flip,
         ..Surface::default()
     };
     let uvs = tri.uv;
@@ -326,6 +364,13 @@ impl Renderer {
             worker.stats.nonfinite.resize(nmat, 0);
         }
         worker.stats.rays += rays.len() as u64;
+        // Only camera rays are recorded (not secondary rays, not rays behind transparency).
+        let mut capture = if depth == 0 {
+            worker.capture.take()
+        } else {
+            None
+        };
+        let mut variant_packet = None;
         // Step 1: closest hits; misses see the background. Hits are bucketed by material.
         let mut hits: Vec<Option<Hit>> = Vec::with_capacity(rays.len());
         let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); nmat];
@@ -403,6 +448,9 @@ impl Renderer {
                     worker.in_vm = false;
                 }
                 worker.stats.samples[m] += chunk.len() as u64;
+                if let Some(cap) = capture.as_mut().filter(|c| c.material == m) {
+                    self.record(cap, &mut variant_packet, &packet, chunk, rays, &hits, depth);
+                }
                 for (lane, &ri) in chunk.iter().enumerate() {
                     let ri = ri as usize;
                     let c = match mat.regs.c_out {
@@ -431,6 +479,9 @@ impl Renderer {
                         let tri = &self.scene.triangles[hit.triangle as usize];
                         let s = surface(tri, hit, &q.ray, &FieldRegs::default());
                         let mut rng = lanes[lane].rng;
+                        if let Some(cap) = capture.as_mut() {
+                            cap.transparent = true;
+                        }
                         behind.push((ri as u32, opacity));
                         behind_rays.push(RayQuery {
                             ray: DiffRay {
@@ -448,6 +499,9 @@ impl Renderer {
             worker.packets.push(packet);
             worker.vms.push(vm);
         }
+        if capture.is_some() {
+            worker.capture = capture;
+        }
         // Step 3: what lies behind transparent surfaces, blended by opacity.
         if !behind_rays.is_empty() {
             let mut radiance = vec![Vec3::ZERO; behind_rays.len()];
@@ -457,6 +511,45 @@ impl Renderer {
                 out[ri as usize] = c * opacity + l * (1.0 - opacity);
             }
         }
+    }
+
+    /// Re-shading: fills a packet for `cap.variant` for the lanes of `chunk`, copies the
+    /// cache fields in from `packet` (the invariant program's, after it ran) and records the
+    /// variant's inputs.
+    #[allow(clippy::too_many_arguments)]
+    fn record(
+        &self,
+        cap: &mut Capture,
+        variant_packet: &mut Option<Packet>,
+        packet: &Packet,
+        chunk: &[u32],
+        rays: &[RayQuery],
+        hits: &[Option<Hit>],
+        depth: u32,
+    ) {
+        let vp = variant_packet.get_or_insert_with(|| {
+            Packet::new(&cap.variant.program, packet.width()).expect("packet width is checked")
+        });
+        vp.bind(&cap.variant.program);
+        for (lane, &ri) in chunk.iter().enumerate() {
+            let q = &rays[ri as usize];
+            let hit = hits[ri as usize].as_ref().expect("bucketed rays hit");
+            let tri = &self.scene.triangles[hit.triangle as usize];
+            let s = surface(tri, hit, &q.ray, &cap.variant.regs);
+            self.fill(vp, &cap.variant, lane, &s, q, hit, depth);
+        }
+        let n = chunk.len();
+        for &(from, to) in &cap.copies {
+            vp.lanes_mut(to)[..n].copy_from_slice(&packet.lanes(from)[..n]);
+        }
+        let mut values = Vec::with_capacity(cap.inputs.len() * n);
+        for &r in &cap.inputs {
+            values.extend_from_slice(&vp.lanes(r)[..n]);
+        }
+        cap.packets.push(CapturedPacket {
+            rays: chunk.to_vec(),
+            values,
+        });
     }
 
     /// Writes the fields `mat` reads for one lane.
@@ -484,6 +577,10 @@ impl Renderer {
         put(p, r.t, lane, &[hit.t]);
         put(p, r.duvdx, lane, &s.duvdx.to_array());
         put(p, r.duvdy, lane, &s.duvdy.to_array());
+        if let Some(reg) = r.backface {
+            // A mask register: all bits for true.
+            p.lanes_mut(reg)[lane] = f32::from_bits(if s.backface { u32::MAX } else { 0 });
+        }
         put(p, r.kd, lane, &f.kd);
         put(p, r.ks, lane, &f.ks);
         put(p, r.roughness, lane, &[f.roughness]);

@@ -1,0 +1,196 @@
+//! Re-shading (`--vary`): every frame equals, bit for bit, a full render with that parameter
+//! override; parameters that cannot be split give a clear error; scenes with secondary rays
+//! fall back to full renders.
+
+mod common;
+
+use common::examples_dir;
+use poxel_compiler::Value;
+use poxel_optimizer::{Level, Options};
+use poxel_renderer::film::Film;
+use poxel_renderer::reshade::{parse_values, render_varying, with_override, Method, Varied};
+use poxel_renderer::{material, scene, RenderOptions, Scene};
+
+fn load(name: &str) -> Scene {
+    scene::load(&examples_dir().join(name)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn small(size: (u32, u32), spp: u32) -> RenderOptions {
+    RenderOptions {
+        size: Some(size),
+        spp: Some(spp),
+        ..RenderOptions::default()
+    }
+}
+
+/// A full render of `scene` with `material.param = value`, compiled at `level`.
+fn full(scene: &Scene, material: &str, param: &str, value: &Value, level: Level) -> Film {
+    let mi = scene
+        .materials
+        .iter()
+        .position(|m| m.name == material)
+        .expect("material exists");
+    let s = with_override(scene, mi, param, value);
+    let (r, _) =
+        material::prepare_with(s, &Options::level(level), true).unwrap_or_else(|e| panic!("{e}"));
+    r.render(&small((48, 32), 2)).unwrap().0
+}
+
+fn vary(scene: &Scene, material: &str, param: &str, values: &str, level: Level) -> Varied {
+    let values = parse_values(values).unwrap();
+    render_varying(
+        scene,
+        &Options::level(level),
+        material,
+        param,
+        &values,
+        &small((48, 32), 2),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn assert_frames_equal_full_renders(
+    scene: &Scene,
+    material: &str,
+    param: &str,
+    varied: &Varied,
+    level: Level,
+) {
+    assert!(varied.frames.len() >= 2);
+    let mut distinct = 0;
+    for (k, frame) in varied.frames.iter().enumerate() {
+        let reference = full(scene, material, param, &frame.value, level);
+        assert_eq!(frame.film.width, reference.width);
+        for (i, (a, b)) in frame.film.pixels.iter().zip(&reference.pixels).enumerate() {
+            let bits = |p: &[f32; 3]| p.map(f32::to_bits);
+            assert_eq!(
+                bits(a),
+                bits(b),
+                "frame {k} ({:?}), pixel {i}: re-shaded {a:?}, full render {b:?}",
+                frame.value
+            );
+        }
+        if k > 0 && frame.film.pixels != varied.frames[0].film.pixels {
+            distinct += 1;
+        }
+    }
+    // The parameter has a visible effect, so the comparison is not trivially true.
+    assert!(distinct > 0, "every frame is the same image");
+}
+
+#[test]
+fn cornell_ambient_intensity_frames_equal_full_renders() {
+    let s = load("cornell_box.toml");
+    // A plain number for a colour parameter means a grey.
+    let v = vary(&s, "white", "intensity", "0,0.02,0.3", Level::O2);
+    assert!(
+        matches!(v.method, Method::Reshaded { samples, .. } if samples > 0),
+        "{:?}",
+        v.method
+    );
+    assert_eq!(v.frames[2].value, Value::Vec3([0.3; 3]));
+    assert_frames_equal_full_renders(&s, "white", "intensity", &v, Level::O2);
+}
+
+#[test]
+fn phong_exponent_and_marble_vein_frames_equal_full_renders() {
+    let s = load("reshade.toml");
+    let v = vary(&s, "glossy", "ns", "5,20.0,320", Level::O2);
+    // The glossy material writes `opacity` (MTL `d` = 1): opaque, so every frame re-shades.
+    let Method::Reshaded { full_frames, .. } = &v.method else {
+        panic!("{:?}", v.method)
+    };
+    assert!(full_frames.is_empty(), "{full_frames:?}");
+    assert_frames_equal_full_renders(&s, "glossy", "ns", &v, Level::O2);
+    let v = vary(&s, "marble", "vein", "0.05:0.05:0.3,0.4:0.1:0.1", Level::O2);
+    assert!(
+        matches!(v.method, Method::Reshaded { .. }),
+        "{:?}",
+        v.method
+    );
+    assert_frames_equal_full_renders(&s, "marble", "vein", &v, Level::O2);
+}
+
+#[test]
+fn frames_at_o0_equal_full_renders_at_o0() {
+    // The split is optimized at -O2 at least; -O2 is exact, so -O0 references agree.
+    let s = load("reshade.toml");
+    let v = vary(&s, "glossy", "ns", "8,60", Level::O0);
+    assert_frames_equal_full_renders(&s, "glossy", "ns", &v, Level::O0);
+}
+
+#[test]
+fn a_parameter_that_selects_code_cannot_be_split() {
+    let s = load("reshade.toml");
+    let values = parse_values("1,2").unwrap();
+    let err = render_varying(
+        &s,
+        &Options::level(Level::O2),
+        "glossy",
+        "illum",
+        &values,
+        &small((8, 8), 1),
+    )
+    .err()
+    .expect("illum picks code at compile time")
+    .to_string();
+    assert!(err.contains("changes the structure"), "{err}");
+    assert!(err.contains("illum"), "{err}");
+}
+
+#[test]
+fn bad_requests_give_clear_errors() {
+    let s = load("reshade.toml");
+    let opts = Options::level(Level::O2);
+    let run = |m: &str, p: &str, v: &str| {
+        render_varying(
+            &s,
+            &opts,
+            m,
+            p,
+            &parse_values(v).unwrap(),
+            &small((8, 8), 1),
+        )
+        .err()
+        .expect("an error")
+        .to_string()
+    };
+    let e = run("nosuch", "ns", "1,2");
+    assert!(
+        e.contains("no material `nosuch`") && e.contains("glossy"),
+        "{e}"
+    );
+    let e = run("glossy", "shininess", "1,2");
+    assert!(e.contains("cannot vary `shininess`"), "{e}");
+    let e = run("glossy", "ns", "3,3");
+    assert!(e.contains("at least two distinct values"), "{e}");
+    assert!(parse_values("1,x").is_err());
+    assert!(parse_values("1:2").is_err());
+    assert_eq!(
+        parse_values("2, 0.5,1:2:3").unwrap(),
+        vec![
+            Value::Int(2),
+            Value::Float(0.5),
+            Value::Vec3([1.0, 2.0, 3.0])
+        ]
+    );
+}
+
+#[test]
+fn scenes_with_secondary_rays_fall_back_to_full_renders() {
+    // spheres.toml has a mirror and a glass sphere: the varied wall is also seen in them.
+    let s = load("spheres.toml");
+    let name = s
+        .materials
+        .iter()
+        .find(|m| m.name.ends_with("leftWall"))
+        .expect("the left wall")
+        .name
+        .clone();
+    let v = vary(&s, &name, "kd", "0.1:0.1:0.8,0.8:0.1:0.1", Level::O2);
+    match &v.method {
+        Method::FullRenders { reason } => assert!(reason.contains("secondary rays"), "{reason}"),
+        m => panic!("{m:?}"),
+    }
+    assert_frames_equal_full_renders(&s, &name, "kd", &v, Level::O2);
+}
