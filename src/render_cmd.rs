@@ -33,6 +33,147 @@ pub struct RenderArgs {
     /// `poxel merge`.
     #[arg(long, value_parser = parse_tile)]
     pub tile: Option<(u32, u32)>,
+    /// Re-shade: one frame per value of a material parameter, e.g. `--vary glossy.ns=5,20,80`
+    /// (a value is a number or `r:g:b`). The part of the program that does not depend on the
+    /// parameter runs once per sample; each further frame runs only the dependent part.
+    /// Writes OUT_0.png, OUT_1.png, … and prints the seconds per frame.
+    #[arg(long, value_name = "MATERIAL.PARAM=V1,V2,…", value_parser = parse_vary)]
+    pub vary: Option<Vary>,
+}
+
+/// The parsed `--vary MATERIAL.PARAM=v1,v2,…`.
+#[derive(Clone, Debug)]
+pub struct Vary {
+    /// The scene material.
+    pub material: String,
+    /// Its parameter.
+    pub param: String,
+    /// The values, one frame each.
+    pub values: Vec<poxel_compiler::Value>,
+}
+
+fn parse_vary(s: &str) -> Result<Vary, String> {
+    let (target, values) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected MATERIAL.PARAM=V1,V2,…"))?;
+    // Material names may contain dots (`file.obj:name`): the parameter is after the last one.
+    let (material, param) = target
+        .rsplit_once('.')
+        .filter(|(m, p)| !m.is_empty() && !p.is_empty())
+        .ok_or_else(|| format!("`{target}`: expected MATERIAL.PARAM"))?;
+    Ok(Vary {
+        material: material.to_string(),
+        param: param.to_string(),
+        values: poxel_renderer::reshade::parse_values(values)?,
+    })
+}
+
+/// `out.png` → `out_K.png`.
+fn frame_path(output: &std::path::Path, k: usize) -> PathBuf {
+    let stem = output.file_stem().unwrap_or_default().to_string_lossy();
+    let name = match output.extension() {
+        Some(ext) => format!("{stem}_{k}.{}", ext.to_string_lossy()),
+        None => format!("{stem}_{k}"),
+    };
+    output.with_file_name(name)
+}
+
+fn value_text(v: &poxel_compiler::Value) -> String {
+    use poxel_compiler::Value;
+    match v {
+        Value::Float(x) => format!("{x}"),
+        Value::Int(x) => format!("{x}"),
+        Value::Bool(x) => format!("{x}"),
+        Value::Vec2([a, b]) => format!("{a}:{b}"),
+        Value::Vec3([a, b, c]) => format!("{a}:{b}:{c}"),
+        Value::Str(s) => s.clone(),
+    }
+}
+
+/// `poxel render --vary`: one image per value.
+fn render_varying(
+    args: &RenderArgs,
+    vary: &Vary,
+    scene: scene::Scene,
+    output: &std::path::Path,
+) -> Result<(), SceneError> {
+    use poxel_renderer::reshade::{self, Method};
+    let options = RenderOptions {
+        size: args.size,
+        spp: args.spp,
+        threads: args.threads,
+        tile: args.tile,
+        progress: None,
+    };
+    let varied = reshade::render_varying(
+        &scene,
+        &poxel_optimizer::Options::level(args.opt),
+        &vary.material,
+        &vary.param,
+        &vary.values,
+        &options,
+    )?;
+    match &varied.method {
+        Method::Reshaded {
+            cache_fields,
+            invariant_ops,
+            variant_ops,
+            samples,
+            full_frames,
+        } => {
+            eprintln!(
+                "re-shading `{}.{}`: {samples} samples cached ({cache_fields} cache fields); \
+                 invariant part {invariant_ops} ops, variant part {variant_ops} ops",
+                vary.material, vary.param
+            );
+            for k in full_frames {
+                eprintln!(
+                    "note: frame {k} was rendered in full: the material is partly transparent \
+                     at that value"
+                );
+            }
+        }
+        Method::FullRenders { reason } => {
+            eprintln!("note: rendering every frame in full: {reason}");
+        }
+    }
+    let first = varied.frames.first().map_or(0.0, |f| f.seconds);
+    for (k, frame) in varied.frames.iter().enumerate() {
+        let path = frame_path(output, k);
+        frame.film.write(&path)?;
+        let value = value_text(&frame.value);
+        eprintln!(
+            "frame {k} ({}.{} = {value}): {:.3} s{} -> {}",
+            vary.material,
+            vary.param,
+            frame.seconds,
+            if k > 0 && frame.seconds > 0.0 {
+                format!(" ({:.1}x faster than frame 0)", first / frame.seconds)
+            } else {
+                String::new()
+            },
+            path.display()
+        );
+        if args.stats {
+            let method = match &varied.method {
+                Method::Reshaded { full_frames, .. } if !full_frames.contains(&k) => "reshaded",
+                _ => "full",
+            };
+            println!(
+                "{}",
+                serde_json::json!({
+                    "frame": k,
+                    "material": vary.material,
+                    "param": vary.param,
+                    "value": value,
+                    "seconds": frame.seconds,
+                    "method": if k == 0 && method == "reshaded" { "invariant+variant" } else { method },
+                    "output": path.display().to_string(),
+                })
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Arguments of `poxel merge`.
@@ -117,6 +258,9 @@ fn render(args: &RenderArgs) -> Result<(), SceneError> {
     let scene = scene::load(&args.scene)?;
     for w in &scene.warnings {
         eprintln!("warning: {w}");
+    }
+    if let Some(vary) = &args.vary {
+        return render_varying(args, vary, scene, &output);
     }
     let (renderer, _compile_seconds) = material::prepare(scene, args.opt)?;
     let load =

@@ -194,3 +194,28 @@ fn scenes_with_secondary_rays_fall_back_to_full_renders() {
     }
     assert_frames_equal_full_renders(&s, &name, "kd", &v, Level::O2);
 }
+
+#[test]
+fn transparency_seen_by_camera_rays_falls_back_to_full_renders() {
+    // invisible.toml: camera rays pass through an invisible and a half-transparent sphere.
+    let s = load("invisible.toml");
+    let v = vary(&s, "ground", "scale", "2.0,8.0", Level::O2);
+    match &v.method {
+        Method::FullRenders { reason } => assert!(reason.contains("transparent"), "{reason}"),
+        m => panic!("{m:?}"),
+    }
+    assert_frames_equal_full_renders(&s, "ground", "scale", &v, Level::O2);
+}
+
+#[test]
+fn a_value_that_makes_the_material_transparent_is_rendered_in_full() {
+    // MTL `d` is the opacity: at 1 the frame re-shades, at 0.5 the ordinary path must trace
+    // behind the sphere, so that frame is a full render.
+    let s = load("reshade.toml");
+    let v = vary(&s, "glossy", "d", "1.0,0.5", Level::O2);
+    match &v.method {
+        Method::Reshaded { full_frames, .. } => assert_eq!(full_frames, &[1]),
+        m => panic!("{m:?}"),
+    }
+    assert_frames_equal_full_renders(&s, "glossy", "d", &v, Level::O2);
+}
