@@ -297,3 +297,28 @@ pub fn merge(args: MergeArgs) -> ExitCode {
         Err(e) => fail(e),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use poxel_compiler::Value;
+
+    #[test]
+    fn vary_parses_material_param_and_values() {
+        let v = parse_vary("file.obj:leftWall.kd=0.1:0.2:0.3,0.5").unwrap();
+        assert_eq!(v.material, "file.obj:leftWall");
+        assert_eq!(v.param, "kd");
+        assert_eq!(
+            v.values,
+            vec![Value::Vec3([0.1, 0.2, 0.3]), Value::Float(0.5)]
+        );
+        assert!(parse_vary("glossy.ns").is_err());
+        assert!(parse_vary("glossy=1,2").is_err());
+        assert!(parse_vary(".ns=1,2").is_err());
+        assert!(parse_vary("glossy.ns=1,abc").is_err());
+        assert_eq!(
+            frame_path(std::path::Path::new("out/a.png"), 3),
+            PathBuf::from("out/a_3.png")
+        );
+    }
+}

@@ -13,10 +13,11 @@
 //! (tested in `tests/reshade.rs`).
 //!
 //! Scope: only camera-ray hits are re-shaded. When the varied material could also be seen
-//! through secondary rays (some material calls `trace()`) or through transparency (some
-//! material writes `opacity` or has `opacity < 1`), or when the variant part still needs host
-//! services, the frames are instead rendered in full, one per value, and [`Method::FullRenders`]
-//! says why.
+//! through secondary rays (some material calls `trace()`), when a camera ray of the first frame
+//! meets a partly transparent surface, or when the variant part still needs host services,
+//! the frames are instead rendered in full, one per value, and [`Method::FullRenders`] says
+//! why. A frame whose value makes the varied material itself partly transparent is rendered
+//! in full (listed in `full_frames` of [`Method::Reshaded`]).
 
 use crate::camera::Camera;
 use crate::film::Film;
