@@ -15,7 +15,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use poxel_vm::asm::Assembler;
+use poxel_vm::asm::{Assembler, LightLoop};
 use poxel_vm::{
     math, noise, verify, FieldType, Host, Op, Packet, Reg, RegType, Shape, TestHost, TestLight,
     VerifiedProgram, Vm,
@@ -309,7 +309,6 @@ fn phong_program() -> VerifiedProgram {
     let c = a.field("C", FieldType::Color);
     let tex = a.texture("albedo.png");
     let zero = a.constant(0.0);
-    let one = a.constant(1.0);
     let ks = a.constant(KS);
     let exponent = a.constant(EXPONENT);
     let kd = a.regs(4, RegType::Float);
@@ -319,10 +318,8 @@ fn phong_program() -> VerifiedProgram {
     let tmp = a.regs(3, RegType::Float);
     let dist = a.temp();
     let i = a.temp();
-    let count = a.temp();
     let ndl = a.temp();
     let spec = a.temp();
-    let cond = a.regs(1, RegType::Mask);
     let s3 = Shape::VEC3;
     a.push(Op::Texture {
         d: kd,
@@ -335,27 +332,15 @@ fn phong_program() -> VerifiedProgram {
         d: c,
         a: zero,
     });
-    a.push(Op::Mov {
-        s: S1,
-        d: i,
-        a: zero,
-    });
-    a.push(Op::LightCount { d: count });
-    a.begin_loop(16);
-    a.push(Op::Lt {
-        d: cond,
-        a: i,
-        b: count,
-    });
-    a.loop_if(cond);
-    a.push(Op::LightSample {
-        l,
-        cl,
-        dist,
+    let regs = LightLoop {
         index: i,
         p,
         n,
-    });
+        l,
+        cl,
+        dist,
+    };
+    a.begin_light_loop(16, regs);
     a.push(Op::Dot {
         s: s3,
         d: ndl,
@@ -422,12 +407,6 @@ fn phong_program() -> VerifiedProgram {
         a: cl,
         b: spec,
         c,
-    });
-    a.push(Op::Add {
-        s: S1,
-        d: i,
-        a: i,
-        b: one,
     });
     a.end_loop();
     verify(a.finish()).expect("phong verifies")

@@ -8,7 +8,7 @@
 //!
 //! Run with `cargo run --release --example embed`.
 
-use poxel_vm::asm::Assembler;
+use poxel_vm::asm::{Assembler, LightLoop};
 use poxel_vm::host::{Vec3Lanes, Vec3LanesMut};
 use poxel_vm::{verify, FieldType, Host, Op, Packet, RegType, Shape, Vm};
 
@@ -53,38 +53,25 @@ fn lambert_program() -> poxel_vm::VerifiedProgram {
     let n = a.field("N", FieldType::Vec3);
     let c = a.field("C", FieldType::Color);
     let zero = a.constant(0.0);
-    let one = a.constant(1.0);
     let kd = a.constant(0.8);
     let (l, cl) = (a.regs(3, RegType::Float), a.regs(3, RegType::Float));
-    let (dist, i, count, cos) = (a.temp(), a.temp(), a.temp(), a.temp());
-    let more = a.regs(1, RegType::Mask);
+    let (dist, index, cos) = (a.temp(), a.temp(), a.temp());
     let s1 = Shape::SCALAR;
     a.push(Op::Mov {
         s: Shape::VEC3.with_broadcast(0),
         d: c,
         a: zero,
     });
-    a.push(Op::Mov {
-        s: s1,
-        d: i,
-        a: zero,
-    });
-    a.push(Op::LightCount { d: count });
-    a.begin_loop(8);
-    a.push(Op::Lt {
-        d: more,
-        a: i,
-        b: count,
-    });
-    a.loop_if(more);
-    a.push(Op::LightSample {
+    // Up to 8 lights: L, Cl and Ldist of light `index` from (P, N) each iteration.
+    let regs = LightLoop {
+        index,
+        p,
+        n,
         l,
         cl,
         dist,
-        index: i,
-        p,
-        n,
-    });
+    };
+    a.begin_light_loop(8, regs);
     a.push(Op::Dot {
         s: Shape::VEC3,
         d: cos,
@@ -109,12 +96,6 @@ fn lambert_program() -> poxel_vm::VerifiedProgram {
         a: cl,
         b: cos,
         c,
-    });
-    a.push(Op::Add {
-        s: s1,
-        d: i,
-        a: i,
-        b: one,
     });
     a.end_loop();
     verify(a.finish()).expect("the program verifies")

@@ -20,8 +20,25 @@
 //! assert_eq!(packet.get(c_slot, 3), [0.125; 3]);
 //! ```
 
-use crate::op::{Op, Reg};
+use crate::op::{Op, Reg, Shape};
 use crate::program::{FieldSlot, FieldType, Program, RegType};
+
+/// The registers of a light loop ([`Assembler::begin_light_loop`]).
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct LightLoop {
+    /// The light index (an integer-valued float); the loop sets and steps it.
+    pub index: Reg,
+    /// The position lights are sampled from (3 registers).
+    pub p: Reg,
+    /// The normal at `p` (3 registers).
+    pub n: Reg,
+    /// Filled each iteration: unit direction to the light sample (3 registers).
+    pub l: Reg,
+    /// Filled each iteration: light arriving (3 registers).
+    pub cl: Reg,
+    /// Filled each iteration: distance to the light sample.
+    pub dist: Reg,
+}
 
 /// Builds a [`Program`] op by op, allocating registers for fields, constants and temporaries.
 #[derive(Debug, Default)]
@@ -33,8 +50,16 @@ pub struct Assembler {
 
 #[derive(Debug)]
 enum Open {
-    If { at: usize, else_at: Option<usize> },
-    Loop { at: usize, test: Option<usize> },
+    If {
+        at: usize,
+        else_at: Option<usize>,
+    },
+    /// `step`: the index a light loop adds 1 to at the end of each iteration.
+    Loop {
+        at: usize,
+        test: Option<usize>,
+        step: Option<Reg>,
+    },
 }
 
 impl Assembler {
@@ -154,7 +179,45 @@ impl Assembler {
     /// [`loop_if`](Assembler::loop_if), the body and [`end_loop`](Assembler::end_loop).
     pub fn begin_loop(&mut self, max: u32) {
         let at = self.push(Op::Loop { max, end_pc: 0 });
-        self.open.push(Open::Loop { at, test: None });
+        self.open.push(Open::Loop {
+            at,
+            test: None,
+            step: None,
+        });
+    }
+
+    /// Opens the light loop as the language's `each_light` lowers it: `index = 0`, then at most
+    /// `max` iterations while `index < nlights`, each sampling light `index` from `regs.p`,
+    /// `regs.n` into `regs.l`, `regs.cl`, `regs.dist`. The body follows; close it with
+    /// [`end_loop`](Assembler::end_loop), which also steps the index.
+    pub fn begin_light_loop(&mut self, max: u32, regs: LightLoop) {
+        let zero = self.constant(0.0);
+        let count = self.temp();
+        let more = self.regs(1, RegType::Mask);
+        self.push(Op::Mov {
+            s: Shape::SCALAR,
+            d: regs.index,
+            a: zero,
+        });
+        self.push(Op::LightCount { d: count });
+        self.begin_loop(max);
+        self.push(Op::Lt {
+            d: more,
+            a: regs.index,
+            b: count,
+        });
+        self.loop_if(more);
+        self.push(Op::LightSample {
+            l: regs.l,
+            cl: regs.cl,
+            dist: regs.dist,
+            index: regs.index,
+            p: regs.p,
+            n: regs.n,
+        });
+        if let Some(Open::Loop { step, .. }) = self.open.last_mut() {
+            *step = Some(regs.index);
+        }
     }
 
     /// The loop test of the innermost open loop: lanes where `m` fails leave it.
@@ -173,7 +236,16 @@ impl Assembler {
     /// Closes the innermost open loop, patching its jump targets.
     pub fn end_loop(&mut self) {
         match self.open.pop() {
-            Some(Open::Loop { at, test }) => {
+            Some(Open::Loop { at, test, step }) => {
+                if let Some(index) = step {
+                    let one = self.constant(1.0);
+                    self.push(Op::Add {
+                        s: Shape::SCALAR,
+                        d: index,
+                        a: index,
+                        b: one,
+                    });
+                }
                 let end = self.push(Op::EndLoop {
                     head_pc: at as u32 + 1,
                 }) as u32;

@@ -2,7 +2,7 @@
 //! random and extreme inputs; masks through nested `if` and bounded loops; packet widths and
 //! instruction sets giving identical bits.
 
-use poxel_vm::asm::Assembler;
+use poxel_vm::asm::{Assembler, LightLoop};
 use poxel_vm::{verify, FieldType, Isa, Op, Packet, Reg, RegType, Shape, TestHost, TestLight, Vm};
 
 /// Extreme values every op is run on, plus a deterministic random stream.
@@ -705,39 +705,24 @@ fn light_loop_with_visibility_sums_visible_lights() {
     let cl = a.regs(3, RegType::Float);
     let dist = a.temp();
     let i = a.temp();
-    let count = a.temp();
-    let cond = a.regs(1, RegType::Mask);
     let vis = a.regs(1, RegType::Mask);
     let cos = a.temp();
     let zero = a.constant(0.0);
-    let one = a.constant(1.0);
     let s3 = Shape::VEC3;
     a.push(Op::Mov {
         s: s3.with_broadcast(0),
         d: c,
         a: zero,
     });
-    a.push(Op::Mov {
-        s: Shape::SCALAR,
-        d: i,
-        a: zero,
-    });
-    a.push(Op::LightCount { d: count });
-    a.begin_loop(16);
-    a.push(Op::Lt {
-        d: cond,
-        a: i,
-        b: count,
-    });
-    a.loop_if(cond);
-    a.push(Op::LightSample {
-        l,
-        cl,
-        dist,
+    let regs = LightLoop {
         index: i,
         p: pos,
         n: nrm,
-    });
+        l,
+        cl,
+        dist,
+    };
+    a.begin_light_loop(16, regs);
     a.push(Op::Visible {
         d: vis,
         p: pos,
@@ -765,12 +750,6 @@ fn light_loop_with_visibility_sums_visible_lights() {
         c,
     });
     a.end_if();
-    a.push(Op::Add {
-        s: Shape::SCALAR,
-        d: i,
-        a: i,
-        b: one,
-    });
     a.end_loop();
     let p = verify(a.finish()).unwrap();
     let mut host = TestHost {

@@ -4,7 +4,7 @@
 
 use poxel_renderer::scene;
 use poxel_renderer::{Renderer, Scene};
-use poxel_vm::asm::Assembler;
+use poxel_vm::asm::{Assembler, LightLoop};
 use poxel_vm::{verify, FieldType, Op, Reg, RegType, Shape, VerifiedProgram};
 use std::path::Path;
 
@@ -20,13 +20,10 @@ pub fn lambert(shadowed: bool) -> VerifiedProgram {
     let cl = a.field("Cl", FieldType::Color);
     let dist = a.field("Ldist", FieldType::Float);
     let i = a.field("light", FieldType::Int);
-    let count = a.temp();
-    let cond = a.regs(1, RegType::Mask);
     let vis = a.regs(1, RegType::Mask);
     let cos = a.temp();
     let tmp = a.regs(3, RegType::Float);
     let zero = a.constant(0.0);
-    let one = a.constant(1.0);
     let inv_pi = a.constant(std::f32::consts::FRAC_1_PI);
     let s3 = Shape::VEC3;
     a.push(Op::Mov {
@@ -34,27 +31,15 @@ pub fn lambert(shadowed: bool) -> VerifiedProgram {
         d: c,
         a: emission,
     });
-    a.push(Op::Mov {
-        s: Shape::SCALAR,
-        d: i,
-        a: zero,
-    });
-    a.push(Op::LightCount { d: count });
-    a.begin_loop(64);
-    a.push(Op::Lt {
-        d: cond,
-        a: i,
-        b: count,
-    });
-    a.loop_if(cond);
-    a.push(Op::LightSample {
-        l,
-        cl,
-        dist,
+    let regs = LightLoop {
         index: i,
         p: pos,
         n: nrm,
-    });
+        l,
+        cl,
+        dist,
+    };
+    a.begin_light_loop(64, regs);
     if shadowed {
         a.push(Op::Visible {
             d: vis,
@@ -98,12 +83,6 @@ pub fn lambert(shadowed: bool) -> VerifiedProgram {
     if shadowed {
         a.end_if();
     }
-    a.push(Op::Add {
-        s: Shape::SCALAR,
-        d: i,
-        a: i,
-        b: one,
-    });
     a.end_loop();
     verify(a.finish()).unwrap()
 }
