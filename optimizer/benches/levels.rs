@@ -4,11 +4,17 @@
 //! `cargo bench -p poxel-optimizer --bench levels` prints a summary table first (median of
 //! repeated timed runs, the numbers in `docs/optimizer.md`), then runs the criterion groups
 //! `levels/<material>/O<n>` (throughput in samples).
+//!
+//! Each material is timed twice: with [`TestHost`] answering the service calls (point lights,
+//! an occluding plane), and "VM only", where a [`Recorded`] host replays the answers TestHost
+//! gave in a first run, so the host's own work (≈ 5 ns per light sample) drops out and what is
+//! left is the VM's time.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use poxel_compiler::Session;
 use poxel_compiler::Value;
 use poxel_optimizer::{compile, split_on_param, Facts, Level, Options};
+use poxel_vm::host::{Host, Vec3Lanes, Vec3LanesMut};
 use poxel_vm::{Packet, Services, TestHost, TestLight, VerifiedProgram, Vm};
 use std::hint::black_box;
 use std::time::Instant;
@@ -66,6 +72,129 @@ fn host() -> TestHost {
     }
 }
 
+/// A host that first records the answers of [`TestHost`] (one entry per call, in call order)
+/// and then replays them: a run costs the VM's work plus a copy per call.
+struct Recorded {
+    inner: TestHost,
+    recording: bool,
+    tape: Vec<Vec<f32>>,
+    next: usize,
+}
+
+impl Recorded {
+    fn new() -> Recorded {
+        Recorded {
+            inner: host(),
+            recording: true,
+            tape: Vec::new(),
+            next: 0,
+        }
+    }
+
+    /// Starts a replay of the recorded calls from the first.
+    fn rewind(&mut self) {
+        self.recording = false;
+        self.next = 0;
+    }
+
+    /// Records what `call` writes to `outs`, or replays the next recorded answer into them.
+    fn answer(
+        &mut self,
+        outs: &mut [&mut [f32]],
+        call: impl FnOnce(&mut TestHost, &mut [&mut [f32]]),
+    ) {
+        if self.recording {
+            call(&mut self.inner, outs);
+            self.tape
+                .push(outs.iter().flat_map(|o| o.iter().copied()).collect());
+        } else {
+            let mut at = 0;
+            for o in outs.iter_mut() {
+                let n = o.len();
+                o.copy_from_slice(&self.tape[self.next][at..at + n]);
+                at += n;
+            }
+        }
+        self.next += 1;
+    }
+}
+
+impl Host for Recorded {
+    fn texture(
+        &mut self,
+        tex: u32,
+        active: &[bool],
+        uv: [&[f32]; 2],
+        w: &[f32],
+        out: [&mut [f32]; 4],
+    ) {
+        let [r, g, b, a] = out;
+        self.answer(&mut [r, g, b, a], |h, o| {
+            let [r, g, b, a] = o else { unreachable!() };
+            h.texture(tex, active, uv, w, [r, g, b, a])
+        });
+    }
+
+    fn visible(
+        &mut self,
+        active: &[bool],
+        p: Vec3Lanes,
+        l: Vec3Lanes,
+        d: &[f32],
+        out: &mut [bool],
+    ) {
+        if self.recording {
+            self.inner.visible(active, p, l, d, out);
+            self.tape
+                .push(out.iter().map(|&o| f32::from(u8::from(o))).collect());
+        } else {
+            for (o, &t) in out.iter_mut().zip(&self.tape[self.next]) {
+                *o = t != 0.0;
+            }
+        }
+        self.next += 1;
+    }
+
+    fn trace(&mut self, active: &[bool], o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
+        let [x, y, z] = out;
+        self.answer(&mut [x, y, z], |h, c| {
+            let [x, y, z] = c else { unreachable!() };
+            h.trace(active, o, dir, [x, y, z])
+        });
+    }
+
+    fn radiosity(&mut self, active: &[bool], p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
+        let [x, y, z] = out;
+        self.answer(&mut [x, y, z], |h, c| {
+            let [x, y, z] = c else { unreachable!() };
+            h.radiosity(active, p, n, [x, y, z])
+        });
+    }
+
+    fn light_count(&mut self) -> u32 {
+        self.inner.light_count()
+    }
+
+    fn light_sample(
+        &mut self,
+        active: &[bool],
+        index: &[f32],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        l: Vec3LanesMut,
+        cl: Vec3LanesMut,
+        dist: &mut [f32],
+    ) {
+        let ([lx, ly, lz], [r, g, b]) = (l, cl);
+        self.answer(&mut [lx, ly, lz, r, g, b, dist], |h, o| {
+            let [lx, ly, lz, r, g, b, d] = o else {
+                unreachable!()
+            };
+            h.light_sample(active, index, p, n, [lx, ly, lz], [r, g, b], d)
+        });
+    }
+}
+
 fn options(level: Level) -> Options {
     Options {
         facts: Facts {
@@ -118,18 +247,33 @@ fn programs(s: &Session, name: &str) -> Vec<(Level, VerifiedProgram, usize)> {
         .collect()
 }
 
-/// Nanoseconds per sample: the median of 15 timed batches.
-fn ns_per_sample(p: &VerifiedProgram) -> f64 {
+/// Nanoseconds per sample: the median of 15 timed batches, with [`TestHost`] or (`vm_only`)
+/// with a [`Recorded`] host. The packet is filled once and not rebound between runs, so every
+/// run sees the same inputs (only `C` accumulates, which changes no timing).
+fn ns_per_sample(p: &VerifiedProgram, vm_only: bool) -> f64 {
     let mut vm = Vm::new();
-    let mut h = host();
     let mut pk = packet(p);
+    if vm_only {
+        let mut h = Recorded::new();
+        vm.run(p, &mut pk, &mut h);
+        time_runs(|| {
+            h.rewind();
+            vm.run(p, black_box(&mut pk), &mut h);
+        })
+    } else {
+        let mut h = host();
+        time_runs(|| vm.run(p, black_box(&mut pk), &mut h))
+    }
+}
+
+/// Nanoseconds per sample of `run` (one packet): the median of 15 batches of 200 runs.
+fn time_runs(mut run: impl FnMut()) -> f64 {
     let mut times = Vec::new();
     for _ in 0..15 {
         let runs = 200;
         let start = Instant::now();
         for _ in 0..runs {
-            pk.bind(p);
-            vm.run(p, black_box(&mut pk), &mut h);
+            run();
         }
         times.push(start.elapsed().as_secs_f64() / (runs * WIDTH) as f64 * 1e9);
     }
@@ -138,30 +282,37 @@ fn ns_per_sample(p: &VerifiedProgram) -> f64 {
 }
 
 fn summary(s: &Session) {
-    println!("| material | ops O0/O1/O2/O3 | ns/sample O0 | O1 | O2 | O3 | O0/O2 |");
-    println!("|---|---|---|---|---|---|---|");
-    let mut speedups = Vec::new();
-    let mut removed = Vec::new();
+    println!(
+        "| material | VM ops O0/O1/O2/O3 | ns/sample O0 | O1 | O2 | O3 | O0/O2 | VM only O0 | O2 | O0/O2 |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let (mut speedups, mut vm_speedups, mut removed) = (Vec::new(), Vec::new(), Vec::new());
     for (name, _) in MATERIALS {
         let ps = programs(s, name);
-        let ns: Vec<f64> = ps.iter().map(|(_, p, _)| ns_per_sample(p)).collect();
+        let ns: Vec<f64> = ps.iter().map(|(_, p, _)| ns_per_sample(p, false)).collect();
+        let vm_ns = [ns_per_sample(&ps[0].1, true), ns_per_sample(&ps[2].1, true)];
         let ops: Vec<String> = ps.iter().map(|(_, _, n)| n.to_string()).collect();
         speedups.push(ns[0] / ns[2]);
+        vm_speedups.push(vm_ns[0] / vm_ns[1]);
         removed.push(1.0 - ps[2].2 as f64 / ps[0].2 as f64);
         println!(
-            "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2}× |",
+            "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2}× | {:.1} | {:.1} | {:.2}× |",
             ops.join("/"),
             ns[0],
             ns[1],
             ns[2],
             ns[3],
-            ns[0] / ns[2]
+            ns[0] / ns[2],
+            vm_ns[0],
+            vm_ns[1],
+            vm_ns[0] / vm_ns[1],
         );
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     println!(
-        "\nmean O0/O2 speed-up {:.2}×, mean fraction of VM ops removed at O2 {:.0}%",
+        "\nmean O0/O2 speed-up {:.2}× (VM only {:.2}×), mean fraction of VM ops removed at O2 {:.0}%",
         mean(&speedups),
+        mean(&vm_speedups),
         100.0 * mean(&removed)
     );
 }
@@ -194,7 +345,7 @@ fn reshade_summary() {
             }
         }
     }
-    let (t_whole, t_var) = (ns_per_sample(&whole), ns_per_packet(&var, &mut pv));
+    let (t_whole, t_var) = (ns_per_sample(&whole, false), ns_per_packet(&var, &mut pv));
     println!(
         "\nre-shading (--vary m.gain): whole program {} ops {t_whole:.1} ns/sample, variant part \
          {} ops {t_var:.1} ns/sample: {:.1}× per further frame",
@@ -204,21 +355,11 @@ fn reshade_summary() {
     );
 }
 
-/// Like [`ns_per_sample`] on a prepared packet (not rebound: the cache fields stay).
+/// Like [`ns_per_sample`] on a prepared packet (its cache fields filled).
 fn ns_per_packet(p: &VerifiedProgram, pk: &mut Packet) -> f64 {
     let mut vm = Vm::new();
     let mut h = host();
-    let mut times = Vec::new();
-    for _ in 0..15 {
-        let runs = 200;
-        let start = Instant::now();
-        for _ in 0..runs {
-            vm.run(p, black_box(&mut *pk), &mut h);
-        }
-        times.push(start.elapsed().as_secs_f64() / (runs * WIDTH) as f64 * 1e9);
-    }
-    times.sort_by(f64::total_cmp);
-    times[times.len() / 2]
+    time_runs(|| vm.run(p, black_box(&mut *pk), &mut h))
 }
 
 fn bench(c: &mut Criterion) {
@@ -236,10 +377,7 @@ fn bench(c: &mut Criterion) {
             let mut h = host();
             let mut pk = packet(&p);
             g.bench_function(format!("{level:?}"), |b| {
-                b.iter(|| {
-                    pk.bind(&p);
-                    vm.run(&p, black_box(&mut pk), &mut h);
-                })
+                b.iter(|| vm.run(&p, black_box(&mut pk), &mut h))
             });
         }
         g.finish();
