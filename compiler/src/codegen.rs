@@ -342,7 +342,7 @@ fn analyse(f: &Function, b: &Block, a: &mut Analysis, pos: &mut usize) {
                     }
                 }
             }
-            Stmt::Store(st, v) => {
+            Stmt::Store(st, v, _) => {
                 use_at(a, *v, p);
                 a.stores.entry(*st).or_default().push(p);
                 if let Storage::Var(_) = st {
@@ -426,7 +426,7 @@ impl Emitter<'_> {
         for s in b {
             match s {
                 Stmt::Def(v) => self.def(*v),
-                Stmt::Store(st, v) => {
+                Stmt::Store(st, v, _) => {
                     let d = Reg((self.storage_reg)(*st));
                     let a = (self.reg_of)(*v);
                     let ty = self.f.storage_ty(*st);
@@ -909,7 +909,7 @@ fn collect_pairs(b: &Block, pos: &mut usize, out: &mut Vec<(Value, Storage, usiz
             Stmt::Def(v) => {
                 defs.insert(*v, ());
             }
-            Stmt::Store(s, v) => {
+            Stmt::Store(s, v, _) => {
                 if defs.contains_key(v) {
                     out.push((*v, *s, *pos));
                 }

@@ -15,6 +15,10 @@
 //!   store C, v2
 //! }
 //! ```
+//!
+//! Every store and every value records the shader instance whose code produced it (its
+//! *provenance*: [`Function::shaders`], printed as `shader s0 tint` declarations and ` @s0`
+//! suffixes), so the optimizer can tell which shaders of the program still do any work.
 
 use crate::types::Type;
 use smallvec::SmallVec;
@@ -33,6 +37,11 @@ pub struct FieldId(pub u32);
 /// A local variable handle: an index into [`Function::vars`].
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
 pub struct VarId(pub u32);
+
+/// A shader instance handle: an index into [`Function::shaders`]. Each inlined shader call
+/// (and each control-structure shader such as `each_light`) is one instance.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ShaderId(pub u32);
 
 /// Something a [`Stmt::Store`] writes and an [`Inst::Load`] reads.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -277,6 +286,8 @@ pub struct ValueData {
     pub ty: Type,
     /// How it is computed.
     pub inst: Inst,
+    /// The shader instance whose code computes it (`None` for glue the compiler adds).
+    pub shader: Option<ShaderId>,
 }
 
 /// A statement.
@@ -284,8 +295,9 @@ pub struct ValueData {
 pub enum Stmt {
     /// Computes a value here.
     Def(Value),
-    /// Writes a value to a field or variable (active lanes only).
-    Store(Storage, Value),
+    /// Writes a value to a field or variable (active lanes only), on behalf of a shader
+    /// instance.
+    Store(Storage, Value, Option<ShaderId>),
     /// Masked conditional.
     If {
         /// The condition (a `bool`).
@@ -323,6 +335,8 @@ pub struct Function {
     pub vars: Vec<VarDecl>,
     /// Texture files, indexed by [`Inst::Texture`]'s slot.
     pub textures: Vec<String>,
+    /// The shader instances inlined into it (their names), indexed by [`ShaderId`].
+    pub shaders: Vec<String>,
     /// The value arena.
     pub values: Vec<ValueData>,
     /// The code.
@@ -345,10 +359,19 @@ impl Function {
     pub fn ty(&self, v: Value) -> Type {
         self.values[v.0 as usize].ty
     }
-    /// Adds a value to the arena (the caller places its `Def`).
+    /// Adds a value without provenance to the arena (the caller places its `Def`).
     pub fn add_value(&mut self, ty: Type, inst: Inst) -> Value {
-        self.values.push(ValueData { ty, inst });
+        self.add_value_of(ty, inst, None)
+    }
+    /// Adds a value computed by shader instance `shader` to the arena.
+    pub fn add_value_of(&mut self, ty: Type, inst: Inst, shader: Option<ShaderId>) -> Value {
+        self.values.push(ValueData { ty, inst, shader });
         Value(self.values.len() as u32 - 1)
+    }
+    /// A new shader instance named `name`.
+    pub fn shader_instance(&mut self, name: &str) -> ShaderId {
+        self.shaders.push(name.to_string());
+        ShaderId(self.shaders.len() as u32 - 1)
     }
     /// The field named `name`, added with type `ty` if new.
     pub fn field(&mut self, name: &str, ty: Type) -> FieldId {
@@ -417,6 +440,14 @@ pub(crate) fn write_float(f: &mut fmt::Formatter<'_>, x: f32) -> fmt::Result {
     }
 }
 
+/// The ` @sN` provenance suffix of a def or store.
+fn write_origin(f: &mut fmt::Formatter<'_>, origin: Option<ShaderId>) -> fmt::Result {
+    match origin {
+        Some(s) => write!(f, " @s{}", s.0),
+        None => Ok(()),
+    }
+}
+
 impl fmt::Display for Function {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "function {} {{", self.name)?;
@@ -428,6 +459,9 @@ impl fmt::Display for Function {
         }
         for (i, t) in self.textures.iter().enumerate() {
             writeln!(f, "  texture t{i} {t:?}")?;
+        }
+        for (i, s) in self.shaders.iter().enumerate() {
+            writeln!(f, "  shader s{i} {s}")?;
         }
         self.write_block(f, &self.body, 1)?;
         writeln!(f, "}}")
@@ -471,9 +505,14 @@ impl Function {
                         }
                         Inst::Texture(t, uv, w) => write!(f, "tex t{t}, v{}, v{}", uv.0, w.0)?,
                     }
+                    write_origin(f, d.shader)?;
                     writeln!(f)?;
                 }
-                Stmt::Store(s, v) => writeln!(f, "{pad}store {}, v{}", self.storage_name(*s), v.0)?,
+                Stmt::Store(s, v, origin) => {
+                    write!(f, "{pad}store {}, v{}", self.storage_name(*s), v.0)?;
+                    write_origin(f, *origin)?;
+                    writeln!(f)?;
+                }
                 Stmt::If {
                     cond,
                     then,

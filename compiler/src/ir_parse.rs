@@ -1,6 +1,8 @@
 //! The IR text parser: the inverse of `Function`'s `Display` (see [`crate::ir`]).
 
-use crate::ir::{Block, FieldId, Function, Inst, Opcode, Stmt, Storage, Value, VarDecl, VarId};
+use crate::ir::{
+    Block, FieldId, Function, Inst, Opcode, ShaderId, Stmt, Storage, Value, VarDecl, VarId,
+};
 use crate::types::Type;
 use smallvec::SmallVec;
 use std::collections::HashMap;
@@ -94,6 +96,15 @@ impl<'t> P<'t> {
                     return err(ln, format!("expected texture t{}", self.f.textures.len()));
                 }
                 self.f.textures.push(unquote(ln, rest.trim())?);
+            } else if let Some(r) = l.strip_prefix("shader ") {
+                let (id, name) = r.split_once(' ').unwrap_or((r, ""));
+                if id != format!("s{}", self.f.shaders.len()) || name.trim().is_empty() {
+                    return err(
+                        ln,
+                        format!("expected `shader s{} NAME`", self.f.shaders.len()),
+                    );
+                }
+                self.f.shaders.push(name.trim().to_string());
             } else {
                 break;
             }
@@ -121,6 +132,7 @@ impl<'t> P<'t> {
             if l.starts_with('}') {
                 return Ok((b, l));
             }
+            let (l, origin) = self.origin(ln, l)?;
             if let Some(r) = l.strip_prefix("store ") {
                 let (s, v) = r
                     .split_once(", ")
@@ -128,7 +140,7 @@ impl<'t> P<'t> {
                     .or_else(|_| err(ln, "expected `store LOCATION, vN`"))?;
                 let s = self.storage(ln, s)?;
                 let v = self.value(ln, v)?;
-                b.push(Stmt::Store(s, v));
+                b.push(Stmt::Store(s, v, origin));
             } else if let Some(r) = l.strip_prefix("if ") {
                 let c = r
                     .strip_suffix(" {")
@@ -177,8 +189,20 @@ impl<'t> P<'t> {
                 });
             } else {
                 let v = self.def(ln, l)?;
+                self.f.values[v.0 as usize].shader = origin;
                 b.push(Stmt::Def(v));
             }
+        }
+    }
+
+    /// Splits a trailing ` @sN` provenance suffix off a def or store line.
+    fn origin<'l>(&self, ln: usize, l: &'l str) -> Result<(&'l str, Option<ShaderId>), ParseError> {
+        let Some((rest, tag)) = l.rsplit_once(" @s") else {
+            return Ok((l, None));
+        };
+        match tag.parse::<usize>() {
+            Ok(i) if i < self.f.shaders.len() => Ok((rest, Some(ShaderId(i as u32)))),
+            _ => err(ln, format!("unknown shader instance `s{tag}`")),
         }
     }
 

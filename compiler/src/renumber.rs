@@ -27,7 +27,11 @@ pub fn renumber(f: &mut Function) {
             }
             Inst::Texture(t, uv, w) => Inst::Texture(*t, remap(*uv, &map), remap(*w, &map)),
         };
-        values.push(ValueData { ty: d.ty, inst });
+        values.push(ValueData {
+            ty: d.ty,
+            inst,
+            shader: d.shader,
+        });
     }
     let mut body = std::mem::take(&mut f.body);
     rewrite(&mut body, &|v| remap(v, &map));
@@ -61,7 +65,7 @@ fn rewrite(b: &mut Block, f: &dyn Fn(Value) -> Value) {
     for s in b {
         match s {
             Stmt::Def(v) => *v = f(*v),
-            Stmt::Store(_, v) => *v = f(*v),
+            Stmt::Store(_, v, _) => *v = f(*v),
             Stmt::If {
                 cond,
                 then,

@@ -71,9 +71,24 @@ fn random_function(seed: u64) -> Function {
     for i in 0..g.below(3) {
         f.texture(&format!("tex \"{i}\"\\.png"));
     }
+    for i in 0..g.below(4) {
+        f.shader_instance(&format!("shader_{i}"));
+    }
     let mut live: Vec<Value> = Vec::new();
     f.body = block(&mut g, &mut f, &mut live, 0);
+    // Random provenance on values (stores get theirs when made).
+    for i in 0..f.values.len() {
+        f.values[i].shader = origin(&mut g, &f);
+    }
     f
+}
+
+/// A random shader instance of `f`, or none.
+fn origin(g: &mut Gen, f: &Function) -> Option<ir::ShaderId> {
+    match g.below(f.shaders.len() + 1) {
+        0 => None,
+        i => Some(ir::ShaderId(i as u32 - 1)),
+    }
 }
 
 fn block(g: &mut Gen, f: &mut Function, live: &mut Vec<Value>, depth: usize) -> Vec<Stmt> {
@@ -144,7 +159,8 @@ fn block(g: &mut Gen, f: &mut Function, live: &mut Vec<Value>, depth: usize) -> 
             7 if !live.is_empty() => {
                 let v = live[g.below(live.len())];
                 let s = Storage::Field(ir::FieldId(g.below(f.fields.len()) as u32));
-                b.push(Stmt::Store(s, v));
+                let o = origin(g, f);
+                b.push(Stmt::Store(s, v, o));
             }
             8 if depth < 3 && !live.is_empty() => {
                 let cond = live[g.below(live.len())];
@@ -195,6 +211,7 @@ fn same(a: &Function, b: &Function) -> bool {
         && a.fields == b.fields
         && a.vars == b.vars
         && a.textures == b.textures
+        && a.shaders == b.shaders
 }
 
 proptest! {

@@ -6,14 +6,14 @@ use crate::{Level, Options, PassContext, PassStats};
 use poxel_compiler::ir::Function;
 use std::time::Instant;
 
-/// A named IR → IR pass. `run` returns the number of shaders it removed.
+/// A named IR → IR pass.
 pub struct Pass {
     /// The name `--passes` and `--no-pass` use.
     pub name: &'static str,
     /// What it does, in one line.
     pub doc: &'static str,
     /// The pass.
-    pub run: fn(&mut Function, &PassContext) -> usize,
+    pub run: fn(&mut Function, &PassContext),
     /// Exact (bit-identical results) or an approximation (`-O3` only).
     pub exact: bool,
 }
@@ -180,10 +180,14 @@ pub fn run(
     let mut stats = Vec::new();
     for p in selected(options) {
         let before = f.instruction_count();
+        let working = crate::stats::working_shaders(&f);
         let start = Instant::now();
-        let removed = (p.run)(&mut f, &cx);
+        (p.run)(&mut f, &cx);
         crate::walk::compact(&mut f);
         let seconds = start.elapsed().as_secs_f64();
+        let removed = working
+            .difference(&crate::stats::working_shaders(&f))
+            .count();
         if verify {
             crate::verify::verify(&f).map_err(|e| (p.name.to_string(), e))?;
         }

@@ -182,8 +182,9 @@ pub struct Compiled {
     pub passes: Vec<PassStats>,
     /// Shader calls the front end inlined.
     pub shaders_inlined: usize,
-    /// Shaders removed: by the front end (an `if` on a compile-time constant) plus by the
-    /// passes (`PassStats::shaders_removed`).
+    /// Shaders removed: by the front end (an `if` on a compile-time constant) plus the
+    /// shader instances that did work in the lowered IR and do none in the optimized IR
+    /// (`stats::working_shaders`).
     pub shaders_removed: usize,
 }
 
@@ -216,10 +217,11 @@ pub fn compile(
     options: &Options,
 ) -> Result<Compiled, Diagnostics> {
     let (f, lowered) = session.lower_with_stats(name, overrides)?;
+    let working = stats::working_shaders(&f);
     let (f, passes) = optimize(f, options);
     let program = poxel_compiler::codegen(&f);
-    let shaders_removed =
-        lowered.shaders_removed + passes.iter().map(|p| p.shaders_removed).sum::<usize>();
+    let removed_by_passes = working.difference(&stats::working_shaders(&f)).count();
+    let shaders_removed = lowered.shaders_removed + removed_by_passes;
     Ok(Compiled {
         program,
         passes,

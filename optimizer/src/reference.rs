@@ -52,7 +52,7 @@ fn block(f: &Function, b: &Block, s: &mut Sample, vals: &mut Vec<Comps>, host: &
                 let r = def(f, *v, s, vals, host);
                 vals[v.0 as usize] = r;
             }
-            Stmt::Store(storage, v) => {
+            Stmt::Store(storage, v, _) => {
                 let x = vals[v.0 as usize].clone();
                 match storage {
                     Storage::Field(i) => s.fields[i.0 as usize] = x,

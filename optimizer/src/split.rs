@@ -82,7 +82,7 @@ pub fn split_on_field(f: &Function, varying: &str, options: &Options) -> Result<
                 needed[a.0 as usize] = true;
             }
         }
-        Stmt::Store(_, v) | Stmt::If { cond: v, .. } | Stmt::Loop { cond: v, .. } => {
+        Stmt::Store(_, v, _) | Stmt::If { cond: v, .. } | Stmt::Loop { cond: v, .. } => {
             needed[v.0 as usize] = true
         }
         _ => {}
@@ -141,7 +141,7 @@ fn taint_block(
                 };
                 tainted[v.0 as usize] |= t;
             }
-            Stmt::Store(st, v) => {
+            Stmt::Store(st, v, _) => {
                 if control || tainted[v.0 as usize] {
                     storages.insert(*st);
                 }
@@ -202,12 +202,13 @@ fn invariant_block(
                 }
                 out.push(Stmt::Def(v));
                 if let Some(id) = cache_of[v.0 as usize] {
-                    out.push(Stmt::Store(Storage::Field(id), v));
+                    // Glue of the split, no shader's work.
+                    out.push(Stmt::Store(Storage::Field(id), v, None));
                 }
             }
-            Stmt::Store(st, v) => {
+            Stmt::Store(st, v, o) => {
                 if !tainted[v.0 as usize] && !storages.contains(&st) {
-                    out.push(Stmt::Store(st, v));
+                    out.push(Stmt::Store(st, v, o));
                 }
             }
             Stmt::If {
@@ -249,7 +250,7 @@ fn invariant_block(
 
 fn stmt_tainted(s: &Stmt, tainted: &[bool]) -> bool {
     match s {
-        Stmt::Def(v) | Stmt::Store(_, v) => tainted[v.0 as usize],
+        Stmt::Def(v) | Stmt::Store(_, v, _) => tainted[v.0 as usize],
         Stmt::If { cond, .. } | Stmt::Loop { cond, .. } => tainted[cond.0 as usize],
     }
 }

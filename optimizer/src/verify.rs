@@ -110,7 +110,7 @@ fn check_block(
                     in_scope[i] = true;
                     here.push(i);
                 }
-                Stmt::Store(st, v) => {
+                Stmt::Store(st, v, _) => {
                     check_storage(f, *st)?;
                     check_use(f, *v, in_scope, &|| {
                         format!("store {}", f.storage_name(*st))

@@ -105,7 +105,7 @@ pub fn use_counts(f: &Function) -> Vec<u32> {
                 uses[a.0 as usize] += 1;
             }
         }
-        Stmt::Store(_, v) => uses[v.0 as usize] += 1,
+        Stmt::Store(_, v, _) => uses[v.0 as usize] += 1,
         Stmt::If { cond, .. } | Stmt::Loop { cond, .. } => uses[cond.0 as usize] += 1,
     });
     uses
@@ -118,20 +118,11 @@ pub fn has_store(b: &Block) -> bool {
     any
 }
 
-/// True if `b` stores to a field (recursively).
-pub fn has_field_store(b: &Block) -> bool {
-    let mut any = false;
-    for_each_stmt(b, &mut |s| {
-        any |= matches!(s, Stmt::Store(Storage::Field(_), _))
-    });
-    any
-}
-
 /// The storages `b` stores to (recursively).
 pub fn stored_storages(b: &Block) -> Vec<Storage> {
     let mut out = Vec::new();
     for_each_stmt(b, &mut |s| {
-        if let Stmt::Store(st, _) = s {
+        if let Stmt::Store(st, _, _) = s {
             if !out.contains(st) {
                 out.push(*st);
             }
@@ -187,7 +178,7 @@ impl Forward {
             map_operands(&mut vd.inst, |a| self.resolve(a));
         }
         for_each_stmt_mut(&mut f.body, &mut |s| match s {
-            Stmt::Store(_, v) => *v = self.resolve(*v),
+            Stmt::Store(_, v, _) => *v = self.resolve(*v),
             Stmt::If { cond, .. } | Stmt::Loop { cond, .. } => *cond = self.resolve(*cond),
             Stmt::Def(_) => {}
         });
@@ -203,11 +194,11 @@ pub fn clone_block(f: &mut Function, b: &Block, map: &mut HashMap<Value, Value>)
             Stmt::Def(v) => {
                 let mut data = f.value(*v).clone();
                 map_operands(&mut data.inst, |a| *map.get(&a).unwrap_or(&a));
-                let nv = f.add_value(data.ty, data.inst);
+                let nv = f.add_value_of(data.ty, data.inst, data.shader);
                 map.insert(*v, nv);
                 Stmt::Def(nv)
             }
-            Stmt::Store(st, v) => Stmt::Store(*st, *map.get(v).unwrap_or(v)),
+            Stmt::Store(st, v, o) => Stmt::Store(*st, *map.get(v).unwrap_or(v), *o),
             Stmt::If {
                 cond,
                 then,
@@ -277,7 +268,7 @@ pub fn compact(f: &mut Function) {
         }
     }
     for_each_stmt(&f.body, &mut |s| {
-        if let Stmt::Store(st, _) = s {
+        if let Stmt::Store(st, _, _) = s {
             mark(st)
         }
     });
@@ -294,7 +285,7 @@ pub fn compact(f: &mut Function) {
     }
     for_each_stmt_mut(&mut f.body, &mut |s| match s {
         Stmt::Def(v) => *v = remap(*v),
-        Stmt::Store(st, v) => {
+        Stmt::Store(st, v, _) => {
             *st = remap_storage(*st);
             *v = remap(*v);
         }

@@ -96,7 +96,7 @@ fn the_verifier_rejects_uses_out_of_scope_and_double_definitions() {
     f.body = vec![
         Stmt::Def(w),
         Stmt::Def(v),
-        Stmt::Store(Storage::Field(c), w),
+        Stmt::Store(Storage::Field(c), w, None),
     ];
     assert!(matches!(verify(&f), Err(VerifyError::NotInScope { .. })));
     f.body = vec![Stmt::Def(v), Stmt::Def(v)];
@@ -110,7 +110,7 @@ fn the_verifier_rejects_uses_out_of_scope_and_double_definitions() {
             then: vec![Stmt::Def(v)],
             otherwise: vec![],
         },
-        Stmt::Store(Storage::Field(c), v),
+        Stmt::Store(Storage::Field(c), v, None),
     ];
     assert!(matches!(verify(&f), Err(VerifyError::NotInScope { .. })));
     assert!(optimize_verified(f, &Options::level(Level::O1)).is_err());
@@ -131,4 +131,40 @@ fn the_cache_compiles_each_specialization_once() {
         .unwrap();
     assert_eq!((cache.len(), cache.hits(), cache.misses()), (3, 1, 3));
     assert!(cache.get_or_compile(&s, "nope", &[], &o2).is_err());
+}
+
+#[test]
+fn removed_shaders_are_the_instances_left_without_work() {
+    let mut s = Session::new();
+    s.add_source(
+        "removed.pxl",
+        "shader red() { C = color(1.0, 0.0, 0.0); opacity = 0.5; }\n\
+         shader dim() { C = C * 0.5; }\n\
+         shader blue() { C = kd * 0.5; opacity = 1.0; }\n\
+         material overwritten = red() >> dim() >> blue();\n\
+         material kept = red() >> dim();\n",
+    )
+    .unwrap();
+    let removed = |name: &str, level: Level| {
+        compile(&s, name, &[], &Options::level(level))
+            .unwrap()
+            .shaders_removed
+    };
+    // `red` and `dim` write only what `blue` overwrites: both are redundant.
+    assert_eq!(removed("overwritten", Level::O0), 0);
+    assert_eq!(removed("overwritten", Level::O1), 2);
+    // `red`'s colour folds into `dim`'s, but `red` still writes `opacity` and `dim` still
+    // writes `C`: neither is removed.
+    assert_eq!(removed("kept", Level::O2), 0);
+    // The provenance survives the pipeline: the final IR names the instances still working.
+    let (f, _) = optimize(
+        s.lower("overwritten", &[]).unwrap(),
+        &Options::level(Level::O1),
+    );
+    let working = poxel_optimizer::stats::working_shaders(&f);
+    let names: Vec<&str> = working
+        .iter()
+        .map(|i| f.shaders[i.0 as usize].as_str())
+        .collect();
+    assert_eq!(names, ["blue"]);
 }

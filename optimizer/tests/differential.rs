@@ -246,14 +246,14 @@ impl Builder {
                     .add_value(Type::Float, Inst::Op(Opcode::Add, smallvec![old, inner]));
                 let then = vec![
                     Stmt::Def(inner),
-                    Stmt::Store(o, inner),
+                    Stmt::Store(o, inner, None),
                     Stmt::Def(old),
-                    Stmt::Store(acc, b2),
+                    Stmt::Store(acc, b2, None),
                     Stmt::Def(sum),
-                    Stmt::Store(acc, sum),
+                    Stmt::Store(acc, sum, None),
                 ];
                 let otherwise = if j % 2 == 0 {
-                    vec![Stmt::Store(o, c)]
+                    vec![Stmt::Store(o, c, None)]
                 } else {
                     Vec::new()
                 };
@@ -292,7 +292,7 @@ impl Builder {
                 self.f
                     .body
                     .extend([Stmt::Def(zero), Stmt::Def(nv), Stmt::Def(one)]);
-                self.f.body.push(Stmt::Store(ctr, zero));
+                self.f.body.push(Stmt::Store(ctr, zero, None));
                 let li = self.f.add_value(Type::Int, Inst::Load(ctr));
                 let c = self
                     .f
@@ -317,9 +317,9 @@ impl Builder {
                         Stmt::Def(a),
                         Stmt::Def(m),
                         Stmt::Def(s),
-                        Stmt::Store(acc, s),
+                        Stmt::Store(acc, s, None),
                         Stmt::Def(next),
-                        Stmt::Store(ctr, next),
+                        Stmt::Store(ctr, next, None),
                     ],
                 });
             }
@@ -332,13 +332,15 @@ impl Builder {
                 let v = Self::pick(&self.vecs, j);
                 self.f
                     .body
-                    .push(Stmt::Store(Storage::Field(self.outputs[1]), v));
+                    .push(Stmt::Store(Storage::Field(self.outputs[1]), v, None));
             }
             o => {
                 let v = self.float(j);
-                self.f
-                    .body
-                    .push(Stmt::Store(Storage::Field(self.outputs[o as usize]), v));
+                self.f.body.push(Stmt::Store(
+                    Storage::Field(self.outputs[o as usize]),
+                    v,
+                    None,
+                ));
             }
         }
     }
@@ -354,7 +356,7 @@ impl Builder {
         self.f.body.push(Stmt::Def(acc));
         self.f
             .body
-            .push(Stmt::Store(Storage::Field(self.outputs[2]), acc));
+            .push(Stmt::Store(Storage::Field(self.outputs[2]), acc, None));
         self.f
     }
 }
@@ -363,7 +365,7 @@ fn build(genes: &[Gene], exact: bool) -> Function {
     let mut b = Builder::new();
     // The accumulator starts defined.
     let zero = b.konst(Type::Float, 0.5);
-    b.f.body.push(Stmt::Store(Storage::Var(b.var), zero));
+    b.f.body.push(Stmt::Store(Storage::Var(b.var), zero, None));
     for g in genes {
         b.gene(*g, exact);
     }
@@ -447,7 +449,7 @@ proptest! {
         let e = b.op(Type::Float, Opcode::Exp, &[last]);
         let two = b.konst(Type::Float, 2.5);
         let p = b.op(Type::Float, Opcode::Pow, &[e, two]);
-        b.f.body.push(Stmt::Store(Storage::Field(b.outputs[0]), p));
+        b.f.body.push(Stmt::Store(Storage::Field(b.outputs[0]), p, None));
         let f = b.f;
         let mut samples = samples_for(&f, seed, false);
         for s in &mut samples {

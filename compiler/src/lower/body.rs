@@ -14,7 +14,7 @@ impl<'a, 's> Lowerer<'a, 's> {
                             if assigns(&stmts[i + 1..], &name.name) {
                                 let ty = self.f.ty(v);
                                 let var = self.f.var(&name.name, ty);
-                                self.push(IrStmt::Store(Storage::Var(var), v));
+                                self.store_to(Storage::Var(var), v);
                                 Binding::Var(var)
                             } else {
                                 Binding::Val(v)
@@ -190,7 +190,7 @@ impl<'a, 's> Lowerer<'a, 's> {
                 self.emit(tty, Inst::Construct(parts))
             }
         };
-        self.push(IrStmt::Store(storage, v));
+        self.store_to(storage, v);
     }
 
     /// Components and result type of swizzle `sw` on a value of type `ty`.
@@ -462,16 +462,16 @@ impl<'a, 's> Lowerer<'a, 's> {
         let var = self.f.var("if_value", ty);
         let zeros = vec![0.0; ty.width()];
         let z = self.cconst(ty, &zeros);
-        self.push(IrStmt::Store(Storage::Var(var), z));
+        self.store_to(Storage::Var(var), z);
         let mut then = then;
         let mut otherwise = otherwise;
         self.blocks.push(std::mem::take(&mut then));
         let tv = self.coerce(tv, ty).unwrap_or(tv);
-        self.push(IrStmt::Store(Storage::Var(var), tv));
+        self.store_to(Storage::Var(var), tv);
         then = self.blocks.pop().unwrap_or_default();
         self.blocks.push(std::mem::take(&mut otherwise));
         let ov = self.coerce(ov, ty).unwrap_or(ov);
-        self.push(IrStmt::Store(Storage::Var(var), ov));
+        self.store_to(Storage::Var(var), ov);
         otherwise = self.blocks.pop().unwrap_or_default();
         self.push(IrStmt::If {
             cond,

@@ -9,7 +9,7 @@
 
 use crate::ast::*;
 use crate::diag::{Diagnostic, Span};
-use crate::ir::{Block, Function, Inst, Opcode, Stmt as IrStmt, Storage, Value};
+use crate::ir::{Block, Function, Inst, Opcode, ShaderId, Stmt as IrStmt, Storage, Value};
 use crate::types::Type;
 
 mod body;
@@ -118,6 +118,8 @@ pub struct Lowerer<'a, 's> {
     pub inlined: usize,
     /// Shaders dropped because a condition was constant.
     pub removed: usize,
+    /// The shader instance whose code is being lowered (the provenance of what is emitted).
+    shader: Option<ShaderId>,
     overrides: Option<&'s [Override]>,
     /// The next expression is wanted as a value: a name that is both a built-in and a
     /// shader (`radiosity`) means the built-in.
@@ -148,6 +150,7 @@ impl<'a, 's> Lowerer<'a, 's> {
             depth: 0,
             inlined: 0,
             removed: 0,
+            shader: None,
             overrides: None,
             prefer_value: std::cell::Cell::new(false),
             user_vars: Vec::new(),
@@ -212,7 +215,7 @@ impl<'a, 's> Lowerer<'a, 's> {
             if let Some((ty, default, _)) = self.syms.fields.get(name.as_str()) {
                 let env = Env::new();
                 if let Some(v) = self.value_of(default, &env, *ty) {
-                    self.push(IrStmt::Store(Storage::Var(var), v));
+                    self.store_to(Storage::Var(var), v);
                 }
             }
         }
@@ -231,11 +234,24 @@ impl<'a, 's> Lowerer<'a, 's> {
         }
     }
 
-    /// Emits a value.
+    /// Emits a value computed by the current shader instance.
     pub fn emit(&mut self, ty: Type, inst: Inst) -> Value {
-        let v = self.f.add_value(ty, inst);
+        let v = self.f.add_value_of(ty, inst, self.shader);
         self.push(IrStmt::Def(v));
         v
+    }
+
+    /// Emits a store on behalf of the current shader instance.
+    fn store_to(&mut self, s: Storage, v: Value) {
+        self.push(IrStmt::Store(s, v, self.shader));
+    }
+
+    /// Runs `body` as the code of a new instance of the shader `name`.
+    fn as_instance(&mut self, name: &str, body: impl FnOnce(&mut Self)) {
+        let outer = self.shader;
+        self.shader = Some(self.f.shader_instance(name));
+        body(self);
+        self.shader = outer;
     }
 
     /// A float constant.
@@ -326,7 +342,7 @@ impl<'a, 's> Lowerer<'a, 's> {
             .map(|b| Type::of_field(b.ty))
             .unwrap_or(Type::Float);
         let id = self.f.field(name, ty);
-        self.push(IrStmt::Store(Storage::Field(id), v));
+        self.store_to(Storage::Field(id), v);
     }
 
     fn swizzle(&mut self, v: Value, ty: Type, comps: &[u8]) -> Value {
@@ -674,11 +690,17 @@ impl<'a, 's> Lowerer<'a, 's> {
     /// `each_light(body)`: a bounded loop over the lights that sets `L`, `Cl`, `Ldist` and
     /// `light` before each run of the body.
     pub fn each_light(&mut self, span: Span, body: impl FnOnce(&mut Self)) {
+        let caller = self.shader;
+        self.as_instance("each_light", |s| s.light_loop(span, caller, body));
+    }
+
+    /// The loop of [`Self::each_light`]; `body` runs as the code of `caller`.
+    fn light_loop(&mut self, span: Span, caller: Option<ShaderId>, body: impl FnOnce(&mut Self)) {
         let outer = self.enter_loop(MAX_LIGHTS, span);
         let n = self.op(Opcode::LightCount, Type::Float, &[]);
         let i = self.f.var("light_index", Type::Int);
         let zero = self.cconst(Type::Int, &[0.0]);
-        self.push(IrStmt::Store(Storage::Var(i), zero));
+        self.store_to(Storage::Var(i), zero);
         let mut cond = None;
         let header = self.block(|s| {
             let iv = s.load(Storage::Var(i));
@@ -696,11 +718,13 @@ impl<'a, 's> Lowerer<'a, 's> {
             s.store_field("Cl", cl);
             s.store_field("Ldist", dist);
             s.store_field("light", iv);
+            let this = std::mem::replace(&mut s.shader, caller);
             body(s);
+            s.shader = this;
             let iv = s.load(Storage::Var(i));
             let one = s.cconst(Type::Int, &[1.0]);
             let next = s.op(Opcode::Add, Type::Int, &[iv, one]);
-            s.push(IrStmt::Store(Storage::Var(i), next));
+            s.store_to(Storage::Var(i), next);
         });
         self.loop_iterations = outer;
         if let Some(cond) = cond {
@@ -879,7 +903,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         }
         self.depth += 1;
         self.inlined += 1;
-        self.run_body(decl, &callee_env);
+        self.as_instance(&decl.name.name, |s| s.run_body(decl, &callee_env));
         self.depth -= 1;
     }
 

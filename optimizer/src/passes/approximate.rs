@@ -55,7 +55,7 @@ pub const FMA_ERROR: f32 = 5.97e-8;
 /// zero, wrong
 /// for NaN/Inf: `-O3` assumes finite values; their error bound is 0 under that assumption).
 /// Returns 0 (no shader is removed).
-pub fn approximate(f: &mut Function, cx: &PassContext) -> usize {
+pub fn approximate(f: &mut Function, cx: &PassContext) {
     let budget = cx.error_budget;
     for v in defined_values(&f.body) {
         let width = f.ty(v).width();
@@ -82,5 +82,4 @@ pub fn approximate(f: &mut Function, cx: &PassContext) -> usize {
             _ => {}
         }
     }
-    0
 }

@@ -2,7 +2,7 @@
 
 use crate::walk::is_service;
 use crate::PassContext;
-use poxel_compiler::ir::{Block, Function, Inst, Opcode, Stmt, Storage, Value};
+use poxel_compiler::ir::{Block, Function, Inst, Opcode, ShaderId, Stmt, Storage, Value};
 use poxel_compiler::types::Type;
 use smallvec::smallvec;
 
@@ -18,10 +18,9 @@ pub const MAX_CONVERTED_DEFS: usize = 8;
 ///
 /// Exact: pure operations give every lane the value it would have computed inside the branch;
 /// `sel` picks per lane exactly the store the lane would have executed.
-pub fn convert_ifs(f: &mut Function, _cx: &PassContext) -> usize {
+pub fn convert_ifs(f: &mut Function, _cx: &PassContext) {
     let body = std::mem::take(&mut f.body);
     f.body = walk(f, body);
-    0
 }
 
 fn walk(f: &mut Function, b: Block) -> Block {
@@ -83,7 +82,7 @@ fn convertible(f: &Function, b: &Block) -> bool {
                     return false;
                 }
             }
-            Stmt::Store(st, _) => {
+            Stmt::Store(st, _, _) => {
                 if f.storage_ty(*st) == Type::Bool {
                     return false;
                 }
@@ -95,14 +94,15 @@ fn convertible(f: &Function, b: &Block) -> bool {
     defs <= MAX_CONVERTED_DEFS
 }
 
-/// The value each storage holds at the end of `b`, in order of first store.
-fn final_stores(b: &Block) -> Vec<(Storage, Value)> {
-    let mut out: Vec<(Storage, Value)> = Vec::new();
+/// The value each storage holds at the end of `b` and the shader instance of that last store,
+/// in order of first store.
+fn final_stores(b: &Block) -> Vec<(Storage, Value, Option<ShaderId>)> {
+    let mut out: Vec<(Storage, Value, Option<ShaderId>)> = Vec::new();
     for s in b {
-        if let Stmt::Store(st, v) = s {
-            match out.iter_mut().find(|(x, _)| x == st) {
-                Some(e) => e.1 = *v,
-                None => out.push((*st, *v)),
+        if let Stmt::Store(st, v, o) = s {
+            match out.iter_mut().find(|x| x.0 == *st) {
+                Some(e) => (e.1, e.2) = (*v, *o),
+                None => out.push((*st, *v, *o)),
             }
         }
     }
@@ -112,7 +112,7 @@ fn final_stores(b: &Block) -> Vec<(Storage, Value)> {
 fn convert(f: &mut Function, cond: Value, then: Block, otherwise: Block, out: &mut Block) {
     let (t, e) = (final_stores(&then), final_stores(&otherwise));
     let mut storages: Vec<Storage> = t.iter().map(|x| x.0).collect();
-    for (s, _) in &e {
+    for (s, ..) in &e {
         if !storages.contains(s) {
             storages.push(*s);
         }
@@ -134,24 +134,27 @@ fn convert(f: &mut Function, cond: Value, then: Block, otherwise: Block, out: &m
         }
     }
     for s in storages {
-        let pick = |side: &[(Storage, Value)]| {
+        let pick = |side: &[(Storage, Value, Option<ShaderId>)]| {
             side.iter()
                 .find(|x| x.0 == s)
-                .or_else(|| old.iter().find(|x| x.0 == s))
                 .map(|x| x.1)
+                .or_else(|| old.iter().find(|x| x.0 == s).map(|x| x.1))
                 .expect("an old value was loaded")
         };
+        // The converted store does the work of the branches' last stores.
+        let origin = t.iter().chain(&e).find(|x| x.0 == s).and_then(|x| x.2);
         let (a, b) = (pick(&t), pick(&e));
         let v = if a == b {
             a
         } else {
-            let sel = f.add_value(
+            let sel = f.add_value_of(
                 f.storage_ty(s),
                 Inst::Op(Opcode::Select, smallvec![cond, a, b]),
+                origin,
             );
             out.push(Stmt::Def(sel));
             sel
         };
-        out.push(Stmt::Store(s, v));
+        out.push(Stmt::Store(s, v, origin));
     }
 }

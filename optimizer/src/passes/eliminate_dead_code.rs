@@ -10,14 +10,16 @@ use poxel_compiler::ir::{Block, Function, Stmt};
 /// Exact: the removed code has no effect on any storage. Host services are removed too when
 /// their result is unused (a shadow ray nobody looks at changes nothing the program writes);
 /// the host sees fewer calls, which is the point.
-pub fn eliminate_dead_code(f: &mut Function, _cx: &PassContext) -> usize {
+pub fn eliminate_dead_code(f: &mut Function, _cx: &PassContext) {
     let mut body = std::mem::take(&mut f.body);
     drop_empty_control(&mut body);
     // Mark: roots are stored values and conditions of the control flow that remains.
     let mut live = vec![false; f.values.len()];
     let mut work = Vec::new();
     for_each_stmt(&body, &mut |s| match s {
-        Stmt::Store(_, v) | Stmt::If { cond: v, .. } | Stmt::Loop { cond: v, .. } => work.push(*v),
+        Stmt::Store(_, v, _) | Stmt::If { cond: v, .. } | Stmt::Loop { cond: v, .. } => {
+            work.push(*v)
+        }
         Stmt::Def(_) => {}
     });
     while let Some(v) = work.pop() {
@@ -28,7 +30,6 @@ pub fn eliminate_dead_code(f: &mut Function, _cx: &PassContext) -> usize {
     }
     sweep(&mut body, &live);
     f.body = body;
-    0
 }
 
 /// Removes `if`s and loops that store nothing (their definitions can only feed each other).

@@ -11,10 +11,9 @@ type Live = HashSet<Storage>;
 /// read again and not an output: variables are never outputs; fields are outputs unless
 /// `Facts::outputs` (a scene fact, used from `-O2` on) names the fields the caller reads.
 ///
-/// Exact: a removed store has no observer. Returns the number of removed *shaders*,
-/// approximated as maximal runs of consecutive removed field stores in one block (an inlined
-/// shader's writes are contiguous); see `docs/optimizer.md` for why this is an estimate.
-pub fn eliminate_dead_stores(f: &mut Function, cx: &PassContext) -> usize {
+/// Exact: a removed store has no observer. A shader all of whose writes go is a redundant
+/// shader of the paper; the driver counts it (`stats::working_shaders`).
+pub fn eliminate_dead_stores(f: &mut Function, cx: &PassContext) {
     let mut live_out = Live::new();
     for (i, fd) in f.fields.iter().enumerate() {
         let output = match &cx.facts.outputs {
@@ -26,17 +25,14 @@ pub fn eliminate_dead_stores(f: &mut Function, cx: &PassContext) -> usize {
         }
     }
     let mut body = std::mem::take(&mut f.body);
-    let mut removed = 0;
-    transfer(f, &mut body, live_out, true, &mut removed);
+    transfer(f, &mut body, live_out, true);
     f.body = body;
-    removed
 }
 
 /// Walks `b` backwards from `live` (what is live after it) and returns what is live before
 /// it; when `apply`, removes dead stores on the way.
-fn transfer(f: &Function, b: &mut Block, mut live: Live, apply: bool, removed: &mut usize) -> Live {
+fn transfer(f: &Function, b: &mut Block, mut live: Live, apply: bool) -> Live {
     let mut keep = vec![true; b.len()];
-    let mut in_run = false;
     for i in (0..b.len()).rev() {
         match &mut b[i] {
             Stmt::Def(v) => {
@@ -44,37 +40,27 @@ fn transfer(f: &Function, b: &mut Block, mut live: Live, apply: bool, removed: &
                     live.insert(st);
                 }
             }
-            Stmt::Store(st, _) => {
-                if live.remove(st) {
-                    in_run = false;
-                } else if apply {
+            Stmt::Store(st, _, _) => {
+                if !live.remove(st) && apply {
                     keep[i] = false;
-                    if matches!(st, Storage::Field(_)) {
-                        if !in_run {
-                            *removed += 1;
-                        }
-                        in_run = true;
-                    }
                 }
             }
             Stmt::If {
                 then, otherwise, ..
             } => {
-                in_run = false;
-                let a = transfer(f, then, live.clone(), apply, removed);
-                let b2 = transfer(f, otherwise, live, apply, removed);
+                let a = transfer(f, then, live.clone(), apply);
+                let b2 = transfer(f, otherwise, live, apply);
                 live = a.union(&b2).copied().collect();
             }
             Stmt::Loop { header, body, .. } => {
-                in_run = false;
                 // Live before the header: H = header(after ∪ body(H)); iterate to the fixpoint.
                 let after = live.clone();
                 let mut h = after.clone();
                 loop {
                     let mut tb = body.clone();
-                    let into_header = transfer(f, &mut tb, h.clone(), false, removed);
+                    let into_header = transfer(f, &mut tb, h.clone(), false);
                     let mut th = header.clone();
-                    let next = transfer(f, &mut th, &after | &into_header, false, removed);
+                    let next = transfer(f, &mut th, &after | &into_header, false);
                     let next: Live = &next | &h;
                     if next == h {
                         break;
@@ -82,8 +68,8 @@ fn transfer(f: &Function, b: &mut Block, mut live: Live, apply: bool, removed: &
                     h = next;
                 }
                 if apply {
-                    let into_header = transfer(f, body, h.clone(), true, removed);
-                    transfer(f, header, &after | &into_header, true, removed);
+                    let into_header = transfer(f, body, h.clone(), true);
+                    transfer(f, header, &after | &into_header, true);
                 }
                 live = h;
             }

@@ -13,7 +13,7 @@ use poxel_compiler::ir::{Function, Inst};
 /// versions). Host services (`visible`, `trace`, `texture`, …) are never folded here; scene
 /// facts may replace them in `specialize_facts`. `swizzle` and `construct` of constants
 /// fold too (they only move components).
-pub fn fold_constants(f: &mut Function, _cx: &PassContext) -> usize {
+pub fn fold_constants(f: &mut Function, _cx: &PassContext) {
     for v in defined_values(&f.body) {
         let folded: Option<Comps> = match &f.value(v).inst {
             Inst::Op(op, args) => {
@@ -38,5 +38,4 @@ pub fn fold_constants(f: &mut Function, _cx: &PassContext) -> usize {
             }
         }
     }
-    0
 }

@@ -14,14 +14,13 @@ type Known = HashMap<Storage, Value>;
 /// Exact: a load returns exactly the bits stored. Inside an `if` only the active lanes run,
 /// so what a branch stores is known inside it; after the `if` a storage is known only if both
 /// branches leave the same value. A loop forgets everything its header or body stores.
-pub fn forward_stores(f: &mut Function, _cx: &PassContext) -> usize {
+pub fn forward_stores(f: &mut Function, _cx: &PassContext) {
     let mut fwd = Forward::new(f.values.len());
     let mut body = std::mem::take(&mut f.body);
     let mut known = Known::new();
     walk(f, &mut body, &mut known, &mut fwd);
     f.body = body;
     fwd.apply(f);
-    0
 }
 
 fn walk(f: &Function, b: &mut Block, known: &mut Known, fwd: &mut Forward) {
@@ -41,7 +40,7 @@ fn walk(f: &Function, b: &mut Block, known: &mut Known, fwd: &mut Forward) {
                     }
                 }
             }
-            Stmt::Store(st, v) => {
+            Stmt::Store(st, v, _) => {
                 let v2 = fwd.resolve(*v);
                 *v = v2;
                 // store s, w where s already holds w: a no-op for every lane.

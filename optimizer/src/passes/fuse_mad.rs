@@ -13,7 +13,7 @@ use smallvec::smallvec;
 /// (not a fused multiply-add). `c + p == p + c` in IEEE (up to a NaN's payload) and
 /// `p - k == p + (-k)` for every p and k (negation is exact). Never `mul` + `sub` with a
 /// non-constant subtrahend (that would need a `neg` and gain nothing), never an FMA.
-pub fn fuse_mad(f: &mut Function, _cx: &PassContext) -> usize {
+pub fn fuse_mad(f: &mut Function, _cx: &PassContext) {
     let uses = use_counts(f);
     let single_mul = |f: &Function, v: Value| -> Option<(Value, Value)> {
         match &f.value(v).inst {
@@ -56,5 +56,4 @@ pub fn fuse_mad(f: &mut Function, _cx: &PassContext) -> usize {
     for (before, c) in new_consts {
         crate::walk::insert_before(&mut f.body, before, c);
     }
-    0
 }

@@ -14,10 +14,9 @@ use std::collections::HashSet;
 /// for more lanes (or once before a loop rather than per iteration) changes no lane that uses
 /// it. A loop that runs zero times or a branch no lane takes now computes a value nobody
 /// reads, which costs time only.
-pub fn hoist_invariants(f: &mut Function, _cx: &PassContext) -> usize {
+pub fn hoist_invariants(f: &mut Function, _cx: &PassContext) {
     let body = std::mem::take(&mut f.body);
     f.body = walk(f, body);
-    0
 }
 
 fn walk(f: &Function, b: Block) -> Block {

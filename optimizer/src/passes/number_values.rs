@@ -56,14 +56,13 @@ fn key(f: &Function, v: Value) -> Option<Key> {
 /// opcode, same operand values, same width) by that earlier value. Exact: pure operations
 /// are deterministic. Host services other than `texture` are never merged (two shadow rays
 /// or two traced rays may be sampled differently).
-pub fn number_values(f: &mut Function, _cx: &PassContext) -> usize {
+pub fn number_values(f: &mut Function, _cx: &PassContext) {
     let mut fwd = Forward::new(f.values.len());
     let mut scopes: Vec<HashMap<Key, Value>> = vec![HashMap::new()];
     let body = std::mem::take(&mut f.body);
     let body = walk(f, body, &mut scopes, &mut fwd);
     f.body = body;
     fwd.apply(f);
-    0
 }
 
 fn lookup(scopes: &[HashMap<Key, Value>], k: &Key) -> Option<Value> {
@@ -126,7 +125,7 @@ fn walk(
                     body,
                 });
             }
-            Stmt::Store(st, v) => out.push(Stmt::Store(st, fwd.resolve(v))),
+            Stmt::Store(st, v, o) => out.push(Stmt::Store(st, fwd.resolve(v), o)),
         }
     }
     out

@@ -22,7 +22,7 @@ enum Rewrite {
 }
 
 /// Applies the identities below to every definition, in program order, until none fires.
-pub fn simplify(f: &mut Function, _cx: &PassContext) -> usize {
+pub fn simplify(f: &mut Function, _cx: &PassContext) {
     for _round in 0..4 {
         let mut fwd = Forward::new(f.values.len());
         let mut changed = false;
@@ -46,7 +46,6 @@ pub fn simplify(f: &mut Function, _cx: &PassContext) -> usize {
             break;
         }
     }
-    0
 }
 
 fn same_width(f: &Function, v: Value, w: Value) -> bool {
@@ -255,7 +254,7 @@ fn rule(f: &Function, v: Value) -> Option<Rewrite> {
 /// - pow(x, ±0) == 1 for every x, NaN included, and pow(1, y) == 1 for every y, NaN included
 ///   (C99 Annex F, as `poxel_vm::math::pow` implements).
 /// - x < x and x > x are false for every x (NaN compares false). Not `x <= x`, `x == x`.
-pub fn simplify_with_constants(f: &mut Function, cx: &PassContext) -> usize {
+pub fn simplify_with_constants(f: &mut Function, cx: &PassContext) {
     use Opcode as O;
     for v in defined_values(&f.body) {
         let Inst::Op(op, args) = f.value(v).inst.clone() else {

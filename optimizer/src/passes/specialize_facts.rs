@@ -12,7 +12,7 @@ use poxel_vm::Services;
 /// Exact given true facts: the replaced call returns exactly that constant for every lane.
 /// Material parameters need no pass: `Session::lower` binds them (and scene overrides) as
 /// constants, and `fold_constants` propagates them.
-pub fn specialize_facts(f: &mut Function, cx: &PassContext) -> usize {
+pub fn specialize_facts(f: &mut Function, cx: &PassContext) {
     let facts = cx.facts;
     for v in defined_values(&f.body) {
         let width = f.ty(v).width();
@@ -35,5 +35,4 @@ pub fn specialize_facts(f: &mut Function, cx: &PassContext) -> usize {
             f.values[v.0 as usize].inst = inst;
         }
     }
-    0
 }

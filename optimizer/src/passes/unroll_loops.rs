@@ -19,10 +19,9 @@ pub const MAX_UNROLLED_SIZE: usize = 2000;
 /// Exact: the trip count is computed with the VM's semantics and is the same in every lane,
 /// so the copies run exactly what the loop ran, in the same order. The bound `max` is
 /// honoured (`trips ≤ max`).
-pub fn unroll_loops(f: &mut Function, _cx: &PassContext) -> usize {
+pub fn unroll_loops(f: &mut Function, _cx: &PassContext) {
     let body = std::mem::take(&mut f.body);
     f.body = walk(f, body);
-    0
 }
 
 /// Constant contents of storages, from straight-line stores of constants.
@@ -33,12 +32,12 @@ fn walk(f: &mut Function, b: Block) -> Block {
     let mut out = Vec::with_capacity(b.len());
     for s in b {
         match s {
-            Stmt::Store(st, v) => {
+            Stmt::Store(st, v, o) => {
                 match &f.value(v).inst {
                     Inst::Const(c) => env.insert(st, c.clone()),
                     _ => env.remove(&st),
                 };
-                out.push(Stmt::Store(st, v));
+                out.push(Stmt::Store(st, v, o));
             }
             Stmt::Def(v) => out.push(Stmt::Def(v)),
             Stmt::If {
@@ -170,7 +169,7 @@ fn run(f: &Function, b: &Block, env: &mut Env, vals: &mut HashMap<Value, Comps>)
                     vals.insert(*v, r);
                 }
             }
-            Stmt::Store(st, v) => {
+            Stmt::Store(st, v, _) => {
                 match vals.get(v).cloned().or_else(|| match &f.value(*v).inst {
                     Inst::Const(c) => Some(c.clone()),
                     _ => None,
