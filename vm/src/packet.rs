@@ -57,12 +57,36 @@ impl Packet {
         Ok(p)
     }
 
-    /// Rebinds the packet to `program`, reusing its allocation: every register is zeroed and
-    /// the constants are filled in.
+    /// Rebinds the packet to `program`, reusing its allocation: every field register is zeroed
+    /// and the constants are filled in. Temporaries keep whatever the last run left there.
+    ///
+    /// # What needs a value before a run
+    ///
+    /// * **Constants**: filled here.
+    /// * **Fields**, read or written, in every lane: zeroed here. The host fills the fields a
+    ///   program reads, but perhaps not all of them nor every lane; and a written field keeps
+    ///   its pre-run value in every lane its writes skip (writes inside an `if` are masked),
+    ///   so that value is observable and must not depend on an earlier packet.
+    /// * **Temporaries**: nothing. The verifier's definite assignment proves that on every
+    ///   path a temporary is written before it is read, and a masked write covers every lane
+    ///   the later read is active in (control flow is structured: a lane that reaches the read
+    ///   passed through the write while active). Ops combine lanes only position by position
+    ///   and store only to active lanes, so a leftover in an inactive lane of a temporary never
+    ///   reaches an active lane of anything. What a host service sees in its inactive lanes may
+    ///   be leftovers (the [`Host`](crate::Host) contract ignores those lanes), and lanes at or
+    ///   beyond [`len`](Packet::len) hold unspecified values, as before.
+    ///
+    /// So the fields of every lane below `len`, and every input of a host call in an active
+    /// lane, are bit-identical whatever ran in this packet before (`tests/interp.rs`,
+    /// `rebinding_after_another_packet_*`).
     pub fn bind(&mut self, program: &VerifiedProgram) {
         let p = program.program();
-        self.regs.clear();
-        self.regs.resize(p.regs.len() * self.width, 0.0);
+        let w = self.width;
+        // Growing fills the new registers with zeros; shrinking keeps a prefix.
+        self.regs.resize(p.regs.len() * w, 0.0);
+        for run in program.field_runs() {
+            self.regs[run.start * w..run.end * w].fill(0.0);
+        }
         for &(r, v) in &p.consts {
             self.lanes_mut(r).fill(v);
         }

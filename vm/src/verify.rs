@@ -396,6 +396,10 @@ pub struct VerifiedProgram {
     program: Program,
     max_depth: usize,
     cost_bound: u64,
+    /// The field registers as maximal runs `start..end`: the ones [`Packet::bind`] zeroes.
+    ///
+    /// [`Packet::bind`]: crate::Packet::bind
+    field_runs: Vec<std::ops::Range<usize>>,
 }
 
 impl VerifiedProgram {
@@ -414,6 +418,11 @@ impl VerifiedProgram {
     /// An upper bound of the ops one packet executes (see the module documentation).
     pub fn cost_bound(&self) -> u64 {
         self.cost_bound
+    }
+    /// The registers that belong to fields, as maximal runs of consecutive registers in
+    /// increasing order (what [`Packet::bind`](crate::Packet::bind) zeroes).
+    pub fn field_runs(&self) -> &[std::ops::Range<usize>] {
+        &self.field_runs
     }
 }
 
@@ -438,10 +447,21 @@ pub fn verify(program: Program) -> Result<VerifiedProgram, VerifyError> {
     let owners = check_layout(&program)?;
     let (max_depth, cost_bound) = check_code(&program, &owners)?;
     check_assignment(&program, &owners)?;
+    let mut field_runs: Vec<std::ops::Range<usize>> = Vec::new();
+    for (r, owner) in owners.iter().enumerate() {
+        if !matches!(owner, Owner::Field(_)) {
+            continue;
+        }
+        match field_runs.last_mut() {
+            Some(run) if run.end == r => run.end = r + 1,
+            _ => field_runs.push(r..r + 1),
+        }
+    }
     Ok(VerifiedProgram {
         program,
         max_depth,
         cost_bound,
+        field_runs,
     })
 }
 
