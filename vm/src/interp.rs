@@ -208,6 +208,17 @@ fn none<const W: usize>(m: &[u32; W]) -> bool {
     acc == 0
 }
 
+/// True when every lane holds the same bits.
+#[inline(always)]
+fn uniform<const W: usize>(x: &[f32; W]) -> bool {
+    let first = x[0].to_bits();
+    let mut differ = 0;
+    for &v in x {
+        differ |= v.to_bits() ^ first;
+    }
+    differ == 0
+}
+
 #[inline(always)]
 fn mask_of<const W: usize>(r: &[f32; W]) -> [u32; W] {
     let mut m = [0u32; W];
@@ -470,7 +481,15 @@ fn run_ops<const W: usize>(
                 x,
                 lanes2(|e, x| if x < e { 0.0 } else { 1.0 }),
             ),
-            Op::Pow { s, d, a, b } => bin!(r, ex, s, d, a, b, |x, y, o| math::pow_lanes(x, y, o)),
+            Op::Pow { s, d, a, b } => bin!(r, ex, s, d, a, b, |x, y, o| {
+                // Exponents are nearly always constants: one exponent for the whole packet
+                // takes the specialised loop (bit-identical, see `math::pow_lanes_uniform`).
+                if uniform(y) {
+                    math::pow_lanes_uniform(x, y[0], o)
+                } else {
+                    math::pow_lanes(x, y, o)
+                }
+            }),
             Op::Atan2 { s, d, a, b } => {
                 bin!(r, ex, s, d, a, b, |x, y, o| math::atan2_lanes(x, y, o))
             }

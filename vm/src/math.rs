@@ -516,6 +516,12 @@ fn pow_finish(a: f32, b: f32, magnitude: f32) -> f32 {
 
 #[inline(always)]
 fn pow_core(a: f32, b: f32) -> f32 {
+    pow_finish(a, b, pow_magnitude(a, b as f64))
+}
+
+/// |a|^b before the special cases, `b` already widened to `f64`.
+#[inline(always)]
+fn pow_magnitude(a: f32, b: f64) -> f32 {
     let abs_a = (a as f64).abs();
     let regular = abs_a > 0.0 && abs_a < f64::INFINITY;
     let ln_a = log_f64_positive(if regular { abs_a } else { 1.0 });
@@ -527,8 +533,74 @@ fn pow_core(a: f32, b: f32) -> f32 {
     } else {
         abs_a
     };
-    let t = clamp_keep_nan64(b as f64 * ln_a, -200.0, 200.0);
-    pow_finish(a, b, exp_f64(t) as f32)
+    let t = clamp_keep_nan64(b * ln_a, -200.0, 200.0);
+    exp_f64(t) as f32
+}
+
+/// [`pow`] over lanes with one exponent for every lane: `out[i] = pow(a[i], b)`,
+/// bit-identical to [`pow_lanes`] with `b` in every lane; `out` must be at least as long as
+/// `a`.
+///
+/// Shaders nearly always raise to a constant (`pow(x, 32)`), so what [`pow`] decides per lane
+/// from the exponent — zero, NaN, integral, odd, infinite — is decided once here, and the lane
+/// loop keeps only the choices that depend on `a`, each the same operation as in [`pow`].
+#[inline(always)]
+pub fn pow_lanes_uniform(a: &[f32], b: f32, out: &mut [f32]) {
+    let out = &mut out[..a.len()];
+    if b == 0.0 {
+        // pow(x, ±0) = 1 for every x, NaN included.
+        out.fill(1.0);
+        return;
+    }
+    if b.is_nan() {
+        // Rare: the general lane loop (1 where a = 1, else NaN).
+        for i in 0..a.len() {
+            out[i] = pow_core(a[i], b);
+        }
+        return;
+    }
+    // As in `pow_finish`.
+    let b_integral = floor_f32(b) == b;
+    let half = b * 0.5;
+    let b_odd = b_integral && b.abs() < 16_777_216.0 && floor_f32(half) != half;
+    let b_infinite = b.abs() == f32::INFINITY;
+    let wide = b as f64;
+    if !b_integral {
+        // Negative finite bases give NaN; b is finite, so a = −1 is not special.
+        for i in 0..a.len() {
+            let m = pow_magnitude(a[i], wide);
+            out[i] = if a[i] == 1.0 {
+                1.0
+            } else if a[i] < 0.0 && a[i] > f32::NEG_INFINITY {
+                f32::NAN
+            } else {
+                m
+            };
+        }
+    } else if b_odd {
+        // Finite odd b: the sign of a carries over; a = −1 is not special.
+        for i in 0..a.len() {
+            let m = pow_magnitude(a[i], wide);
+            out[i] = if a[i] == 1.0 {
+                1.0
+            } else if a[i].is_sign_negative() {
+                -m
+            } else {
+                m
+            };
+        }
+    } else if b_infinite {
+        for i in 0..a.len() {
+            let m = pow_magnitude(a[i], wide);
+            out[i] = if a[i] == 1.0 || a[i] == -1.0 { 1.0 } else { m };
+        }
+    } else {
+        // Even integral b: |a|^b whatever the sign of a.
+        for i in 0..a.len() {
+            let m = pow_magnitude(a[i], wide);
+            out[i] = if a[i] == 1.0 { 1.0 } else { m };
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
