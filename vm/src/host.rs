@@ -141,14 +141,10 @@ impl Host for TestHost {
         out: &mut [bool],
     ) {
         self.calls[1] += 1;
-        for i in 0..active.len() {
-            out[i] = match self.occluder_y {
-                None => true,
-                Some(y) => {
-                    let end = p[1][i] + l[1][i] * dist[i];
-                    (p[1][i] - y) * (end - y) > 0.0
-                }
-            };
+        let n = active.len();
+        match self.occluder_y {
+            None => out[..n].fill(true),
+            Some(y) => visible_past_plane(y, &p[1][..n], &l[1][..n], &dist[..n], &mut out[..n]),
         }
     }
 
@@ -181,28 +177,139 @@ impl Host for TestHost {
         dist: &mut [f32],
     ) {
         self.calls[4] += 1;
+        let n = active.len();
+        // The light loop gives every lane the same index: one light for the whole packet.
+        let first = index.first().map_or(0, |i| i.to_bits());
+        if index[..n]
+            .iter()
+            .fold(0, |acc, i| acc | (i.to_bits() ^ first))
+            == 0
+        {
+            if let Some(light) = self.lights.get(f32::from_bits(first) as usize) {
+                let [lx, ly, lz] = l;
+                let [cr, cg, cb] = cl;
+                let lanes = PointLightLanes {
+                    p: [&p[0][..n], &p[1][..n], &p[2][..n]],
+                    l: [&mut lx[..n], &mut ly[..n], &mut lz[..n]],
+                    cl: [&mut cr[..n], &mut cg[..n], &mut cb[..n]],
+                    dist: &mut dist[..n],
+                };
+                point_light_lanes(light, lanes);
+            }
+            return;
+        }
         let [lx, ly, lz] = l;
         let [cr, cg, cb] = cl;
-        for i in 0..active.len() {
+        for i in 0..n {
             let Some(light) = self.lights.get(index[i] as usize) else {
                 continue;
             };
-            let d = [
-                light.position[0] - p[0][i],
-                light.position[1] - p[1][i],
-                light.position[2] - p[2][i],
-            ];
-            let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let len = len2.sqrt();
-            let inv = if len > 0.0 { 1.0 / len } else { 0.0 };
-            lx[i] = d[0] * inv;
-            ly[i] = d[1] * inv;
-            lz[i] = d[2] * inv;
-            let fall = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
-            cr[i] = light.intensity[0] * fall;
-            cg[i] = light.intensity[1] * fall;
-            cb[i] = light.intensity[2] * fall;
-            dist[i] = len;
+            let s = point_light(light, [p[0][i], p[1][i], p[2][i]]);
+            [lx[i], ly[i], lz[i]] = s.l;
+            [cr[i], cg[i], cb[i]] = s.cl;
+            dist[i] = s.dist;
         }
+    }
+}
+
+/// What one point light gives at one point.
+struct PointSample {
+    l: [f32; 3],
+    cl: [f32; 3],
+    dist: f32,
+}
+
+/// Light `light` seen from `p`: the one formula of [`TestHost::light_sample`], lane by lane
+/// in [`point_light_lanes`] and for one lane here.
+#[inline(always)]
+fn point_light(light: &TestLight, p: [f32; 3]) -> PointSample {
+    let d = [
+        light.position[0] - p[0],
+        light.position[1] - p[1],
+        light.position[2] - p[2],
+    ];
+    let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    let len = len2.sqrt();
+    let inv = if len > 0.0 { 1.0 / len } else { 0.0 };
+    let fall = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
+    PointSample {
+        l: [d[0] * inv, d[1] * inv, d[2] * inv],
+        cl: [
+            light.intensity[0] * fall,
+            light.intensity[1] * fall,
+            light.intensity[2] * fall,
+        ],
+        dist: len,
+    }
+}
+
+/// The lanes of one `light_sample` call, all slices of one length.
+struct PointLightLanes<'a> {
+    p: [&'a [f32]; 3],
+    l: [&'a mut [f32]; 3],
+    cl: [&'a mut [f32]; 3],
+    dist: &'a mut [f32],
+}
+
+/// [`point_light`] in every lane, compiled for AVX2 when the CPU has it (IEEE add, sub, mul,
+/// div and sqrt only, so both builds give the same bits).
+fn point_light_lanes(light: &TestLight, lanes: PointLightLanes) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        unsafe fn wide(light: &TestLight, lanes: PointLightLanes) {
+            point_light_loop(light, lanes)
+        }
+        // Safety: the CPU has AVX2 (checked just above).
+        unsafe { wide(light, lanes) };
+        return;
+    }
+    point_light_loop(light, lanes)
+}
+
+#[inline(always)]
+fn point_light_loop(light: &TestLight, lanes: PointLightLanes) {
+    let PointLightLanes { p, l, cl, dist } = lanes;
+    let n = dist.len();
+    let [px, py, pz] = [&p[0][..n], &p[1][..n], &p[2][..n]];
+    let [lx, ly, lz] = l;
+    let [cr, cg, cb] = cl;
+    let [lx, ly, lz] = [&mut lx[..n], &mut ly[..n], &mut lz[..n]];
+    let [cr, cg, cb] = [&mut cr[..n], &mut cg[..n], &mut cb[..n]];
+    for i in 0..n {
+        let s = point_light(light, [px[i], py[i], pz[i]]);
+        lx[i] = s.l[0];
+        ly[i] = s.l[1];
+        lz[i] = s.l[2];
+        cr[i] = s.cl[0];
+        cg[i] = s.cl[1];
+        cb[i] = s.cl[2];
+        dist[i] = s.dist;
+    }
+}
+
+/// `out[i]`: the segment from `p` along `l` up to `dist` stays on one side of the plane
+/// `y = plane` (only the y components matter), compiled for AVX2 when the CPU has it.
+fn visible_past_plane(plane: f32, py: &[f32], ly: &[f32], dist: &[f32], out: &mut [bool]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        unsafe fn wide(plane: f32, py: &[f32], ly: &[f32], dist: &[f32], out: &mut [bool]) {
+            visible_past_plane_loop(plane, py, ly, dist, out)
+        }
+        // Safety: the CPU has AVX2 (checked just above).
+        unsafe { wide(plane, py, ly, dist, out) };
+        return;
+    }
+    visible_past_plane_loop(plane, py, ly, dist, out)
+}
+
+#[inline(always)]
+fn visible_past_plane_loop(plane: f32, py: &[f32], ly: &[f32], dist: &[f32], out: &mut [bool]) {
+    let n = out.len();
+    let (py, ly, dist) = (&py[..n], &ly[..n], &dist[..n]);
+    for i in 0..n {
+        let end = py[i] + ly[i] * dist[i];
+        out[i] = (py[i] - plane) * (end - plane) > 0.0;
     }
 }
