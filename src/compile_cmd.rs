@@ -7,7 +7,7 @@ use std::process::ExitCode;
 /// What `poxel compile` prints.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Emit {
-    /// The syntax tree of the file.
+    /// The syntax tree of the file, printed as fully parenthesized source.
     Ast,
     /// The IR of each material.
     Ir,
@@ -73,12 +73,15 @@ fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn W
     let (materials, shaders) = definitions(&session);
     if args.emit == Emit::Ast {
         for (name, items) in session.user_files() {
+            let mut text = String::new();
             for item in items {
                 let item_name = item_name(item);
                 if args.material.is_none() || args.material.as_deref() == item_name.as_deref() {
-                    let _ = writeln!(out, "// {name}");
-                    let _ = writeln!(out, "{item:#?}");
+                    let _ = poxel_compiler::builder::write_item(&mut text, item);
                 }
+            }
+            if !text.is_empty() {
+                let _ = write!(out, "// {name}\n{text}");
             }
         }
         return 0;
@@ -353,9 +356,17 @@ mod tests {
 
     #[test]
     fn ast_and_bytecode() {
-        let (code, out, _) = run_on("material m = lambert();", &["--emit", "ast"]);
+        let (code, out, _) = run_on(
+            "shader s(k: float = 1.0 + 2.0 * 3.0) { C += kd * k; }\nmaterial m = s() >> lambert();",
+            &["--emit", "ast"],
+        );
         assert_eq!(code, 0);
-        assert!(out.contains("Material {"));
+        // Fully parenthesized: the parse of precedence is visible.
+        assert!(
+            out.contains("shader s(k: float = (1.0 + (2.0 * 3.0)))"),
+            "{out}"
+        );
+        assert!(out.contains("material m = (s() >> lambert());"), "{out}");
         let (code, out, _) = run_on("material m = lambert();", &[]);
         assert_eq!(code, 0);
         assert!(
