@@ -7,7 +7,8 @@
 //! Header lines (before the source):
 //! - `; material: NAME` — what to lower;
 //! - `; level: 0..3` or `; passes: a,b,c` — the pipeline;
-//! - `; lights: N`, `; services: texture,visible,…`, `; outputs: C,opacity` — scene facts.
+//! - `; lights: N`, `; services: texture,visible,…`, `; outputs: C,opacity` — scene facts;
+//! - `; error-budget: X` — the `-O3` budget.
 
 mod common;
 
@@ -59,6 +60,9 @@ fn parse_case(text: &str) -> Result<Case, String> {
                 "outputs" => {
                     options.facts.outputs =
                         Some(value.split(',').map(|s| s.trim().to_string()).collect())
+                }
+                "error-budget" => {
+                    options.error_budget = value.parse().map_err(|_| "bad error budget")?
                 }
                 _ => {}
             }
