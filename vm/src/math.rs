@@ -522,6 +522,12 @@ fn pow_core(a: f32, b: f32) -> f32 {
 /// |a|^b before the special cases, `b` already widened to `f64`.
 #[inline(always)]
 fn pow_magnitude(a: f32, b: f64) -> f32 {
+    pow_magnitude_from(pow_log_product(a, b))
+}
+
+/// The first half of [`pow_magnitude`]: b · ln |a|, clamped (NaN kept).
+#[inline(always)]
+fn pow_log_product(a: f32, b: f64) -> f64 {
     let abs_a = (a as f64).abs();
     let regular = abs_a > 0.0 && abs_a < f64::INFINITY;
     let ln_a = log_f64_positive(if regular { abs_a } else { 1.0 });
@@ -533,7 +539,12 @@ fn pow_magnitude(a: f32, b: f64) -> f32 {
     } else {
         abs_a
     };
-    let t = clamp_keep_nan64(b * ln_a, -200.0, 200.0);
+    clamp_keep_nan64(b * ln_a, -200.0, 200.0)
+}
+
+/// The second half of [`pow_magnitude`]: e^t rounded to `f32`.
+#[inline(always)]
+fn pow_magnitude_from(t: f64) -> f32 {
     exp_f64(t) as f32
 }
 
@@ -565,40 +576,49 @@ pub fn pow_lanes_uniform(a: &[f32], b: f32, out: &mut [f32]) {
     let b_odd = b_integral && b.abs() < 16_777_216.0 && floor_f32(half) != half;
     let b_infinite = b.abs() == f32::INFINITY;
     let wide = b as f64;
-    if !b_integral {
-        // Negative finite bases give NaN; b is finite, so a = −1 is not special.
+    // Two passes over at most 64 lanes, logarithm then exponential: each lane is one long
+    // dependency chain, and two shorter loops let the CPU overlap more lanes.
+    for (a, out) in a.chunks(64).zip(out.chunks_mut(64)) {
+        let mut products = [0.0f64; 64];
+        let t = &mut products[..a.len()];
         for i in 0..a.len() {
-            let m = pow_magnitude(a[i], wide);
-            out[i] = if a[i] == 1.0 {
-                1.0
-            } else if a[i] < 0.0 && a[i] > f32::NEG_INFINITY {
-                f32::NAN
-            } else {
-                m
-            };
+            t[i] = pow_log_product(a[i], wide);
         }
-    } else if b_odd {
-        // Finite odd b: the sign of a carries over; a = −1 is not special.
-        for i in 0..a.len() {
-            let m = pow_magnitude(a[i], wide);
-            out[i] = if a[i] == 1.0 {
-                1.0
-            } else if a[i].is_sign_negative() {
-                -m
-            } else {
-                m
-            };
-        }
-    } else if b_infinite {
-        for i in 0..a.len() {
-            let m = pow_magnitude(a[i], wide);
-            out[i] = if a[i] == 1.0 || a[i] == -1.0 { 1.0 } else { m };
-        }
-    } else {
-        // Even integral b: |a|^b whatever the sign of a.
-        for i in 0..a.len() {
-            let m = pow_magnitude(a[i], wide);
-            out[i] = if a[i] == 1.0 { 1.0 } else { m };
+        if !b_integral {
+            // Negative finite bases give NaN; b is finite, so a = −1 is not special.
+            for i in 0..a.len() {
+                let m = pow_magnitude_from(t[i]);
+                out[i] = if a[i] == 1.0 {
+                    1.0
+                } else if a[i] < 0.0 && a[i] > f32::NEG_INFINITY {
+                    f32::NAN
+                } else {
+                    m
+                };
+            }
+        } else if b_odd {
+            // Finite odd b: the sign of a carries over; a = −1 is not special.
+            for i in 0..a.len() {
+                let m = pow_magnitude_from(t[i]);
+                out[i] = if a[i] == 1.0 {
+                    1.0
+                } else if a[i].is_sign_negative() {
+                    -m
+                } else {
+                    m
+                };
+            }
+        } else if b_infinite {
+            for i in 0..a.len() {
+                let m = pow_magnitude_from(t[i]);
+                out[i] = if a[i] == 1.0 || a[i] == -1.0 { 1.0 } else { m };
+            }
+        } else {
+            // Even integral b: |a|^b whatever the sign of a.
+            for i in 0..a.len() {
+                let m = pow_magnitude_from(t[i]);
+                out[i] = if a[i] == 1.0 { 1.0 } else { m };
+            }
         }
     }
 }

@@ -885,6 +885,18 @@ fn print_lane_timings() {
         std::hint::black_box(out);
         println!("| {name} | {base:.1} | {:.1} |", wide.unwrap_or(f64::NAN));
     }
+    for b in [32.0f32, 0.25] {
+        let mut out = [0.0; LANES];
+        let base = time_per_call(|| math::pow_lanes_uniform(std::hint::black_box(&x), b, &mut out));
+        let wide = avx2_pow_uniform().map(|k| {
+            // Safety: only returned when the CPU has AVX2 and FMA.
+            time_per_call(|| unsafe { k(std::hint::black_box(&x), b, &mut out) })
+        });
+        println!(
+            "| pow, one exponent ({b}) | {base:.1} | {:.1} |",
+            wide.unwrap_or(f64::NAN)
+        );
+    }
     let mut out = [0.0; LANES];
     let libm = time_per_call(|| {
         let x = std::hint::black_box(&x);
@@ -894,6 +906,22 @@ fn print_lane_timings() {
         std::hint::black_box(&mut out);
     });
     println!("| std f32::sin loop (libm) | {libm:.1} | |");
+}
+
+/// `math::pow_lanes_uniform` compiled for AVX2+FMA, when the CPU has them.
+#[allow(clippy::type_complexity)]
+fn avx2_pow_uniform() -> Option<unsafe fn(&[f32; LANES], f32, &mut [f32; LANES])> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn k(a: &[f32; LANES], b: f32, out: &mut [f32; LANES]) {
+            math::pow_lanes_uniform(a, b, out)
+        }
+        if avx2_available() {
+            return Some(k);
+        }
+    }
+    None
 }
 
 /// Every f32 bit pattern through the 64-lane kernels of the functions named in
