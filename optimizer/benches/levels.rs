@@ -201,6 +201,8 @@ fn options(level: Level) -> Options {
             light_count: Some(2),
             services: Some(Services(0x1f)),
             outputs: Some(vec!["C".to_string(), "opacity".to_string()]),
+            // TestHost's `visible` is a plane test, cheaper than narrowing it.
+            costly_visibility: false,
         },
         ..Options::level(level)
     }

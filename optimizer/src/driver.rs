@@ -87,6 +87,12 @@ pub const PASSES: &[Pass] = &[
         exact: true,
     },
     Pass {
+        name: "narrow_visibility",
+        doc: "ask visible() only for lanes whose lit branch would change a bit (Facts::costly_visibility)",
+        run: narrow_visibility::narrow_visibility,
+        exact: true,
+    },
+    Pass {
         name: "fuse_mad",
         doc: "fuse mul + add into mad (two roundings: exact)",
         run: fuse_mad::fuse_mad,
@@ -136,6 +142,7 @@ pub fn pipeline(level: Level) -> Vec<&'static str> {
             p.push("number_values");
             p.push("forward_stores");
             p.extend(CLEANUP);
+            p.push("narrow_visibility");
             // `convert_ifs` is not in the pipeline: measured slower (a `sel` per stored
             // component costs more than the VM's `if`/`endif` when most lanes enter).
             p.push("fuse_mad");

@@ -74,6 +74,9 @@ pub struct Facts {
     pub services: Option<poxel_vm::Services>,
     /// The fields the caller reads back (`None` = every written field).
     pub outputs: Option<Vec<String>>,
+    /// `visible` is expensive (the renderer traces a ray per lane): worth a per-lane test,
+    /// before asking, of whether the answer can change anything (`narrow_visibility`).
+    pub costly_visibility: bool,
 }
 
 /// The default `-O3` error budget: the largest error one approximated operation may add,

@@ -487,6 +487,7 @@ fn facts_do_not_change_fact_free_programs() {
             light_count: Some(0),
             services: Some(poxel_vm::Services::NONE),
             outputs: None,
+            costly_visibility: false,
         },
         ..Options::level(Level::O2)
     };

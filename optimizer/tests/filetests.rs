@@ -8,6 +8,7 @@
 //! - `; material: NAME` — what to lower;
 //! - `; level: 0..3` or `; passes: a,b,c` — the pipeline;
 //! - `; lights: N`, `; services: texture,visible,…`, `; outputs: C,opacity` — scene facts;
+//! - `; costly-visibility: true` — `Facts::costly_visibility`;
 //! - `; error-budget: X` — the `-O3` budget.
 
 mod common;
@@ -60,6 +61,10 @@ fn parse_case(text: &str) -> Result<Case, String> {
                 "outputs" => {
                     options.facts.outputs =
                         Some(value.split(',').map(|s| s.trim().to_string()).collect())
+                }
+                "costly-visibility" => {
+                    options.facts.costly_visibility =
+                        value.parse().map_err(|_| "bad costly-visibility")?
                 }
                 "error-budget" => {
                     options.error_budget = value.parse().map_err(|_| "bad error budget")?

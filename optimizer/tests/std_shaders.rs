@@ -67,7 +67,12 @@ fn every_std_shader_is_bit_identical_at_o0_o1_o2() {
         }
         tested += 1;
         // With a known light count (the light loop unrolls) and without (it stays a loop).
-        for facts in [&facts, &Facts::default()] {
+        // And with shadow rays narrowed to the lanes whose lit branch changes something.
+        let narrowed = Facts {
+            costly_visibility: true,
+            ..facts.clone()
+        };
+        for facts in [&facts, &Facts::default(), &narrowed] {
             if let Err(e) = levels_agree(&session, &name, facts) {
                 failures.push(e);
             }

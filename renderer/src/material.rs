@@ -164,6 +164,8 @@ pub fn compile_material_with(
                 Services::ALL.iter().fold(0, |acc, (s, _)| acc | s.0),
             )),
             outputs: Some(vec!["C".into(), "opacity".into()]),
+            // `PacketHost::visible` traces a ray per lane.
+            costly_visibility: true,
         }
     } else {
         Facts::default()

@@ -177,6 +177,9 @@ pub fn render_varying(
                 Services::ALL.iter().fold(0, |acc, (s, _)| acc | s.0),
             )),
             outputs: Some(vec!["C".into(), "opacity".into()]),
+            // Narrowed shadow rays would depend on the varied parameter (through the value
+            // the lit branch stores), moving every ray into the per-frame part.
+            costly_visibility: false,
         },
         level: options.level.max(Level::O2),
         ..options.clone()

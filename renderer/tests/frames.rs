@@ -1,6 +1,6 @@
 //! Whole frames through the real pipeline (compiler + optimizer + renderer): tile determinism,
 //! merge byte-identity, thread-count independence, and every example scene rendering without
-//! a non-finite sample, identically at -O0, -O1 and -O2.
+//! a non-finite sample, identically at -O0, -O1 and -O2 (with fewer shadow rays at -O2).
 
 mod common;
 
@@ -122,4 +122,20 @@ fn every_example_renders_finite_and_identically_at_exact_levels() {
             }
         }
     }
+}
+
+#[test]
+fn o2_traces_no_shadow_ray_whose_answer_cannot_change_the_image() {
+    // Lights behind a surface point (N·L ≤ 0) contribute ±0: at -O2 the renderer does not ask
+    // whether they are visible (`narrow_visibility`), and the image keeps every bit.
+    let options = small((48, 48), 2);
+    let (f0, s0) = prepare("spheres.toml", Level::O0).render(&options).unwrap();
+    let (f2, s2) = prepare("spheres.toml", Level::O2).render(&options).unwrap();
+    assert!(bits(&f0) == bits(&f2), "-O2 changed the image");
+    assert!(
+        s2.rays * 10 < s0.rays * 9,
+        "expected ≥ 10 % fewer rays at -O2: {} vs {}",
+        s2.rays,
+        s0.rays
+    );
 }

@@ -176,7 +176,15 @@ fn run_case(
         .map_err(|d| format!("stress graph `{graph}` does not compile:\n{d}"))?;
     let mut results = Vec::new();
     for level in [Level::O0, Level::O2] {
-        let compiled = compile(session, &name, &[], &Options::level(level))
+        // As the renderer compiles: shadow rays narrowed to the lanes whose light counts.
+        let options = Options {
+            facts: poxel_optimizer::Facts {
+                costly_visibility: true,
+                ..Default::default()
+            },
+            ..Options::level(level)
+        };
+        let compiled = compile(session, &name, &[], &options)
             .map_err(|d| format!("stress graph `{graph}` at {level:?}:\n{d}"))?;
         let program = verify(compiled.program)
             .map_err(|e| format!("stress graph `{graph}` at {level:?} does not verify: {e}"))?;

@@ -1,4 +1,4 @@
-//! The passes, one per file; each is `fn(&mut Function, &PassContext) -> shaders removed`.
+//! The passes, one per file; each is `fn(&mut Function, &PassContext)`.
 
 pub mod approximate;
 pub mod convert_ifs;
@@ -9,6 +9,7 @@ pub mod fold_constants;
 pub mod forward_stores;
 pub mod fuse_mad;
 pub mod hoist_invariants;
+pub mod narrow_visibility;
 pub mod number_values;
 pub mod simplify;
 pub mod specialize_facts;
