@@ -46,6 +46,10 @@ pub const STRATEGIES: &[(&str, &str)] = &[
     ),
     ("no-cse", "without number_values"),
     (
+        "no-narrow",
+        "without narrow_visibility (a shadow ray for every lane, lit branch or not)",
+    ),
+    (
         "no-specialize",
         "without scene facts (light count, services, outputs)",
     ),
@@ -55,6 +59,7 @@ pub const STRATEGIES: &[(&str, &str)] = &[
     ),
     ("width8, width16, width32, width64", "the VM's packet width"),
     ("passes:a+b+c", "exactly the passes a, b, c in that order"),
+    ("no:a+b", "the level's pipeline without the passes a and b"),
 ];
 
 impl Strategy {
@@ -70,6 +75,7 @@ impl Strategy {
             "no-fold" => s.disable = off(&["fold_constants", "fold_branches"]),
             "no-dce" => s.disable = off(&["eliminate_dead_code", "eliminate_dead_stores"]),
             "no-cse" => s.disable = off(&["number_values"]),
+            "no-narrow" => s.disable = off(&["narrow_visibility"]),
             "no-specialize" => {
                 s.specialize = false;
                 s.disable = off(&["specialize_facts"]);
@@ -84,6 +90,12 @@ impl Strategy {
                         ));
                     }
                     s.width = Some(width);
+                } else if let Some(list) = name.strip_prefix("no:") {
+                    s.disable = list
+                        .split('+')
+                        .filter(|p| !p.is_empty())
+                        .map(String::from)
+                        .collect();
                 } else if let Some(list) = name.strip_prefix("passes:") {
                     s.passes = Some(
                         list.split('+')
@@ -145,6 +157,13 @@ mod tests {
         );
         let p = Strategy::parse("passes:fold_constants+eliminate_dead_code").unwrap();
         assert_eq!(p.passes.unwrap(), ["fold_constants", "eliminate_dead_code"]);
+        assert_eq!(
+            Strategy::parse("no-narrow").unwrap().disable,
+            ["narrow_visibility"]
+        );
+        let n = Strategy::parse("no:fuse_mad+hoist_invariants").unwrap();
+        assert_eq!(n.disable, ["fuse_mad", "hoist_invariants"]);
+        assert_eq!(n.passes, None);
     }
 
     #[test]
@@ -156,6 +175,9 @@ mod tests {
             .unwrap_err()
             .contains("unknown strategy"));
         assert!(Strategy::parse("passes:no_such_pass")
+            .unwrap_err()
+            .contains("unknown pass"));
+        assert!(Strategy::parse("no:no_such_pass")
             .unwrap_err()
             .contains("unknown pass"));
     }
