@@ -1,7 +1,7 @@
 //! The IR verifier the driver runs between passes (debug builds, or on request).
 
 use crate::walk::operands;
-use poxel_compiler::ir::{Block, Function, Inst, Stmt, Storage, Value};
+use poxel_compiler::ir::{Block, Function, Inst, ShaderId, Stmt, Storage, Value};
 use poxel_compiler::types::Type;
 use thiserror::Error;
 
@@ -39,7 +39,7 @@ pub enum VerifyError {
 }
 
 /// Checks that every value is defined once, every use is dominated by its definition in an
-/// enclosing block, handles are in range, stores fit their storage and conditions are `bool`.
+/// enclosing block, handles (provenance included) are in range, stores fit their storage and conditions are `bool`.
 pub fn verify(f: &Function) -> Result<(), VerifyError> {
     let mut defined = vec![false; f.values.len()];
     let mut in_scope = vec![false; f.values.len()];
@@ -62,6 +62,16 @@ fn check_use(
         });
     }
     Ok(())
+}
+
+/// A provenance must name one of the function's shader instances.
+fn check_origin(f: &Function, origin: Option<ShaderId>) -> Result<(), VerifyError> {
+    match origin {
+        Some(s) if s.0 as usize >= f.shaders.len() => {
+            Err(VerifyError::OutOfRange(format!("shader instance s{}", s.0)))
+        }
+        _ => Ok(()),
+    }
 }
 
 fn check_storage(f: &Function, s: Storage) -> Result<(), VerifyError> {
@@ -106,12 +116,14 @@ fn check_block(
                             return Err(VerifyError::OutOfRange(format!("texture t{t}")));
                         }
                     }
+                    check_origin(f, f.value(*v).shader)?;
                     defined[i] = true;
                     in_scope[i] = true;
                     here.push(i);
                 }
-                Stmt::Store(st, v, _) => {
+                Stmt::Store(st, v, origin) => {
                     check_storage(f, *st)?;
+                    check_origin(f, *origin)?;
                     check_use(f, *v, in_scope, &|| {
                         format!("store {}", f.storage_name(*st))
                     })?;

@@ -117,6 +117,18 @@ fn the_verifier_rejects_uses_out_of_scope_and_double_definitions() {
 }
 
 #[test]
+fn the_verifier_rejects_a_provenance_outside_the_shader_table() {
+    let mut f = Function::new("bad");
+    let c = f.field("C", Type::Color);
+    let lit = f.shader_instance("lambert");
+    let v = f.add_value_of(Type::Color, Inst::Load(Storage::Field(c)), Some(lit));
+    f.body = vec![Stmt::Def(v), Stmt::Store(Storage::Field(c), v, Some(lit))];
+    assert_eq!(verify(&f), Ok(()));
+    f.body[1] = Stmt::Store(Storage::Field(c), v, Some(poxel_compiler::ir::ShaderId(1)));
+    assert!(matches!(verify(&f), Err(VerifyError::OutOfRange(_))));
+}
+
+#[test]
 fn the_cache_compiles_each_specialization_once() {
     let s = session();
     let mut cache = SpecializationCache::new();
