@@ -11,8 +11,9 @@ use std::time::Instant;
 pub struct RenderArgs {
     /// The scene file (TOML).
     pub scene: PathBuf,
-    /// Optimization level of the shader compiler: -O0, -O1, -O2 or -O3.
-    #[arg(short = 'O', value_name = "LEVEL", default_value = "0", value_parser = parse_level)]
+    /// Optimization level of the shader compiler: -O0, -O1, -O2 or -O3. -O1 and -O2 give the
+    /// same image as -O0, bit for bit; -O3 approximates within the error budget.
+    #[arg(short = 'O', value_name = "LEVEL", default_value = "2", value_parser = parse_level)]
     pub opt: Level,
     /// Samples per pixel (overrides the scene).
     #[arg(long)]
