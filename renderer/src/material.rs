@@ -63,7 +63,8 @@ pub fn mtl_source(m: &MtlMaterial) -> String {
     s
 }
 
-fn value(v: &ParamValue) -> Value {
+/// A scene parameter value as the compiler's [`Value`] (for overrides).
+pub fn param_value(v: &ParamValue) -> Value {
     match v {
         ParamValue::Float(x) => Value::Float(*x),
         ParamValue::Int(x) => Value::Int(*x),
@@ -155,7 +156,7 @@ pub fn compile_material_with(
     let overrides: Vec<(String, Value)> = spec
         .overrides
         .iter()
-        .map(|(k, v)| (k.clone(), value(v)))
+        .map(|(k, v)| (k.clone(), param_value(v)))
         .collect();
     let facts = if scene_facts {
         Facts {

@@ -1,56 +1,89 @@
-//! VM time per sample at each optimization level for the std/example materials, and the
-//! fraction of VM ops each level removes.
+//! VM time per sample at each optimization level for every example material, and the fraction
+//! of VM ops each level removes.
 //!
-//! `cargo bench -p poxel-optimizer --bench levels` prints a summary table first (median of
-//! repeated timed runs, the numbers in `docs/optimizer.md`), then runs the criterion groups
+//! `cargo bench --bench levels` prints a summary table first (median of repeated timed runs,
+//! the numbers in `docs/optimizer.md`), then runs the criterion groups
 //! `levels/<material>/O<n>` (throughput in samples).
+//!
+//! The materials are those of the example scenes (`examples/scenes/*.toml`), each distinct
+//! one once, compiled from the source the renderer compiles (MTL materials of OBJ files
+//! mapped to `mtl_material(…) >> mtl_illum(N)`, scene overrides applied).
 //!
 //! Each material is timed twice: with [`TestHost`] answering the service calls (point lights,
 //! an occluding plane), and "VM only", where a [`Recorded`] host replays the answers TestHost
-//! gave in a first run, so the host's own work (≈ 5 ns per light sample) drops out and what is
-//! left is the VM's time.
+//! gave in a first run, so the host's own work drops out and what is left is the VM's time.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use poxel_compiler::Session;
 use poxel_compiler::Value;
 use poxel_optimizer::{compile, split_on_param, Facts, Level, Options};
+use poxel_renderer::material::{mtl_source, param_value, session_for};
+use poxel_renderer::scene::{self, MaterialSource};
 use poxel_vm::host::{Host, Vec3Lanes, Vec3LanesMut};
 use poxel_vm::{Packet, Services, TestHost, TestLight, VerifiedProgram, Vm};
+use std::collections::BTreeMap;
 use std::hint::black_box;
+use std::path::Path;
 use std::time::Instant;
 
-/// The example materials: the Cornell box's, the MTL illumination models the renderer maps
-/// OBJ materials to, and the std lighting and procedural shaders.
-const MATERIALS: &[(&str, &str)] = &[
-    (
-        "cornell_white",
-        "shadowed(lambert()) >> ambient(color(0.02))",
-    ),
-    ("cornell_light", "emission()"),
-    (
-        "mtl_illum1",
-        "mtl_material(kd: color(0.6, 0.5, 0.4)) >> mtl_illum(1)",
-    ),
-    (
-        "mtl_illum2",
-        "mtl_material(kd: color(0.6, 0.5, 0.4), ks: color(0.3), ns: 60.0) >> mtl_illum(2)",
-    ),
-    (
-        "mtl_illum3",
-        "mtl_material(kd: color(0.2), ks: color(0.7), ns: 200.0) >> mtl_illum(3)",
-    ),
-    (
-        "mtl_illum7",
-        "mtl_material(kd: color(0.1), ks: color(0.9), ni: 1.5, d: 0.3) >> mtl_illum(7)",
-    ),
-    (
-        "mtl_textured",
-        "mtl_material(kd: color(0.8)) >> mtl_texture(\"wood.png\") >> mtl_illum(2)",
-    ),
-    ("phong", "shadowed(phong()) >> ambient()"),
-    ("cook_torrance", "shadowed(cook_torrance()) >> ambient()"),
-    ("marble", "marble() >> shadowed(lambert())"),
-];
+/// One distinct material of the example scenes, ready to compile.
+struct Example {
+    /// `scene/material` of its first use.
+    name: String,
+    /// The session of that scene.
+    session: std::rc::Rc<Session>,
+    /// The name to compile in it.
+    material: String,
+    /// The scene's parameter overrides.
+    overrides: Vec<(String, Value)>,
+    /// How many scene materials share it.
+    uses: usize,
+}
+
+/// Every distinct material of the example scenes, in scene and material order.
+fn example_materials() -> Vec<Example> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .expect("examples/scenes")
+        .map(|e| e.expect("a directory entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    let mut by_source: BTreeMap<String, usize> = BTreeMap::new();
+    let mut out: Vec<Example> = Vec::new();
+    for file in files {
+        let scene = scene::load(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let (session, names) = session_for(&scene).unwrap_or_else(|e| panic!("{e}"));
+        let session = std::rc::Rc::new(session);
+        let stem = file.file_stem().unwrap().to_string_lossy().into_owned();
+        for (spec, compiled_name) in scene.materials.iter().zip(names) {
+            let source = match &spec.source {
+                MaterialSource::Expr(e) => e.trim().to_string(),
+                MaterialSource::Mtl(m) => mtl_source(m),
+            };
+            let overrides: Vec<(String, Value)> = spec
+                .overrides
+                .iter()
+                .map(|(k, v)| (k.clone(), param_value(v)))
+                .collect();
+            let key = format!("{source} {overrides:?}");
+            if let Some(&i) = by_source.get(&key) {
+                out[i].uses += 1;
+                continue;
+            }
+            by_source.insert(key, out.len());
+            let short = spec.name.rsplit(':').next().unwrap_or(&spec.name);
+            out.push(Example {
+                name: format!("{stem}/{short}"),
+                session: session.clone(),
+                material: compiled_name,
+                overrides,
+                uses: 1,
+            });
+        }
+    }
+    out
+}
 
 const WIDTH: usize = 64;
 
@@ -208,17 +241,6 @@ fn options(level: Level) -> Options {
     }
 }
 
-fn session() -> Session {
-    let mut s = Session::new();
-    let src: String = MATERIALS
-        .iter()
-        .map(|(n, e)| format!("material {n} = {e};\n"))
-        .collect();
-    s.add_source("bench.pxl", &src)
-        .expect("bench materials compile");
-    s
-}
-
 /// A packet of plausible shading inputs (unit normals facing up, uv in [0,1]).
 fn packet(p: &VerifiedProgram) -> Packet {
     let mut packet = Packet::new(p, WIDTH).unwrap();
@@ -238,11 +260,12 @@ fn packet(p: &VerifiedProgram) -> Packet {
     packet
 }
 
-fn programs(s: &Session, name: &str) -> Vec<(Level, VerifiedProgram, usize)> {
+fn programs(e: &Example) -> Vec<(Level, VerifiedProgram, usize)> {
     [Level::O0, Level::O1, Level::O2, Level::O3]
         .into_iter()
         .map(|l| {
-            let c = compile(s, name, &[], &options(l)).expect("compiles");
+            let c = compile(&e.session, &e.material, &e.overrides, &options(l))
+                .unwrap_or_else(|d| panic!("{}: {d}", e.name));
             let ops = c.program.code.len();
             (l, poxel_vm::verify(c.program).expect("verifies"), ops)
         })
@@ -283,14 +306,19 @@ fn time_runs(mut run: impl FnMut()) -> f64 {
     times[times.len() / 2]
 }
 
-fn summary(s: &Session) {
+fn summary(examples: &[Example]) {
     println!(
         "| material | VM ops O0/O1/O2/O3 | ns/sample O0 | O1 | O2 | O3 | O0/O2 | VM only O0 | O2 | O0/O2 |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     let (mut speedups, mut vm_speedups, mut removed) = (Vec::new(), Vec::new(), Vec::new());
-    for (name, _) in MATERIALS {
-        let ps = programs(s, name);
+    for e in examples {
+        let ps = programs(e);
+        let name = if e.uses > 1 {
+            format!("{} (×{})", e.name, e.uses)
+        } else {
+            e.name.clone()
+        };
         let ns: Vec<f64> = ps.iter().map(|(_, p, _)| ns_per_sample(p, false)).collect();
         let vm_ns = [ns_per_sample(&ps[0].1, true), ns_per_sample(&ps[2].1, true)];
         let ops: Vec<String> = ps.iter().map(|(_, _, n)| n.to_string()).collect();
@@ -365,16 +393,16 @@ fn ns_per_packet(p: &VerifiedProgram, pk: &mut Packet) -> f64 {
 }
 
 fn bench(c: &mut Criterion) {
-    let s = session();
-    summary(&s);
+    let examples = example_materials();
+    summary(&examples);
     reshade_summary();
-    for (name, _) in MATERIALS {
-        let mut g = c.benchmark_group(format!("levels/{name}"));
+    for e in &examples {
+        let mut g = c.benchmark_group(format!("levels/{}", e.name));
         g.throughput(Throughput::Elements(WIDTH as u64));
         g.sample_size(10);
         g.warm_up_time(std::time::Duration::from_millis(200));
         g.measurement_time(std::time::Duration::from_millis(600));
-        for (level, p, _) in programs(&s, name) {
+        for (level, p, _) in programs(e) {
             let mut vm = Vm::new();
             let mut h = host();
             let mut pk = packet(&p);
