@@ -228,13 +228,23 @@ fn mask_of<const W: usize>(r: &[f32; W]) -> [u32; W] {
     m
 }
 
+/// Marks the code that calls it as the unlikely side of a branch (masked stores), so that
+/// register allocation and block layout favour the unmasked path.
+#[cold]
+#[inline(never)]
+fn masked_path() {}
+
 #[inline(always)]
 fn store<const W: usize>(dst: &mut [f32; W], v: &[f32; W], ex: &Exec<W>) {
     if ex.full {
         *dst = *v;
     } else {
+        masked_path();
+        // Exec masks are canonical (all bits or none): a bitwise blend, which vectorizes (a
+        // per-lane choice between `v[i]` and `dst[i]` compiles to a scalar loop).
         for i in 0..W {
-            dst[i] = blend(v[i], dst[i], ex.mask[i]);
+            let m = ex.mask[i];
+            dst[i] = f32::from_bits((v[i].to_bits() & m) | (dst[i].to_bits() & !m));
         }
     }
 }
@@ -242,93 +252,36 @@ fn store<const W: usize>(dst: &mut [f32; W], v: &[f32; W], ex: &Exec<W>) {
 // Handlers are macros, not functions taking closures: a closure that LLVM leaves outlined is
 // called per lane and compiled without the AVX2 features of the packet loop it came from.
 
-/// One component of an op: binds `$o` to destination register `$di` and each `$x` to source
-/// register `$xi`, then runs `$body`. The sources are read in place — a source that is the
-/// destination register itself is copied first — so an op costs no copies of its operands
-/// unless it writes over one of them.
-macro_rules! component {
-    ($r:ident, $di:expr, [$($x:ident = $xi:expr),*], |$o:ident| $body:block) => {{
-        let len = $r.len();
-        let di: usize = $di;
-        assert!(di < len, "register out of range");
-        let base = $r.as_mut_ptr();
-        $(
-            let xi: usize = $xi;
-            assert!(xi < len, "register out of range");
-            #[allow(unused_mut)]
-            let mut copy = core::mem::MaybeUninit::<[f32; W]>::uninit();
-            let $x: &[f32; W] = if xi == di {
-                // Safety: `xi` is in bounds (asserted above).
-                copy.write(unsafe { *base.add(xi) })
-            } else {
-                // Safety: in bounds, and not the destination, so no mutable reference below
-                // aliases it.
-                unsafe { &*base.add(xi) }
-            };
-        )*
-        // Safety: in bounds, and every source reference points at another register or at a
-        // copy.
-        let $o: &mut [f32; W] = unsafe { &mut *base.add(di) };
-        $body
-    }};
-}
-
-/// The masked store of one lane: `v` where the exec mask is set, else the old value. Exec
-/// masks are canonical (all bits or none), so this is a bitwise blend, which vectorizes.
-#[inline(always)]
-fn blend(v: f32, old: f32, mask: u32) -> f32 {
-    f32::from_bits((v.to_bits() & mask) | (old.to_bits() & !mask))
-}
-
-/// Component-wise unary op: `lanes1(|x| expr)`, `lanes1(path)`, or `|x, o| body` with
-/// `x: &[f32; W]` (the source, read in place) and `o: &mut [f32; W]` (the destination itself
-/// when every lane is active, else a scratch array blended into it).
+/// Component-wise unary op: `|x, o| body` with `x: &[f32; W]` (a copy of the source) and
+/// `o: &mut [f32; W]` (the destination itself when every lane is active).
 macro_rules! un {
     ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, lanes1(|$x:ident| $e:expr) $(,)?) => {
-        for c in 0..$s.n() {
-            component!(
-                $r,
-                $d.offset(c),
-                [xs = $a.offset($s.src_offset(0, c))],
-                |o| {
-                    if $ex.full {
-                        for i in 0..W {
-                            let $x = xs[i];
-                            o[i] = $e;
-                        }
-                    } else {
-                        for i in 0..W {
-                            let $x = xs[i];
-                            o[i] = blend($e, o[i], $ex.mask[i]);
-                        }
-                    }
-                }
-            )
-        }
+        un!($r, $ex, $s, $d, $a, |xs, o| for i in 0..W {
+            let $x = xs[i];
+            o[i] = $e;
+        })
     };
     ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, lanes1($f:path)) => {
-        un!($r, $ex, $s, $d, $a, lanes1(|x| $f(x)))
+        un!($r, $ex, $s, $d, $a, |xs, o| for i in 0..W {
+            o[i] = $f(xs[i]);
+        })
     };
     ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, |$x:ident, $o:ident| $body:expr) => {
         for c in 0..$s.n() {
-            component!(
-                $r,
-                $d.offset(c),
-                [$x = $a.offset($s.src_offset(0, c))],
-                |dst| {
-                    if $ex.full {
-                        let $o = dst;
-                        $body;
-                    } else {
-                        let mut out = [0.0; W];
-                        {
-                            let $o = &mut out;
-                            $body;
-                        }
-                        store(dst, &out, &$ex);
-                    }
+            let xv = $r[$a.offset($s.src_offset(0, c))];
+            let $x = &xv;
+            if $ex.full {
+                let $o = &mut $r[$d.offset(c)];
+                $body;
+            } else {
+                masked_path();
+                let mut out = [0.0; W];
+                {
+                    let $o = &mut out;
+                    $body;
                 }
-            )
+                store(&mut $r[$d.offset(c)], &out, &$ex);
+            }
         }
     };
 }
@@ -336,56 +289,34 @@ macro_rules! un {
 /// Component-wise binary op, as [`un!`] with two sources.
 macro_rules! bin {
     ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, $b:ident, lanes2(|$x:ident, $y:ident| $e:expr) $(,)?) => {
-        for c in 0..$s.n() {
-            component!(
-                $r,
-                $d.offset(c),
-                [
-                    xs = $a.offset($s.src_offset(0, c)),
-                    ys = $b.offset($s.src_offset(1, c))
-                ],
-                |o| {
-                    if $ex.full {
-                        for i in 0..W {
-                            let ($x, $y) = (xs[i], ys[i]);
-                            o[i] = $e;
-                        }
-                    } else {
-                        for i in 0..W {
-                            let ($x, $y) = (xs[i], ys[i]);
-                            o[i] = blend($e, o[i], $ex.mask[i]);
-                        }
-                    }
-                }
-            )
-        }
+        bin!($r, $ex, $s, $d, $a, $b, |xs, ys, o| for i in 0..W {
+            let $x = xs[i];
+            let $y = ys[i];
+            o[i] = $e;
+        })
     };
     ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, $b:ident, lanes2($f:path)) => {
-        bin!($r, $ex, $s, $d, $a, $b, lanes2(|x, y| $f(x, y)))
+        bin!($r, $ex, $s, $d, $a, $b, |xs, ys, o| for i in 0..W {
+            o[i] = $f(xs[i], ys[i]);
+        })
     };
     ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, $b:ident, |$x:ident, $y:ident, $o:ident| $body:expr) => {
         for c in 0..$s.n() {
-            component!(
-                $r,
-                $d.offset(c),
-                [
-                    $x = $a.offset($s.src_offset(0, c)),
-                    $y = $b.offset($s.src_offset(1, c))
-                ],
-                |dst| {
-                    if $ex.full {
-                        let $o = dst;
-                        $body;
-                    } else {
-                        let mut out = [0.0; W];
-                        {
-                            let $o = &mut out;
-                            $body;
-                        }
-                        store(dst, &out, &$ex);
-                    }
+            let xv = $r[$a.offset($s.src_offset(0, c))];
+            let yv = $r[$b.offset($s.src_offset(1, c))];
+            let ($x, $y) = (&xv, &yv);
+            if $ex.full {
+                let $o = &mut $r[$d.offset(c)];
+                $body;
+            } else {
+                masked_path();
+                let mut out = [0.0; W];
+                {
+                    let $o = &mut out;
+                    $body;
                 }
-            )
+                store(&mut $r[$d.offset(c)], &out, &$ex);
+            }
         }
     };
 }
@@ -394,28 +325,15 @@ macro_rules! bin {
 macro_rules! tern {
     ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, $b:ident, $c3:ident, |$x:ident, $y:ident, $z:ident| $e:expr) => {
         for c in 0..$s.n() {
-            component!(
-                $r,
-                $d.offset(c),
-                [
-                    xs = $a.offset($s.src_offset(0, c)),
-                    ys = $b.offset($s.src_offset(1, c)),
-                    zs = $c3.offset($s.src_offset(2, c))
-                ],
-                |o| {
-                    if $ex.full {
-                        for i in 0..W {
-                            let ($x, $y, $z) = (xs[i], ys[i], zs[i]);
-                            o[i] = $e;
-                        }
-                    } else {
-                        for i in 0..W {
-                            let ($x, $y, $z) = (xs[i], ys[i], zs[i]);
-                            o[i] = blend($e, o[i], $ex.mask[i]);
-                        }
-                    }
-                }
-            )
+            let xv = $r[$a.offset($s.src_offset(0, c))];
+            let yv = $r[$b.offset($s.src_offset(1, c))];
+            let zv = $r[$c3.offset($s.src_offset(2, c))];
+            let mut out = [0.0; W];
+            for i in 0..W {
+                let ($x, $y, $z) = (xv[i], yv[i], zv[i]);
+                out[i] = $e;
+            }
+            store(&mut $r[$d.offset(c)], &out, &$ex);
         }
     };
     ($r:ident, $ex:ident, $s:ident, $d:ident, $a:ident, $b:ident, $c3:ident, $f:path) => {
@@ -425,31 +343,30 @@ macro_rules! tern {
 
 /// Scalar comparison into a mask: `|x, y| bool`.
 macro_rules! cmp {
-    ($r:ident, $ex:ident, $d:ident, $a:ident, $b:ident, |$x:ident, $y:ident| $e:expr) => {
-        mask2!($r, $ex, $d, $a, $b, |xb, yb| {
-            let ($x, $y) = (f32::from_bits(xb), f32::from_bits(yb));
-            mask_value($e).to_bits()
-        })
-    };
+    ($r:ident, $ex:ident, $d:ident, $a:ident, $b:ident, |$x:ident, $y:ident| $e:expr) => {{
+        let xv = $r[$a.index()];
+        let yv = $r[$b.index()];
+        let mut out = [0.0; W];
+        for i in 0..W {
+            let ($x, $y) = (xv[i], yv[i]);
+            out[i] = mask_value($e);
+        }
+        store(&mut $r[$d.index()], &out, &$ex);
+    }};
 }
 
 /// Mask op on the lanes' bits: `|x, y| u32`.
 macro_rules! mask2 {
-    ($r:ident, $ex:ident, $d:ident, $a:ident, $b:ident, |$x:ident, $y:ident| $e:expr) => {
-        component!($r, $d.index(), [xs = $a.index(), ys = $b.index()], |o| {
-            if $ex.full {
-                for i in 0..W {
-                    let ($x, $y) = (xs[i].to_bits(), ys[i].to_bits());
-                    o[i] = f32::from_bits($e);
-                }
-            } else {
-                for i in 0..W {
-                    let ($x, $y) = (xs[i].to_bits(), ys[i].to_bits());
-                    o[i] = blend(f32::from_bits($e), o[i], $ex.mask[i]);
-                }
-            }
-        })
-    };
+    ($r:ident, $ex:ident, $d:ident, $a:ident, $b:ident, |$x:ident, $y:ident| $e:expr) => {{
+        let xv = $r[$a.index()];
+        let yv = $r[$b.index()];
+        let mut out = [0.0; W];
+        for i in 0..W {
+            let ($x, $y) = (xv[i].to_bits(), yv[i].to_bits());
+            out[i] = f32::from_bits($e);
+        }
+        store(&mut $r[$d.index()], &out, &$ex);
+    }};
 }
 
 /// Reads the `min(s.n(), N)` components of a vector operand from `base`; the rest stay 0
@@ -543,23 +460,17 @@ fn run_ops<const W: usize>(
         let op = code[pc];
         pc += 1;
         match op {
-            Op::Mov { s, d, a } => un!(r, ex, s, d, a, lanes1(|x| x)),
+            Op::Mov { s, d, a } => un!(r, ex, s, d, a, |x, o| *o = *x),
             Op::Select { s, d, m, a, b } => {
                 let mk = mask_of(&r[m.index()]);
                 for c in 0..s.n() {
-                    let (ai, bi) = (a.offset(s.src_offset(0, c)), b.offset(s.src_offset(1, c)));
-                    component!(r, d.offset(c), [xs = ai, ys = bi], |o| {
-                        // `mask_of` is canonical: choosing is a bitwise blend.
-                        if ex.full {
-                            for i in 0..W {
-                                o[i] = blend(xs[i], ys[i], mk[i]);
-                            }
-                        } else {
-                            for i in 0..W {
-                                o[i] = blend(blend(xs[i], ys[i], mk[i]), o[i], ex.mask[i]);
-                            }
-                        }
-                    })
+                    let x = r[a.offset(s.src_offset(0, c))];
+                    let y = r[b.offset(s.src_offset(1, c))];
+                    let mut out = [0.0; W];
+                    for i in 0..W {
+                        out[i] = if mk[i] != 0 { x[i] } else { y[i] };
+                    }
+                    store(&mut r[d.offset(c)], &out, &ex);
                 }
             }
             Op::Add { s, d, a, b } => bin!(r, ex, s, d, a, b, lanes2(|x, y| x + y)),
@@ -793,20 +704,21 @@ fn run_ops<const W: usize>(
             Op::Not { d, a } => mask2!(r, ex, d, a, a, |x, _y| !canon(x)),
             Op::MovMask { d, a } => mask2!(r, ex, d, a, a, |x, _y| canon(x)),
             Op::MaskToFloat { d, m } => {
-                let s = Shape::SCALAR;
-                un!(
-                    r,
-                    ex,
-                    s,
-                    d,
-                    m,
-                    lanes1(|x| if x.to_bits() != 0 { 1.0 } else { 0.0 })
-                )
+                let x = r[m.index()];
+                let mut out = [0.0; W];
+                for i in 0..W {
+                    out[i] = if x[i].to_bits() != 0 { 1.0 } else { 0.0 };
+                }
+                store(&mut r[d.index()], &out, &ex);
             }
             Op::FloatToMask { d, a } => {
-                let s = Shape::SCALAR;
-                // `x != 0.0` is true for NaN, as documented.
-                un!(r, ex, s, d, a, lanes1(|x| mask_value(x != 0.0)))
+                let x = r[a.index()];
+                let mut out = [0.0; W];
+                for i in 0..W {
+                    // `x != 0.0` is true for NaN, as documented.
+                    out[i] = mask_value(x[i] != 0.0);
+                }
+                store(&mut r[d.index()], &out, &ex);
             }
 
             Op::If { m, else_pc } => {
