@@ -527,6 +527,26 @@ fn mtl_illum_models() {
             illum >= 3,
             "illum {illum}: the others are removed"
         );
+        // Without `specular` (Ks black) the highlight and the mirror term are left out.
+        let diffuse = s.replace(
+            &format!("mtl_illum({illum})"),
+            &format!("mtl_illum({illum}, specular: false)"),
+        );
+        let r = run(&diffuse, "m", fields, &mut lit_host());
+        let want_diffuse: [f64; 3] = match illum {
+            0 => [0.51; 3],
+            1..=3 | 5 => [0, 1, 2].map(|k| lambert * cl[k] + 0.01),
+            _ => [0, 1, 2].map(|k| lambert * cl[k] + 0.01 + if k == 1 { -1.0 } else { 0.0 }),
+        };
+        close(r.get("C"), want_diffuse, 1e-4);
+        assert_eq!(
+            r.program
+                .program()
+                .services()
+                .contains(poxel_vm::Services::TRACE),
+            illum == 4 || illum >= 6,
+            "illum {illum} without specular: only glass traces"
+        );
     }
 }
 

@@ -42,7 +42,8 @@ fn absolute(p: &Path) -> String {
 }
 
 /// The poxel source of the shader an MTL material maps to (API.md):
-/// `mtl_material(…) [>> mtl_texture(kd map)] [>> normal_map(bump map)] >> mtl_illum(illum)`.
+/// `mtl_material(…) [>> mtl_texture(kd map)] [>> normal_map(bump map)] >> mtl_illum(illum)`,
+/// with `specular: false` when Ks is black (no highlight or mirror term to add).
 pub fn mtl_source(m: &MtlMaterial) -> String {
     let mut s = format!(
         "mtl_material(kd: {}, ks: {}, ns: {:?}, ni: {:?}, d: {:?}, ke: {})",
@@ -59,7 +60,11 @@ pub fn mtl_source(m: &MtlMaterial) -> String {
     if let Some(t) = &m.normal_texture {
         let _ = write!(s, " >> normal_map({})", quote(&absolute(t)));
     }
-    let _ = write!(s, " >> mtl_illum({})", m.illum);
+    if m.ks == [0.0; 3] {
+        let _ = write!(s, " >> mtl_illum({}, specular: false)", m.illum);
+    } else {
+        let _ = write!(s, " >> mtl_illum({})", m.illum);
+    }
     s
 }
 
@@ -237,8 +242,14 @@ mod tests {
         assert_eq!(
             mtl_source(&m),
             "mtl_material(kd: color(0.5, 0.25, 1.0), ks: color(0.0, 0.0, 0.0), ns: 10.0, \
-             ni: 1.5, d: 1.0, ke: color(0.0, 0.0, 0.0)) >> mtl_illum(2)"
+             ni: 1.5, d: 1.0, ke: color(0.0, 0.0, 0.0)) >> mtl_illum(2, specular: false)"
         );
+        let shiny = MtlMaterial {
+            ks: [0.0, 0.0, 0.5],
+            illum: 3,
+            ..m
+        };
+        assert!(mtl_source(&shiny).ends_with(">> mtl_illum(3)"));
         assert_eq!(quote("a\"b\\c"), "\"a\\\"b\\\\c\"");
     }
 }
