@@ -118,6 +118,39 @@ pub fn has_store(b: &Block) -> bool {
     any
 }
 
+/// For a block of only definitions and stores, whose definitions are pure (no host service, no
+/// texture, no load of a storage after the block stored it) and which stores no boolean:
+/// the number of definitions and the storages stored, in store order (repeats kept). `None`
+/// for any other block. (Such a block may run for more lanes than entered it.)
+pub fn pure_branch(f: &Function, b: &Block) -> Option<(usize, Vec<Storage>)> {
+    let mut defs = 0;
+    let mut stored: Vec<Storage> = Vec::new();
+    for s in b {
+        match s {
+            Stmt::Def(v) => {
+                defs += 1;
+                let pure = match &f.value(*v).inst {
+                    Inst::Op(op, _) => !is_service(*op),
+                    Inst::Load(st) => !stored.contains(st),
+                    Inst::Texture(..) => false,
+                    Inst::Const(_) | Inst::Swizzle(..) | Inst::Construct(_) => true,
+                };
+                if !pure {
+                    return None;
+                }
+            }
+            Stmt::Store(st, _, _) => {
+                if f.storage_ty(*st) == Type::Bool {
+                    return None;
+                }
+                stored.push(*st);
+            }
+            _ => return None,
+        }
+    }
+    Some((defs, stored))
+}
+
 /// The storages `b` stores to (recursively).
 pub fn stored_storages(b: &Block) -> Vec<Storage> {
     let mut out = Vec::new();

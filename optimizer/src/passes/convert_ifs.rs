@@ -1,9 +1,8 @@
 //! If-conversion: a small `if` of pure code becomes straight-line code and selects.
 
-use crate::walk::is_service;
+use crate::walk::pure_branch;
 use crate::PassContext;
 use poxel_compiler::ir::{Block, Function, Inst, Opcode, ShaderId, Stmt, Storage, Value};
-use poxel_compiler::types::Type;
 use smallvec::smallvec;
 
 /// The most definitions an `if` may hold to be converted (its code then runs for every lane,
@@ -66,32 +65,7 @@ fn walk(f: &mut Function, b: Block) -> Block {
 }
 
 fn convertible(f: &Function, b: &Block) -> bool {
-    let mut defs = 0;
-    let mut stored: Vec<Storage> = Vec::new();
-    for s in b {
-        match s {
-            Stmt::Def(v) => {
-                defs += 1;
-                let ok = match &f.value(*v).inst {
-                    Inst::Op(op, _) => !is_service(*op),
-                    Inst::Load(st) => !stored.contains(st),
-                    Inst::Texture(..) => false,
-                    Inst::Const(_) | Inst::Swizzle(..) | Inst::Construct(_) => true,
-                };
-                if !ok {
-                    return false;
-                }
-            }
-            Stmt::Store(st, _, _) => {
-                if f.storage_ty(*st) == Type::Bool {
-                    return false;
-                }
-                stored.push(*st);
-            }
-            _ => return false,
-        }
-    }
-    defs <= MAX_CONVERTED_DEFS
+    pure_branch(f, b).is_some_and(|(defs, _)| defs <= MAX_CONVERTED_DEFS)
 }
 
 /// The value each storage holds at the end of `b` and the shader instance of that last store,

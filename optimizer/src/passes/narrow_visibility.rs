@@ -1,9 +1,9 @@
 //! Shadow rays only where their answer matters: `visible()` is asked only for the lanes whose
 //! lit branch would change something.
 
-use crate::walk::{is_service, use_counts};
+use crate::walk::{pure_branch, use_counts};
 use crate::PassContext;
-use poxel_compiler::ir::{Block, Function, Inst, Opcode, ShaderId, Stmt, Storage, Value};
+use poxel_compiler::ir::{Block, Function, Inst, Opcode, ShaderId, Stmt, Value};
 use poxel_compiler::types::Type;
 use smallvec::smallvec;
 
@@ -88,34 +88,16 @@ fn walk(f: &mut Function, b: Block, uses: &[u32]) -> Block {
     out
 }
 
-/// True if `b` is a branch [`narrow_visibility`] may split into its definitions and stores.
+/// True if `b` is a branch [`narrow_visibility`] may split into its definitions and stores:
+/// pure, storing something, each storage once.
 fn lit_branch(f: &Function, b: &Block) -> bool {
-    let mut defs = 0;
-    let mut stored: Vec<Storage> = Vec::new();
-    for s in b {
-        match s {
-            Stmt::Def(v) => {
-                defs += 1;
-                let pure = match &f.value(*v).inst {
-                    Inst::Op(op, _) => !is_service(*op),
-                    Inst::Load(st) => !stored.contains(st),
-                    Inst::Texture(..) => false,
-                    Inst::Const(_) | Inst::Swizzle(..) | Inst::Construct(_) => true,
-                };
-                if !pure {
-                    return false;
-                }
-            }
-            Stmt::Store(st, _, _) => {
-                if f.storage_ty(*st) == Type::Bool || stored.contains(st) {
-                    return false;
-                }
-                stored.push(*st);
-            }
-            _ => return false,
-        }
-    }
-    !stored.is_empty() && defs <= MAX_LIT_DEFS
+    pure_branch(f, b).is_some_and(|(defs, stored)| {
+        let once = stored
+            .iter()
+            .enumerate()
+            .all(|(i, s)| !stored[..i].contains(s));
+        !stored.is_empty() && once && defs <= MAX_LIT_DEFS
+    })
 }
 
 fn narrow(f: &mut Function, visible: Stmt, vis: Value, lit: Block, out: &mut Block) {
