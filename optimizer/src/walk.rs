@@ -118,6 +118,56 @@ pub fn has_store(b: &Block) -> bool {
     any
 }
 
+/// True if the definition `inst` may run for other lanes or at another place with the same
+/// result: not a host service, not a texture lookup, and not a load of a storage in
+/// `stored` (written meanwhile).
+pub fn is_pure(inst: &Inst, stored: &[Storage]) -> bool {
+    match inst {
+        Inst::Op(op, _) => !is_service(*op),
+        Inst::Load(st) => !stored.contains(st),
+        Inst::Texture(..) => false,
+        Inst::Const(_) | Inst::Swizzle(..) | Inst::Construct(_) => true,
+    }
+}
+
+/// Rebuilds `b` bottom up: the blocks nested in each `if` and loop are rebuilt first, then
+/// `rewrite` gets the statement and pushes what replaces it onto `out`, the block built so far
+/// (so a rewrite may look back into it, or move definitions before the statement).
+pub fn rebuild(
+    f: &mut Function,
+    b: Block,
+    rewrite: &mut impl FnMut(&mut Function, Stmt, &mut Block),
+) -> Block {
+    let mut out = Vec::with_capacity(b.len());
+    for s in b {
+        let s = match s {
+            Stmt::If {
+                cond,
+                then,
+                otherwise,
+            } => Stmt::If {
+                cond,
+                then: rebuild(f, then, rewrite),
+                otherwise: rebuild(f, otherwise, rewrite),
+            },
+            Stmt::Loop {
+                max,
+                header,
+                cond,
+                body,
+            } => Stmt::Loop {
+                max,
+                header: rebuild(f, header, rewrite),
+                cond,
+                body: rebuild(f, body, rewrite),
+            },
+            s => s,
+        };
+        rewrite(f, s, &mut out);
+    }
+    out
+}
+
 /// For a block of only definitions and stores, whose definitions are pure (no host service, no
 /// texture, no load of a storage after the block stored it) and which stores no boolean:
 /// the number of definitions and the storages stored, in store order (repeats kept). `None`
@@ -129,13 +179,7 @@ pub fn pure_branch(f: &Function, b: &Block) -> Option<(usize, Vec<Storage>)> {
         match s {
             Stmt::Def(v) => {
                 defs += 1;
-                let pure = match &f.value(*v).inst {
-                    Inst::Op(op, _) => !is_service(*op),
-                    Inst::Load(st) => !stored.contains(st),
-                    Inst::Texture(..) => false,
-                    Inst::Const(_) | Inst::Swizzle(..) | Inst::Construct(_) => true,
-                };
-                if !pure {
+                if !is_pure(&f.value(*v).inst, &stored) {
                     return None;
                 }
             }

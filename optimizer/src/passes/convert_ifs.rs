@@ -1,6 +1,6 @@
 //! If-conversion: a small `if` of pure code becomes straight-line code and selects.
 
-use crate::walk::pure_branch;
+use crate::walk::{pure_branch, rebuild};
 use crate::PassContext;
 use poxel_compiler::ir::{Block, Function, Inst, Opcode, ShaderId, Stmt, Storage, Value};
 use smallvec::smallvec;
@@ -19,49 +19,16 @@ pub const MAX_CONVERTED_DEFS: usize = 8;
 /// `sel` picks per lane exactly the store the lane would have executed.
 pub fn convert_ifs(f: &mut Function, _cx: &PassContext) {
     let body = std::mem::take(&mut f.body);
-    f.body = walk(f, body);
-}
-
-fn walk(f: &mut Function, b: Block) -> Block {
-    let mut out = Vec::with_capacity(b.len());
-    for s in b {
-        match s {
-            Stmt::If {
-                cond,
-                then,
-                otherwise,
-            } => {
-                let then = walk(f, then);
-                let otherwise = walk(f, otherwise);
-                if convertible(f, &then) && convertible(f, &otherwise) {
-                    convert(f, cond, then, otherwise, &mut out);
-                } else {
-                    out.push(Stmt::If {
-                        cond,
-                        then,
-                        otherwise,
-                    });
-                }
-            }
-            Stmt::Loop {
-                max,
-                header,
-                cond,
-                body,
-            } => {
-                let header = walk(f, header);
-                let body = walk(f, body);
-                out.push(Stmt::Loop {
-                    max,
-                    header,
-                    cond,
-                    body,
-                });
-            }
-            s => out.push(s),
+    f.body = rebuild(f, body, &mut |f, s, out| match s {
+        Stmt::If {
+            cond,
+            then,
+            otherwise,
+        } if convertible(f, &then) && convertible(f, &otherwise) => {
+            convert(f, cond, then, otherwise, out)
         }
-    }
-    out
+        s => out.push(s),
+    });
 }
 
 fn convertible(f: &Function, b: &Block) -> bool {

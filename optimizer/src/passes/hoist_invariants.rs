@@ -1,9 +1,9 @@
 //! Code motion: pure computations inside an `if` or a loop whose operands come from outside
 //! move before it, where value numbering can share them (`kd / π` of every light).
 
-use crate::walk::{is_service, operands, stored_storages};
+use crate::walk::{is_pure, operands, rebuild, stored_storages};
 use crate::PassContext;
-use poxel_compiler::ir::{Block, Function, Inst, Stmt, Storage, Value};
+use poxel_compiler::ir::{Block, Function, Stmt, Storage, Value};
 use std::collections::HashSet;
 
 /// Moves definitions out of `if` branches, loop headers and loop bodies when they are pure
@@ -16,60 +16,53 @@ use std::collections::HashSet;
 /// reads, which costs time only.
 pub fn hoist_invariants(f: &mut Function, _cx: &PassContext) {
     let body = std::mem::take(&mut f.body);
-    f.body = walk(f, body);
-}
-
-fn walk(f: &Function, b: Block) -> Block {
-    let mut out = Vec::with_capacity(b.len());
-    for s in b {
-        match s {
-            Stmt::If {
+    f.body = rebuild(f, body, &mut |f, s, out| match s {
+        Stmt::If {
+            cond,
+            then,
+            otherwise,
+        } => {
+            let stored = stored_in(&[&then, &otherwise]);
+            let mut moved = HashSet::new();
+            let inside = defined(&[&then]);
+            let then = hoist(f, then, &inside, &stored, &mut moved, out);
+            let inside = defined(&[&otherwise]);
+            let otherwise = hoist(f, otherwise, &inside, &stored, &mut moved, out);
+            out.push(Stmt::If {
                 cond,
                 then,
                 otherwise,
-            } => {
-                let then = walk(f, then);
-                let otherwise = walk(f, otherwise);
-                let stored: HashSet<Storage> = stored_storages(&then)
-                    .into_iter()
-                    .chain(stored_storages(&otherwise))
-                    .collect();
-                let mut moved = HashSet::new();
-                let inside = defined(&[&then]);
-                let then = hoist(f, then, &inside, &stored, &mut moved, &mut out);
-                let inside = defined(&[&otherwise]);
-                let otherwise = hoist(f, otherwise, &inside, &stored, &mut moved, &mut out);
-                out.push(Stmt::If {
-                    cond,
-                    then,
-                    otherwise,
-                });
-            }
-            Stmt::Loop {
+            });
+        }
+        Stmt::Loop {
+            max,
+            header,
+            cond,
+            body,
+        } => {
+            let stored = stored_in(&[&header, &body]);
+            let mut moved = HashSet::new();
+            // The body may use header values: both count as inside.
+            let inside = defined(&[&header, &body]);
+            let header = hoist(f, header, &inside, &stored, &mut moved, out);
+            let body = hoist(f, body, &inside, &stored, &mut moved, out);
+            out.push(Stmt::Loop {
                 max,
                 header,
                 cond,
                 body,
-            } => {
-                let header = walk(f, header);
-                let body = walk(f, body);
-                let stored: HashSet<Storage> = stored_storages(&header)
-                    .into_iter()
-                    .chain(stored_storages(&body))
-                    .collect();
-                let mut moved = HashSet::new();
-                // The body may use header values: both count as inside.
-                let inside = defined(&[&header, &body]);
-                let header = hoist(f, header, &inside, &stored, &mut moved, &mut out);
-                let body = hoist(f, body, &inside, &stored, &mut moved, &mut out);
-                out.push(Stmt::Loop {
-                    max,
-                    header,
-                    cond,
-                    body,
-                });
-            }
-            s => out.push(s),
+            });
+        }
+        s => out.push(s),
+    });
+}
+
+/// The storages the blocks store to.
+fn stored_in(blocks: &[&Block]) -> Vec<Storage> {
+    let mut out = Vec::new();
+    for s in blocks.iter().flat_map(|b| stored_storages(b)) {
+        if !out.contains(&s) {
+            out.push(s);
         }
     }
     out
@@ -89,7 +82,7 @@ fn hoist(
     f: &Function,
     b: Block,
     inside: &HashSet<Value>,
-    stored: &HashSet<Storage>,
+    stored: &[Storage],
     moved: &mut HashSet<Value>,
     before: &mut Block,
 ) -> Block {
@@ -97,12 +90,7 @@ fn hoist(
     for s in b {
         if let Stmt::Def(v) = s {
             let inst = &f.value(v).inst;
-            let pure = match inst {
-                Inst::Op(op, _) => !is_service(*op),
-                Inst::Load(st) => !stored.contains(st),
-                Inst::Texture(..) => false,
-                Inst::Const(_) | Inst::Swizzle(..) | Inst::Construct(_) => true,
-            };
+            let pure = is_pure(inst, stored);
             let outside = operands(inst)
                 .iter()
                 .all(|a| !inside.contains(a) || moved.contains(a));

@@ -1,7 +1,7 @@
 //! Shadow rays only where their answer matters: `visible()` is asked only for the lanes whose
 //! lit branch would change something.
 
-use crate::walk::{pure_branch, use_counts};
+use crate::walk::{pure_branch, rebuild, use_counts};
 use crate::PassContext;
 use poxel_compiler::ir::{Block, Function, Inst, Opcode, ShaderId, Stmt, Value};
 use poxel_compiler::types::Type;
@@ -36,56 +36,30 @@ pub fn narrow_visibility(f: &mut Function, cx: &PassContext) {
     }
     let uses = use_counts(f);
     let body = std::mem::take(&mut f.body);
-    f.body = walk(f, body, &uses);
-}
-
-fn walk(f: &mut Function, b: Block, uses: &[u32]) -> Block {
-    let mut out: Block = Vec::with_capacity(b.len());
-    for s in b {
-        match s {
-            Stmt::If {
-                cond,
-                then,
-                otherwise,
-            } => {
-                let then = walk(f, then, uses);
-                let otherwise = walk(f, otherwise, uses);
-                let visible_at = out.iter().position(|s| *s == Stmt::Def(cond));
-                let narrowable = otherwise.is_empty()
-                    && uses[cond.0 as usize] == 1
-                    && matches!(f.value(cond).inst, Inst::Op(Opcode::Visible, _))
-                    && lit_branch(f, &then);
-                match visible_at {
-                    Some(at) if narrowable => {
-                        let visible = out.remove(at);
-                        narrow(f, visible, cond, then, &mut out);
-                    }
-                    _ => out.push(Stmt::If {
-                        cond,
-                        then,
-                        otherwise,
-                    }),
+    f.body = rebuild(f, body, &mut |f, s, out| match s {
+        Stmt::If {
+            cond,
+            then,
+            otherwise,
+        } if otherwise.is_empty()
+            && uses[cond.0 as usize] == 1
+            && matches!(f.value(cond).inst, Inst::Op(Opcode::Visible, _))
+            && lit_branch(f, &then) =>
+        {
+            match out.iter().position(|s| *s == Stmt::Def(cond)) {
+                Some(at) => {
+                    let visible = out.remove(at);
+                    narrow(f, visible, cond, then, out);
                 }
-            }
-            Stmt::Loop {
-                max,
-                header,
-                cond,
-                body,
-            } => {
-                let header = walk(f, header, uses);
-                let body = walk(f, body, uses);
-                out.push(Stmt::Loop {
-                    max,
-                    header,
+                None => out.push(Stmt::If {
                     cond,
-                    body,
-                });
+                    then,
+                    otherwise,
+                }),
             }
-            s => out.push(s),
         }
-    }
-    out
+        s => out.push(s),
+    });
 }
 
 /// True if `b` is a branch [`narrow_visibility`] may split into its definitions and stores:
