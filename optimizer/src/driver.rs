@@ -185,26 +185,27 @@ pub fn run(
         specialize: options.level >= Level::O2 || options.passes.is_some(),
     };
     let mut stats = Vec::new();
+    // What one pass leaves is what the next starts from.
+    let mut size = f.instruction_count();
+    let mut working = crate::stats::working_shaders(&f);
     for p in selected(options) {
-        let before = f.instruction_count();
-        let working = crate::stats::working_shaders(&f);
         let start = Instant::now();
         (p.run)(&mut f, &cx);
         crate::walk::compact(&mut f);
         let seconds = start.elapsed().as_secs_f64();
-        let removed = working
-            .difference(&crate::stats::working_shaders(&f))
-            .count();
         if verify {
             crate::verify::verify(&f).map_err(|e| (p.name.to_string(), e))?;
         }
+        let (size_after, working_after) =
+            (f.instruction_count(), crate::stats::working_shaders(&f));
         stats.push(PassStats {
             name: p.name.to_string(),
-            instructions_before: before,
-            instructions_after: f.instruction_count(),
-            shaders_removed: removed,
+            instructions_before: size,
+            instructions_after: size_after,
+            shaders_removed: working.difference(&working_after).count(),
             seconds,
         });
+        (size, working) = (size_after, working_after);
     }
     Ok((f, stats))
 }
