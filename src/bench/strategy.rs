@@ -91,18 +91,9 @@ impl Strategy {
                     }
                     s.width = Some(width);
                 } else if let Some(list) = name.strip_prefix("no:") {
-                    s.disable = list
-                        .split('+')
-                        .filter(|p| !p.is_empty())
-                        .map(String::from)
-                        .collect();
+                    s.disable = pass_list(list);
                 } else if let Some(list) = name.strip_prefix("passes:") {
-                    s.passes = Some(
-                        list.split('+')
-                            .filter(|p| !p.is_empty())
-                            .map(String::from)
-                            .collect(),
-                    );
+                    s.passes = Some(pass_list(list));
                 } else {
                     return Err(unknown(name));
                 }
@@ -132,6 +123,14 @@ impl Strategy {
         }
         renderer.dynamic = self.dynamic;
     }
+}
+
+/// The pass names of `a+b+c`.
+fn pass_list(list: &str) -> Vec<String> {
+    list.split('+')
+        .filter(|p| !p.is_empty())
+        .map(String::from)
+        .collect()
 }
 
 fn unknown(name: &str) -> String {
