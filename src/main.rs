@@ -2,6 +2,7 @@
 
 mod bench;
 mod compile_cmd;
+mod console;
 mod render_cmd;
 mod stress;
 

@@ -1,4 +1,5 @@
 //! `poxel render` and `poxel merge`.
+use crate::console::{eprint_line, Console};
 use poxel_optimizer::Level;
 use poxel_renderer::{film, material, scene, RenderOptions, SceneError};
 use std::path::PathBuf;
@@ -97,6 +98,7 @@ fn render_varying(
     vary: &Vary,
     scene: scene::Scene,
     output: &std::path::Path,
+    console: &mut Console,
 ) -> Result<(), SceneError> {
     use poxel_renderer::reshade::{self, Method};
     let options = RenderOptions {
@@ -122,20 +124,22 @@ fn render_varying(
             samples,
             full_frames,
         } => {
-            eprintln!(
+            eprint_line(format_args!(
                 "re-shading `{}.{}`: {samples} samples cached ({cache_fields} cache fields); \
                  invariant part {invariant_ops} ops, variant part {variant_ops} ops",
                 vary.material, vary.param
-            );
+            ));
             for k in full_frames {
-                eprintln!(
+                eprint_line(format_args!(
                     "note: frame {k} was rendered in full: the material is partly transparent \
                      at that value"
-                );
+                ));
             }
         }
         Method::FullRenders { reason } => {
-            eprintln!("note: rendering every frame in full: {reason}");
+            eprint_line(format_args!(
+                "note: rendering every frame in full: {reason}"
+            ));
         }
     }
     let first = varied.frames.first().map_or(0.0, |f| f.seconds);
@@ -143,7 +147,7 @@ fn render_varying(
         let path = frame_path(output, k);
         frame.film.write(&path)?;
         let value = value_text(&frame.value);
-        eprintln!(
+        eprint_line(format_args!(
             "frame {k} ({}.{} = {value}): {:.3} s{} -> {}",
             vary.material,
             vary.param,
@@ -154,24 +158,21 @@ fn render_varying(
                 String::new()
             },
             path.display()
-        );
+        ));
         if args.stats {
             let method = match &varied.method {
                 Method::Reshaded { full_frames, .. } if !full_frames.contains(&k) => "reshaded",
                 _ => "full",
             };
-            println!(
-                "{}",
-                serde_json::json!({
+            console.line(serde_json::json!({
                     "frame": k,
                     "material": vary.material,
                     "param": vary.param,
                     "value": value,
                     "seconds": frame.seconds,
                     "method": if k == 0 && method == "reshaded" { "invariant+variant" } else { method },
-                    "output": path.display().to_string(),
-                })
-            );
+                "output": path.display().to_string(),
+            }));
         }
     }
     Ok(())
@@ -229,19 +230,21 @@ fn parse_tile(s: &str) -> Result<(u32, u32), String> {
 }
 
 fn fail(e: impl std::fmt::Display) -> ExitCode {
-    eprintln!("error: {e}");
+    eprint_line(format_args!("error: {e}"));
     ExitCode::from(2)
 }
 
 /// `poxel render`.
 pub fn run(args: RenderArgs) -> ExitCode {
-    match render(&args) {
+    let mut console = Console::stdout();
+    let code = match render(&args, &mut console) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => fail(e),
-    }
+    };
+    console.exit(code)
 }
 
-fn render(args: &RenderArgs) -> Result<(), SceneError> {
+fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     let output = args.output.clone().unwrap_or_else(|| {
         let stem = args.scene.file_stem().unwrap_or_default().to_string_lossy();
         PathBuf::from(format!("{stem}.png"))
@@ -258,10 +261,10 @@ fn render(args: &RenderArgs) -> Result<(), SceneError> {
     let start = Instant::now();
     let scene = scene::load(&args.scene)?;
     for w in &scene.warnings {
-        eprintln!("warning: {w}");
+        eprint_line(format_args!("warning: {w}"));
     }
     if let Some(vary) = &args.vary {
-        return render_varying(args, vary, scene, &output);
+        return render_varying(args, vary, scene, &output, console);
     }
     let (renderer, _compile_seconds) = material::prepare(scene, args.opt)?;
     let load =
@@ -276,17 +279,14 @@ fn render(args: &RenderArgs) -> Result<(), SceneError> {
     let (film, mut stats) = renderer.render(&options)?;
     stats.seconds.load = load.max(0.0);
     for (m, n) in &stats.nonfinite_materials {
-        eprintln!(
+        eprint_line(format_args!(
             "warning: material `{m}` produced {n} NaN or infinite sample(s); they were left out \
              of the image (counted as black)"
-        );
+        ));
     }
     film.write(&output)?;
     if args.stats {
-        println!(
-            "{}",
-            serde_json::to_string(&stats).expect("statistics serialize")
-        );
+        console.line(serde_json::to_string(&stats).expect("statistics serialize"));
     }
     Ok(())
 }

@@ -7,6 +7,7 @@ pub mod plot;
 pub mod report;
 pub mod strategy;
 
+use crate::console::{eprint_line, Console};
 use metrics::{compare, pareto_front, ErrorMetrics};
 use plot::{write_time_error_plot, PlotPoint};
 use poxel_optimizer::Level;
@@ -74,13 +75,18 @@ pub struct Run {
 
 /// Runs `poxel bench`.
 pub fn run(args: BenchArgs) -> ExitCode {
-    match bench(&args) {
-        Ok(_) => ExitCode::SUCCESS,
+    let mut console = Console::stdout();
+    let code = match bench(&args) {
+        Ok(runs) => {
+            console.text(table(&runs));
+            ExitCode::SUCCESS
+        }
         Err(e) => {
-            eprintln!("error: {e}");
+            eprint_line(format_args!("error: {e}"));
             ExitCode::from(2)
         }
-    }
+    };
+    console.exit(code)
 }
 
 /// Runs the benchmark of `args` and returns its runs (also written to `args.out`).
@@ -108,7 +114,7 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         ..RenderOptions::default()
     };
 
-    eprintln!("reference: -O0, {} spp", args.reference_spp);
+    eprint_line(format_args!("reference: -O0, {} spp", args.reference_spp));
     let (reference_renderer, _) = prepare(&scene, Level::O0, &Strategy::default())?;
     let (reference, _) = render(&reference_renderer, &options(args.reference_spp))?;
 
@@ -134,10 +140,10 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
                 }
                 let (image, stats) = best.expect("at least one repetition");
                 let error = compare(&image, &reference);
-                eprintln!(
+                eprint_line(format_args!(
                     "{:>14} -O{} {:>4} spp: {:.4} s, rmse {:.5}",
                     strategy.name, level as u8, spp, stats.seconds.render, error.rmse
-                );
+                ));
                 runs.push(Run {
                     level: level as u8,
                     strategy: strategy.name.clone(),
@@ -157,7 +163,6 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         runs[i].pareto = true;
     }
     write_outputs(&args.out, &args.scene, &runs)?;
-    print!("{}", table(&runs));
     Ok(runs)
 }
 

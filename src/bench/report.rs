@@ -2,6 +2,7 @@
 //! and one Markdown page with time per level, speed-up over `-O0`, error and the plots.
 
 use super::{bench, BenchArgs, Run};
+use crate::console::eprint_line;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -33,7 +34,7 @@ pub fn run(args: ReportArgs) -> ExitCode {
     match report(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprint_line(format_args!("error: {e}"));
             ExitCode::from(2)
         }
     }
@@ -80,7 +81,7 @@ fn report(args: &ReportArgs) -> Result<(), String> {
             repeat: args.repeat,
             out: out.clone(),
         };
-        eprintln!("== {}", scene.display());
+        eprint_line(format_args!("== {}", scene.display()));
         let runs = bench(&bench_args)?;
         let _ = write!(
             page,
@@ -99,7 +100,7 @@ fn report(args: &ReportArgs) -> Result<(), String> {
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let path = args.out.join("README.md");
     poxel_renderer::film::write_atomically(&path, page.as_bytes()).map_err(|e| e.to_string())?;
-    eprintln!("wrote {}", path.display());
+    eprint_line(format_args!("wrote {}", path.display()));
     Ok(())
 }
 

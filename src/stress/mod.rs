@@ -15,6 +15,7 @@ mod scenes;
 
 pub use graphs::Class;
 
+use crate::console::{eprint_line, Console};
 use poxel_compiler::Session;
 use poxel_optimizer::{compile, Level, Options};
 use poxel_vm::{verify, Packet, Vm};
@@ -112,32 +113,33 @@ pub fn run(args: StressArgs) -> ExitCode {
     let report = match stress(args.seed, args.cases, !args.no_scenes) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprint_line(format_args!("error: {e}"));
             return ExitCode::from(2);
         }
     };
+    let mut console = Console::stdout();
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string(&report).expect("the report serializes")
-        );
+        console.line(serde_json::to_string(&report).expect("the report serializes"));
     } else {
-        println!(
+        console.line(format_args!(
             "{} cases, {} lanes, {} scenes: {} non-finite, {} contained",
             report.cases, report.lanes, report.scenes, report.nonfinite, report.contained
-        );
+        ));
         for (class, n) in &report.classes {
-            println!("  {class:<18} {n} cases");
+            console.line(format_args!("  {class:<18} {n} cases"));
         }
         for f in &report.findings {
-            println!("  {} in `{}` ({}): {}", f.field, f.shader, f.class, f.what);
+            console.line(format_args!(
+                "  {} in `{}` ({}): {}",
+                f.field, f.shader, f.class, f.what
+            ));
         }
     }
-    if report.nonfinite > 0 {
+    console.exit(if report.nonfinite > 0 {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
-    }
+    })
 }
 
 /// Runs the whole stress test.
