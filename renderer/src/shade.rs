@@ -1,7 +1,7 @@
 //! The packet path: rays → closest hits → hits sorted by material → packets of the VM's width
 //! with only the fields each program reads filled in → the VM → radiance. Host services
 //! (textures, shadow rays, secondary rays, radiosity, the light loop) are answered per packet
-//! by [`PacketHost`]; `trace` re-enters [`Renderer::shade_rays`] one level deeper.
+//! by the packet host (`PacketHost`); `trace` re-enters [`Renderer::shade_rays`] one level deeper.
 
 use crate::camera::DiffRay;
 use crate::geometry::{offset_origin, Hit};
