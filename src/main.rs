@@ -3,6 +3,7 @@
 mod bench;
 mod compile_cmd;
 mod console;
+mod program_cmd;
 mod render_cmd;
 mod stress;
 
@@ -29,6 +30,10 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Regenerate the performance report in docs/report (bench on every example scene).
     Report(bench::report::ReportArgs),
+    /// Check a bytecode program (the VM's text format) with the verifier.
+    Verify(program_cmd::VerifyArgs),
+    /// Print a bytecode program (the VM's text format) in canonical form.
+    Disasm(program_cmd::DisasmArgs),
     /// Stress numerical stability: random shader graphs on extreme poxels, extreme scenes.
     Stress(stress::StressArgs),
 }
@@ -42,5 +47,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::run(args),
         Command::Report(args) => bench::report::run(args),
         Command::Stress(args) => stress::run(args),
+        Command::Verify(args) => program_cmd::run_verify(args),
+        Command::Disasm(args) => program_cmd::run_disasm(args),
     }
 }

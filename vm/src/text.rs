@@ -168,7 +168,30 @@ impl FromStr for Program {
 /// assert_eq!(e.to_string(), "line 2: `add` takes 3 operands (FD, FS, FS), found 1");
 /// ```
 pub fn parse_program(text: &str) -> Result<Program, TextError> {
+    parse_program_with_lines(text).map(|parsed| parsed.program)
+}
+
+/// A parsed program with the text line of each op, so a verifier error about op `i` can name
+/// the line it was written on (`poxel verify`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParsedProgram {
+    /// The program.
+    pub program: Program,
+    /// The 1-based line of each op of `program.code`.
+    pub op_lines: Vec<usize>,
+}
+
+impl ParsedProgram {
+    /// The line op `op` was written on (`None` for an index past the code).
+    pub fn line_of(&self, op: usize) -> Option<usize> {
+        self.op_lines.get(op).copied()
+    }
+}
+
+/// [`parse_program`], also recording the line of each op.
+pub fn parse_program_with_lines(text: &str) -> Result<ParsedProgram, TextError> {
     let mut parser = Parser::default();
+    let mut op_lines = Vec::new();
     for (n, raw) in text.lines().enumerate() {
         let line = n + 1;
         let fail = |message: String| TextError { line, message };
@@ -179,12 +202,16 @@ pub fn parse_program(text: &str) -> Result<Program, TextError> {
         let result = if content.starts_with('.') {
             parser.directive(content)
         } else {
+            op_lines.push(line);
             parser.code_line(content)
         };
         result.map_err(fail)?;
         parser.seen_line = true;
     }
-    Ok(parser.program)
+    Ok(ParsedProgram {
+        program: parser.program,
+        op_lines,
+    })
 }
 
 #[derive(Default)]

@@ -1,0 +1,224 @@
+//! `poxel verify` and `poxel disasm`: bytecode in the VM's text format (what `poxel compile
+//! --emit bytecode` prints, or what an embedder or fuzzer writes) checked by the verifier, or
+//! printed back in canonical form.
+//!
+//! Both read the file as untrusted input: a regular file of at most [`MAX_PROGRAM_TEXT`]
+//! bytes, UTF-8. Syntax errors and rejections name the file and line; exit status 2.
+
+use crate::console::{eprint_line, Console};
+use poxel_vm::text::{parse_program_with_lines, ParsedProgram};
+use poxel_vm::{verify, VerifiedProgram, VerifyError};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// The largest program text read (a program of the VM's maximum size prints well below it).
+pub const MAX_PROGRAM_TEXT: u64 = 256 << 20;
+
+/// Arguments of `poxel verify`.
+#[derive(clap::Args)]
+pub struct VerifyArgs {
+    /// The program text file.
+    pub file: PathBuf,
+    /// Print the verdict as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `poxel disasm`.
+#[derive(clap::Args)]
+pub struct DisasmArgs {
+    /// The program text file.
+    pub file: PathBuf,
+}
+
+/// Why a program file was not accepted.
+#[derive(Debug, thiserror::Error)]
+pub enum ProgramFileError {
+    /// The file could not be read, is not a regular file, is too large or is not UTF-8.
+    #[error("{}: {message}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+    /// A syntax error in the text.
+    #[error("{}:{}: {}", path.display(), error.line, error.message)]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// The parser's error.
+        error: poxel_vm::text::TextError,
+    },
+    /// The program parsed but the verifier rejected it.
+    #[error("{}{}: rejected: {error}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Rejected {
+        /// The file.
+        path: PathBuf,
+        /// The line of the offending op, if the rejection names one.
+        line: Option<usize>,
+        /// The verifier's reason.
+        error: VerifyError,
+    },
+}
+
+/// Reads `path` as program text (a regular file, at most [`MAX_PROGRAM_TEXT`] bytes).
+fn read_text(path: &Path) -> Result<String, ProgramFileError> {
+    let fail = |message: String| ProgramFileError::Read {
+        path: path.to_path_buf(),
+        message,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| fail(format!("cannot read: {e}")))?;
+    if meta.is_dir() {
+        return Err(fail("is a directory".into()));
+    }
+    if !meta.is_file() {
+        return Err(fail("is not a regular file".into()));
+    }
+    if meta.len() > MAX_PROGRAM_TEXT {
+        return Err(fail(format!(
+            "is {} bytes, more than the {MAX_PROGRAM_TEXT} a program text may have",
+            meta.len()
+        )));
+    }
+    let mut bytes = Vec::new();
+    use std::io::Read as _;
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_PROGRAM_TEXT + 1).read_to_end(&mut bytes))
+        .map_err(|e| fail(format!("cannot read: {e}")))?;
+    if bytes.len() as u64 > MAX_PROGRAM_TEXT {
+        return Err(fail(format!(
+            "grew beyond the {MAX_PROGRAM_TEXT} bytes a program text may have while being read"
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        fail(format!(
+            "not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })
+}
+
+/// Parses the program text of `path`.
+pub fn parse_file(path: &Path) -> Result<ParsedProgram, ProgramFileError> {
+    let text = read_text(path)?;
+    parse_program_with_lines(&text).map_err(|error| ProgramFileError::Syntax {
+        path: path.to_path_buf(),
+        error,
+    })
+}
+
+/// Parses and verifies the program text of `path`.
+pub fn verify_file(path: &Path) -> Result<VerifiedProgram, ProgramFileError> {
+    let parsed = parse_file(path)?;
+    let lines = parsed.op_lines;
+    verify(parsed.program).map_err(|error| ProgramFileError::Rejected {
+        path: path.to_path_buf(),
+        line: error.op.and_then(|op| lines.get(op).copied()),
+        error,
+    })
+}
+
+/// The verdict on a verified program, as `poxel verify` prints it.
+pub fn summary(path: &Path, v: &VerifiedProgram) -> String {
+    let p = v.program();
+    let services = p.services().names();
+    format!(
+        "{}: ok: {} ops, {} registers ({} fields, {} constants), {} textures; at most {} op \
+         runs per packet, control depth {}; services: {}",
+        path.display(),
+        p.code.len(),
+        p.regs.len(),
+        p.fields.len(),
+        p.consts.len(),
+        p.textures.len(),
+        v.cost_bound(),
+        v.max_depth(),
+        if services.is_empty() {
+            "none".to_string()
+        } else {
+            services.join(", ")
+        }
+    )
+}
+
+/// The verdict as one JSON object.
+pub fn summary_json(path: &Path, verdict: &Result<VerifiedProgram, ProgramFileError>) -> String {
+    let json = match verdict {
+        Ok(v) => {
+            let p = v.program();
+            serde_json::json!({
+                "file": path.display().to_string(),
+                "ok": true,
+                "ops": p.code.len(),
+                "registers": p.regs.len(),
+                "constants": p.consts.len(),
+                "textures": p.textures,
+                "cost_bound": v.cost_bound(),
+                "max_depth": v.max_depth(),
+                "services": p.services().names(),
+                "fields": p.fields.iter().map(|f| serde_json::json!({
+                    "name": f.name,
+                    "type": f.ty.name(),
+                    "reg": f.reg.0,
+                    "read": f.read,
+                    "written": f.written,
+                })).collect::<Vec<_>>(),
+            })
+        }
+        Err(e) => {
+            let (line, op) = match e {
+                ProgramFileError::Syntax { error, .. } => (Some(error.line), None),
+                ProgramFileError::Rejected { line, error, .. } => (*line, error.op),
+                ProgramFileError::Read { .. } => (None, None),
+            };
+            serde_json::json!({
+                "file": path.display().to_string(),
+                "ok": false,
+                "line": line,
+                "op": op,
+                "error": e.to_string(),
+            })
+        }
+    };
+    json.to_string()
+}
+
+/// Runs `poxel verify`.
+pub fn run_verify(args: VerifyArgs) -> ExitCode {
+    let mut console = Console::stdout();
+    let verdict = verify_file(&args.file);
+    let code = match &verdict {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(_) => ExitCode::from(2),
+    };
+    match (&verdict, args.json) {
+        (_, true) => console.line(summary_json(&args.file, &verdict)),
+        (Ok(v), false) => console.line(summary(&args.file, v)),
+        (Err(e), false) => eprint_line(format_args!("error: {e}")),
+    }
+    console.exit(code)
+}
+
+/// Runs `poxel disasm`: the canonical listing (every program that parses prints, verified or
+/// not; a program the verifier rejects gets a warning on stderr).
+pub fn run_disasm(args: DisasmArgs) -> ExitCode {
+    let mut console = Console::stdout();
+    let parsed = match parse_file(&args.file) {
+        Ok(p) => p,
+        Err(e) => {
+            eprint_line(format_args!("error: {e}"));
+            return console.exit(ExitCode::from(2));
+        }
+    };
+    console.text(&parsed.program);
+    if let Err(error) = verify(parsed.program.clone()) {
+        let rejected = ProgramFileError::Rejected {
+            path: args.file.clone(),
+            line: error.op.and_then(|op| parsed.line_of(op)),
+            error,
+        };
+        eprint_line(format_args!("warning: {rejected}"));
+    }
+    console.exit(ExitCode::SUCCESS)
+}
