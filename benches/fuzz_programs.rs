@@ -13,7 +13,7 @@ fn main() {
         .filter_map(|a| a.parse().ok())
         .collect();
     let cases = numbers.first().copied().unwrap_or(100_000);
-    let seed = numbers.get(1).copied().unwrap_or(0x5eed_0f_f022);
+    let seed = numbers.get(1).copied().unwrap_or(0x005e_ed0f_f022);
     let corpus = corpus();
     let mut rng = Rng(seed | 1);
     let mut tally = Tally::default();

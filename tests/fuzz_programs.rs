@@ -9,7 +9,7 @@ use program_fuzz::{corpus, run_case, Rng, Tally};
 fn mutated_programs_are_rejected_or_run_deterministically() {
     let corpus = corpus();
     assert!(corpus.len() >= 40, "{} seed programs", corpus.len());
-    let mut rng = Rng(0x5eed_0f_f022);
+    let mut rng = Rng(0x005e_ed0f_f022);
     let mut tally = Tally::default();
     for _ in 0..20_000 {
         run_case(&corpus, &mut rng, &mut tally);
