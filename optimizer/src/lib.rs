@@ -111,14 +111,21 @@ impl Default for Options {
     }
 }
 
-/// A pass name in `passes` or `disable` that does not exist.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown pass `{name}`; the passes are: {known}")]
-pub struct UnknownPass {
-    /// The name given.
-    pub name: String,
-    /// Every pass name, comma-separated.
-    pub known: String,
+/// Options that cannot run: what [`Options::validate`] reports.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OptionsError {
+    /// A pass name in `passes` or `disable` that does not exist.
+    #[error("unknown pass `{name}`; the passes are: {known}")]
+    UnknownPass {
+        /// The name given.
+        name: String,
+        /// Every pass name, comma-separated.
+        known: String,
+    },
+    /// An error budget that is not a number in `[0, 1]` (NaN would make every comparison with
+    /// it false, so no bound would hold).
+    #[error("error budget {0}: must be a number from 0 to 1 (a relative error)")]
+    ErrorBudget(f32),
 }
 
 impl Options {
@@ -129,13 +136,16 @@ impl Options {
             ..Options::default()
         }
     }
-    /// Checks that every name in `passes` and `disable` is a pass (the CLI calls this;
-    /// [`optimize`] skips unknown names).
-    pub fn validate(&self) -> Result<(), UnknownPass> {
+    /// Checks that every name in `passes` and `disable` is a pass and that the error budget is
+    /// in `[0, 1]` (the CLI calls this; [`optimize`] skips unknown names).
+    pub fn validate(&self) -> Result<(), OptionsError> {
+        if !(0.0..=1.0).contains(&self.error_budget) {
+            return Err(OptionsError::ErrorBudget(self.error_budget));
+        }
         let names = self.passes.iter().flatten().chain(&self.disable);
         for n in names {
             if driver::pass(n).is_none() {
-                return Err(UnknownPass {
+                return Err(OptionsError::UnknownPass {
                     name: n.clone(),
                     known: driver::PASSES
                         .iter()

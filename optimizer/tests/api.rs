@@ -4,7 +4,7 @@ use poxel_compiler::ir::{Function, Inst, Stmt, Storage};
 use poxel_compiler::types::Type;
 use poxel_compiler::{Session, Value};
 use poxel_optimizer::{
-    compile, driver, optimize, optimize_verified, verify::verify, Level, Options,
+    compile, driver, optimize, optimize_verified, verify::verify, Level, Options, OptionsError,
     SpecializationCache, VerifyError,
 };
 use smallvec::smallvec;
@@ -68,6 +68,14 @@ fn passes_and_disable_select_the_pipeline_and_unknown_names_are_reported() {
     };
     let e = bad.validate().unwrap_err();
     assert!(e.to_string().contains("no_such_pass") && e.to_string().contains("fold_constants"));
+    for budget in [f32::NAN, -1e-6, 2.0, f32::INFINITY] {
+        let bad = Options {
+            error_budget: budget,
+            ..Options::level(Level::O3)
+        };
+        let e = bad.validate().unwrap_err();
+        assert!(matches!(e, OptionsError::ErrorBudget(_)), "{budget}: {e}");
+    }
 }
 
 #[test]
