@@ -41,10 +41,12 @@ pub fn parse_texture_option_string(s: &str) -> Option<String> {
     name
 }
 
-/// Loads an OBJ with its MTL into the builder's triangles and materials.
+/// Loads an OBJ with its MTL into the builder's triangles and materials. `field` names the
+/// scene's object (`objects[2]`) in messages about its placement.
 pub(super) fn load_obj(
     b: &mut Builder,
     path: &Path,
+    field: &str,
     xf: &Affine3A,
     forced: Option<u32>,
     mapped: &BTreeMap<String, u32>,
@@ -75,6 +77,14 @@ pub(super) fn load_obj(
             Vec::new()
         }
     };
+    if models.iter().all(|m| m.mesh.indices.is_empty()) {
+        return Err(SceneError::Mesh {
+            path: path.to_path_buf(),
+            message: "the file has no faces (no `f` line with three or more vertices): is it an \
+                      OBJ file?"
+                .into(),
+        });
+    }
     // MTL material index → scene material, created on first use.
     let mut mtl_ids: Vec<Option<u32>> = vec![None; mtls.len()];
     let mut dropped = 0usize;
@@ -87,6 +97,29 @@ pub(super) fn load_obj(
                 path: path.to_path_buf(),
                 message: format!("object `{}` has a non-finite vertex position", model.name),
             });
+        }
+        for (k, v) in mesh.positions.chunks_exact(3).enumerate() {
+            let p = xf.transform_point3(Vec3::new(v[0], v[1], v[2]));
+            if !within_limit(p) {
+                let placed = if *xf == Affine3A::IDENTITY {
+                    String::new()
+                } else {
+                    format!(" placed by {field}.transform at {p}")
+                };
+                return Err(SceneError::Mesh {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "object `{}`: vertex {} ({}, {}, {}){placed} is beyond the coordinate \
+                         limit (magnitude {:e})",
+                        model.name,
+                        k + 1,
+                        v[0],
+                        v[1],
+                        v[2],
+                        super::MAX_COORDINATE
+                    ),
+                });
+            }
         }
         let material = if let Some(m) = forced {
             m
@@ -177,6 +210,11 @@ pub(super) fn load_obj(
         ));
     }
     Ok(())
+}
+
+/// True if every coordinate of `p` is finite and within [`super::MAX_COORDINATE`].
+pub(super) fn within_limit(p: Vec3) -> bool {
+    p.is_finite() && p.abs().max_element() <= super::MAX_COORDINATE
 }
 
 /// The inverse transpose of `xf`'s linear part (normals transform with it).

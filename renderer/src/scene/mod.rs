@@ -596,6 +596,24 @@ impl Builder {
     }
 
     fn object(&mut self, i: usize, o: &schema::ObjectSection) -> Result<(), SceneError> {
+        let first = self.triangles.len();
+        self.add_object(i, o)?;
+        // Built-in shapes are checked whole: a centre and a radius, or a box and its
+        // transform, may each be in range while the surface is not.
+        if let Some(p) = self.triangles[first..]
+            .iter()
+            .flat_map(|t| t.p)
+            .find(|&p| !mesh::within_limit(p))
+        {
+            return Err(self.invalid(
+                format!("objects[{i}]"),
+                format!("reaches {p}, beyond the coordinate limit (magnitude {MAX_COORDINATE:e})"),
+            ));
+        }
+        Ok(())
+    }
+
+    fn add_object(&mut self, i: usize, o: &schema::ObjectSection) -> Result<(), SceneError> {
         let f = |n: &str| format!("objects[{i}].{n}");
         match o {
             schema::ObjectSection::Obj {
@@ -617,7 +635,7 @@ impl Builder {
                     );
                 }
                 let path = self.dir.join(file);
-                mesh::load_obj(self, &path, &xf, forced, &mapped)?;
+                mesh::load_obj(self, &path, &format!("objects[{i}]"), &xf, forced, &mapped)?;
             }
             schema::ObjectSection::Sphere {
                 center,

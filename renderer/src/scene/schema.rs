@@ -1,8 +1,31 @@
 //! The TOML scene format, as serde types. `scene::load` validates these and turns them into a
 //! [`Scene`](super::Scene). See `docs/scenes.md` for the format with examples.
 
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
 use std::collections::BTreeMap;
+
+/// A fixed-size array that must have exactly `N` elements: serde's own `[T; N]` stops after
+/// `N` and silently drops the rest (`size = [32, 32, 99]`).
+fn exact<'de, D, T, const N: usize>(d: D) -> Result<[T; N], D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    let items = Vec::<T>::deserialize(d)?;
+    let found = items.len();
+    items.try_into().map_err(|_| {
+        serde::de::Error::invalid_length(found, &format!("an array of {N} elements").as_str())
+    })
+}
+
+/// [`exact`] for an optional array.
+fn exact_opt<'de, D, T, const N: usize>(d: D) -> Result<Option<[T; N]>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    exact(d).map(Some)
+}
 
 /// The whole scene file.
 #[derive(Debug, Deserialize)]
@@ -32,7 +55,7 @@ pub struct SceneFile {
 #[serde(deny_unknown_fields)]
 pub struct RenderSection {
     /// `[width, height]` in pixels.
-    #[serde(default = "default_size")]
+    #[serde(default = "default_size", deserialize_with = "exact")]
     pub size: [u32; 2],
     /// Samples per pixel.
     #[serde(default = "default_spp")]
@@ -41,7 +64,7 @@ pub struct RenderSection {
     #[serde(default = "default_max_depth")]
     pub max_depth: u32,
     /// Radiance of rays that hit nothing.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub background: [f32; 3],
     /// Radiosity settings (used only when some material reads `radiosity()`).
     #[serde(default)]
@@ -117,11 +140,13 @@ pub struct CameraSection {
     #[serde(default, rename = "type")]
     pub kind: Option<String>,
     /// The eye.
+    #[serde(deserialize_with = "exact")]
     pub position: [f32; 3],
     /// The point the camera looks at.
+    #[serde(deserialize_with = "exact")]
     pub look_at: [f32; 3],
     /// The up direction.
-    #[serde(default = "default_up")]
+    #[serde(default = "default_up", deserialize_with = "exact")]
     pub up: [f32; 3],
     /// Vertical field of view in degrees (perspective).
     #[serde(default = "default_fov")]
@@ -145,15 +170,19 @@ pub enum LightSection {
     /// A point light: `intensity` is the radiant intensity (irradiance at distance 1).
     Point {
         /// Where.
+        #[serde(deserialize_with = "exact")]
         position: [f32; 3],
         /// Intensity per colour channel.
+        #[serde(deserialize_with = "exact")]
         intensity: [f32; 3],
     },
     /// A directional light (sun): `direction` is the way the light travels.
     Directional {
         /// Direction of travel.
+        #[serde(deserialize_with = "exact")]
         direction: [f32; 3],
         /// Irradiance on a surface facing the light.
+        #[serde(deserialize_with = "exact")]
         irradiance: [f32; 3],
     },
     /// A uniform environment of radiance `radiance` surrounding the scene, sampled
@@ -161,18 +190,23 @@ pub enum LightSection {
     /// rays that escape see it too).
     Environment {
         /// Radiance arriving from every direction.
+        #[serde(deserialize_with = "exact")]
         radiance: [f32; 3],
     },
     /// A one-sided quad area light `corner + s·edge_u + t·edge_v`, emitting towards
     /// `cross(edge_u, edge_v)` (or both ways with `two_sided`).
     Quad {
         /// One corner.
+        #[serde(deserialize_with = "exact")]
         corner: [f32; 3],
         /// The first edge.
+        #[serde(deserialize_with = "exact")]
         edge_u: [f32; 3],
         /// The second edge.
+        #[serde(deserialize_with = "exact")]
         edge_v: [f32; 3],
         /// Emitted radiance.
+        #[serde(deserialize_with = "exact")]
         radiance: [f32; 3],
         /// Emit from both faces.
         #[serde(default)]
@@ -194,10 +228,10 @@ pub struct MaterialSection {
     #[serde(default)]
     pub params: BTreeMap<String, toml::Value>,
     /// Initial diffuse colour.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact_opt")]
     pub kd: Option<[f32; 3]>,
     /// Initial specular colour.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact_opt")]
     pub ks: Option<[f32; 3]>,
     /// Initial roughness.
     #[serde(default)]
@@ -209,7 +243,7 @@ pub struct MaterialSection {
     #[serde(default)]
     pub opacity: Option<f32>,
     /// Emitted radiance; a material with non-zero emission turns its surfaces into area lights.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact_opt")]
     pub emission: Option<[f32; 3]>,
 }
 
@@ -218,13 +252,13 @@ pub struct MaterialSection {
 #[serde(deny_unknown_fields)]
 pub struct TransformSection {
     /// Translation.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact_opt")]
     pub translate: Option<[f32; 3]>,
     /// Uniform or per-axis scale.
     #[serde(default)]
     pub scale: Option<toml::Value>,
     /// Rotation in degrees about x, y and z, applied in that order.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact_opt")]
     pub rotate: Option<[f32; 3]>,
 }
 
@@ -249,6 +283,7 @@ pub enum ObjectSection {
     /// A sphere (tessellated).
     Sphere {
         /// Centre.
+        #[serde(deserialize_with = "exact")]
         center: [f32; 3],
         /// Radius.
         radius: f32,
@@ -261,8 +296,10 @@ pub enum ObjectSection {
     /// A square piece of plane through `point` with normal `normal`, `size` on a side.
     Plane {
         /// A point on the plane (the centre of the square).
+        #[serde(deserialize_with = "exact")]
         point: [f32; 3],
         /// The normal (the side that faces the viewer does not matter).
+        #[serde(deserialize_with = "exact")]
         normal: [f32; 3],
         /// Edge length.
         size: f32,
@@ -272,10 +309,13 @@ pub enum ObjectSection {
     /// A parallelogram `corner + s·edge_u + t·edge_v`, uv = (s, t).
     Quad {
         /// One corner.
+        #[serde(deserialize_with = "exact")]
         corner: [f32; 3],
         /// The first edge.
+        #[serde(deserialize_with = "exact")]
         edge_u: [f32; 3],
         /// The second edge.
+        #[serde(deserialize_with = "exact")]
         edge_v: [f32; 3],
         /// Scene material.
         material: String,
@@ -283,8 +323,10 @@ pub enum ObjectSection {
     /// An axis-aligned box (before `transform`).
     Box {
         /// The smallest corner.
+        #[serde(deserialize_with = "exact")]
         min: [f32; 3],
         /// The largest corner.
+        #[serde(deserialize_with = "exact")]
         max: [f32; 3],
         /// Scene material.
         material: String,
