@@ -78,7 +78,10 @@ fn generate(f: &Function, aliases: bool) -> Program {
     };
     let mut pos = 0;
     analyse(f, &f.body, &mut a, &mut pos);
-    extend_over_loops(&a.def.clone(), &mut a.last, &a.loops);
+    let loops = LoopTree::new(&a.loops);
+    for (d, l) in a.def.iter().zip(a.last.iter_mut()) {
+        *l = loops.live_end(*d, *l);
+    }
 
     // Step 2: locations.
     let mut loc = vec![Loc::Own; n];
@@ -130,10 +133,7 @@ fn generate(f: &Function, aliases: bool) -> Program {
     for (i, d) in f.values.iter().enumerate() {
         if let (Inst::Load(s), true) = (d.inst.clone(), aliases) {
             let (from, to) = (a.def[i], eff[i]);
-            let clobbered = a
-                .stores
-                .get(&s)
-                .is_some_and(|st| st.iter().any(|&p| p > from && p <= to));
+            let clobbered = a.stores.get(&s).is_some_and(|st| any_in(st, from, to + 1));
             if !clobbered {
                 loc[i] = Loc::Storage(s, 0);
                 if let Storage::Var(_) = s {
@@ -211,39 +211,34 @@ fn generate(f: &Function, aliases: bool) -> Program {
         }
     }
     // Variables are live over loops like values.
-    {
-        let starts: Vec<usize> = intervals.iter().map(|x| x.0).collect();
-        let mut ends: Vec<usize> = intervals.iter().map(|x| x.1).collect();
-        extend_over_loops(&starts, &mut ends, &a.loops);
-        for (iv, e) in intervals.iter_mut().zip(ends) {
-            iv.1 = e;
-        }
+    for iv in &mut intervals {
+        iv.1 = loops.live_end(iv.0, iv.1);
     }
     intervals.sort_by_key(|x| (x.0, x.1));
-    let mut free_after: Vec<Option<usize>> = Vec::new(); // per temp register: busy until
+    // Temporary registers: which are free for which class. Starts only grow, so a register
+    // whose interval ended before the current start stays free until it is taken again.
+    let mut temps = TempRegs::new(intervals.iter().map(|x| x.2.max(1)).sum());
+    let mut busy: std::collections::BinaryHeap<std::cmp::Reverse<(usize, usize)>> =
+        Default::default(); // (end, temp register)
     let mut value_reg = vec![u16::MAX; n];
     let mut var_reg = vec![u16::MAX; f.vars.len()];
     for (start, end, width, cls, who) in intervals {
         let width = width.max(1);
-        let mut base = 0;
-        loop {
-            let ok = (0..width).all(|k| {
-                let r = base + k;
-                r >= free_after.len()
-                    || (regs[temp_base + r] == cls && free_after[r].is_none_or(|e| e < start))
-            });
-            if ok {
+        while let Some(&std::cmp::Reverse((e, r))) = busy.peek() {
+            if e >= start {
                 break;
             }
-            base += 1;
+            busy.pop();
+            temps.set(r, Temp::Free(cls_index(regs[temp_base + r])));
         }
-        for k in 0..width {
-            let r = base + k;
-            if r >= free_after.len() {
-                free_after.push(None);
+        // The lowest run of `width` registers free for the class (never used ones count).
+        let base = temps.lowest_run(cls_index(cls), width);
+        for r in base..base + width {
+            if temp_base + r >= regs.len() {
                 regs.push(cls);
             }
-            free_after[r] = Some(end);
+            temps.set(r, Temp::Busy);
+            busy.push(std::cmp::Reverse((end, r)));
         }
         let reg = (temp_base + base) as u16;
         match who {
@@ -377,19 +372,175 @@ fn analyse(f: &Function, b: &Block, a: &mut Analysis, pos: &mut usize) {
     }
 }
 
-/// A value defined before a loop and used inside it stays live to the loop's end.
-fn extend_over_loops(def: &[usize], last: &mut [usize], loops: &[(usize, usize)]) {
-    let mut changed = true;
-    while changed {
-        changed = false;
-        for (d, l) in def.iter().zip(last.iter_mut()) {
-            for &(s, e) in loops {
-                if *d < s && *l >= s && *l < e {
-                    *l = e;
-                    changed = true;
-                }
+/// True if the sorted positions `sorted` have one in `from + 1 .. to` (exclusive bounds).
+fn any_in(sorted: &[usize], from: usize, to: usize) -> bool {
+    let i = sorted.partition_point(|&p| p <= from);
+    sorted.get(i).is_some_and(|&p| p < to)
+}
+
+/// The loops of a function as a tree of position ranges (structured loops nest).
+struct LoopTree {
+    /// `(start, end, parent)`, sorted by start.
+    loops: Vec<(usize, usize, Option<usize>)>,
+}
+
+impl LoopTree {
+    fn new(loops: &[(usize, usize)]) -> LoopTree {
+        let mut sorted: Vec<(usize, usize)> = loops.to_vec();
+        sorted.sort_unstable();
+        let mut out: Vec<(usize, usize, Option<usize>)> = Vec::with_capacity(sorted.len());
+        let mut open: Vec<usize> = Vec::new();
+        for (s, e) in sorted {
+            while open.last().is_some_and(|&i| out[i].1 < s) {
+                open.pop();
+            }
+            out.push((s, e, open.last().copied()));
+            open.push(out.len() - 1);
+        }
+        LoopTree { loops: out }
+    }
+
+    /// Where a value defined at `def` and last used at `last` must stay live to: a value
+    /// defined before a loop and used inside it is live to the loop's end, and so on outwards
+    /// (the end of the outermost loop that contains `last` and starts after `def`).
+    fn live_end(&self, def: usize, last: usize) -> usize {
+        // The innermost loop containing `last`: among the loops starting at or before it, the
+        // last one, or the nearest of its ancestors, that has not ended.
+        let i = self.loops.partition_point(|l| l.0 <= last);
+        let mut cur = i.checked_sub(1);
+        while let Some(c) = cur {
+            if self.loops[c].1 > last {
+                break;
+            }
+            cur = self.loops[c].2;
+        }
+        let mut end = last;
+        while let Some(c) = cur {
+            let (s, e, parent) = self.loops[c];
+            if s <= def {
+                break;
+            }
+            end = e;
+            cur = parent;
+        }
+        end
+    }
+}
+
+fn cls_index(c: RegType) -> usize {
+    match c {
+        RegType::Float => 0,
+        RegType::Mask => 1,
+    }
+}
+
+/// The state of a temporary register.
+#[derive(Copy, Clone, PartialEq, Eq)]
+enum Temp {
+    /// Never used: free for either class.
+    Unused,
+    /// Free for the class with this index.
+    Free(usize),
+    /// Holding a live value.
+    Busy,
+}
+
+/// Temporary registers in a segment tree that finds the lowest run of free registers of a
+/// class in logarithmic time (a scan from register 0 per value was quadratic when many
+/// values are live at once).
+struct TempRegs {
+    /// Leaves start at `size`; node `i` has children `2i`, `2i + 1`.
+    nodes: Vec<RunNode>,
+    size: usize,
+}
+
+/// Per class: the free run at a node's start, at its end, the longest within; and its length.
+#[derive(Copy, Clone)]
+struct RunNode {
+    prefix: [usize; 2],
+    suffix: [usize; 2],
+    best: [usize; 2],
+    len: usize,
+}
+
+impl RunNode {
+    fn leaf(t: Temp) -> RunNode {
+        let free = |c: usize| match t {
+            Temp::Unused => 1,
+            Temp::Free(k) if k == c => 1,
+            _ => 0,
+        };
+        let f = [free(0), free(1)];
+        RunNode {
+            prefix: f,
+            suffix: f,
+            best: f,
+            len: 1,
+        }
+    }
+
+    fn join(a: &RunNode, b: &RunNode) -> RunNode {
+        let mut n = RunNode {
+            prefix: [0; 2],
+            suffix: [0; 2],
+            best: [0; 2],
+            len: a.len + b.len,
+        };
+        for c in 0..2 {
+            n.prefix[c] = if a.prefix[c] == a.len {
+                a.len + b.prefix[c]
+            } else {
+                a.prefix[c]
+            };
+            n.suffix[c] = if b.suffix[c] == b.len {
+                b.len + a.suffix[c]
+            } else {
+                b.suffix[c]
+            };
+            n.best[c] = a.best[c].max(b.best[c]).max(a.suffix[c] + b.prefix[c]);
+        }
+        n
+    }
+}
+
+impl TempRegs {
+    /// Room for `count` registers (the most an allocation can need), all unused.
+    fn new(count: usize) -> TempRegs {
+        let size = count.max(1).next_power_of_two();
+        let mut nodes = vec![RunNode::leaf(Temp::Unused); 2 * size];
+        for i in (1..size).rev() {
+            nodes[i] = RunNode::join(&nodes[2 * i], &nodes[2 * i + 1]);
+        }
+        TempRegs { nodes, size }
+    }
+
+    fn set(&mut self, r: usize, t: Temp) {
+        let mut i = self.size + r;
+        self.nodes[i] = RunNode::leaf(t);
+        while i > 1 {
+            i /= 2;
+            self.nodes[i] = RunNode::join(&self.nodes[2 * i], &self.nodes[2 * i + 1]);
+        }
+    }
+
+    /// The lowest register starting `width` consecutive registers free for class `c`.
+    fn lowest_run(&self, c: usize, width: usize) -> usize {
+        let mut i = 1;
+        let mut start = 0;
+        // The room is enough for every interval at once, so a run always exists.
+        debug_assert!(self.nodes[1].best[c] >= width);
+        while i < self.size {
+            let (l, r) = (&self.nodes[2 * i], &self.nodes[2 * i + 1]);
+            if l.best[c] >= width {
+                i *= 2;
+            } else if l.suffix[c] + r.prefix[c] >= width {
+                return start + l.len - l.suffix[c];
+            } else {
+                start += l.len;
+                i = 2 * i + 1;
             }
         }
+        start
     }
 }
 
@@ -839,6 +990,8 @@ fn coalesce_stores(f: &Function, a: &Analysis, eff: &[usize], loc: &mut [Loc]) {
     let mut pairs: Vec<(Value, Storage, usize)> = Vec::new();
     let mut pos = 0;
     collect_pairs(&f.body, &mut pos, &mut pairs);
+    let touching = Touching::new(f, a, eff, loc);
+    let loc0 = loc.to_vec();
     for (v, s, store_pos) in pairs {
         let vi = v.0 as usize;
         let d = f.value(v);
@@ -857,47 +1010,113 @@ fn coalesce_stores(f: &Function, a: &Analysis, eff: &[usize], loc: &mut [Loc]) {
         }
         if a.stores
             .get(&s)
-            .is_some_and(|st| st.iter().any(|&p| p > def && p < store_pos))
+            .is_some_and(|st| any_in(st, def, store_pos))
         {
             continue;
         }
         let Inst::Op(_, args) = &d.inst else { continue };
+        let Some(t) = touching.of.get(&s) else {
+            loc[vi] = Loc::Into(s);
+            continue;
+        };
+        // A copy or an alias of S made between the definition and the store would see v
+        // early.
+        if any_in(&t.defs, def, store_pos) {
+            continue;
+        }
+        // An alias of S live across the definition would be overwritten early.
+        let before = t.alias_defs.partition_point(|&p| p < def);
+        let latest_end = before.checked_sub(1).map_or(0, |i| t.alias_max_end[i]);
+        if latest_end > def {
+            continue;
+        }
         let mut ok = true;
-        for (wi, wd) in f.values.iter().enumerate() {
-            let touches_s = match storage_root(Value(wi as u32), loc) {
-                Some((root, _)) => root == s,
-                None => matches!(wd.inst, Inst::Load(l) if l == s) && loc[wi] == Loc::Own,
-            };
-            if !touches_s || wi == vi {
-                continue;
-            }
-            let (wdef, wlast) = (a.def[wi], eff[wi]);
-            if loc[wi] == Loc::Own {
-                // A copy of S made between the definition and the store would see v early.
-                if wdef > def && wdef < store_pos {
-                    ok = false;
+        if latest_end == def {
+            // Aliases of S whose last use is v's own op: operands of v or what operands alias
+            // (a last use is a use by the op, or by an alias). Fine only as exact,
+            // non-broadcast operands.
+            for &x in args.iter() {
+                let mut cur = x;
+                loop {
+                    let wi = cur.0 as usize;
+                    if storage_root(cur, &loc0).is_some_and(|(r, _)| r == s)
+                        && a.def[wi] < def
+                        && eff[wi] == def
+                    {
+                        let exact = storage_root(cur, &loc0) == Some((s, 0))
+                            && f.value(cur).ty.width() == sty.width();
+                        if !exact || !args.contains(&cur) {
+                            ok = false;
+                        }
+                    }
+                    match loc0[wi] {
+                        Loc::Value(src, _) => cur = src,
+                        _ => break,
+                    }
                 }
-                continue;
-            }
-            if wdef < def && wlast > def {
-                ok = false;
-            } else if wdef <= def && wlast == def {
-                // Read by v's own op: fine only as an exact, non-broadcast operand.
-                let exact = storage_root(Value(wi as u32), loc) == Some((s, 0))
-                    && wd.ty.width() == sty.width();
-                let only_exact = args.iter().filter(|x| x.0 as usize == wi).all(|_| exact);
-                let used_by_others = args.iter().all(|x| x.0 as usize != wi);
-                if !only_exact || used_by_others {
-                    ok = false;
-                }
-            } else if wdef > def && wdef < store_pos {
-                // A read of S after the definition would see v early.
-                ok = false;
             }
         }
         if ok {
             loc[vi] = Loc::Into(s);
         }
+    }
+}
+
+/// For each storage, the values that read it or alias it (by the locations before stores are
+/// coalesced: a coalesced store only adds values that no later candidate can see, since its
+/// definition and store lie before that candidate's definition).
+struct Touching {
+    of: HashMap<Storage, Touch>,
+}
+
+#[derive(Default)]
+struct Touch {
+    /// Definition positions of every touching value, sorted.
+    defs: Vec<usize>,
+    /// Definition positions of the aliases (values located in the storage), sorted.
+    alias_defs: Vec<usize>,
+    /// `alias_max_end[i]`: the latest last use among the aliases up to `alias_defs[i]`.
+    alias_max_end: Vec<usize>,
+}
+
+impl Touching {
+    fn new(f: &Function, a: &Analysis, eff: &[usize], loc: &[Loc]) -> Touching {
+        let mut lists: HashMap<Storage, (Vec<usize>, Vec<(usize, usize)>)> = HashMap::new();
+        for (wi, wd) in f.values.iter().enumerate() {
+            let w = Value(wi as u32);
+            if let Some((root, _)) = storage_root(w, loc) {
+                let e = lists.entry(root).or_default();
+                e.0.push(a.def[wi]);
+                e.1.push((a.def[wi], eff[wi]));
+            } else if let (Inst::Load(l), Loc::Own) = (&wd.inst, loc[wi]) {
+                lists.entry(*l).or_default().0.push(a.def[wi]);
+            }
+        }
+        let of = lists
+            .into_iter()
+            .map(|(s, (mut defs, mut aliases))| {
+                defs.sort_unstable();
+                aliases.sort_unstable();
+                let mut max_end = 0;
+                let alias_max_end = aliases
+                    .iter()
+                    .map(|&(_, e)| {
+                        max_end = max_end.max(e);
+                        max_end
+                    })
+                    .collect();
+                let alias_defs = aliases.iter().map(|&(d, _)| d).collect();
+                (
+                    s,
+                    Touch {
+                        defs,
+                        alias_defs,
+                        alias_max_end,
+                    },
+                )
+            })
+            .collect();
+        Touching { of }
     }
 }
 

@@ -47,6 +47,11 @@ pub struct SourceFile {
     pub name: String,
     /// The text.
     pub text: Arc<str>,
+    /// For text decoded from a string of another file (a TOML string with escapes): that
+    /// file and the string's bytes there. Diagnostics point at the string.
+    pub decoded_from: Option<(u32, std::ops::Range<u32>)>,
+    /// The byte offset of each line's start (the first is 0).
+    line_starts: Arc<[u32]>,
 }
 
 /// The files a session has seen, indexed by [`Span::file`].
@@ -59,11 +64,28 @@ pub struct SourceMap {
 impl SourceMap {
     /// Adds a file and returns its index.
     pub fn add(&mut self, name: &str, text: &str) -> u32 {
+        let line_starts = std::iter::once(0)
+            .chain(
+                text.bytes()
+                    .enumerate()
+                    .filter(|&(_, b)| b == b'\n')
+                    .map(|(i, _)| i as u32 + 1),
+            )
+            .collect();
         self.files.push(SourceFile {
             name: name.to_string(),
             text: Arc::from(text),
+            decoded_from: None,
+            line_starts,
         });
         (self.files.len() - 1) as u32
+    }
+    /// Marks file `id` as text decoded from the bytes `range` of file `from` (see
+    /// [`SourceFile::decoded_from`]).
+    pub fn map_to(&mut self, id: u32, from: u32, range: std::ops::Range<usize>) {
+        if let Some(f) = self.files.get_mut(id as usize) {
+            f.decoded_from = Some((from, range.start as u32..range.end as u32));
+        }
     }
     /// The 1-based line and column (in characters) of a byte offset.
     pub fn line_col(&self, file: u32, offset: u32) -> (usize, usize) {
@@ -71,13 +93,10 @@ impl SourceMap {
             return (1, 1);
         };
         let off = (offset as usize).min(f.text.len());
-        let before = &f.text.as_bytes()[..off];
-        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-        let line_start = before
-            .iter()
-            .rposition(|&b| b == b'\n')
-            .map_or(0, |p| p + 1);
-        let col = String::from_utf8_lossy(&before[line_start..])
+        // The line is found by binary search: one diagnostic costs the length of its line.
+        let line = f.line_starts.partition_point(|&s| s as usize <= off);
+        let line_start = f.line_starts[line - 1] as usize;
+        let col = String::from_utf8_lossy(&f.text.as_bytes()[line_start..off])
             .chars()
             .count()
             + 1;
@@ -186,8 +205,29 @@ impl Diagnostics {
     /// Renders every item, with colour if `color`.
     pub fn render(&self, color: bool) -> String {
         let mut out = Vec::new();
+        // The files the items point into, each indexed once for all items.
+        let mut used: Vec<usize> = Vec::new();
         for d in &self.items {
-            render_one(d, &self.sources, color, &mut out);
+            for span in std::iter::once(&d.span).chain(d.secondary.iter().map(|(s, _)| s)) {
+                if self.sources.files.is_empty() || span.file == Span::NOWHERE.file {
+                    continue;
+                }
+                used.push(resolve(*span, &self.sources).0);
+            }
+        }
+        used.sort_unstable();
+        used.dedup();
+        let mut cache = ariadne::sources(used.into_iter().map(|i| {
+            (
+                FileKey {
+                    index: i,
+                    name: self.sources.files[i].name.clone(),
+                },
+                self.sources.files[i].text.clone(),
+            )
+        }));
+        for d in &self.items {
+            render_one(d, &self.sources, color, &mut cache, &mut out);
         }
         String::from_utf8_lossy(&out).into_owned()
     }
@@ -205,6 +245,31 @@ impl fmt::Display for Diagnostics {
 
 impl std::error::Error for Diagnostics {}
 
+/// A file of the ariadne cache: shown by name, told apart by index (names may repeat).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+struct FileKey {
+    index: usize,
+    name: String,
+}
+
+impl fmt::Display for FileKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.name)
+    }
+}
+
+/// The file and byte range a span is shown at: text decoded from a string of another file is
+/// shown at that string.
+fn resolve(span: Span, sources: &SourceMap) -> (usize, std::ops::Range<usize>) {
+    let (file, range) = clamp(span, sources);
+    match &sources.files[file].decoded_from {
+        Some((from, r)) if (*from as usize) < sources.files.len() => {
+            clamp(Span::new(*from, r.start as usize, r.end as usize), sources)
+        }
+        _ => (file, range),
+    }
+}
+
 fn clamp(span: Span, sources: &SourceMap) -> (usize, std::ops::Range<usize>) {
     let file = (span.file as usize).min(sources.files.len().saturating_sub(1));
     let len = sources.files.get(file).map_or(0, |f| f.text.len());
@@ -220,7 +285,13 @@ fn clamp(span: Span, sources: &SourceMap) -> (usize, std::ops::Range<usize>) {
     (file, start..end)
 }
 
-fn render_one(d: &Diagnostic, sources: &SourceMap, color: bool, out: &mut Vec<u8>) {
+fn render_one(
+    d: &Diagnostic,
+    sources: &SourceMap,
+    color: bool,
+    cache: &mut impl ariadne::Cache<FileKey>,
+    out: &mut Vec<u8>,
+) {
     use ariadne::{Config, IndexType, Label, Report, ReportKind};
     if sources.files.is_empty() || d.span.file == Span::NOWHERE.file {
         let kind = match d.severity {
@@ -237,24 +308,28 @@ fn render_one(d: &Diagnostic, sources: &SourceMap, color: bool, out: &mut Vec<u8
         Severity::Error => ReportKind::Error,
         Severity::Warning => ReportKind::Warning,
     };
-    let (file, range) = clamp(d.span, sources);
+    let (file, range) = resolve(d.span, sources);
+    let key = |i: usize| FileKey {
+        index: i,
+        name: sources.files[i].name.clone(),
+    };
     let name = |i: usize| sources.files[i].name.clone();
     let (line, col) = sources.line_col(file as u32, range.start as u32);
-    let mut report = Report::build(kind, (name(file), range.clone()))
+    let mut report = Report::build(kind, (key(file), range.clone()))
         .with_config(
             Config::default()
                 .with_color(color)
                 .with_index_type(IndexType::Byte),
         )
         .with_message(format!("{} ({}:{}:{})", d.message, name(file), line, col));
-    let mut label = Label::new((name(file), range));
+    let mut label = Label::new((key(file), range));
     if !d.label.is_empty() {
         label = label.with_message(&d.label);
     }
     report = report.with_label(label);
     for (span, text) in &d.secondary {
-        let (f, r) = clamp(*span, sources);
-        report = report.with_label(Label::new((name(f), r)).with_message(text));
+        let (f, r) = resolve(*span, sources);
+        report = report.with_label(Label::new((key(f), r)).with_message(text));
     }
     if let Some(h) = &d.help {
         report = report.with_help(h);
@@ -262,13 +337,16 @@ fn render_one(d: &Diagnostic, sources: &SourceMap, color: bool, out: &mut Vec<u8
     if let Some(n) = &d.note {
         report = report.with_note(n);
     }
-    let cache = ariadne::sources(
-        sources
-            .files
-            .iter()
-            .map(|f| (f.name.clone(), f.text.to_string())),
-    );
-    if report.finish().write(cache, &mut *out).is_err() {
+    if let Some(decoded) = sources.files.get(d.span.file as usize) {
+        if decoded.decoded_from.is_some() {
+            let (_, c) = sources.line_col(d.span.file, d.span.start);
+            report = report.with_note(format!(
+                "the string has escape sequences, so this points at its start; the error is at column {c} of its text `{}`",
+                decoded.text
+            ));
+        }
+    }
+    if report.finish().write(&mut *cache, &mut *out).is_err() {
         out.extend_from_slice(format!("error: {}\n", d.message).as_bytes());
     }
 }

@@ -235,6 +235,29 @@ pub fn lex(file: u32, text: &str, errors: &mut Vec<Diagnostic>) -> Vec<Token> {
     toks
 }
 
+/// [`lex`] for text that starts at byte `base` of file `file` (a shader expression inside a
+/// scene file): every span, of the tokens and of the errors, is in the file's coordinates.
+pub fn lex_at(file: u32, text: &str, base: usize, errors: &mut Vec<Diagnostic>) -> Vec<Token> {
+    let first_error = errors.len();
+    let mut toks = lex(file, text, errors);
+    let shift = |span: &mut Span| {
+        if span.file == file {
+            span.start += base as u32;
+            span.end += base as u32;
+        }
+    };
+    for t in &mut toks {
+        shift(&mut t.span);
+    }
+    for d in &mut errors[first_error..] {
+        shift(&mut d.span);
+        for (span, _) in &mut d.secondary {
+            shift(span);
+        }
+    }
+    toks
+}
+
 fn number_too_large(span: Span, s: &str) -> Diagnostic {
     let shown: String = s.chars().take(24).collect();
     Diagnostic::error(

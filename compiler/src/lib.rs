@@ -29,6 +29,7 @@ pub mod builder;
 mod builtins;
 pub mod codegen;
 pub mod diag;
+pub mod input;
 pub mod ir;
 mod ir_parse;
 
@@ -38,11 +39,12 @@ pub mod parser;
 mod renumber;
 mod session;
 pub mod stdlib;
+mod symbols;
 pub mod types;
 
 pub use codegen::{codegen, codegen_plain};
 pub use diag::{Diagnostic, Diagnostics, Span};
-pub use session::{LowerStats, Session};
+pub use session::{ExprOrigin, LowerStats, Session};
 pub use types::Type;
 
 /// A scene-supplied parameter value (an override of a material's parameter). `Vec3` is also

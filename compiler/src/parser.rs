@@ -36,6 +36,43 @@ pub fn parse(tokens: &[Token], errors: &mut Vec<Diagnostic>) -> Vec<Item> {
     items
 }
 
+/// Parses a token stream that must be exactly one shader expression (a scene material's
+/// `shader` string): anything after the expression is an error. `None` if it has errors.
+pub fn parse_expr(tokens: &[Token], errors: &mut Vec<Diagnostic>) -> Option<Expr> {
+    let mut p = Parser {
+        toks: tokens,
+        pos: 0,
+        errors,
+        depth: 0,
+    };
+    if p.at_eof() {
+        p.errors.push(
+            Diagnostic::error(
+                p.span(),
+                "the shader expression is empty",
+                "expected a shader",
+            )
+            .with_help("write a shader expression such as `lambert()`"),
+        );
+        return None;
+    }
+    let e = p.expr().ok()?;
+    if !p.at_eof() {
+        let found = p.peek().describe();
+        let span = p.span();
+        p.errors.push(
+            Diagnostic::error(
+                span,
+                format!("expected the end of the shader expression, found {found}"),
+                "nothing may follow the expression",
+            )
+            .with_help("a material's shader is one expression; join shaders with `>>`, and define materials and shaders in a shader file"),
+        );
+        return None;
+    }
+    Some(e)
+}
+
 struct Parser<'a> {
     toks: &'a [Token],
     pos: usize,

@@ -1,20 +1,48 @@
 //! [`Session`]: the standard library plus user files, parsed and checked, ready to lower.
 
-use crate::ast::{Item, ShaderBody, ShaderDecl};
+use crate::ast::{Ident, Item, ShaderBody, ShaderDecl};
 use crate::diag::{Diagnostic, Diagnostics, SourceMap, Span};
 use crate::ir::Function;
-use crate::lower::{Lowerer, Mode, Override, OverrideValue, Symbols};
+use crate::lower::{Lowerer, Mode, Override, OverrideValue};
+use crate::symbols::{definition, ItemRef, SymbolTable, Symbols};
 use crate::types::Type;
 use crate::Value;
 use std::collections::{HashMap, HashSet};
+use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// One parsed and checked file.
 #[derive(Debug, Clone)]
-struct Unit {
-    name: String,
-    items: Vec<Item>,
-    std: bool,
+pub(crate) struct Unit {
+    pub(crate) name: String,
+    pub(crate) items: Vec<Item>,
+    pub(crate) std: bool,
+}
+
+/// Where the text given to [`Session::add_material_expr`] comes from, for diagnostics.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ExprOrigin {
+    /// The text stands alone: diagnostics show it as a file named `<material NAME>`.
+    Standalone,
+    /// The text is exactly the bytes from `start` of file `file` (registered with
+    /// [`Session::add_context_file`]; e.g. a TOML string without escapes): diagnostics show
+    /// that file, at the true line and column.
+    At {
+        /// The file, as [`Session::add_context_file`] returned it.
+        file: u32,
+        /// The byte offset of the text's first byte in that file.
+        start: usize,
+    },
+    /// The text was decoded from the bytes `range` of file `file` (a string with escapes,
+    /// so positions inside it do not map to the file): diagnostics point at `range` and say
+    /// where in the decoded text the error is.
+    DecodedFrom {
+        /// The file, as [`Session::add_context_file`] returned it.
+        file: u32,
+        /// The bytes of the string (with its quotes) in that file.
+        range: Range<usize>,
+    },
 }
 
 /// Counts from lowering one material, for `poxel compile --emit stats`.
@@ -31,9 +59,12 @@ pub struct LowerStats {
 #[derive(Debug, Clone)]
 pub struct Session {
     sources: SourceMap,
-    units: Vec<std::sync::Arc<Unit>>,
+    units: Vec<Arc<Unit>>,
+    /// The definitions of `units`, extended as units are added.
+    table: SymbolTable,
     loaded: HashSet<PathBuf>,
     check_textures: bool,
+    light_loop_bound: u32,
 }
 
 impl Default for Session {
@@ -48,8 +79,10 @@ impl Session {
         let mut s = Session {
             sources: SourceMap::default(),
             units: Vec::new(),
+            table: SymbolTable::default(),
             loaded: HashSet::new(),
             check_textures: false,
+            light_loop_bound: crate::lower::MAX_LIGHTS,
         };
         for (name, text) in crate::stdlib::FILES {
             if let Err(d) = s.add_unit(name, text, None, true) {
@@ -73,13 +106,85 @@ impl Session {
         let mark = self.units.len();
         let dir = Path::new(name).parent().map(Path::to_path_buf);
         let r = self.add_unit(name, text, dir, false);
-        match r {
-            Ok(()) => Ok(()),
-            Err(d) => {
-                self.units.truncate(mark);
-                Err(d)
-            }
+        if r.is_err() {
+            self.remove_units_from(mark);
         }
+        r
+    }
+
+    /// Drops units `mark..` and their definitions.
+    fn remove_units_from(&mut self, mark: usize) {
+        self.table.forget_units(mark, &self.units);
+        self.units.truncate(mark);
+    }
+
+    /// Registers a file that is not source (a scene file) so that material expressions
+    /// taken from it ([`ExprOrigin::At`], [`ExprOrigin::DecodedFrom`]) can point into it.
+    /// Returns its file index.
+    pub fn add_context_file(&mut self, name: &str, text: &str) -> u32 {
+        self.sources.add(name, text)
+    }
+
+    /// Defines the material `material` as the shader expression `text`: exactly one
+    /// expression, nothing before or after it (so no item can be added this way). `material`
+    /// need not be an identifier (a scene's material name such as `box.obj:wall` is fine);
+    /// an existing material of that name is an error. `origin` says where diagnostics point.
+    pub fn add_material_expr(
+        &mut self,
+        material: &str,
+        text: &str,
+        origin: ExprOrigin,
+    ) -> Result<(), Diagnostics> {
+        let mark = self.units.len();
+        let unit_name = format!("<material {material}>");
+        // Spans of the expression: in the context file at the text's place, or in a file of
+        // the text's own (mapped back to the string's place for rendering).
+        let (file, base) = match origin {
+            ExprOrigin::At { file, start }
+                if self.sources.files.get(file as usize).is_some_and(|f| {
+                    f.text.get(start..start.saturating_add(text.len())) == Some(text)
+                }) =>
+            {
+                (file, start)
+            }
+            ExprOrigin::DecodedFrom { file, range }
+                if (file as usize) < self.sources.files.len() =>
+            {
+                let id = self.sources.add(&unit_name, text);
+                self.sources.map_to(id, file, range);
+                (id, 0)
+            }
+            _ => (self.sources.add(&unit_name, text), 0),
+        };
+        let mut errs = Vec::new();
+        let toks = crate::lexer::lex_at(file, text, base, &mut errs);
+        let body = crate::parser::parse_expr(&toks, &mut errs);
+        let Some(body) = body.filter(|_| errs.is_empty()) else {
+            return Err(Diagnostics::new(errs, &self.sources));
+        };
+        let name = Ident {
+            name: material.to_string(),
+            span: body.span,
+        };
+        let items = vec![Item::Material { name, body }];
+        let r = self.push_unit(unit_name, items, false, errs);
+        if r.is_err() {
+            self.remove_units_from(mark);
+        }
+        r
+    }
+
+    /// Sets the bound of the light loop `each_light` lowers to: the most lights it visits.
+    /// An embedder sets it to its scene's light count (default [`crate::lower::MAX_LIGHTS`]);
+    /// 0 is taken as 1. Lowering reports a bound that nested loops multiply beyond the VM's
+    /// limits.
+    pub fn set_light_loop_bound(&mut self, lights: u32) {
+        self.light_loop_bound = lights.max(1);
+    }
+
+    /// The bound set by [`Session::set_light_loop_bound`].
+    pub fn light_loop_bound(&self) -> u32 {
+        self.light_loop_bound
     }
 
     fn finish_add(&mut self, mark: usize, errs: Vec<Diagnostic>) -> Result<(), Diagnostics> {
@@ -87,7 +192,7 @@ impl Session {
             Ok(())
         } else {
             let d = Diagnostics::new(errs, &self.sources);
-            self.units.truncate(mark);
+            self.remove_units_from(mark);
             Err(d)
         }
     }
@@ -97,10 +202,10 @@ impl Session {
         if self.loaded.contains(&key) {
             return;
         }
-        let bytes = match std::fs::read(path) {
+        let bytes = match crate::input::read_regular_file(path, crate::input::MAX_SOURCE_BYTES) {
             Ok(b) => b,
             Err(e) => {
-                let msg = format!("cannot read `{}`: {e}", path.display());
+                let msg = e.to_string();
                 match from {
                     Some(span) => errs.push(
                         Diagnostic::error(span, msg, "imported here")
@@ -186,73 +291,71 @@ impl Session {
                 errs.extend(ierrs);
             }
         }
-        let unit = Unit {
-            name: name.to_string(),
-            items,
-            std,
-        };
-        self.units.push(std::sync::Arc::new(unit));
-        let idx = self.units.len() - 1;
-        errs.extend(self.check_unit(idx));
+        self.push_unit(name.to_string(), items, std, errs)
+    }
+
+    /// Appends a parsed unit, defines its names and checks it; on errors (`errs` and those
+    /// found) it is dropped again.
+    fn push_unit(
+        &mut self,
+        name: String,
+        items: Vec<Item>,
+        std: bool,
+        mut errs: Vec<Diagnostic>,
+    ) -> Result<(), Diagnostics> {
+        let idx = self.units.len();
+        // Earlier definitions win; a later one of the same name is reported below.
+        let mut earlier: Vec<Option<Span>> = Vec::with_capacity(items.len());
+        for (i, item) in items.iter().enumerate() {
+            let mut prev = None;
+            if let Some((kind, n)) = definition(item) {
+                prev = self.table.get(kind, n).filter(|r| (r.unit as usize) < idx);
+                self.table.define(
+                    kind,
+                    n,
+                    ItemRef {
+                        unit: idx as u32,
+                        item: i as u32,
+                    },
+                );
+            }
+            earlier.push(prev.map(|r| self.name_span(r)));
+        }
+        self.units.push(Arc::new(Unit { name, items, std }));
+        errs.extend(self.check_unit(idx, &earlier));
         if errs.is_empty() {
             Ok(())
         } else {
-            self.units.truncate(idx);
+            self.remove_units_from(idx);
             Err(Diagnostics::new(errs, &self.sources))
         }
     }
 
-    fn symbols(&self) -> Symbols<'_> {
-        let mut s = Symbols::default();
-        for u in &self.units {
-            for item in &u.items {
-                match item {
-                    Item::Shader(d) => {
-                        s.shaders.entry(d.name.name.as_str()).or_insert(d);
-                    }
-                    Item::Field { name, ty, default } => {
-                        if let Some(t) = Type::from_name(&ty.name.name) {
-                            s.fields
-                                .entry(name.name.as_str())
-                                .or_insert((t, default, name.span));
-                        }
-                    }
-                    Item::Material { name, body } => {
-                        s.materials.entry(name.name.as_str()).or_insert(body);
-                    }
-                    Item::Import { .. } => {}
-                }
-            }
+    /// The span of the name a definition defines.
+    fn name_span(&self, at: ItemRef) -> Span {
+        match &self.units[at.unit as usize].items[at.item as usize] {
+            Item::Shader(d) => d.name.span,
+            Item::Field { name, .. } | Item::Material { name, .. } => name.span,
+            Item::Import { span, .. } => *span,
         }
-        s
     }
 
-    /// Checks unit `idx` against everything before it: duplicates, recursion, types.
-    fn check_unit(&self, idx: usize) -> Vec<Diagnostic> {
+    fn symbols(&self) -> Symbols<'_> {
+        Symbols::new(&self.units, &self.table)
+    }
+
+    /// Checks unit `idx` (already defined in the table) against everything before it:
+    /// duplicates, recursion, types. `earlier[i]` is the span of a definition in an earlier
+    /// unit with the name item `i` defines.
+    fn check_unit(&self, idx: usize, earlier: &[Option<Span>]) -> Vec<Diagnostic> {
         let mut errs = Vec::new();
         let unit = &self.units[idx];
-        // Earlier definitions, for duplicate checks.
+        // The latest definition of each name in this unit, for duplicates within it.
         let mut seen: HashMap<&str, Span> = HashMap::new();
         let mut seen_fields: HashMap<&str, Span> = HashMap::new();
         let mut seen_materials: HashMap<&str, Span> = HashMap::new();
-        for u in &self.units[..idx] {
-            for item in &u.items {
-                match item {
-                    Item::Shader(d) => {
-                        seen.insert(&d.name.name, d.name.span);
-                    }
-                    Item::Field { name, .. } => {
-                        seen_fields.insert(&name.name, name.span);
-                    }
-                    Item::Material { name, .. } => {
-                        seen_materials.insert(&name.name, name.span);
-                    }
-                    _ => {}
-                }
-            }
-        }
-        let mut syms = self.symbols();
-        for item in &unit.items {
+        let syms = self.symbols();
+        for (item, earlier) in unit.items.iter().zip(earlier) {
             match item {
                 Item::Shader(d) => {
                     let n = d.name.name.as_str();
@@ -265,12 +368,10 @@ impl Session {
                             )
                             .with_help("choose another name for the shader"),
                         );
-                    } else if let Some(prev) = seen.get(n) {
+                    } else if let Some(prev) = seen.get(n).or(earlier.as_ref()) {
                         errs.push(duplicate("shader", n, d.name.span, *prev));
                     }
                     seen.insert(n, d.name.span);
-                    // Point lookups at this declaration even if an earlier one had the name.
-                    syms.shaders.insert(n, d);
                     let mut params: HashMap<&str, Span> = HashMap::new();
                     for p in &d.params {
                         if let Some(prev) = params.insert(&p.name.name, p.name.span) {
@@ -289,7 +390,7 @@ impl Session {
                             )
                             .with_help("user fields need new names"),
                         );
-                    } else if let Some(prev) = seen_fields.get(n) {
+                    } else if let Some(prev) = seen_fields.get(n).or(earlier.as_ref()) {
                         errs.push(duplicate("field", n, name.span, *prev));
                     }
                     seen_fields.insert(n, name.span);
@@ -314,7 +415,7 @@ impl Session {
                 }
                 Item::Material { name, .. } => {
                     let n = name.name.as_str();
-                    if let Some(prev) = seen_materials.get(n) {
+                    if let Some(prev) = seen_materials.get(n).or(earlier.as_ref()) {
                         errs.push(duplicate("material", n, name.span, *prev));
                     }
                     seen_materials.insert(n, name.span);
@@ -331,11 +432,13 @@ impl Session {
             match item {
                 Item::Shader(d) => {
                     let mut l = Lowerer::new(&syms, Mode::Check, &d.name.name);
+                    l.set_light_loop_bound(self.light_loop_bound);
                     l.check_decl(d);
                     errs.extend(l.errors);
                 }
                 Item::Material { name, body } => {
                     let mut l = Lowerer::new(&syms, Mode::Check, &name.name);
+                    l.set_light_loop_bound(self.light_loop_bound);
                     l.run_top(body, &Default::default());
                     errs.extend(l.errors);
                 }
@@ -398,10 +501,12 @@ impl Session {
 
     /// True if a shader named `name` is defined (std or user).
     pub fn has_shader(&self, name: &str) -> bool {
-        self.units
-            .iter()
-            .flat_map(|u| u.items.iter())
-            .any(|i| matches!(i, Item::Shader(d) if d.name.name == name))
+        self.symbols().has_shader(name)
+    }
+
+    /// True if a `material` named `name` is defined.
+    pub fn has_material(&self, name: &str) -> bool {
+        self.symbols().material(name).is_some()
     }
 
     /// The user files added, with their items (for `--emit ast` and listing what a file
@@ -469,13 +574,14 @@ impl Session {
             })
             .collect();
         let mut l = Lowerer::new(&syms, Mode::Lower, name);
+        l.set_light_loop_bound(self.light_loop_bound);
         if self.check_textures {
             l.check_textures(&self.sources);
         }
         l.set_overrides(&ovs);
-        if let Some(body) = syms.materials.get(name) {
+        if let Some(body) = syms.material(name) {
             l.run_top(body, &Default::default());
-        } else if let Some(decl) = syms.shaders.get(name) {
+        } else if let Some(decl) = syms.shader(name) {
             if let Some(p) = decl
                 .params
                 .iter()
@@ -493,8 +599,8 @@ impl Session {
             }
             l.run_decl(decl, decl.name.span);
         } else {
-            let mut names: Vec<&str> = syms.materials.keys().copied().collect();
-            names.extend(syms.shaders.keys().copied());
+            let mut names: Vec<&str> = syms.material_names().collect();
+            names.extend(syms.shader_names());
             let mut msg = format!("no material or shader named `{name}`");
             if let Some(c) = crate::lower::closest(name, &names) {
                 msg.push_str(&format!(" (did you mean `{c}`?)"));
@@ -574,9 +680,7 @@ fn recursion(items: &[Item], syms: &Symbols<'_>) -> Vec<Diagnostic> {
         edges.push(
             refs.into_iter()
                 .filter(|(n, _)| {
-                    !params.contains(n)
-                        && syms.shaders.contains_key(n)
-                        && !crate::builtins::is_builtin(n)
+                    !params.contains(n) && syms.has_shader(n) && !crate::builtins::is_builtin(n)
                 })
                 .filter_map(|(n, s)| index.get(n).map(|&i| (i, s)))
                 .collect(),

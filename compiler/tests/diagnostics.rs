@@ -104,7 +104,8 @@ fn missing_files_are_reported() {
         .add_file(std::path::Path::new("/no/such/dir/x.pxl"))
         .unwrap_err();
     assert!(
-        d.render(false).contains("cannot read `/no/such/dir/x.pxl`"),
+        d.render(false)
+            .contains("`/no/such/dir/x.pxl` does not exist"),
         "{d}"
     );
 }

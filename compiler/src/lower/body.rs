@@ -6,12 +6,13 @@ impl<'a, 's> Lowerer<'a, 's> {
     // ---- statements --------------------------------------------------------------------------
 
     pub(super) fn stmts(&mut self, stmts: &'a [Stmt], env: &mut Env<'a>) {
+        let reassigned = reassigned_lets(stmts).0;
         for (i, s) in stmts.iter().enumerate() {
             match s {
                 Stmt::Let { name, value } => {
                     let b = match self.expr(value, env) {
                         Lowered::Val(v) => {
-                            if assigns(&stmts[i + 1..], &name.name) {
+                            if reassigned[i] {
                                 let ty = self.f.ty(v);
                                 let var = self.f.var(&name.name, ty);
                                 self.store_to(Storage::Var(var), v);
@@ -24,7 +25,7 @@ impl<'a, 's> Lowerer<'a, 's> {
                         Lowered::Shader(c) => Binding::Shader(c),
                         Lowered::Error => Binding::Error,
                     };
-                    env.insert(name.name.clone(), b);
+                    env.insert_mut(name.name.clone(), b);
                 }
                 Stmt::Assign {
                     target,
@@ -116,7 +117,7 @@ impl<'a, 's> Lowerer<'a, 's> {
                 if let Some(b) = poxel_vm::builtin_field(&target.name) {
                     let id = self.f.field(&target.name, Type::of_field(b.ty));
                     Storage::Field(id)
-                } else if self.syms.fields.contains_key(target.name.as_str()) {
+                } else if self.syms.has_field(&target.name) {
                     self.field_storage(&target.name)
                 } else {
                     self.unknown_name(&target.name, target.span, env, "field or variable");
@@ -345,10 +346,10 @@ impl<'a, 's> Lowerer<'a, 's> {
         if what != "function or shader" {
             candidates.extend(env.keys().map(|s| s.as_str()));
             candidates.extend(poxel_vm::BUILTIN_FIELDS.iter().map(|f| f.name));
-            candidates.extend(self.syms.fields.keys().copied());
+            candidates.extend(self.syms.field_names());
         }
         if what != "field or variable" {
-            candidates.extend(self.syms.shaders.keys().copied());
+            candidates.extend(self.syms.shader_names());
             candidates.extend(crate::builtins::BUILTINS.iter().copied());
         }
         let mut d = Diagnostic::error(

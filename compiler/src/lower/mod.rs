@@ -17,7 +17,8 @@ use smallvec::{smallvec, SmallVec};
 use std::collections::HashMap;
 use std::rc::Rc;
 
-/// The most lights one `each_light` visits (the loop bound of the light loop).
+/// The most lights one `each_light` visits unless the embedder says otherwise
+/// ([`crate::Session::set_light_loop_bound`]; the renderer sets its scene's light count).
 pub const MAX_LIGHTS: u32 = 64;
 /// The largest bound a `while … max N` may give.
 pub const MAX_LOOP_BOUND: i64 = 65536;
@@ -38,16 +39,7 @@ pub enum Mode {
     Lower,
 }
 
-/// Everything visible by name: shaders, user fields, materials.
-#[derive(Default)]
-pub struct Symbols<'a> {
-    /// Shader declarations by name.
-    pub shaders: HashMap<&'a str, &'a ShaderDecl>,
-    /// User fields: type and default.
-    pub fields: HashMap<&'a str, (Type, &'a Expr, Span)>,
-    /// Materials by name.
-    pub materials: HashMap<&'a str, &'a Expr>,
-}
+pub use crate::symbols::Symbols;
 
 /// A shader expression with the environment it was written in.
 pub struct Closure<'a> {
@@ -70,8 +62,9 @@ pub enum Binding<'a> {
     Error,
 }
 
-/// Names in scope.
-pub type Env<'a> = HashMap<String, Binding<'a>>;
+/// Names in scope: a persistent map, so a closure or a nested scope takes a copy in constant
+/// time (a copy of a hash map per `if` or per shader argument made lowering quadratic).
+pub type Env<'a> = rpds::HashTrieMap<String, Binding<'a>>;
 
 /// The result of an expression.
 #[derive(Clone)]
@@ -121,11 +114,19 @@ pub struct Lowerer<'a, 's> {
     /// The shader instance whose code is being lowered (the provenance of what is emitted).
     shader: Option<ShaderId>,
     overrides: Option<&'s [Override]>,
+    /// The index in `overrides` of each overridden name.
+    override_index: HashMap<&'s str, usize>,
     /// The next expression is wanted as a value: a name that is both a built-in and a
     /// shader (`radiosity`) means the built-in.
     prefer_value: std::cell::Cell<bool>,
-    /// User fields used so far and the variables holding them.
+    /// User fields used so far and the variables holding them, in order of first use.
     user_vars: Vec<(String, crate::ir::VarId)>,
+    /// The index in `user_vars` of each user field used.
+    user_var_index: HashMap<String, usize>,
+    /// The errors reported, by span and message (each is reported once).
+    reported: std::collections::HashSet<(Span, String)>,
+    /// The bound of the light loop (see [`crate::Session::set_light_loop_bound`]).
+    light_loop_bound: u32,
     /// The size limit was hit (reported once).
     too_large: bool,
     /// The product of the bounds (+1) of the loops being lowered.
@@ -152,8 +153,12 @@ impl<'a, 's> Lowerer<'a, 's> {
             removed: 0,
             shader: None,
             overrides: None,
+            override_index: HashMap::new(),
             prefer_value: std::cell::Cell::new(false),
             user_vars: Vec::new(),
+            user_var_index: HashMap::new(),
+            reported: Default::default(),
+            light_loop_bound: MAX_LIGHTS,
             too_large: false,
             loop_iterations: 1,
             string_spans: HashMap::new(),
@@ -200,9 +205,21 @@ impl<'a, 's> Lowerer<'a, 's> {
         }
     }
 
+    /// Sets the most lights `each_light` visits (at least 1).
+    pub fn set_light_loop_bound(&mut self, lights: u32) {
+        self.light_loop_bound = lights.max(1);
+    }
+
     /// Sets the overrides applied to the top-level shader calls of the next [`Self::run_top`].
     pub fn set_overrides(&mut self, o: &'s [Override]) {
         self.overrides = Some(o);
+        // The first override of a name is the one used.
+        self.override_index = o
+            .iter()
+            .enumerate()
+            .rev()
+            .map(|(i, o)| (o.name.as_str(), i))
+            .collect();
     }
 
     /// Finishes: the body is the outermost block; user fields read get their defaults first.
@@ -212,9 +229,9 @@ impl<'a, 's> Lowerer<'a, 's> {
         let user = std::mem::take(&mut self.user_vars);
         self.blocks.push(Vec::new());
         for (name, var) in user {
-            if let Some((ty, default, _)) = self.syms.fields.get(name.as_str()) {
+            if let Some((ty, default, _)) = self.syms.field(name.as_str()) {
                 let env = Env::new();
-                if let Some(v) = self.value_of(default, &env, *ty) {
+                if let Some(v) = self.value_of(default, &env, ty) {
                     self.store_to(Storage::Var(var), v);
                 }
             }
@@ -328,11 +345,13 @@ impl<'a, 's> Lowerer<'a, 's> {
         if let Some(b) = poxel_vm::builtin_field(name) {
             return Storage::Field(self.f.field(name, Type::of_field(b.ty)));
         }
-        if let Some(v) = self.user_vars.iter().find(|(n, _)| n == name) {
-            return Storage::Var(v.1);
+        if let Some(&i) = self.user_var_index.get(name) {
+            return Storage::Var(self.user_vars[i].1);
         }
-        let ty = self.syms.fields.get(name).map_or(Type::Float, |f| f.0);
+        let ty = self.syms.field(name).map_or(Type::Float, |f| f.0);
         let v = self.f.var(name, ty);
+        self.user_var_index
+            .insert(name.to_string(), self.user_vars.len());
         self.user_vars.push((name.to_string(), v));
         Storage::Var(v)
     }
@@ -358,11 +377,7 @@ impl<'a, 's> Lowerer<'a, 's> {
 
     fn error(&mut self, d: Diagnostic) {
         // One error per span and message is enough (a closure checked twice reports once).
-        if !self
-            .errors
-            .iter()
-            .any(|e| e.span == d.span && e.message == d.message)
-        {
+        if self.reported.insert((d.span, d.message.clone())) {
             self.errors.push(d);
         }
     }
@@ -483,7 +498,8 @@ impl<'a, 's> Lowerer<'a, 's> {
             if let Some(d) = &p.default {
                 self.bind_param(p, ty, d, &env, d.span);
             }
-            env.insert(p.name.name.clone(), self.placeholder(ty));
+            let b = self.placeholder(ty);
+            env.insert_mut(p.name.name.clone(), b);
         }
         self.run_body(decl, &env);
     }
@@ -571,11 +587,11 @@ impl<'a, 's> Lowerer<'a, 's> {
             ExprKind::Name(n) => match env.get(n) {
                 Some(Binding::Shader(_)) => true,
                 Some(_) => false,
-                None => !self.is_field(n) && self.syms.shaders.contains_key(n.as_str()),
+                None => !self.is_field(n) && self.syms.has_shader(n),
             },
             ExprKind::Call { callee, .. } => {
                 !env.contains_key(&callee.name)
-                    && self.syms.shaders.contains_key(callee.name.as_str())
+                    && self.syms.has_shader(&callee.name)
                     && !(self.prefer_value.get() && crate::builtins::is_builtin(&callee.name))
             }
             _ => false,
@@ -583,7 +599,7 @@ impl<'a, 's> Lowerer<'a, 's> {
     }
 
     fn is_field(&self, n: &str) -> bool {
-        poxel_vm::builtin_field(n).is_some() || self.syms.fields.contains_key(n)
+        poxel_vm::builtin_field(n).is_some() || self.syms.has_field(n)
     }
 
     /// Runs a shader expression (already known to be one).
@@ -671,14 +687,14 @@ impl<'a, 's> Lowerer<'a, 's> {
                     self.run_closure(&c)
                 }
                 _ => {
-                    if let Some(decl) = self.syms.shaders.get(n.as_str()).copied() {
+                    if let Some(decl) = self.syms.shader(n) {
                         let top = self.overrides.is_some() && self.depth == 0;
                         self.call_shader(decl, &[], e.span, env, top);
                     }
                 }
             },
             ExprKind::Call { callee, args } => {
-                if let Some(decl) = self.syms.shaders.get(callee.name.as_str()).copied() {
+                if let Some(decl) = self.syms.shader(&callee.name) {
                     let top = self.overrides.is_some() && self.depth == 0;
                     self.call_shader(decl, args, e.span, env, top);
                 }
@@ -696,7 +712,8 @@ impl<'a, 's> Lowerer<'a, 's> {
 
     /// The loop of [`Self::each_light`]; `body` runs as the code of `caller`.
     fn light_loop(&mut self, span: Span, caller: Option<ShaderId>, body: impl FnOnce(&mut Self)) {
-        let outer = self.enter_loop(MAX_LIGHTS, span);
+        let bound = self.light_loop_bound;
+        let outer = self.enter_loop(bound, span);
         let n = self.op(Opcode::LightCount, Type::Float, &[]);
         let i = self.f.var("light_index", Type::Int);
         let zero = self.cconst(Type::Int, &[0.0]);
@@ -729,7 +746,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         self.loop_iterations = outer;
         if let Some(cond) = cond {
             self.push(IrStmt::Loop {
-                max: MAX_LIGHTS,
+                max: bound,
                 header,
                 cond,
                 body,
@@ -746,7 +763,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         if self.loop_iterations > MAX_NESTED_ITERATIONS && outer <= MAX_NESTED_ITERATIONS {
             self.error(
                 Diagnostic::error(span, "nested loops may run too long", format!("up to {} iterations of this loop's body", self.loop_iterations))
-                    .with_help(format!("the bounds of nested loops (each_light counts {MAX_LIGHTS}) may multiply to at most {MAX_NESTED_ITERATIONS}")),
+                    .with_help(format!("the bounds of nested loops (each_light counts {}, the number of lights) may multiply to at most {MAX_NESTED_ITERATIONS}", self.light_loop_bound)),
             );
         }
         outer
@@ -762,6 +779,17 @@ impl<'a, 's> Lowerer<'a, 's> {
         top: bool,
     ) {
         let mut bound: Vec<Option<&'a Arg>> = vec![None; decl.params.len()];
+        // Named arguments find their parameter by a map (a scan per argument is quadratic).
+        let by_name: HashMap<&str, usize> = if args.iter().any(|a| a.name.is_some()) {
+            decl.params
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (p.name.name.as_str(), i))
+                .rev()
+                .collect()
+        } else {
+            HashMap::new()
+        };
         let mut ok = true;
         let mut positional = 0;
         for a in args {
@@ -787,7 +815,7 @@ impl<'a, 's> Lowerer<'a, 's> {
                     }
                     positional += 1;
                 }
-                Some(n) => match decl.params.iter().position(|p| p.name.name == n.name) {
+                Some(n) => match by_name.get(n.name.as_str()).copied() {
                     None => {
                         let names: Vec<&str> =
                             decl.params.iter().map(|p| p.name.name.as_str()).collect();
@@ -821,12 +849,14 @@ impl<'a, 's> Lowerer<'a, 's> {
         for (i, p) in decl.params.iter().enumerate() {
             let ty = self.param_type(&p.ty);
             let Some(ty) = ty else {
-                callee_env.insert(p.name.name.clone(), Binding::Error);
+                callee_env.insert_mut(p.name.name.clone(), Binding::Error);
                 continue;
             };
             let ov = if top {
-                self.overrides
-                    .and_then(|o| o.iter().find(|o| o.name == p.name.name))
+                let o = self.overrides.unwrap_or_default();
+                self.override_index
+                    .get(p.name.name.as_str())
+                    .map(|&i| &o[i])
             } else {
                 None
             };
@@ -874,7 +904,7 @@ impl<'a, 's> Lowerer<'a, 's> {
                 ok = false;
                 Binding::Error
             };
-            callee_env.insert(p.name.name.clone(), b);
+            callee_env.insert_mut(p.name.name.clone(), b);
         }
         if !ok || self.mode == Mode::Check {
             return;
@@ -1015,19 +1045,40 @@ pub(crate) fn has_duplicates(c: &[u8]) -> bool {
     c.iter().enumerate().any(|(i, x)| c[..i].contains(x))
 }
 
-/// True if any statement (recursively) assigns to `name` before it is shadowed.
-pub(crate) fn assigns(stmts: &[Stmt], name: &str) -> bool {
-    for s in stmts {
+/// For each statement of `stmts`, whether it is a `let` whose name a later statement
+/// assigns to before a `let` shadows it (such a `let` needs a variable), and the names the
+/// block assigns to before shadowing them. One backward pass (a forward scan per `let` was
+/// quadratic); nested blocks are scanned once per enclosing block, and blocks nest at most
+/// [`crate::parser::MAX_NESTING`] deep.
+pub(crate) fn reassigned_lets(stmts: &[Stmt]) -> (Vec<bool>, HashMap<&str, bool>) {
+    let mut reassigned = vec![false; stmts.len()];
+    // For the statements after the current one: does the first one deciding a name assign it
+    // (true) or shadow it (false)?
+    let mut later: HashMap<&str, bool> = HashMap::new();
+    for (i, s) in stmts.iter().enumerate().rev() {
         match s {
-            Stmt::Assign { target, .. } if target.name == name => return true,
-            Stmt::Let { name: n, .. } if n.name == name => return false,
+            Stmt::Let { name, .. } => {
+                reassigned[i] = later.get(name.name.as_str()) == Some(&true);
+                later.insert(&name.name, false);
+            }
+            Stmt::Assign { target, .. } => {
+                later.insert(&target.name, true);
+            }
             Stmt::If {
                 then, otherwise, ..
-            } if assigns(then, name) || assigns(otherwise, name) => return true,
-            _ => {}
+            } => {
+                for block in [then, otherwise] {
+                    for (n, assigned) in reassigned_lets(block).1 {
+                        if assigned {
+                            later.insert(n, true);
+                        }
+                    }
+                }
+            }
+            Stmt::Expr(_) => {}
         }
     }
-    false
+    (reassigned, later)
 }
 
 /// The number of shader calls written in `e` (for `shaders_removed`).
