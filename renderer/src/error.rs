@@ -17,6 +17,10 @@ pub enum SceneError {
         /// Why.
         source: std::io::Error,
     },
+    /// An input file (scene, OBJ, MTL, shader file) is missing, not a regular file, or larger
+    /// than its limit.
+    #[error(transparent)]
+    Input(#[from] poxel_compiler::input::InputError),
     /// The scene file is not valid TOML or does not match the scene schema.
     #[error("{}:{line}:{column}: {message}", path.display())]
     Syntax {

@@ -6,7 +6,7 @@
 use crate::error::SceneError;
 use crate::scene::{MaterialSource, MaterialSpec, MtlMaterial, ParamValue, Scene};
 use crate::Renderer;
-use poxel_compiler::{Session, Value};
+use poxel_compiler::{ExprOrigin, Session, Value};
 use poxel_optimizer::{Facts, Level, Options};
 use poxel_vm::{Services, VerifiedProgram};
 use std::fmt::Write;
@@ -80,52 +80,65 @@ pub fn param_value(v: &ParamValue) -> Value {
     }
 }
 
-/// The session every material of `scene` compiles in: std, the scene's shader files, and a
-/// generated source unit defining one `material` per scene material that is not simply the
-/// name of an existing material. Returns the session and the name to compile for each
-/// material.
+/// The session every material of `scene` compiles in: std, the scene's shader files, and one
+/// material per scene material that is not simply the name of an existing material (its
+/// `shader` string parsed as exactly one shader expression, diagnostics pointing into the
+/// scene file). `each_light` visits every light of the scene. Returns the session and the
+/// name to compile for each material.
 pub fn session_for(scene: &Scene) -> Result<(Session, Vec<String>), SceneError> {
     let mut session = Session::new();
+    // Every light loop visits every light (`scene::load` refuses more than a loop may run).
+    let lights = crate::lights::collect(scene).len();
+    session.set_light_loop_bound(u32::try_from(lights).unwrap_or(u32::MAX));
     for f in &scene.shader_files {
-        if !f.is_file() {
-            return Err(SceneError::read(
-                f,
-                std::io::Error::new(
-                    std::io::ErrorKind::NotFound,
-                    "the shader file does not exist",
-                ),
-            ));
-        }
         session.add_file(f).map_err(|d| SceneError::Material {
             material: format!("(shader file {})", f.display()),
             message: d.to_string(),
         })?;
     }
-    let existing = session.materials();
+    let scene_file = session.add_context_file(&scene.path.display().to_string(), &scene.text);
     let mut names = Vec::with_capacity(scene.materials.len());
-    let unit = scene.dir.join("scene-materials.pxl");
-    for (i, m) in scene.materials.iter().enumerate() {
-        let expr = match &m.source {
-            MaterialSource::Expr(e) if existing.iter().any(|x| x == e.trim()) => {
+    for m in &scene.materials {
+        let (text, origin) = match &m.source {
+            MaterialSource::Expr(e) if session.has_material(e.trim()) => {
                 names.push(e.trim().to_string());
                 continue;
             }
-            MaterialSource::Expr(e) => e.clone(),
-            MaterialSource::Mtl(mtl) => mtl_source(mtl),
+            MaterialSource::Expr(e) => (e.clone(), expr_origin(scene, scene_file, m, e)),
+            MaterialSource::Mtl(mtl) => (mtl_source(mtl), ExprOrigin::Standalone),
         };
-        // One source unit per material, so an error names the scene material it is in.
-        let name = format!("scene_material_{i}");
-        let text = format!("material {name} = {expr};\n");
-        let unit_name = format!("{}#{}", unit.display(), m.name);
+        // A name no source can define (not an identifier), so it never clashes.
+        let name = format!("scene:{}", m.name);
         session
-            .add_source(&unit_name, &text)
+            .add_material_expr(&name, &text, origin)
             .map_err(|d| SceneError::Material {
                 material: m.name.clone(),
-                message: format!("in `{}`:\n{d}", expr.trim()),
+                message: d.to_string(),
             })?;
         names.push(name);
     }
     Ok((session, names))
+}
+
+/// Where the shader string `text` of material `m` is in the scene file: its exact bytes when
+/// the TOML string has no escapes (positions map one to one), else the whole string.
+fn expr_origin(scene: &Scene, file: u32, m: &MaterialSpec, text: &str) -> ExprOrigin {
+    let Some(span) = m.shader_span.clone() else {
+        return ExprOrigin::Standalone;
+    };
+    let Some(raw) = scene.text.get(span.clone()) else {
+        return ExprOrigin::Standalone;
+    };
+    // `"…"` and `'…'`, or `"""…"""` and `'''…'''`.
+    for quote in [3, 1] {
+        if raw.len() >= 2 * quote && raw.get(quote..raw.len() - quote) == Some(text) {
+            return ExprOrigin::At {
+                file,
+                start: span.start + quote,
+            };
+        }
+    }
+    ExprOrigin::DecodedFrom { file, range: span }
 }
 
 /// Compiles material `name` of `session` with the scene's parameter `overrides` at `level`:

@@ -4,6 +4,7 @@
 mod common;
 
 use common::*;
+use poxel_compiler::input::InputError;
 use poxel_renderer::{film::Film, material, scene, SceneError};
 use std::path::{Path, PathBuf};
 
@@ -31,7 +32,7 @@ fn load_err(text: &str) -> SceneError {
 #[test]
 fn missing_scene_names_the_file() {
     let e = scene::load(Path::new("/nonexistent/scene.toml")).unwrap_err();
-    assert!(matches!(e, SceneError::Read { .. }));
+    assert!(matches!(e, SceneError::Input(InputError::NotFound { .. })));
     assert!(e.to_string().contains("/nonexistent/scene.toml"), "{e}");
 }
 
@@ -123,7 +124,7 @@ fn missing_and_malformed_obj_name_the_file() {
     let scene = |obj: &str| format!("{CAMERA}\n[[objects]]\ntype = \"obj\"\nfile = \"{obj}\"\n");
     let path = dir.join("s.toml");
     let e = scene::load_str(&path, &scene("missing.obj")).unwrap_err();
-    assert!(matches!(e, SceneError::Mesh { .. }));
+    assert!(matches!(e, SceneError::Input(InputError::NotFound { .. })));
     assert!(e.to_string().contains("missing.obj"), "{e}");
     std::fs::write(dir.join("bad.obj"), "v 1 2 x\nv 0 0 0\nv 1 1 1\nf 1 2 3\n").unwrap();
     let e = scene::load_str(&path, &scene("bad.obj")).unwrap_err();

@@ -1,5 +1,7 @@
 //! Geometry sources: OBJ/MTL files through tobj, and the built-in shapes (sphere, quad, box).
 
+use poxel_compiler::input::{read_regular_file, InputError};
+
 use super::{Builder, MaterialFields, MaterialSource, MaterialSpec, MtlMaterial, Triangle};
 use crate::error::SceneError;
 use glam::{Affine3A, Vec2, Vec3};
@@ -41,7 +43,13 @@ pub fn parse_texture_option_string(s: &str) -> Option<String> {
     name
 }
 
-/// Loads an OBJ with its MTL into the builder's triangles and materials.
+/// The largest OBJ file read: 1 GiB.
+pub const MAX_OBJ_BYTES: u64 = 1 << 30;
+/// The largest MTL file read: 64 MiB.
+pub const MAX_MTL_BYTES: u64 = 64 << 20;
+
+/// Loads an OBJ with its MTL into the builder's triangles and materials. Both must be regular
+/// files within [`MAX_OBJ_BYTES`] and [`MAX_MTL_BYTES`].
 pub(super) fn load_obj(
     b: &mut Builder,
     path: &Path,
@@ -49,18 +57,31 @@ pub(super) fn load_obj(
     forced: Option<u32>,
     mapped: &BTreeMap<String, u32>,
 ) -> Result<(), SceneError> {
-    if !path.is_file() {
-        return Err(SceneError::Mesh {
-            path: path.to_path_buf(),
-            message: "the file does not exist".into(),
-        });
-    }
+    let bytes = read_regular_file(path, MAX_OBJ_BYTES)?;
+    let obj_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    // An MTL file that is there but is no regular file (or too large) is an error; one that
+    // is missing or does not parse falls back to the default material, as before.
+    let mtl_refused: std::cell::RefCell<Option<InputError>> = Default::default();
     let (models, mtls) =
-        tobj::load_obj(path, &tobj::GPU_LOAD_OPTIONS).map_err(|e| SceneError::Mesh {
+        tobj::load_obj_buf(
+            &mut &bytes[..],
+            &tobj::GPU_LOAD_OPTIONS,
+            |mtl| match read_regular_file(&obj_dir.join(mtl), MAX_MTL_BYTES) {
+                Ok(text) => tobj::load_mtl_buf(&mut &text[..]),
+                Err(InputError::NotFound { .. }) => Err(tobj::LoadError::OpenFileFailed),
+                Err(e) => {
+                    *mtl_refused.borrow_mut() = Some(e);
+                    Err(tobj::LoadError::OpenFileFailed)
+                }
+            },
+        )
+        .map_err(|e| SceneError::Mesh {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-    let obj_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    if let Some(e) = mtl_refused.into_inner() {
+        return Err(e.into());
+    }
     let file_name = path
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())
@@ -206,6 +227,7 @@ fn default_material(b: &mut Builder) -> u32 {
         name: NAME.into(),
         source: MaterialSource::Mtl(m),
         overrides: Vec::new(),
+        shader_span: None,
         fields,
     })
 }
@@ -276,6 +298,7 @@ fn mtl_material(b: &mut Builder, dir: &Path, file_name: &str, m: &tobj::Material
         name: format!("{file_name}:{}", m.name),
         source: MaterialSource::Mtl(mtl),
         overrides: Vec::new(),
+        shader_span: None,
         fields,
     }
 }

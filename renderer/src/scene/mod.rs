@@ -11,6 +11,7 @@
 //!   constant `Kd`); textures named by shader source are errors instead.
 
 mod mesh;
+pub use mesh::{MAX_MTL_BYTES, MAX_OBJ_BYTES};
 pub mod schema;
 
 use crate::camera::Camera;
@@ -139,6 +140,9 @@ pub struct MaterialSpec {
     pub source: MaterialSource,
     /// Parameter overrides.
     pub overrides: Vec<(String, ParamValue)>,
+    /// The bytes of the `shader` string (with its quotes) in the scene file, for a material
+    /// the scene file defines.
+    pub shader_span: Option<std::ops::Range<usize>>,
     /// Initial material fields.
     pub fields: MaterialFields,
 }
@@ -231,11 +235,32 @@ pub struct Scene {
     pub triangles: Vec<Triangle>,
     /// Problems that had a fallback.
     pub warnings: Vec<String>,
+    /// The text of the scene file (diagnostics about its shader strings quote it).
+    pub text: std::sync::Arc<str>,
 }
 
+/// The largest scene file read: 64 MiB.
+pub const MAX_SCENE_BYTES: u64 = 64 << 20;
+
+/// The most lights a scene may have: every `each_light` loop visits every light, and a loop
+/// may run at most [`poxel_vm::verify::MAX_LOOP_ITERATIONS`] times.
+pub const MAX_LIGHTS: usize = poxel_vm::verify::MAX_LOOP_ITERATIONS as usize;
+
 /// Reads and validates the scene at `path`, loading every OBJ/MTL it references.
+/// The scene file must be a regular file of at most [`MAX_SCENE_BYTES`].
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError::read(path, e))?;
+    let bytes = poxel_compiler::input::read_regular_file(path, MAX_SCENE_BYTES)?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let text = String::from_utf8_lossy(valid);
+        let (line, column) = line_column(&text, text.len());
+        SceneError::Syntax {
+            path: path.to_path_buf(),
+            line,
+            column,
+            message: "the file is not valid UTF-8".into(),
+        }
+    })?;
     load_str(path, &text)
 }
 
@@ -278,7 +303,7 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         b.object(i, o)?;
     }
     let shader_files = file.shaders.iter().map(|s| dir.join(s)).collect();
-    Ok(Scene {
+    let scene = Scene {
         path: path.to_path_buf(),
         dir,
         settings,
@@ -288,7 +313,20 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         shader_files,
         triangles: b.triangles,
         warnings: b.warnings,
-    })
+        text: std::sync::Arc::from(text),
+    };
+    // Every light loop visits every light: more than a loop may run cannot be rendered.
+    let lights = crate::lights::collect(&scene).len();
+    if lights > MAX_LIGHTS {
+        return Err(SceneError::invalid(
+            path,
+            "lights",
+            format!(
+                "the scene has {lights} lights (explicit ones and one per emissive material); at most {MAX_LIGHTS} are supported"
+            ),
+        ));
+    }
+    Ok(scene)
 }
 
 /// 1-based line and column of byte offset `at` in `text`.
@@ -469,13 +507,14 @@ impl Builder {
         for (k, v) in &m.params {
             overrides.push((k.clone(), self.param(&field(&format!("params.{k}")), v)?));
         }
-        if m.shader.trim().is_empty() {
+        if m.shader.get_ref().trim().is_empty() {
             return Err(self.invalid(field("shader"), "must not be empty"));
         }
         Ok(self.push_material(MaterialSpec {
             name: name.to_string(),
-            source: MaterialSource::Expr(m.shader.clone()),
+            source: MaterialSource::Expr(m.shader.get_ref().clone()),
             overrides,
+            shader_span: Some(m.shader.span()),
             fields,
         }))
     }

@@ -188,8 +188,8 @@ pub enum LightSection {
 #[serde(deny_unknown_fields)]
 pub struct MaterialSection {
     /// A poxel shader expression (`shadowed(lambert())`, `mtl_illum(2)`) or the name of a
-    /// `material` from a shader file.
-    pub shader: String,
+    /// `material` from a shader file, with its place in the scene file (for diagnostics).
+    pub shader: toml::Spanned<String>,
     /// Overrides of the top-level shader's parameters.
     #[serde(default)]
     pub params: BTreeMap<String, toml::Value>,
