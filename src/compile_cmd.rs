@@ -1,8 +1,15 @@
 //! `poxel compile`: compile a `.pxl` file and print its AST, IR, bytecode or statistics.
+use crate::console::Console;
 use poxel_compiler::{codegen, Session};
 use poxel_optimizer::{Level, Options};
 use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
+
+/// Exit status for bad input: source with errors, an unknown material, bad options.
+const BAD_INPUT: u8 = 2;
+/// Exit status for a failure of the compiler itself (a program that does not verify) or of
+/// standard output.
+const FAILURE: u8 = 1;
 
 /// What `poxel compile` prints.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -43,17 +50,21 @@ pub struct CompileArgs {
     pub emit: Emit,
 }
 
-/// Runs `poxel compile`: exit code 0 on success, 1 when the source has errors, 2 when the
-/// compiler itself failed (a program that does not verify).
+/// Runs `poxel compile`: exit status 0 on success; 2 for bad input (the source has errors, the
+/// file is missing or not a regular file, no such material, bad options), like the other
+/// commands; 1 when the compiler itself failed (a program that does not verify) or standard
+/// output could not be written (a reader closing the pipe is not a failure).
 pub fn run(args: CompileArgs) -> ExitCode {
     let color = std::io::stderr().is_terminal();
-    let mut out = std::io::stdout().lock();
+    let mut out = Console::stdout();
+    // Messages are written as they come; a failing stderr is ignored (nowhere to report it).
     let mut err = std::io::stderr().lock();
-    ExitCode::from(compile(&args, color, &mut out, &mut err))
+    let code = compile(&args, color, &mut out, &mut err);
+    out.exit(ExitCode::from(code))
 }
 
 /// [`run`] writing to `out` and `err`; returns the exit code.
-fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn Write) -> u8 {
+fn compile(args: &CompileArgs, color: bool, out: &mut Console, err: &mut dyn Write) -> u8 {
     let options = Options {
         level: [Level::O0, Level::O1, Level::O2, Level::O3][args.opt_level as usize],
         passes: args.passes.clone(),
@@ -63,12 +74,12 @@ fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn W
     };
     if let Err(e) = options.validate() {
         let _ = writeln!(err, "error: {e}");
-        return 1;
+        return BAD_INPUT;
     }
     let mut session = Session::new();
     if let Err(d) = session.add_file(&args.file) {
         let _ = write!(err, "{}", d.render(color));
-        return 1;
+        return BAD_INPUT;
     }
     let (materials, shaders) = definitions(&session);
     if args.emit == Emit::Ast {
@@ -81,7 +92,7 @@ fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn W
                 }
             }
             if !text.is_empty() {
-                let _ = write!(out, "// {name}\n{text}");
+                out.text(format_args!("// {name}\n{text}"));
             }
         }
         return 0;
@@ -104,7 +115,7 @@ fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn W
             Ok(r) => r,
             Err(d) => {
                 let _ = write!(err, "{}", d.render(color));
-                status = 1;
+                status = BAD_INPUT;
                 continue;
             }
         };
@@ -117,17 +128,15 @@ fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn W
                     err,
                     "internal compiler error: the program for `{name}` does not verify: {e}"
                 );
-                return 2;
+                return FAILURE;
             }
         };
         match args.emit {
             Emit::Ast => unreachable!("handled above"),
-            Emit::Ir => {
-                let _ = write!(out, "{f}");
-            }
+            Emit::Ir => out.text(&f),
             Emit::Bytecode => {
-                let _ = writeln!(out, "; material {name}");
-                let _ = write!(out, "{program}");
+                out.line(format_args!("; material {name}"));
+                out.text(&program);
             }
             Emit::Stats => {
                 let p = verified.program();
@@ -172,7 +181,7 @@ fn compile(args: &CompileArgs, color: bool, out: &mut dyn Write, err: &mut dyn W
                     "shaders_removed": stats.shaders_removed + removed_by_passes,
                     "passes": pass_stats,
                 });
-                let _ = writeln!(out, "{json}");
+                out.line(json);
             }
         }
     }
@@ -218,6 +227,12 @@ mod tests {
         let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let path = std::env::temp_dir().join(format!("poxel-cli-{}-{n}.pxl", std::process::id()));
         std::fs::write(&path, src).unwrap();
+        let r = run_path(&path, extra, Box::new(std::io::sink()));
+        std::fs::remove_file(&path).ok();
+        (r.0, r.1, r.2)
+    }
+
+    fn args_for(path: &std::path::Path, extra: &[&str]) -> CompileArgs {
         let mut argv = vec!["compile".to_string(), path.display().to_string()];
         argv.extend(extra.iter().map(|s| s.to_string()));
         #[derive(clap::Parser)]
@@ -232,14 +247,91 @@ mod tests {
         use clap::Parser;
         let cli = Cli::try_parse_from(std::iter::once("poxel".to_string()).chain(argv)).unwrap();
         let Sub::Compile(args) = cli.c;
-        let (mut out, mut err) = (Vec::new(), Vec::new());
+        args
+    }
+
+    /// Compiles `path` with arguments `extra`; stdout is `tee`d into `also` as well. Returns
+    /// the code, stdout, stderr and the final exit status.
+    fn run_path(
+        path: &std::path::Path,
+        extra: &[&str],
+        also: Box<dyn Write>,
+    ) -> (u8, String, String, ExitCode) {
+        let args = args_for(path, extra);
+        let mem = Shared::default();
+        let mut out = Console::to(Box::new(Tee(mem.clone(), also)));
+        let mut err = Vec::new();
         let code = compile(&args, false, &mut out, &mut err);
-        std::fs::remove_file(&path).ok();
+        let status = out.exit(ExitCode::from(code));
+        let out = mem.0.lock().unwrap().clone();
         (
             code,
             String::from_utf8(out).unwrap(),
             String::from_utf8(err).unwrap(),
+            status,
         )
+    }
+
+    /// Writes to both; fails when the second fails.
+    struct Tee(Shared, Box<dyn Write>);
+    impl Write for Tee {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.write_all(b)?;
+            self.1.write_all(b)?;
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            self.1.flush()
+        }
+    }
+
+    /// A writer that is always full.
+    struct Full;
+    impl Write for Full {
+        fn write(&mut self, _: &[u8]) -> std::io::Result<usize> {
+            Err(std::io::Error::from(std::io::ErrorKind::StorageFull))
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn inputs_that_are_not_regular_files_are_bad_input() {
+        let dir = std::env::temp_dir();
+        let (code, _, err, _) = run_path(&dir, &[], Box::new(std::io::sink()));
+        assert_eq!(code, 2);
+        assert!(err.contains("is a directory"), "{err}");
+        let (code, _, err, _) = run_path(
+            std::path::Path::new("/dev/zero"),
+            &[],
+            Box::new(std::io::sink()),
+        );
+        assert_eq!(code, 2);
+        assert!(err.contains("is not a regular file"), "{err}");
+    }
+
+    #[test]
+    fn a_failing_stdout_is_a_failure() {
+        let path = std::env::temp_dir().join(format!("poxel-cli-full-{}.pxl", std::process::id()));
+        std::fs::write(&path, "material m = lambert();").unwrap();
+        let (code, _, _, status) = run_path(&path, &[], Box::new(Full));
+        std::fs::remove_file(&path).ok();
+        assert_eq!(code, 0);
+        assert_eq!(status, ExitCode::from(1));
+    }
+
+    /// A writer into shared memory (the console owns its writer).
+    #[derive(Clone, Default)]
+    struct Shared(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+    impl Write for Shared {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
     }
 
     #[test]
@@ -310,7 +402,7 @@ mod tests {
         );
         assert!(!out.contains("\"number_values\""), "{out}");
         let (code, _, err) = run_on(src, &["--no-pass", "no_such_pass"]);
-        assert_eq!(code, 1);
+        assert_eq!(code, 2);
         assert!(err.contains("unknown pass `no_such_pass`"), "{err}");
     }
 
@@ -340,9 +432,9 @@ mod tests {
     }
 
     #[test]
-    fn errors_exit_with_1_and_render_diagnostics() {
+    fn bad_source_exits_with_2_and_renders_diagnostics() {
         let (code, out, err) = run_on("material m = lamber();", &["--emit", "bytecode"]);
-        assert_eq!(code, 1);
+        assert_eq!(code, 2);
         assert!(out.is_empty());
         assert!(
             err.contains("unknown function or shader `lamber`")
@@ -350,7 +442,7 @@ mod tests {
             "{err}"
         );
         let (code, _, err) = run_on("material m = lambert();", &["--material", "x"]);
-        assert_eq!(code, 1);
+        assert_eq!(code, 2);
         assert!(err.contains("no material or shader named `x`"), "{err}");
     }
 
