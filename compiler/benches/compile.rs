@@ -2,7 +2,7 @@
 //! Target: under 5 ms in total, so compiling at scene load is never noticed.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use poxel_compiler::{codegen, Session};
+use poxel_compiler::{codegen, ExprOrigin, Session};
 use std::hint::black_box;
 use std::path::Path;
 
@@ -83,5 +83,90 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// `n` materials added one by one as expressions (as the renderer adds a scene's materials),
+/// each lowered and compiled.
+fn many_materials(n: usize) -> usize {
+    let mut s = Session::new();
+    for i in 0..n {
+        let text = format!(
+            "shadowed(lambert() >> blinn_phong()) >> mirror({}.5)",
+            i % 7
+        );
+        s.add_material_expr(&format!("m{i}"), &text, ExprOrigin::Standalone)
+            .unwrap();
+    }
+    (0..n)
+        .map(|i| {
+            black_box(codegen(&s.lower(&format!("m{i}"), &[]).unwrap()))
+                .code
+                .len()
+        })
+        .sum()
+}
+
+/// One shader with `n` defaulted parameters, each added to `C`.
+fn many_params(n: usize) -> String {
+    let params: Vec<String> = (0..n)
+        .map(|i| format!("p{i}: float = {}.5", i % 7))
+        .collect();
+    let body: String = (0..n).map(|i| format!("  C += color(p{i});\n")).collect();
+    format!(
+        "shader big({}) {{\n{body}}}\nmaterial m = big();\n",
+        params.join(", ")
+    )
+}
+
+/// One shader of `n` chained `let`s.
+fn many_lets(n: usize) -> String {
+    let mut s = String::from("shader chain() {\n  let a0 = kd.r;\n");
+    for i in 1..n {
+        s.push_str(&format!("  let a{i} = a{} * 0.5 + 0.25;\n", i - 1));
+    }
+    s.push_str(&format!(
+        "  C = color(a{});\n}}\nmaterial m = chain();\n",
+        n - 1
+    ));
+    s
+}
+
+/// About `bytes` of source: small shaders, one material each.
+fn big_source(bytes: usize) -> String {
+    let mut s = String::new();
+    let mut i = 0;
+    while s.len() < bytes {
+        s.push_str(&format!(
+            "shader s{i}(k: float = 0.5, c: color = color(0.1, 0.2, 0.3)) {{ C = C * k + c; kd = kd * 0.9; }}\nmaterial m{i} = s{i}() >> lambert();\n"
+        ));
+        i += 1;
+    }
+    s
+}
+
+/// Adds `text` and compiles every material in it.
+fn compile_source(text: &str) -> usize {
+    let mut s = Session::new();
+    s.add_source("bench.pxl", text).unwrap();
+    s.materials()
+        .iter()
+        .map(|m| black_box(codegen(&s.lower(m, &[]).unwrap())).code.len())
+        .sum()
+}
+
+/// Compile time against input size: each case should grow linearly.
+fn scaling(c: &mut Criterion) {
+    let mut g = c.benchmark_group("scaling");
+    g.sample_size(10);
+    for n in [1000, 2000, 4000, 8000] {
+        g.bench_function(format!("{n} materials"), |b| b.iter(|| many_materials(n)));
+    }
+    let params = many_params(20_000);
+    g.bench_function("20k parameters", |b| b.iter(|| compile_source(&params)));
+    let lets = many_lets(50_000);
+    g.bench_function("50k lets", |b| b.iter(|| compile_source(&lets)));
+    let big = big_source(10_000_000);
+    g.bench_function("10 MB of shaders", |b| b.iter(|| compile_source(&big)));
+    g.finish();
+}
+
+criterion_group!(benches, bench, scaling);
 criterion_main!(benches);
