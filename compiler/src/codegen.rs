@@ -1081,7 +1081,10 @@ struct Touch {
 
 impl Touching {
     fn new(f: &Function, a: &Analysis, eff: &[usize], loc: &[Loc]) -> Touching {
-        let mut lists: HashMap<Storage, (Vec<usize>, Vec<(usize, usize)>)> = HashMap::new();
+        // Per storage: the definitions of all touching values; (definition, last use) of the
+        // aliases.
+        type Lists = (Vec<usize>, Vec<(usize, usize)>);
+        let mut lists: HashMap<Storage, Lists> = HashMap::new();
         for (wi, wd) in f.values.iter().enumerate() {
             let w = Value(wi as u32);
             if let Some((root, _)) = storage_root(w, loc) {
