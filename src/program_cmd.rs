@@ -35,7 +35,7 @@ pub struct DisasmArgs {
 #[derive(Debug, thiserror::Error)]
 pub enum ProgramFileError {
     /// The file could not be read, is not a regular file, is too large or is not UTF-8.
-    #[error("{}: {message}", path.display())]
+    #[error("{message}")]
     Read {
         /// The file.
         path: PathBuf,
@@ -68,32 +68,12 @@ fn read_text(path: &Path) -> Result<String, ProgramFileError> {
         path: path.to_path_buf(),
         message,
     };
-    let meta = std::fs::metadata(path).map_err(|e| fail(format!("cannot read: {e}")))?;
-    if meta.is_dir() {
-        return Err(fail("is a directory".into()));
-    }
-    if !meta.is_file() {
-        return Err(fail("is not a regular file".into()));
-    }
-    if meta.len() > MAX_PROGRAM_TEXT {
-        return Err(fail(format!(
-            "is {} bytes, more than the {MAX_PROGRAM_TEXT} a program text may have",
-            meta.len()
-        )));
-    }
-    let mut bytes = Vec::new();
-    use std::io::Read as _;
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_PROGRAM_TEXT + 1).read_to_end(&mut bytes))
-        .map_err(|e| fail(format!("cannot read: {e}")))?;
-    if bytes.len() as u64 > MAX_PROGRAM_TEXT {
-        return Err(fail(format!(
-            "grew beyond the {MAX_PROGRAM_TEXT} bytes a program text may have while being read"
-        )));
-    }
+    let bytes = poxel_compiler::input::read_regular_file(path, MAX_PROGRAM_TEXT)
+        .map_err(|e| fail(e.to_string()))?;
     String::from_utf8(bytes).map_err(|e| {
         fail(format!(
-            "not UTF-8 text (invalid byte at offset {})",
+            "{}: not UTF-8 text (invalid byte at offset {})",
+            path.display(),
             e.utf8_error().valid_up_to()
         ))
     })

@@ -119,7 +119,7 @@ fn directories_devices_and_fifos_are_refused_without_reading() {
         (dir.to_str().unwrap(), "is a directory"),
         ("/dev/zero", "is not a regular file"),
         (fifo.to_str().unwrap(), "is not a regular file"),
-        ("/nonexistent/p.txt", "cannot read"),
+        ("/nonexistent/p.txt", "does not exist"),
     ] {
         let out = poxel(&["verify", path]);
         assert_eq!(out.status.code(), Some(2), "{path}");
