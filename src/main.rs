@@ -4,6 +4,7 @@ mod bench;
 mod compile_cmd;
 mod console;
 mod render_cmd;
+mod signals;
 mod stress;
 
 use clap::{Parser, Subcommand};
@@ -35,6 +36,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    signals::install();
     match cli.command {
         Command::Compile(args) => compile_cmd::run(args),
         Command::Render(args) => render_cmd::run(args),

@@ -1,7 +1,9 @@
 //! `poxel render` and `poxel merge`.
 use crate::console::{eprint_line, Console};
 use poxel_optimizer::Level;
-use poxel_renderer::{film, material, scene, RenderOptions, SceneError};
+use poxel_renderer::film::{self, OutputTarget};
+use poxel_renderer::reshade::{self, Frame, FrameKind, FrameSink, Method};
+use poxel_renderer::{material, scene, RenderOptions, Renderer, SceneError};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::str::FromStr;
@@ -92,15 +94,14 @@ fn value_text(v: &poxel_compiler::Value) -> String {
     }
 }
 
-/// `poxel render --vary`: one image per value.
+/// `poxel render --vary`: one image per value, each written as soon as it is made.
 fn render_varying(
     args: &RenderArgs,
     vary: &Vary,
     scene: scene::Scene,
-    output: &std::path::Path,
+    targets: &[OutputTarget],
     console: &mut Console,
 ) -> Result<(), SceneError> {
-    use poxel_renderer::reshade::{self, Method};
     let options = RenderOptions {
         size: args.size,
         spp: args.spp,
@@ -108,44 +109,82 @@ fn render_varying(
         tile: args.tile,
         progress: None,
     };
-    let varied = reshade::render_varying(
+    let mut frames = FrameWriter {
+        targets,
+        vary,
+        stats: args.stats,
+        console,
+        first_seconds: 0.0,
+        reshaded: false,
+    };
+    reshade::render_varying_into(
         &scene,
         &poxel_optimizer::Options::level(args.opt),
         &vary.material,
         &vary.param,
         &vary.values,
         &options,
+        &mut frames,
     )?;
-    match &varied.method {
-        Method::Reshaded {
-            cache_fields,
-            invariant_ops,
-            variant_ops,
-            samples,
-            full_frames,
-        } => {
-            eprint_line(format_args!(
-                "re-shading `{}.{}`: {samples} samples cached ({cache_fields} cache fields); \
-                 invariant part {invariant_ops} ops, variant part {variant_ops} ops",
-                vary.material, vary.param
-            ));
-            for k in full_frames {
+    Ok(())
+}
+
+/// Writes the frames of `--vary` to OUT_0, OUT_1, … as they come, with a line on stderr (and
+/// one JSON record with `--stats`) per frame.
+struct FrameWriter<'a> {
+    /// One checked output per value.
+    targets: &'a [OutputTarget],
+    vary: &'a Vary,
+    stats: bool,
+    console: &'a mut Console,
+    first_seconds: f64,
+    /// The method is re-shading (a full frame then needs a note).
+    reshaded: bool,
+}
+
+impl FrameSink for FrameWriter<'_> {
+    fn inputs(&mut self, inputs: &[PathBuf]) -> Result<(), SceneError> {
+        refuse_inputs(self.targets, inputs)
+    }
+
+    fn method(&mut self, method: &Method) {
+        let vary = self.vary;
+        match method {
+            Method::Reshaded {
+                cache_fields,
+                invariant_ops,
+                variant_ops,
+                samples,
+                ..
+            } => {
+                self.reshaded = true;
                 eprint_line(format_args!(
-                    "note: frame {k} was rendered in full: the material is partly transparent \
-                     at that value"
+                    "re-shading `{}.{}`: {samples} samples cached ({cache_fields} cache fields); \
+                     invariant part {invariant_ops} ops, variant part {variant_ops} ops",
+                    vary.material, vary.param
+                ));
+            }
+            Method::FullRenders { reason } => {
+                eprint_line(format_args!(
+                    "note: rendering every frame in full: {reason}"
                 ));
             }
         }
-        Method::FullRenders { reason } => {
+    }
+
+    fn frame(&mut self, k: usize, frame: Frame) -> Result<(), SceneError> {
+        let target = &self.targets[k];
+        frame.film.write_to(target)?;
+        let vary = self.vary;
+        if k == 0 {
+            self.first_seconds = frame.seconds;
+        }
+        if self.reshaded && frame.kind == FrameKind::Full {
             eprint_line(format_args!(
-                "note: rendering every frame in full: {reason}"
+                "note: frame {k} was rendered in full: the material is partly transparent at \
+                 that value"
             ));
         }
-    }
-    let first = varied.frames.first().map_or(0.0, |f| f.seconds);
-    for (k, frame) in varied.frames.iter().enumerate() {
-        let path = frame_path(output, k);
-        frame.film.write(&path)?;
         let value = value_text(&frame.value);
         eprint_line(format_args!(
             "frame {k} ({}.{} = {value}): {:.3} s{} -> {}",
@@ -153,38 +192,50 @@ fn render_varying(
             vary.param,
             frame.seconds,
             if k > 0 && frame.seconds > 0.0 {
-                format!(" ({:.1}x faster than frame 0)", first / frame.seconds)
+                format!(
+                    " ({:.1}x faster than frame 0)",
+                    self.first_seconds / frame.seconds
+                )
             } else {
                 String::new()
             },
-            path.display()
+            target.path.display()
         ));
-        if args.stats {
-            let method = match &varied.method {
-                Method::Reshaded { full_frames, .. } if !full_frames.contains(&k) => "reshaded",
-                _ => "full",
+        if self.stats {
+            let method = match frame.kind {
+                FrameKind::Reshaded if k == 0 => "invariant+variant",
+                FrameKind::Reshaded => "reshaded",
+                FrameKind::Full => "full",
             };
-            console.line(serde_json::json!({
-                    "frame": k,
-                    "material": vary.material,
-                    "param": vary.param,
-                    "value": value,
-                    "seconds": frame.seconds,
-                    "method": if k == 0 && method == "reshaded" { "invariant+variant" } else { method },
-                "output": path.display().to_string(),
+            self.console.line(serde_json::json!({
+                "frame": k,
+                "material": vary.material,
+                "param": vary.param,
+                "value": value,
+                "seconds": frame.seconds,
+                "method": method,
+                "output": target.path.display().to_string(),
             }));
         }
+        Ok(())
     }
-    Ok(())
+}
+
+/// An error if one of `targets` is one of `inputs`.
+fn refuse_inputs(targets: &[OutputTarget], inputs: &[PathBuf]) -> Result<(), SceneError> {
+    targets
+        .iter()
+        .try_for_each(|t| t.refuse_inputs(inputs.iter().map(PathBuf::as_path)))
 }
 
 /// Arguments of `poxel merge`.
 #[derive(clap::Args)]
 pub struct MergeArgs {
-    /// The merged image (.png or .exr, the tiles' format).
+    /// The merged image (.png or .exr, the tiles' format; not one of the tiles).
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
-    /// The tiles, top to bottom (band 0 first).
+    /// The band files written by `poxel render --tile I/N`, in any order: each names its
+    /// band, and every band 0..N must be given exactly once.
     #[arg(required = true)]
     pub tiles: Vec<PathBuf>,
 }
@@ -229,9 +280,10 @@ fn parse_tile(s: &str) -> Result<(u32, u32), String> {
     Ok((i, n))
 }
 
-fn fail(e: impl std::fmt::Display) -> ExitCode {
+/// Prints `e`; exit status 1 for a runtime failure (a write that failed), 2 for bad input.
+fn fail(e: &SceneError) -> ExitCode {
     eprint_line(format_args!("error: {e}"));
-    ExitCode::from(2)
+    ExitCode::from(if e.is_runtime_failure() { 1 } else { 2 })
 }
 
 /// `poxel render`.
@@ -239,7 +291,7 @@ pub fn run(args: RenderArgs) -> ExitCode {
     let mut console = Console::stdout();
     let code = match render(&args, &mut console) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => fail(e),
+        Err(e) => fail(&e),
     };
     console.exit(code)
 }
@@ -249,8 +301,6 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         let stem = args.scene.file_stem().unwrap_or_default().to_string_lossy();
         PathBuf::from(format!("{stem}.png"))
     });
-    // Reject a bad output name before spending time on the render.
-    film::Format::of(&output)?;
     if let Some(0) = args.spp {
         return Err(SceneError::invalid(
             &args.scene,
@@ -258,15 +308,29 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
             "must be at least 1",
         ));
     }
+    // The output paths are checked before any work (extension, directory, the kind of file
+    // there, not the scene file), against the scene's other files once it is loaded, and
+    // against the shader files and textures once the materials are compiled.
+    let targets = match &args.vary {
+        Some(vary) => (0..vary.values.len())
+            .map(|k| OutputTarget::prepare(&frame_path(&output, k)))
+            .collect::<Result<Vec<_>, _>>()?,
+        None => vec![OutputTarget::prepare(&output)?],
+    };
+    refuse_inputs(&targets, std::slice::from_ref(&args.scene))?;
     let start = Instant::now();
-    let scene = scene::load(&args.scene)?;
+    let mut scene = scene::load(&args.scene)?;
     for w in &scene.warnings {
         eprint_line(format_args!("warning: {w}"));
     }
+    refuse_inputs(&targets, &scene.inputs)?;
     if let Some(vary) = &args.vary {
-        return render_varying(args, vary, scene, &output, console);
+        return render_varying(args, vary, scene, &targets, console);
     }
-    let (renderer, _compile_seconds) = material::prepare(scene, args.opt)?;
+    let (programs, _compile_seconds) =
+        material::compile_all(&mut scene, &poxel_optimizer::Options::level(args.opt), true)?;
+    refuse_inputs(&targets, &scene.inputs)?;
+    let renderer = Renderer::from_programs(scene, programs)?;
     let load =
         start.elapsed().as_secs_f64() - renderer.prepare_seconds.0 - renderer.prepare_seconds.1;
     let options = RenderOptions {
@@ -276,7 +340,14 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         tile: args.tile,
         progress: poxel_renderer::render::terminal_progress(),
     };
-    let (film, mut stats) = renderer.render(&options)?;
+    let plan = renderer.plan(&options)?;
+    // Rows go to the file as each band of tiles finishes.
+    let mut stats = None;
+    film::write_image(&targets[0], plan.layout(), |rows| {
+        stats = Some(renderer.render_rows(&options, |row| rows.linear_row(row))?);
+        Ok(())
+    })?;
+    let mut stats = stats.expect("the render ran");
     stats.seconds.load = load.max(0.0);
     for (m, n) in &stats.nonfinite_materials {
         eprint_line(format_args!(
@@ -284,7 +355,6 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
              of the image (counted as black)"
         ));
     }
-    film.write(&output)?;
     if args.stats {
         console.line(serde_json::to_string(&stats).expect("statistics serialize"));
     }
@@ -295,7 +365,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
 pub fn merge(args: MergeArgs) -> ExitCode {
     match film::merge(&args.tiles, &args.output) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => fail(e),
+        Err(e) => fail(&e),
     }
 }
 

@@ -528,6 +528,14 @@ impl Session {
         }
     }
 
+    /// Every file read from disk into the session (the files added and what they import),
+    /// canonical paths, sorted.
+    pub fn files_read(&self) -> Vec<PathBuf> {
+        let mut files: Vec<PathBuf> = self.loaded.iter().cloned().collect();
+        files.sort();
+        files
+    }
+
     /// The source map (every file seen, for rendering diagnostics).
     pub fn sources(&self) -> &SourceMap {
         &self.sources

@@ -6,7 +6,8 @@ use thiserror::Error;
 /// An error loading a scene, compiling its materials, rendering or writing the image.
 ///
 /// Every variant names the file it concerns (and the line where one is known), so the CLI can
-/// print it as is and exit with status 2.
+/// print it as is. All are bad input (exit status 2) but [`SceneError::Write`], a runtime
+/// failure (status 1; see [`SceneError::is_runtime_failure`]).
 #[derive(Debug, Error)]
 pub enum SceneError {
     /// A file could not be read.
@@ -63,7 +64,8 @@ pub enum SceneError {
         /// The compiler's diagnostics, rendered.
         message: String,
     },
-    /// The output image could not be written.
+    /// The output path cannot be used (bad extension, a directory that cannot be made or
+    /// written, a device or read-only file in its place).
     #[error("{}: cannot write image: {message}", path.display())]
     Output {
         /// The output file.
@@ -71,9 +73,38 @@ pub enum SceneError {
         /// Why.
         message: String,
     },
+    /// The output is one of the render's (or the merge's) inputs and would overwrite it.
+    #[error("{}: the output is the input {}; choose another output file", path.display(), input.display())]
+    OutputIsInput {
+        /// The output path given.
+        path: PathBuf,
+        /// The input it is.
+        input: PathBuf,
+    },
+    /// Writing the output failed (disk full, I/O error): a runtime failure.
+    #[error("{}: writing failed: {source}", path.display())]
+    Write {
+        /// The output file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A file given to `poxel merge` is not a band that fits with the others.
+    #[error("{}: cannot merge: {message}", path.display())]
+    Band {
+        /// The band file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 impl SceneError {
+    /// True for a failure of the machine rather than of the input (exit status 1, not 2).
+    pub fn is_runtime_failure(&self) -> bool {
+        matches!(self, SceneError::Write { .. })
+    }
+
     /// A [`SceneError::Read`] for `path`.
     pub fn read(path: impl Into<PathBuf>, source: std::io::Error) -> SceneError {
         SceneError::Read {

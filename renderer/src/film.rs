@@ -1,31 +1,62 @@
-//! [`Film`]: the rendered pixels (linear radiance), and writing them as PNG (clamped to
-//! [0, 1], sRGB-encoded, 8 bits) or OpenEXR (linear 32-bit float RGB).
+//! [`Film`]: rendered pixels (linear radiance), and the image files they go to: PNG
+//! (clamped to [0, 1], sRGB-encoded, 8 bits) or OpenEXR (linear 32-bit float RGB).
 //!
-//! Files are written to a temporary file next to the target and renamed into place, so a
-//! failed or interrupted render never leaves a partial image.
+//! # Output files
+//!
+//! - **Checked first.** [`OutputTarget::prepare`] checks an output path before any work: the
+//!   extension, the kind of file already there (not a directory, device, FIFO or read-only
+//!   file), and the directory, which is created if missing and must accept a new file.
+//!   [`OutputTarget::refuse_inputs`] then compares it by file identity (device and inode, or
+//!   the canonical path) with every input of the render, [`crate::Scene::inputs`], so no
+//!   render overwrites its own scene, mesh, texture or shader.
+//! - **Never half written.** Rows are encoded into a temporary file created exclusively (an
+//!   unpredictable name, `O_EXCL`) beside the target, which is renamed over the target only
+//!   once complete and on disk; an error removes it and leaves the old file as it was.
+//!   [`remove_temporary_files`] removes those still open, for a signal handler.
+//! - **Streamed.** [`write_image`] takes rows as they are produced: the renderer hands over
+//!   each band of tiles as it finishes ([`crate::Renderer::render_rows`]), so memory holds a
+//!   band, not the frame. [`Film`] keeps the pixels in memory for callers that want them.
+//! - **Reproducible.** The bytes depend only on the pixels: fixed compression, blocks in
+//!   increasing order, no time stamps (see [`writer`]).
 //!
 //! # Tiles for render farms
 //!
 //! `poxel render --tile I/N` renders horizontal band `I` (0-based) of `N` — rows
-//! `⌊I·H/N⌋ .. ⌊(I+1)·H/N⌋` — and writes just those rows. `poxel merge -o OUT TILE…` stacks
-//! bands top to bottom in the order given; since every pixel is computed independently of
-//! the others, the result is byte-identical to a single render. With a Slurm job array:
+//! `⌊I·H/N⌋ .. ⌊(I+1)·H/N⌋` — and writes just those rows, with a [`Band`] record in the file
+//! (a PNG `tEXt` chunk `poxel-band`, an EXR string attribute `poxelBand`) naming the index,
+//! the count, the frame size and the rows. `poxel merge -o OUT BAND…` reads those records,
+//! orders the bands itself and refuses a duplicate, a missing band, bands of different frames
+//! and files of another format or without the record; since every pixel is computed
+//! independently of the others, the merged file is byte-identical to a single render of the
+//! frame (it carries no band record). With a Slurm job array:
 //!
 //! ```text
 //! #SBATCH --array=0-7
-//! poxel render scene.toml --tile $SLURM_ARRAY_TASK_ID/8 -o band_$SLURM_ARRAY_TASK_ID.png
-//! # afterwards:
-//! poxel merge -o frame.png band_{0..7}.png
+//! poxel render scene.toml --tile $SLURM_ARRAY_TASK_ID/8 -o bands/$SLURM_ARRAY_TASK_ID.png
+//! # afterwards, in any order:
+//! poxel merge -o frame.png bands/*.png
 //! ```
 //!
-//! or with GNU parallel: `parallel poxel render scene.toml --tile {}/8 -o band_{}.png ::: {0..7}`.
+//! or with GNU parallel: `parallel poxel render scene.toml --tile {}/8 -o bands/{}.png ::: {0..7}`.
+
+mod band;
+mod merge;
+mod target;
+mod temp;
+pub mod writer;
+
+pub use band::Band;
+pub use merge::merge;
+pub use target::OutputTarget;
+pub use temp::remove_temporary_files;
+pub use writer::{write_image, ImageLayout, RowWriter};
 
 use crate::error::SceneError;
 use crate::texture::linear_to_srgb;
 use glam::Vec3;
-use image::{ImageBuffer, ImageFormat, Rgb};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use temp::TempOutput;
 
 /// Rendered pixels: rows `y0 .. y0 + rows` of a `width × height` frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,6 +69,9 @@ pub struct Film {
     pub y0: u32,
     /// Rows held.
     pub rows: u32,
+    /// The band (index, count) of `--tile I/N` these rows are, written into the file; `None`
+    /// for a whole frame.
+    pub tile: Option<(u32, u32)>,
     /// Linear RGB radiance, row by row.
     pub pixels: Vec<[f32; 3]>,
 }
@@ -67,6 +101,20 @@ impl Format {
             }),
         }
     }
+
+    /// `PNG` or `EXR`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Png => "PNG",
+            Format::Exr => "EXR",
+        }
+    }
+}
+
+/// The 8-bit sRGB encoding of a linear value (clamped to [0, 1]; NaN → 0).
+pub fn srgb8(c: f32) -> u8 {
+    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
+    (linear_to_srgb(c) * 255.0 + 0.5) as u8
 }
 
 impl Film {
@@ -77,7 +125,8 @@ impl Film {
             height,
             y0,
             rows,
-            pixels: vec![[0.0; 3]; (width * rows) as usize],
+            tile: None,
+            pixels: vec![[0.0; 3]; width as usize * rows as usize],
         }
     }
 
@@ -94,142 +143,69 @@ impl Film {
 
     /// The 8-bit sRGB encoding of the pixels (values clamped to [0, 1]; NaN → 0).
     pub fn to_srgb8(&self) -> Vec<u8> {
-        self.pixels
-            .iter()
-            .flat_map(|p| {
-                p.map(|c| {
-                    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
-                    (linear_to_srgb(c) * 255.0 + 0.5) as u8
-                })
-            })
-            .collect()
+        self.pixels.iter().flat_map(|p| p.map(srgb8)).collect()
     }
 
-    /// Encodes the film (just its rows) in `format`.
-    pub fn encode(&self, format: Format) -> Result<Vec<u8>, String> {
-        let mut bytes = std::io::Cursor::new(Vec::new());
-        match format {
-            Format::Png => {
-                let img: ImageBuffer<Rgb<u8>, _> =
-                    ImageBuffer::from_raw(self.width, self.rows, self.to_srgb8())
-                        .ok_or("pixel buffer size mismatch")?;
-                img.write_to(&mut bytes, ImageFormat::Png)
-                    .map_err(|e| e.to_string())?;
-            }
-            Format::Exr => {
-                let data: Vec<f32> = self.pixels.iter().flatten().copied().collect();
-                let img: ImageBuffer<Rgb<f32>, _> =
-                    ImageBuffer::from_raw(self.width, self.rows, data)
-                        .ok_or("pixel buffer size mismatch")?;
-                img.write_to(&mut bytes, ImageFormat::OpenExr)
-                    .map_err(|e| e.to_string())?;
-            }
+    /// The file layout of these rows (with the band record when [`Film::tile`] is set).
+    pub fn layout(&self) -> ImageLayout {
+        ImageLayout {
+            width: self.width,
+            rows: self.rows,
+            band: self
+                .tile
+                .and_then(|(i, n)| Band::new(i, n, self.width, self.height)),
         }
+    }
+
+    fn fill(&self, rows: &mut dyn RowWriter) -> Result<(), SceneError> {
+        self.pixels
+            .chunks(self.width.max(1) as usize)
+            .try_for_each(|row| rows.linear_row(row))
+    }
+
+    /// The file [`Film::write`] writes, in memory.
+    pub fn encode(&self, format: Format) -> Result<Vec<u8>, SceneError> {
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        writer::encode(
+            &mut bytes,
+            format,
+            self.layout(),
+            Path::new("<memory>"),
+            |rows| self.fill(rows),
+        )?;
         Ok(bytes.into_inner())
     }
 
-    /// Writes the film to `path` (format from the extension), atomically.
+    /// Writes the film to `path` (format from the extension; directories created), atomically.
     pub fn write(&self, path: &Path) -> Result<(), SceneError> {
-        let format = Format::of(path)?;
-        let bytes = self.encode(format).map_err(|message| SceneError::Output {
-            path: path.to_path_buf(),
-            message,
-        })?;
-        write_atomically(path, &bytes)
+        self.write_to(&OutputTarget::prepare(path)?)
+    }
+
+    /// Writes the film to a checked output, atomically.
+    pub fn write_to(&self, target: &OutputTarget) -> Result<(), SceneError> {
+        write_image(target, self.layout(), |rows| self.fill(rows))
     }
 }
 
-/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`.
+/// Writes `bytes` to a temporary file beside `path` (whose directory must exist), then
+/// renames it over `path`.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
-    let err = |message: String| SceneError::Output {
-        path: path.to_path_buf(),
-        message,
-    };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
     if !dir.is_dir() {
-        return Err(err(format!("directory {} does not exist", dir.display())));
-    }
-    let name = path
-        .file_name()
-        .ok_or_else(|| err("not a file name".into()))?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err(e.to_string()));
-    }
-    Ok(())
-}
-
-/// Stacks tile images (bands from `--tile I/N`, top to bottom in the order given) into one
-/// image at `out`. The tiles must have the same width and the format of `out`.
-pub fn merge(tiles: &[PathBuf], out: &Path) -> Result<(), SceneError> {
-    let format = Format::of(out)?;
-    if tiles.is_empty() {
         return Err(SceneError::Output {
-            path: out.to_path_buf(),
-            message: "no tiles to merge".into(),
+            path: path.to_path_buf(),
+            message: format!("directory {} does not exist", dir.display()),
         });
     }
-    let mut width = None;
-    let mut rows = 0u32;
-    let mut rgb8: Vec<u8> = Vec::new();
-    let mut rgbf: Vec<f32> = Vec::new();
-    for t in tiles {
-        let terr = |message: String| SceneError::Texture {
-            path: t.clone(),
-            message,
-        };
-        if Format::of(t)? != format {
-            return Err(terr(format!(
-                "a tile's format must match the output's ({})",
-                out.display()
-            )));
-        }
-        let img = image::ImageReader::open(t)
-            .map_err(|e| SceneError::read(t, e))?
-            .with_guessed_format()
-            .map_err(|e| SceneError::read(t, e))?
-            .decode()
-            .map_err(|e| terr(e.to_string()))?;
-        if *width.get_or_insert(img.width()) != img.width() {
-            return Err(terr(format!(
-                "width {} differs from the first tile's {}",
-                img.width(),
-                width.unwrap_or(0)
-            )));
-        }
-        rows += img.height();
-        match format {
-            Format::Png => rgb8.extend_from_slice(img.to_rgb8().as_raw()),
-            Format::Exr => rgbf.extend_from_slice(img.to_rgb32f().as_raw()),
-        }
-    }
-    let width = width.unwrap_or(0);
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    let oerr = |e: image::ImageError| SceneError::Output {
-        path: out.to_path_buf(),
-        message: e.to_string(),
-    };
-    match format {
-        Format::Png => ImageBuffer::<Rgb<u8>, _>::from_raw(width, rows, rgb8)
-            .expect("sizes add up")
-            .write_to(&mut bytes, ImageFormat::Png)
-            .map_err(oerr)?,
-        Format::Exr => ImageBuffer::<Rgb<f32>, _>::from_raw(width, rows, rgbf)
-            .expect("sizes add up")
-            .write_to(&mut bytes, ImageFormat::OpenExr)
-            .map_err(oerr)?,
-    }
-    write_atomically(out, &bytes.into_inner())
+    let mut temp = TempOutput::create(&dir, path)?;
+    temp.file()
+        .write_all(bytes)
+        .map_err(|source| SceneError::Write {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    temp.persist()
 }

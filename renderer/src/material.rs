@@ -200,13 +200,25 @@ pub fn prepare(scene: Scene, level: Level) -> Result<(Renderer, f64), SceneError
 
 /// As [`prepare`] with optimizer options `options` (see [`compile_material_with`]).
 pub fn prepare_with(
-    scene: Scene,
+    mut scene: Scene,
     options: &Options,
     scene_facts: bool,
 ) -> Result<(Renderer, f64), SceneError> {
+    let (programs, compile_seconds) = compile_all(&mut scene, options, scene_facts)?;
+    Ok((Renderer::from_programs(scene, programs)?, compile_seconds))
+}
+
+/// Compiles every material of `scene` (the first half of [`prepare_with`]; the second is
+/// [`Renderer::from_programs`]) and adds the files the compilation reads to
+/// [`Scene::inputs`]. Returns one program per material and the seconds spent.
+pub fn compile_all(
+    scene: &mut Scene,
+    options: &Options,
+    scene_facts: bool,
+) -> Result<(Vec<VerifiedProgram>, f64), SceneError> {
     let start = Instant::now();
-    let (session, names) = session_for(&scene)?;
-    let light_count = crate::lights::collect(&scene).len() as u32;
+    let (session, names) = session_for(scene)?;
+    let light_count = crate::lights::collect(scene).len() as u32;
     let mut programs = Vec::with_capacity(names.len());
     for (spec, name) in scene.materials.iter().zip(&names) {
         programs.push(compile_material_with(
@@ -218,8 +230,24 @@ pub fn prepare_with(
             light_count,
         )?);
     }
-    let compile_seconds = start.elapsed().as_secs_f64();
-    Ok((Renderer::from_programs(scene, programs)?, compile_seconds))
+    add_compiled_inputs(scene, &session, &programs);
+    Ok((programs, start.elapsed().as_secs_f64()))
+}
+
+/// Adds to [`Scene::inputs`] what compiling `programs` in `session` reads: the shader files
+/// with their imports, and the textures the programs name (resolved as
+/// [`Renderer::from_programs`] resolves them to load them).
+pub fn add_compiled_inputs(scene: &mut Scene, session: &Session, programs: &[VerifiedProgram]) {
+    let textures = programs
+        .iter()
+        .flat_map(|p| p.program().textures.iter())
+        .map(|name| crate::prepare::resolve_texture(&scene.dir, name).0);
+    let new: Vec<_> = session.files_read().into_iter().chain(textures).collect();
+    for f in new {
+        if !scene.inputs.contains(&f) {
+            scene.inputs.push(f);
+        }
+    }
 }
 
 #[cfg(test)]

@@ -1,11 +1,13 @@
-//! [`Renderer::render`]: the frame (or one horizontal band of it, `--tile I/N`) split into
-//! 16×16 tiles rendered in parallel with rayon.
+//! [`Renderer::render_rows`]: the frame (or one horizontal band of it, `--tile I/N`) split into
+//! 16×16 tiles, rendered band of tiles by band of tiles (the tiles of a band in parallel with
+//! rayon) and handed over row by row as each band finishes; [`Renderer::render`] collects the
+//! rows into a [`Film`].
 //!
 //! Every camera sample draws from its own random stream ([`Rng::for_sample`]) and every pixel
 //! sums its samples in sample order, so a pixel's value depends only on the pixel: a band
 //! rendered alone is bit-identical to the same rows of the full frame.
 
-use crate::film::Film;
+use crate::film::{Band, Film, ImageLayout};
 use crate::sampling::{stratified, Rng};
 use crate::shade::{per_material, RayQuery, Worker, WorkerStats};
 use crate::{Renderer, SceneError};
@@ -68,6 +70,58 @@ pub struct Stats {
     pub nonfinite_materials: BTreeMap<String, u64>,
 }
 
+/// What a render covers: the frame, its samples per pixel and the rows rendered (all of them,
+/// or band `tile` of `--tile I/N`), checked to be in range.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct FramePlan {
+    /// Frame width.
+    pub width: u32,
+    /// Frame height.
+    pub height: u32,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// First row rendered.
+    pub y0: u32,
+    /// One past the last row rendered.
+    pub y1: u32,
+    /// The band (index, count), when only one is rendered.
+    pub tile: Option<(u32, u32)>,
+}
+
+impl FramePlan {
+    /// The layout of the image file these rows make.
+    pub fn layout(&self) -> ImageLayout {
+        ImageLayout {
+            width: self.width,
+            rows: self.y1 - self.y0,
+            band: self
+                .tile
+                .and_then(|(i, n)| Band::new(i, n, self.width, self.height)),
+        }
+    }
+}
+
+/// Each band of tiles rendered together has at least this many tiles per thread (if the
+/// frame has them), so threads rarely wait for the last tile of a band…
+const TILES_PER_THREAD: usize = 8;
+/// … and at most this many pixels (unless one row of tiles has more), which bounds memory.
+const BAND_PIXELS: usize = 1 << 20;
+
+/// Runs `work` on `threads` threads (a pool made for it), or on rayon's global pool.
+pub(crate) fn in_pool<T: Send>(
+    threads: Option<usize>,
+    work: impl FnOnce() -> T + Send,
+) -> Result<T, String> {
+    match threads {
+        Some(n) => Ok(rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| format!("cannot start {n} threads: {e}"))?
+            .install(work)),
+        None => Ok(work()),
+    }
+}
+
 impl Renderer {
     /// The image size and samples per pixel a render with `opts` uses.
     pub fn frame_settings(&self, opts: &RenderOptions) -> (u32, u32, u32) {
@@ -76,8 +130,9 @@ impl Renderer {
         (w, h, opts.spp.unwrap_or(s.spp))
     }
 
-    /// Renders the frame, or band `opts.tile` of it.
-    pub fn render(&self, opts: &RenderOptions) -> Result<(Film, Stats), SceneError> {
+    /// What a render with `opts` covers, or why it cannot be made (a size, sample count or
+    /// tile out of range).
+    pub fn plan(&self, opts: &RenderOptions) -> Result<FramePlan, SceneError> {
         let (width, height, spp) = self.frame_settings(opts);
         let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
         if width == 0 || height == 0 || width > crate::scene::MAX_IMAGE_SIDE {
@@ -99,53 +154,106 @@ impl Renderer {
                 band(i, n, height)
             }
         };
-        let camera = self.scene.camera.with_size(width, height);
-        let mut tiles = Vec::new();
-        for ty in (y0..y1).step_by(TILE as usize) {
-            for tx in (0..width).step_by(TILE as usize) {
-                tiles.push((tx, ty, (tx + TILE).min(width), (ty + TILE).min(y1)));
-            }
-        }
-        let total = tiles.len() as u64;
+        Ok(FramePlan {
+            width,
+            height,
+            spp,
+            y0,
+            y1,
+            tile: opts.tile,
+        })
+    }
+
+    /// Renders the frame, or band `opts.tile` of it, into memory.
+    pub fn render(&self, opts: &RenderOptions) -> Result<(Film, Stats), SceneError> {
+        let plan = self.plan(opts)?;
+        let mut film = Film::new(plan.width, plan.height, plan.y0, plan.y1 - plan.y0);
+        film.tile = plan.tile;
+        let mut at = 0;
+        let stats = self.render_rows(opts, |row| {
+            film.pixels[at..at + row.len()].copy_from_slice(row);
+            at += row.len();
+            Ok(())
+        })?;
+        Ok((film, stats))
+    }
+
+    /// Renders the frame, or band `opts.tile` of it, handing each finished row to `sink`, top
+    /// to bottom, as soon as its band of tiles is done: bands of 16-row tiles render one after
+    /// the other, the tiles of a band in parallel, so memory holds a band, never the frame.
+    /// An error from `sink` stops the render.
+    pub fn render_rows(
+        &self,
+        opts: &RenderOptions,
+        mut sink: impl FnMut(&[[f32; 3]]) -> Result<(), SceneError> + Send,
+    ) -> Result<Stats, SceneError> {
+        let plan = self.plan(opts)?;
+        let FramePlan {
+            width, spp, y0, y1, ..
+        } = plan;
+        let camera = self.scene.camera.with_size(width, plan.height);
+        let tiles_per_row = width.div_ceil(TILE) as usize;
+        let total = (tiles_per_row * (y1 - y0).div_ceil(TILE) as usize) as u64;
         let done = AtomicU64::new(0);
         let start = Instant::now();
-        let work = || {
-            tiles
-                .par_iter()
-                .map_init(Worker::default, |worker, &(x0, ty0, x1, ty1)| {
-                    let before = worker.stats.clone();
-                    let pixels = self.render_tile(worker, &camera, spp, (x0, ty0, x1, ty1));
-                    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    if let Some(p) = &opts.progress {
-                        p(n, total);
+        let work = || -> Result<WorkerStats, SceneError> {
+            let wanted = TILES_PER_THREAD * rayon::current_num_threads();
+            let most = (BAND_PIXELS / (width as usize * TILE as usize)).max(1);
+            let band_rows = TILE * wanted.div_ceil(tiles_per_row).clamp(1, most) as u32;
+            let mut stats = WorkerStats::default();
+            let mut row = vec![[0.0f32; 3]; width as usize];
+            let mut tiles = Vec::new();
+            for by0 in (y0..y1).step_by(band_rows as usize) {
+                let by1 = (by0 + band_rows).min(y1);
+                tiles.clear();
+                for ty in (by0..by1).step_by(TILE as usize) {
+                    for tx in (0..width).step_by(TILE as usize) {
+                        tiles.push((tx, ty, (tx + TILE).min(width), (ty + TILE).min(by1)));
                     }
-                    let mut delta = worker.stats.clone();
-                    subtract(&mut delta, &before);
-                    (pixels, delta)
-                })
-                .collect::<Vec<_>>()
-        };
-        let results = match opts.threads {
-            Some(n) => rayon::ThreadPoolBuilder::new()
-                .num_threads(n.max(1))
-                .build()
-                .map_err(|e| bad(format!("cannot start {n} threads: {e}")))?
-                .install(work),
-            None => work(),
-        };
-        let mut film = Film::new(width, height, y0, y1 - y0);
-        let mut stats = WorkerStats::default();
-        for (&(x0, ty0, x1, ty1), (pixels, s)) in tiles.iter().zip(&results) {
-            let mut k = 0;
-            for y in ty0..ty1 {
-                for x in x0..x1 {
-                    film.set(x, y, pixels[k]);
-                    k += 1;
+                }
+                let results = tiles
+                    .par_iter()
+                    .map_init(Worker::default, |worker, &rect| {
+                        let before = worker.stats.clone();
+                        let pixels = self.render_tile(worker, &camera, spp, rect);
+                        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                        if let Some(p) = &opts.progress {
+                            p(n, total);
+                        }
+                        let mut delta = worker.stats.clone();
+                        subtract(&mut delta, &before);
+                        (pixels, delta)
+                    })
+                    .collect::<Vec<_>>();
+                // Tiles are in rows of `tiles_per_row`, left to right.
+                for (rects, pixels) in tiles
+                    .chunks(tiles_per_row)
+                    .zip(results.chunks(tiles_per_row))
+                {
+                    let (ty0, ty1) = (rects[0].1, rects[0].3);
+                    for y in ty0..ty1 {
+                        for (&(x0, _, x1, _), (tile, _)) in rects.iter().zip(pixels) {
+                            let w = (x1 - x0) as usize;
+                            let from = (y - ty0) as usize * w;
+                            for (dst, src) in row[x0 as usize..x1 as usize]
+                                .iter_mut()
+                                .zip(&tile[from..from + w])
+                            {
+                                *dst = src.to_array();
+                            }
+                        }
+                        sink(&row)?;
+                    }
+                }
+                for (_, s) in &results {
+                    stats.merge(s);
                 }
             }
-            stats.merge(s);
-        }
-        let out = Stats {
+            Ok(stats)
+        };
+        let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
+        let stats = in_pool(opts.threads, work).map_err(bad)??;
+        Ok(Stats {
             seconds: Seconds {
                 load: 0.0,
                 bvh: self.prepare_seconds.0,
@@ -158,8 +266,7 @@ impl Renderer {
             materials: per_material(&self.materials, &stats.samples),
             nonfinite: stats.nonfinite.iter().sum(),
             nonfinite_materials: per_material(&self.materials, &stats.nonfinite),
-        };
-        Ok((film, out))
+        })
     }
 
     /// The mean radiance of each pixel of the tile `x0..x1 × y0..y1`, row by row.

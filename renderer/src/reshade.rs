@@ -22,7 +22,7 @@
 use crate::camera::Camera;
 use crate::film::Film;
 use crate::material::{compile_material_with, session_for};
-use crate::render::{RenderOptions, RAYS_PER_BATCH, TILE};
+use crate::render::{in_pool, RenderOptions, RAYS_PER_BATCH, TILE};
 use crate::sampling::{stratified, Rng};
 use crate::scene::{ParamValue, Scene};
 use crate::shade::{Capture, CapturedPacket, Material, RayQuery, Worker};
@@ -32,6 +32,7 @@ use poxel_compiler::Value;
 use poxel_optimizer::{Facts, Level, Options, SplitError};
 use poxel_vm::{FieldSlot, Host, Packet, Reg, Services, VerifiedProgram, Vm};
 use rayon::prelude::*;
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -44,6 +45,29 @@ pub struct Frame {
     /// Wall-clock seconds for this frame (the first one includes the shared work: tracing
     /// every camera ray and running the invariant part).
     pub seconds: f64,
+    /// How it was made.
+    pub kind: FrameKind,
+}
+
+/// How one frame was made.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum FrameKind {
+    /// Re-shaded: the variant part over the recorded samples (for the first frame, after the
+    /// invariant part ran in an ordinary render).
+    Reshaded,
+    /// An ordinary full render with the value as an override.
+    Full,
+}
+
+/// Receives what [`render_varying_into`] makes, as it makes it.
+pub trait FrameSink {
+    /// Every input file of the render ([`Scene::inputs`] with what compiling read), once
+    /// known: after compiling, before anything is rendered. An error stops the render.
+    fn inputs(&mut self, inputs: &[PathBuf]) -> Result<(), SceneError>;
+    /// How the frames will be made, before the first one (`full_frames` still empty).
+    fn method(&mut self, method: &Method);
+    /// Frame `index`, as soon as it is made. An error stops the frames after it.
+    fn frame(&mut self, index: usize, frame: Frame) -> Result<(), SceneError>;
 }
 
 /// How the frames were made.
@@ -140,9 +164,9 @@ pub fn with_override(scene: &Scene, material: usize, param: &str, value: &Value)
 }
 
 /// Renders `scene` once per value of parameter `param` of the material named `material`,
-/// compiling with `options` (the split uses at least `-O2` and the scene's light count). See
-/// the module documentation for when frames are re-shaded and when they are full renders.
-/// `opts.tile` is not supported.
+/// compiling with `options` (the split uses at least `-O2` and the scene's light count), and
+/// returns every frame. See the module documentation for when frames are re-shaded and when
+/// they are full renders. `opts.tile` is not supported.
 pub fn render_varying(
     scene: &Scene,
     options: &Options,
@@ -151,6 +175,37 @@ pub fn render_varying(
     values: &[Value],
     opts: &RenderOptions,
 ) -> Result<Varied, SceneError> {
+    struct Collect(Vec<Frame>);
+    impl FrameSink for Collect {
+        fn inputs(&mut self, _: &[PathBuf]) -> Result<(), SceneError> {
+            Ok(())
+        }
+        fn method(&mut self, _: &Method) {}
+        fn frame(&mut self, _: usize, frame: Frame) -> Result<(), SceneError> {
+            self.0.push(frame);
+            Ok(())
+        }
+    }
+    let mut frames = Collect(Vec::new());
+    let method = render_varying_into(scene, options, material, param, values, opts, &mut frames)?;
+    Ok(Varied {
+        frames: frames.0,
+        method,
+    })
+}
+
+/// As [`render_varying`], handing each frame to `sink` as soon as it is made (so memory holds
+/// one frame, and a failure later loses none already delivered). Returns how the frames were
+/// made.
+pub fn render_varying_into(
+    scene: &Scene,
+    options: &Options,
+    material: &str,
+    param: &str,
+    values: &[Value],
+    opts: &RenderOptions,
+    sink: &mut dyn FrameSink,
+) -> Result<Method, SceneError> {
     let bad = |m: String| SceneError::invalid(&scene.path, "--vary", m);
     if opts.tile.is_some() {
         return Err(bad(
@@ -246,8 +301,10 @@ pub fn render_varying(
             })
             .collect()
     };
-    let first = with_override(scene, mi, param, &values[0]);
+    let mut first = with_override(scene, mi, param, &values[0]);
     let mut programs = compile(&first)?;
+    crate::material::add_compiled_inputs(&mut first, &session, &programs);
+    sink.inputs(&first.inputs)?;
     let verified = |f: &poxel_optimizer::ir::Function, part: &str| {
         poxel_vm::verify(poxel_compiler::codegen(f)).map_err(|e| SceneError::Material {
             material: material.to_string(),
@@ -264,16 +321,19 @@ pub fn render_varying(
             value: v.clone(),
             film,
             seconds: start.elapsed().as_secs_f64(),
+            kind: FrameKind::Full,
         })
     };
-    let full_renders = |reason: String| -> Result<Varied, SceneError> {
-        Ok(Varied {
-            frames: values.iter().map(full_frame).collect::<Result<_, _>>()?,
-            method: Method::FullRenders { reason },
-        })
+    let full_renders = |reason: String, sink: &mut dyn FrameSink| -> Result<Method, SceneError> {
+        let method = Method::FullRenders { reason };
+        sink.method(&method);
+        for (k, v) in values.iter().enumerate() {
+            sink.frame(k, full_frame(v)?)?;
+        }
+        Ok(method)
     };
     if let Some(reason) = full_render_reason(&first, &programs, &variant) {
-        return full_renders(reason);
+        return full_renders(reason, sink);
     }
     let start = Instant::now();
     let invariant = verified(&split.invariant, "invariant")?;
@@ -320,6 +380,7 @@ pub fn render_varying(
             "a camera ray met a partly transparent surface, behind which the varied material \
              may be seen"
                 .into(),
+            sink,
         );
     }
     let samples = cache
@@ -338,35 +399,36 @@ pub fn render_varying(
         width: renderer.packet_width,
         dynamic: renderer.dynamic,
     };
-    let mut frames = Vec::with_capacity(values.len());
+    let mut method = Method::Reshaded {
+        cache_fields: split.cache_fields.len(),
+        invariant_ops,
+        variant_ops,
+        samples,
+        full_frames: Vec::new(),
+    };
+    sink.method(&method);
     let mut frame_start = start;
-    let mut transparent_frames = Vec::new();
     for (k, v) in values.iter().enumerate() {
-        match pass.frame(&cache, v, opts)? {
-            Some(film) => frames.push(Frame {
+        let frame = match pass.frame(&cache, v, opts)? {
+            Some(film) => Frame {
                 value: v.clone(),
                 film,
                 seconds: frame_start.elapsed().as_secs_f64(),
-            }),
+                kind: FrameKind::Reshaded,
+            },
             None => {
                 // The varied material itself is partly transparent at this value: what lies
                 // behind it was never traced, so this frame is rendered in full.
-                transparent_frames.push(k);
-                frames.push(full_frame(v)?);
+                if let Method::Reshaded { full_frames, .. } = &mut method {
+                    full_frames.push(k);
+                }
+                full_frame(v)?
             }
-        }
+        };
+        sink.frame(k, frame)?;
         frame_start = Instant::now();
     }
-    Ok(Varied {
-        frames,
-        method: Method::Reshaded {
-            cache_fields: split.cache_fields.len(),
-            invariant_ops,
-            variant_ops,
-            samples,
-            full_frames: transparent_frames,
-        },
-    })
+    Ok(method)
 }
 
 /// Why the frames must be full renders (`None`: they can be re-shaded).
@@ -448,7 +510,7 @@ impl Renderer {
                 })
                 .collect::<Vec<_>>()
         };
-        let results = in_pool(opts, work).map_err(bad)?;
+        let results = in_pool(opts.threads, work).map_err(bad)?;
         let transparent = results.iter().any(|(_, t)| *t);
         Ok(FrameCache {
             width,
@@ -510,18 +572,6 @@ impl Renderer {
     }
 }
 
-/// Runs `work` on `opts.threads` threads, or on rayon's pool.
-fn in_pool<T: Send>(opts: &RenderOptions, work: impl FnOnce() -> T + Send) -> Result<T, String> {
-    match opts.threads {
-        Some(n) => Ok(rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .map_err(|e| format!("cannot start {n} threads: {e}"))?
-            .install(work)),
-        None => Ok(work()),
-    }
-}
-
 /// The variant part needs no host service (checked before re-shading).
 struct NoServices;
 impl Host for NoServices {}
@@ -571,8 +621,8 @@ impl VariantPass<'_> {
                 )
                 .collect::<Vec<_>>()
         };
-        let pixels =
-            in_pool(opts, work).map_err(|m| SceneError::invalid("--vary", "render options", m))?;
+        let pixels = in_pool(opts.threads, work)
+            .map_err(|m| SceneError::invalid("--vary", "render options", m))?;
         let Some(pixels) = pixels.into_iter().collect::<Option<Vec<_>>>() else {
             return Ok(None);
         };

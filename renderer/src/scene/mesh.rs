@@ -55,12 +55,30 @@ pub(super) fn load_obj(
             message: "the file does not exist".into(),
         });
     }
-    let (models, mtls) =
-        tobj::load_obj(path, &tobj::GPU_LOAD_OPTIONS).map_err(|e| SceneError::Mesh {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
     let obj_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let file = std::fs::File::open(path).map_err(|e| SceneError::Mesh {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    b.inputs.push(path.to_path_buf());
+    // tobj's own `load_obj`, with the MTL files it opens noted as inputs.
+    let mtl_files = std::cell::RefCell::new(Vec::new());
+    let (models, mtls) = tobj::load_obj_buf(
+        &mut std::io::BufReader::new(file),
+        &tobj::GPU_LOAD_OPTIONS,
+        |mtl| {
+            let mtl = obj_dir.join(mtl);
+            if mtl.exists() {
+                mtl_files.borrow_mut().push(mtl.clone());
+            }
+            tobj::load_mtl(mtl)
+        },
+    )
+    .map_err(|e| SceneError::Mesh {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    b.inputs.extend(mtl_files.into_inner());
     let file_name = path
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())
@@ -245,6 +263,9 @@ fn mtl_material(b: &mut Builder, dir: &Path, file_name: &str, m: &tobj::Material
             return None;
         };
         let path = dir.join(file.replace('\\', "/"));
+        if path.exists() {
+            b.inputs.push(path.clone());
+        }
         match crate::texture::check_image(&path) {
             Ok(()) => Some(path),
             Err(e) => {

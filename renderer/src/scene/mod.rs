@@ -231,6 +231,10 @@ pub struct Scene {
     pub triangles: Vec<Triangle>,
     /// Problems that had a fallback.
     pub warnings: Vec<String>,
+    /// Every file read to make the scene: the scene file, OBJ and MTL files, the textures
+    /// MTL files name; [`crate::material::compile_all`] adds the shader files with what they
+    /// import and the textures the programs name. An output must be none of them.
+    pub inputs: Vec<PathBuf>,
 }
 
 /// Reads and validates the scene at `path`, loading every OBJ/MTL it references.
@@ -264,6 +268,7 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         by_name: BTreeMap::new(),
         triangles: Vec::new(),
         warnings: Vec::new(),
+        inputs: vec![path.to_path_buf()],
     };
     let settings = b.settings(&file.render)?;
     let camera = b.camera(&file.camera, settings.width, settings.height)?;
@@ -288,6 +293,7 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         shader_files,
         triangles: b.triangles,
         warnings: b.warnings,
+        inputs: b.inputs,
     })
 }
 
@@ -307,6 +313,7 @@ struct Builder {
     by_name: BTreeMap<String, u32>,
     triangles: Vec<Triangle>,
     warnings: Vec<String>,
+    inputs: Vec<PathBuf>,
 }
 
 impl Builder {

@@ -1,0 +1,304 @@
+//! [`merge`]: bands written by `poxel render --tile I/N` stacked into the whole frame, one band
+//! and one row at a time.
+//!
+//! Every band file names its place ([`Band`]); merge reads those first, orders the bands
+//! itself and refuses a set that is not exactly bands `0 .. N` of one frame. The output holds
+//! no band metadata, so it is the file a single render of the frame writes, byte for byte.
+
+use super::band::{self, Band};
+use super::target::OutputTarget;
+use super::writer::{write_image, ImageLayout, RowWriter};
+use super::Format;
+use crate::error::SceneError;
+use std::fs::File;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+/// Most bytes the PNG decoder may allocate for one band (a row of the widest image is 48 KiB;
+/// the rest is text chunks and buffers).
+const PNG_READ_LIMIT: usize = 32 << 20;
+
+fn band_error(path: &Path, message: impl Into<String>) -> SceneError {
+    SceneError::Band {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+/// Opens `path` for reading, refusing what is not a regular file (a FIFO would block, a
+/// device would never end).
+fn open_regular(path: &Path) -> Result<BufReader<File>, SceneError> {
+    let meta = std::fs::metadata(path).map_err(|e| SceneError::read(path, e))?;
+    if !meta.is_file() {
+        return Err(band_error(path, "not a regular file"));
+    }
+    let file = File::open(path).map_err(|e| SceneError::read(path, e))?;
+    Ok(BufReader::new(file))
+}
+
+/// Checks the image size a band file declares against its band metadata.
+fn check_size(path: &Path, band: &Band, width: usize, rows: usize) -> Result<(), SceneError> {
+    if width != band.width as usize || rows != band.rows() as usize {
+        return Err(band_error(
+            path,
+            format!(
+                "the image is {width}x{rows} but its metadata says {} ({} rows)",
+                band.to_text(),
+                band.rows()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn png_reader(path: &Path) -> Result<(png::Reader<BufReader<File>>, Band), SceneError> {
+    let decoder = png::Decoder::new_with_limits(
+        open_regular(path)?,
+        png::Limits {
+            bytes: PNG_READ_LIMIT,
+        },
+    );
+    let reader = decoder
+        .read_info()
+        .map_err(|e| band_error(path, format!("not a readable PNG: {e}")))?;
+    let info = reader.info();
+    let band = info
+        .uncompressed_latin1_text
+        .iter()
+        .find(|t| t.keyword == band::PNG_KEYWORD)
+        .ok_or_else(|| no_band(path))?;
+    let band =
+        Band::parse(&band.text).ok_or_else(|| band_error(path, "its band metadata is invalid"))?;
+    if info.color_type != png::ColorType::Rgb
+        || info.bit_depth != png::BitDepth::Eight
+        || info.interlaced
+    {
+        return Err(band_error(
+            path,
+            "not an 8-bit RGB non-interlaced PNG as `poxel render` writes",
+        ));
+    }
+    check_size(path, &band, info.width as usize, info.height as usize)?;
+    Ok((reader, band))
+}
+
+fn no_band(path: &Path) -> SceneError {
+    band_error(
+        path,
+        "has no band metadata: only files written by `poxel render --tile I/N` can be merged",
+    )
+}
+
+type ExrReader = exr::block::reader::Reader<BufReader<File>>;
+
+fn exr_reader(path: &Path) -> Result<(ExrReader, Band), SceneError> {
+    use exr::meta::attribute::{AttributeValue, SampleType, Text};
+    let reader = exr::block::read(open_regular(path)?, true)
+        .map_err(|e| band_error(path, format!("not a readable EXR: {e}")))?;
+    let [header] = reader.headers() else {
+        return Err(band_error(path, "an EXR with more than one layer"));
+    };
+    let band = match header
+        .own_attributes
+        .other
+        .get(&Text::from(band::EXR_ATTRIBUTE))
+    {
+        Some(AttributeValue::Text(t)) => Band::parse(&t.to_string())
+            .ok_or_else(|| band_error(path, "its band metadata is invalid"))?,
+        Some(_) => return Err(band_error(path, "its band metadata is invalid")),
+        None => return Err(no_band(path)),
+    };
+    let channels: Vec<(String, SampleType, (usize, usize))> = header
+        .channels
+        .list
+        .iter()
+        .map(|c| {
+            (
+                c.name.to_string(),
+                c.sample_type,
+                (c.sampling.0, c.sampling.1),
+            )
+        })
+        .collect();
+    let expected: Vec<_> = ["B", "G", "R"]
+        .iter()
+        .map(|n| (n.to_string(), SampleType::F32, (1, 1)))
+        .collect();
+    if channels != expected
+        || header.deep
+        || header.blocks != exr::meta::BlockDescription::ScanLines
+        || header.own_attributes.layer_position != exr::math::Vec2(0, 0)
+    {
+        return Err(band_error(
+            path,
+            "not a float RGB scanline EXR as `poxel render` writes",
+        ));
+    }
+    check_size(path, &band, header.layer_size.0, header.layer_size.1)?;
+    Ok((reader, band))
+}
+
+/// A band file whose metadata has been read.
+struct BandFile {
+    path: PathBuf,
+    band: Band,
+}
+
+/// The band a file holds (format from `format`, checked against the file's content).
+fn read_band(path: &Path, format: Format) -> Result<Band, SceneError> {
+    Ok(match format {
+        Format::Png => png_reader(path)?.1,
+        Format::Exr => exr_reader(path)?.1,
+    })
+}
+
+/// Reads `path`'s rows into `out`, one at a time.
+fn copy_rows(path: &Path, format: Format, out: &mut dyn RowWriter) -> Result<(), SceneError> {
+    match format {
+        Format::Png => {
+            let (mut reader, band) = png_reader(path)?;
+            let decode = |e: png::DecodingError| band_error(path, format!("bad PNG data: {e}"));
+            for _ in 0..band.rows() {
+                let row = reader
+                    .next_row()
+                    .map_err(decode)?
+                    .ok_or_else(|| band_error(path, "the image data ends early"))?;
+                out.srgb8_row(row.data())?;
+            }
+            reader.finish().map_err(decode)
+        }
+        Format::Exr => {
+            use exr::block::reader::ChunksReader;
+            let (reader, band) = exr_reader(path)?;
+            let decode = |e: exr::error::Error| band_error(path, format!("bad EXR data: {e}"));
+            let width = band.width as usize;
+            let mut next_y = 0;
+            let mut row = vec![[0.0f32; 3]; width];
+            for block in reader
+                .all_chunks(true)
+                .map_err(decode)?
+                .sequential_decompressor(true)
+            {
+                let block = block.map_err(decode)?;
+                let (x, y) = (block.index.pixel_position.0, block.index.pixel_position.1);
+                let (w, lines) = (block.index.pixel_size.0, block.index.pixel_size.1);
+                if x != 0 || w != width || y != next_y || block.data.len() != w * lines * 12 {
+                    return Err(band_error(
+                        path,
+                        "its blocks are not whole rows in increasing order",
+                    ));
+                }
+                for line in block.data.chunks_exact(width * 12) {
+                    let plane = |c: usize, i: usize| {
+                        let at = (c * width + i) * 4;
+                        f32::from_ne_bytes(line[at..at + 4].try_into().expect("4 bytes"))
+                    };
+                    for (i, p) in row.iter_mut().enumerate() {
+                        // Planes are B, G, R.
+                        *p = [plane(2, i), plane(1, i), plane(0, i)];
+                    }
+                    out.linear_row(&row)?;
+                }
+                next_y += lines;
+            }
+            if next_y != band.rows() as usize {
+                return Err(band_error(path, "the image data ends early"));
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Stacks the bands `tiles` (any order) into the whole frame at `out`. Refuses, naming the
+/// file: a format other than the output's, a file without band metadata, bands of different
+/// frames or band counts, a duplicate, a missing band, and an output that is one of the
+/// tiles. Memory holds one row and one decoded block, whatever the frame's size.
+pub fn merge(tiles: &[PathBuf], out: &Path) -> Result<(), SceneError> {
+    let target = OutputTarget::prepare(out)?;
+    target.refuse_inputs(tiles.iter().map(PathBuf::as_path))?;
+    if tiles.is_empty() {
+        return Err(band_error(out, "no bands to merge"));
+    }
+    let mut files = Vec::with_capacity(tiles.len());
+    for path in tiles {
+        let format = Format::of(path)?;
+        if format != target.format {
+            return Err(band_error(
+                path,
+                format!(
+                    "a {} band cannot be merged into {} ({})",
+                    format.name(),
+                    target.path.display(),
+                    target.format.name()
+                ),
+            ));
+        }
+        files.push(BandFile {
+            band: read_band(path, format)?,
+            path: path.clone(),
+        });
+    }
+    let first = files[0].band;
+    for f in &files {
+        let b = f.band;
+        if (b.count, b.width, b.height) != (first.count, first.width, first.height) {
+            return Err(band_error(
+                &f.path,
+                format!(
+                    "holds {} but {} holds {}: not bands of one frame",
+                    b.to_text(),
+                    files[0].path.display(),
+                    first.to_text()
+                ),
+            ));
+        }
+    }
+    files.sort_by_key(|f| f.band.index);
+    for pair in files.windows(2) {
+        if pair[0].band.index == pair[1].band.index {
+            return Err(band_error(
+                &pair[1].path,
+                format!(
+                    "holds band {}/{}, as {} does",
+                    pair[1].band.index,
+                    first.count,
+                    pair[0].path.display()
+                ),
+            ));
+        }
+    }
+    for (k, f) in files.iter().enumerate() {
+        if f.band.index != k as u32 {
+            return Err(band_error(
+                &f.path,
+                format!(
+                    "holds band {}/{}, but band {k}/{} is missing",
+                    f.band.index, first.count, first.count
+                ),
+            ));
+        }
+    }
+    if files.len() != first.count as usize {
+        let last = files.last().expect("at least one band");
+        return Err(band_error(
+            &last.path,
+            format!(
+                "holds band {}/{}, the last given; bands {}..{} are missing",
+                last.band.index,
+                first.count,
+                files.len(),
+                first.count
+            ),
+        ));
+    }
+    let layout = ImageLayout {
+        width: first.width,
+        rows: first.height,
+        band: None,
+    };
+    write_image(&target, layout, |rows| {
+        files
+            .iter()
+            .try_for_each(|f| copy_rows(&f.path, target.format, rows))
+    })
+}

@@ -1,0 +1,155 @@
+//! [`OutputTarget`]: an output path checked before any work is done — format, directory
+//! (created if missing, and writable), the kind of file already there — and compared by file
+//! identity with the inputs of the render, so that no output overwrites an input.
+
+use super::temp::TempOutput;
+use super::Format;
+use crate::error::SceneError;
+use std::io::ErrorKind;
+use std::path::{Path, PathBuf};
+
+/// An output file that can be written: its format is known, its directory exists and accepts
+/// new files, and nothing but a regular, writable file is in its place.
+#[derive(Clone, Debug)]
+pub struct OutputTarget {
+    /// The path as the user gave it (for messages).
+    pub path: PathBuf,
+    /// The file format, from the extension.
+    pub format: Format,
+    /// The file written: `path`, or the file a symbolic link at `path` points to (the link is
+    /// kept, as an editor keeps it).
+    file: PathBuf,
+    /// The directory the file is in.
+    dir: PathBuf,
+}
+
+/// What makes two paths the same file: device and inode where the file exists, else the
+/// canonical path (symbolic links and `..` resolved, as far as the path exists).
+#[derive(Clone, Debug)]
+struct FileIdentity {
+    canonical: PathBuf,
+    inode: Option<(u64, u64)>,
+}
+
+impl FileIdentity {
+    fn of(path: &Path) -> FileIdentity {
+        let canonical = std::fs::canonicalize(path).unwrap_or_else(|_| {
+            // A file not there yet: its directory's canonical path and its name.
+            match (path.parent(), path.file_name()) {
+                (Some(dir), Some(name)) => std::fs::canonicalize(dir_or_dot(dir))
+                    .map(|d| d.join(name))
+                    .unwrap_or_else(|_| path.to_path_buf()),
+                _ => path.to_path_buf(),
+            }
+        });
+        FileIdentity {
+            canonical,
+            inode: inode(path),
+        }
+    }
+
+    fn same(&self, other: &FileIdentity) -> bool {
+        match (self.inode, other.inode) {
+            (Some(a), Some(b)) => a == b,
+            _ => self.canonical == other.canonical,
+        }
+    }
+}
+
+#[cfg(unix)]
+fn inode(path: &Path) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+}
+
+#[cfg(not(unix))]
+fn inode(_: &Path) -> Option<(u64, u64)> {
+    None
+}
+
+/// `dir`, or `.` for the empty parent of a bare file name.
+fn dir_or_dot(dir: &Path) -> &Path {
+    if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    }
+}
+
+impl OutputTarget {
+    /// Checks `path` as an output: a `.png` or `.exr` name; not a directory, device, FIFO or
+    /// read-only file; its directory created if missing and able to take a new file (tried
+    /// with a temporary file, removed at once).
+    pub fn prepare(path: &Path) -> Result<OutputTarget, SceneError> {
+        let format = Format::of(path)?;
+        let bad = |message: String| SceneError::Output {
+            path: path.to_path_buf(),
+            message,
+        };
+        if path.file_name().is_none() {
+            return Err(bad("not a file name".into()));
+        }
+        let file = match std::fs::symlink_metadata(path) {
+            Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).map_err(|e| {
+                bad(format!(
+                    "a symbolic link whose target cannot be resolved ({e})"
+                ))
+            })?,
+            Ok(_) => path.to_path_buf(),
+            Err(e) if e.kind() == ErrorKind::NotFound => path.to_path_buf(),
+            Err(e) => return Err(bad(e.to_string())),
+        };
+        match std::fs::metadata(&file) {
+            Ok(m) if m.is_dir() => return Err(bad("is a directory".into())),
+            Ok(m) if !m.is_file() => {
+                return Err(bad(
+                    "is not a regular file (a device, FIFO or socket); write to a file".into(),
+                ))
+            }
+            Ok(m) if m.permissions().readonly() => return Err(bad("the file is read-only".into())),
+            Ok(_) => {}
+            Err(e) if e.kind() == ErrorKind::NotFound => {}
+            Err(e) => return Err(bad(e.to_string())),
+        }
+        let dir = dir_or_dot(file.parent().unwrap_or(Path::new("."))).to_path_buf();
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| bad(format!("cannot create directory {}: {e}", dir.display())))?;
+        // The one reliable test of "can a file be made here" (permissions, read-only file
+        // systems, ACLs): make one.
+        drop(TempOutput::create(&dir, &file)?);
+        Ok(OutputTarget {
+            path: path.to_path_buf(),
+            format,
+            file,
+            dir,
+        })
+    }
+
+    /// The file written (`path`, or where a symbolic link there points).
+    pub fn file(&self) -> &Path {
+        &self.file
+    }
+
+    /// The directory the file is written in (the temporary file is made there too).
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// An error if the target is the same file as one of `inputs` (compared by identity, so a
+    /// symbolic link, a hard link or `./a/../a.png` is caught).
+    pub fn refuse_inputs<'a>(
+        &self,
+        inputs: impl IntoIterator<Item = &'a Path>,
+    ) -> Result<(), SceneError> {
+        let me = FileIdentity::of(&self.file);
+        for input in inputs {
+            if me.same(&FileIdentity::of(input)) {
+                return Err(SceneError::OutputIsInput {
+                    path: self.path.clone(),
+                    input: input.to_path_buf(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
