@@ -25,6 +25,7 @@ pub struct RenderArgs {
     #[arg(long, value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
     /// Output image: .png (sRGB, clamped) or .exr (linear float). Default: SCENE-NAME.png.
+    /// Missing directories are created; the output must not be one of the render's inputs.
     #[arg(short = 'o', long = "output")]
     pub output: Option<PathBuf>,
     /// Worker threads (default: one per core).

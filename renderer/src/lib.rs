@@ -8,9 +8,10 @@
 //!    MTL materials mapped onto std shaders) through [`material::compile_material`], loads the
 //!    textures the programs name, builds the BVH ([`geometry`]), collects the lights
 //!    ([`lights`]) and solves radiosity if a program reads it ([`radiosity`]);
-//! 3. [`Renderer::render`] traces camera rays tile by tile (rayon), shades hits in packets
-//!    sorted by material ([`shade`]) and accumulates a [`film::Film`];
-//! 4. [`film`] writes PNG (clamped, sRGB) or OpenEXR (linear), atomically.
+//! 3. [`Renderer::render_rows`] traces camera rays tile by tile (rayon), shades hits in
+//!    packets sorted by material ([`shade`]) and hands the rows over band by band
+//!    ([`Renderer::render`] collects them into a [`film::Film`]);
+//! 4. [`film`] streams them to PNG (clamped, sRGB) or OpenEXR (linear), atomically.
 //!
 //! The integrator is what the shaders make of it: the renderer provides direct light samples
 //! (`light()`/`visible()`), secondary rays (`trace()`), textures and radiosity; shaders such as

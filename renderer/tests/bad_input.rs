@@ -254,8 +254,13 @@ fn shader_errors_name_the_material() {
 fn failed_writes_leave_no_file() {
     let dir = scratch("write");
     let film = Film::new(4, 4, 0, 4);
-    let e = film.write(&dir.join("nodir/x.png")).unwrap_err();
+    // A missing directory is made; a path under a file cannot be.
+    film.write(&dir.join("newdir/x.png")).unwrap();
+    std::fs::remove_dir_all(dir.join("newdir")).unwrap();
+    std::fs::write(dir.join("plain"), "x").unwrap();
+    let e = film.write(&dir.join("plain/x.png")).unwrap_err();
     assert!(e.to_string().contains("x.png"), "{e}");
+    std::fs::remove_file(dir.join("plain")).unwrap();
     let e = film.write(&dir.join("x.jpg")).unwrap_err();
     assert!(e.to_string().contains(".png or .exr"), "{e}");
     film.write(&dir.join("ok.png")).unwrap();

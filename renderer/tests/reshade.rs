@@ -8,8 +8,11 @@ use common::examples_dir;
 use poxel_compiler::Value;
 use poxel_optimizer::{Level, Options};
 use poxel_renderer::film::Film;
-use poxel_renderer::reshade::{parse_values, render_varying, with_override, Method, Varied};
-use poxel_renderer::{material, scene, RenderOptions, Scene};
+use poxel_renderer::reshade::{
+    parse_values, render_varying, render_varying_into, with_override, Frame, FrameKind, FrameSink,
+    Method, Varied,
+};
+use poxel_renderer::{material, scene, RenderOptions, Scene, SceneError};
 
 fn load(name: &str) -> Scene {
     scene::load(&examples_dir().join(name)).unwrap_or_else(|e| panic!("{e}"))
@@ -218,4 +221,81 @@ fn a_value_that_makes_the_material_transparent_is_rendered_in_full() {
         m => panic!("{m:?}"),
     }
     assert_frames_equal_full_renders(&s, "glossy", "d", &v, Level::O2);
+}
+
+/// What a [`FrameSink`] was told, in order.
+#[derive(Debug, PartialEq)]
+enum Event {
+    Inputs,
+    Method,
+    Frame(usize, FrameKind),
+}
+
+struct Recorder {
+    events: Vec<Event>,
+    inputs: Vec<std::path::PathBuf>,
+    /// The frame whose delivery fails.
+    fail_at: Option<usize>,
+}
+
+impl FrameSink for Recorder {
+    fn inputs(&mut self, inputs: &[std::path::PathBuf]) -> Result<(), SceneError> {
+        self.events.push(Event::Inputs);
+        self.inputs = inputs.to_vec();
+        Ok(())
+    }
+    fn method(&mut self, _: &Method) {
+        self.events.push(Event::Method);
+    }
+    fn frame(&mut self, k: usize, frame: Frame) -> Result<(), SceneError> {
+        self.events.push(Event::Frame(k, frame.kind));
+        if self.fail_at == Some(k) {
+            return Err(SceneError::invalid("out.png", "frame", "disk full"));
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn frames_are_delivered_one_by_one_after_the_inputs_are_known() {
+    let s = load("reshade.toml");
+    let values = parse_values("5,20,80").unwrap();
+    let vary = |fail_at| {
+        let mut sink = Recorder {
+            events: Vec::new(),
+            inputs: Vec::new(),
+            fail_at,
+        };
+        let r = render_varying_into(
+            &s,
+            &Options::level(Level::O2),
+            "glossy",
+            "ns",
+            &values,
+            &small((16, 12), 1),
+            &mut sink,
+        );
+        (r, sink)
+    };
+    let (r, sink) = vary(None);
+    r.unwrap();
+    assert_eq!(
+        sink.events,
+        [
+            Event::Inputs,
+            Event::Method,
+            Event::Frame(0, FrameKind::Reshaded),
+            Event::Frame(1, FrameKind::Reshaded),
+            Event::Frame(2, FrameKind::Reshaded),
+        ]
+    );
+    assert!(sink.inputs.contains(&s.path));
+    // A failed delivery stops the frames after it; those before it were delivered.
+    let (r, sink) = vary(Some(1));
+    assert!(r.unwrap_err().to_string().contains("disk full"));
+    assert_eq!(
+        sink.events.last(),
+        Some(&Event::Frame(1, FrameKind::Reshaded))
+    );
+    assert_eq!(sink.events.len(), 4);
 }

@@ -226,7 +226,7 @@ pub fn merge(tiles: &[PathBuf], out: &Path) -> Result<(), SceneError> {
             return Err(band_error(
                 path,
                 format!(
-                    "a {} band cannot be merged into {} ({})",
+                    "the band is {} but the output {} is {}",
                     format.name(),
                     target.path.display(),
                     target.format.name()

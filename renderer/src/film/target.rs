@@ -96,7 +96,11 @@ impl OutputTarget {
                 ))
             })?,
             Ok(_) => path.to_path_buf(),
-            Err(e) if e.kind() == ErrorKind::NotFound => path.to_path_buf(),
+            // A missing directory (or a file where one should be): reported below, when the
+            // directory is made.
+            Err(e) if matches!(e.kind(), ErrorKind::NotFound | ErrorKind::NotADirectory) => {
+                path.to_path_buf()
+            }
             Err(e) => return Err(bad(e.to_string())),
         };
         match std::fs::metadata(&file) {
@@ -108,7 +112,7 @@ impl OutputTarget {
             }
             Ok(m) if m.permissions().readonly() => return Err(bad("the file is read-only".into())),
             Ok(_) => {}
-            Err(e) if e.kind() == ErrorKind::NotFound => {}
+            Err(e) if matches!(e.kind(), ErrorKind::NotFound | ErrorKind::NotADirectory) => {}
             Err(e) => return Err(bad(e.to_string())),
         }
         let dir = dir_or_dot(file.parent().unwrap_or(Path::new("."))).to_path_buf();

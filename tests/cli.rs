@@ -1,0 +1,284 @@
+//! The `poxel` binary end to end: output paths checked before work, exit statuses, `--vary`
+//! frames, bands and `merge`, signals and failed writes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn poxel(dir: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_poxel"));
+    c.current_dir(dir).stdin(Stdio::null());
+    c
+}
+
+fn examples() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes")
+}
+
+fn run(c: &mut Command) -> Output {
+    c.output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A scratch directory with `scene.toml`: a quad textured with `tex_1.png` and a quad whose
+/// checker colour `c.a` can be varied.
+fn scratch() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        examples().join("bullet_textured/checker_blue.png"),
+        dir.path().join("tex_1.png"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("scene.toml"),
+        "[render]\nsize = [32, 24]\nspp = 1\n\
+         [camera]\nposition = [0.0, 0.0, -3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 60.0\n\
+         [materials.t]\nshader = \"texture_map(\\\"tex_1.png\\\") >> constant()\"\n\
+         [materials.c]\nshader = \"checker(scale: 4.0, a: color(0.5)) >> constant()\"\n\
+         [[objects]]\ntype = \"quad\"\ncorner = [0.0, -2.0, 0.0]\nedge_u = [2.0, 0.0, 0.0]\n\
+         edge_v = [0.0, 4.0, 0.0]\nmaterial = \"t\"\n\
+         [[objects]]\ntype = \"quad\"\ncorner = [-2.0, -2.0, 0.0]\nedge_u = [2.0, 0.0, 0.0]\n\
+         edge_v = [0.0, 4.0, 0.0]\nmaterial = \"c\"\n",
+    )
+    .unwrap();
+    dir
+}
+
+/// Hidden temporary files in `dir`.
+fn temporaries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.') && n.ends_with(".tmp"))
+        .collect()
+}
+
+#[test]
+fn the_readme_render_command_makes_its_output_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(poxel(dir.path())
+        .arg("render")
+        .arg(examples().join("cornell_box.toml"))
+        .args(["--size", "24x16", "--spp", "1", "-o", "out/cornell.png"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.path().join("out/cornell.png").is_file());
+}
+
+#[test]
+fn bad_outputs_exit_2_before_any_work_and_no_input_is_overwritten() {
+    let dir = scratch();
+    let d = dir.path();
+    std::fs::create_dir(d.join("dir.png")).unwrap();
+    std::fs::create_dir(d.join("sub")).unwrap();
+    std::fs::write(d.join("file"), "x").unwrap();
+    std::fs::copy(d.join("scene.toml"), d.join("scene.png")).unwrap();
+    std::os::unix::fs::symlink(d.join("tex_1.png"), d.join("link.png")).unwrap();
+    let texture = std::fs::read(d.join("tex_1.png")).unwrap();
+    let scene = std::fs::read(d.join("scene.png")).unwrap();
+    // The output is checked before the scene is even read (the scene does not exist).
+    for (out, says) in [
+        ("dir.png", "is a directory"),
+        ("file/x.png", "cannot create directory"),
+        ("x.jpg", ".png or .exr"),
+    ] {
+        let o = run(poxel(d).args(["render", "missing.toml", "-o", out]));
+        assert_eq!(o.status.code(), Some(2), "{out}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(out) && stderr(&o).contains(says),
+            "{}",
+            stderr(&o)
+        );
+    }
+    // Inputs, however they are spelled; the size would take hours if rendering started.
+    for (scene_file, out) in [
+        ("scene.png", "scene.png"),
+        ("scene.toml", "tex_1.png"),
+        ("scene.toml", "./sub/../tex_1.png"),
+        ("scene.toml", "link.png"),
+    ] {
+        let o = run(poxel(d).args([
+            "render",
+            scene_file,
+            "--size",
+            "16384x16384",
+            "--spp",
+            "65536",
+            "-o",
+            out,
+        ]));
+        assert_eq!(o.status.code(), Some(2), "{out}: {}", stderr(&o));
+        assert!(stderr(&o).contains("is the input"), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read(d.join("tex_1.png")).unwrap(), texture);
+    assert_eq!(std::fs::read(d.join("scene.png")).unwrap(), scene);
+    assert!(temporaries(d).is_empty());
+}
+
+#[test]
+fn vary_writes_every_frame_and_checks_every_frame_path_first() {
+    let dir = scratch();
+    let d = dir.path();
+    let o = run(poxel(d).args([
+        "render",
+        "scene.toml",
+        "--vary",
+        "c.a=0.1:0.2:0.3,0.9:0.1:0.1,0.2:0.8:0.2",
+        "-o",
+        "frames/v.png",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let frames: Vec<Vec<u8>> = (0..3)
+        .map(|k| std::fs::read(d.join(format!("frames/v_{k}.png"))).unwrap())
+        .collect();
+    assert!(frames[0] != frames[1] && frames[1] != frames[2]);
+    // Frame 1 would be the texture: refused before frame 0 is rendered.
+    let texture = std::fs::read(d.join("tex_1.png")).unwrap();
+    let o = run(poxel(d).args([
+        "render",
+        "scene.toml",
+        "--vary",
+        "c.a=0.1,0.9",
+        "-o",
+        "tex.png",
+    ]));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("tex_1.png"), "{}", stderr(&o));
+    assert!(!d.join("tex_0.png").exists());
+    assert_eq!(std::fs::read(d.join("tex_1.png")).unwrap(), texture);
+}
+
+#[test]
+fn bands_merge_in_shell_glob_order_into_the_single_render() {
+    let dir = scratch();
+    let d = dir.path();
+    for ext in ["png", "exr"] {
+        let whole = format!("whole.{ext}");
+        let o = run(poxel(d).args(["render", "scene.toml", "-o", &whole]));
+        assert!(o.status.success(), "{}", stderr(&o));
+        let n = 12;
+        for i in 0..n {
+            let o = run(poxel(d).args([
+                "render",
+                "scene.toml",
+                "--tile",
+                &format!("{i}/{n}"),
+                "-o",
+                &format!("bands/band{i}.{ext}"),
+            ]));
+            assert!(o.status.success(), "{}", stderr(&o));
+        }
+        // What `band*.png` expands to: band0, band1, band10, band11, band2, …
+        let mut bands: Vec<String> = (0..n).map(|i| format!("bands/band{i}.{ext}")).collect();
+        bands.sort();
+        let merged = format!("frame.{ext}");
+        let o = run(poxel(d).args(["merge", "-o", &merged]).args(&bands));
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(
+            std::fs::read(d.join(&merged)).unwrap(),
+            std::fs::read(d.join(&whole)).unwrap(),
+            "{ext}"
+        );
+        // A duplicate, a missing band, an output that is a band: exit 2, naming the file.
+        let dup = &bands[3];
+        let o = run(poxel(d)
+            .args(["merge", "-o", &format!("bad.{ext}")])
+            .args(&bands)
+            .arg(dup));
+        assert_eq!(o.status.code(), Some(2));
+        assert!(
+            stderr(&o).contains(&format!("{dup}: cannot merge")),
+            "{}",
+            stderr(&o)
+        );
+        let o = run(poxel(d)
+            .args(["merge", "-o", &format!("bad.{ext}")])
+            .args(&bands[1..]));
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains("0/12 is missing"), "{}", stderr(&o));
+        let o = run(poxel(d).args(["merge", "-o", &bands[0]]).args(&bands));
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains("is the input"), "{}", stderr(&o));
+        assert!(!d.join(format!("bad.{ext}")).exists());
+    }
+}
+
+#[test]
+fn a_signal_removes_the_temporary_file_and_keeps_the_old_output() {
+    let dir = scratch();
+    let d = dir.path();
+    for (signal, status) in [("TERM", 143), ("INT", 130)] {
+        std::fs::write(d.join("out.exr"), "old").unwrap();
+        // Long enough to be interrupted: hours of samples.
+        let mut child = poxel(d)
+            .args([
+                "render",
+                "scene.toml",
+                "--size",
+                "4096x4096",
+                "--spp",
+                "4096",
+                "-o",
+                "out.exr",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        // The output's temporary file exists while rows are rendered and written (a name
+        // seen twice in a row is that file, not the directory probe, which lives for
+        // microseconds).
+        let mut last = Vec::new();
+        let mut polls = 0;
+        loop {
+            let now = temporaries(d);
+            if !now.is_empty() && now == last {
+                break;
+            }
+            last = now;
+            polls += 1;
+            assert!(polls < 3000, "no temporary file appeared");
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "the render ended early"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let kill = Command::new("kill")
+            .args(["-s", signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(kill.success());
+        let exit = child.wait().unwrap();
+        assert_eq!(exit.code(), Some(status), "SIG{signal}");
+        assert!(
+            temporaries(d).is_empty(),
+            "SIG{signal}: {:?}",
+            temporaries(d)
+        );
+        assert_eq!(std::fs::read(d.join("out.exr")).unwrap(), b"old");
+    }
+}
+
+#[test]
+fn a_write_that_fails_exits_1_and_keeps_the_old_output() {
+    let dir = scratch();
+    let d = dir.path();
+    std::fs::write(d.join("out.exr"), "old").unwrap();
+    // Files may not grow past a few KiB, and the signal that would kill the process is
+    // ignored, so the write fails with EFBIG as a full disk fails with ENOSPC.
+    let o = run(Command::new("sh").current_dir(d).arg("-c").arg(format!(
+        "trap '' XFSZ; ulimit -f 4; exec '{}' render '{}' --size 64x64 -o out.exr",
+        env!("CARGO_BIN_EXE_poxel"),
+        examples().join("cornell_box.toml").display()
+    )));
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("out.exr") && stderr(&o).contains("writing failed"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read(d.join("out.exr")).unwrap(), b"old");
+    assert!(temporaries(d).is_empty());
+}
