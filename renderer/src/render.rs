@@ -1,7 +1,7 @@
 //! [`Renderer::render_rows`]: the frame (or one horizontal band of it, `--tile I/N`) split into
-//! 16×16 tiles, rendered band of tiles by band of tiles (the tiles of a band in parallel with
-//! rayon) and handed over row by row as each band finishes; [`Renderer::render`] collects the
-//! rows into a [`Film`].
+//! 16×16 tiles, rendered in order by every thread of the pool (at most a few rows of tiles
+//! ahead of the oldest unfinished one) and handed over row by row as each row of tiles
+//! completes; [`Renderer::render`] collects the rows into a [`Film`].
 //!
 //! Every camera sample draws from its own random stream ([`Rng::for_sample`]) and every pixel
 //! sums its samples in sample order, so a pixel's value depends only on the pixel: a band
@@ -12,10 +12,10 @@ use crate::sampling::{stratified, Rng};
 use crate::shade::{per_material, RayQuery, Worker, WorkerStats};
 use crate::{Renderer, SceneError};
 use glam::Vec3;
-use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Condvar, Mutex, MutexGuard};
 use std::time::Instant;
 
 /// Side of the square tiles the frame is split into for the threads.
@@ -101,11 +101,12 @@ impl FramePlan {
     }
 }
 
-/// Each band of tiles rendered together has at least this many tiles per thread (if the
-/// frame has them), so threads rarely wait for the last tile of a band…
-const TILES_PER_THREAD: usize = 8;
-/// … and at most this many pixels (unless one row of tiles has more), which bounds memory.
-const BAND_PIXELS: usize = 1 << 20;
+/// How far ahead of the oldest unfinished row of tiles the threads may go, in rows of tiles
+/// (and at least [`AHEAD_TILES_PER_THREAD`] tiles per thread): memory holds that many rows of
+/// tiles, never the frame.
+const AHEAD_ROWS: usize = 2;
+/// See [`AHEAD_ROWS`].
+const AHEAD_TILES_PER_THREAD: usize = 4;
 
 /// Runs `work` on `threads` threads (a pool made for it), or on rayon's global pool.
 pub(crate) fn in_pool<T: Send>(
@@ -179,9 +180,10 @@ impl Renderer {
     }
 
     /// Renders the frame, or band `opts.tile` of it, handing each finished row to `sink`, top
-    /// to bottom, as soon as its band of tiles is done: bands of 16-row tiles render one after
-    /// the other, the tiles of a band in parallel, so memory holds a band, never the frame.
-    /// An error from `sink` stops the render.
+    /// to bottom, as soon as its row of 16×16 tiles is done. Threads take tiles in order (row
+    /// by row, left to right) and may run at most a few rows of tiles ahead of the oldest
+    /// unfinished one, so memory holds those rows, never the frame, and no thread waits for
+    /// the others at the end of a row. An error from `sink` stops the render.
     pub fn render_rows(
         &self,
         opts: &RenderOptions,
@@ -193,63 +195,81 @@ impl Renderer {
         } = plan;
         let camera = self.scene.camera.with_size(width, plan.height);
         let tiles_per_row = width.div_ceil(TILE) as usize;
-        let total = (tiles_per_row * (y1 - y0).div_ceil(TILE) as usize) as u64;
+        let tile_rows = (y1 - y0).div_ceil(TILE) as usize;
+        let total = tiles_per_row * tile_rows;
+        let rect = |i: usize| -> (u32, u32, u32, u32) {
+            let (tx, ty) = (
+                (i % tiles_per_row) as u32 * TILE,
+                y0 + (i / tiles_per_row) as u32 * TILE,
+            );
+            (tx, ty, (tx + TILE).min(width), (ty + TILE).min(y1))
+        };
         let done = AtomicU64::new(0);
+        let render = |i: usize, worker: &mut Worker| -> Tile {
+            let before = worker.stats.clone();
+            let pixels = self.render_tile(worker, &camera, spp, rect(i));
+            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if let Some(p) = &opts.progress {
+                p(n, total as u64);
+            }
+            let mut delta = worker.stats.clone();
+            subtract(&mut delta, &before);
+            (pixels, delta)
+        };
         let start = Instant::now();
         let work = || -> Result<WorkerStats, SceneError> {
-            let wanted = TILES_PER_THREAD * rayon::current_num_threads();
-            let most = (BAND_PIXELS / (width as usize * TILE as usize)).max(1);
-            let band_rows = TILE * wanted.div_ceil(tiles_per_row).clamp(1, most) as u32;
-            let mut stats = WorkerStats::default();
-            let mut row = vec![[0.0f32; 3]; width as usize];
-            let mut tiles = Vec::new();
-            for by0 in (y0..y1).step_by(band_rows as usize) {
-                let by1 = (by0 + band_rows).min(y1);
-                tiles.clear();
-                for ty in (by0..by1).step_by(TILE as usize) {
-                    for tx in (0..width).step_by(TILE as usize) {
-                        tiles.push((tx, ty, (tx + TILE).min(width), (ty + TILE).min(by1)));
+            let ahead = (AHEAD_ROWS * tiles_per_row)
+                .max(AHEAD_TILES_PER_THREAD * rayon::current_num_threads());
+            let queue = TileQueue::new(total, ahead);
+            rayon::scope(|scope| {
+                // Every thread of the pool renders tiles; this one also hands rows to `sink`
+                // (and renders tiles while the next row of tiles is unfinished).
+                scope.spawn_broadcast(|_, _| {
+                    // A panicking tile stops the queue, so nobody waits for it forever.
+                    let _stop = StopOnPanic(&queue);
+                    let mut worker = Worker::default();
+                    while let Some(i) = queue.claim() {
+                        queue.finish(i, render(i, &mut worker));
                     }
-                }
-                let results = tiles
-                    .par_iter()
-                    .map_init(Worker::default, |worker, &rect| {
-                        let before = worker.stats.clone();
-                        let pixels = self.render_tile(worker, &camera, spp, rect);
-                        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                        if let Some(p) = &opts.progress {
-                            p(n, total);
+                });
+                let _stop = StopOnPanic(&queue);
+                let mut worker = Worker::default();
+                let mut stats = WorkerStats::default();
+                let mut row = vec![[0.0f32; 3]; width as usize];
+                for r in 0..tile_rows {
+                    let first = r * tiles_per_row;
+                    let tiles = loop {
+                        match queue.next_row(first, tiles_per_row) {
+                            Next::Row(tiles) => break tiles,
+                            Next::Claimed(i) => queue.finish(i, render(i, &mut worker)),
+                            // A thread panicked; the scope passes the panic on.
+                            Next::Stopped => return Ok(stats),
                         }
-                        let mut delta = worker.stats.clone();
-                        subtract(&mut delta, &before);
-                        (pixels, delta)
-                    })
-                    .collect::<Vec<_>>();
-                // Tiles are in rows of `tiles_per_row`, left to right.
-                for (rects, pixels) in tiles
-                    .chunks(tiles_per_row)
-                    .zip(results.chunks(tiles_per_row))
-                {
-                    let (ty0, ty1) = (rects[0].1, rects[0].3);
+                    };
+                    let (_, ty0, _, ty1) = rect(first);
                     for y in ty0..ty1 {
-                        for (&(x0, _, x1, _), (tile, _)) in rects.iter().zip(pixels) {
+                        for (k, (pixels, _)) in tiles.iter().enumerate() {
+                            let (x0, _, x1, _) = rect(first + k);
                             let w = (x1 - x0) as usize;
                             let from = (y - ty0) as usize * w;
                             for (dst, src) in row[x0 as usize..x1 as usize]
                                 .iter_mut()
-                                .zip(&tile[from..from + w])
+                                .zip(&pixels[from..from + w])
                             {
                                 *dst = src.to_array();
                             }
                         }
-                        sink(&row)?;
+                        if let Err(e) = sink(&row) {
+                            queue.stop();
+                            return Err(e);
+                        }
+                    }
+                    for (_, s) in &tiles {
+                        stats.merge(s);
                     }
                 }
-                for (_, s) in &results {
-                    stats.merge(s);
-                }
-            }
-            Ok(stats)
+                Ok(stats)
+            })
         };
         let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
         let stats = in_pool(opts.threads, work).map_err(bad)??;
@@ -319,6 +339,128 @@ impl Renderer {
 pub fn band(i: u32, n: u32, height: u32) -> (u32, u32) {
     let at = |k: u32| (k as u64 * height as u64 / n as u64) as u32;
     (at(i), at(i + 1))
+}
+
+/// A rendered tile: its pixels, row by row, and the counters it added.
+type Tile = (Vec<Vec3>, WorkerStats);
+
+/// The tiles of a render, handed out in order to the threads, collected until their row of
+/// tiles is complete.
+struct TileQueue {
+    state: Mutex<QueueState>,
+    changed: Condvar,
+    total: usize,
+    ahead: usize,
+}
+
+struct QueueState {
+    /// The next tile to hand out.
+    next: usize,
+    /// Tiles from here on wait until the rows before them are taken.
+    limit: usize,
+    /// Finished tiles not yet taken.
+    finished: BTreeMap<usize, Tile>,
+    /// The consumer gave up: hand out nothing more.
+    stopped: bool,
+}
+
+/// What [`TileQueue::next_row`] gives the consumer.
+enum Next {
+    /// The finished tiles of the row, left to right.
+    Row(Vec<Tile>),
+    /// The row is unfinished: render this tile meanwhile.
+    Claimed(usize),
+    /// The queue was stopped.
+    Stopped,
+}
+
+/// Stops the queue if the thread unwinds.
+struct StopOnPanic<'a>(&'a TileQueue);
+
+impl Drop for StopOnPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.stop();
+        }
+    }
+}
+
+impl TileQueue {
+    fn new(total: usize, ahead: usize) -> TileQueue {
+        TileQueue {
+            state: Mutex::new(QueueState {
+                next: 0,
+                limit: ahead.min(total),
+                finished: BTreeMap::new(),
+                stopped: false,
+            }),
+            changed: Condvar::new(),
+            total,
+            ahead,
+        }
+    }
+
+    fn lock(&self) -> MutexGuard<'_, QueueState> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn wait<'a>(&self, s: MutexGuard<'a, QueueState>) -> MutexGuard<'a, QueueState> {
+        self.changed.wait(s).unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The next tile to render; `None` once all are handed out or the queue stopped. Waits
+    /// while the next tile is too far ahead.
+    fn claim(&self) -> Option<usize> {
+        let mut s = self.lock();
+        loop {
+            if s.stopped || s.next >= self.total {
+                return None;
+            }
+            if s.next < s.limit {
+                s.next += 1;
+                return Some(s.next - 1);
+            }
+            s = self.wait(s);
+        }
+    }
+
+    fn finish(&self, i: usize, tile: Tile) {
+        self.lock().finished.insert(i, tile);
+        self.changed.notify_all();
+    }
+
+    /// Tiles `first .. first + count` once all are finished (letting the threads run further
+    /// ahead), or a tile for the caller to render meanwhile; waits if there is none.
+    fn next_row(&self, first: usize, count: usize) -> Next {
+        let end = (first + count).min(self.total);
+        let mut s = self.lock();
+        loop {
+            if s.stopped {
+                return Next::Stopped;
+            }
+            if (first..end).all(|i| s.finished.contains_key(&i)) {
+                let row = (first..end)
+                    .map(|i| s.finished.remove(&i).expect("finished"))
+                    .collect();
+                s.limit = (end + self.ahead).min(self.total);
+                drop(s);
+                self.changed.notify_all();
+                return Next::Row(row);
+            }
+            if s.next < s.limit {
+                s.next += 1;
+                return Next::Claimed(s.next - 1);
+            }
+            // Every tile of the row is handed out: another thread is finishing it.
+            s = self.wait(s);
+        }
+    }
+
+    /// Hands out no more tiles.
+    fn stop(&self) {
+        self.lock().stopped = true;
+        self.changed.notify_all();
+    }
 }
 
 fn subtract(a: &mut WorkerStats, b: &WorkerStats) {
