@@ -152,11 +152,20 @@ fn read_band(path: &Path, format: Format) -> Result<Band, SceneError> {
     })
 }
 
-/// Reads `path`'s rows into `out`, one at a time.
-fn copy_rows(path: &Path, format: Format, out: &mut dyn RowWriter) -> Result<(), SceneError> {
+/// The error for a band file that changed since its metadata was read.
+fn changed(path: &Path) -> SceneError {
+    band_error(path, "the file changed while the bands were merged")
+}
+
+/// Reads the rows of `file` into `out`, one at a time.
+fn copy_rows(file: &BandFile, format: Format, out: &mut dyn RowWriter) -> Result<(), SceneError> {
+    let path = file.path.as_path();
     match format {
         Format::Png => {
             let (mut reader, band) = png_reader(path)?;
+            if band != file.band {
+                return Err(changed(path));
+            }
             let decode = |e: png::DecodingError| band_error(path, format!("bad PNG data: {e}"));
             for _ in 0..band.rows() {
                 let row = reader
@@ -170,6 +179,9 @@ fn copy_rows(path: &Path, format: Format, out: &mut dyn RowWriter) -> Result<(),
         Format::Exr => {
             use exr::block::reader::ChunksReader;
             let (reader, band) = exr_reader(path)?;
+            if band != file.band {
+                return Err(changed(path));
+            }
             let decode = |e: exr::error::Error| band_error(path, format!("bad EXR data: {e}"));
             let width = band.width as usize;
             let mut next_y = 0;
@@ -299,6 +311,6 @@ pub fn merge(tiles: &[PathBuf], out: &Path) -> Result<(), SceneError> {
     write_image(&target, layout, |rows| {
         files
             .iter()
-            .try_for_each(|f| copy_rows(&f.path, target.format, rows))
+            .try_for_each(|f| copy_rows(f, target.format, rows))
     })
 }
