@@ -5,6 +5,7 @@ mod compile_cmd;
 mod console;
 mod program_cmd;
 mod render_cmd;
+mod signals;
 mod stress;
 
 use clap::{Parser, Subcommand};
@@ -40,6 +41,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    signals::install();
     match cli.command {
         Command::Compile(args) => compile_cmd::run(args),
         Command::Render(args) => render_cmd::run(args),

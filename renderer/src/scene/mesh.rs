@@ -60,20 +60,29 @@ pub(super) fn load_obj(
     mapped: &BTreeMap<String, u32>,
 ) -> Result<(), SceneError> {
     let bytes = read_regular_file(path, MAX_OBJ_BYTES)?;
+    b.inputs.push(path.to_path_buf());
     let obj_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     // An MTL file that is there but is no regular file (or too large) is an error; one that
-    // is missing or does not parse falls back to the default material, as before.
+    // is missing or does not parse falls back to the default material, as before. The MTL
+    // files read are inputs too.
     let mtl_refused: std::cell::RefCell<Option<InputError>> = Default::default();
+    let mtl_files = std::cell::RefCell::new(Vec::new());
     let (models, mtls) =
         tobj::load_obj_buf(
             &mut &bytes[..],
             &tobj::GPU_LOAD_OPTIONS,
-            |mtl| match read_regular_file(&obj_dir.join(mtl), MAX_MTL_BYTES) {
-                Ok(text) => tobj::load_mtl_buf(&mut &text[..]),
-                Err(InputError::NotFound { .. }) => Err(tobj::LoadError::OpenFileFailed),
-                Err(e) => {
-                    *mtl_refused.borrow_mut() = Some(e);
-                    Err(tobj::LoadError::OpenFileFailed)
+            |mtl| {
+                let mtl = obj_dir.join(mtl);
+                match read_regular_file(&mtl, MAX_MTL_BYTES) {
+                    Ok(text) => {
+                        mtl_files.borrow_mut().push(mtl);
+                        tobj::load_mtl_buf(&mut &text[..])
+                    }
+                    Err(InputError::NotFound { .. }) => Err(tobj::LoadError::OpenFileFailed),
+                    Err(e) => {
+                        *mtl_refused.borrow_mut() = Some(e);
+                        Err(tobj::LoadError::OpenFileFailed)
+                    }
                 }
             },
         )
@@ -84,6 +93,7 @@ pub(super) fn load_obj(
     if let Some(e) = mtl_refused.into_inner() {
         return Err(e.into());
     }
+    b.inputs.extend(mtl_files.into_inner());
     let file_name = path
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())
@@ -305,6 +315,9 @@ fn mtl_material(b: &mut Builder, dir: &Path, file_name: &str, m: &tobj::Material
             return None;
         };
         let path = dir.join(file.replace('\\', "/"));
+        if path.exists() {
+            b.inputs.push(path.clone());
+        }
         match crate::texture::check_image(&path) {
             Ok(()) => Some(path),
             Err(e) => {

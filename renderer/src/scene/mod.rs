@@ -237,6 +237,10 @@ pub struct Scene {
     pub warnings: Vec<String>,
     /// The text of the scene file (diagnostics about its shader strings quote it).
     pub text: std::sync::Arc<str>,
+    /// Every file read to make the scene: the scene file, OBJ and MTL files, the textures
+    /// MTL files name; [`crate::material::compile_all`] adds the shader files with what they
+    /// import and the textures the programs name. An output must be none of them.
+    pub inputs: Vec<PathBuf>,
 }
 
 /// The largest scene file read: 64 MiB.
@@ -289,6 +293,7 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         by_name: BTreeMap::new(),
         triangles: Vec::new(),
         warnings: Vec::new(),
+        inputs: vec![path.to_path_buf()],
     };
     let settings = b.settings(&file.render)?;
     let camera = b.camera(&file.camera, settings.width, settings.height)?;
@@ -314,6 +319,7 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         triangles: b.triangles,
         warnings: b.warnings,
         text: std::sync::Arc::from(text),
+        inputs: b.inputs,
     };
     // Every light loop visits every light: more than a loop may run cannot be rendered.
     let lights = crate::lights::collect(&scene).len();
@@ -345,6 +351,7 @@ struct Builder {
     by_name: BTreeMap<String, u32>,
     triangles: Vec<Triangle>,
     warnings: Vec<String>,
+    inputs: Vec<PathBuf>,
 }
 
 impl Builder {
