@@ -67,29 +67,24 @@ pub(super) fn load_obj(
     // files read are inputs too.
     let mtl_refused: std::cell::RefCell<Option<InputError>> = Default::default();
     let mtl_files = std::cell::RefCell::new(Vec::new());
-    let (models, mtls) =
-        tobj::load_obj_buf(
-            &mut &bytes[..],
-            &tobj::GPU_LOAD_OPTIONS,
-            |mtl| {
-                let mtl = obj_dir.join(mtl);
-                match read_regular_file(&mtl, MAX_MTL_BYTES) {
-                    Ok(text) => {
-                        mtl_files.borrow_mut().push(mtl);
-                        tobj::load_mtl_buf(&mut &text[..])
-                    }
-                    Err(InputError::NotFound { .. }) => Err(tobj::LoadError::OpenFileFailed),
-                    Err(e) => {
-                        *mtl_refused.borrow_mut() = Some(e);
-                        Err(tobj::LoadError::OpenFileFailed)
-                    }
-                }
-            },
-        )
-        .map_err(|e| SceneError::Mesh {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+    let (models, mtls) = tobj::load_obj_buf(&mut &bytes[..], &tobj::GPU_LOAD_OPTIONS, |mtl| {
+        let mtl = obj_dir.join(mtl);
+        match read_regular_file(&mtl, MAX_MTL_BYTES) {
+            Ok(text) => {
+                mtl_files.borrow_mut().push(mtl);
+                tobj::load_mtl_buf(&mut &text[..])
+            }
+            Err(InputError::NotFound { .. }) => Err(tobj::LoadError::OpenFileFailed),
+            Err(e) => {
+                *mtl_refused.borrow_mut() = Some(e);
+                Err(tobj::LoadError::OpenFileFailed)
+            }
+        }
+    })
+    .map_err(|e| SceneError::Mesh {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
     if let Some(e) = mtl_refused.into_inner() {
         return Err(e.into());
     }
