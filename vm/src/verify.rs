@@ -419,6 +419,13 @@ impl VerifiedProgram {
     pub fn cost_bound(&self) -> u64 {
         self.cost_bound
     }
+    /// The cost bound with each op weighted: the sum over all ops of `weight(op)` times the
+    /// product of `max + 1` over the loops enclosing the op (saturating). With a weight of 1
+    /// for every op this is [`VerifiedProgram::cost_bound`]; with 1 for `trace` and 0 for
+    /// everything else it bounds the `trace` calls one lane makes per run.
+    pub fn weighted_cost_bound(&self, weight: impl Fn(&Op) -> u64) -> u64 {
+        weighted_cost(&self.program.code, weight)
+    }
     /// The registers that belong to fields, as maximal runs of consecutive registers in
     /// increasing order (what [`Packet::bind`](crate::Packet::bind) zeroes).
     pub fn field_runs(&self) -> &[std::ops::Range<usize>] {
@@ -564,9 +571,6 @@ enum Frame {
     Loop {
         at: usize,
         loop_if: Option<usize>,
-        /// How often one op of the body may run per packet: the product of `max + 1` over
-        /// this and the enclosing loops.
-        multiplier: u64,
     },
 }
 
@@ -575,22 +579,12 @@ enum Frame {
 fn check_code(p: &Program, owners: &[Owner]) -> Result<(usize, u64), VerifyError> {
     let mut stack: Vec<Frame> = Vec::new();
     let mut max_depth = 0;
-    let mut cost: u64 = 0;
     for (i, op) in p.code.iter().enumerate() {
         check_operands(p, owners, op).map_err(|reason| VerifyError {
             op: Some(i),
             reason,
         })?;
         let at = Some(i);
-        let multiplier = stack
-            .iter()
-            .rev()
-            .find_map(|f| match f {
-                Frame::Loop { multiplier, .. } => Some(*multiplier),
-                Frame::If { .. } => None,
-            })
-            .unwrap_or(1);
-        cost = cost.saturating_add(multiplier);
         match *op {
             Op::If { .. } | Op::Loop { .. } => {
                 if stack.len() == MAX_NESTING_DEPTH {
@@ -604,7 +598,6 @@ fn check_code(p: &Program, owners: &[Owner]) -> Result<(usize, u64), VerifyError
                         Frame::Loop {
                             at: i,
                             loop_if: None,
-                            multiplier: multiplier.saturating_mul(max as u64 + 1),
                         }
                     }
                     _ => Frame::If {
@@ -712,10 +705,34 @@ fn check_code(p: &Program, owners: &[Owner]) -> Result<(usize, u64), VerifyError
         };
         return err(Some(at), Reason::Unclosed { open });
     }
+    // The structure is well nested now, which is what the weighted walk relies on.
+    let cost = weighted_cost(&p.code, |_| 1);
     if cost > MAX_COST {
         return err(None, Reason::CostTooHigh { bound: cost });
     }
     Ok((max_depth, cost))
+}
+
+/// The sum over `code` of `weight(op)` times the product of `max + 1` over the loops
+/// enclosing the op (a `loop` op itself counts outside its loop, its `endloop` inside), for
+/// well-nested code (checked by [`check_code`]).
+fn weighted_cost(code: &[Op], weight: impl Fn(&Op) -> u64) -> u64 {
+    let mut multipliers: Vec<u64> = Vec::new();
+    let mut cost: u64 = 0;
+    for op in code {
+        let multiplier = multipliers.last().copied().unwrap_or(1);
+        cost = cost.saturating_add(multiplier.saturating_mul(weight(op)));
+        match *op {
+            Op::Loop { max, .. } => {
+                multipliers.push(multiplier.saturating_mul(max as u64 + 1));
+            }
+            Op::EndLoop { .. } => {
+                multipliers.pop();
+            }
+            _ => {}
+        }
+    }
+    cost
 }
 
 /// Checks that jump operand `operand` of op `at` holds `expected`.

@@ -553,6 +553,18 @@ fn cost_bound_is_the_sum_of_loop_multipliers() {
 }
 
 #[test]
+fn weighted_cost_bound_weights_each_op_by_its_loop_multiplier() {
+    let v = accepts(
+        "loop 2, @6\nloopif r14, @6\nloop 4, @5\nloopif r14, @5\nmov.1 r8, r6\nendloop @3\nendloop @1",
+    );
+    assert_eq!(v.weighted_cost_bound(|_| 1), v.cost_bound());
+    // Only the `mov` in the inner body, weighted 7: it runs (2 + 1) * (4 + 1) times.
+    let movs = v.weighted_cost_bound(|op| if matches!(op, Op::Mov { .. }) { 7 } else { 0 });
+    assert_eq!(movs, 7 * 15);
+    assert_eq!(v.weighted_cost_bound(|_| u64::MAX), u64::MAX);
+}
+
+#[test]
 fn cost_limit() {
     let big = MAX_LOOP_ITERATIONS;
     let two = format!(
