@@ -702,5 +702,99 @@ dispatched! {
     }
 }
 
-criterion_group!(benches, bench_chain, bench_phong, bench_fbm);
+// ---- op_cost -------------------------------------------------------------------------------
+
+/// A program of `OPS` copies of one op over a 64-lane packet: one op's cost per packet, the
+/// figures behind the renderer's frame-time estimate (`poxel_renderer::budget::op_nanoseconds`).
+fn op_cost_program(make: impl Fn(Reg, Reg, Reg) -> Op) -> VerifiedProgram {
+    let mut a = Assembler::new();
+    let p = a.field("P", FieldType::Vec3);
+    let c = a.field("C", FieldType::Color);
+    let octaves = a.constant(1.0);
+    let t = a.regs(3, RegType::Float);
+    a.push(Op::Mov {
+        s: Shape::VEC3,
+        d: t,
+        a: p,
+    });
+    for _ in 0..OPS {
+        a.push(make(t, p, octaves));
+    }
+    a.push(Op::Mov {
+        s: Shape::VEC3,
+        d: c,
+        a: t,
+    });
+    verify(a.finish()).expect("op cost program verifies")
+}
+
+const OPS: usize = 256;
+
+fn bench_op_cost(c: &mut Criterion) {
+    let s3 = Shape::VEC3;
+    let cases: [(&str, Box<dyn Fn(Reg, Reg, Reg) -> Op>); 7] = [
+        (
+            "add.1",
+            Box::new(|t, p, _| Op::Add {
+                s: S1,
+                d: t,
+                a: t,
+                b: p,
+            }),
+        ),
+        (
+            "add.3",
+            Box::new(move |t, p, _| Op::Add {
+                s: s3,
+                d: t,
+                a: t,
+                b: p,
+            }),
+        ),
+        ("sin.1", Box::new(|t, _, _| Op::Sin { s: S1, d: t, a: t })),
+        (
+            "pow.1",
+            Box::new(|t, p, _| Op::Pow {
+                s: S1,
+                d: t,
+                a: t,
+                b: p,
+            }),
+        ),
+        ("exp.1", Box::new(|t, _, _| Op::Exp { s: S1, d: t, a: t })),
+        (
+            "noise.3",
+            Box::new(move |t, p, _| Op::Noise { s: s3, d: t, p }),
+        ),
+        (
+            "fbm.3 (1 octave)",
+            Box::new(move |t, p, o| Op::Fbm {
+                s: s3,
+                d: t,
+                p,
+                octaves: o,
+            }),
+        ),
+    ];
+    let mut g = c.benchmark_group("op_cost");
+    g.throughput(Throughput::Elements(OPS as u64));
+    for (name, make) in cases {
+        let program = op_cost_program(make);
+        let mut packet = Packet::new(&program, 64).expect("width 64");
+        let slot = program.program().field("P").expect("P").clone();
+        let xs = random(64 * 3, 7);
+        for lane in 0..64 {
+            packet.set(&slot, lane, &xs[lane * 3..lane * 3 + 3]);
+        }
+        packet.set_len(64).expect("64 lanes");
+        let mut vm = Vm::new();
+        let mut host = TestHost::default();
+        g.bench_function(name, |b| {
+            b.iter(|| vm.run(&program, black_box(&mut packet), &mut host))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_chain, bench_phong, bench_fbm, bench_op_cost);
 criterion_main!(benches);

@@ -1,6 +1,7 @@
 //! `poxel render` and `poxel merge`.
 use crate::console::{eprint_line, Console};
 use poxel_optimizer::Level;
+use poxel_renderer::budget::Limits;
 use poxel_renderer::{film, material, scene, RenderOptions, SceneError};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -25,9 +26,17 @@ pub struct RenderArgs {
     /// Output image: .png (sRGB, clamped) or .exr (linear float). Default: SCENE-NAME.png.
     #[arg(short = 'o', long = "output")]
     pub output: Option<PathBuf>,
-    /// Worker threads (default: one per core).
-    #[arg(long)]
+    /// Worker threads (default: one per core; at most 4 per core).
+    #[arg(long, value_parser = parse_threads)]
     pub threads: Option<usize>,
+    /// Memory the render may use, e.g. 8G or 512M (K, M, G, T are binary units). A scene whose
+    /// estimated memory is larger is refused before it is allocated. Default: three quarters
+    /// of the machine's memory, at most what is available now.
+    #[arg(long, value_name = "SIZE", value_parser = parse_memory)]
+    pub memory_limit: Option<u64>,
+    /// Render even if the frame's estimated worst-case time is above an hour.
+    #[arg(long)]
+    pub force: bool,
     /// Print one JSON line of statistics on stdout.
     #[arg(long)]
     pub stats: bool,
@@ -189,6 +198,18 @@ pub struct MergeArgs {
     pub tiles: Vec<PathBuf>,
 }
 
+fn parse_threads(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a thread count"))?;
+    poxel_renderer::budget::check_threads(n)
+}
+
+fn parse_memory(s: &str) -> Result<u64, String> {
+    poxel_renderer::budget::parse_size(s)
+}
+
 fn parse_level(s: &str) -> Result<Level, String> {
     Level::from_str(s).map_err(|e| e.to_string())
 }
@@ -259,7 +280,14 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         ));
     }
     let start = Instant::now();
-    let scene = scene::load(&args.scene)?;
+    let mut limits = match args.memory_limit {
+        Some(bytes) => Limits::with_memory(bytes),
+        None => Limits::default(),
+    };
+    if args.force {
+        limits.max_frame_seconds = None;
+    }
+    let scene = scene::load_with(&args.scene, limits)?;
     for w in &scene.warnings {
         eprint_line(format_args!("warning: {w}"));
     }
@@ -321,5 +349,15 @@ mod tests {
             frame_path(std::path::Path::new("out/a.png"), 3),
             PathBuf::from("out/a_3.png")
         );
+    }
+
+    #[test]
+    fn thread_counts_and_memory_sizes_are_checked() {
+        assert!(parse_threads("0").is_err());
+        assert!(parse_threads("100000").is_err());
+        assert!(parse_threads("x").is_err());
+        assert_eq!(parse_threads("1"), Ok(1));
+        assert_eq!(parse_memory("512M"), Ok(512 << 20));
+        assert!(parse_memory("512Q").is_err());
     }
 }

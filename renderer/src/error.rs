@@ -63,6 +63,43 @@ pub enum SceneError {
         /// The compiler's diagnostics, rendered.
         message: String,
     },
+    /// The render would need more memory than the limit (`--memory-limit`); nothing was
+    /// allocated for the item named.
+    #[error(
+        "{}: the scene needs about {} ({what}), more than the memory limit of {}; raise \
+         --memory-limit or make the scene smaller",
+        path.display(),
+        crate::budget::Size(*needed),
+        crate::budget::Size(*limit)
+    )]
+    MemoryLimit {
+        /// The file the item comes from (the scene, an OBJ or a texture).
+        path: PathBuf,
+        /// Estimated bytes: what is held so far plus the item.
+        needed: u64,
+        /// The limit in bytes.
+        limit: u64,
+        /// The item that does not fit, with its size.
+        what: String,
+    },
+    /// The frame's estimated worst-case time is above the threshold (`--force` renders it).
+    #[error(
+        "{}: the frame may take up to {} on this machine ({what}), more than the limit of {}; \
+         lower the loop bounds, max_depth, size or spp, or pass --force to render it anyway",
+        path.display(),
+        crate::budget::Seconds(*seconds),
+        crate::budget::Seconds(*limit)
+    )]
+    FrameCost {
+        /// The scene file.
+        path: PathBuf,
+        /// The estimate in seconds.
+        seconds: f64,
+        /// The threshold in seconds.
+        limit: f64,
+        /// What the estimate is made of.
+        what: String,
+    },
     /// The output image could not be written.
     #[error("{}: cannot write image: {message}", path.display())]
     Output {

@@ -53,6 +53,14 @@ pub struct Hit {
     pub b2: f32,
 }
 
+/// Peak bytes per triangle of [`Geometry::build`] beyond the scene's triangles: obvhs'
+/// builder's working memory together with what the build keeps. Measured peaks were 282–374
+/// bytes per triangle (0.26 M and 2.1 M triangles, `VmHWM`), so this leaves some headroom.
+pub const BUILD_BYTES_PER_TRIANGLE: u64 = 400;
+/// Bytes per triangle a built [`Geometry`] keeps (the BVH nodes, both triangle layouts, the
+/// primitive order); measured 128.
+pub const BYTES_PER_TRIANGLE: u64 = 144;
+
 /// The BVH over a scene's triangles.
 pub struct Geometry {
     bvh: Option<CwBvh>,

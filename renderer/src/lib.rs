@@ -19,6 +19,7 @@
 //! radiosity solution provides it for the shaders that ask for it.
 #![deny(missing_docs)]
 
+pub mod budget;
 pub mod camera;
 pub mod error;
 pub mod film;
@@ -87,6 +88,20 @@ impl Renderer {
                 ),
             });
         }
+        let mut scene = scene;
+        let triangles = scene.triangles.len() as u64;
+        let bvh = format!("the BVH of {} triangles", scene::Count(triangles));
+        let memory = &mut scene.limits.memory;
+        memory.check(
+            &scene.path,
+            &bvh,
+            triangles.saturating_mul(geometry::BUILD_BYTES_PER_TRIANGLE),
+        )?;
+        memory.hold(
+            &scene.path,
+            &bvh,
+            triangles.saturating_mul(geometry::BYTES_PER_TRIANGLE),
+        )?;
         let geometry = Geometry::build(&scene.triangles);
         let bvh_seconds = geometry.build_time.as_secs_f64();
         let lights = lights::collect(&scene);
@@ -97,6 +112,10 @@ impl Renderer {
             .any(|m| m.services.contains(poxel_vm::Services::RADIOSITY));
         let start = std::time::Instant::now();
         let radiosity = if wants_radiosity {
+            let (working, kept) = budget::radiosity_bytes(triangles);
+            let what = "the radiosity patches";
+            scene.limits.memory.check(&scene.path, what, working)?;
+            scene.limits.memory.hold(&scene.path, what, kept)?;
             Some(radiosity::Solution::solve(&scene, &geometry)?)
         } else {
             None

@@ -26,7 +26,7 @@ impl Renderer {
     /// A renderer for `scene` whose material `i` runs `programs[i]`. Textures named by the
     /// programs are loaded now; a missing or undecodable one is an error naming the file.
     pub fn from_programs(
-        scene: Scene,
+        mut scene: Scene,
         programs: Vec<VerifiedProgram>,
     ) -> Result<Renderer, SceneError> {
         let mut textures: Vec<Texture> = Vec::new();
@@ -39,7 +39,7 @@ impl Renderer {
                 let index = match by_path.get(&key) {
                     Some(&i) => i,
                     None => {
-                        let t = Texture::load(&key.0, key.1)?;
+                        let t = Texture::load(&key.0, key.1, &mut scene.limits.memory)?;
                         textures.push(t);
                         by_path.insert(key, textures.len() - 1);
                         textures.len() - 1

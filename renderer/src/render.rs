@@ -99,6 +99,11 @@ impl Renderer {
                 band(i, n, height)
             }
         };
+        let threads = match opts.threads {
+            Some(n) => crate::budget::check_threads(n).map_err(bad)?,
+            None => rayon::current_num_threads(),
+        };
+        self.check_frame(width, y1 - y0, spp, threads)?;
         let camera = self.scene.camera.with_size(width, height);
         let mut tiles = Vec::new();
         for ty in (y0..y1).step_by(TILE as usize) {

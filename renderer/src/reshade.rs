@@ -273,6 +273,7 @@ pub fn render_varying(
         })
     };
     if let Some(reason) = full_render_reason(&first, &programs, &variant) {
+        check_vary_memory(scene, opts, values.len(), None)?;
         return full_renders(reason);
     }
     let start = Instant::now();
@@ -306,6 +307,7 @@ pub fn render_varying(
     ));
     programs[mi] = invariant;
     let renderer = Renderer::from_programs(first, programs)?;
+    check_vary_memory(&renderer.scene, opts, values.len(), Some(inputs.len()))?;
     let template = Capture {
         material: mi,
         variant: variant.clone(),
@@ -367,6 +369,32 @@ pub fn render_varying(
             full_frames: transparent_frames,
         },
     })
+}
+
+/// Checks the memory `--vary` holds beyond what one render holds (which the renderer checks):
+/// every frame's film until all are written (12 bytes per pixel), up to three more copies of
+/// the scene's triangles (the frames are rendered from copies with the parameter overridden)
+/// and, when re-shading with a variant part reading `inputs` registers, the first frame's
+/// cache: per camera sample its radiance (12 bytes) and, for the samples of the varied
+/// material (at most all of them), the variant's inputs and the sample's index.
+fn check_vary_memory(
+    scene: &Scene,
+    opts: &RenderOptions,
+    frames: usize,
+    inputs: Option<usize>,
+) -> Result<(), SceneError> {
+    let s = &scene.settings;
+    let (w, h) = opts.size.unwrap_or((s.width, s.height));
+    let pixels = w as u64 * h as u64;
+    let samples = pixels * opts.spp.unwrap_or(s.spp) as u64;
+    let films = pixels * 12 * frames as u64;
+    let copies = 3 * scene.triangles.len() as u64 * crate::scene::TRIANGLE_BYTES;
+    let cache = inputs.map_or(0, |n| samples * (12 + 4 + 4 * n as u64));
+    scene.limits.memory.check(
+        &scene.path,
+        &format!("--vary: {frames} frames of {w}x{h} and the cache of {samples} camera samples"),
+        films.saturating_add(copies).saturating_add(cache),
+    )
 }
 
 /// Why the frames must be full renders (`None`: they can be re-shaded).

@@ -1,7 +1,29 @@
 //! The packet path: rays → closest hits → hits sorted by material → packets of the VM's width
 //! with only the fields each program reads filled in → the VM → radiance. Host services
 //! (textures, shadow rays, secondary rays, radiosity, the light loop) are answered per packet
-//! by [`PacketHost`]; `trace` re-enters [`Renderer::shade_rays`] one level deeper.
+//! by [`PacketHost`]; `trace` re-enters the packet path one level deeper.
+//!
+//! # The ray budget
+//!
+//! `max_depth` bounds the depth of a camera sample's ray tree, not its size: two parallel
+//! glass panes grow it ×1.5 per level, `mirror(0.5) >> mirror(0.5)` in a box ×2. So every
+//! camera sample counts the secondary rays of its tree ([`RayBudget`]): the first
+//! [`RayBudget::split`] are traced as the shaders ask; beyond them, Russian roulette on the
+//! branching — each `trace` of a shading whose program may call `trace` up to `T` times per
+//! run (its static bound, [`Material::traces`]) is traced with probability `p = 1/T` and its
+//! radiance weighted by `1/p`. The estimate stays unbiased, and a shading spawns at most one
+//! secondary ray on average, so the rest of the tree grows like a path instead of a tree
+//! (`mirror(0.5) >> mirror(0.5)` becomes exactly a path tracer: weight 2 × 0.5 per bounce).
+//! Once the tree has traced [`RayBudget::max`] secondary rays, `trace` returns black (biased,
+//! but far beyond what the roulette leaves: in a depth-first tree it leaves at most the pending
+//! siblings along one path, each followed by a chain of expected length at most `max_depth`).
+//!
+//! The random numbers of the roulette come from the lane's own stream (the camera sample's,
+//! forked along its tree), and a sample's tree is traced depth-first in the order its own
+//! shaders call `trace`, whatever else shares its packets: a pixel's value still depends only
+//! on the pixel (any thread count, any `--tile`, any optimization level). A tree that stays
+//! within [`RayBudget::split`] draws no extra random number and is traced exactly as without a
+//! budget.
 
 use crate::camera::DiffRay;
 use crate::geometry::{offset_origin, Hit};
@@ -16,6 +38,54 @@ use std::time::{Duration, Instant};
 
 /// How many transparent layers (`opacity < 1`) a ray passes through before it stops.
 pub const MAX_LAYERS: u8 = 16;
+
+/// The secondary rays one camera sample's ray tree may trace (see the module documentation).
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct RayBudget {
+    /// Secondary rays per tree traced as asked; beyond, Russian roulette on the branching.
+    pub split: u32,
+    /// Secondary rays per tree at most; beyond, `trace` returns black.
+    pub max: u32,
+}
+
+impl Default for RayBudget {
+    /// 1024 rays traced as asked (a binary tree such as `glass()`'s is traced in full to
+    /// depth 9), 16 384 at most.
+    fn default() -> RayBudget {
+        RayBudget {
+            split: 1 << 10,
+            max: 1 << 14,
+        }
+    }
+}
+
+impl RayBudget {
+    /// The probability with which a `trace` is traced when its tree has traced `traced`
+    /// secondary rays, from a program that may call `trace` up to `traces` times per run.
+    pub fn survival(&self, traced: u32, traces: u64) -> f32 {
+        if traced < self.split || traces <= 1 {
+            1.0
+        } else {
+            1.0 / traces as f32
+        }
+    }
+
+    /// The most secondary rays one camera sample may trace when each shading calls `trace` at
+    /// most `branching` times and trees are at most `max_depth` deep: `Σ_{d=1..max_depth}
+    /// branching^d`, at most [`RayBudget::max`].
+    pub fn worst_case_rays(&self, branching: u64, max_depth: u32) -> u64 {
+        let cap = self.max as u64;
+        let (mut total, mut level) = (0u64, 1u64);
+        for _ in 0..max_depth {
+            level = level.saturating_mul(branching);
+            total = total.saturating_add(level);
+            if total >= cap || level == 0 {
+                break;
+            }
+        }
+        total.min(cap)
+    }
+}
 
 /// The registers of the built-in fields a program reads (and of `C`/`opacity`, which the
 /// renderer reads back).
@@ -117,6 +187,8 @@ pub struct Material {
     pub textures: Vec<usize>,
     /// The host services the program calls.
     pub services: Services,
+    /// The most `trace` calls one lane makes per run (the program's static bound).
+    pub traces: u64,
 }
 
 impl Material {
@@ -129,6 +201,8 @@ impl Material {
     ) -> Material {
         let regs = FieldRegs::of(program.program());
         let services = program.program().services();
+        let traces =
+            program.weighted_cost_bound(|op| matches!(op, poxel_vm::Op::Trace { .. }) as u64);
         Material {
             name: name.into(),
             program,
@@ -136,7 +210,14 @@ impl Material {
             regs,
             textures,
             services,
+            traces,
         }
+    }
+
+    /// True if the material may come out partly transparent (it writes `opacity`, or its
+    /// initial opacity is below 1).
+    pub fn may_be_transparent(&self) -> bool {
+        self.regs.opacity_out.is_some() || self.fields.opacity < 1.0
     }
 }
 
@@ -189,6 +270,8 @@ pub struct Worker {
     vms: Vec<Vm>,
     packets: Vec<Packet>,
     in_vm: bool,
+    /// The ray budget's counter of each current camera ray's tree: secondary rays traced.
+    tree_rays: Vec<u32>,
     /// The counters.
     pub stats: WorkerStats,
     /// Re-shading hook (`crate::reshade`): record the inputs of the variant program for the
@@ -229,6 +312,8 @@ pub(crate) struct CapturedPacket {
 /// What the host needs to know about one lane of a packet.
 #[derive(Copy, Clone, Debug)]
 struct LaneInfo {
+    /// The camera sample (ray tree) the lane belongs to.
+    tree: u32,
     ng: Vec3,
     triangle: u32,
     b1: f32,
@@ -355,9 +440,27 @@ fn put(p: &mut Packet, r: Option<Reg>, lane: usize, v: &[f32]) {
 }
 
 impl Renderer {
-    /// Radiance along each ray of `rays` at secondary-ray depth `depth`, into `out`.
+    /// Radiance along each ray of `rays` at secondary-ray depth `depth`, into `out`. Each ray
+    /// starts its own ray tree (a camera sample) with a fresh [`RayBudget`].
     pub fn shade_rays(&self, worker: &mut Worker, rays: &[RayQuery], depth: u32, out: &mut [Vec3]) {
+        worker.tree_rays.clear();
+        worker.tree_rays.resize(rays.len(), 0);
+        let trees: Vec<u32> = (0..rays.len() as u32).collect();
+        self.shade_tree_rays(worker, rays, &trees, depth, out);
+    }
+
+    /// [`Renderer::shade_rays`] for rays of the current trees: ray `i` belongs to tree
+    /// `trees[i]` (at most one ray per tree).
+    fn shade_tree_rays(
+        &self,
+        worker: &mut Worker,
+        rays: &[RayQuery],
+        trees: &[u32],
+        depth: u32,
+        out: &mut [Vec3],
+    ) {
         debug_assert_eq!(rays.len(), out.len());
+        debug_assert_eq!(rays.len(), trees.len());
         let nmat = self.materials.len();
         if worker.stats.samples.len() < nmat {
             worker.stats.samples.resize(nmat, 0);
@@ -391,6 +494,7 @@ impl Renderer {
         // partly transparent surfaces.
         let mut behind: Vec<(u32, f32)> = Vec::new();
         let mut behind_rays: Vec<RayQuery> = Vec::new();
+        let mut behind_trees: Vec<u32> = Vec::new();
         let width = self.packet_width;
         for (m, bucket) in buckets.iter().enumerate() {
             if bucket.is_empty() {
@@ -419,6 +523,7 @@ impl Renderer {
                     self.fill(&mut packet, mat, lane, &s, q, hit, depth);
                     let mut rng = q.rng;
                     lanes.push(LaneInfo {
+                        tree: trees[ri as usize],
                         ng: s.ng,
                         triangle: hit.triangle,
                         b1: hit.b1,
@@ -483,6 +588,7 @@ impl Renderer {
                             cap.transparent = true;
                         }
                         behind.push((ri as u32, opacity));
+                        behind_trees.push(trees[ri]);
                         behind_rays.push(RayQuery {
                             ray: DiffRay {
                                 origin: offset_origin(s.p, s.ng, q.ray.dir),
@@ -505,7 +611,7 @@ impl Renderer {
         // Step 3: what lies behind transparent surfaces, blended by opacity.
         if !behind_rays.is_empty() {
             let mut radiance = vec![Vec3::ZERO; behind_rays.len()];
-            self.shade_rays(worker, &behind_rays, depth, &mut radiance);
+            self.shade_tree_rays(worker, &behind_rays, &behind_trees, depth, &mut radiance);
             for (&(ri, opacity), l) in behind.iter().zip(radiance) {
                 let c = out[ri as usize];
                 out[ri as usize] = c * opacity + l * (1.0 - opacity);
@@ -665,7 +771,11 @@ impl Host for PacketHost<'_> {
         let n = self.lanes.len().min(active.len());
         let [or, og, ob] = out;
         let mut which = Vec::new();
+        let mut weights = Vec::new();
+        let mut trees = Vec::new();
         let mut queries = Vec::new();
+        let budget = self.renderer.scene.limits.rays;
+        let traces = self.renderer.materials[self.material].traces;
         for i in 0..n {
             if !active[i] {
                 continue;
@@ -683,7 +793,19 @@ impl Host for PacketHost<'_> {
                 continue;
             }
             let lane = &mut self.lanes[i];
+            // The ray budget of the lane's tree.
+            let traced = &mut self.worker.tree_rays[lane.tree as usize];
+            if *traced >= budget.max {
+                continue;
+            }
+            let p = budget.survival(*traced, traces);
+            if p < 1.0 && lane.rng.next_f32() >= p {
+                continue;
+            }
+            *traced += 1;
             which.push(i);
+            weights.push(p);
+            trees.push(lane.tree);
             queries.push(RayQuery {
                 ray: DiffRay {
                     origin: offset_origin(pos, lane.ng, d),
@@ -702,8 +824,10 @@ impl Host for PacketHost<'_> {
         }
         let mut radiance = vec![Vec3::ZERO; queries.len()];
         self.renderer
-            .shade_rays(self.worker, &queries, self.depth + 1, &mut radiance);
-        for (&i, c) in which.iter().zip(radiance) {
+            .shade_tree_rays(self.worker, &queries, &trees, self.depth + 1, &mut radiance);
+        for ((&i, c), &p) in which.iter().zip(radiance).zip(&weights) {
+            // Within the budget p is 1 and the radiance is kept as it is.
+            let c = if p < 1.0 { c / p } else { c };
             or[i] = c.x;
             og[i] = c.y;
             ob[i] = c.z;

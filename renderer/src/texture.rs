@@ -10,23 +10,101 @@
 //! prefix, are used as stored; all other 8-bit images are decoded from sRGB. Float images
 //! (EXR, HDR) are always linear.
 
+use crate::budget::MemoryBudget;
 use crate::error::SceneError;
 use std::path::{Path, PathBuf};
 
-/// One mip level, RGBA linear floats, row 0 at the top.
+/// The channels a texture stores, and how they expand to RGBA (as `image` converts them:
+/// grey replicated to red, green and blue, alpha 1 where there is none).
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+enum Layout {
+    /// One grey channel.
+    Gray,
+    /// Grey and alpha.
+    GrayAlpha,
+    /// Red, green, blue.
+    Rgb,
+    /// Red, green, blue, alpha.
+    Rgba,
+}
+
+impl Layout {
+    fn channels(self) -> usize {
+        match self {
+            Layout::Gray => 1,
+            Layout::GrayAlpha => 2,
+            Layout::Rgb => 3,
+            Layout::Rgba => 4,
+        }
+    }
+
+    fn has_alpha(self) -> bool {
+        matches!(self, Layout::GrayAlpha | Layout::Rgba)
+    }
+
+    #[inline(always)]
+    fn expand(self, t: [f32; 4]) -> [f32; 4] {
+        match self {
+            Layout::Gray => [t[0], t[0], t[0], 1.0],
+            Layout::GrayAlpha => [t[0], t[0], t[0], t[1]],
+            Layout::Rgb => [t[0], t[1], t[2], 1.0],
+            Layout::Rgba => t,
+        }
+    }
+}
+
+/// The texels of one level, `channels` values per texel, row 0 at the top.
+#[derive(Clone, Debug)]
+enum Texels {
+    /// 8-bit values as decoded; a value `v` means `table[v]` in a colour channel and
+    /// `v / 255` in alpha (what converting to floats and decoding sRGB gives).
+    U8(Vec<u8>),
+    /// Linear floats.
+    F32(Vec<f32>),
+}
+
+/// One mip level.
 #[derive(Clone, Debug)]
 struct Level {
     width: usize,
     height: usize,
-    texels: Vec<[f32; 4]>,
+    texels: Texels,
 }
 
-/// A loaded texture with its mip chain.
+/// A loaded texture with its mip chain. 8-bit images keep their decoded bytes as the finest
+/// level (no float copy); the coarser levels are linear floats; both keep only the channels
+/// the image has.
 #[derive(Clone, Debug)]
 pub struct Texture {
     /// The file.
     pub path: PathBuf,
+    layout: Layout,
+    /// The linear value of each 8-bit colour value.
+    table: Box<[f32; 256]>,
     levels: Vec<Level>,
+}
+
+/// An 8-bit value as a float in `[0, 1]`, exactly as `image` converts it.
+#[inline]
+fn unorm8(v: u8) -> f32 {
+    (v as f32 / u8::MAX as f32).clamp(0.0, 1.0)
+}
+
+/// A 16-bit value as a float in `[0, 1]`, exactly as `image` converts it.
+#[inline]
+fn unorm16(v: u16) -> f32 {
+    (v as f32 / u16::MAX as f32).clamp(0.0, 1.0)
+}
+
+/// The texels of the mip levels below a `width × height` level of `channels` floats each.
+fn mip_values(mut width: usize, mut height: usize, channels: usize) -> u64 {
+    let mut total = 0u64;
+    while width > 1 || height > 1 {
+        width = (width / 2).max(1);
+        height = (height / 2).max(1);
+        total = total.saturating_add((width * height * channels) as u64);
+    }
+    total
 }
 
 /// Checks that `path` exists and its header decodes (used for MTL references, which fall
@@ -87,8 +165,15 @@ pub fn linear_to_srgb(c: f32) -> f32 {
 }
 
 impl Texture {
-    /// Loads and decodes `path`; `linear` forces data (no sRGB decoding).
-    pub fn load(path: &Path, linear: bool) -> Result<Texture, SceneError> {
+    /// Loads and decodes `path`; `linear` forces data (no sRGB decoding). The decoded image,
+    /// the stored texture and its mips are checked against `memory` from the image's header
+    /// before decoding (the decoder's own limit is what is left of it), and the texture's
+    /// memory is held.
+    pub fn load(
+        path: &Path,
+        linear: bool,
+        memory: &mut MemoryBudget,
+    ) -> Result<Texture, SceneError> {
         let err = |message: String| SceneError::Texture {
             path: path.to_path_buf(),
             message,
@@ -96,42 +181,89 @@ impl Texture {
         if !path.is_file() {
             return Err(err("the file does not exist".into()));
         }
-        let img = image::ImageReader::open(path)
+        let mut reader = image::ImageReader::open(path)
             .map_err(|e| err(e.to_string()))?
             .with_guessed_format()
-            .map_err(|e| err(e.to_string()))?
-            .decode()
             .map_err(|e| err(e.to_string()))?;
+        let mut limits = image::Limits::default();
+        limits.max_alloc = Some(memory.remaining());
+        reader.limits(limits);
+        let decoder = reader.into_decoder().map_err(|e| err(e.to_string()))?;
+        let (w, h) = image::ImageDecoder::dimensions(&decoder);
+        let color = image::ImageDecoder::color_type(&decoder);
+        let decoded = image::ImageDecoder::total_bytes(&decoder);
+        let (w, h) = (w as usize, h as usize);
+        if w == 0 || h == 0 {
+            return Err(err("the image is empty".into()));
+        }
+        // What is stored: the decoded bytes themselves for 8-bit images, floats otherwise;
+        // then the float mips. The decoded image is dropped before the mips are built.
+        let channels = color.channel_count() as u64;
+        let eight_bit = color.bytes_per_pixel() as u64 == channels;
+        let texels = w as u64 * h as u64;
+        let base = if eight_bit {
+            decoded
+        } else {
+            texels * channels * 4
+        };
+        let mips = mip_values(w, h, channels as usize) * 4;
+        let peak = if eight_bit {
+            decoded + mips
+        } else {
+            (decoded + base).max(base + mips)
+        };
+        let what = format!("texture {w}x{h} {color:?} with its mips");
+        memory.check(path, &what, peak)?;
+        let img = image::DynamicImage::from_decoder(decoder).map_err(|e| err(e.to_string()))?;
         let is_float = matches!(
             img.color(),
             image::ColorType::Rgb32F | image::ColorType::Rgba32F
         );
         let decode_srgb = !is_float && !linear && !looks_like_data(path);
-        let rgba = img.to_rgba32f();
-        let (w, h) = (rgba.width() as usize, rgba.height() as usize);
-        if w == 0 || h == 0 {
-            return Err(err("the image is empty".into()));
-        }
-        let texels = rgba
-            .pixels()
-            .map(|p| {
-                let mut t = p.0;
-                if decode_srgb {
-                    for c in &mut t[..3] {
-                        *c = srgb_to_linear(*c);
-                    }
+        let colour = |x: f32| if decode_srgb { srgb_to_linear(x) } else { x };
+        let table: Box<[f32; 256]> = Box::new(std::array::from_fn(|v| colour(unorm8(v as u8))));
+        let floats = |values: Vec<f32>, layout: Layout| -> (Layout, Texels) {
+            let mut values = values;
+            let ch = layout.channels();
+            let colours = if layout.has_alpha() { ch - 1 } else { ch };
+            for t in values.chunks_exact_mut(ch) {
+                for c in &mut t[..colours] {
+                    *c = colour(*c);
                 }
-                t
-            })
-            .collect();
-        Ok(Texture::from_level(
+            }
+            (layout, Texels::F32(values))
+        };
+        use image::DynamicImage as D;
+        let wide = |v: &[u16]| v.iter().map(|&x| unorm16(x)).collect::<Vec<f32>>();
+        let (layout, base) = match img {
+            D::ImageLuma8(b) => (Layout::Gray, Texels::U8(b.into_raw())),
+            D::ImageLumaA8(b) => (Layout::GrayAlpha, Texels::U8(b.into_raw())),
+            D::ImageRgb8(b) => (Layout::Rgb, Texels::U8(b.into_raw())),
+            D::ImageRgba8(b) => (Layout::Rgba, Texels::U8(b.into_raw())),
+            D::ImageLuma16(b) => floats(wide(b.as_raw()), Layout::Gray),
+            D::ImageLumaA16(b) => floats(wide(b.as_raw()), Layout::GrayAlpha),
+            D::ImageRgb16(b) => floats(wide(b.as_raw()), Layout::Rgb),
+            D::ImageRgba16(b) => floats(wide(b.as_raw()), Layout::Rgba),
+            D::ImageRgb32F(b) => floats(b.into_raw(), Layout::Rgb),
+            D::ImageRgba32F(b) => floats(b.into_raw(), Layout::Rgba),
+            other => floats(other.into_rgba32f().into_raw(), Layout::Rgba),
+        };
+        let texture = Texture::from_level(
             path.to_path_buf(),
+            layout,
+            table,
             Level {
                 width: w,
                 height: h,
-                texels,
+                texels: base,
             },
-        ))
+        );
+        memory.hold(
+            path,
+            &format!("texture {}", path.display()),
+            texture.bytes(),
+        )?;
+        Ok(texture)
     }
 
     /// A texture from linear RGBA texels (row 0 at the top), for tests and procedural images.
@@ -140,43 +272,87 @@ impl Texture {
         assert_eq!(texels.len(), width * height);
         Texture::from_level(
             PathBuf::from("<memory>"),
+            Layout::Rgba,
+            Box::new(std::array::from_fn(|v| unorm8(v as u8))),
             Level {
                 width,
                 height,
-                texels,
+                texels: Texels::F32(texels.into_iter().flatten().collect()),
             },
         )
     }
 
-    fn from_level(path: PathBuf, base: Level) -> Texture {
-        let mut levels = vec![base];
-        while let Some(last) = levels.last() {
+    fn from_level(path: PathBuf, layout: Layout, table: Box<[f32; 256]>, base: Level) -> Texture {
+        let mut t = Texture {
+            path,
+            layout,
+            table,
+            levels: vec![base],
+        };
+        let ch = layout.channels();
+        while let Some(last) = t.levels.last() {
             if last.width == 1 && last.height == 1 {
                 break;
             }
+            let level = t.levels.len() - 1;
             let (w, h) = ((last.width / 2).max(1), (last.height / 2).max(1));
-            let mut texels = Vec::with_capacity(w * h);
+            let mut texels = Vec::with_capacity(w * h * ch);
             for y in 0..h {
                 for x in 0..w {
                     let mut acc = [0.0f32; 4];
                     for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
                         let sx = (2 * x + dx).min(last.width - 1);
                         let sy = (2 * y + dy).min(last.height - 1);
-                        let t = last.texels[sy * last.width + sx];
-                        for c in 0..4 {
-                            acc[c] += t[c];
+                        let v = t.stored(level, sx, sy);
+                        for c in 0..ch {
+                            acc[c] += v[c];
                         }
                     }
-                    texels.push(acc.map(|a| a * 0.25));
+                    texels.extend(acc[..ch].iter().map(|a| a * 0.25));
                 }
             }
-            levels.push(Level {
+            t.levels.push(Level {
                 width: w,
                 height: h,
-                texels,
+                texels: Texels::F32(texels),
             });
         }
-        Texture { path, levels }
+        t
+    }
+
+    /// The stored channels of texel `(x, y)` of `level` as linear floats (the first
+    /// `layout.channels()` entries).
+    #[inline(always)]
+    fn stored(&self, level: usize, x: usize, y: usize) -> [f32; 4] {
+        let l = &self.levels[level];
+        let ch = self.layout.channels();
+        let i = (y * l.width + x) * ch;
+        let mut out = [0.0; 4];
+        match &l.texels {
+            Texels::U8(v) => {
+                for c in 0..ch {
+                    out[c] = self.table[v[i + c] as usize];
+                }
+                if self.layout.has_alpha() {
+                    out[ch - 1] = unorm8(v[i + ch - 1]);
+                }
+            }
+            Texels::F32(v) => out[..ch].copy_from_slice(&v[i..i + ch]),
+        }
+        out
+    }
+
+    /// The bytes the texture holds.
+    pub fn bytes(&self) -> u64 {
+        let levels: u64 = self
+            .levels
+            .iter()
+            .map(|l| match &l.texels {
+                Texels::U8(v) => v.len() as u64,
+                Texels::F32(v) => v.len() as u64 * 4,
+            })
+            .sum();
+        levels + std::mem::size_of::<[f32; 256]>() as u64
     }
 
     /// The number of mip levels.
@@ -194,7 +370,7 @@ impl Texture {
         let wrap = |i: f32, n: usize| -> usize { (i as i64).rem_euclid(n as i64) as usize };
         let (xa, xb) = (wrap(x0, l.width), wrap(x0 + 1.0, l.width));
         let (ya, yb) = (wrap(y0, l.height), wrap(y0 + 1.0, l.height));
-        let t = |x: usize, y: usize| l.texels[y * l.width + x];
+        let t = |x: usize, y: usize| self.layout.expand(self.stored(level, x, y));
         let (a, b, c, d) = (t(xa, ya), t(xb, ya), t(xa, yb), t(xb, yb));
         let mut out = [0.0; 4];
         for k in 0..4 {
@@ -270,7 +446,8 @@ mod tests {
 
     #[test]
     fn missing_files_name_the_file() {
-        let e = Texture::load(Path::new("/nonexistent/x.png"), false).unwrap_err();
+        let mut memory = MemoryBudget::new(1 << 30);
+        let e = Texture::load(Path::new("/nonexistent/x.png"), false, &mut memory).unwrap_err();
         assert!(e.to_string().contains("/nonexistent/x.png"), "{e}");
     }
 }

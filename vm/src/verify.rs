@@ -564,14 +564,8 @@ fn check_layout(p: &Program) -> Result<Vec<Owner>, VerifyError> {
 
 /// An open structure during [`check_code`].
 enum Frame {
-    If {
-        at: usize,
-        else_at: Option<usize>,
-    },
-    Loop {
-        at: usize,
-        loop_if: Option<usize>,
-    },
+    If { at: usize, else_at: Option<usize> },
+    Loop { at: usize, loop_if: Option<usize> },
 }
 
 /// Checks every op on its own and the control structure; returns the deepest nesting and

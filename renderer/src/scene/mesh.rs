@@ -41,9 +41,101 @@ pub fn parse_texture_option_string(s: &str) -> Option<String> {
     name
 }
 
-/// Loads an OBJ with its MTL into the builder's triangles and materials.
+/// What an OBJ file holds, counted by [`scan_obj`] before tobj parses it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ObjCounts {
+    /// `v`, `vt` and `vn` statements.
+    pub attributes: u64,
+    /// Face corners (vertex references of `f` statements).
+    pub corners: u64,
+    /// Triangles after fan triangulation (`n − 2` per face of `n` corners).
+    pub triangles: u64,
+    /// `o` and `g` statements (each may start a model).
+    pub groups: u64,
+    /// The longest line in bytes (tobj reads line by line).
+    pub longest_line: u64,
+}
+
+impl ObjCounts {
+    /// An upper bound of tobj's working memory while it parses the file (GPU load options:
+    /// triangulated, one index per vertex), from measurements of tobj 4: about 35 bytes per
+    /// face corner for the parsed faces, up to 111 bytes per distinct vertex (at most one per
+    /// corner) for the single-index meshes and their hash map, the raw attribute arrays and
+    /// the index lists, with the doubling of growing vectors.
+    pub fn tobj_bytes(&self) -> u64 {
+        let per_corner = 48 + 128;
+        self.corners
+            .saturating_mul(per_corner)
+            .saturating_add(self.attributes.saturating_mul(24))
+            .saturating_add(self.triangles.saturating_mul(24))
+            .saturating_add(self.groups.saturating_mul(512))
+            .saturating_add(self.longest_line.saturating_mul(2))
+    }
+}
+
+/// Counts the statements of the OBJ file `path` in one pass over its bytes (no line is held in
+/// memory, so a file without line breaks costs nothing but the reading).
+pub fn scan_obj(path: &Path) -> std::io::Result<ObjCounts> {
+    use std::io::Read;
+    let mut file = std::fs::File::open(path)?;
+    let mut counts = ObjCounts::default();
+    let mut buf = vec![0u8; 1 << 16];
+    // Per line: the keyword's first bytes, whether it is complete, the tokens after it.
+    let (mut keyword, mut keyword_len, mut in_keyword) = ([0u8; 3], 0usize, true);
+    let (mut tokens, mut in_token, mut line_len) = (0u64, false, 0u64);
+    let mut finish_line = |keyword: &[u8], tokens: u64, line_len: u64| {
+        counts.longest_line = counts.longest_line.max(line_len);
+        match keyword {
+            b"v" | b"vt" | b"vn" => counts.attributes += 1,
+            b"f" => {
+                counts.corners += tokens;
+                counts.triangles += tokens.saturating_sub(2);
+            }
+            b"o" | b"g" => counts.groups += 1,
+            _ => {}
+        }
+    };
+    loop {
+        let n = match file.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        for &c in &buf[..n] {
+            if c == b'\n' {
+                finish_line(&keyword[..keyword_len.min(3)], tokens, line_len);
+                (keyword_len, in_keyword, tokens, in_token, line_len) = (0, true, 0, false, 0);
+                continue;
+            }
+            line_len += 1;
+            let blank = c.is_ascii_whitespace();
+            if in_keyword {
+                if blank {
+                    in_keyword = keyword_len == 0;
+                } else {
+                    if keyword_len < 3 {
+                        keyword[keyword_len] = c;
+                    }
+                    keyword_len += 1;
+                }
+            } else if !blank && !in_token {
+                tokens += 1;
+                in_token = true;
+            } else if blank {
+                in_token = false;
+            }
+        }
+    }
+    finish_line(&keyword[..keyword_len.min(3)], tokens, line_len);
+    Ok(counts)
+}
+
+/// Loads an OBJ with its MTL into the builder's triangles and materials; `what` names the
+/// object for messages.
 pub(super) fn load_obj(
     b: &mut Builder,
+    what: &str,
     path: &Path,
     xf: &Affine3A,
     forced: Option<u32>,
@@ -55,6 +147,23 @@ pub(super) fn load_obj(
             message: "the file does not exist".into(),
         });
     }
+    // The memory tobj and the triangles will need, before tobj allocates it.
+    let counts = scan_obj(path).map_err(|e| SceneError::Mesh {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let what = format!("{what} ({})", path.display());
+    b.limits.memory.check(
+        path,
+        &format!(
+            "{what}: parsing {} face corners with tobj",
+            super::Count(counts.corners)
+        ),
+        counts
+            .tobj_bytes()
+            .saturating_add(counts.triangles.saturating_mul(super::TRIANGLE_BYTES)),
+    )?;
+    b.reserve_triangles_of(path, &what, counts.triangles)?;
     let (models, mtls) =
         tobj::load_obj(path, &tobj::GPU_LOAD_OPTIONS).map_err(|e| SceneError::Mesh {
             path: path.to_path_buf(),
@@ -328,9 +437,15 @@ pub(super) fn transformed(t: Triangle, xf: &Affine3A) -> Triangle {
     }
 }
 
-/// A UV sphere with `rings` latitude bands and `2·rings` longitude segments, smooth normals and
-/// uv = (longitude / 2π, latitude / π).
-pub(super) fn sphere(c: Vec3, r: f32, rings: u32, material: u32) -> Vec<Triangle> {
+/// The most triangles [`sphere`] makes: two per cell of `rings × 2·rings` (the poles' are
+/// degenerate and dropped).
+pub(super) fn sphere_triangles(rings: u32) -> u64 {
+    rings as u64 * rings as u64 * 4
+}
+
+/// Appends to `out` a UV sphere with `rings` latitude bands and `2·rings` longitude segments,
+/// smooth normals and uv = (longitude / 2π, latitude / π).
+pub(super) fn sphere(out: &mut Vec<Triangle>, c: Vec3, r: f32, rings: u32, material: u32) {
     let segs = rings * 2;
     let vertex = |i: u32, j: u32| -> (Vec3, Vec3, Vec2) {
         let theta = std::f32::consts::PI * i as f32 / rings as f32;
@@ -348,7 +463,6 @@ pub(super) fn sphere(c: Vec3, r: f32, rings: u32, material: u32) -> Vec<Triangle
             Vec2::new(j as f32 / segs as f32, 1.0 - i as f32 / rings as f32),
         )
     };
-    let mut out = Vec::with_capacity((rings * segs * 2) as usize);
     for i in 0..rings {
         for j in 0..segs {
             let a = vertex(i, j);
@@ -368,7 +482,6 @@ pub(super) fn sphere(c: Vec3, r: f32, rings: u32, material: u32) -> Vec<Triangle
             }
         }
     }
-    out
 }
 
 #[cfg(test)]
@@ -402,7 +515,10 @@ mod tests {
 
     #[test]
     fn sphere_faces_outwards() {
-        for t in sphere(Vec3::ZERO, 2.0, 8, 0) {
+        let mut tris = Vec::new();
+        sphere(&mut tris, Vec3::ZERO, 2.0, 8, 0);
+        assert!(tris.len() as u64 <= sphere_triangles(8));
+        for t in tris {
             let ng = (t.p[1] - t.p[0]).cross(t.p[2] - t.p[0]);
             let centre = (t.p[0] + t.p[1] + t.p[2]) / 3.0;
             assert!(ng.dot(centre) > 0.0, "{t:?}");

@@ -13,13 +13,14 @@
 mod mesh;
 pub mod schema;
 
+use crate::budget::{Limits, Size};
 use crate::camera::Camera;
 use crate::error::SceneError;
 use glam::{Vec2, Vec3};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-pub use mesh::parse_texture_option_string;
+pub use mesh::{parse_texture_option_string, scan_obj, ObjCounts};
 
 /// Largest accepted image side, samples per pixel and ray depth: beyond these a scene is more
 /// likely a typo than a request.
@@ -231,16 +232,34 @@ pub struct Scene {
     pub triangles: Vec<Triangle>,
     /// Problems that had a fallback.
     pub warnings: Vec<String>,
+    /// What preparing and rendering the scene may use; its memory budget holds the
+    /// triangles (and later the textures, BVH and radiosity of the renderer).
+    pub limits: Limits,
 }
 
-/// Reads and validates the scene at `path`, loading every OBJ/MTL it references.
+/// Bytes one scene [`Triangle`] takes.
+pub const TRIANGLE_BYTES: u64 = std::mem::size_of::<Triangle>() as u64;
+
+/// Reads and validates the scene at `path`, loading every OBJ/MTL it references, within the
+/// machine's default [`Limits`].
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    load_with(path, Limits::default())
+}
+
+/// Like [`load`], within `limits`: an object whose triangles (with the BVH they need) do not
+/// fit the memory budget is an error before it is built.
+pub fn load_with(path: &Path, limits: Limits) -> Result<Scene, SceneError> {
     let text = std::fs::read_to_string(path).map_err(|e| SceneError::read(path, e))?;
-    load_str(path, &text)
+    load_str_with(path, &text, limits)
 }
 
 /// Like [`load`], with the scene text given (`path` names it and anchors relative paths).
 pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
+    load_str_with(path, text, Limits::default())
+}
+
+/// Like [`load_with`], with the scene text given.
+pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, SceneError> {
     let file: schema::SceneFile = toml::from_str(text).map_err(|e| {
         let (line, column) = e
             .span()
@@ -264,6 +283,7 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         by_name: BTreeMap::new(),
         triangles: Vec::new(),
         warnings: Vec::new(),
+        limits,
     };
     let settings = b.settings(&file.render)?;
     let camera = b.camera(&file.camera, settings.width, settings.height)?;
@@ -278,6 +298,8 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         b.object(i, o)?;
     }
     let shader_files = file.shaders.iter().map(|s| dir.join(s)).collect();
+    // Vec growth may have left up to twice the room; the budget holds what is kept.
+    b.triangles.shrink_to_fit();
     Ok(Scene {
         path: path.to_path_buf(),
         dir,
@@ -288,7 +310,23 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         shader_files,
         triangles: b.triangles,
         warnings: b.warnings,
+        limits: b.limits,
     })
+}
+
+/// A count shown as `512`, `33.5 k`, `67.1 M`.
+#[derive(Copy, Clone, Debug)]
+pub(crate) struct Count(pub u64);
+
+impl std::fmt::Display for Count {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            n if n < 10_000 => write!(f, "{n}"),
+            n if n < 1_000_000 => write!(f, "{:.1} k", n as f64 / 1e3),
+            n if n < 1_000_000_000 => write!(f, "{:.1} M", n as f64 / 1e6),
+            n => write!(f, "{:.1} G", n as f64 / 1e9),
+        }
+    }
 }
 
 /// 1-based line and column of byte offset `at` in `text`.
@@ -307,9 +345,45 @@ struct Builder {
     by_name: BTreeMap<String, u32>,
     triangles: Vec<Triangle>,
     warnings: Vec<String>,
+    limits: Limits,
 }
 
 impl Builder {
+    /// Holds the memory of `count` more triangles for `what`, after checking that they fit
+    /// with the working memory of the BVH all the scene's triangles will need (so a scene
+    /// too large to render is refused before its triangles are made).
+    fn reserve_triangles(&mut self, what: &str, count: u64) -> Result<(), SceneError> {
+        let path = self.path.clone();
+        self.reserve_triangles_of(&path, what, count)
+    }
+
+    /// [`Builder::reserve_triangles`] for triangles from the file `path`.
+    fn reserve_triangles_of(
+        &mut self,
+        path: &Path,
+        what: &str,
+        count: u64,
+    ) -> Result<(), SceneError> {
+        let total = self.triangles.len() as u64 + count;
+        let bytes = count.saturating_mul(TRIANGLE_BYTES);
+        let bvh = total.saturating_mul(crate::geometry::BUILD_BYTES_PER_TRIANGLE);
+        let description = format!("{what}: {} triangles", Count(count));
+        self.limits.memory.check(
+            path,
+            &format!(
+                "{description} ({}), then the BVH of all {} triangles ({})",
+                Size(bytes),
+                Count(total),
+                Size(bvh)
+            ),
+            bytes.saturating_add(bvh),
+        )?;
+        self.limits.memory.hold(path, &description, bytes)?;
+        self.triangles
+            .reserve(usize::try_from(count).unwrap_or(usize::MAX));
+        Ok(())
+    }
+
     fn invalid(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
         SceneError::invalid(&self.path, field, message)
     }
@@ -581,6 +655,7 @@ impl Builder {
                 }
                 if let Some(m) = material {
                     let id = self.material_id(&f("material"), m)?;
+                    self.reserve_triangles(&format!("lights[{i}] (quad)"), 2)?;
                     self.triangles
                         .extend(mesh::quad(corner, edge_u, edge_v, id));
                 }
@@ -617,7 +692,7 @@ impl Builder {
                     );
                 }
                 let path = self.dir.join(file);
-                mesh::load_obj(self, &path, &xf, forced, &mapped)?;
+                mesh::load_obj(self, &format!("objects[{i}]"), &path, &xf, forced, &mapped)?;
             }
             schema::ObjectSection::Sphere {
                 center,
@@ -635,7 +710,11 @@ impl Builder {
                     return Err(self.invalid(f("rings"), "must be in 3..=4096"));
                 }
                 let id = self.material_id(&f("material"), material)?;
-                self.triangles.extend(mesh::sphere(c, r, rings, id));
+                self.reserve_triangles(
+                    &format!("sphere objects[{i}] rings = {rings}"),
+                    mesh::sphere_triangles(rings),
+                )?;
+                mesh::sphere(&mut self.triangles, c, r, rings, id);
             }
             schema::ObjectSection::Plane {
                 point,
@@ -650,6 +729,7 @@ impl Builder {
                     return Err(self.invalid(f("size"), "must be positive"));
                 }
                 let id = self.material_id(&f("material"), material)?;
+                self.reserve_triangles(&format!("plane objects[{i}]"), 2)?;
                 let (t, b) = n.any_orthonormal_pair();
                 let corner = p - (t + b) * (s * 0.5);
                 self.triangles.extend(mesh::quad(corner, t * s, b * s, id));
@@ -667,6 +747,7 @@ impl Builder {
                     return Err(self.invalid(f("edge_v"), "the quad has zero area"));
                 }
                 let id = self.material_id(&f("material"), material)?;
+                self.reserve_triangles(&format!("quad objects[{i}]"), 2)?;
                 self.triangles.extend(mesh::quad(c, u, v, id));
             }
             schema::ObjectSection::Box {
@@ -682,6 +763,7 @@ impl Builder {
                 }
                 let xf = self.transform(&f("transform"), transform)?;
                 let id = self.material_id(&f("material"), material)?;
+                self.reserve_triangles(&format!("box objects[{i}]"), 12)?;
                 let tris = mesh::cuboid(lo, hi, id);
                 self.triangles
                     .extend(tris.into_iter().map(|t| mesh::transformed(t, &xf)));

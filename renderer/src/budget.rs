@@ -1,0 +1,540 @@
+//! Budgets that keep accepted input from exhausting the machine: memory, estimated before it
+//! is allocated and held against a limit (`poxel render --memory-limit SIZE`); the frame's
+//! worst-case time, estimated before rendering and refused above a threshold unless forced
+//! (`--force`); and the number of worker threads.
+//!
+//! # Memory
+//!
+//! Every stage that allocates in proportion to its input asks its [`MemoryBudget`] first: the
+//! scene loader for each object's triangles (with the BVH they will need), OBJ parsing for
+//! tobj's working memory, textures at their stored size with mips (and the decoder's buffer,
+//! whose limit [`image::Limits`] is set from what is left), the BVH build, radiosity patches,
+//! the film of the band being rendered with the renderer's working memory, and the `--vary`
+//! caches. What stays allocated is *held*; working memory is only *checked* (it is freed
+//! before the next stage). Over the limit is an error before anything is allocated
+//! ([`SceneError::MemoryLimit`]), with the estimate and the limit.
+//!
+//! The estimates are upper bounds from sizes in this crate and per-item figures measured on
+//! the libraries (tobj, obvhs, image): the measurements are next to the constants.
+//!
+//! The default limit ([`machine_memory_limit`]) is three quarters of the machine's memory
+//! (`MemTotal` in `/proc/meminfo`), at most what is available now (`MemAvailable`) and at
+//! most a cgroup memory limit if one is set; where `/proc/meminfo` cannot be read it is
+//! [`FALLBACK_MEMORY_LIMIT`].
+//!
+//! # Frame time
+//!
+//! [`Renderer::frame_cost`] bounds the frame's time from the programs' weighted cost bounds
+//! ([`poxel_vm::VerifiedProgram::weighted_cost_bound`], each op weighted by its cost measured
+//! on the development machine, [`op_nanoseconds`]), the number of samples, the worst-case
+//! number of secondary rays per camera sample under the ray budget
+//! ([`crate::shade::RayBudget::worst_case_rays`]) and the transparent layers a ray may pass.
+//! Packets are assumed full (they are for camera rays; secondary rays spread over several
+//! materials fill them less), so the figure is a worst case of the *work*, meant to catch
+//! frames that would take days, not to predict seconds. Above
+//! [`DEFAULT_MAX_FRAME_SECONDS`] the render is refused ([`SceneError::FrameCost`]) unless
+//! [`Limits::max_frame_seconds`] is `None`.
+
+use crate::error::SceneError;
+use crate::shade::RayBudget;
+use crate::Renderer;
+use poxel_vm::Op;
+use std::fmt;
+use std::path::Path;
+
+/// The limit when the machine's memory cannot be read (no `/proc/meminfo`): 4 GiB.
+pub const FALLBACK_MEMORY_LIMIT: u64 = 4 << 30;
+/// Frames whose worst-case time is estimated above this many seconds (one hour) are refused
+/// unless forced.
+pub const DEFAULT_MAX_FRAME_SECONDS: f64 = 3600.0;
+/// At most this many worker threads per core (`--threads`): more only adds start-up time and
+/// memory (each thread keeps its own packets).
+pub const MAX_THREADS_PER_CORE: usize = 4;
+
+/// What a render may use: memory, frame time and secondary rays.
+#[derive(Clone, Debug)]
+pub struct Limits {
+    /// The memory limit and what is held of it.
+    pub memory: MemoryBudget,
+    /// Refuse frames estimated to take longer than this (seconds); `None` renders them anyway
+    /// (`--force`).
+    pub max_frame_seconds: Option<f64>,
+    /// Secondary rays per camera sample.
+    pub rays: RayBudget,
+}
+
+impl Default for Limits {
+    /// The machine's default memory limit, [`DEFAULT_MAX_FRAME_SECONDS`] and the default
+    /// ray budget.
+    fn default() -> Limits {
+        Limits::with_memory(machine_memory_limit())
+    }
+}
+
+impl Limits {
+    /// The default limits with a memory limit of `bytes`.
+    pub fn with_memory(bytes: u64) -> Limits {
+        Limits {
+            memory: MemoryBudget::new(bytes),
+            max_frame_seconds: Some(DEFAULT_MAX_FRAME_SECONDS),
+            rays: RayBudget::default(),
+        }
+    }
+}
+
+/// A memory limit and the estimated bytes held against it.
+#[derive(Clone, Debug)]
+pub struct MemoryBudget {
+    limit: u64,
+    held: u64,
+    /// The largest item held, for messages.
+    largest: Option<(String, u64)>,
+}
+
+impl MemoryBudget {
+    /// A budget of `limit` bytes with nothing held.
+    pub fn new(limit: u64) -> MemoryBudget {
+        MemoryBudget {
+            limit,
+            held: 0,
+            largest: None,
+        }
+    }
+
+    /// The limit in bytes.
+    pub fn limit(&self) -> u64 {
+        self.limit
+    }
+
+    /// The bytes held so far.
+    pub fn held(&self) -> u64 {
+        self.held
+    }
+
+    /// The bytes still free.
+    pub fn remaining(&self) -> u64 {
+        self.limit.saturating_sub(self.held)
+    }
+
+    /// Checks that `bytes` more for `what` fit beside what is held, without holding them
+    /// (working memory). The error names `path` (the file the item comes from) and `what`.
+    pub fn check(&self, path: &Path, what: &str, bytes: u64) -> Result<(), SceneError> {
+        let needed = self.held.saturating_add(bytes);
+        if needed <= self.limit {
+            return Ok(());
+        }
+        let mut what = format!("{what}: {}", Size(bytes));
+        if let Some((largest, size)) = &self.largest {
+            if *size > bytes / 4 {
+                what.push_str(&format!("; already held: {largest}: {}", Size(*size)));
+            }
+        }
+        Err(SceneError::MemoryLimit {
+            path: path.to_path_buf(),
+            needed,
+            limit: self.limit,
+            what,
+        })
+    }
+
+    /// [`MemoryBudget::check`], then holds the bytes.
+    pub fn hold(&mut self, path: &Path, what: &str, bytes: u64) -> Result<(), SceneError> {
+        self.check(path, what, bytes)?;
+        self.held += bytes;
+        if self.largest.as_ref().is_none_or(|(_, b)| bytes > *b) {
+            self.largest = Some((what.to_string(), bytes));
+        }
+        Ok(())
+    }
+}
+
+/// A byte count shown as `7.2 GiB`, `512.0 MiB`, `640 B`.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct Size(pub u64);
+
+impl fmt::Display for Size {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        const UNITS: [&str; 6] = ["KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
+        if self.0 < 1024 {
+            return write!(f, "{} B", self.0);
+        }
+        let mut x = self.0 as f64 / 1024.0;
+        let mut unit = 0;
+        while x >= 1024.0 && unit + 1 < UNITS.len() {
+            x /= 1024.0;
+            unit += 1;
+        }
+        write!(f, "{x:.1} {}", UNITS[unit])
+    }
+}
+
+/// Parses a memory size: a number of bytes with an optional binary unit `K`, `M`, `G` or `T`
+/// (also written `KB`/`KiB`, any case), e.g. `8G`, `512M`, `1.5G`, `1000000`. At least 1 MiB,
+/// at most 1 EiB.
+pub fn parse_size(text: &str) -> Result<u64, String> {
+    let t = text.trim();
+    let digits = t
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(t.len());
+    let (number, unit) = t.split_at(digits);
+    let number: f64 = number
+        .parse()
+        .map_err(|_| format!("`{text}`: expected a size such as 8G or 512M"))?;
+    let shift = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 0,
+        "k" | "kb" | "kib" => 10,
+        "m" | "mb" | "mib" => 20,
+        "g" | "gb" | "gib" => 30,
+        "t" | "tb" | "tib" => 40,
+        _ => {
+            return Err(format!(
+                "`{text}`: unknown unit `{unit}` (use K, M, G or T)"
+            ))
+        }
+    };
+    let bytes = number * (1u64 << shift) as f64;
+    if !(bytes >= (1u64 << 20) as f64 && bytes <= (1u64 << 60) as f64) {
+        return Err(format!("`{text}`: must be between 1M and 1024P"));
+    }
+    Ok(bytes as u64)
+}
+
+/// The default memory limit: three quarters of `MemTotal`, at most `MemAvailable` and at most
+/// a cgroup limit (v2 `memory.max` or v1 `memory.limit_in_bytes`); [`FALLBACK_MEMORY_LIMIT`]
+/// where `/proc/meminfo` cannot be read.
+pub fn machine_memory_limit() -> u64 {
+    let Ok(info) = std::fs::read_to_string("/proc/meminfo") else {
+        return FALLBACK_MEMORY_LIMIT;
+    };
+    let field = |name: &str| -> Option<u64> {
+        let line = info.lines().find(|l| l.starts_with(name))?;
+        let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kib.saturating_mul(1024))
+    };
+    let Some(total) = field("MemTotal:") else {
+        return FALLBACK_MEMORY_LIMIT;
+    };
+    let mut limit = total / 4 * 3;
+    if let Some(available) = field("MemAvailable:") {
+        limit = limit.min(available);
+    }
+    for cgroup in [
+        "/sys/fs/cgroup/memory.max",
+        "/sys/fs/cgroup/memory/memory.limit_in_bytes",
+    ] {
+        let value = std::fs::read_to_string(cgroup).ok();
+        if let Some(bytes) = value.and_then(|v| v.trim().parse::<u64>().ok()) {
+            limit = limit.min(bytes / 4 * 3);
+        }
+    }
+    limit.max(1 << 20)
+}
+
+/// The working memory and the kept memory (bytes) of the radiosity solution of a scene of
+/// `triangles` triangles. The solver coarsens its patches to at most
+/// [`MAX_PATCHES`](crate::radiosity::MAX_PATCHES) but keeps one per triangle at least, and
+/// has up to three grid vertices per patch. Kept: the patches with their radiance, the
+/// vertex radiance, two words per triangle. Working: the unshot power and gains, the
+/// form-factor cache (or one row), and the vertex interpolation's hash map and keys.
+pub fn radiosity_bytes(triangles: u64) -> (u64, u64) {
+    use crate::radiosity::{Patch, MAX_CACHED_FORM_FACTORS, MAX_PATCHES};
+    let patches = triangles.max(MAX_PATCHES as u64);
+    let vertices = patches.saturating_mul(3);
+    let patch = std::mem::size_of::<Patch>() as u64 + 12;
+    let kept = patches
+        .saturating_mul(patch)
+        .saturating_add(vertices.saturating_mul(12))
+        .saturating_add(triangles.saturating_mul(8));
+    let cache = patches
+        .saturating_mul(patches)
+        .min(MAX_CACHED_FORM_FACTORS as u64)
+        .max(patches)
+        .saturating_mul(4);
+    // A hash map entry of the interpolation (48-byte key, 16-byte value, control byte,
+    // load factor 7/8, doubling) and an optional key per vertex.
+    let working = cache
+        .saturating_add(patches.saturating_mul(24))
+        .saturating_add(vertices.saturating_mul(2 * 80 + 56));
+    (working, kept)
+}
+
+/// The largest `--threads` accepted on this machine: [`MAX_THREADS_PER_CORE`] per core.
+pub fn max_threads() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cores * MAX_THREADS_PER_CORE
+}
+
+/// Checks a requested thread count: at least 1, at most [`max_threads`].
+pub fn check_threads(threads: usize) -> Result<usize, String> {
+    let max = max_threads();
+    if threads == 0 {
+        return Err("--threads must be at least 1".into());
+    }
+    if threads > max {
+        return Err(format!(
+            "--threads {threads} is more than {max} ({MAX_THREADS_PER_CORE} per core on this \
+             machine)"
+        ));
+    }
+    Ok(threads)
+}
+
+/// Nanoseconds one op costs over a full packet of 64 lanes, measured on the development
+/// machine (`cargo bench --bench vm -- op_cost`: 21 ns for `add`, 142 for `sin`, 155 for
+/// `exp`, 548 for `pow` with a different exponent per lane, 800 for 3-d `noise`, 970 for one
+/// 3-d `fbm` octave), for the frame estimate. Host services count their per-lane work (a
+/// texture lookup, a shadow ray, the BVH query of a secondary ray; the shading of the
+/// secondary ray is counted separately).
+pub fn op_nanoseconds(op: &Op) -> u64 {
+    let n = |s: &poxel_vm::Shape| s.n() as u64;
+    match op {
+        Op::Noise { s, .. } => NOISE_NS * n(s),
+        // Octaves are clamped to 16 by the interpreter.
+        Op::Fbm { s, .. } => 16 * NOISE_NS * n(s),
+        Op::Pow { s, .. } => POW_NS * n(s),
+        Op::Atan2 { s, .. }
+        | Op::Sin { s, .. }
+        | Op::Cos { s, .. }
+        | Op::Tan { s, .. }
+        | Op::Asin { s, .. }
+        | Op::Acos { s, .. }
+        | Op::Atan { s, .. }
+        | Op::Exp { s, .. }
+        | Op::Log { s, .. } => TRANSCENDENTAL_NS * n(s),
+        Op::Texture { .. } => TEXTURE_NS,
+        Op::Visible { .. } | Op::Trace { .. } => RAY_NS * 64,
+        Op::LightSample { .. } => LIGHT_SAMPLE_NS,
+        Op::Radiosity { .. } => RADIOSITY_NS,
+        _ => PLAIN_NS,
+    }
+}
+
+/// An arithmetic, move, mask or control op over a packet.
+const PLAIN_NS: u64 = 25;
+/// `exp`, `log`, the trigonometric functions, per component.
+const TRANSCENDENTAL_NS: u64 = 200;
+/// `pow`, per component.
+const POW_NS: u64 = 600;
+/// One noise octave, per dimension.
+const NOISE_NS: u64 = 350;
+/// A trilinear texture lookup in every lane.
+const TEXTURE_NS: u64 = 4_000;
+/// A light sample in every lane.
+const LIGHT_SAMPLE_NS: u64 = 2_000;
+/// A radiosity lookup in every lane.
+const RADIOSITY_NS: u64 = 1_500;
+/// One ray through the BVH (closest hit or occlusion).
+const RAY_NS: u64 = 300;
+
+/// The worst-case cost of a frame, from [`Renderer::frame_cost`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameCost {
+    /// Estimated worst-case wall-clock seconds.
+    pub seconds: f64,
+    /// Camera samples.
+    pub samples: u64,
+    /// Worst-case secondary rays per camera sample.
+    pub secondary_rays: u64,
+    /// Worst-case shaded samples (camera and secondary rays, transparent layers).
+    pub shadings: f64,
+    /// The most expensive material and its worst-case nanoseconds per packet.
+    pub costliest: (String, u64),
+}
+
+impl Renderer {
+    /// The worst-case cost of rendering `rows` rows of `width` pixels at `spp` samples on
+    /// `threads` threads (see the module documentation).
+    pub fn frame_cost(&self, width: u32, rows: u32, spp: u32, threads: usize) -> FrameCost {
+        let samples = width as u64 * rows as u64 * spp as u64;
+        let mut costliest = (String::new(), 0u64);
+        let mut traces = 0u64;
+        let mut transparent = false;
+        for m in &self.materials {
+            let ns = m.program.weighted_cost_bound(op_nanoseconds);
+            if ns > costliest.1 {
+                costliest = (m.name.clone(), ns);
+            }
+            traces = traces.max(m.traces);
+            transparent |= m.may_be_transparent();
+        }
+        let layers = if transparent {
+            crate::shade::MAX_LAYERS as u64 + 1
+        } else {
+            1
+        };
+        // Every layer a ray passes may trace again.
+        let secondary_rays = self
+            .scene
+            .limits
+            .rays
+            .worst_case_rays(traces.saturating_mul(layers), self.scene.settings.max_depth);
+        let layers = layers as f64;
+        let shadings = samples as f64 * (1.0 + secondary_rays as f64) * layers;
+        // Per shaded sample: its share of a full packet, and the ray that found it.
+        let per_shading = costliest.1 as f64 / 64.0 + RAY_NS as f64;
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let parallel = threads.clamp(1, cores) as f64;
+        FrameCost {
+            seconds: shadings * per_shading * 1e-9 / parallel,
+            samples,
+            secondary_rays,
+            shadings,
+            costliest,
+        }
+    }
+
+    /// Checks a render of rows `rows` of `width × height` at `spp` against the limits: the
+    /// memory of the film and the renderer's working memory, and the frame's worst-case time.
+    pub fn check_frame(
+        &self,
+        width: u32,
+        rows: u32,
+        spp: u32,
+        threads: usize,
+    ) -> Result<(), SceneError> {
+        let limits = &self.scene.limits;
+        let path = &self.scene.path;
+        limits.memory.check(
+            path,
+            &format!("the film of {width}x{rows} pixels and the render's working memory"),
+            self.render_bytes(width, rows, threads),
+        )?;
+        let Some(max) = limits.max_frame_seconds else {
+            return Ok(());
+        };
+        let cost = self.frame_cost(width, rows, spp, threads);
+        if cost.seconds > max {
+            return Err(SceneError::FrameCost {
+                path: path.clone(),
+                seconds: cost.seconds,
+                limit: max,
+                what: format!(
+                    "{} camera samples, up to {} secondary rays each, material `{}` up to {} \
+                     per packet of 64",
+                    cost.samples,
+                    cost.secondary_rays,
+                    cost.costliest.0,
+                    Seconds(cost.costliest.1 as f64 * 1e-9)
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// What a render of `rows` rows of `width` pixels holds at once besides the prepared
+    /// scene: the film and the tiles' pixels before they are copied into it (12 bytes per
+    /// pixel each) with the encoder's buffer (at most 12 bytes per pixel, EXR), each tile's
+    /// counters, and per thread the packets of every ray depth, the ray-budget counters and
+    /// the per-call material buckets.
+    pub fn render_bytes(&self, width: u32, rows: u32, threads: usize) -> u64 {
+        let pixels = width as u64 * rows as u64;
+        let tiles = pixels.div_ceil(crate::render::TILE as u64 * crate::render::TILE as u64) + 1;
+        let nmat = self.materials.len() as u64;
+        let levels = self.scene.settings.max_depth as u64 + 2;
+        let registers = self
+            .materials
+            .iter()
+            .map(|m| m.program.program().regs.len() as u64)
+            .max()
+            .unwrap_or(0);
+        let packets = levels * registers * self.packet_width as u64 * 4;
+        let batch = crate::render::RAYS_PER_BATCH as u64;
+        let counters = batch * 4;
+        let scratch = batch * 256 + levels * (nmat * 48 + self.packet_width as u64 * 512);
+        let per_thread = packets + counters + scratch;
+        pixels * 36 + tiles * (nmat * 16 + 128) + threads as u64 * per_thread
+    }
+}
+
+/// Seconds shown as `13.0 s`, `2.5 h`, `3.1 days`.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Seconds(pub f64);
+
+impl fmt::Display for Seconds {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = self.0;
+        if s < 1e-3 {
+            write!(f, "{:.1} µs", s * 1e6)
+        } else if s < 1.0 {
+            write!(f, "{:.1} ms", s * 1e3)
+        } else if s < 3600.0 {
+            write!(f, "{s:.1} s")
+        } else if s < 86400.0 * 2.0 {
+            write!(f, "{:.1} h", s / 3600.0)
+        } else {
+            write!(f, "{:.1e} days", s / 86400.0)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_with_binary_units() {
+        assert_eq!(parse_size("8G"), Ok(8 << 30));
+        assert_eq!(parse_size("512M"), Ok(512 << 20));
+        assert_eq!(parse_size("512mib"), Ok(512 << 20));
+        assert_eq!(parse_size("1.5G"), Ok(3 << 29));
+        assert_eq!(parse_size(" 2 GB "), Ok(2 << 30));
+        assert_eq!(parse_size("1048576"), Ok(1 << 20));
+        for bad in [
+            "",
+            "G",
+            "8X",
+            "-1G",
+            "0",
+            "1K",
+            "nanG",
+            "1e30",
+            "99999999999T",
+        ] {
+            assert!(parse_size(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn sizes_display_in_binary_units() {
+        assert_eq!(Size(640).to_string(), "640 B");
+        assert_eq!(Size(3 << 29).to_string(), "1.5 GiB");
+        assert_eq!(Size(512 << 20).to_string(), "512.0 MiB");
+    }
+
+    #[test]
+    fn the_budget_holds_and_refuses_with_the_estimate() {
+        let mut b = MemoryBudget::new(100 << 20);
+        let path = Path::new("s.toml");
+        b.hold(path, "triangles", 60 << 20).unwrap();
+        b.check(path, "bvh", 40 << 20).unwrap();
+        assert_eq!(b.held(), 60 << 20);
+        let e = b.check(path, "texture t.png", 41 << 20).unwrap_err();
+        let SceneError::MemoryLimit { needed, limit, .. } = &e else {
+            panic!("{e}")
+        };
+        assert_eq!((*needed, *limit), (101 << 20, 100 << 20));
+        let text = e.to_string();
+        assert!(
+            text.contains("101.0 MiB") && text.contains("100.0 MiB"),
+            "{text}"
+        );
+        assert!(
+            text.contains("texture t.png") && text.contains("triangles"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn thread_counts_are_bounded() {
+        assert!(check_threads(0).is_err());
+        assert_eq!(check_threads(1), Ok(1));
+        assert!(check_threads(max_threads()).is_ok());
+        assert!(check_threads(max_threads() + 1).is_err());
+        assert!(check_threads(100_000).is_err());
+    }
+
+    #[test]
+    fn the_machine_limit_is_positive() {
+        assert!(machine_memory_limit() >= 1 << 20);
+    }
+}
