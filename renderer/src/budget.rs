@@ -324,30 +324,60 @@ const LIGHT_SAMPLE_NS: u64 = 2_000;
 /// A radiosity lookup in every lane.
 const RADIOSITY_NS: u64 = 1_500;
 /// One ray through the BVH (closest hit or occlusion).
-const RAY_NS: u64 = 300;
+const RAY_NS: u64 = 400;
+/// The renderer's own work per shaded sample: the surface at the hit, filling the packet's
+/// fields, sorting by material, reading the result back. With [`RAY_NS`] calibrated on the
+/// example scenes (`poxel render … --stats`: 430 ns per ray in the Cornell box on two
+/// threads, everything included), so that the estimate stays above the real time.
+const SHADING_NS: u64 = 400;
 
-/// The worst-case cost of a frame, from [`Renderer::frame_cost`].
+/// The estimated cost of a frame, from [`Renderer::frame_cost`] or [`Renderer::check_frame`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameCost {
-    /// Estimated worst-case wall-clock seconds.
+    /// Estimated wall-clock seconds.
     pub seconds: f64,
     /// Camera samples.
     pub samples: u64,
-    /// Worst-case secondary rays per camera sample.
-    pub secondary_rays: u64,
-    /// Worst-case shaded samples (camera and secondary rays, transparent layers).
-    pub shadings: f64,
+    /// Secondary rays per camera sample assumed: the worst case under the ray budget, or the
+    /// mean of the pilot when [`FrameCost::piloted`].
+    pub secondary_rays: f64,
+    /// The ray trees' size was measured on pilot samples (see [`Renderer::check_frame`]).
+    pub piloted: bool,
     /// The most expensive material and its worst-case nanoseconds per packet.
     pub costliest: (String, u64),
 }
+
+/// Camera samples of the pilot [`Renderer::check_frame`] traces when the worst case is over
+/// the threshold: an 8 × 8 grid over the band.
+pub const PILOT_SAMPLES: u32 = 64;
 
 impl Renderer {
     /// The worst-case cost of rendering `rows` rows of `width` pixels at `spp` samples on
     /// `threads` threads (see the module documentation).
     pub fn frame_cost(&self, width: u32, rows: u32, spp: u32, threads: usize) -> FrameCost {
         let samples = width as u64 * rows as u64 * spp as u64;
+        let m = self.material_costs();
+        let secondary_rays = self
+            .scene
+            .limits
+            .rays
+            .worst_case_rays(m.branching, self.scene.settings.max_depth);
+        let rays = samples as f64 * (1.0 + secondary_rays as f64);
+        FrameCost {
+            seconds: rays * m.per_ray_ns * 1e-9 / parallelism(threads),
+            samples,
+            secondary_rays: secondary_rays as f64,
+            piloted: false,
+            costliest: m.costliest,
+        }
+    }
+
+    /// What the estimates need to know of the materials.
+    fn material_costs(&self) -> MaterialCosts {
+        // The most expensive material (ns per packet), and the most expensive and most tracing
+        // of those that may let rays through.
         let mut costliest = (String::new(), 0u64);
-        let mut traces = 0u64;
+        let (mut traces, mut layer_traces, mut layer_ns) = (0u64, 0u64, 0u64);
         let mut transparent = false;
         for m in &self.materials {
             let ns = m.program.weighted_cost_bound(op_nanoseconds);
@@ -355,70 +385,131 @@ impl Renderer {
                 costliest = (m.name.clone(), ns);
             }
             traces = traces.max(m.traces);
-            transparent |= m.may_be_transparent();
+            if m.may_be_transparent {
+                transparent = true;
+                layer_traces = layer_traces.max(m.traces);
+                layer_ns = layer_ns.max(ns);
+            }
         }
+        // A ray is shaded at up to MAX_LAYERS transparent surfaces, then at the surface that
+        // stops it; each of those shadings may trace.
         let layers = if transparent {
-            crate::shade::MAX_LAYERS as u64 + 1
+            crate::shade::MAX_LAYERS as u64
         } else {
-            1
+            0
         };
-        // Every layer a ray passes may trace again.
-        let secondary_rays = self
-            .scene
-            .limits
-            .rays
-            .worst_case_rays(traces.saturating_mul(layers), self.scene.settings.max_depth);
-        let layers = layers as f64;
-        let shadings = samples as f64 * (1.0 + secondary_rays as f64) * layers;
-        // Per shaded sample: its share of a full packet, and the ray that found it.
-        let per_shading = costliest.1 as f64 / 64.0 + RAY_NS as f64;
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let parallel = threads.clamp(1, cores) as f64;
-        FrameCost {
-            seconds: shadings * per_shading * 1e-9 / parallel,
-            samples,
-            secondary_rays,
-            shadings,
+        // Per ray: its share of full packets, the BVH queries of the ray and its layers.
+        let per_ray_ns = (costliest.1 + layers * layer_ns) as f64 / 64.0
+            + (1 + layers) as f64 * (RAY_NS + SHADING_NS) as f64;
+        MaterialCosts {
+            per_ray_ns,
+            branching: traces.saturating_add(layers.saturating_mul(layer_traces)),
             costliest,
         }
     }
 
-    /// Checks a render of rows `rows` of `width × height` at `spp` against the limits: the
-    /// memory of the film and the renderer's working memory, and the frame's worst-case time.
+    /// The cost of the band `y0..y1` of a `width × height` frame at `spp` with the ray trees'
+    /// size measured: [`PILOT_SAMPLES`] camera samples on a grid over the band are traced and
+    /// shaded as the render would (their results are dropped), and the frame is estimated
+    /// from their shadings and rays per sample, each shading at the costliest material's
+    /// worst case.
+    pub fn pilot_cost(
+        &self,
+        width: u32,
+        height: u32,
+        (y0, y1): (u32, u32),
+        spp: u32,
+        threads: usize,
+    ) -> FrameCost {
+        use crate::sampling::{stratified, Rng};
+        use crate::shade::{RayQuery, Worker};
+        let camera = self.scene.camera.with_size(width, height);
+        let side = (PILOT_SAMPLES as f64).sqrt() as u32;
+        let mut queries = Vec::with_capacity((side * side) as usize);
+        for j in 0..side {
+            for i in 0..side {
+                let x = ((2 * i + 1) as u64 * width as u64 / (2 * side) as u64) as u32;
+                let y = y0 + ((2 * j + 1) as u64 * (y1 - y0) as u64 / (2 * side) as u64) as u32;
+                let s = (j * side + i) % spp;
+                let mut rng = Rng::for_sample(x, y, s);
+                let (jx, jy) = stratified(s, spp, &mut rng);
+                queries.push(RayQuery {
+                    ray: camera.ray(x as f32 + jx, y as f32 + jy),
+                    rng,
+                    layers: 0,
+                });
+            }
+        }
+        let mut worker = Worker::default();
+        let mut radiance = vec![glam::Vec3::ZERO; queries.len()];
+        self.shade_rays(&mut worker, &queries, 0, &mut radiance);
+        let n = queries.len() as f64;
+        let shadings = worker.stats.samples.iter().sum::<u64>() as f64 / n;
+        let rays = worker.stats.rays as f64 / n;
+        let m = self.material_costs();
+        let samples = width as u64 * (y1 - y0) as u64 * spp as u64;
+        let per_sample =
+            shadings * (m.costliest.1 as f64 / 64.0 + SHADING_NS as f64) + rays * RAY_NS as f64;
+        FrameCost {
+            seconds: samples as f64 * per_sample * 1e-9 / parallelism(threads),
+            samples,
+            secondary_rays: (rays - 1.0).max(0.0),
+            piloted: true,
+            costliest: m.costliest,
+        }
+    }
+
+    /// Checks a render of rows `y0..y1` of a `width × height` frame at `spp` on `threads`
+    /// threads against the limits, and returns its estimated cost. Memory: the film and the
+    /// renderer's working memory. Time: the worst case ([`Renderer::frame_cost`]); if that
+    /// is over [`Limits::max_frame_seconds`] but camera rays alone are not, the ray trees are
+    /// measured on a pilot ([`Renderer::pilot_cost`]) and that estimate decides.
     pub fn check_frame(
         &self,
         width: u32,
-        rows: u32,
+        height: u32,
+        (y0, y1): (u32, u32),
         spp: u32,
         threads: usize,
-    ) -> Result<(), SceneError> {
+    ) -> Result<FrameCost, SceneError> {
         let limits = &self.scene.limits;
         let path = &self.scene.path;
+        let rows = y1 - y0;
         limits.memory.check(
             path,
             &format!("the film of {width}x{rows} pixels and the render's working memory"),
             self.render_bytes(width, rows, threads),
         )?;
+        let worst = self.frame_cost(width, rows, spp, threads);
         let Some(max) = limits.max_frame_seconds else {
-            return Ok(());
+            return Ok(worst);
         };
-        let cost = self.frame_cost(width, rows, spp, threads);
+        if worst.seconds <= max {
+            return Ok(worst);
+        }
+        let camera_only = worst.seconds / (1.0 + worst.secondary_rays);
+        let cost = if camera_only > max {
+            worst
+        } else {
+            self.pilot_cost(width, height, (y0, y1), spp, threads)
+        };
         if cost.seconds > max {
             return Err(SceneError::FrameCost {
                 path: path.clone(),
                 seconds: cost.seconds,
                 limit: max,
                 what: format!(
-                    "{} camera samples, up to {} secondary rays each, material `{}` up to {} \
+                    "{} camera samples, {} {:.0} secondary rays each, material `{}` up to {} \
                      per packet of 64",
                     cost.samples,
+                    if cost.piloted { "about" } else { "up to" },
                     cost.secondary_rays,
                     cost.costliest.0,
                     Seconds(cost.costliest.1 as f64 * 1e-9)
                 ),
             });
         }
-        Ok(())
+        Ok(cost)
     }
 
     /// What a render of `rows` rows of `width` pixels holds at once besides the prepared
@@ -446,6 +537,23 @@ impl Renderer {
     }
 }
 
+/// What the frame estimates need of the materials.
+struct MaterialCosts {
+    /// Worst-case nanoseconds per traced ray: its shading and the shadings of the transparent
+    /// layers it may pass, with their BVH queries.
+    per_ray_ns: f64,
+    /// The most secondary rays one ray's shadings may ask for.
+    branching: u64,
+    /// The most expensive material and its nanoseconds per packet.
+    costliest: (String, u64),
+}
+
+/// The threads that run at once: `threads`, at most one per core.
+fn parallelism(threads: usize) -> f64 {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    threads.clamp(1, cores) as f64
+}
+
 /// Seconds shown as `13.0 s`, `2.5 h`, `3.1 days`.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct Seconds(pub f64);
@@ -461,6 +569,8 @@ impl fmt::Display for Seconds {
             write!(f, "{s:.1} s")
         } else if s < 86400.0 * 2.0 {
             write!(f, "{:.1} h", s / 3600.0)
+        } else if s < 86400.0 * 1e4 {
+            write!(f, "{:.1} days", s / 86400.0)
         } else {
             write!(f, "{:.1e} days", s / 86400.0)
         }

@@ -47,6 +47,8 @@ pub struct Seconds {
     pub radiosity: f64,
     /// Rendering (wall clock).
     pub render: f64,
+    /// The frame's estimated worst-case render time (`crate::budget`).
+    pub render_bound: f64,
     /// Inside the VM, summed over threads (includes the host services it calls).
     pub shade: f64,
 }
@@ -103,7 +105,7 @@ impl Renderer {
             Some(n) => crate::budget::check_threads(n).map_err(bad)?,
             None => rayon::current_num_threads(),
         };
-        self.check_frame(width, y1 - y0, spp, threads)?;
+        let cost = self.check_frame(width, height, (y0, y1), spp, threads)?;
         let camera = self.scene.camera.with_size(width, height);
         let mut tiles = Vec::new();
         for ty in (y0..y1).step_by(TILE as usize) {
@@ -156,6 +158,7 @@ impl Renderer {
                 bvh: self.prepare_seconds.0,
                 radiosity: self.prepare_seconds.1,
                 render: start.elapsed().as_secs_f64(),
+                render_bound: cost.seconds,
                 shade: stats.shade.as_secs_f64(),
             },
             rays: stats.rays,

@@ -189,6 +189,10 @@ pub struct Material {
     pub services: Services,
     /// The most `trace` calls one lane makes per run (the program's static bound).
     pub traces: u64,
+    /// False when the material is opaque for certain: its initial opacity is at least 1 and
+    /// every write of `opacity` copies a constant of at least 1 (as MTL materials with `d 1`
+    /// compile to). Used by the frame-time estimate.
+    pub may_be_transparent: bool,
 }
 
 impl Material {
@@ -203,6 +207,7 @@ impl Material {
         let services = program.program().services();
         let traces =
             program.weighted_cost_bound(|op| matches!(op, poxel_vm::Op::Trace { .. }) as u64);
+        let may_be_transparent = fields.opacity < 1.0 || writes_opacity_below_one(&program);
         Material {
             name: name.into(),
             program,
@@ -211,14 +216,26 @@ impl Material {
             textures,
             services,
             traces,
+            may_be_transparent,
         }
     }
+}
 
-    /// True if the material may come out partly transparent (it writes `opacity`, or its
-    /// initial opacity is below 1).
-    pub fn may_be_transparent(&self) -> bool {
-        self.regs.opacity_out.is_some() || self.fields.opacity < 1.0
-    }
+/// True unless every op that writes the program's `opacity` field copies a constant of at
+/// least 1 into it.
+fn writes_opacity_below_one(program: &VerifiedProgram) -> bool {
+    let p = program.program();
+    let Some(opacity) = p.field("opacity").filter(|f| f.written) else {
+        return false;
+    };
+    let at_least_one = |r: Reg| p.consts.iter().any(|&(c, v)| c == r && v >= 1.0);
+    p.code.iter().any(|op| {
+        let mut writes = false;
+        op.for_each_reg(|r, n, kind| {
+            writes |= kind.is_def() && (r.0..r.0 + n as u16).contains(&opacity.reg.0);
+        });
+        writes && !matches!(*op, poxel_vm::Op::Mov { a, .. } if at_least_one(a))
+    })
 }
 
 /// A ray to shade.

@@ -42,6 +42,10 @@ impl Layout {
         matches!(self, Layout::GrayAlpha | Layout::Rgba)
     }
 
+    fn is_gray(self) -> bool {
+        matches!(self, Layout::Gray | Layout::GrayAlpha)
+    }
+
     #[inline(always)]
     fn expand(self, t: [f32; 4]) -> [f32; 4] {
         match self {
@@ -79,21 +83,32 @@ pub struct Texture {
     /// The file.
     pub path: PathBuf,
     layout: Layout,
-    /// The linear value of each 8-bit colour value.
+    /// The linear value of each 8-bit colour value, and of each 8-bit alpha value.
     table: Box<[f32; 256]>,
+    alpha: Box<[f32; 256]>,
     levels: Vec<Level>,
 }
 
-/// An 8-bit value as a float in `[0, 1]`, exactly as `image` converts it.
+/// An 8-bit value as a float in `[0, 1]`, exactly as `image` converts it to RGBA floats: grey
+/// images go through its colour expansion (times the reciprocal), colour images through a
+/// per-channel cast (a division). Pinned by `compact_storage_samples_exactly_as_rgba_floats`.
 #[inline]
-fn unorm8(v: u8) -> f32 {
-    (v as f32 / u8::MAX as f32).clamp(0.0, 1.0)
+fn unorm8(v: u8, gray: bool) -> f32 {
+    if gray {
+        v as f32 * (1.0 / u8::MAX as f32)
+    } else {
+        (v as f32 / u8::MAX as f32).clamp(0.0, 1.0)
+    }
 }
 
-/// A 16-bit value as a float in `[0, 1]`, exactly as `image` converts it.
+/// [`unorm8`] for 16-bit values.
 #[inline]
-fn unorm16(v: u16) -> f32 {
-    (v as f32 / u16::MAX as f32).clamp(0.0, 1.0)
+fn unorm16(v: u16, gray: bool) -> f32 {
+    if gray {
+        v as f32 * (1.0 / u16::MAX as f32)
+    } else {
+        (v as f32 / u16::MAX as f32).clamp(0.0, 1.0)
+    }
 }
 
 /// The texels of the mip levels below a `width × height` level of `channels` floats each.
@@ -215,13 +230,24 @@ impl Texture {
         let what = format!("texture {w}x{h} {color:?} with its mips");
         memory.check(path, &what, peak)?;
         let img = image::DynamicImage::from_decoder(decoder).map_err(|e| err(e.to_string()))?;
+        let texture = Texture::from_image(path, img, linear);
+        memory.hold(
+            path,
+            &format!("texture {}", path.display()),
+            texture.bytes(),
+        )?;
+        Ok(texture)
+    }
+
+    /// The texture of a decoded image (see [`Texture::load`]).
+    fn from_image(path: &Path, img: image::DynamicImage, linear: bool) -> Texture {
+        let (w, h) = (img.width() as usize, img.height() as usize);
         let is_float = matches!(
             img.color(),
             image::ColorType::Rgb32F | image::ColorType::Rgba32F
         );
         let decode_srgb = !is_float && !linear && !looks_like_data(path);
         let colour = |x: f32| if decode_srgb { srgb_to_linear(x) } else { x };
-        let table: Box<[f32; 256]> = Box::new(std::array::from_fn(|v| colour(unorm8(v as u8))));
         let floats = |values: Vec<f32>, layout: Layout| -> (Layout, Texels) {
             let mut values = values;
             let ch = layout.channels();
@@ -234,46 +260,44 @@ impl Texture {
             (layout, Texels::F32(values))
         };
         use image::DynamicImage as D;
-        let wide = |v: &[u16]| v.iter().map(|&x| unorm16(x)).collect::<Vec<f32>>();
+        let wide = |v: &[u16], gray| v.iter().map(|&x| unorm16(x, gray)).collect::<Vec<f32>>();
         let (layout, base) = match img {
             D::ImageLuma8(b) => (Layout::Gray, Texels::U8(b.into_raw())),
             D::ImageLumaA8(b) => (Layout::GrayAlpha, Texels::U8(b.into_raw())),
             D::ImageRgb8(b) => (Layout::Rgb, Texels::U8(b.into_raw())),
             D::ImageRgba8(b) => (Layout::Rgba, Texels::U8(b.into_raw())),
-            D::ImageLuma16(b) => floats(wide(b.as_raw()), Layout::Gray),
-            D::ImageLumaA16(b) => floats(wide(b.as_raw()), Layout::GrayAlpha),
-            D::ImageRgb16(b) => floats(wide(b.as_raw()), Layout::Rgb),
-            D::ImageRgba16(b) => floats(wide(b.as_raw()), Layout::Rgba),
+            D::ImageLuma16(b) => floats(wide(b.as_raw(), true), Layout::Gray),
+            D::ImageLumaA16(b) => floats(wide(b.as_raw(), true), Layout::GrayAlpha),
+            D::ImageRgb16(b) => floats(wide(b.as_raw(), false), Layout::Rgb),
+            D::ImageRgba16(b) => floats(wide(b.as_raw(), false), Layout::Rgba),
             D::ImageRgb32F(b) => floats(b.into_raw(), Layout::Rgb),
             D::ImageRgba32F(b) => floats(b.into_raw(), Layout::Rgba),
             other => floats(other.into_rgba32f().into_raw(), Layout::Rgba),
         };
-        let texture = Texture::from_level(
+        let gray = layout.is_gray();
+        let table = Box::new(std::array::from_fn(|v| colour(unorm8(v as u8, gray))));
+        let alpha = Box::new(std::array::from_fn(|v| unorm8(v as u8, gray)));
+        Texture::from_level(
             path.to_path_buf(),
             layout,
-            table,
+            [table, alpha],
             Level {
                 width: w,
                 height: h,
                 texels: base,
             },
-        );
-        memory.hold(
-            path,
-            &format!("texture {}", path.display()),
-            texture.bytes(),
-        )?;
-        Ok(texture)
+        )
     }
 
     /// A texture from linear RGBA texels (row 0 at the top), for tests and procedural images.
     /// Panics if `texels.len() != width * height` (a programming error, not input).
     pub fn from_texels(width: usize, height: usize, texels: Vec<[f32; 4]>) -> Texture {
         assert_eq!(texels.len(), width * height);
+        // No 8-bit texels, so no tables are read.
         Texture::from_level(
             PathBuf::from("<memory>"),
             Layout::Rgba,
-            Box::new(std::array::from_fn(|v| unorm8(v as u8))),
+            [Box::new([0.0; 256]), Box::new([0.0; 256])],
             Level {
                 width,
                 height,
@@ -282,11 +306,17 @@ impl Texture {
         )
     }
 
-    fn from_level(path: PathBuf, layout: Layout, table: Box<[f32; 256]>, base: Level) -> Texture {
+    fn from_level(
+        path: PathBuf,
+        layout: Layout,
+        [table, alpha]: [Box<[f32; 256]>; 2],
+        base: Level,
+    ) -> Texture {
         let mut t = Texture {
             path,
             layout,
             table,
+            alpha,
             levels: vec![base],
         };
         let ch = layout.channels();
@@ -334,7 +364,7 @@ impl Texture {
                     out[c] = self.table[v[i + c] as usize];
                 }
                 if self.layout.has_alpha() {
-                    out[ch - 1] = unorm8(v[i + ch - 1]);
+                    out[ch - 1] = self.alpha[v[i + ch - 1] as usize];
                 }
             }
             Texels::F32(v) => out[..ch].copy_from_slice(&v[i..i + ch]),
@@ -352,7 +382,7 @@ impl Texture {
                 Texels::F32(v) => v.len() as u64 * 4,
             })
             .sum();
-        levels + std::mem::size_of::<[f32; 256]>() as u64
+        levels + 2 * std::mem::size_of::<[f32; 256]>() as u64
     }
 
     /// The number of mip levels.
@@ -442,6 +472,88 @@ mod tests {
         assert!((point[0] - 0.0).abs() < 1e-6, "{point:?}");
         let point = t.sample(0.375, 1.0 - 0.125, 0.0);
         assert!((point[0] - 1.0).abs() < 1e-6, "{point:?}");
+    }
+
+    /// Random 16-bit values, for images of every pixel type.
+    fn noise(n: usize, seed: u64) -> Vec<u16> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 48) as u16
+            })
+            .collect()
+    }
+
+    #[test]
+    fn compact_storage_samples_exactly_as_rgba_floats() {
+        // Every pixel type, as sRGB colour and as data: the stored texture must sample the
+        // same bits as the texture of the image converted to RGBA floats by `image` (the
+        // layout before compact storage).
+        use image::{DynamicImage as D, ImageBuffer};
+        let (w, h) = (13u32, 7u32);
+        let n = (w * h) as usize;
+        let v = |ch: usize| noise(n * ch, ch as u64);
+        let bytes = |ch: usize| v(ch).iter().map(|&x| (x >> 8) as u8).collect::<Vec<u8>>();
+        let floats = |ch: usize| {
+            v(ch)
+                .iter()
+                .map(|&x| x as f32 / 40000.0 - 0.2)
+                .collect::<Vec<f32>>()
+        };
+        let images = [
+            D::ImageLuma8(ImageBuffer::from_raw(w, h, bytes(1)).unwrap()),
+            D::ImageLumaA8(ImageBuffer::from_raw(w, h, bytes(2)).unwrap()),
+            D::ImageRgb8(ImageBuffer::from_raw(w, h, bytes(3)).unwrap()),
+            D::ImageRgba8(ImageBuffer::from_raw(w, h, bytes(4)).unwrap()),
+            D::ImageLuma16(ImageBuffer::from_raw(w, h, v(1)).unwrap()),
+            D::ImageLumaA16(ImageBuffer::from_raw(w, h, v(2)).unwrap()),
+            D::ImageRgb16(ImageBuffer::from_raw(w, h, v(3)).unwrap()),
+            D::ImageRgba16(ImageBuffer::from_raw(w, h, v(4)).unwrap()),
+            D::ImageRgb32F(ImageBuffer::from_raw(w, h, floats(3)).unwrap()),
+            D::ImageRgba32F(ImageBuffer::from_raw(w, h, floats(4)).unwrap()),
+        ];
+        for img in images {
+            for linear in [false, true] {
+                let is_float = matches!(
+                    img.color(),
+                    image::ColorType::Rgb32F | image::ColorType::Rgba32F
+                );
+                let srgb = !linear && !is_float;
+                let reference: Vec<[f32; 4]> = img
+                    .to_rgba32f()
+                    .pixels()
+                    .map(|p| {
+                        let mut t = p.0;
+                        if srgb {
+                            for c in &mut t[..3] {
+                                *c = srgb_to_linear(*c);
+                            }
+                        }
+                        t
+                    })
+                    .collect();
+                let reference = Texture::from_texels(w as usize, h as usize, reference);
+                let compact = Texture::from_image(Path::new("x.png"), img.clone(), linear);
+                assert_eq!(compact.levels(), reference.levels());
+                for k in 0..400 {
+                    let (u, vv) = ((k % 20) as f32 / 19.0, (k / 20) as f32 / 19.0 + 0.013);
+                    for width in [0.0, 0.05, 0.2, 0.7, 3.0] {
+                        let a = compact.sample(u, vv, width);
+                        let b = reference.sample(u, vv, width);
+                        assert_eq!(
+                            a.map(f32::to_bits),
+                            b.map(f32::to_bits),
+                            "{:?} linear {linear} at {u},{vv} width {width}",
+                            img.color()
+                        );
+                    }
+                }
+                assert!(compact.bytes() <= reference.bytes());
+            }
+        }
     }
 
     #[test]

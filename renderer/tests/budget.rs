@@ -431,7 +431,7 @@ fn radiosity_the_film_and_vary_caches_are_checked_before_they_are_allocated() {
     assert!(message.contains("film of 4096x4096"), "{message}");
     // One band of it fits.
     assert!(r.render_bytes(4096, 64, 1) < 32 << 20);
-    r.check_frame(4096, 64, 1, 1).unwrap();
+    r.check_frame(4096, 4096, (0, 64), 1, 1).unwrap();
 
     // `--vary`: 64 frames of 1024² are held until written.
     let s = load_limited(path, &flat.replace("constant()", "ambient()"), 256 << 20).unwrap();
@@ -488,7 +488,7 @@ fn a_frame_of_nested_loops_around_marble_is_refused_unless_forced() {
     assert!(matches!(e, SceneError::FrameCost { .. }), "{e}");
     assert!(e.to_string().contains("--force"), "{e}");
     r.scene.limits.max_frame_seconds = None;
-    r.check_frame(256, 256, 1, 1).unwrap();
+    r.check_frame(256, 256, (0, 256), 1, 1).unwrap();
 }
 
 #[test]
