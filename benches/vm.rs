@@ -706,7 +706,10 @@ dispatched! {
 
 /// A program of `OPS` copies of one op over a 64-lane packet: one op's cost per packet, the
 /// figures behind the renderer's frame-time estimate (`poxel_renderer::budget::op_nanoseconds`).
-fn op_cost_program(make: impl Fn(Reg, Reg, Reg) -> Op) -> VerifiedProgram {
+/// Makes the op from the temporary (destination and first source), `P` and a constant 1.
+type MakeOp = Box<dyn Fn(Reg, Reg, Reg) -> Op>;
+
+fn op_cost_program(make: &MakeOp) -> VerifiedProgram {
     let mut a = Assembler::new();
     let p = a.field("P", FieldType::Vec3);
     let c = a.field("C", FieldType::Color);
@@ -732,7 +735,7 @@ const OPS: usize = 256;
 
 fn bench_op_cost(c: &mut Criterion) {
     let s3 = Shape::VEC3;
-    let cases: [(&str, Box<dyn Fn(Reg, Reg, Reg) -> Op>); 7] = [
+    let cases: [(&str, MakeOp); 7] = [
         (
             "add.1",
             Box::new(|t, p, _| Op::Add {
@@ -779,7 +782,7 @@ fn bench_op_cost(c: &mut Criterion) {
     let mut g = c.benchmark_group("op_cost");
     g.throughput(Throughput::Elements(OPS as u64));
     for (name, make) in cases {
-        let program = op_cost_program(make);
+        let program = op_cost_program(&make);
         let mut packet = Packet::new(&program, 64).expect("width 64");
         let slot = program.program().field("P").expect("P").clone();
         let xs = random(64 * 3, 7);

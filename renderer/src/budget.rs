@@ -41,9 +41,13 @@ use crate::Renderer;
 use poxel_vm::Op;
 use std::fmt;
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The limit when the machine's memory cannot be read (no `/proc/meminfo`): 4 GiB.
 pub const FALLBACK_MEMORY_LIMIT: u64 = 4 << 30;
+/// What the program itself takes before any scene (code, the compiled standard library, thread
+/// stacks): a render of the Cornell box peaks at 15 MiB resident in all.
+pub const PROGRAM_BYTES: u64 = 32 << 20;
 /// Frames whose worst-case time is estimated above this many seconds (one hour) are refused
 /// unless forced.
 pub const DEFAULT_MAX_FRAME_SECONDS: f64 = 3600.0;
@@ -72,10 +76,13 @@ impl Default for Limits {
 }
 
 impl Limits {
-    /// The default limits with a memory limit of `bytes`.
+    /// The default limits with a memory limit of `bytes`, of which [`PROGRAM_BYTES`] are held
+    /// for the program itself.
     pub fn with_memory(bytes: u64) -> Limits {
+        let mut memory = MemoryBudget::new(bytes);
+        memory.held = PROGRAM_BYTES.min(bytes);
         Limits {
-            memory: MemoryBudget::new(bytes),
+            memory,
             max_frame_seconds: Some(DEFAULT_MAX_FRAME_SECONDS),
             rays: RayBudget::default(),
         }
@@ -83,12 +90,25 @@ impl Limits {
 }
 
 /// A memory limit and the estimated bytes held against it.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct MemoryBudget {
     limit: u64,
     held: u64,
     /// The largest item held, for messages.
     largest: Option<(String, u64)>,
+    /// The largest estimate checked so far (held plus working memory).
+    peak: AtomicU64,
+}
+
+impl Clone for MemoryBudget {
+    fn clone(&self) -> MemoryBudget {
+        MemoryBudget {
+            limit: self.limit,
+            held: self.held,
+            largest: self.largest.clone(),
+            peak: AtomicU64::new(self.peak()),
+        }
+    }
 }
 
 impl MemoryBudget {
@@ -98,6 +118,7 @@ impl MemoryBudget {
             limit,
             held: 0,
             largest: None,
+            peak: AtomicU64::new(0),
         }
     }
 
@@ -111,6 +132,12 @@ impl MemoryBudget {
         self.held
     }
 
+    /// The largest estimate that passed a check so far: the estimated peak of the stages
+    /// checked (what `--stats` reports as `memory_bound`).
+    pub fn peak(&self) -> u64 {
+        self.peak.load(Ordering::Relaxed)
+    }
+
     /// The bytes still free.
     pub fn remaining(&self) -> u64 {
         self.limit.saturating_sub(self.held)
@@ -121,6 +148,7 @@ impl MemoryBudget {
     pub fn check(&self, path: &Path, what: &str, bytes: u64) -> Result<(), SceneError> {
         let needed = self.held.saturating_add(bytes);
         if needed <= self.limit {
+            self.peak.fetch_max(needed, Ordering::Relaxed);
             return Ok(());
         }
         let mut what = format!("{what}: {}", Size(bytes));
@@ -284,13 +312,18 @@ pub fn check_threads(threads: usize) -> Result<usize, String> {
 /// `exp`, 548 for `pow` with a different exponent per lane, 800 for 3-d `noise`, 970 for one
 /// 3-d `fbm` octave), for the frame estimate. Host services count their per-lane work (a
 /// texture lookup, a shadow ray, the BVH query of a secondary ray; the shading of the
-/// secondary ray is counted separately).
-pub fn op_nanoseconds(op: &Op) -> u64 {
+/// secondary ray is counted separately). `program` is the op's program (an `fbm` whose
+/// octave count is a constant costs that many octaves, otherwise 16, the interpreter's
+/// clamp).
+pub fn op_nanoseconds(program: &poxel_vm::Program, op: &Op) -> u64 {
     let n = |s: &poxel_vm::Shape| s.n() as u64;
     match op {
         Op::Noise { s, .. } => NOISE_NS * n(s),
-        // Octaves are clamped to 16 by the interpreter.
-        Op::Fbm { s, .. } => 16 * NOISE_NS * n(s),
+        Op::Fbm { s, octaves, .. } => {
+            let constant = program.consts.iter().find(|(r, _)| r == octaves);
+            let octaves = constant.map_or(16.0, |&(_, v)| v.clamp(0.0, 16.0).ceil()) as u64;
+            octaves.max(1) * NOISE_NS * n(s)
+        }
         Op::Pow { s, .. } => POW_NS * n(s),
         Op::Atan2 { s, .. }
         | Op::Sin { s, .. }
@@ -380,7 +413,10 @@ impl Renderer {
         let (mut traces, mut layer_traces, mut layer_ns) = (0u64, 0u64, 0u64);
         let mut transparent = false;
         for m in &self.materials {
-            let ns = m.program.weighted_cost_bound(op_nanoseconds);
+            let program = m.program.program();
+            let ns = m
+                .program
+                .weighted_cost_bound(|op| op_nanoseconds(program, op));
             if ns > costliest.1 {
                 costliest = (m.name.clone(), ns);
             }
@@ -499,11 +535,18 @@ impl Renderer {
                 seconds: cost.seconds,
                 limit: max,
                 what: format!(
-                    "{} camera samples, {} {:.0} secondary rays each, material `{}` up to {} \
-                     per packet of 64",
+                    "{} camera samples{}, material `{}` up to {} per packet of 64",
                     cost.samples,
-                    if cost.piloted { "about" } else { "up to" },
-                    cost.secondary_rays,
+                    match (cost.secondary_rays > 0.0, cost.piloted) {
+                        (false, _) => String::new(),
+                        (true, true) => format!(
+                            ", about {:.0} secondary rays each (measured)",
+                            cost.secondary_rays
+                        ),
+                        (true, false) => {
+                            format!(", up to {:.0} secondary rays each", cost.secondary_rays)
+                        }
+                    },
                     cost.costliest.0,
                     Seconds(cost.costliest.1 as f64 * 1e-9)
                 ),

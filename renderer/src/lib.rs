@@ -12,6 +12,12 @@
 //!    sorted by material ([`shade`]) and accumulates a [`film::Film`];
 //! 4. [`film`] writes PNG (clamped, sRGB) or OpenEXR (linear), atomically.
 //!
+//! Accepted input stays within bounds ([`budget`]): memory is estimated before each stage
+//! allocates and held against a limit ([`budget::Limits`], carried by the [`Scene`]); a camera
+//! sample's ray tree has a ray budget ([`shade::RayBudget`]: Russian roulette on the branching
+//! beyond it, unbiased, and a hard limit); and a frame whose estimated worst-case time is over
+//! an hour is refused unless forced.
+//!
 //! The integrator is what the shaders make of it: the renderer provides direct light samples
 //! (`light()`/`visible()`), secondary rays (`trace()`), textures and radiosity; shaders such as
 //! std's `mirror`/`glass` call `trace`, so reflections and refractions are as deep as

@@ -68,6 +68,9 @@ pub struct Stats {
     pub nonfinite: u64,
     /// Those samples per material.
     pub nonfinite_materials: BTreeMap<String, u64>,
+    /// The estimated peak memory of loading, preparing and rendering, in bytes
+    /// (`crate::budget`).
+    pub memory_bound: u64,
 }
 
 impl Renderer {
@@ -166,6 +169,7 @@ impl Renderer {
             materials: per_material(&self.materials, &stats.samples),
             nonfinite: stats.nonfinite.iter().sum(),
             nonfinite_materials: per_material(&self.materials, &stats.nonfinite),
+            memory_bound: self.scene.limits.memory.peak(),
         };
         Ok((film, out))
     }

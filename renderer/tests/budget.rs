@@ -3,7 +3,7 @@
 //! Everything here uses small inputs with small limits; nothing is timed.
 
 use poxel_optimizer::Level;
-use poxel_renderer::budget::{Limits, MemoryBudget};
+use poxel_renderer::budget::{Limits, MemoryBudget, PROGRAM_BYTES};
 use poxel_renderer::film::Film;
 use poxel_renderer::shade::RayBudget;
 use poxel_renderer::{material, scene, RenderOptions, Renderer, SceneError, Stats};
@@ -294,8 +294,9 @@ look_at = [0.0, 0.0, 0.0]
 shader = "constant()"
 "#;
 
+/// Loads `text` with a memory limit of `bytes` besides what the program itself takes.
 fn load_limited(path: &Path, text: &str, bytes: u64) -> Result<scene::Scene, SceneError> {
-    scene::load_str_with(path, text, Limits::with_memory(bytes))
+    scene::load_str_with(path, text, Limits::with_memory(PROGRAM_BYTES + bytes))
 }
 
 fn memory_error(e: SceneError) -> (u64, u64, String) {
@@ -326,7 +327,7 @@ fn a_huge_sphere_is_refused_before_its_triangles_are_made() {
     let s = load_limited(Path::new("s.toml"), &small, 64 << 20).unwrap();
     assert_eq!(
         s.limits.memory.held(),
-        32 * 32 * 4 * scene::TRIANGLE_BYTES,
+        PROGRAM_BYTES + 32 * 32 * 4 * scene::TRIANGLE_BYTES,
         "{}",
         s.triangles.len()
     );
@@ -427,7 +428,7 @@ fn radiosity_the_film_and_vary_caches_are_checked_before_they_are_allocated() {
     );
     let s = load_limited(path, &flat, 64 << 20).unwrap();
     let (r, _) = material::prepare(s, Level::O2).unwrap();
-    let (_, _, message) = memory_error(r.render(&options(4096, 1)).err().expect("refused"));
+    let (_, _, message) = memory_error(r.render(&options(4096, 1)).expect_err("refused"));
     assert!(message.contains("film of 4096x4096"), "{message}");
     // One band of it fits.
     assert!(r.render_bytes(4096, 64, 1) < 32 << 20);
@@ -484,7 +485,7 @@ fn a_frame_of_nested_loops_around_marble_is_refused_unless_forced() {
     // About 4 M runs of marble per packet: seconds per packet, hours for 1024 packets.
     assert!(cost.costliest.1 > 5_000_000_000, "{cost:?}");
     assert!(cost.seconds > 3600.0, "{cost:?}");
-    let e = r.render(&options(256, 1)).err().expect("refused");
+    let e = r.render(&options(256, 1)).expect_err("refused");
     assert!(matches!(e, SceneError::FrameCost { .. }), "{e}");
     assert!(e.to_string().contains("--force"), "{e}");
     r.scene.limits.max_frame_seconds = None;
@@ -500,8 +501,7 @@ fn absurd_thread_counts_are_errors() {
                 threads: Some(threads),
                 ..options(4, 1)
             })
-            .err()
-            .expect("refused");
+            .expect_err("refused");
         assert!(e.to_string().contains("--threads"), "{e}");
     }
 }
