@@ -31,9 +31,13 @@
 //! ([`crate::shade::RayBudget::worst_case_rays`]) and the transparent layers a ray may pass.
 //! Packets are assumed full (they are for camera rays; secondary rays spread over several
 //! materials fill them less), so the figure is a worst case of the *work*, meant to catch
-//! frames that would take days, not to predict seconds. Above
+//! frames that would take days, not to predict seconds. When that worst case is above the
+//! threshold but camera rays alone are not, the size of the ray trees is measured on a pilot
+//! of [`PILOT_SAMPLES`] camera samples ([`Renderer::pilot_cost`]) and that estimate decides:
+//! the worst case assumes every sample's tree is as large as the budget allows. Above
 //! [`DEFAULT_MAX_FRAME_SECONDS`] the render is refused ([`SceneError::FrameCost`]) unless
-//! [`Limits::max_frame_seconds`] is `None`.
+//! [`Limits::max_frame_seconds`] is `None` (`--force`); the same threshold applies to the
+//! radiosity solve's visibility rays ([`check_radiosity_time`]).
 
 use crate::error::SceneError;
 use crate::shade::RayBudget;
@@ -284,6 +288,36 @@ pub fn radiosity_bytes(triangles: u64) -> (u64, u64) {
         .saturating_add(patches.saturating_mul(24))
         .saturating_add(vertices.saturating_mul(2 * 80 + 56));
     (working, kept)
+}
+
+/// Checks the radiosity solve's worst-case time against [`Limits::max_frame_seconds`]: its
+/// visibility rays are at most `render.radiosity.max_rays`, and at most `rays` per form factor
+/// for each patch on each of the solver's shots (64 per patch at most), at [`RAY_NS`] each on
+/// every core.
+pub fn check_radiosity_time(scene: &crate::Scene) -> Result<(), SceneError> {
+    use crate::radiosity::{MAX_PATCHES, MAX_SHOTS};
+    let Some(max) = scene.limits.max_frame_seconds else {
+        return Ok(());
+    };
+    let settings = &scene.settings.radiosity;
+    let patches = (scene.triangles.len() as u64).max(MAX_PATCHES as u64);
+    let shots = patches.saturating_mul(64).min(MAX_SHOTS as u64);
+    let rays = shots
+        .saturating_mul(patches)
+        .saturating_mul(settings.rays as u64)
+        .min(settings.max_rays);
+    let seconds = rays as f64 * RAY_NS as f64 * 1e-9 / parallelism(usize::MAX);
+    if seconds > max {
+        return Err(SceneError::FrameCost {
+            path: scene.path.clone(),
+            seconds,
+            limit: max,
+            what: format!(
+                "the radiosity solve: up to {rays} visibility rays (render.radiosity.max_rays)"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The largest `--threads` accepted on this machine: [`MAX_THREADS_PER_CORE`] per core.

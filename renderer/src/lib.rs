@@ -122,6 +122,7 @@ impl Renderer {
             let what = "the radiosity patches";
             scene.limits.memory.check(&scene.path, what, working)?;
             scene.limits.memory.hold(&scene.path, what, kept)?;
+            budget::check_radiosity_time(&scene)?;
             Some(radiosity::Solution::solve(&scene, &geometry)?)
         } else {
             None

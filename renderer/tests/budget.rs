@@ -493,6 +493,23 @@ fn a_frame_of_nested_loops_around_marble_is_refused_unless_forced() {
 }
 
 #[test]
+fn a_radiosity_solve_of_a_trillion_rays_is_refused_unless_forced() {
+    let text = format!(
+        "[render.radiosity]\nmax_rays = 1099511627776\nrays = 4096\n{CAMERA}\n\
+         [materials.rad]\nshader = \"radiosity()\"\nemission = [1.0, 1.0, 1.0]\n\
+         [[objects]]\ntype = \"box\"\nmin = [-1.0, -1.0, -1.0]\nmax = [1.0, 1.0, 1.0]\n\
+         material = \"rad\"\n"
+    );
+    let s = scene::load_str(Path::new("rad.toml"), &text).unwrap();
+    let e = material::prepare(s, Level::O2).err().expect("refused");
+    assert!(matches!(e, SceneError::FrameCost { .. }), "{e}");
+    assert!(e.to_string().contains("max_rays"), "{e}");
+    let mut s = scene::load_str(Path::new("rad.toml"), &text).unwrap();
+    s.limits.max_frame_seconds = None;
+    poxel_renderer::budget::check_radiosity_time(&s).unwrap();
+}
+
+#[test]
 fn absurd_thread_counts_are_errors() {
     let r = prepare_str(&mirror_box(1), Level::O2);
     for threads in [0, 100_000] {

@@ -13,4 +13,6 @@ mod patches;
 mod solve;
 
 pub use patches::{Patch, Patches};
-pub use solve::{point_to_patch_form_factor, Solution, MAX_CACHED_FORM_FACTORS, MAX_PATCHES};
+pub use solve::{
+    point_to_patch_form_factor, Solution, MAX_CACHED_FORM_FACTORS, MAX_PATCHES, MAX_SHOTS,
+};
