@@ -313,8 +313,9 @@ fn a_huge_sphere_is_refused_before_its_triangles_are_made() {
         "{CAMERA}\n[[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\n\
          material = \"white\"\nrings = 4096\n"
     );
-    // The default limit of this machine is far below the tens of GB the sphere needs.
-    let e = scene::load_str(Path::new("s.toml"), &text).unwrap_err();
+    // 16 GiB is far below the tens of GB the sphere needs (a limit given, not the machine's
+    // default, so the test never builds it on a large machine).
+    let e = load_limited(Path::new("s.toml"), &text, 16 << 30).unwrap_err();
     let (needed, limit, message) = memory_error(e);
     assert!(needed > 30 << 30 && needed > limit, "{message}");
     assert!(
