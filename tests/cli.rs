@@ -210,7 +210,8 @@ fn a_signal_removes_the_temporary_file_and_keeps_the_old_output() {
     let d = dir.path();
     for (signal, status) in [("TERM", 143), ("INT", 130)] {
         std::fs::write(d.join("out.exr"), "old").unwrap();
-        // Long enough to be interrupted: hours of samples.
+        // Long enough to be interrupted: hours of samples (`--force`: past the frame-time
+        // limit).
         let mut child = poxel(d)
             .args([
                 "render",
@@ -219,6 +220,7 @@ fn a_signal_removes_the_temporary_file_and_keeps_the_old_output() {
                 "4096x4096",
                 "--spp",
                 "4096",
+                "--force",
                 "-o",
                 "out.exr",
             ])

@@ -13,6 +13,12 @@
 //!    ([`Renderer::render`] collects them into a [`film::Film`]);
 //! 4. [`film`] streams them to PNG (clamped, sRGB) or OpenEXR (linear), atomically.
 //!
+//! Accepted input stays within bounds ([`budget`]): memory is estimated before each stage
+//! allocates and held against a limit ([`budget::Limits`], carried by the [`Scene`]); a camera
+//! sample's ray tree has a ray budget ([`shade::RayBudget`]: Russian roulette on the branching
+//! beyond it, unbiased, and a hard limit); and a frame whose estimated worst-case time is over
+//! an hour is refused unless forced.
+//!
 //! The integrator is what the shaders make of it: the renderer provides direct light samples
 //! (`light()`/`visible()`), secondary rays (`trace()`), textures and radiosity; shaders such as
 //! std's `mirror`/`glass` call `trace`, so reflections and refractions are as deep as
@@ -20,6 +26,7 @@
 //! radiosity solution provides it for the shaders that ask for it.
 #![deny(missing_docs)]
 
+pub mod budget;
 pub mod camera;
 pub mod error;
 pub mod film;
@@ -88,6 +95,20 @@ impl Renderer {
                 ),
             });
         }
+        let mut scene = scene;
+        let triangles = scene.triangles.len() as u64;
+        let bvh = format!("the BVH of {} triangles", scene::Count(triangles));
+        let memory = &mut scene.limits.memory;
+        memory.check(
+            &scene.path,
+            &bvh,
+            triangles.saturating_mul(geometry::BUILD_BYTES_PER_TRIANGLE),
+        )?;
+        memory.hold(
+            &scene.path,
+            &bvh,
+            triangles.saturating_mul(geometry::BYTES_PER_TRIANGLE),
+        )?;
         let geometry = Geometry::build(&scene.triangles);
         let bvh_seconds = geometry.build_time.as_secs_f64();
         let lights = lights::collect(&scene);
@@ -98,6 +119,11 @@ impl Renderer {
             .any(|m| m.services.contains(poxel_vm::Services::RADIOSITY));
         let start = std::time::Instant::now();
         let radiosity = if wants_radiosity {
+            let (working, kept) = budget::radiosity_bytes(triangles);
+            let what = "the radiosity patches";
+            scene.limits.memory.check(&scene.path, what, working)?;
+            scene.limits.memory.hold(&scene.path, what, kept)?;
+            budget::check_radiosity_time(&scene)?;
             Some(radiosity::Solution::solve(&scene, &geometry)?)
         } else {
             None

@@ -49,6 +49,8 @@ pub struct Seconds {
     pub radiosity: f64,
     /// Rendering (wall clock).
     pub render: f64,
+    /// The frame's estimated worst-case render time (`crate::budget`).
+    pub render_bound: f64,
     /// Inside the VM, summed over threads (includes the host services it calls).
     pub shade: f64,
 }
@@ -68,6 +70,9 @@ pub struct Stats {
     pub nonfinite: u64,
     /// Those samples per material.
     pub nonfinite_materials: BTreeMap<String, u64>,
+    /// The estimated peak memory of loading, preparing and rendering, in bytes
+    /// (`crate::budget`).
+    pub memory_bound: u64,
 }
 
 /// What a render covers: the frame, its samples per pixel and the rows rendered (all of them,
@@ -104,9 +109,9 @@ impl FramePlan {
 /// How far ahead of the oldest unfinished row of tiles the threads may go, in rows of tiles
 /// (and at least [`AHEAD_TILES_PER_THREAD`] tiles per thread): memory holds that many rows of
 /// tiles, never the frame.
-const AHEAD_ROWS: usize = 2;
+pub(crate) const AHEAD_ROWS: usize = 2;
 /// See [`AHEAD_ROWS`].
-const AHEAD_TILES_PER_THREAD: usize = 4;
+pub(crate) const AHEAD_TILES_PER_THREAD: usize = 4;
 
 /// Runs `work` on `threads` threads (a pool made for it), or on rayon's global pool.
 pub(crate) fn in_pool<T: Send>(
@@ -168,6 +173,12 @@ impl Renderer {
     /// Renders the frame, or band `opts.tile` of it, into memory.
     pub fn render(&self, opts: &RenderOptions) -> Result<(Film, Stats), SceneError> {
         let plan = self.plan(opts)?;
+        let pixels = plan.width as u64 * (plan.y1 - plan.y0) as u64;
+        self.scene.limits.memory.check(
+            &self.scene.path,
+            &format!("an in-memory film of {pixels} pixels"),
+            pixels * 12,
+        )?;
         let mut film = Film::new(plan.width, plan.height, plan.y0, plan.y1 - plan.y0);
         film.tile = plan.tile;
         let mut at = 0;
@@ -193,6 +204,12 @@ impl Renderer {
         let FramePlan {
             width, spp, y0, y1, ..
         } = plan;
+        let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
+        let threads = match opts.threads {
+            Some(n) => crate::budget::check_threads(n).map_err(bad)?,
+            None => rayon::current_num_threads(),
+        };
+        let cost = self.check_frame(width, plan.height, (y0, y1), spp, threads)?;
         let camera = self.scene.camera.with_size(width, plan.height);
         let tiles_per_row = width.div_ceil(TILE) as usize;
         let tile_rows = (y1 - y0).div_ceil(TILE) as usize;
@@ -279,6 +296,7 @@ impl Renderer {
                 bvh: self.prepare_seconds.0,
                 radiosity: self.prepare_seconds.1,
                 render: start.elapsed().as_secs_f64(),
+                render_bound: cost.seconds,
                 shade: stats.shade.as_secs_f64(),
             },
             rays: stats.rays,
@@ -286,6 +304,7 @@ impl Renderer {
             materials: per_material(&self.materials, &stats.samples),
             nonfinite: stats.nonfinite.iter().sum(),
             nonfinite_materials: per_material(&self.materials, &stats.nonfinite),
+            memory_bound: self.scene.limits.memory.peak(),
         })
     }
 

@@ -333,6 +333,7 @@ pub fn render_varying_into(
         Ok(method)
     };
     if let Some(reason) = full_render_reason(&first, &programs, &variant) {
+        check_vary_memory(scene, opts, None)?;
         return full_renders(reason, sink);
     }
     let start = Instant::now();
@@ -366,6 +367,7 @@ pub fn render_varying_into(
     ));
     programs[mi] = invariant;
     let renderer = Renderer::from_programs(first, programs)?;
+    check_vary_memory(&renderer.scene, opts, Some(inputs.len()))?;
     let template = Capture {
         material: mi,
         variant: variant.clone(),
@@ -429,6 +431,32 @@ pub fn render_varying_into(
         frame_start = Instant::now();
     }
     Ok(method)
+}
+
+/// Checks the memory `--vary` holds beyond what one render holds (which the renderer checks):
+/// the film of the frame being made (12 bytes per pixel; each frame is handed to the sink as
+/// soon as it is made), up to three more copies of
+/// the scene's triangles (the frames are rendered from copies with the parameter overridden)
+/// and, when re-shading with a variant part reading `inputs` registers, the first frame's
+/// cache: per camera sample its radiance (12 bytes) and, for the samples of the varied
+/// material (at most all of them), the variant's inputs and the sample's index.
+fn check_vary_memory(
+    scene: &Scene,
+    opts: &RenderOptions,
+    inputs: Option<usize>,
+) -> Result<(), SceneError> {
+    let s = &scene.settings;
+    let (w, h) = opts.size.unwrap_or((s.width, s.height));
+    let pixels = w as u64 * h as u64;
+    let samples = pixels * opts.spp.unwrap_or(s.spp) as u64;
+    let film = pixels * 12;
+    let copies = 3 * scene.triangles.len() as u64 * crate::scene::TRIANGLE_BYTES;
+    let cache = inputs.map_or(0, |n| samples * (12 + 4 + 4 * n as u64));
+    scene.limits.memory.check(
+        &scene.path,
+        &format!("--vary: a frame of {w}x{h} and the cache of {samples} camera samples"),
+        film.saturating_add(copies).saturating_add(cache),
+    )
 }
 
 /// Why the frames must be full renders (`None`: they can be re-shaded).

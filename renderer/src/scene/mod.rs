@@ -14,13 +14,14 @@ mod mesh;
 pub use mesh::{MAX_MTL_BYTES, MAX_OBJ_BYTES};
 pub mod schema;
 
+use crate::budget::{Limits, Size};
 use crate::camera::Camera;
 use crate::error::SceneError;
 use glam::{Vec2, Vec3};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-pub use mesh::parse_texture_option_string;
+pub use mesh::{parse_texture_option_string, scan_obj, ObjCounts};
 
 /// Largest accepted image side, samples per pixel and ray depth: beyond these a scene is more
 /// likely a typo than a request.
@@ -241,7 +242,13 @@ pub struct Scene {
     /// MTL files name; [`crate::material::compile_all`] adds the shader files with what they
     /// import and the textures the programs name. An output must be none of them.
     pub inputs: Vec<PathBuf>,
+    /// What preparing and rendering the scene may use; its memory budget holds the
+    /// triangles (and later the textures, BVH and radiosity of the renderer).
+    pub limits: Limits,
 }
+
+/// Bytes one scene [`Triangle`] takes.
+pub const TRIANGLE_BYTES: u64 = std::mem::size_of::<Triangle>() as u64;
 
 /// The largest scene file read: 64 MiB.
 pub const MAX_SCENE_BYTES: u64 = 64 << 20;
@@ -250,9 +257,16 @@ pub const MAX_SCENE_BYTES: u64 = 64 << 20;
 /// may run at most [`poxel_vm::verify::MAX_LOOP_ITERATIONS`] times.
 pub const MAX_LIGHTS: usize = poxel_vm::verify::MAX_LOOP_ITERATIONS as usize;
 
-/// Reads and validates the scene at `path`, loading every OBJ/MTL it references.
-/// The scene file must be a regular file of at most [`MAX_SCENE_BYTES`].
+/// Reads and validates the scene at `path`, loading every OBJ/MTL it references, within the
+/// machine's default [`Limits`]. The scene file must be a regular file of at most
+/// [`MAX_SCENE_BYTES`].
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    load_with(path, Limits::default())
+}
+
+/// Like [`load`], within `limits`: an object whose triangles (with the BVH they need) do not
+/// fit the memory budget is an error before it is built.
+pub fn load_with(path: &Path, limits: Limits) -> Result<Scene, SceneError> {
     let bytes = poxel_compiler::input::read_regular_file(path, MAX_SCENE_BYTES)?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
@@ -265,11 +279,16 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
             message: "the file is not valid UTF-8".into(),
         }
     })?;
-    load_str(path, &text)
+    load_str_with(path, &text, limits)
 }
 
 /// Like [`load`], with the scene text given (`path` names it and anchors relative paths).
 pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
+    load_str_with(path, text, Limits::default())
+}
+
+/// Like [`load_with`], with the scene text given.
+pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, SceneError> {
     let file: schema::SceneFile = toml::from_str(text).map_err(|e| {
         let (line, column) = e
             .span()
@@ -294,6 +313,7 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         triangles: Vec::new(),
         warnings: Vec::new(),
         inputs: vec![path.to_path_buf()],
+        limits,
     };
     let settings = b.settings(&file.render)?;
     let camera = b.camera(&file.camera, settings.width, settings.height)?;
@@ -308,6 +328,8 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         b.object(i, o)?;
     }
     let shader_files = file.shaders.iter().map(|s| dir.join(s)).collect();
+    // Vec growth may have left up to twice the room; the budget holds what is kept.
+    b.triangles.shrink_to_fit();
     let scene = Scene {
         path: path.to_path_buf(),
         dir,
@@ -320,6 +342,7 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         warnings: b.warnings,
         text: std::sync::Arc::from(text),
         inputs: b.inputs,
+        limits: b.limits,
     };
     // Every light loop visits every light: more than a loop may run cannot be rendered.
     let lights = crate::lights::collect(&scene).len();
@@ -333,6 +356,21 @@ pub fn load_str(path: &Path, text: &str) -> Result<Scene, SceneError> {
         ));
     }
     Ok(scene)
+}
+
+/// A count shown as `512`, `33.5 k`, `67.1 M`.
+#[derive(Copy, Clone, Debug)]
+pub(crate) struct Count(pub u64);
+
+impl std::fmt::Display for Count {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            n if n < 10_000 => write!(f, "{n}"),
+            n if n < 1_000_000 => write!(f, "{:.1} k", n as f64 / 1e3),
+            n if n < 1_000_000_000 => write!(f, "{:.1} M", n as f64 / 1e6),
+            n => write!(f, "{:.1} G", n as f64 / 1e9),
+        }
+    }
 }
 
 /// 1-based line and column of byte offset `at` in `text`.
@@ -352,9 +390,45 @@ struct Builder {
     triangles: Vec<Triangle>,
     warnings: Vec<String>,
     inputs: Vec<PathBuf>,
+    limits: Limits,
 }
 
 impl Builder {
+    /// Holds the memory of `count` more triangles for `what`, after checking that they fit
+    /// with the working memory of the BVH all the scene's triangles will need (so a scene
+    /// too large to render is refused before its triangles are made).
+    fn reserve_triangles(&mut self, what: &str, count: u64) -> Result<(), SceneError> {
+        let path = self.path.clone();
+        self.reserve_triangles_of(&path, what, count)
+    }
+
+    /// [`Builder::reserve_triangles`] for triangles from the file `path`.
+    fn reserve_triangles_of(
+        &mut self,
+        path: &Path,
+        what: &str,
+        count: u64,
+    ) -> Result<(), SceneError> {
+        let total = self.triangles.len() as u64 + count;
+        let bytes = count.saturating_mul(TRIANGLE_BYTES);
+        let bvh = total.saturating_mul(crate::geometry::BUILD_BYTES_PER_TRIANGLE);
+        let description = format!("{what}: {} triangles", Count(count));
+        self.limits.memory.check(
+            path,
+            &format!(
+                "{description} ({}), then the BVH of all {} triangles ({})",
+                Size(bytes),
+                Count(total),
+                Size(bvh)
+            ),
+            bytes.saturating_add(bvh),
+        )?;
+        self.limits.memory.hold(path, &description, bytes)?;
+        self.triangles
+            .reserve(usize::try_from(count).unwrap_or(usize::MAX));
+        Ok(())
+    }
+
     fn invalid(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
         SceneError::invalid(&self.path, field, message)
     }
@@ -627,6 +701,7 @@ impl Builder {
                 }
                 if let Some(m) = material {
                     let id = self.material_id(&f("material"), m)?;
+                    self.reserve_triangles(&format!("lights[{i}] (quad)"), 2)?;
                     self.triangles
                         .extend(mesh::quad(corner, edge_u, edge_v, id));
                 }
@@ -681,7 +756,7 @@ impl Builder {
                     );
                 }
                 let path = self.dir.join(file);
-                mesh::load_obj(self, &path, &format!("objects[{i}]"), &xf, forced, &mapped)?;
+                mesh::load_obj(self, &format!("objects[{i}]"), &path, &xf, forced, &mapped)?;
             }
             schema::ObjectSection::Sphere {
                 center,
@@ -699,7 +774,11 @@ impl Builder {
                     return Err(self.invalid(f("rings"), "must be in 3..=4096"));
                 }
                 let id = self.material_id(&f("material"), material)?;
-                self.triangles.extend(mesh::sphere(c, r, rings, id));
+                self.reserve_triangles(
+                    &format!("sphere objects[{i}] rings = {rings}"),
+                    mesh::sphere_triangles(rings),
+                )?;
+                mesh::sphere(&mut self.triangles, c, r, rings, id);
             }
             schema::ObjectSection::Plane {
                 point,
@@ -714,6 +793,7 @@ impl Builder {
                     return Err(self.invalid(f("size"), "must be positive"));
                 }
                 let id = self.material_id(&f("material"), material)?;
+                self.reserve_triangles(&format!("plane objects[{i}]"), 2)?;
                 let (t, b) = n.any_orthonormal_pair();
                 let corner = p - (t + b) * (s * 0.5);
                 self.triangles.extend(mesh::quad(corner, t * s, b * s, id));
@@ -731,6 +811,7 @@ impl Builder {
                     return Err(self.invalid(f("edge_v"), "the quad has zero area"));
                 }
                 let id = self.material_id(&f("material"), material)?;
+                self.reserve_triangles(&format!("quad objects[{i}]"), 2)?;
                 self.triangles.extend(mesh::quad(c, u, v, id));
             }
             schema::ObjectSection::Box {
@@ -746,6 +827,7 @@ impl Builder {
                 }
                 let xf = self.transform(&f("transform"), transform)?;
                 let id = self.material_id(&f("material"), material)?;
+                self.reserve_triangles(&format!("box objects[{i}]"), 12)?;
                 let tris = mesh::cuboid(lo, hi, id);
                 self.triangles
                     .extend(tris.into_iter().map(|t| mesh::transformed(t, &xf)));
