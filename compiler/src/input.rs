@@ -69,20 +69,12 @@ fn check(meta: &std::fs::Metadata, path: &Path, limit: u64) -> Result<(), InputE
     Ok(())
 }
 
-/// Reads the regular file at `path` (symbolic links followed), at most `limit` bytes: a
-/// directory, device, FIFO or socket, or a larger file, is an error. Never blocks on a FIFO.
-pub fn read_regular_file(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
-    let shown = || path.display().to_string();
-    let io = |source: std::io::Error| {
-        if source.kind() == std::io::ErrorKind::NotFound {
-            InputError::NotFound { path: shown() }
-        } else {
-            InputError::Io {
-                path: shown(),
-                source,
-            }
-        }
-    };
+/// Opens the regular file at `path` (symbolic links followed) for reading, if it has at most
+/// `limit` bytes: a directory, device, FIFO or socket, or a larger file, is an error. Never
+/// blocks on a FIFO. Returns the file and its length (for readers that stream it, such as an
+/// image decoder).
+pub fn open_regular_file(path: &Path, limit: u64) -> Result<(std::fs::File, u64), InputError> {
+    let io = |source: std::io::Error| io_error(path, source);
     check(&std::fs::metadata(path).map_err(io)?, path, limit)?;
     let mut options = std::fs::OpenOptions::new();
     options.read(true);
@@ -93,18 +85,38 @@ pub fn read_regular_file(path: &Path, limit: u64) -> Result<Vec<u8>, InputError>
         options.custom_flags(libc::O_NONBLOCK);
     }
     let file = options.open(path).map_err(io)?;
+    // Checked again on the open file, in case the path was replaced in between.
     let meta = file.metadata().map_err(io)?;
     check(&meta, path, limit)?;
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    Ok((file, meta.len()))
+}
+
+/// Reads the regular file at `path` (symbolic links followed), at most `limit` bytes: a
+/// directory, device, FIFO or socket, or a larger file, is an error. Never blocks on a FIFO.
+pub fn read_regular_file(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
+    let (file, len) = open_regular_file(path, limit)?;
+    let mut bytes = Vec::with_capacity(len as usize);
     // The file may grow after the check: read one byte past the limit to notice.
-    file.take(limit + 1).read_to_end(&mut bytes).map_err(io)?;
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| io_error(path, e))?;
     if bytes.len() as u64 > limit {
         return Err(InputError::TooLarge {
-            path: shown(),
+            path: path.display().to_string(),
             limit,
         });
     }
     Ok(bytes)
+}
+
+/// An I/O failure on `path` as an [`InputError`] (a missing file is [`InputError::NotFound`]).
+fn io_error(path: &Path, source: std::io::Error) -> InputError {
+    let path = path.display().to_string();
+    if source.kind() == std::io::ErrorKind::NotFound {
+        InputError::NotFound { path }
+    } else {
+        InputError::Io { path, source }
+    }
 }
 
 #[cfg(test)]

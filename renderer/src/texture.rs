@@ -122,22 +122,35 @@ fn mip_values(mut width: usize, mut height: usize, channels: usize) -> u64 {
     total
 }
 
-/// Checks that `path` exists and its header decodes (used for MTL references, which fall
-/// back gracefully).
-pub fn check_image(path: &Path) -> Result<(), SceneError> {
+/// The largest image file read as a texture: 2 GiB (what it decodes to is held against the
+/// memory budget apart).
+pub const MAX_TEXTURE_FILE_BYTES: u64 = 2 << 30;
+
+/// A reader of the image at `path`, which must be a regular file (never a directory, device
+/// or FIFO) of at most [`MAX_TEXTURE_FILE_BYTES`], its format guessed from its first bytes.
+fn open_image(
+    path: &Path,
+) -> Result<image::ImageReader<std::io::BufReader<std::fs::File>>, SceneError> {
     let err = |message: String| SceneError::Texture {
         path: path.to_path_buf(),
         message,
     };
-    if !path.is_file() {
-        return Err(err("the file does not exist".into()));
-    }
-    image::ImageReader::open(path)
-        .map_err(|e| err(e.to_string()))?
-        .with_guessed_format()
-        .map_err(|e| err(e.to_string()))?
-        .into_dimensions()
+    let (file, _) = poxel_compiler::input::open_regular_file(path, MAX_TEXTURE_FILE_BYTES)
         .map_err(|e| err(e.to_string()))?;
+    image::ImageReader::new(std::io::BufReader::new(file))
+        .with_guessed_format()
+        .map_err(|e| err(e.to_string()))
+}
+
+/// Checks that `path` is an image file whose header decodes (used for MTL references, which
+/// fall back gracefully).
+pub fn check_image(path: &Path) -> Result<(), SceneError> {
+    open_image(path)?
+        .into_dimensions()
+        .map_err(|e| SceneError::Texture {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
     Ok(())
 }
 
@@ -193,13 +206,7 @@ impl Texture {
             path: path.to_path_buf(),
             message,
         };
-        if !path.is_file() {
-            return Err(err("the file does not exist".into()));
-        }
-        let mut reader = image::ImageReader::open(path)
-            .map_err(|e| err(e.to_string()))?
-            .with_guessed_format()
-            .map_err(|e| err(e.to_string()))?;
+        let mut reader = open_image(path)?;
         let mut limits = image::Limits::default();
         limits.max_alloc = Some(memory.remaining());
         reader.limits(limits);

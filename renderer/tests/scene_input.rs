@@ -123,3 +123,36 @@ fn an_obj_without_faces_is_an_error() {
         assert!(e.contains("m.obj") && e.contains("no faces"), "{name}: {e}");
     }
 }
+
+#[test]
+fn a_texture_that_is_a_directory_device_or_fifo_is_named_as_such() {
+    let d = std::env::temp_dir().join(format!("poxel-scene-input-tex-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(d.join("dir.png")).unwrap();
+    let fifo = d.join("fifo.png");
+    assert!(std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    for (name, expect) in [
+        ("dir.png", "is a directory"),
+        ("/dev/zero", "is not a regular file"),
+        ("fifo.png", "is not a regular file"),
+        ("missing.png", "does not exist"),
+    ] {
+        let text = format!(
+            "{CAMERA}[materials.m]\nshader = \"texture_map(\\\"{name}\\\")\"\n[[objects]]\n\
+             type = \"quad\"\ncorner = [-1.0, -1.0, 0.0]\nedge_u = [2.0, 0.0, 0.0]\n\
+             edge_v = [0.0, 2.0, 0.0]\nmaterial = \"m\"\n"
+        );
+        let path = d.join("scene.toml");
+        std::fs::write(&path, text).unwrap();
+        let s = scene::load(&path).unwrap();
+        let e = match poxel_renderer::material::prepare(s, poxel_optimizer::Level::O2) {
+            Ok(_) => panic!("{name}: the scene prepared"),
+            Err(e) => e.to_string(),
+        };
+        assert!(e.contains(name) && e.contains(expect), "{name}: {e}");
+    }
+}
