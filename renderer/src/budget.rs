@@ -273,36 +273,44 @@ pub fn radiosity_bytes(triangles: u64) -> (u64, u64) {
     let patches = triangles.max(MAX_PATCHES as u64);
     let vertices = patches.saturating_mul(3);
     let patch = std::mem::size_of::<Patch>() as u64 + 12;
+    // Per patch and per vertex, two sides of total and indirect radiance.
     let kept = patches
-        .saturating_mul(patch)
-        .saturating_add(vertices.saturating_mul(12))
+        .saturating_mul(patch + 36)
+        .saturating_add(vertices.saturating_mul(48))
         .saturating_add(triangles.saturating_mul(8));
+    // Two receiver sides per form-factor entry.
     let cache = patches
         .saturating_mul(patches)
         .min(MAX_CACHED_FORM_FACTORS as u64)
         .max(patches)
-        .saturating_mul(4);
+        .saturating_mul(8);
     // A hash map entry of the interpolation (48-byte key, 16-byte value, control byte,
     // load factor 7/8, doubling) and an optional key per vertex.
     let working = cache
-        .saturating_add(patches.saturating_mul(24))
-        .saturating_add(vertices.saturating_mul(2 * 80 + 56));
+        .saturating_add(patches.saturating_mul(48))
+        .saturating_add(vertices.saturating_mul(2 * (2 * 80 + 56)));
     (working, kept)
 }
 
 /// Checks the radiosity solve's worst-case time against [`Limits::max_frame_seconds`]: its
-/// visibility rays are at most `render.radiosity.max_rays`, and at most `rays` per form factor
-/// for each patch on each of the solver's shots (64 per patch at most), at `RAY_NS` each on
-/// every core.
+/// visibility rays are at most `render.radiosity.max_rays`, and at most `rays` per form factor:
+/// one row of form factors per patch when the whole matrix fits the cache (each row is
+/// computed once), else one row per shot (at most 4 per patch), at `RAY_NS` each on every
+/// core.
 pub fn check_radiosity_time(scene: &crate::Scene) -> Result<(), SceneError> {
-    use crate::radiosity::{MAX_PATCHES, MAX_SHOTS};
+    use crate::radiosity::{MAX_CACHED_FORM_FACTORS, MAX_PATCHES, MAX_SHOTS};
     let Some(max) = scene.limits.max_frame_seconds else {
         return Ok(());
     };
     let settings = &scene.settings.radiosity;
     let patches = (scene.triangles.len() as u64).max(MAX_PATCHES as u64);
-    let shots = patches.saturating_mul(64).min(MAX_SHOTS as u64);
-    let rays = shots
+    let pairs = patches.saturating_mul(patches);
+    let rows = if pairs <= MAX_CACHED_FORM_FACTORS as u64 {
+        patches
+    } else {
+        patches.saturating_mul(4).min(MAX_SHOTS as u64)
+    };
+    let rays = rows
         .saturating_mul(patches)
         .saturating_mul(settings.rays as u64)
         .min(settings.max_rays);
@@ -313,7 +321,8 @@ pub fn check_radiosity_time(scene: &crate::Scene) -> Result<(), SceneError> {
             seconds,
             limit: max,
             what: format!(
-                "the radiosity solve: up to {rays} visibility rays (render.radiosity.max_rays)"
+                "the radiosity solve: up to {rays} visibility rays (render.radiosity.rays per \
+                 pair of patches, at most render.radiosity.max_rays)"
             ),
         });
     }

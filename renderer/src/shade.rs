@@ -27,6 +27,7 @@
 
 use crate::camera::DiffRay;
 use crate::geometry::{offset_origin, Hit};
+use crate::radiosity::Part;
 use crate::sampling::Rng;
 use crate::scene::{MaterialFields, Triangle};
 use crate::Renderer;
@@ -332,6 +333,8 @@ struct LaneInfo {
     /// The camera sample (ray tree) the lane belongs to.
     tree: u32,
     ng: Vec3,
+    /// The ray sees the side opposite the triangle's winding normal.
+    backface: bool,
     triangle: u32,
     b1: f32,
     b2: f32,
@@ -542,6 +545,7 @@ impl Renderer {
                     lanes.push(LaneInfo {
                         tree: trees[ri as usize],
                         ng: s.ng,
+                        backface: s.backface,
                         triangle: hit.triangle,
                         b1: hit.b1,
                         b2: hit.b2,
@@ -861,7 +865,14 @@ impl Host for PacketHost<'_> {
             }
             let lane = &self.lanes[i];
             let b = match &self.renderer.radiosity {
-                Some(sol) => sol.lookup(lane.triangle, lane.b1, lane.b2),
+                Some(sol) => {
+                    let side = if lane.backface {
+                        crate::radiosity::BACK
+                    } else {
+                        crate::radiosity::FRONT
+                    };
+                    sol.lookup(lane.triangle, lane.b1, lane.b2, side, Part::All)
+                }
                 None => Vec3::ZERO,
             };
             or[i] = b.x;

@@ -5,7 +5,9 @@ mod common;
 
 use glam::Vec3;
 use poxel_renderer::geometry::Geometry;
-use poxel_renderer::radiosity::{point_to_patch_form_factor, Patch, Patches, Solution};
+use poxel_renderer::radiosity::{
+    point_to_patch_form_factor, Part, Patch, Patches, Solution, BACK, FRONT,
+};
 use poxel_renderer::scene::Triangle;
 
 fn patch(a: Vec3, b: Vec3, c: Vec3) -> Patch {
@@ -158,13 +160,13 @@ fn closed_cube(s: f32) -> Vec<Triangle> {
     let q = |c: Vec3, u: Vec3, v: Vec3| {
         [
             Triangle {
-                p: [c, c + u, c + u + v],
+                p: [c, c + u + v, c + u],
                 n: None,
                 uv: None,
                 material: 0,
             },
             Triangle {
-                p: [c, c + u + v, c + v],
+                p: [c, c + v, c + u + v],
                 n: None,
                 uv: None,
                 material: 0,
@@ -195,8 +197,11 @@ fn closed_uniform_enclosure_converges_to_e_over_one_minus_rho() {
     let sol = Solution::shoot(patches, Some(&geometry), 16, 1e-3, u64::MAX, 0.5);
     let want = e / (1.0 - rho);
     let mut worst = 0.0f32;
+    // The cube is wound inwards: the inside is every face's front side, and nothing lights
+    // the outside.
     for l in &sol.radiance {
-        worst = worst.max(((*l - want) / want).abs().max_element());
+        worst = worst.max(((l[FRONT] - want) / want).abs().max_element());
+        assert_eq!(l[BACK], Vec3::ZERO);
     }
     assert!(
         worst < 0.02,
@@ -205,7 +210,7 @@ fn closed_uniform_enclosure_converges_to_e_over_one_minus_rho() {
     );
     // Interpolated lookups agree at any point of any face.
     for (t, (b1, b2)) in [(0u32, (0.2f32, 0.3f32)), (5, (0.9, 0.05)), (11, (0.0, 0.0))] {
-        let l = sol.lookup(t, b1, b2);
+        let l = sol.lookup(t, b1, b2, FRONT, Part::All);
         assert!(
             ((l - want) / want).abs().max_element() < 0.03,
             "{l} vs {want}"
@@ -229,7 +234,7 @@ fn cornell_ceiling_receives_interreflected_light() {
         .iter()
         .zip(&sol.radiance)
         .filter(|(p, _)| p.centre.y > 548.0 && p.emission == Vec3::ZERO)
-        .map(|(_, l)| l.x)
+        .map(|(_, l)| l[0].x.max(l[1].x))
         .fold(0.0f32, f32::max);
     let floor = sol
         .patches
@@ -237,7 +242,7 @@ fn cornell_ceiling_receives_interreflected_light() {
         .iter()
         .zip(&sol.radiance)
         .filter(|(p, _)| p.centre.y < 1.0)
-        .map(|(_, l)| l.x)
+        .map(|(_, l)| l[0].x.max(l[1].x))
         .fold(0.0f32, f32::max);
     assert!(
         lit > 0.05,

@@ -4,8 +4,12 @@
 //!
 //! Units: the solution is the diffuse *radiance* leaving each surface (radiosity / π),
 //! emission included, so `L = Le + ρ Σ F·L` and a closed enclosure of uniform reflectance ρ
-//! and emission Le converges to `Le / (1 − ρ)`. Patches are two-sided (both faces carry the
-//! same value). Reflectance is the material's `kd` field, emission its `emission` field.
+//! and emission Le converges to `Le / (1 − ρ)`. Each patch has two sides with their own
+//! radiance (light arriving on one side is reflected back into that side's half space), and
+//! emitters emit from their front side only, as the renderer's area lights do. Besides the
+//! total, the solution keeps the *indirect* part (light reflected at least once before it
+//! arrives), which a two-pass method adds to direct light computed by light sampling.
+//! Reflectance is the material's `kd` field, emission its `emission` field.
 //!
 //! Only computed when some program calls `radiosity()`.
 
@@ -14,5 +18,6 @@ mod solve;
 
 pub use patches::{Patch, Patches};
 pub use solve::{
-    point_to_patch_form_factor, Solution, MAX_CACHED_FORM_FACTORS, MAX_PATCHES, MAX_SHOTS,
+    point_to_patch_form_factor, point_to_patch_form_factors, Part, Sides, Solution, BACK, FRONT,
+    MAX_CACHED_FORM_FACTORS, MAX_PATCHES, MAX_SHOTS,
 };

@@ -9,13 +9,15 @@ use glam::Vec3;
 use rayon::prelude::*;
 use std::collections::HashMap;
 
-/// At most this many patches: a finer `patch_size` is coarsened to stay below it.
-pub const MAX_PATCHES: usize = 20_000;
+/// At most this many patches: a finer `patch_size` is coarsened to stay below it, so the
+/// form factors of every pair fit the cache ([`MAX_CACHED_FORM_FACTORS`]) and each row is
+/// computed once.
+pub const MAX_PATCHES: usize = 4096;
 /// At most this many shots, whatever the tolerance (and at most 64 per patch while the form
 /// factors are cached, 4 per patch when each shot must recompute them).
 pub const MAX_SHOTS: usize = 500_000;
-/// Form factors are cached (one row per shooter) while the full matrix has at most this many
-/// entries (64 MB of `f32`).
+/// Form factors are cached (one row per shooter, both receiver sides per entry) while the
+/// full matrix has at most this many entries (128 MB of `[f32; 2]`).
 pub const MAX_CACHED_FORM_FACTORS: usize = 16 << 20;
 
 /// The unoccluded form factor from the differential area at `p` with unit normal `n` to the
@@ -55,18 +57,27 @@ fn clip_above(p: Vec3, n: Vec3, v: &[Vec3; 3]) -> Vec<Vec3> {
     out
 }
 
-/// The form factor from the differential area at `p` (normal `n`) to `shooter`: exact for the
-/// unoccluded part (Lambert's contour integral over the shooter clipped to each side of the
-/// receiver's plane; both sides count, since patches are two-sided), times the fraction of
-/// `samples` stratified points on the shooter that rays through `geometry` reach (if given).
-pub fn point_to_patch_form_factor(
+/// The two sides of a patch: [`FRONT`] faces along its winding normal, [`BACK`] away from it.
+pub type Sides<T> = [T; 2];
+/// Index of the side a patch's winding normal points out of.
+pub const FRONT: usize = 0;
+/// Index of the other side.
+pub const BACK: usize = 1;
+
+/// The form factors from the differential area at `p` (unit normal `n`) to `shooter`, seen from
+/// each side of the receiver: `[front, back]`, where the front looks along `n` and the back
+/// along `−n`. Each is exact for the unoccluded part (Lambert's contour integral over the part
+/// of the shooter on that side of the receiver's plane), times the fraction of the stratified
+/// sample points of that part that rays through `geometry` reach (if given; `samples` points in
+/// all).
+pub fn point_to_patch_form_factors(
     geometry: Option<&Geometry>,
     p: Vec3,
     n: Vec3,
     shooter: &Patch,
     samples: u32,
     seed: u64,
-) -> f32 {
+) -> Sides<f32> {
     // A shooter in the receiver's own plane (coplanar, possibly overlapping geometry such as
     // the Cornell floor's block footprints) exchanges nothing; without this test the contour
     // integral of a polygon around `p` at a rounding-error height would be 1.
@@ -79,35 +90,33 @@ pub fn point_to_patch_form_factor(
         .map(|v| n.dot(*v - p).abs())
         .fold(0.0f32, f32::max);
     if height <= size * 1e-4 {
-        return 0.0;
+        return [0.0; 2];
     }
-    let above = clip_above(p, n, &shooter.v);
-    let below = clip_above(p, -n, &shooter.v);
-    let mut f = 0.0;
-    if above.len() >= 3 {
-        f += contour_form_factor(p, n, &above);
-    }
-    if below.len() >= 3 {
-        f += contour_form_factor(p, -n, &below);
+    let mut f = [0.0f32; 2];
+    for (side, normal) in [(FRONT, n), (BACK, -n)] {
+        let part = clip_above(p, normal, &shooter.v);
+        if part.len() >= 3 {
+            f[side] = contour_form_factor(p, normal, &part);
+        }
     }
     let Some(g) = geometry else {
         return f;
     };
-    if f <= 0.0 {
-        return 0.0;
+    if f == [0.0; 2] {
+        return f;
     }
-    let side = (samples as f32).sqrt().ceil().max(1.0) as u32;
+    let side_count = (samples as f32).sqrt().ceil().max(1.0) as u32;
     let [a, b, c] = shooter.v;
-    let (mut seen, mut total) = (0u32, 0u32);
+    let (mut seen, mut total) = ([0u32; 2], [0u32; 2]);
     let mut state = seed;
-    for sy in 0..side {
-        for sx in 0..side {
+    for sy in 0..side_count {
+        for sx in 0..side_count {
             state = mix64(state.wrapping_add(0x9e37_79b9_7f4a_7c15));
             let jx = (state >> 40) as f32 / (1u64 << 24) as f32;
             let jy = ((state >> 16) & 0xff_ffff) as f32 / (1u64 << 24) as f32;
             let (u1, u2) = (
-                (sx as f32 + jx) / side as f32,
-                (sy as f32 + jy) / side as f32,
+                (sx as f32 + jx) / side_count as f32,
+                (sy as f32 + jy) / side_count as f32,
             );
             // Uniform on the triangle (square-root parameterization).
             let su = u1.sqrt();
@@ -118,29 +127,76 @@ pub fn point_to_patch_form_factor(
                 continue;
             }
             let dir = d / dist;
-            total += 1;
-            let o = offset_origin(p, n, dir);
+            let (side, normal) = if n.dot(dir) >= 0.0 {
+                (FRONT, n)
+            } else {
+                (BACK, -n)
+            };
+            if f[side] <= 0.0 {
+                continue;
+            }
+            total[side] += 1;
+            let o = offset_origin(p, normal, dir);
             let end = (q - o).length() * (1.0 - 1e-3);
             if g.unoccluded(o, dir, end) {
-                seen += 1;
+                seen[side] += 1;
             }
         }
     }
-    if total == 0 {
-        return 0.0;
+    for side in [FRONT, BACK] {
+        f[side] = if total[side] == 0 {
+            // No sample point landed on this side's (thin) part of the shooter: nothing seen.
+            0.0
+        } else {
+            f[side] * seen[side] as f32 / total[side] as f32
+        };
     }
-    f * seen as f32 / total as f32
+    f
+}
+
+/// [`point_to_patch_form_factors`] of both sides together (for a receiver that is lit from
+/// both sides, such as the analytic test configurations).
+pub fn point_to_patch_form_factor(
+    geometry: Option<&Geometry>,
+    p: Vec3,
+    n: Vec3,
+    shooter: &Patch,
+    samples: u32,
+    seed: u64,
+) -> f32 {
+    let [front, back] = point_to_patch_form_factors(geometry, p, n, shooter, samples, seed);
+    front + back
+}
+
+/// Which part of the solution a lookup wants.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// All the radiance leaving the surface: its emission, the light sources' light it
+    /// reflects (direct) and the rest (indirect).
+    All,
+    /// Only the light that reached the surface after at least one reflection elsewhere: what
+    /// a renderer adds to its own direct lighting in a two-pass method.
+    Indirect,
 }
 
 /// A converged radiosity solution.
+///
+/// Every patch has two sides, each with its own radiance: light arriving on a side's half
+/// space is reflected back into it, so a wall lit from inside a room is dark outside, and a
+/// box lit on its top does not light its inside. Emitters emit from their front side only
+/// (the side their winding normal points to, as the renderer's area lights do).
 #[derive(Clone, Debug)]
 pub struct Solution {
-    /// The patches with their final radiance.
+    /// The patches.
     pub patches: Patches,
-    /// Outgoing radiance of each patch.
-    pub radiance: Vec<Vec3>,
-    /// Interpolated radiance at each grid vertex.
-    pub vertex_radiance: Vec<Vec3>,
+    /// Outgoing radiance of each side of each patch.
+    pub radiance: Vec<Sides<Vec3>>,
+    /// The indirect part of `radiance` ([`Part::Indirect`]).
+    pub indirect: Vec<Sides<Vec3>>,
+    /// Interpolated radiance at each grid vertex, per side.
+    pub vertex_radiance: Vec<Sides<Vec3>>,
+    /// Interpolated indirect radiance at each grid vertex, per side.
+    pub vertex_indirect: Vec<Sides<Vec3>>,
     /// Shots taken.
     pub shots: usize,
     /// Unshot power left, relative to the emitted power.
@@ -149,6 +205,15 @@ pub struct Solution {
 
 fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+/// The side of `shooter`'s plane the point `p` lies on.
+fn side_of(shooter: &Patch, p: Vec3) -> usize {
+    if shooter.normal.dot(p - shooter.centre) >= 0.0 {
+        FRONT
+    } else {
+        BACK
+    }
 }
 
 impl Solution {
@@ -188,7 +253,7 @@ impl Solution {
             if estimate <= MAX_PATCHES as f64 || !size.is_finite() {
                 break;
             }
-            size *= 1.5;
+            size *= 1.25;
         }
         let patches = Patches::build(&scene.triangles, size, &rho, &emission);
         Ok(Solution::shoot(
@@ -201,9 +266,11 @@ impl Solution {
         ))
     }
 
-    /// Progressive refinement: repeatedly shoot the patch with the most unshot power to all
-    /// others, until the total unshot power is below `tolerance` times the emitted power (or
-    /// `max_rays` visibility rays are spent; the rest becomes an ambient term).
+    /// Progressive refinement: repeatedly shoot the patch side with the most unshot power to
+    /// every patch side it can reach, until the total unshot power is below `tolerance` times
+    /// the emitted power (or `max_rays` visibility rays are spent, or [`MAX_SHOTS`] shots).
+    /// What is left unshot is reported as [`Solution::residual`], not spread as an ambient
+    /// term: an ambient term lights surfaces no light reaches.
     pub fn shoot(
         patches: Patches,
         geometry: Option<&Geometry>,
@@ -213,27 +280,32 @@ impl Solution {
         patch_size: f32,
     ) -> Solution {
         let ps = &patches.patches;
-        let mut radiance: Vec<Vec3> = ps.iter().map(|p| p.emission).collect();
-        let mut unshot = radiance.clone();
+        let n = ps.len();
+        let mut radiance: Vec<Sides<Vec3>> = ps.iter().map(|p| [p.emission, Vec3::ZERO]).collect();
+        let mut indirect: Vec<Sides<Vec3>> = vec![[Vec3::ZERO; 2]; n];
+        // Unshot radiance, split into emitted light not yet shot (what it lights is direct
+        // light) and reflected light (what it lights is indirect).
+        let mut unshot_emitted: Vec<Sides<Vec3>> = radiance.clone();
+        let mut unshot_reflected: Vec<Sides<Vec3>> = vec![[Vec3::ZERO; 2]; n];
         let emitted: f32 = ps.iter().map(|p| luminance(p.emission) * p.area).sum();
         let mut shots = 0;
         let mut residual = 0.0;
-        let cached = ps.len() * ps.len() <= MAX_CACHED_FORM_FACTORS;
-        let mut rows: Vec<Option<std::sync::Arc<Vec<f32>>>> = if cached {
-            vec![None; ps.len()]
-        } else {
-            Vec::new()
-        };
+        let cached = n * n <= MAX_CACHED_FORM_FACTORS;
+        let mut rows: Vec<Option<std::sync::Arc<Vec<Sides<f32>>>>> =
+            if cached { vec![None; n] } else { Vec::new() };
         let mut ray_budget = max_rays;
-        let max_shots = if cached { 64 * ps.len() } else { 4 * ps.len() }.clamp(16, MAX_SHOTS);
+        let max_shots = if cached { 64 * n } else { 4 * n }.clamp(16, MAX_SHOTS);
         if emitted > 0.0 {
             loop {
-                let powers = unshot.iter().zip(ps).map(|(u, p)| luminance(*u) * p.area);
-                let (mut i, mut best, mut left) = (0, -1.0f32, 0.0f32);
-                for (k, w) in powers.enumerate() {
-                    left += w;
-                    if w > best {
-                        (i, best) = (k, w);
+                let (mut best, mut best_power, mut left) = ((0, FRONT), -1.0f32, 0.0f32);
+                for (k, p) in ps.iter().enumerate() {
+                    for side in [FRONT, BACK] {
+                        let w =
+                            luminance(unshot_emitted[k][side] + unshot_reflected[k][side]) * p.area;
+                        left += w;
+                        if w > best_power {
+                            (best, best_power) = ((k, side), w);
+                        }
                     }
                 }
                 residual = left / emitted;
@@ -241,24 +313,25 @@ impl Solution {
                     break;
                 }
                 shots += 1;
+                let (i, side) = best;
                 let shooter = ps[i];
-                let du = unshot[i];
-                unshot[i] = Vec3::ZERO;
+                let du_emitted = std::mem::take(&mut unshot_emitted[i][side]);
+                let du_reflected = std::mem::take(&mut unshot_reflected[i][side]);
                 // The form factors from every patch to the shooter: computed on its first shot,
                 // reused on later ones when the whole matrix fits the cache.
                 let row = match rows.get(i).and_then(|r| r.as_ref()) {
                     Some(r) => r.clone(),
                     None => {
-                        ray_budget = ray_budget.saturating_sub(ps.len() as u64 * rays as u64);
-                        let r: std::sync::Arc<Vec<f32>> = std::sync::Arc::new(
+                        ray_budget = ray_budget.saturating_sub(n as u64 * rays as u64);
+                        let r: std::sync::Arc<Vec<Sides<f32>>> = std::sync::Arc::new(
                             ps.par_iter()
                                 .enumerate()
                                 .map(|(j, r)| {
                                     if j == i || r.rho == Vec3::ZERO {
-                                        return 0.0;
+                                        return [0.0; 2];
                                     }
                                     let seed = mix64((i as u64) << 32 ^ j as u64);
-                                    point_to_patch_form_factor(
+                                    point_to_patch_form_factors(
                                         geometry, r.centre, r.normal, &shooter, rays, seed,
                                     )
                                 })
@@ -270,45 +343,45 @@ impl Solution {
                         r
                     }
                 };
-                let gains: Vec<Vec3> = ps
-                    .iter()
-                    .zip(row.iter())
-                    .map(|(r, &f)| r.rho * du * f)
-                    .collect();
-                for (j, g) in gains.into_iter().enumerate() {
-                    radiance[j] += g;
-                    unshot[j] += g;
+                for (j, (r, f)) in ps.iter().zip(row.iter()).enumerate() {
+                    // The shooter's side lights only what lies on that side of its plane.
+                    if *f == [0.0; 2] || side_of(&shooter, r.centre) != side {
+                        continue;
+                    }
+                    for t in [FRONT, BACK] {
+                        if f[t] == 0.0 {
+                            continue;
+                        }
+                        let direct = r.rho * du_emitted * f[t];
+                        let bounced = r.rho * du_reflected * f[t];
+                        radiance[j][t] += direct + bounced;
+                        indirect[j][t] += bounced;
+                        unshot_reflected[j][t] += direct + bounced;
+                    }
                 }
             }
         }
-        // Cohen et al.'s ambient term: the power still unshot, spread uniformly and
-        // interreflected with the mean reflectance, so stopping early darkens nothing.
-        let total_area: f32 = ps.iter().map(|p| p.area).sum();
-        if total_area > 0.0 {
-            let mean_rho = ps.iter().map(|p| p.rho * p.area).sum::<Vec3>() / total_area;
-            let unshot_mean = ps
-                .iter()
-                .zip(&unshot)
-                .map(|(p, u)| *u * p.area)
-                .sum::<Vec3>()
-                / total_area;
-            let ambient = unshot_mean / (Vec3::ONE - mean_rho).max(Vec3::splat(1e-3));
-            for (l, p) in radiance.iter_mut().zip(ps) {
-                *l += p.rho * ambient;
-            }
-        }
         let vertex_radiance = interpolate(&patches, &radiance, patch_size);
+        let vertex_indirect = interpolate(&patches, &indirect, patch_size);
         Solution {
             patches,
             radiance,
+            indirect,
             vertex_radiance,
+            vertex_indirect,
             shots,
             residual,
         }
     }
 
-    /// The interpolated solution at barycentric `(b1, b2)` of scene triangle `tri`.
-    pub fn lookup(&self, tri: u32, b1: f32, b2: f32) -> Vec3 {
+    /// The interpolated solution at barycentric `(b1, b2)` of scene triangle `tri`, on its
+    /// `side` ([`FRONT`] for the side the winding normal points to).
+    pub fn lookup(&self, tri: u32, b1: f32, b2: f32, side: usize, part: Part) -> Vec3 {
+        let values = match part {
+            Part::All => &self.vertex_radiance,
+            Part::Indirect => &self.vertex_indirect,
+        };
+        let side = side.min(BACK);
         let t = tri as usize;
         let (Some(&k), Some(&first)) =
             (self.patches.level.get(t), self.patches.first_vertex.get(t))
@@ -323,10 +396,9 @@ impl Solution {
             (y - j as f32).clamp(0.0, 1.0),
         );
         let v = |a: u32, b: u32| {
-            self.vertex_radiance
+            values
                 .get((first + grid_index(a, b, k)) as usize)
-                .copied()
-                .unwrap_or(Vec3::ZERO)
+                .map_or(Vec3::ZERO, |v| v[side])
         };
         if fx + fy <= 1.0 {
             v(i, j) * (1.0 - fx - fy) + v(i + 1, j) * fx + v(i, j + 1) * fy
@@ -341,16 +413,12 @@ impl Solution {
     }
 }
 
-/// Vertex values: the area-weighted mean of the patches touching each vertex, merged across
-/// triangles that share the vertex's position and plane (so quads do not show their diagonal).
-fn interpolate(patches: &Patches, radiance: &[Vec3], patch_size: f32) -> Vec<Vec3> {
+/// Vertex values of each side: the area-weighted mean of the patch sides touching each vertex,
+/// merged across triangles that share the vertex's position and the side's facing direction
+/// (so quads do not show their diagonal, whichever way each triangle is wound).
+fn interpolate(patches: &Patches, values: &[Sides<Vec3>], patch_size: f32) -> Vec<Sides<Vec3>> {
     let q = (patch_size * 1e-3).max(f32::MIN_POSITIVE);
     let key = |p: Vec3, n: Vec3| -> [i64; 6] {
-        let n = if n.x < 0.0 || (n.x == 0.0 && (n.y < 0.0 || (n.y == 0.0 && n.z < 0.0))) {
-            -n
-        } else {
-            n
-        };
         [
             (p.x / q).round() as i64,
             (p.y / q).round() as i64,
@@ -361,21 +429,26 @@ fn interpolate(patches: &Patches, radiance: &[Vec3], patch_size: f32) -> Vec<Vec
         ]
     };
     let mut acc: HashMap<[i64; 6], (Vec3, f32)> = HashMap::new();
-    let mut vertex_key: Vec<Option<[i64; 6]>> = vec![None; patches.vertex_count as usize];
-    for (p, l) in patches.patches.iter().zip(radiance) {
-        for (c, &vi) in p.v.iter().zip(&p.vertices) {
-            let k = key(*c, p.normal);
-            let e = acc.entry(k).or_insert((Vec3::ZERO, 0.0));
-            e.0 += *l * p.area;
-            e.1 += p.area;
-            vertex_key[vi as usize] = Some(k);
+    let mut vertex_key: Vec<Sides<Option<[i64; 6]>>> =
+        vec![[None; 2]; patches.vertex_count as usize];
+    for (p, l) in patches.patches.iter().zip(values) {
+        for (side, facing) in [(FRONT, p.normal), (BACK, -p.normal)] {
+            for (c, &vi) in p.v.iter().zip(&p.vertices) {
+                let k = key(*c, facing);
+                let e = acc.entry(k).or_insert((Vec3::ZERO, 0.0));
+                e.0 += l[side] * p.area;
+                e.1 += p.area;
+                vertex_key[vi as usize][side] = Some(k);
+            }
         }
     }
     vertex_key
         .into_iter()
-        .map(|k| {
-            k.and_then(|k| acc.get(&k))
-                .map_or(Vec3::ZERO, |(s, a)| *s / *a)
+        .map(|keys| {
+            keys.map(|k| {
+                k.and_then(|k| acc.get(&k))
+                    .map_or(Vec3::ZERO, |(s, a)| *s / *a)
+            })
         })
         .collect()
 }
