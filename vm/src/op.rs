@@ -24,7 +24,6 @@
 //! read-only registers filled once when a packet is bound, so no op needs an immediate form.
 
 use smallvec::SmallVec;
-use std::fmt;
 
 /// A register index. Registers are lane arrays of `f32` (masks are stored bitwise).
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -503,41 +502,6 @@ impl Op {
             }
             f(Reg(o.value as u16), o.kind.width(shape, broadcast), o.kind);
         }
-    }
-}
-
-impl fmt::Display for Op {
-    /// The text form: `mnemonic[.n] operand, operand, …` (see the module documentation).
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let ops = self.operands();
-        let shape = self.shape();
-        f.write_str(self.mnemonic())?;
-        if ops.iter().any(|o| o.kind == Kind::Shape) {
-            write!(f, ".{}", shape.n())?;
-        }
-        let mut first = true;
-        let mut fs = 0;
-        for o in &ops {
-            if o.kind == Kind::Shape {
-                continue;
-            }
-            f.write_str(if first { " " } else { ", " })?;
-            first = false;
-            match o.kind {
-                Kind::PC => write!(f, "@{}", o.value)?,
-                Kind::IMM => write!(f, "{}", o.value)?,
-                Kind::TEX => write!(f, "t{}", o.value)?,
-                Kind::FS => {
-                    write!(f, "r{}", o.value)?;
-                    if shape.broadcast(fs) {
-                        f.write_str(".x")?;
-                    }
-                    fs += 1;
-                }
-                _ => write!(f, "r{}", o.value)?,
-            }
-        }
-        Ok(())
     }
 }
 

@@ -2,7 +2,6 @@
 //! poxel fields bound to registers, the constant pool, texture names and host services.
 
 use crate::op::{Op, Reg, Services};
-use std::fmt;
 
 /// The class of a register: float lanes or a lane mask.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -198,12 +197,5 @@ impl Program {
     /// The number of registers.
     pub fn reg_count(&self) -> usize {
         self.regs.len()
-    }
-}
-
-impl fmt::Display for Program {
-    /// The text form (see [`crate::text`]); `Program::from_str` parses it back.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        crate::text::write_program(self, f)
     }
 }

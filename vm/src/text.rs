@@ -1,5 +1,6 @@
-//! The text format of a [`Program`]: a disassembler ([`write_program`], behind
-//! `impl Display for Program`) and a parser back ([`parse_program`], `Program::from_str`).
+//! The text format of a [`Program`] and of one [`Op`], printer and parser in one place: a
+//! disassembler ([`write_program`], behind `impl Display` for [`Program`] and [`Op`]) and a
+//! parser back ([`parse_program`], `Program::from_str`).
 //!
 //! Printing and parsing do not verify: every program, valid or not, prints and parses back to
 //! itself (constants bit for bit), and printing a parsed text gives the canonical form.
@@ -45,6 +46,20 @@ pub struct TextError {
     pub message: String,
 }
 
+impl fmt::Display for Program {
+    /// The text form (see the [module documentation](self)); `Program::from_str` parses it back.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write_program(self, f)
+    }
+}
+
+impl fmt::Display for Op {
+    /// The text form: `mnemonic[.n] operand, operand, …` (see the module documentation).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write_op(self, ShapeForm::Count, f)
+    }
+}
+
 /// Writes `program` in the text format.
 pub fn write_program(program: &Program, f: &mut fmt::Formatter<'_>) -> fmt::Result {
     writeln!(f, ".poxel {VERSION}")?;
@@ -83,31 +98,59 @@ pub fn write_program(program: &Program, f: &mut fmt::Formatter<'_>) -> fmt::Resu
     }
     for (i, op) in program.code.iter().enumerate() {
         write!(f, "{i:4}: ")?;
-        write_op(op, f)?;
+        write_op(op, ShapeForm::Exact, f)?;
         f.write_char('\n')?;
     }
     Ok(())
 }
 
-/// Writes one op: `Op`'s Display, or the raw-shape form for stray broadcast bits.
-fn write_op(op: &Op, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+/// How an op's shape is written after its mnemonic.
+#[derive(Copy, Clone, PartialEq, Eq)]
+enum ShapeForm {
+    /// `.N`, the component count (broadcast bits show as `.x` on the sources).
+    Count,
+    /// `.N`, or `.sHH`, the raw shape byte, when it has broadcast bits for float sources the
+    /// op does not have (only invalid programs do); so every program prints back to itself.
+    Exact,
+}
+
+/// Writes one op: `mnemonic[.n] operand, operand, …`.
+fn write_op(op: &Op, form: ShapeForm, f: &mut fmt::Formatter<'_>) -> fmt::Result {
     let operands = op.operands();
     let shape = op.shape();
-    let float_sources = operands.iter().filter(|o| o.kind == Kind::FS).count();
-    let stray = operands.iter().any(|o| o.kind == Kind::Shape)
-        && (float_sources..5).any(|i| shape.broadcast(i));
-    if !stray {
-        return write!(f, "{op}");
+    f.write_str(op.mnemonic())?;
+    if operands.iter().any(|o| o.kind == Kind::Shape) {
+        let float_sources = operands.iter().filter(|o| o.kind == Kind::FS).count();
+        let stray = (float_sources..5).any(|i| shape.broadcast(i));
+        if stray && form == ShapeForm::Exact {
+            write!(f, ".s{:02x}", shape.0)?;
+        } else {
+            write!(f, ".{}", shape.n())?;
+        }
     }
-    let text = op.to_string();
-    let mnemonic = op.mnemonic();
-    // The Display form is `mnemonic.N…` with one digit N (the count has three bits).
-    write!(
-        f,
-        "{mnemonic}.s{:02x}{}",
-        shape.0,
-        &text[mnemonic.len() + 2..]
-    )
+    let mut first = true;
+    let mut fs = 0;
+    for o in &operands {
+        if o.kind == Kind::Shape {
+            continue;
+        }
+        f.write_str(if first { " " } else { ", " })?;
+        first = false;
+        match o.kind {
+            Kind::PC => write!(f, "@{}", o.value)?,
+            Kind::IMM => write!(f, "{}", o.value)?,
+            Kind::TEX => write!(f, "t{}", o.value)?,
+            Kind::FS => {
+                write!(f, "r{}", o.value)?;
+                if shape.broadcast(fs) {
+                    f.write_str(".x")?;
+                }
+                fs += 1;
+            }
+            _ => write!(f, "r{}", o.value)?,
+        }
+    }
+    Ok(())
 }
 
 /// Writes `v` so that parsing gives back the same bits.
