@@ -15,8 +15,8 @@ pub mod text;
 pub mod verify;
 
 pub use host::{Host, TestHost, TestLight};
-pub use interp::{Isa, Vm};
-pub use op::{Kind, Op, Reg, Services, Shape};
+pub use interp::{run_scalar, Isa, ScalarError, Vm};
+pub use op::{Kind, Op, Reg, Section, Services, Shape};
 pub use packet::{Packet, PacketError, DEFAULT_WIDTH, WIDTHS};
 pub use program::{
     builtin_field, BuiltinField, FieldSlot, FieldType, Program, RegType, BUILTIN_FIELDS,

@@ -197,35 +197,421 @@ macro_rules! from_raw {
     };
 }
 
+/// The instruction set as one table: calls `$callback! { … }` with every op's row, in three
+/// sections. Everything that must know each op is generated from these rows: the [`Op`] enum,
+/// its mnemonics and operand signatures (here), the interpreter's dispatch (`interp`), the
+/// IR's `Opcode` with its arity and the IR → VM mapping of codegen (`poxel-compiler`).
+///
+/// A row reads
+///
+/// ```text
+/// /// `d = a + b`.                                         semantics, in terms of lanes
+/// Add = "add" { s: Shape, d: FD, a: FS, b: FS }            name, mnemonic, operands
+///     nan: "IEEE 754; NaN in gives NaN",                   NaN/Inf policy
+///     => lanes(|x, y| x + y);                              how the interpreter runs it
+/// ```
+///
+/// Operands are named fields of the variant, in the order the text format writes them (kinds:
+/// see the [module documentation](self)). The interpreter's column is one of
+///
+/// - `lanes(|x, …| expr)` or `lanes(path)`: a component-wise op computed lane by lane from
+///   one expression or scalar function of its one to three `FS` sources;
+/// - `kernel(path)`: a component-wise op computed by a lane-array kernel `f(x, [y,] out)`
+///   (the `math` module's `*_lanes` functions);
+/// - `compare(|x, y| bool)` / `logic(|x[, y]| bits)`: a comparison into a mask, a mask op on
+///   canonical mask bits;
+/// - `handler(file::function)`: anything else, a function of `vm/src/interp/file.rs`.
+///
+/// A plain new op (a component-wise function with a kernel in `math`) is one row in the `ir`
+/// section plus its kernel; the IR, codegen, the interpreter and constant folding pick it up.
+///
+/// The sections: `ir` holds the computations the IR names (its `Opcode`s); `codegen` the ops
+/// codegen adds for the IR's copies and texture lookups; `control` structured control flow.
+#[macro_export]
+macro_rules! for_each_op {
+    ($callback:ident) => {
+        $callback! {
+            ir {
+                // ---- component-wise arithmetic -------------------------------------------
+                /// `d = m ? a : b` per lane (the mask is one register for every component).
+                Select = "sel" { s: Shape, d: FD, m: MS, a: FS, b: FS }
+                    nan: "the chosen source's bits, NaN payloads included",
+                    => handler(arith::select);
+                /// `d = a + b`.
+                Add = "add" { s: Shape, d: FD, a: FS, b: FS }
+                    nan: "IEEE 754: NaN in gives NaN, Inf + -Inf gives NaN",
+                    => lanes(|x, y| x + y);
+                /// `d = a - b`.
+                Sub = "sub" { s: Shape, d: FD, a: FS, b: FS }
+                    nan: "IEEE 754: NaN in gives NaN, Inf - Inf gives NaN",
+                    => lanes(|x, y| x - y);
+                /// `d = a * b`.
+                Mul = "mul" { s: Shape, d: FD, a: FS, b: FS }
+                    nan: "IEEE 754: NaN in gives NaN, 0 * Inf gives NaN",
+                    => lanes(|x, y| x * y);
+                /// `d = a / b`.
+                Div = "div" { s: Shape, d: FD, a: FS, b: FS }
+                    nan: "IEEE 754: x/±0 = ±Inf for x ≠ 0, 0/0 and Inf/Inf give NaN",
+                    => lanes(|x, y| x / y);
+                /// `d = (a * b) + c`, rounded twice (exactly `mul` then `add`; not a fused
+                /// multiply-add).
+                Mad = "mad" { s: Shape, d: FD, a: FS, b: FS, c: FS }
+                    nan: "as `mul` then `add`",
+                    => lanes(|x, y, z| x * y + z);
+                /// `d = fma(a, b, c)`, rounded once. Not exact against `mul`+`add`: only `-O3`
+                /// emits it.
+                Fma = "fma" { s: Shape, d: FD, a: FS, b: FS, c: FS }
+                    nan: "IEEE 754 fusedMultiplyAdd: 0 * Inf + c gives NaN",
+                    => lanes(f32::mul_add);
+                /// `d = min(a, b)`.
+                Min = "min" { s: Shape, d: FD, a: FS, b: FS }
+                    nan: "IEEE minNum: if either is NaN the other is returned",
+                    => lanes(f32::min);
+                /// `d = max(a, b)`.
+                Max = "max" { s: Shape, d: FD, a: FS, b: FS }
+                    nan: "IEEE maxNum: if either is NaN the other is returned",
+                    => lanes(f32::max);
+                /// `d = a - b * floor(a / b)` (GLSL `mod`: the result has the sign of `b`),
+                /// exact before its one rounding.
+                Mod = "mod" { s: Shape, d: FD, a: FS, b: FS }
+                    nan: "b = 0, a = ±Inf or NaN give NaN; b = ±Inf gives a if it has b's sign, else b",
+                    => kernel(math::modulo_lanes);
+                /// `d = x < edge ? 0 : 1` (GLSL `step(edge, x)`).
+                Step = "step" { s: Shape, d: FD, edge: FS, x: FS }
+                    nan: "NaN x or edge gives 1",
+                    => lanes(|e, x| if x < e { 0.0 } else { 1.0 });
+                /// `d = pow(a, b)`, ≤ 1 ulp.
+                Pow = "pow" { s: Shape, d: FD, a: FS, b: FS }
+                    nan: "C99: pow(x, ±0) = 1 and pow(1, y) = 1 even for NaN; other NaN gives NaN",
+                    => kernel(arith::pow);
+                /// `d = atan2(a, b)` (`a` is y, `b` is x), in `[-π, π]`.
+                Atan2 = "atan2" { s: Shape, d: FD, a: FS, b: FS }
+                    nan: "C99 cases for zeros and infinities (atan2(±0, -0) = ±π, …); NaN gives NaN",
+                    => kernel(math::atan2_lanes);
+                /// `d = a * (1 - t) + b * t`.
+                Mix = "mix" { s: Shape, d: FD, a: FS, b: FS, t: FS }
+                    nan: "as written: an infinite a or b gives NaN at the t that zeroes its weight",
+                    => lanes(|x, y, t| x * (1.0 - t) + y * t);
+                /// `d = min(max(x, lo), hi)`.
+                Clamp = "clamp" { s: Shape, d: FD, x: FS, lo: FS, hi: FS }
+                    nan: "NaN x gives min(lo, hi); a NaN bound is ignored",
+                    => lanes(|x, lo, hi| x.max(lo).min(hi));
+                /// `d = smoothstep(e0, e1, x)`: `t = clamp((x - e0) / (e1 - e0), 0, 1)`,
+                /// `t * t * (3 - 2t)`.
+                Smoothstep = "smoothstep" { s: Shape, d: FD, e0: FS, e1: FS, x: FS }
+                    nan: "a NaN ratio (NaN x, or x = e0 = e1) gives 0",
+                    => lanes(|e0, e1, x| {
+                        // max/min, not clamp: a NaN ratio becomes 0 instead of NaN.
+                        #[allow(clippy::manual_clamp)]
+                        let t = ((x - e0) / (e1 - e0)).max(0.0).min(1.0);
+                        t * t * (3.0 - 2.0 * t)
+                    });
+
+                // ---- component-wise, one source ------------------------------------------
+                /// `d = -a`.
+                Neg = "neg" { s: Shape, d: FD, a: FS }
+                    nan: "flips the sign bit, also of NaN and 0",
+                    => lanes(|x| -x);
+                /// `d = |a|`.
+                Abs = "abs" { s: Shape, d: FD, a: FS }
+                    nan: "clears the sign bit, also of NaN",
+                    => lanes(f32::abs);
+                /// `d = sign(a)`: -1, 0 or 1.
+                Sign = "sign" { s: Shape, d: FD, a: FS }
+                    nan: "±0 keeps its sign; NaN stays NaN",
+                    => lanes(|x| if x > 0.0 { 1.0 } else if x < 0.0 { -1.0 } else { x });
+                /// `d = floor(a)`.
+                Floor = "floor" { s: Shape, d: FD, a: FS }
+                    nan: "±0, ±Inf and NaN unchanged",
+                    => kernel(math::floor_lanes);
+                /// `d = ceil(a)`.
+                Ceil = "ceil" { s: Shape, d: FD, a: FS }
+                    nan: "±0, ±Inf and NaN unchanged; ceil(-0.5) = -0",
+                    => kernel(math::ceil_lanes);
+                /// `d = a - floor(a)`, in `[0, 1)` (limited to the largest float below 1 where
+                /// a tiny negative `a` would round to 1).
+                Fract = "fract" { s: Shape, d: FD, a: FS }
+                    nan: "±Inf and NaN give NaN",
+                    => kernel(math::fract_lanes);
+                /// `d = sqrt(a)`, correctly rounded.
+                Sqrt = "sqrt" { s: Shape, d: FD, a: FS }
+                    nan: "sqrt(-0) = -0, a < 0 gives NaN, sqrt(+Inf) = +Inf",
+                    => lanes(f32::sqrt);
+                /// `d = sin(a)`, ≤ 1 ulp.
+                Sin = "sin" { s: Shape, d: FD, a: FS }
+                    nan: "±Inf and NaN give NaN; sin(±0) = ±0",
+                    => kernel(math::sin_lanes);
+                /// `d = cos(a)`, ≤ 1 ulp.
+                Cos = "cos" { s: Shape, d: FD, a: FS }
+                    nan: "±Inf and NaN give NaN",
+                    => kernel(math::cos_lanes);
+                /// `d = tan(a)`, ≤ 1 ulp.
+                Tan = "tan" { s: Shape, d: FD, a: FS }
+                    nan: "±Inf and NaN give NaN; tan(±0) = ±0",
+                    => kernel(math::tan_lanes);
+                /// `d = asin(a)`, ≤ 1 ulp.
+                Asin = "asin" { s: Shape, d: FD, a: FS }
+                    nan: "|a| > 1, ±Inf and NaN give NaN",
+                    => kernel(math::asin_lanes);
+                /// `d = acos(a)`, ≤ 1 ulp.
+                Acos = "acos" { s: Shape, d: FD, a: FS }
+                    nan: "|a| > 1, ±Inf and NaN give NaN",
+                    => kernel(math::acos_lanes);
+                /// `d = atan(a)`, ≤ 1 ulp.
+                Atan = "atan" { s: Shape, d: FD, a: FS }
+                    nan: "atan(±Inf) = ±π/2; NaN gives NaN",
+                    => kernel(math::atan_lanes);
+                /// `d = e^a`, ≤ 1 ulp.
+                Exp = "exp" { s: Shape, d: FD, a: FS }
+                    nan: "exp(+Inf) = +Inf, exp(-Inf) = +0, overflow above 88.72 to +Inf; NaN gives NaN",
+                    => kernel(math::exp_lanes);
+                /// `d = ln(a)`, ≤ 1 ulp.
+                Log = "log" { s: Shape, d: FD, a: FS }
+                    nan: "log(±0) = -Inf, a < 0 gives NaN, log(+Inf) = +Inf",
+                    => kernel(math::log_lanes);
+                /// `d ≈ sin(a)`, a cheap approximation for `-O3` (error documented in `math`).
+                FastSin = "fast_sin" { s: Shape, d: FD, a: FS }
+                    nan: "±Inf and NaN give NaN; the sign of a zero is not kept",
+                    => kernel(math::fast_sin_lanes);
+                /// `d ≈ cos(a)`, a cheap approximation for `-O3`.
+                FastCos = "fast_cos" { s: Shape, d: FD, a: FS }
+                    nan: "±Inf and NaN give NaN",
+                    => kernel(math::fast_cos_lanes);
+                /// `d ≈ e^a`, a cheap approximation for `-O3`.
+                FastExp = "fast_exp" { s: Shape, d: FD, a: FS }
+                    nan: "as `exp`",
+                    => kernel(math::fast_exp_lanes);
+                /// `d ≈ ln(a)`, a cheap approximation for `-O3`.
+                FastLog = "fast_log" { s: Shape, d: FD, a: FS }
+                    nan: "as `log`",
+                    => kernel(math::fast_log_lanes);
+                /// `d ≈ pow(a, b)`, a cheap approximation for `-O3`.
+                FastPow = "fast_pow" { s: Shape, d: FD, a: FS, b: FS }
+                    nan: "as `pow`",
+                    => kernel(math::fast_pow_lanes);
+
+                // ---- vectors -------------------------------------------------------------
+                /// `d = dot(a, b)` over `n` components, summed left to right:
+                /// `((a0 b0 + a1 b1) + a2 b2)`.
+                Dot = "dot" { s: Shape, d: F1D, a: FS, b: FS }
+                    nan: "IEEE 754 products and sums: 0 * Inf gives NaN",
+                    => handler(vector::dot);
+                /// `d = length(a) = sqrt(dot(a, a))`, scaled by the largest component so that it
+                /// neither overflows nor underflows.
+                Length = "len" { s: Shape, d: F1D, a: FS }
+                    nan: "a NaN component gives NaN, else an infinite one gives +Inf",
+                    => handler(vector::length);
+                /// `d = a / length(a)`.
+                Normalize = "norm" { s: Shape, d: FD, a: FS }
+                    nan: "a zero vector stays zero (not NaN); Inf or NaN components give NaN",
+                    => handler(vector::normalize);
+                /// `d = cross(a, b)` (three components).
+                Cross = "cross" { d: V3D, a: V3S, b: V3S }
+                    nan: "IEEE 754 products and differences",
+                    => handler(vector::cross);
+                /// `d = i - 2 * dot(n, i) * n` (`n` assumed unit length).
+                Reflect = "reflect" { s: Shape, d: FD, i: FS, n: FS }
+                    nan: "IEEE 754 arithmetic as written",
+                    => handler(vector::reflect);
+                /// `d = refract(i, n, eta)` as in GLSL; zero on total internal reflection.
+                Refract = "refract" { d: V3D, i: V3S, n: V3S, eta: F1S }
+                    nan: "a NaN discriminant gives NaN (it is not `< 0`)",
+                    => handler(vector::refract);
+                /// `d = dot(nref, i) < 0 ? n : -n`.
+                Faceforward = "faceforward" { s: Shape, d: FD, n: FS, i: FS, nref: FS }
+                    nan: "a NaN dot product gives -n",
+                    => handler(vector::faceforward);
+
+                // ---- procedural ----------------------------------------------------------
+                /// `d = noise(p)`: gradient noise of `s.n()` (1–3) dimensions, in about
+                /// `[-1, 1]`.
+                Noise = "noise" { s: Shape, d: F1D, p: FS }
+                    nan: "a NaN coordinate gives NaN; ±Inf coordinates behave like lattice points",
+                    => handler(procedural::noise);
+                /// `d = fbm(p, octaves)`: sum of `octaves` (clamped to `[0, 16]`, truncated)
+                /// octaves of noise, lacunarity 2, gain 0.5.
+                Fbm = "fbm" { s: Shape, d: F1D, p: FS, octaves: F1S }
+                    nan: "as `noise`; NaN octaves count as 0",
+                    => handler(procedural::fbm);
+
+                // ---- comparisons and masks -----------------------------------------------
+                /// `d = a < b`.
+                Lt = "lt" { d: MD, a: F1S, b: F1S }
+                    nan: "false if either is NaN",
+                    => compare(|x, y| x < y);
+                /// `d = a <= b`.
+                Le = "le" { d: MD, a: F1S, b: F1S }
+                    nan: "false if either is NaN",
+                    => compare(|x, y| x <= y);
+                /// `d = a > b`.
+                Gt = "gt" { d: MD, a: F1S, b: F1S }
+                    nan: "false if either is NaN",
+                    => compare(|x, y| x > y);
+                /// `d = a >= b`.
+                Ge = "ge" { d: MD, a: F1S, b: F1S }
+                    nan: "false if either is NaN",
+                    => compare(|x, y| x >= y);
+                /// `d = a == b`.
+                Eq = "eq" { d: MD, a: F1S, b: F1S }
+                    nan: "false for NaN; 0 == -0 is true",
+                    => compare(|x, y| x == y);
+                /// `d = a != b`.
+                Ne = "ne" { d: MD, a: F1S, b: F1S }
+                    nan: "true for NaN",
+                    => compare(|x, y| x != y);
+                /// `d = a && b`.
+                And = "and" { d: MD, a: MS, b: MS }
+                    nan: "masks: any non-zero bits are true",
+                    => logic(|x, y| canon(x) & canon(y));
+                /// `d = a || b`.
+                Or = "or" { d: MD, a: MS, b: MS }
+                    nan: "masks: any non-zero bits are true",
+                    => logic(|x, y| canon(x) | canon(y));
+                /// `d = a != b` for masks.
+                Xor = "xor" { d: MD, a: MS, b: MS }
+                    nan: "masks: any non-zero bits are true",
+                    => logic(|x, y| canon(x) ^ canon(y));
+                /// `d = !a`.
+                Not = "not" { d: MD, a: MS }
+                    nan: "masks: any non-zero bits are true",
+                    => logic(|x| !canon(x));
+                /// `d = m ? 1.0 : 0.0`.
+                MaskToFloat = "m2f" { d: F1D, m: MS }
+                    nan: "masks: any non-zero bits are true",
+                    => handler(mask::to_float);
+                /// `d = a != 0`.
+                FloatToMask = "f2m" { d: MD, a: F1S }
+                    nan: "NaN is true, ±0 false",
+                    => handler(mask::from_float);
+
+                // ---- host services -------------------------------------------------------
+                /// `d = visible(p, l, dist)`: true where a shadow ray from `p` along `l`
+                /// reaches `dist`.
+                Visible = "visible" { d: MD, p: V3S, l: V3S, dist: F1S }
+                    nan: "the host's",
+                    => handler(host_calls::visible);
+                /// `d = trace(o, dir)`: radiance arriving at `o` from direction `dir`
+                /// (depth-limited).
+                Trace = "trace" { d: V3D, o: V3S, dir: V3S }
+                    nan: "the host's",
+                    => handler(host_calls::trace);
+                /// `d = radiosity(p, n)`: the radiosity solution at the shaded point.
+                Radiosity = "radiosity" { d: V3D, p: V3S, n: V3S }
+                    nan: "the host's",
+                    => handler(host_calls::radiosity);
+                /// `d = number of lights` (the same in every lane).
+                LightCount = "nlights" { d: F1D }
+                    nan: "none: an exact count",
+                    => handler(host_calls::light_count);
+                /// Samples light `index` from `p` with normal `n`: `l` unit direction to the
+                /// light, `cl` the light arriving, `dist` the distance to the sampled point.
+                LightSample = "light" { l: V3D, cl: V3D, dist: F1D, index: F1S, p: V3S, n: V3S }
+                    nan: "the host's",
+                    => handler(host_calls::light_sample);
+            }
+            codegen {
+                /// `d = a` (component-wise copy).
+                Mov = "mov" { s: Shape, d: FD, a: FS }
+                    nan: "bits copied, NaN payloads included",
+                    => kernel(arith::copy);
+                /// `d = a` as a mask copy.
+                MovMask = "movm" { d: MD, a: MS }
+                    nan: "masks: any non-zero bits are true (the copy is canonical)",
+                    => logic(|x| canon(x));
+                /// `d = texture(tex, uv)`: filtered RGBA lookup; `width` is the filter
+                /// footprint in uv units (0 for the finest level).
+                Texture = "tex" { d: V4D, tex: TEX, uv: V2S, width: F1S }
+                    nan: "the host's",
+                    => handler(host_calls::texture);
+            }
+            control {
+                /// Begins a masked `if`: lanes where `m` holds run the `then` part; if none do,
+                /// jumps to `else_pc` (the matching `else` or `endif`).
+                If = "if" { m: MS, else_pc: PC }
+                    nan: "masks: any non-zero bits are true",
+                    => handler(control::begin_if);
+                /// Switches to the lanes of the enclosing `if` where its mask did not hold; if
+                /// none, jumps to `end_pc` (the matching `endif`).
+                Else = "else" { end_pc: PC }
+                    nan: "—",
+                    => handler(control::begin_else);
+                /// Ends an `if`, restoring the lanes active before it.
+                EndIf = "endif" {}
+                    nan: "—",
+                    => handler(control::end_if);
+                /// Begins a loop that runs its body at most `max` times; `end_pc` is the
+                /// matching `endloop`.
+                Loop = "loop" { max: IMM, end_pc: PC }
+                    nan: "—",
+                    => handler(control::begin_loop);
+                /// Loop test: lanes where `m` fails leave the loop; when no lane is left or the
+                /// bound is reached, jumps past `end_pc` and restores the lanes active before
+                /// the loop.
+                LoopIf = "loopif" { m: MS, end_pc: PC }
+                    nan: "masks: any non-zero bits are true",
+                    => handler(control::loop_test);
+                /// Ends a loop body: jumps back to `head_pc` (the op after the matching `loop`).
+                EndLoop = "endloop" { head_pc: PC }
+                    nan: "—",
+                    => handler(control::end_loop);
+            }
+        }
+    };
+}
+
 macro_rules! define_ops {
-    ($( $(#[$doc:meta])* $name:ident = $mn:literal { $($field:ident : $kind:ident),* $(,)? } )*) => {
-        /// One instruction. See the module documentation for operand kinds.
+    ($(
+        $section:ident {
+            $(
+                $(#[$doc:meta])*
+                $name:ident = $mn:literal { $($field:ident : $kind:ident),* $(,)? }
+                    nan: $nan:literal, => $how:ident $exec:tt;
+            )*
+        }
+    )*) => {
+        /// One instruction. See the module documentation for operand kinds and
+        /// [`for_each_op!`](crate::for_each_op) for the table.
         #[derive(Copy, Clone, Debug, PartialEq)]
         pub enum Op {
-            $( $(#[$doc])* $name { $( #[allow(missing_docs)] $field: kind_ty!($kind) ),* }, )*
+            $($(
+                $(#[$doc])*
+                #[doc = ""]
+                #[doc = concat!("NaN/Inf: ", $nan, ".")]
+                $name { $( #[allow(missing_docs)] $field: kind_ty!($kind) ),* },
+            )*)*
         }
 
         impl Op {
             /// The op's mnemonic in the text format.
             pub fn mnemonic(&self) -> &'static str {
-                match self { $( Op::$name { .. } => $mn, )* }
+                match self { $($( Op::$name { .. } => $mn, )*)* }
+            }
+
+            /// The table section the op is listed in.
+            pub fn section(&self) -> Section {
+                match self { $($( Op::$name { .. } => section!($section), )*)* }
+            }
+
+            /// What the op does with NaN and infinite inputs (the table's `nan` column).
+            pub fn nan_policy(&self) -> &'static str {
+                match self { $($( Op::$name { .. } => $nan, )*)* }
             }
 
             /// The operands in table order.
             pub fn operands(&self) -> SmallVec<[Operand; 8]> {
                 match self {
-                    $( #[allow(unused_variables, unused_mut)] Op::$name { $($field),* } => {
+                    $($( #[allow(unused_variables, unused_mut)] Op::$name { $($field),* } => {
                         let mut v = SmallVec::new();
                         $( v.push(Operand { kind: Kind::$kind, value: to_raw!($kind, $field) }); )*
                         v
-                    } )*
+                    } )*)*
                 }
             }
 
             /// The operand kinds of the op named `mnemonic`, in table order.
             pub fn signature(mnemonic: &str) -> Option<&'static [Kind]> {
                 match mnemonic {
-                    $( $mn => Some(&[$(Kind::$kind),*]), )*
+                    $($( $mn => Some(&[$(Kind::$kind),*]), )*)*
                     _ => None,
                 }
             }
@@ -234,189 +620,55 @@ macro_rules! define_ops {
             /// the name is unknown, the count is wrong or a value does not fit its field.
             pub fn from_operands(mnemonic: &str, values: &[u32]) -> Option<Op> {
                 match mnemonic {
-                    $( $mn => {
+                    $($( $mn => {
                         #[allow(unused_mut, unused_variables)]
                         let mut it = values.iter().copied();
                         let op = Op::$name { $( $field: from_raw!($kind, it.next()?)? ),* };
                         if it.next().is_some() { return None; }
                         Some(op)
-                    } )*
+                    } )*)*
                     _ => None,
                 }
             }
 
             /// Every mnemonic, in table order.
-            pub const MNEMONICS: &'static [&'static str] = &[$($mn),*];
+            pub const MNEMONICS: &'static [&'static str] = &[$($($mn),*),*];
         }
     };
 }
 
-define_ops! {
-    // ---- moves -------------------------------------------------------------------------------
-    /// `d = a` (component-wise copy).
-    Mov = "mov" { s: Shape, d: FD, a: FS }
-    /// `d = m ? a : b` per lane (the mask is one register for every component).
-    Select = "sel" { s: Shape, d: FD, m: MS, a: FS, b: FS }
+/// The section of [`for_each_op!`](crate::for_each_op) an op is listed in.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Section {
+    /// A computation the IR names (one of its opcodes).
+    Ir,
+    /// A copy or texture lookup codegen emits for the IR's loads, stores, swizzles and
+    /// texture instructions.
+    Codegen,
+    /// Structured control flow: moves the program counter and the exec mask.
+    Control,
+}
 
-    // ---- arithmetic, component-wise ----------------------------------------------------------
-    /// `d = a + b`.
-    Add = "add" { s: Shape, d: FD, a: FS, b: FS }
-    /// `d = a - b`.
-    Sub = "sub" { s: Shape, d: FD, a: FS, b: FS }
-    /// `d = a * b`.
-    Mul = "mul" { s: Shape, d: FD, a: FS, b: FS }
-    /// `d = a / b` (IEEE: `x/0 = ±Inf`, `0/0 = NaN`).
-    Div = "div" { s: Shape, d: FD, a: FS, b: FS }
-    /// `d = (a * b) + c`, rounded twice (exactly `mul` then `add`; not a fused multiply-add).
-    Mad = "mad" { s: Shape, d: FD, a: FS, b: FS, c: FS }
-    /// `d = fma(a, b, c)`, rounded once. Not exact against `mul`+`add`: only `-O3` emits it.
-    Fma = "fma" { s: Shape, d: FD, a: FS, b: FS, c: FS }
-    /// `d = min(a, b)`; if either is NaN the other is returned (IEEE minNum).
-    Min = "min" { s: Shape, d: FD, a: FS, b: FS }
-    /// `d = max(a, b)`; if either is NaN the other is returned (IEEE maxNum).
-    Max = "max" { s: Shape, d: FD, a: FS, b: FS }
-    /// `d = a - b * floor(a / b)` (GLSL `mod`: the result has the sign of `b`).
-    Mod = "mod" { s: Shape, d: FD, a: FS, b: FS }
-    /// `d = x < edge ? 0 : 1` (GLSL `step(edge, x)`; NaN `x` gives 1).
-    Step = "step" { s: Shape, d: FD, edge: FS, x: FS }
-    /// `d = pow(a, b)` with the C99 special cases (`pow(x, 0) = 1`, `pow(1, y) = 1`, …).
-    Pow = "pow" { s: Shape, d: FD, a: FS, b: FS }
-    /// `d = atan2(a, b)` (`a` is y, `b` is x), in `[-π, π]`.
-    Atan2 = "atan2" { s: Shape, d: FD, a: FS, b: FS }
-    /// `d = a * (1 - t) + b * t`.
-    Mix = "mix" { s: Shape, d: FD, a: FS, b: FS, t: FS }
-    /// `d = min(max(x, lo), hi)`.
-    Clamp = "clamp" { s: Shape, d: FD, x: FS, lo: FS, hi: FS }
-    /// `d = smoothstep(e0, e1, x)`: `t = clamp((x - e0) / (e1 - e0), 0, 1)`, `t * t * (3 - 2t)`.
-    Smoothstep = "smoothstep" { s: Shape, d: FD, e0: FS, e1: FS, x: FS }
+macro_rules! section {
+    (ir) => {
+        Section::Ir
+    };
+    (codegen) => {
+        Section::Codegen
+    };
+    (control) => {
+        Section::Control
+    };
+}
 
-    // ---- unary, component-wise ---------------------------------------------------------------
-    /// `d = -a` (flips the sign bit, also of NaN and 0).
-    Neg = "neg" { s: Shape, d: FD, a: FS }
-    /// `d = |a|`.
-    Abs = "abs" { s: Shape, d: FD, a: FS }
-    /// `d = sign(a)`: -1, 0 (keeping the sign of zero) or 1; NaN stays NaN.
-    Sign = "sign" { s: Shape, d: FD, a: FS }
-    /// `d = floor(a)`.
-    Floor = "floor" { s: Shape, d: FD, a: FS }
-    /// `d = ceil(a)`.
-    Ceil = "ceil" { s: Shape, d: FD, a: FS }
-    /// `d = a - floor(a)`, in `[0, 1]` for finite `a` (1 only where `a` is a tiny negative number
-    /// and the difference rounds up, as in GLSL).
-    Fract = "fract" { s: Shape, d: FD, a: FS }
-    /// `d = sqrt(a)` (correctly rounded; NaN for `a < 0`).
-    Sqrt = "sqrt" { s: Shape, d: FD, a: FS }
-    /// `d = sin(a)`.
-    Sin = "sin" { s: Shape, d: FD, a: FS }
-    /// `d = cos(a)`.
-    Cos = "cos" { s: Shape, d: FD, a: FS }
-    /// `d = tan(a)`.
-    Tan = "tan" { s: Shape, d: FD, a: FS }
-    /// `d = asin(a)`; NaN outside `[-1, 1]`.
-    Asin = "asin" { s: Shape, d: FD, a: FS }
-    /// `d = acos(a)`; NaN outside `[-1, 1]`.
-    Acos = "acos" { s: Shape, d: FD, a: FS }
-    /// `d = atan(a)`.
-    Atan = "atan" { s: Shape, d: FD, a: FS }
-    /// `d = e^a`.
-    Exp = "exp" { s: Shape, d: FD, a: FS }
-    /// `d = ln(a)`; `-Inf` at 0, NaN below.
-    Log = "log" { s: Shape, d: FD, a: FS }
-    /// `d ≈ sin(a)`, a cheap approximation for `-O3` (error documented in `math`).
-    FastSin = "fast_sin" { s: Shape, d: FD, a: FS }
-    /// `d ≈ cos(a)`, a cheap approximation for `-O3`.
-    FastCos = "fast_cos" { s: Shape, d: FD, a: FS }
-    /// `d ≈ e^a`, a cheap approximation for `-O3`.
-    FastExp = "fast_exp" { s: Shape, d: FD, a: FS }
-    /// `d ≈ ln(a)`, a cheap approximation for `-O3`.
-    FastLog = "fast_log" { s: Shape, d: FD, a: FS }
-    /// `d ≈ pow(a, b)`, a cheap approximation for `-O3`.
-    FastPow = "fast_pow" { s: Shape, d: FD, a: FS, b: FS }
+for_each_op!(define_ops);
 
-    // ---- vectors -----------------------------------------------------------------------------
-    /// `d = dot(a, b)` over `n` components, summed left to right: `((a0 b0 + a1 b1) + a2 b2)`.
-    Dot = "dot" { s: Shape, d: F1D, a: FS, b: FS }
-    /// `d = length(a) = sqrt(dot(a, a))`.
-    Length = "len" { s: Shape, d: F1D, a: FS }
-    /// `d = a / length(a)`; a zero vector stays zero (not NaN), Inf/NaN components give NaN.
-    Normalize = "norm" { s: Shape, d: FD, a: FS }
-    /// `d = cross(a, b)` (three components).
-    Cross = "cross" { d: V3D, a: V3S, b: V3S }
-    /// `d = i - 2 * dot(n, i) * n` (`n` assumed unit length).
-    Reflect = "reflect" { s: Shape, d: FD, i: FS, n: FS }
-    /// `d = refract(i, n, eta)` as in GLSL; zero on total internal reflection.
-    Refract = "refract" { d: V3D, i: V3S, n: V3S, eta: F1S }
-    /// `d = dot(nref, i) < 0 ? n : -n`.
-    Faceforward = "faceforward" { s: Shape, d: FD, n: FS, i: FS, nref: FS }
-
-    // ---- procedural --------------------------------------------------------------------------
-    /// `d = noise(p)`: gradient noise of `s.n()` (1–3) dimensions, in about `[-1, 1]`.
-    Noise = "noise" { s: Shape, d: F1D, p: FS }
-    /// `d = fbm(p, octaves)`: sum of `octaves` (clamped to `[0, 16]`, truncated) octaves of
-    /// noise, lacunarity 2, gain 0.5.
-    Fbm = "fbm" { s: Shape, d: F1D, p: FS, octaves: F1S }
-
-    // ---- comparisons and masks ---------------------------------------------------------------
-    /// `d = a < b` (false if either is NaN).
-    Lt = "lt" { d: MD, a: F1S, b: F1S }
-    /// `d = a <= b`.
-    Le = "le" { d: MD, a: F1S, b: F1S }
-    /// `d = a > b`.
-    Gt = "gt" { d: MD, a: F1S, b: F1S }
-    /// `d = a >= b`.
-    Ge = "ge" { d: MD, a: F1S, b: F1S }
-    /// `d = a == b` (false for NaN, true for `0 == -0`).
-    Eq = "eq" { d: MD, a: F1S, b: F1S }
-    /// `d = a != b` (true for NaN).
-    Ne = "ne" { d: MD, a: F1S, b: F1S }
-    /// `d = a && b`.
-    And = "and" { d: MD, a: MS, b: MS }
-    /// `d = a || b`.
-    Or = "or" { d: MD, a: MS, b: MS }
-    /// `d = a != b` for masks.
-    Xor = "xor" { d: MD, a: MS, b: MS }
-    /// `d = !a`.
-    Not = "not" { d: MD, a: MS }
-    /// `d = m` as a mask copy.
-    MovMask = "movm" { d: MD, a: MS }
-    /// `d = m ? 1.0 : 0.0`.
-    MaskToFloat = "m2f" { d: F1D, m: MS }
-    /// `d = a != 0` (NaN counts as true).
-    FloatToMask = "f2m" { d: MD, a: F1S }
-
-    // ---- structured control flow -------------------------------------------------------------
-    /// Begins a masked `if`: lanes where `m` holds run the `then` part; if none do, jumps to
-    /// `else_pc` (the matching `else` or `endif`).
-    If = "if" { m: MS, else_pc: PC }
-    /// Switches to the lanes of the enclosing `if` where its mask did not hold; if none, jumps
-    /// to `end_pc` (the matching `endif`).
-    Else = "else" { end_pc: PC }
-    /// Ends an `if`, restoring the lanes active before it.
-    EndIf = "endif" {}
-    /// Begins a loop that runs its body at most `max` times; `end_pc` is the matching
-    /// `endloop`.
-    Loop = "loop" { max: IMM, end_pc: PC }
-    /// Loop test: lanes where `m` fails leave the loop; when no lane is left or the bound is
-    /// reached, jumps past `end_pc` and restores the lanes active before the loop.
-    LoopIf = "loopif" { m: MS, end_pc: PC }
-    /// Ends a loop body: jumps back to `head_pc` (the op after the matching `loop`).
-    EndLoop = "endloop" { head_pc: PC }
-
-    // ---- host services -----------------------------------------------------------------------
-    /// `d = texture(tex, uv)`: filtered RGBA lookup; `width` is the filter footprint in uv
-    /// units (0 for the finest level).
-    Texture = "tex" { d: V4D, tex: TEX, uv: V2S, width: F1S }
-    /// `d = visible(p, l, dist)`: true where a shadow ray from `p` along `l` reaches `dist`.
-    Visible = "visible" { d: MD, p: V3S, l: V3S, dist: F1S }
-    /// `d = trace(o, dir)`: radiance arriving at `o` from direction `dir` (depth-limited).
-    Trace = "trace" { d: V3D, o: V3S, dir: V3S }
-    /// `d = radiosity(p, n)`: the radiosity solution at the shaded point.
-    Radiosity = "radiosity" { d: V3D, p: V3S, n: V3S }
-    /// `d = number of lights` (the same in every lane).
-    LightCount = "nlights" { d: F1D }
-    /// Samples light `index` from `p` with normal `n`: `l` unit direction to the light, `cl`
-    /// the light arriving, `dist` the distance to the sampled point.
-    LightSample = "light" { l: V3D, cl: V3D, dist: F1D, index: F1S, p: V3S, n: V3S }
+impl Op {
+    /// True for the structured control flow ops (`if`, `else`, `endif`, `loop`, `loopif`,
+    /// `endloop`).
+    pub fn is_control(&self) -> bool {
+        self.section() == Section::Control
+    }
 }
 
 /// The host services an op may call, as a bit set (see [`Op::service`]).

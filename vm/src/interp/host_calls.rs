@@ -1,0 +1,132 @@
+//! Host calls: texture lookups, shadow and secondary rays, radiosity and the light loop's
+//! samples, each one call of the [`Host`](crate::Host) for the active lanes of the packet.
+
+use super::{store, Machine};
+use crate::op::Reg;
+use crate::packet::mask_value;
+
+/// `tex`.
+#[inline(always)]
+pub(super) fn texture<const W: usize>(
+    m: &mut Machine<'_, W>,
+    d: Reg,
+    tex: u16,
+    uv: Reg,
+    width: Reg,
+) {
+    let active = m.ex.active();
+    let mut out = [[0.0f32; W]; 4];
+    {
+        let [o0, o1, o2, o3] = &mut out;
+        m.host.texture(
+            tex as u32,
+            &active,
+            [&m.r[uv.index()], &m.r[uv.offset(1)]],
+            &m.r[width.index()],
+            [o0, o1, o2, o3],
+        );
+    }
+    for (c, o) in out.iter().enumerate() {
+        store(&mut m.r[d.offset(c)], o, &m.ex);
+    }
+}
+
+/// `visible`.
+#[inline(always)]
+pub(super) fn visible<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, l: Reg, dist: Reg) {
+    let active = m.ex.active();
+    let mut vis = [false; W];
+    let r = &*m.r;
+    m.host.visible(
+        &active,
+        [&r[p.index()], &r[p.offset(1)], &r[p.offset(2)]],
+        [&r[l.index()], &r[l.offset(1)], &r[l.offset(2)]],
+        &r[dist.index()],
+        &mut vis,
+    );
+    let mut out = [0.0; W];
+    for i in 0..W {
+        out[i] = mask_value(vis[i]);
+    }
+    store(&mut m.r[d.index()], &out, &m.ex);
+}
+
+/// `trace`.
+#[inline(always)]
+pub(super) fn trace<const W: usize>(m: &mut Machine<'_, W>, d: Reg, o: Reg, dir: Reg) {
+    let active = m.ex.active();
+    let mut out = [[0.0f32; W]; 3];
+    {
+        let [o0, o1, o2] = &mut out;
+        let r = &*m.r;
+        m.host.trace(
+            &active,
+            [&r[o.index()], &r[o.offset(1)], &r[o.offset(2)]],
+            [&r[dir.index()], &r[dir.offset(1)], &r[dir.offset(2)]],
+            [o0, o1, o2],
+        );
+    }
+    for (c, v) in out.iter().enumerate() {
+        store(&mut m.r[d.offset(c)], v, &m.ex);
+    }
+}
+
+/// `radiosity`.
+#[inline(always)]
+pub(super) fn radiosity<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, n: Reg) {
+    let active = m.ex.active();
+    let mut out = [[0.0f32; W]; 3];
+    {
+        let [o0, o1, o2] = &mut out;
+        let r = &*m.r;
+        m.host.radiosity(
+            &active,
+            [&r[p.index()], &r[p.offset(1)], &r[p.offset(2)]],
+            [&r[n.index()], &r[n.offset(1)], &r[n.offset(2)]],
+            [o0, o1, o2],
+        );
+    }
+    for (c, v) in out.iter().enumerate() {
+        store(&mut m.r[d.offset(c)], v, &m.ex);
+    }
+}
+
+/// `nlights`.
+#[inline(always)]
+pub(super) fn light_count<const W: usize>(m: &mut Machine<'_, W>, d: Reg) {
+    let n = m.host.light_count() as f32;
+    store(&mut m.r[d.index()], &[n; W], &m.ex);
+}
+
+/// `light`.
+#[inline(always)]
+pub(super) fn light_sample<const W: usize>(
+    m: &mut Machine<'_, W>,
+    l: Reg,
+    cl: Reg,
+    dist: Reg,
+    index: Reg,
+    p: Reg,
+    n: Reg,
+) {
+    let active = m.ex.active();
+    let mut out = [[0.0f32; W]; 7];
+    {
+        let [l0, l1, l2, c0, c1, c2, ds] = &mut out;
+        let r = &*m.r;
+        m.host.light_sample(
+            &active,
+            &r[index.index()],
+            [&r[p.index()], &r[p.offset(1)], &r[p.offset(2)]],
+            [&r[n.index()], &r[n.offset(1)], &r[n.offset(2)]],
+            [l0, l1, l2],
+            [c0, c1, c2],
+            ds,
+        );
+    }
+    for c in 0..3 {
+        store(&mut m.r[l.offset(c)], &out[c], &m.ex);
+        store(&mut m.r[cl.offset(c)], &out[3 + c], &m.ex);
+    }
+    store(&mut m.r[dist.index()], &out[6], &m.ex);
+}
