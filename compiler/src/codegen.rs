@@ -16,9 +16,11 @@
 //!    never overlaps a source of the same op (sources die only after the op).
 //! 4. Emit ops, patching the jump targets of structured control flow.
 
+use crate::ir::walk::operands;
 use crate::ir::{Block, Function, Inst, Opcode, Stmt, Storage, Value};
 use crate::types::Type;
 use poxel_vm::{FieldSlot, Op, Program, Reg, RegType, Shape};
+use smallvec::SmallVec;
 use std::collections::HashMap;
 
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -312,29 +314,13 @@ fn analyse(f: &Function, b: &Block, a: &mut Analysis, pos: &mut usize) {
             Stmt::Def(v) => {
                 a.def[v.0 as usize] = p;
                 a.last[v.0 as usize] = p;
-                match &f.value(*v).inst {
-                    Inst::Const(_) => {}
-                    Inst::Load(st) => {
-                        if let Storage::Var(_) = st {
-                            let e = a.var_last.entry(*st).or_insert(p);
-                            *e = (*e).max(p);
-                        }
-                    }
-                    Inst::Op(_, args) => {
-                        for x in args.iter() {
-                            use_at(a, *x, p);
-                        }
-                    }
-                    Inst::Construct(args) => {
-                        for x in args.iter() {
-                            use_at(a, *x, p);
-                        }
-                    }
-                    Inst::Swizzle(x, _) => use_at(a, *x, p),
-                    Inst::Texture(_, uv, w) => {
-                        use_at(a, *uv, p);
-                        use_at(a, *w, p);
-                    }
+                let inst = &f.value(*v).inst;
+                if let Inst::Load(st @ Storage::Var(_)) = inst {
+                    let e = a.var_last.entry(*st).or_insert(p);
+                    *e = (*e).max(p);
+                }
+                for x in operands(inst) {
+                    use_at(a, x, p);
                 }
             }
             Stmt::Store(st, v, _) => {
@@ -709,258 +695,18 @@ impl Emitter<'_> {
     }
 
     fn op(&mut self, op: Opcode, ty: Type, d: Reg, args: &[Value]) {
-        let r: Vec<Reg> = args.iter().map(|a| (self.reg_of)(*a)).collect();
-        let n = ty.width().max(1);
-        // Component-wise shape: broadcast scalar sources of a vector op.
-        let shape = |widths: &[usize], n: usize| {
-            let mut s = Shape::new(n as u8);
-            for (i, w) in widths.iter().enumerate() {
-                if *w == 1 && n > 1 {
-                    s = s.with_broadcast(i);
-                }
-            }
-            s
-        };
-        let w: Vec<usize> = args.iter().map(|a| self.width(*a)).collect();
-        let arg_n = w.iter().copied().max().unwrap_or(1);
-        use Opcode as O;
-        let o = match op {
-            O::Add
-            | O::Sub
-            | O::Mul
-            | O::Div
-            | O::Min
-            | O::Max
-            | O::Mod
-            | O::Step
-            | O::Pow
-            | O::Atan2
-            | O::FastPow => {
-                let s = shape(&w, n);
-                let (a, b) = (r[0], r[1]);
-                match op {
-                    O::Add => Op::Add { s, d, a, b },
-                    O::Sub => Op::Sub { s, d, a, b },
-                    O::Mul => Op::Mul { s, d, a, b },
-                    O::Div => Op::Div { s, d, a, b },
-                    O::Min => Op::Min { s, d, a, b },
-                    O::Max => Op::Max { s, d, a, b },
-                    O::Mod => Op::Mod { s, d, a, b },
-                    O::Step => Op::Step {
-                        s,
-                        d,
-                        edge: a,
-                        x: b,
-                    },
-                    O::Pow => Op::Pow { s, d, a, b },
-                    O::Atan2 => Op::Atan2 { s, d, a, b },
-                    _ => Op::FastPow { s, d, a, b },
-                }
-            }
-            O::Mad | O::Fma | O::Mix | O::Clamp | O::Smoothstep => {
-                let s = shape(&w, n);
-                let (a, b, c) = (r[0], r[1], r[2]);
-                match op {
-                    O::Mad => Op::Mad { s, d, a, b, c },
-                    O::Fma => Op::Fma { s, d, a, b, c },
-                    O::Mix => Op::Mix { s, d, a, b, t: c },
-                    O::Clamp => Op::Clamp {
-                        s,
-                        d,
-                        x: a,
-                        lo: b,
-                        hi: c,
-                    },
-                    _ => Op::Smoothstep {
-                        s,
-                        d,
-                        e0: a,
-                        e1: b,
-                        x: c,
-                    },
-                }
-            }
-            O::Neg
-            | O::Abs
-            | O::Sign
-            | O::Floor
-            | O::Ceil
-            | O::Fract
-            | O::Sqrt
-            | O::Sin
-            | O::Cos
-            | O::Tan
-            | O::Asin
-            | O::Acos
-            | O::Atan
-            | O::Exp
-            | O::Log
-            | O::FastSin
-            | O::FastCos
-            | O::FastExp
-            | O::FastLog
-            | O::Normalize => {
-                let s = shape(&w, n);
-                let a = r[0];
-                match op {
-                    O::Neg => Op::Neg { s, d, a },
-                    O::Abs => Op::Abs { s, d, a },
-                    O::Sign => Op::Sign { s, d, a },
-                    O::Floor => Op::Floor { s, d, a },
-                    O::Ceil => Op::Ceil { s, d, a },
-                    O::Fract => Op::Fract { s, d, a },
-                    O::Sqrt => Op::Sqrt { s, d, a },
-                    O::Sin => Op::Sin { s, d, a },
-                    O::Cos => Op::Cos { s, d, a },
-                    O::Tan => Op::Tan { s, d, a },
-                    O::Asin => Op::Asin { s, d, a },
-                    O::Acos => Op::Acos { s, d, a },
-                    O::Atan => Op::Atan { s, d, a },
-                    O::Exp => Op::Exp { s, d, a },
-                    O::Log => Op::Log { s, d, a },
-                    O::FastSin => Op::FastSin { s, d, a },
-                    O::FastCos => Op::FastCos { s, d, a },
-                    O::FastExp => Op::FastExp { s, d, a },
-                    O::FastLog => Op::FastLog { s, d, a },
-                    _ => Op::Normalize { s, d, a },
-                }
-            }
-            O::Dot => Op::Dot {
-                s: shape(&w, arg_n),
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::Length => Op::Length {
-                s: Shape::new(arg_n as u8),
-                d,
-                a: r[0],
-            },
-            O::Noise => Op::Noise {
-                s: Shape::new(w[0] as u8),
-                d,
-                p: r[0],
-            },
-            O::Fbm => Op::Fbm {
-                s: Shape::new(w[0] as u8),
-                d,
-                p: r[0],
-                octaves: r[1],
-            },
-            O::Cross => Op::Cross {
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::Reflect => Op::Reflect {
-                s: shape(&w, n),
-                d,
-                i: r[0],
-                n: r[1],
-            },
-            O::Refract => Op::Refract {
-                d,
-                i: r[0],
-                n: r[1],
-                eta: r[2],
-            },
-            O::Faceforward => Op::Faceforward {
-                s: shape(&w, n),
-                d,
-                n: r[0],
-                i: r[1],
-                nref: r[2],
-            },
-            O::Lt => Op::Lt {
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::Le => Op::Le {
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::Gt => Op::Gt {
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::Ge => Op::Ge {
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::Eq => Op::Eq {
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::Ne => Op::Ne {
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::And => Op::And {
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::Or => Op::Or {
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::Xor => Op::Xor {
-                d,
-                a: r[0],
-                b: r[1],
-            },
-            O::Not => Op::Not { d, a: r[0] },
-            O::MaskToFloat => Op::MaskToFloat { d, m: r[0] },
-            O::FloatToMask => Op::FloatToMask { d, a: r[0] },
-            O::Select if ty == Type::Bool => {
-                // Masks have no `sel`: m ? a : b == b ^ (m & (a ^ b)); d is disjoint from
-                // the sources, so it can hold the partial results.
-                let (m, a, b) = (r[0], r[1], r[2]);
-                self.code.push(Op::Xor { d, a, b });
-                self.code.push(Op::And { d, a: m, b: d });
-                Op::Xor { d, a: b, b: d }
-            }
-            O::Select => Op::Select {
-                s: shape(&w[1..], n),
-                d,
-                m: r[0],
-                a: r[1],
-                b: r[2],
-            },
-            O::Visible => Op::Visible {
-                d,
-                p: r[0],
-                l: r[1],
-                dist: r[2],
-            },
-            O::Trace => Op::Trace {
-                d,
-                o: r[0],
-                dir: r[1],
-            },
-            O::Radiosity => Op::Radiosity {
-                d,
-                p: r[0],
-                n: r[1],
-            },
-            O::LightCount => Op::LightCount { d },
-            O::LightSample => Op::LightSample {
-                l: d,
-                cl: Reg(d.0.wrapping_add(3)),
-                dist: Reg(d.0.wrapping_add(6)),
-                index: r[0],
-                p: r[1],
-                n: r[2],
-            },
-        };
-        self.code.push(o);
+        let r: SmallVec<[Reg; 3]> = args.iter().map(|a| (self.reg_of)(*a)).collect();
+        if op == Opcode::Select && ty == Type::Bool {
+            // Masks have no `sel`: m ? a : b == b ^ (m & (a ^ b)); d is disjoint from the
+            // sources, so it can hold the partial results.
+            let (m, a, b) = (r[0], r[1], r[2]);
+            self.code.push(Op::Xor { d, a, b });
+            self.code.push(Op::And { d, a: m, b: d });
+            self.code.push(Op::Xor { d, a: b, b: d });
+            return;
+        }
+        let widths: SmallVec<[usize; 3]> = args.iter().map(|a| self.width(*a)).collect();
+        self.code.push(op.vm_op(d, &r, &widths, ty.width()));
     }
 }
 

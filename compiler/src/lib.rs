@@ -25,18 +25,13 @@
 
 pub mod ast;
 pub mod builder;
-
-mod builtins;
 pub mod codegen;
 pub mod diag;
 pub mod input;
 pub mod ir;
-mod ir_parse;
-
 pub mod lexer;
 pub mod lower;
 pub mod parser;
-mod renumber;
 mod session;
 pub mod stdlib;
 mod symbols;

@@ -359,7 +359,7 @@ impl Session {
             match item {
                 Item::Shader(d) => {
                     let n = d.name.name.as_str();
-                    if crate::builtins::is_builtin(n) && !unit.std {
+                    if crate::lower::builtins::is_builtin(n) && !unit.std {
                         errs.push(
                             Diagnostic::error(
                                 d.name.span,
@@ -680,7 +680,9 @@ fn recursion(items: &[Item], syms: &Symbols<'_>) -> Vec<Diagnostic> {
         edges.push(
             refs.into_iter()
                 .filter(|(n, _)| {
-                    !params.contains(n) && syms.has_shader(n) && !crate::builtins::is_builtin(n)
+                    !params.contains(n)
+                        && syms.has_shader(n)
+                        && !crate::lower::builtins::is_builtin(n)
                 })
                 .filter_map(|(n, s)| index.get(n).map(|&i| (i, s)))
                 .collect(),

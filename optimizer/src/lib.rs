@@ -17,16 +17,15 @@
 
 pub mod cache;
 pub mod driver;
-pub mod eval;
 pub mod passes;
 pub mod reference;
 pub mod split;
 pub mod stats;
-pub mod verify;
 pub mod walk;
 
 pub use cache::SpecializationCache;
 pub use poxel_compiler::ir;
+pub use poxel_compiler::ir::{eval, verify};
 pub use split::{split_on_field, split_on_param, Split, SplitError};
 pub use verify::VerifyError;
 

@@ -325,7 +325,7 @@ impl<'a, 's> Lowerer<'a, 's> {
             "TAU" => return Lowered::Val(self.cf(std::f32::consts::TAU)),
             _ => {}
         }
-        if crate::builtins::is_builtin(n) {
+        if crate::lower::builtins::is_builtin(n) {
             self.error(
                 Diagnostic::error(
                     span,
@@ -350,7 +350,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         }
         if what != "field or variable" {
             candidates.extend(self.syms.shader_names());
-            candidates.extend(crate::builtins::BUILTINS.iter().copied());
+            candidates.extend(crate::lower::builtins::BUILTINS.iter().copied());
         }
         let mut d = Diagnostic::error(
             span,

@@ -13,6 +13,7 @@ use crate::ir::{Block, Function, Inst, Opcode, ShaderId, Stmt as IrStmt, Storage
 use crate::types::Type;
 
 mod body;
+pub(crate) mod builtins;
 use smallvec::{smallvec, SmallVec};
 use std::collections::HashMap;
 use std::rc::Rc;
@@ -239,7 +240,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         let mut prologue = self.blocks.pop().unwrap_or_default();
         prologue.extend(body);
         self.f.body = prologue;
-        crate::renumber::renumber(&mut self.f);
+        crate::ir::renumber(&mut self.f);
         (self.f, self.errors)
     }
 
@@ -297,27 +298,23 @@ impl<'a, 's> Lowerer<'a, 's> {
     }
 
     /// Emits `op` over `args` with result type `ty`. While lowering, comparisons and boolean
-    /// logic over constants fold (exact), so conditions on constant parameters pick a branch.
+    /// logic over constants fold (exactly, with the evaluator the optimizer folds with), so
+    /// conditions on constant parameters pick a branch.
     pub fn op(&mut self, op: Opcode, ty: Type, args: &[Value]) -> Value {
-        if self.mode == Mode::Lower {
-            let k: Option<Vec<f32>> = args.iter().map(|a| self.const_scalar(*a)).collect();
-            if let Some(k) = k {
-                let b = match (op, k.as_slice()) {
-                    (Opcode::Lt, [a, b]) => Some(a < b),
-                    (Opcode::Le, [a, b]) => Some(a <= b),
-                    (Opcode::Gt, [a, b]) => Some(a > b),
-                    (Opcode::Ge, [a, b]) => Some(a >= b),
-                    (Opcode::Eq, [a, b]) => Some(a == b),
-                    (Opcode::Ne, [a, b]) => Some(a != b),
-                    (Opcode::And, [a, b]) => Some(*a != 0.0 && *b != 0.0),
-                    (Opcode::Or, [a, b]) => Some(*a != 0.0 || *b != 0.0),
-                    (Opcode::Xor, [a, b]) => Some((*a != 0.0) != (*b != 0.0)),
-                    (Opcode::Not, [a]) => Some(*a == 0.0),
-                    _ => None,
-                };
-                if let Some(b) = b {
-                    return self.cconst(Type::Bool, &[b as u8 as f32]);
-                }
+        use Opcode as O;
+        let decides_branches = matches!(
+            op,
+            O::Lt | O::Le | O::Gt | O::Ge | O::Eq | O::Ne | O::And | O::Or | O::Xor | O::Not
+        );
+        if self.mode == Mode::Lower && decides_branches {
+            let k: Option<SmallVec<[f32; 3]>> =
+                args.iter().map(|a| self.const_scalar(*a)).collect();
+            let folded = k.and_then(|k| {
+                let refs: SmallVec<[&[f32]; 3]> = k.iter().map(std::slice::from_ref).collect();
+                crate::ir::eval::eval_op(op, &refs, 1)
+            });
+            if let Some(b) = folded {
+                return self.cconst(Type::Bool, &b);
             }
         }
         self.emit(ty, Inst::Op(op, args.iter().copied().collect()))
@@ -326,11 +323,6 @@ impl<'a, 's> Lowerer<'a, 's> {
     fn load(&mut self, s: Storage) -> Value {
         let ty = self.f.storage_ty(s);
         self.emit(ty, Inst::Load(s))
-    }
-
-    /// Loads a field by name.
-    pub fn load_field_pub(&mut self, name: &str) -> Value {
-        self.load_field(name)
     }
 
     fn load_field(&mut self, name: &str) -> Value {
@@ -592,7 +584,8 @@ impl<'a, 's> Lowerer<'a, 's> {
             ExprKind::Call { callee, .. } => {
                 !env.contains_key(&callee.name)
                     && self.syms.has_shader(&callee.name)
-                    && !(self.prefer_value.get() && crate::builtins::is_builtin(&callee.name))
+                    && !(self.prefer_value.get()
+                        && crate::lower::builtins::is_builtin(&callee.name))
             }
             _ => false,
         }

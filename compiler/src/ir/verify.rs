@@ -1,8 +1,9 @@
-//! The IR verifier the driver runs between passes (debug builds, or on request).
+//! The IR verifier: the optimizer's driver runs it between passes (debug builds, or on
+//! request), tests run it on what lowering produces.
 
-use crate::walk::operands;
-use poxel_compiler::ir::{Block, Function, Inst, ShaderId, Stmt, Storage, Value};
-use poxel_compiler::types::Type;
+use super::walk::operands;
+use super::{Block, Function, Inst, ShaderId, Stmt, Storage, Value};
+use crate::types::Type;
 use thiserror::Error;
 
 /// A broken IR invariant, found after the pass named in the driver's message.

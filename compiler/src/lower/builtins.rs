@@ -1,9 +1,9 @@
 //! Built-in functions: math, vectors, noise, constructors and the host services.
 
+use super::{unify, Env, Lowered, Lowerer};
 use crate::ast::{Arg, Ident};
 use crate::diag::{Diagnostic, Span};
 use crate::ir::{Inst, Opcode, Value};
-use crate::lower::{unify, Env, Lowered, Lowerer};
 use crate::types::Type;
 use smallvec::SmallVec;
 
@@ -388,7 +388,7 @@ impl<'a> Lowerer<'a, '_> {
             }
             "texture" | "texture_alpha" => {
                 let uv = match n {
-                    0 => self.load_field_pub("uv"),
+                    0 => self.load_field("uv"),
                     1 => {
                         if !self.expect_type(
                             vals[0].0,
@@ -407,8 +407,8 @@ impl<'a> Lowerer<'a, '_> {
                     }
                 };
                 // The filter footprint: the larger of the uv steps between neighbouring pixels.
-                let dx = self.load_field_pub("duvdx");
-                let dy = self.load_field_pub("duvdy");
+                let dx = self.load_field("duvdx");
+                let dy = self.load_field("duvdy");
                 let lx = self.op(Opcode::Length, Type::Float, &[dx]);
                 let ly = self.op(Opcode::Length, Type::Float, &[dy]);
                 let width = self.op(Opcode::Max, Type::Float, &[lx, ly]);
@@ -432,9 +432,9 @@ impl<'a> Lowerer<'a, '_> {
             "visible" => {
                 let (p, l, d) = match n {
                     0 => (
-                        self.load_field_pub("P"),
-                        self.load_field_pub("L"),
-                        self.load_field_pub("Ldist"),
+                        self.load_field("P"),
+                        self.load_field("L"),
+                        self.load_field("Ldist"),
                     ),
                     3 => {
                         for (v, s) in &vals[..2] {
@@ -474,7 +474,7 @@ impl<'a> Lowerer<'a, '_> {
             }
             "radiosity" => {
                 let (p, nn) = match n {
-                    0 => (self.load_field_pub("P"), self.load_field_pub("N")),
+                    0 => (self.load_field("P"), self.load_field("N")),
                     2 => {
                         for (v, s) in vals {
                             if !self.expect_type(

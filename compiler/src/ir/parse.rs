@@ -1,6 +1,6 @@
-//! The IR text parser: the inverse of `Function`'s `Display` (see [`crate::ir`]).
+//! The IR text parser: the inverse of the printer (`Function`'s `Display`, see [`crate::ir`]).
 
-use crate::ir::{
+use super::{
     Block, FieldId, Function, Inst, Opcode, ShaderId, Stmt, Storage, Value, VarDecl, VarId,
 };
 use crate::types::Type;
