@@ -350,7 +350,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         }
         if what != "field or variable" {
             candidates.extend(self.syms.shader_names());
-            candidates.extend(crate::lower::builtins::BUILTINS.iter().copied());
+            candidates.extend(crate::lower::builtins::BUILTINS.iter().map(|b| b.name));
         }
         let mut d = Diagnostic::error(
             span,

@@ -1,4 +1,7 @@
-//! Built-in functions: math, vectors, noise, constructors and the host services.
+//! Built-in functions: math, vectors, noise, optics, conversions, constructors and the host
+//! services. [`BUILTINS`] has one row per built-in: its name, its parameters as arity errors
+//! show them, and how a call lowers — one IR opcode for the component-wise math, a function
+//! of this file for the rest.
 
 use super::{unify, Env, Lowered, Lowerer};
 use crate::ast::{Arg, Ident};
@@ -7,115 +10,139 @@ use crate::ir::{Inst, Opcode, Value};
 use crate::types::Type;
 use smallvec::SmallVec;
 
-/// The names of every built-in function (they cannot be redefined as shaders).
-pub const BUILTINS: &[&str] = &[
-    "abs",
-    "sign",
-    "floor",
-    "ceil",
-    "fract",
-    "sqrt",
-    "sin",
-    "cos",
-    "tan",
-    "asin",
-    "acos",
-    "atan",
-    "exp",
-    "log",
-    "min",
-    "max",
-    "mod",
-    "pow",
-    "atan2",
-    "step",
-    "mix",
-    "clamp",
-    "smoothstep",
-    "dot",
-    "length",
-    "distance",
-    "normalize",
-    "cross",
-    "reflect",
-    "refract",
-    "faceforward",
-    "noise",
-    "fbm",
-    "texture",
-    "texture_alpha",
-    "visible",
-    "trace",
-    "radiosity",
-    "fresnel",
-    "schlick",
-    "luminance",
-    "select",
-    "float",
-    "int",
-    "bool",
-    "vec2",
-    "vec3",
-    "color",
-    "each_light",
-];
+/// One built-in function.
+pub struct Builtin {
+    /// The name (it cannot be redefined as a shader).
+    pub name: &'static str,
+    /// The parameters, as arity errors show them: `(a, b)`.
+    pub params: &'static str,
+    lowering: Lowering,
+}
+
+/// What an `int` operand of a component-wise built-in gives.
+#[derive(Copy, Clone, PartialEq, Eq)]
+enum Ints {
+    /// An `int` (`abs`, `floor`, `min`, …: exact on integers).
+    Kept,
+    /// A `float`.
+    Float,
+}
+
+/// How a call of a built-in lowers.
+#[derive(Copy, Clone)]
+enum Lowering {
+    /// One component-wise opcode over numbers or vectors with scalar broadcast, as many
+    /// operands as the opcode takes.
+    Map(Opcode, Ints),
+    /// A function of this file.
+    Special(fn(&mut Lowerer<'_, '_>, &Call<'_>) -> Option<Value>),
+    /// A control shader (`each_light`), lowered with the shaders; as a value it is an arity
+    /// error.
+    Shader,
+}
+
+use Lowering::{Map, Special};
+
+macro_rules! builtins {
+    ($( $name:literal $params:literal => $lowering:expr; )*) => {
+        /// Every built-in function.
+        pub const BUILTINS: &[Builtin] = &[
+            $( Builtin { name: $name, params: $params, lowering: $lowering }, )*
+        ];
+    };
+}
+
+builtins! {
+    // Component-wise math: one opcode each.
+    "abs" "(x)" => Map(Opcode::Abs, Ints::Kept);
+    "sign" "(x)" => Map(Opcode::Sign, Ints::Kept);
+    "floor" "(x)" => Map(Opcode::Floor, Ints::Kept);
+    "ceil" "(x)" => Map(Opcode::Ceil, Ints::Kept);
+    "fract" "(x)" => Map(Opcode::Fract, Ints::Float);
+    "sqrt" "(x)" => Map(Opcode::Sqrt, Ints::Float);
+    "sin" "(x)" => Map(Opcode::Sin, Ints::Float);
+    "cos" "(x)" => Map(Opcode::Cos, Ints::Float);
+    "tan" "(x)" => Map(Opcode::Tan, Ints::Float);
+    "asin" "(x)" => Map(Opcode::Asin, Ints::Float);
+    "acos" "(x)" => Map(Opcode::Acos, Ints::Float);
+    "atan" "(x)" => Map(Opcode::Atan, Ints::Float);
+    "exp" "(x)" => Map(Opcode::Exp, Ints::Float);
+    "log" "(x)" => Map(Opcode::Log, Ints::Float);
+    "min" "(a, b)" => Map(Opcode::Min, Ints::Kept);
+    "max" "(a, b)" => Map(Opcode::Max, Ints::Kept);
+    "mod" "(a, b)" => Map(Opcode::Mod, Ints::Float);
+    "pow" "(a, b)" => Map(Opcode::Pow, Ints::Float);
+    "atan2" "(y, x)" => Map(Opcode::Atan2, Ints::Float);
+    "step" "(edge, x)" => Map(Opcode::Step, Ints::Float);
+    "mix" "(a, b, t)" => Map(Opcode::Mix, Ints::Float);
+    "clamp" "(x, lo, hi)" => Map(Opcode::Clamp, Ints::Float);
+    "smoothstep" "(e0, e1, x)" => Map(Opcode::Smoothstep, Ints::Float);
+    // Vectors.
+    "dot" "(a, b)" => Special(dot);
+    "length" "(x)" => Special(length);
+    "distance" "(a, b)" => Special(distance);
+    "normalize" "(x)" => Special(normalize);
+    "cross" "(a, b)" => Special(cross);
+    "reflect" "(i, n)" => Special(reflect);
+    "refract" "(i, n, eta)" => Special(refract);
+    "faceforward" "(n, i, nref)" => Special(faceforward);
+    // Noise.
+    "noise" "(p)" => Special(noise);
+    "fbm" "(p, octaves)" => Special(fbm);
+    // Host services.
+    "texture" "(file[, uv])" => Special(texture);
+    "texture_alpha" "(file[, uv])" => Special(texture);
+    "visible" "() or (p, l, dist)" => Special(visible);
+    "trace" "(origin, direction)" => Special(trace);
+    "radiosity" "() or (p, n)" => Special(radiosity);
+    // Optics and colour.
+    "fresnel" "(cos_theta, eta)" => Special(fresnel);
+    "schlick" "(cos_theta, f0)" => Special(schlick);
+    "luminance" "(x)" => Special(luminance);
+    // Choice, conversions, constructors.
+    "select" "(cond, a, b)" => Special(select);
+    "float" "(x)" => Special(convert);
+    "int" "(x)" => Special(convert);
+    "bool" "(x)" => Special(convert);
+    "vec2" "(components…)" => Special(construct);
+    "vec3" "(components…)" => Special(construct);
+    "color" "(components…)" => Special(construct);
+    "each_light" "(x)" => Lowering::Shader;
+}
+
+/// The built-in named `name`.
+fn lookup(name: &str) -> Option<&'static Builtin> {
+    BUILTINS.iter().find(|b| b.name == name)
+}
 
 /// True if `name` is a built-in function.
 pub fn is_builtin(name: &str) -> bool {
-    BUILTINS.contains(&name)
+    lookup(name).is_some()
 }
 
-const UNARY: &[(&str, Opcode)] = &[
-    ("abs", Opcode::Abs),
-    ("sign", Opcode::Sign),
-    ("floor", Opcode::Floor),
-    ("ceil", Opcode::Ceil),
-    ("fract", Opcode::Fract),
-    ("sqrt", Opcode::Sqrt),
-    ("sin", Opcode::Sin),
-    ("cos", Opcode::Cos),
-    ("tan", Opcode::Tan),
-    ("asin", Opcode::Asin),
-    ("acos", Opcode::Acos),
-    ("atan", Opcode::Atan),
-    ("exp", Opcode::Exp),
-    ("log", Opcode::Log),
-];
-
-const BINARY: &[(&str, Opcode)] = &[
-    ("min", Opcode::Min),
-    ("max", Opcode::Max),
-    ("mod", Opcode::Mod),
-    ("pow", Opcode::Pow),
-    ("atan2", Opcode::Atan2),
-    ("step", Opcode::Step),
-];
-
-/// `(name, parameter list)` as shown in arity errors.
+/// The parameters of `name` as shown in arity errors.
 fn signature(name: &str) -> &'static str {
-    match name {
-        "min" | "max" | "mod" | "pow" => "(a, b)",
-        "atan2" => "(y, x)",
-        "step" => "(edge, x)",
-        "mix" => "(a, b, t)",
-        "clamp" => "(x, lo, hi)",
-        "smoothstep" => "(e0, e1, x)",
-        "dot" | "cross" | "distance" => "(a, b)",
-        "reflect" => "(i, n)",
-        "refract" => "(i, n, eta)",
-        "faceforward" => "(n, i, nref)",
-        "noise" => "(p)",
-        "fbm" => "(p, octaves)",
-        "texture" | "texture_alpha" => "(file[, uv])",
-        "visible" => "() or (p, l, dist)",
-        "trace" => "(origin, direction)",
-        "radiosity" => "() or (p, n)",
-        "fresnel" => "(cos_theta, eta)",
-        "schlick" => "(cos_theta, f0)",
-        "select" => "(cond, a, b)",
-        "float" | "int" | "bool" | "luminance" => "(x)",
-        "vec2" | "vec3" | "color" => "(components…)",
-        _ => "(x)",
+    lookup(name).map_or("(x)", |b| b.params)
+}
+
+/// A call of a built-in with its arguments lowered.
+struct Call<'c> {
+    name: &'c str,
+    /// The file name `texture` and `texture_alpha` take first (`Some(None)`: a string
+    /// parameter not known while checking).
+    file: Option<Option<String>>,
+    /// The value arguments and where they were written.
+    args: &'c [(Value, Span)],
+    /// The whole call.
+    span: Span,
+}
+
+impl Call<'_> {
+    fn arg(&self, i: usize) -> Value {
+        self.args[i].0
+    }
+    fn n(&self) -> usize {
+        self.args.len()
     }
 }
 
@@ -129,9 +156,7 @@ impl<'a> Lowerer<'a, '_> {
         env: &Env<'a>,
     ) -> Option<Lowered<'a>> {
         let name = callee.name.as_str();
-        if !is_builtin(name) {
-            return None;
-        }
+        let builtin = lookup(name)?;
         if let Some(a) = args.iter().find_map(|a| a.name.as_ref()) {
             self.push_error(
                 Diagnostic::error(
@@ -139,7 +164,7 @@ impl<'a> Lowerer<'a, '_> {
                     format!("built-in `{name}` takes positional arguments"),
                     "named argument",
                 )
-                .with_help(format!("call it as `{name}{}`", signature(name))),
+                .with_help(format!("call it as `{name}{}`", builtin.params)),
             );
             return Some(Lowered::Error);
         }
@@ -174,11 +199,21 @@ impl<'a> Lowerer<'a, '_> {
                 None => return Some(Lowered::Error),
             }
         }
-        let r = self.builtin_values(name, file, &vals, span);
-        Some(match r {
-            Some(v) => Lowered::Val(v),
-            None => Lowered::Error,
-        })
+        let call = Call {
+            name,
+            file,
+            args: &vals,
+            span,
+        };
+        let value = match builtin.lowering {
+            Map(op, ints) => self.map(op, ints, &call),
+            Special(lower) => lower(self, &call),
+            Lowering::Shader => {
+                self.arity(name, span, call.n());
+                None
+            }
+        };
+        Some(value.map_or(Lowered::Error, Lowered::Val))
     }
 
     fn push_error(&mut self, d: Diagnostic) {
@@ -194,6 +229,16 @@ impl<'a> Lowerer<'a, '_> {
             )
             .with_help(format!("`{name}` is called as `{name}{}`", signature(name))),
         );
+    }
+
+    /// True if `call` has `k` arguments; reports an arity error if not.
+    fn want(&mut self, call: &Call, k: usize) -> bool {
+        if call.n() != k {
+            self.arity(call.name, call.span, call.n());
+            false
+        } else {
+            true
+        }
     }
 
     fn expect_type(
@@ -216,424 +261,39 @@ impl<'a> Lowerer<'a, '_> {
         false
     }
 
-    fn builtin_values(
+    /// [`Self::expect_type`] for argument `i` of `call`, named after the built-in.
+    fn expect_arg(
         &mut self,
-        name: &str,
-        file: Option<Option<String>>,
-        vals: &[(Value, Span)],
-        span: Span,
-    ) -> Option<Value> {
-        let n = vals.len();
-        let ty = |s: &Self, i: usize| s.f.ty(vals[i].0);
-        let numeric = |t: Type| t.is_numeric();
-        let want = |s: &mut Self, k: usize| -> bool {
-            if n != k {
-                s.arity(name, span, n);
-                false
-            } else {
-                true
+        call: &Call,
+        i: usize,
+        ok: impl Fn(Type) -> bool,
+        expected: &str,
+    ) -> bool {
+        let (v, s) = call.args[i];
+        self.expect_type(v, s, call.name, ok, expected)
+    }
+
+    /// A component-wise built-in: one operand must be a number or vector; several get their
+    /// common type.
+    fn map(&mut self, op: Opcode, ints: Ints, call: &Call) -> Option<Value> {
+        if !self.want(call, op.arity()) {
+            return None;
+        }
+        let t = if op.arity() == 1 {
+            if !self.expect_arg(call, 0, Type::is_numeric, "a number or vector") {
+                return None;
             }
+            self.f.ty(call.arg(0))
+        } else {
+            self.common(call.name, call.args)?
         };
-        if let Some((_, op)) = UNARY.iter().find(|(x, _)| *x == name) {
-            if !want(self, 1)
-                || !self.expect_type(vals[0].0, vals[0].1, name, numeric, "a number or vector")
-            {
-                return None;
-            }
-            let t = ty(self, 0);
-            let keep_int = matches!(
-                op,
-                Opcode::Abs | Opcode::Sign | Opcode::Floor | Opcode::Ceil
-            );
-            let rt = if t == Type::Int && !keep_int {
-                Type::Float
-            } else {
-                t
-            };
-            return Some(self.op(*op, rt, &[vals[0].0]));
-        }
-        if let Some((_, op)) = BINARY.iter().find(|(x, _)| *x == name) {
-            if !want(self, 2) {
-                return None;
-            }
-            let rt = self.common(name, vals)?;
-            let rt = if rt == Type::Int && !matches!(op, Opcode::Min | Opcode::Max) {
-                Type::Float
-            } else {
-                rt
-            };
-            return Some(self.op(*op, rt, &[vals[0].0, vals[1].0]));
-        }
-        let vec3ish = |t: Type| matches!(t, Type::Vec3 | Type::Color);
-        match name {
-            "mix" | "clamp" | "smoothstep" => {
-                if !want(self, 3) {
-                    return None;
-                }
-                let rt = self.common(name, vals)?;
-                let rt = if rt == Type::Int { Type::Float } else { rt };
-                let op = match name {
-                    "mix" => Opcode::Mix,
-                    "clamp" => Opcode::Clamp,
-                    _ => Opcode::Smoothstep,
-                };
-                Some(self.op(op, rt, &[vals[0].0, vals[1].0, vals[2].0]))
-            }
-            "dot" | "distance" => {
-                if !want(self, 2) {
-                    return None;
-                }
-                let t = self.common(name, vals)?;
-                if t.is_scalar() && name == "dot" {
-                    return Some(self.op(Opcode::Mul, Type::Float, &[vals[0].0, vals[1].0]));
-                }
-                if name == "dot" {
-                    Some(self.op(Opcode::Dot, Type::Float, &[vals[0].0, vals[1].0]))
-                } else {
-                    let d = self.op(Opcode::Sub, t, &[vals[0].0, vals[1].0]);
-                    Some(self.op(Opcode::Length, Type::Float, &[d]))
-                }
-            }
-            "length" | "normalize" => {
-                if !want(self, 1)
-                    || !self.expect_type(vals[0].0, vals[0].1, name, numeric, "a vector")
-                {
-                    return None;
-                }
-                let t = ty(self, 0);
-                if name == "length" {
-                    Some(self.op(Opcode::Length, Type::Float, &[vals[0].0]))
-                } else {
-                    Some(self.op(Opcode::Normalize, t, &[vals[0].0]))
-                }
-            }
-            "cross" => {
-                if !want(self, 2) {
-                    return None;
-                }
-                for (v, s) in vals {
-                    if !self.expect_type(*v, *s, "cross", vec3ish, "a `vec3`") {
-                        return None;
-                    }
-                }
-                let rt = ty(self, 0);
-                Some(self.op(Opcode::Cross, rt, &[vals[0].0, vals[1].0]))
-            }
-            "reflect" => {
-                if !want(self, 2) {
-                    return None;
-                }
-                let rt = self.common(name, vals)?;
-                Some(self.op(Opcode::Reflect, rt, &[vals[0].0, vals[1].0]))
-            }
-            "faceforward" => {
-                if !want(self, 3) {
-                    return None;
-                }
-                let rt = self.common(name, vals)?;
-                Some(self.op(Opcode::Faceforward, rt, &[vals[0].0, vals[1].0, vals[2].0]))
-            }
-            "refract" => {
-                if !want(self, 3) {
-                    return None;
-                }
-                for (v, s) in &vals[..2] {
-                    if !self.expect_type(*v, *s, "refract", |t| t == Type::Vec3, "a `vec3`") {
-                        return None;
-                    }
-                }
-                if !self.expect_type(
-                    vals[2].0,
-                    vals[2].1,
-                    "refract",
-                    |t| t.is_scalar(),
-                    "a `float` ratio",
-                ) {
-                    return None;
-                }
-                Some(self.op(
-                    Opcode::Refract,
-                    Type::Vec3,
-                    &[vals[0].0, vals[1].0, vals[2].0],
-                ))
-            }
-            "noise" | "fbm" => {
-                if !want(self, if name == "noise" { 1 } else { 2 }) {
-                    return None;
-                }
-                let pos = |t: Type| matches!(t, Type::Float | Type::Int | Type::Vec2 | Type::Vec3);
-                if !self.expect_type(
-                    vals[0].0,
-                    vals[0].1,
-                    name,
-                    pos,
-                    "a float, vec2 or vec3 position",
-                ) {
-                    return None;
-                }
-                if name == "noise" {
-                    Some(self.op(Opcode::Noise, Type::Float, &[vals[0].0]))
-                } else {
-                    if !self.expect_type(
-                        vals[1].0,
-                        vals[1].1,
-                        "fbm",
-                        |t| t.is_scalar(),
-                        "a number of octaves",
-                    ) {
-                        return None;
-                    }
-                    Some(self.op(Opcode::Fbm, Type::Float, &[vals[0].0, vals[1].0]))
-                }
-            }
-            "texture" | "texture_alpha" => {
-                let uv = match n {
-                    0 => self.load_field("uv"),
-                    1 => {
-                        if !self.expect_type(
-                            vals[0].0,
-                            vals[0].1,
-                            name,
-                            |t| t == Type::Vec2,
-                            "`vec2` coordinates",
-                        ) {
-                            return None;
-                        }
-                        vals[0].0
-                    }
-                    _ => {
-                        self.arity(name, span, n + 1);
-                        return None;
-                    }
-                };
-                // The filter footprint: the larger of the uv steps between neighbouring pixels.
-                let dx = self.load_field("duvdx");
-                let dy = self.load_field("duvdy");
-                let lx = self.op(Opcode::Length, Type::Float, &[dx]);
-                let ly = self.op(Opcode::Length, Type::Float, &[dy]);
-                let width = self.op(Opcode::Max, Type::Float, &[lx, ly]);
-                let slot = match file.flatten() {
-                    Some(f) => {
-                        self.check_texture_file(&f, span);
-                        self.f.texture(&f)
-                    }
-                    None => self.f.texture("<parameter>"),
-                };
-                let t = self.emit(Type::Vec4, Inst::Texture(slot, uv, width));
-                Some(if name == "texture" {
-                    self.emit(
-                        Type::Color,
-                        Inst::Swizzle(t, SmallVec::from_slice(&[0, 1, 2])),
-                    )
-                } else {
-                    self.emit(Type::Float, Inst::Swizzle(t, SmallVec::from_slice(&[3])))
-                })
-            }
-            "visible" => {
-                let (p, l, d) = match n {
-                    0 => (
-                        self.load_field("P"),
-                        self.load_field("L"),
-                        self.load_field("Ldist"),
-                    ),
-                    3 => {
-                        for (v, s) in &vals[..2] {
-                            if !self.expect_type(*v, *s, "visible", |t| t == Type::Vec3, "a `vec3`")
-                            {
-                                return None;
-                            }
-                        }
-                        if !self.expect_type(
-                            vals[2].0,
-                            vals[2].1,
-                            "visible",
-                            |t| t.is_scalar(),
-                            "a distance",
-                        ) {
-                            return None;
-                        }
-                        (vals[0].0, vals[1].0, vals[2].0)
-                    }
-                    _ => {
-                        self.arity(name, span, n);
-                        return None;
-                    }
-                };
-                Some(self.op(Opcode::Visible, Type::Bool, &[p, l, d]))
-            }
-            "trace" => {
-                if !want(self, 2) {
-                    return None;
-                }
-                for (v, s) in vals {
-                    if !self.expect_type(*v, *s, "trace", |t| t == Type::Vec3, "a `vec3`") {
-                        return None;
-                    }
-                }
-                Some(self.op(Opcode::Trace, Type::Color, &[vals[0].0, vals[1].0]))
-            }
-            "radiosity" => {
-                let (p, nn) = match n {
-                    0 => (self.load_field("P"), self.load_field("N")),
-                    2 => {
-                        for (v, s) in vals {
-                            if !self.expect_type(
-                                *v,
-                                *s,
-                                "radiosity",
-                                |t| t == Type::Vec3,
-                                "a `vec3`",
-                            ) {
-                                return None;
-                            }
-                        }
-                        (vals[0].0, vals[1].0)
-                    }
-                    _ => {
-                        self.arity(name, span, n);
-                        return None;
-                    }
-                };
-                Some(self.op(Opcode::Radiosity, Type::Color, &[p, nn]))
-            }
-            "fresnel" => {
-                if !want(self, 2) {
-                    return None;
-                }
-                for (v, s) in vals {
-                    if !self.expect_type(*v, *s, "fresnel", |t| t.is_scalar(), "a `float`") {
-                        return None;
-                    }
-                }
-                Some(self.fresnel(vals[0].0, vals[1].0))
-            }
-            "schlick" => {
-                if !want(self, 2) {
-                    return None;
-                }
-                if !self.expect_type(
-                    vals[0].0,
-                    vals[0].1,
-                    "schlick",
-                    |t| t.is_scalar(),
-                    "a `float` cosine",
-                ) {
-                    return None;
-                }
-                let f0 = vals[1].0;
-                let t = self.f.ty(f0);
-                if !self.expect_type(
-                    f0,
-                    vals[1].1,
-                    "schlick",
-                    |t| matches!(t, Type::Float | Type::Int | Type::Color),
-                    "a `float` or `color` reflectance",
-                ) {
-                    return None;
-                }
-                let rt = if t == Type::Int { Type::Float } else { t };
-                // f0 + (1 - f0) (1 - cos)^5
-                let one = self.cf(1.0);
-                let m = self.op(Opcode::Sub, Type::Float, &[one, vals[0].0]);
-                let z = self_zero(self);
-                let m = self.op(Opcode::Max, Type::Float, &[m, z]);
-                let five = self.cf(5.0);
-                let p = self.op(Opcode::Pow, Type::Float, &[m, five]);
-                let inv = self.op(Opcode::Sub, rt, &[one, f0]);
-                let s = self.op(Opcode::Mul, rt, &[inv, p]);
-                Some(self.op(Opcode::Add, rt, &[f0, s]))
-            }
-            "luminance" => {
-                if !want(self, 1)
-                    || !self.expect_type(
-                        vals[0].0,
-                        vals[0].1,
-                        name,
-                        |t| t == Type::Color,
-                        "a `color`",
-                    )
-                {
-                    return None;
-                }
-                let w = self.cconst(Type::Color, &[0.2126, 0.7152, 0.0722]);
-                Some(self.op(Opcode::Dot, Type::Float, &[vals[0].0, w]))
-            }
-            "select" => {
-                if !want(self, 3)
-                    || !self.expect_type(
-                        vals[0].0,
-                        vals[0].1,
-                        name,
-                        |t| t == Type::Bool,
-                        "a `bool` condition",
-                    )
-                {
-                    return None;
-                }
-                let rt = self.common(name, &vals[1..])?;
-                if rt == Type::Bool {
-                    // m ? a : b == (m && a) || (!m && b)
-                    let a = self.op(Opcode::And, Type::Bool, &[vals[0].0, vals[1].0]);
-                    let nm = self.op(Opcode::Not, Type::Bool, &[vals[0].0]);
-                    let b = self.op(Opcode::And, Type::Bool, &[nm, vals[2].0]);
-                    return Some(self.op(Opcode::Or, Type::Bool, &[a, b]));
-                }
-                Some(self.op(Opcode::Select, rt, &[vals[0].0, vals[1].0, vals[2].0]))
-            }
-            "float" | "int" | "bool" => {
-                if !want(self, 1) {
-                    return None;
-                }
-                let (v, s) = vals[0];
-                let t = self.f.ty(v);
-                if !t.is_scalar() && t != Type::Bool {
-                    self.push_error(
-                        Diagnostic::error(
-                            s,
-                            format!("`{name}(…)` converts a number or bool, found `{t}`"),
-                            format!("this is a `{t}`"),
-                        )
-                        .with_help("take a component first, e.g. `v.x`"),
-                    );
-                    return None;
-                }
-                Some(match (name, t) {
-                    ("bool", Type::Bool) => v,
-                    ("bool", _) => self.op(Opcode::FloatToMask, Type::Bool, &[v]),
-                    (_, Type::Bool) => {
-                        let f = self.op(Opcode::MaskToFloat, Type::Float, &[v]);
-                        if name == "int" {
-                            self.emit(Type::Int, Inst::Swizzle(f, SmallVec::from_slice(&[0])))
-                        } else {
-                            f
-                        }
-                    }
-                    ("float", _) => {
-                        self.emit(Type::Float, Inst::Swizzle(v, SmallVec::from_slice(&[0])))
-                    }
-                    ("int", Type::Int) => v,
-                    _ => {
-                        // Towards zero: sign(x) * floor(|x|).
-                        let a = self.op(Opcode::Abs, Type::Float, &[v]);
-                        let fl = self.op(Opcode::Floor, Type::Float, &[a]);
-                        let sg = self.op(Opcode::Sign, Type::Float, &[v]);
-                        self.op(Opcode::Mul, Type::Int, &[sg, fl])
-                    }
-                })
-            }
-            "vec2" | "vec3" | "color" => {
-                let rt = match name {
-                    "vec2" => Type::Vec2,
-                    "vec3" => Type::Vec3,
-                    _ => Type::Color,
-                };
-                self.construct(rt, vals, span)
-            }
-            _ => {
-                self.arity(name, span, n);
-                None
-            }
-        }
+        let rt = if t == Type::Int && ints == Ints::Float {
+            Type::Float
+        } else {
+            t
+        };
+        let args: SmallVec<[Value; 3]> = call.args.iter().map(|a| a.0).collect();
+        Some(self.op(op, rt, &args))
     }
 
     /// The common type of the operands of a built-in.
@@ -671,77 +331,13 @@ impl<'a> Lowerer<'a, '_> {
         Some(t)
     }
 
-    fn construct(&mut self, rt: Type, vals: &[(Value, Span)], span: Span) -> Option<Value> {
-        let want = rt.width();
-        if vals.len() == 1 {
-            let (v, s) = vals[0];
-            let t = self.f.ty(v);
-            if t.is_scalar() {
-                return self.coerce(v, rt);
-            }
-            if t.width() == want && t.is_numeric() {
-                return Some(self.emit(rt, Inst::Swizzle(v, (0..want as u8).collect())));
-            }
-            if t == Type::Error {
-                return None;
-            }
-            self.push_error(
-                Diagnostic::error(
-                    s,
-                    format!("cannot make a `{rt}` from a `{t}`"),
-                    format!("this is a `{t}`"),
-                )
-                .with_help(format!(
-                    "a `{rt}` takes one number, one {want}-component vector or {want} components"
-                )),
-            );
-            return None;
-        }
-        let mut parts: SmallVec<[Value; 4]> = SmallVec::new();
-        let mut total = 0;
-        for (v, s) in vals {
-            let t = self.f.ty(*v);
-            if !t.is_numeric() {
-                self.push_error(Diagnostic::error(
-                    *s,
-                    format!("cannot make a `{rt}` from a `{t}`"),
-                    "not a number",
-                ));
-                return None;
-            }
-            total += t.width();
-            if t.is_scalar() {
-                parts.push(*v);
-            } else {
-                for k in 0..t.width() as u8 {
-                    let c = self.emit(Type::Float, Inst::Swizzle(*v, SmallVec::from_slice(&[k])));
-                    parts.push(c);
-                }
-            }
-        }
-        if total != want {
-            self.push_error(
-                Diagnostic::error(
-                    span,
-                    format!("a `{rt}` needs {want} components, found {total}"),
-                    "wrong number of components",
-                )
-                .with_help(format!(
-                    "give one number (all components) or {want} components"
-                )),
-            );
-            return None;
-        }
-        Some(self.emit(rt, Inst::Construct(parts)))
-    }
-
     /// Exact dielectric Fresnel reflectance for unpolarized light (Walter et al. 2007, eq. 22):
     /// `c = |cos θ|`, `g² = η² − 1 + c²` (total internal reflection where negative, giving 1),
     /// `F = ½ ((g−c)/(g+c))² (1 + ((c(g+c)−1)/(c(g−c)+1))²)`.
     fn fresnel(&mut self, cos: Value, eta: Value) -> Value {
         let c = self.op(Opcode::Abs, Type::Float, &[cos]);
         let one = self.cf(1.0);
-        let zero = self_zero(self);
+        let zero = self.cf(0.0);
         let e2 = self.op(Opcode::Mul, Type::Float, &[eta, eta]);
         let e2m1 = self.op(Opcode::Sub, Type::Float, &[e2, one]);
         let c2 = self.op(Opcode::Mul, Type::Float, &[c, c]);
@@ -771,6 +367,389 @@ impl<'a> Lowerer<'a, '_> {
     }
 }
 
-fn self_zero(s: &mut Lowerer<'_, '_>) -> Value {
-    s.cf(0.0)
+// ---- vectors ---------------------------------------------------------------------------------
+
+fn vec3ish(t: Type) -> bool {
+    matches!(t, Type::Vec3 | Type::Color)
+}
+
+fn dot(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 2) {
+        return None;
+    }
+    let t = l.common(call.name, call.args)?;
+    let (a, b) = (call.arg(0), call.arg(1));
+    Some(if t.is_scalar() {
+        l.op(Opcode::Mul, Type::Float, &[a, b])
+    } else {
+        l.op(Opcode::Dot, Type::Float, &[a, b])
+    })
+}
+
+fn distance(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 2) {
+        return None;
+    }
+    let t = l.common(call.name, call.args)?;
+    let d = l.op(Opcode::Sub, t, &[call.arg(0), call.arg(1)]);
+    Some(l.op(Opcode::Length, Type::Float, &[d]))
+}
+
+fn length(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 1) || !l.expect_arg(call, 0, Type::is_numeric, "a vector") {
+        return None;
+    }
+    Some(l.op(Opcode::Length, Type::Float, &[call.arg(0)]))
+}
+
+fn normalize(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 1) || !l.expect_arg(call, 0, Type::is_numeric, "a vector") {
+        return None;
+    }
+    let t = l.f.ty(call.arg(0));
+    Some(l.op(Opcode::Normalize, t, &[call.arg(0)]))
+}
+
+fn cross(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 2) {
+        return None;
+    }
+    for i in 0..2 {
+        if !l.expect_arg(call, i, vec3ish, "a `vec3`") {
+            return None;
+        }
+    }
+    let rt = l.f.ty(call.arg(0));
+    Some(l.op(Opcode::Cross, rt, &[call.arg(0), call.arg(1)]))
+}
+
+fn reflect(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 2) {
+        return None;
+    }
+    let rt = l.common(call.name, call.args)?;
+    Some(l.op(Opcode::Reflect, rt, &[call.arg(0), call.arg(1)]))
+}
+
+fn faceforward(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 3) {
+        return None;
+    }
+    let rt = l.common(call.name, call.args)?;
+    let args = [call.arg(0), call.arg(1), call.arg(2)];
+    Some(l.op(Opcode::Faceforward, rt, &args))
+}
+
+fn refract(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 3) {
+        return None;
+    }
+    for i in 0..2 {
+        if !l.expect_arg(call, i, |t| t == Type::Vec3, "a `vec3`") {
+            return None;
+        }
+    }
+    if !l.expect_arg(call, 2, |t| t.is_scalar(), "a `float` ratio") {
+        return None;
+    }
+    let args = [call.arg(0), call.arg(1), call.arg(2)];
+    Some(l.op(Opcode::Refract, Type::Vec3, &args))
+}
+
+// ---- noise -----------------------------------------------------------------------------------
+
+/// A noise position: a float, vec2 or vec3.
+fn position(t: Type) -> bool {
+    matches!(t, Type::Float | Type::Int | Type::Vec2 | Type::Vec3)
+}
+
+fn noise(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 1) || !l.expect_arg(call, 0, position, "a float, vec2 or vec3 position") {
+        return None;
+    }
+    Some(l.op(Opcode::Noise, Type::Float, &[call.arg(0)]))
+}
+
+fn fbm(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 2)
+        || !l.expect_arg(call, 0, position, "a float, vec2 or vec3 position")
+        || !l.expect_arg(call, 1, |t| t.is_scalar(), "a number of octaves")
+    {
+        return None;
+    }
+    Some(l.op(Opcode::Fbm, Type::Float, &[call.arg(0), call.arg(1)]))
+}
+
+// ---- host services ---------------------------------------------------------------------------
+
+/// `texture(file[, uv])` (colour) and `texture_alpha(file[, uv])`.
+fn texture(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    let uv = match call.n() {
+        0 => l.load_field("uv"),
+        1 => {
+            if !l.expect_arg(call, 0, |t| t == Type::Vec2, "`vec2` coordinates") {
+                return None;
+            }
+            call.arg(0)
+        }
+        n => {
+            l.arity(call.name, call.span, n + 1);
+            return None;
+        }
+    };
+    // The filter footprint: the larger of the uv steps between neighbouring pixels.
+    let dx = l.load_field("duvdx");
+    let dy = l.load_field("duvdy");
+    let lx = l.op(Opcode::Length, Type::Float, &[dx]);
+    let ly = l.op(Opcode::Length, Type::Float, &[dy]);
+    let width = l.op(Opcode::Max, Type::Float, &[lx, ly]);
+    let slot = match call.file.clone().flatten() {
+        Some(f) => {
+            l.check_texture_file(&f, call.span);
+            l.f.texture(&f)
+        }
+        None => l.f.texture("<parameter>"),
+    };
+    let t = l.emit(Type::Vec4, Inst::Texture(slot, uv, width));
+    Some(if call.name == "texture" {
+        l.emit(
+            Type::Color,
+            Inst::Swizzle(t, SmallVec::from_slice(&[0, 1, 2])),
+        )
+    } else {
+        l.emit(Type::Float, Inst::Swizzle(t, SmallVec::from_slice(&[3])))
+    })
+}
+
+/// `visible()` (from `P` along `L` to `Ldist`) or `visible(p, l, dist)`.
+fn visible(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    let (p, dir, d) = match call.n() {
+        0 => (l.load_field("P"), l.load_field("L"), l.load_field("Ldist")),
+        3 => {
+            for i in 0..2 {
+                if !l.expect_arg(call, i, |t| t == Type::Vec3, "a `vec3`") {
+                    return None;
+                }
+            }
+            if !l.expect_arg(call, 2, |t| t.is_scalar(), "a distance") {
+                return None;
+            }
+            (call.arg(0), call.arg(1), call.arg(2))
+        }
+        n => {
+            l.arity(call.name, call.span, n);
+            return None;
+        }
+    };
+    Some(l.op(Opcode::Visible, Type::Bool, &[p, dir, d]))
+}
+
+fn trace(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 2) {
+        return None;
+    }
+    for i in 0..2 {
+        if !l.expect_arg(call, i, |t| t == Type::Vec3, "a `vec3`") {
+            return None;
+        }
+    }
+    Some(l.op(Opcode::Trace, Type::Color, &[call.arg(0), call.arg(1)]))
+}
+
+/// `radiosity()` (at `P`, `N`) or `radiosity(p, n)`.
+fn radiosity(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    let (p, n) = match call.n() {
+        0 => (l.load_field("P"), l.load_field("N")),
+        2 => {
+            for i in 0..2 {
+                if !l.expect_arg(call, i, |t| t == Type::Vec3, "a `vec3`") {
+                    return None;
+                }
+            }
+            (call.arg(0), call.arg(1))
+        }
+        n => {
+            l.arity(call.name, call.span, n);
+            return None;
+        }
+    };
+    Some(l.op(Opcode::Radiosity, Type::Color, &[p, n]))
+}
+
+// ---- optics and colour -----------------------------------------------------------------------
+
+fn fresnel(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 2) {
+        return None;
+    }
+    for i in 0..2 {
+        if !l.expect_arg(call, i, |t| t.is_scalar(), "a `float`") {
+            return None;
+        }
+    }
+    Some(l.fresnel(call.arg(0), call.arg(1)))
+}
+
+/// `f0 + (1 - f0) (1 - cos)^5`.
+fn schlick(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 2) || !l.expect_arg(call, 0, |t| t.is_scalar(), "a `float` cosine") {
+        return None;
+    }
+    let f0 = call.arg(1);
+    let t = l.f.ty(f0);
+    let reflectance = |t: Type| matches!(t, Type::Float | Type::Int | Type::Color);
+    if !l.expect_arg(call, 1, reflectance, "a `float` or `color` reflectance") {
+        return None;
+    }
+    let rt = if t == Type::Int { Type::Float } else { t };
+    let one = l.cf(1.0);
+    let m = l.op(Opcode::Sub, Type::Float, &[one, call.arg(0)]);
+    let z = l.cf(0.0);
+    let m = l.op(Opcode::Max, Type::Float, &[m, z]);
+    let five = l.cf(5.0);
+    let p = l.op(Opcode::Pow, Type::Float, &[m, five]);
+    let inv = l.op(Opcode::Sub, rt, &[one, f0]);
+    let s = l.op(Opcode::Mul, rt, &[inv, p]);
+    Some(l.op(Opcode::Add, rt, &[f0, s]))
+}
+
+/// Rec. 709 luminance of a colour.
+fn luminance(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 1) || !l.expect_arg(call, 0, |t| t == Type::Color, "a `color`") {
+        return None;
+    }
+    let w = l.cconst(Type::Color, &[0.2126, 0.7152, 0.0722]);
+    Some(l.op(Opcode::Dot, Type::Float, &[call.arg(0), w]))
+}
+
+// ---- choice, conversions, constructors -------------------------------------------------------
+
+fn select(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 3) || !l.expect_arg(call, 0, |t| t == Type::Bool, "a `bool` condition") {
+        return None;
+    }
+    let rt = l.common(call.name, &call.args[1..])?;
+    let (m, a, b) = (call.arg(0), call.arg(1), call.arg(2));
+    if rt == Type::Bool {
+        // m ? a : b == (m && a) || (!m && b)
+        let a = l.op(Opcode::And, Type::Bool, &[m, a]);
+        let nm = l.op(Opcode::Not, Type::Bool, &[m]);
+        let b = l.op(Opcode::And, Type::Bool, &[nm, b]);
+        return Some(l.op(Opcode::Or, Type::Bool, &[a, b]));
+    }
+    Some(l.op(Opcode::Select, rt, &[m, a, b]))
+}
+
+/// `float(x)`, `int(x)` (towards zero) and `bool(x)` of a number or bool.
+fn convert(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 1) {
+        return None;
+    }
+    let name = call.name;
+    let (v, s) = call.args[0];
+    let t = l.f.ty(v);
+    if !t.is_scalar() && t != Type::Bool {
+        l.push_error(
+            Diagnostic::error(
+                s,
+                format!("`{name}(…)` converts a number or bool, found `{t}`"),
+                format!("this is a `{t}`"),
+            )
+            .with_help("take a component first, e.g. `v.x`"),
+        );
+        return None;
+    }
+    Some(match (name, t) {
+        ("bool", Type::Bool) => v,
+        ("bool", _) => l.op(Opcode::FloatToMask, Type::Bool, &[v]),
+        (_, Type::Bool) => {
+            let f = l.op(Opcode::MaskToFloat, Type::Float, &[v]);
+            if name == "int" {
+                l.emit(Type::Int, Inst::Swizzle(f, SmallVec::from_slice(&[0])))
+            } else {
+                f
+            }
+        }
+        ("float", _) => l.emit(Type::Float, Inst::Swizzle(v, SmallVec::from_slice(&[0]))),
+        ("int", Type::Int) => v,
+        _ => {
+            // Towards zero: sign(x) * floor(|x|).
+            let a = l.op(Opcode::Abs, Type::Float, &[v]);
+            let fl = l.op(Opcode::Floor, Type::Float, &[a]);
+            let sg = l.op(Opcode::Sign, Type::Float, &[v]);
+            l.op(Opcode::Mul, Type::Int, &[sg, fl])
+        }
+    })
+}
+
+/// `vec2(…)`, `vec3(…)`, `color(…)`: one number (every component), one vector of the width,
+/// or the components.
+fn construct(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    let rt = match call.name {
+        "vec2" => Type::Vec2,
+        "vec3" => Type::Vec3,
+        _ => Type::Color,
+    };
+    let (vals, span) = (call.args, call.span);
+    let want = rt.width();
+    if vals.len() == 1 {
+        let (v, s) = vals[0];
+        let t = l.f.ty(v);
+        if t.is_scalar() {
+            return l.coerce(v, rt);
+        }
+        if t.width() == want && t.is_numeric() {
+            return Some(l.emit(rt, Inst::Swizzle(v, (0..want as u8).collect())));
+        }
+        if t == Type::Error {
+            return None;
+        }
+        l.push_error(
+            Diagnostic::error(
+                s,
+                format!("cannot make a `{rt}` from a `{t}`"),
+                format!("this is a `{t}`"),
+            )
+            .with_help(format!(
+                "a `{rt}` takes one number, one {want}-component vector or {want} components"
+            )),
+        );
+        return None;
+    }
+    let mut parts: SmallVec<[Value; 4]> = SmallVec::new();
+    let mut total = 0;
+    for (v, s) in vals {
+        let t = l.f.ty(*v);
+        if !t.is_numeric() {
+            l.push_error(Diagnostic::error(
+                *s,
+                format!("cannot make a `{rt}` from a `{t}`"),
+                "not a number",
+            ));
+            return None;
+        }
+        total += t.width();
+        if t.is_scalar() {
+            parts.push(*v);
+        } else {
+            for k in 0..t.width() as u8 {
+                let c = l.emit(Type::Float, Inst::Swizzle(*v, SmallVec::from_slice(&[k])));
+                parts.push(c);
+            }
+        }
+    }
+    if total != want {
+        l.push_error(
+            Diagnostic::error(
+                span,
+                format!("a `{rt}` needs {want} components, found {total}"),
+                "wrong number of components",
+            )
+            .with_help(format!(
+                "give one number (all components) or {want} components"
+            )),
+        );
+        return None;
+    }
+    Some(l.emit(rt, Inst::Construct(parts)))
 }
