@@ -41,9 +41,13 @@ struct Analysis {
     def: Vec<usize>,
     last: Vec<usize>,
     loops: Vec<(usize, usize)>,
+    loop_tree: LoopTree,
     stores: HashMap<Storage, Vec<usize>>,
     var_first: HashMap<Storage, usize>,
     var_last: HashMap<Storage, usize>,
+    /// Stores of a value defined in the same block: the value, the storage, the store's
+    /// position (candidates for computing the value in the storage's registers).
+    stored_defs: Vec<(Value, Storage, usize)>,
 }
 
 fn class(ty: Type) -> RegType {
@@ -69,14 +73,24 @@ pub fn codegen_plain(f: &Function) -> Program {
 }
 
 fn generate(f: &Function, aliases: bool) -> Program {
+    let mut a = analyse_function(f);
+    let locations = locate(f, &mut a, aliases);
+    let registers = allocate(f, &a, &locations);
+    emit(f, &locations, registers)
+}
+
+/// Step 1: positions of definitions and last uses, live ranges extended over loops.
+fn analyse_function(f: &Function) -> Analysis {
     let n = f.values.len();
     let mut a = Analysis {
         def: vec![0; n],
         last: vec![0; n],
         loops: Vec::new(),
+        loop_tree: LoopTree { loops: Vec::new() },
         stores: HashMap::new(),
         var_first: HashMap::new(),
         var_last: HashMap::new(),
+        stored_defs: Vec::new(),
     };
     let mut pos = 0;
     analyse(f, &f.body, &mut a, &mut pos);
@@ -84,9 +98,36 @@ fn generate(f: &Function, aliases: bool) -> Program {
     for (d, l) in a.def.iter().zip(a.last.iter_mut()) {
         *l = loops.live_end(*d, *l);
     }
+    a.loop_tree = loops;
+    a
+}
 
-    // Step 2: locations.
-    let mut loc = vec![Loc::Own; n];
+/// Where each value lives (step 2) and the constant pool.
+struct Locations {
+    loc: Vec<Loc>,
+    /// Pool entries: the bits of each component and the register class.
+    consts: Vec<(Vec<u32>, RegType)>,
+    /// The pool entry of the float 0 boolean constants are computed from.
+    zero_const: Option<usize>,
+    /// Effective last uses: a root's include those of everything aliasing it.
+    eff: Vec<usize>,
+}
+
+/// Step 2: locations without code where possible.
+fn locate(f: &Function, a: &mut Analysis, aliases: bool) -> Locations {
+    let mut locations = pool_constants(f, aliases);
+    locations.eff = effective_last_uses(a, &locations.loc);
+    if aliases {
+        alias_loads(f, a, &mut locations);
+        coalesce_stores(f, a, &locations.eff, &mut locations.loc);
+    }
+    locations
+}
+
+/// Constants go to the pool (deduplicated by bit pattern); with `aliases`, swizzles of
+/// consecutive components alias part of their operand.
+fn pool_constants(f: &Function, aliases: bool) -> Locations {
+    let mut loc = vec![Loc::Own; f.values.len()];
     let mut consts: Vec<(Vec<u32>, RegType)> = Vec::new();
     let mut const_index: HashMap<(Vec<u32>, bool), usize> = HashMap::new();
     let mut zero_const = None;
@@ -120,11 +161,20 @@ fn generate(f: &Function, aliases: bool) -> Program {
             _ => {}
         }
     }
-    // Effective last use of a root includes the uses of everything aliasing it. An alias is
-    // defined after its root, so walking definitions backwards sees an alias first (the arena
-    // order may differ from the program order after optimizer passes).
+    Locations {
+        loc,
+        consts,
+        zero_const,
+        eff: Vec::new(),
+    }
+}
+
+/// The effective last use of a root includes the uses of everything aliasing it. An alias is
+/// defined after its root, so walking definitions backwards sees an alias first (the arena
+/// order may differ from the program order after optimizer passes).
+fn effective_last_uses(a: &Analysis, loc: &[Loc]) -> Vec<usize> {
     let mut eff = a.last.clone();
-    let mut by_def: Vec<usize> = (0..n).filter(|&i| a.def[i] > 0).collect();
+    let mut by_def: Vec<usize> = (0..loc.len()).filter(|&i| a.def[i] > 0).collect();
     by_def.sort_by_key(|&i| std::cmp::Reverse(a.def[i]));
     for i in by_def {
         if let Loc::Value(src, _) = loc[i] {
@@ -132,12 +182,18 @@ fn generate(f: &Function, aliases: bool) -> Program {
             eff[s] = eff[s].max(eff[i]);
         }
     }
+    eff
+}
+
+/// A load aliases the field or variable it reads when nothing stores there while its value
+/// is live (a variable then stays live as long as the load's value).
+fn alias_loads(f: &Function, a: &mut Analysis, locations: &mut Locations) {
     for (i, d) in f.values.iter().enumerate() {
-        if let (Inst::Load(s), true) = (d.inst.clone(), aliases) {
-            let (from, to) = (a.def[i], eff[i]);
+        if let Inst::Load(s) = d.inst {
+            let (from, to) = (a.def[i], locations.eff[i]);
             let clobbered = a.stores.get(&s).is_some_and(|st| any_in(st, from, to + 1));
             if !clobbered {
-                loc[i] = Loc::Storage(s, 0);
+                locations.loc[i] = Loc::Storage(s, 0);
                 if let Storage::Var(_) = s {
                     let e = a.var_last.entry(s).or_insert(to);
                     *e = (*e).max(to);
@@ -145,28 +201,50 @@ fn generate(f: &Function, aliases: bool) -> Program {
             }
         }
     }
-    if aliases {
-        coalesce_stores(f, &a, &eff, &mut loc);
-    }
-    // Resolve chains of aliases to a root (a value with registers, a storage or a constant).
-    let resolve = |v: Value, loc: &[Loc]| -> (Loc, u16) {
-        let mut cur = v;
-        let mut off = 0u16;
-        loop {
-            match loc[cur.0 as usize] {
-                Loc::Value(src, o) => {
-                    off += o;
-                    cur = src;
-                }
-                Loc::Storage(s, o) => return (Loc::Storage(s, 0), off + o),
-                Loc::Into(s) => return (Loc::Storage(s, 0), off),
-                Loc::Const(c) => return (Loc::Const(c), off),
-                Loc::Own => return (Loc::Value(cur, 0), off),
-            }
-        }
-    };
+}
 
-    // Step 3: registers.
+/// The register file (step 3): fields, then the constant pool, then temporaries.
+struct Registers {
+    regs: Vec<RegType>,
+    /// The first register of each field.
+    field_regs: Vec<usize>,
+    /// The first register of each pool entry.
+    const_regs: Vec<usize>,
+    /// The constant registers' values.
+    pool: Vec<(Reg, f32)>,
+    /// The first register of each value located in registers of its own.
+    value_reg: Vec<u16>,
+    /// The first register of each variable.
+    var_reg: Vec<u16>,
+}
+
+impl Registers {
+    fn storage(&self, s: Storage) -> u16 {
+        match s {
+            Storage::Field(fid) => self.field_regs[fid.0 as usize] as u16,
+            Storage::Var(v) => self.var_reg[v.0 as usize],
+        }
+    }
+}
+
+/// Who a live interval belongs to.
+enum Who {
+    Val(usize),
+    Var(usize),
+}
+
+/// A live interval: from a definition to the last use, `width` registers of class `class`.
+struct Interval {
+    start: usize,
+    end: usize,
+    width: usize,
+    class: RegType,
+    who: Who,
+}
+
+/// Step 3: fields and constants first, then a linear scan over the live intervals of values
+/// with registers of their own and of variables.
+fn allocate(f: &Function, a: &Analysis, locations: &Locations) -> Registers {
     let mut regs: Vec<RegType> = Vec::new();
     let mut field_regs = Vec::with_capacity(f.fields.len());
     for fd in &f.fields {
@@ -175,126 +253,132 @@ fn generate(f: &Function, aliases: bool) -> Program {
             regs.push(class(fd.ty));
         }
     }
-    let mut const_regs = Vec::with_capacity(consts.len());
+    let mut const_regs = Vec::with_capacity(locations.consts.len());
     let mut pool = Vec::new();
-    for (bits, cls) in &consts {
+    for (bits, cls) in &locations.consts {
         const_regs.push(regs.len());
         for b in bits {
             pool.push((Reg(regs.len() as u16), f32::from_bits(*b)));
             regs.push(*cls);
         }
     }
-    // Register numbers are 16-bit; a program needing more keeps its true count in `regs`, so
-    // the verifier rejects it (indices wrap rather than panic).
-    let temp_base = regs.len();
-    // Intervals: (start, end, width, class, what).
-    enum Who {
-        Val(usize),
-        Var(usize),
-    }
-    let mut intervals: Vec<(usize, usize, usize, RegType, Who)> = Vec::new();
+    let mut registers = Registers {
+        regs,
+        field_regs,
+        const_regs,
+        pool,
+        value_reg: vec![u16::MAX; f.values.len()],
+        var_reg: vec![u16::MAX; f.vars.len()],
+    };
+    assign_temporaries(&mut registers, live_intervals(f, a, locations));
+    registers
+}
+
+/// The live intervals of values with registers of their own and of variables, by start.
+fn live_intervals(f: &Function, a: &Analysis, locations: &Locations) -> Vec<Interval> {
+    let mut intervals: Vec<Interval> = Vec::new();
     for (i, d) in f.values.iter().enumerate() {
         // Values no statement defines (left in the arena by a pass) need no registers.
-        if loc[i] == Loc::Own && a.def[i] > 0 {
-            intervals.push((
-                a.def[i],
-                eff[i].max(a.def[i]),
-                d.ty.width(),
-                class(d.ty),
-                Who::Val(i),
-            ));
+        if locations.loc[i] == Loc::Own && a.def[i] > 0 {
+            intervals.push(Interval {
+                start: a.def[i],
+                end: locations.eff[i].max(a.def[i]),
+                width: d.ty.width(),
+                class: class(d.ty),
+                who: Who::Val(i),
+            });
         }
     }
     for (vi, vd) in f.vars.iter().enumerate() {
         let s = Storage::Var(crate::ir::VarId(vi as u32));
         if let Some(&start) = a.var_first.get(&s) {
             let end = a.var_last.get(&s).copied().unwrap_or(start).max(start);
-            intervals.push((start, end, vd.ty.width(), class(vd.ty), Who::Var(vi)));
+            intervals.push(Interval {
+                start,
+                end,
+                width: vd.ty.width(),
+                class: class(vd.ty),
+                who: Who::Var(vi),
+            });
         }
     }
     // Variables are live over loops like values.
     for iv in &mut intervals {
-        iv.1 = loops.live_end(iv.0, iv.1);
+        iv.end = a.loop_tree.live_end(iv.start, iv.end);
     }
-    intervals.sort_by_key(|x| (x.0, x.1));
-    // Temporary registers: which are free for which class. Starts only grow, so a register
-    // whose interval ended before the current start stays free until it is taken again.
-    let mut temps = TempRegs::new(intervals.iter().map(|x| x.2.max(1)).sum());
+    intervals.sort_by_key(|x| (x.start, x.end));
+    intervals
+}
+
+/// The linear scan: each interval takes the lowest run of `width` consecutive temporaries of
+/// its class free at its start. Register numbers are 16-bit; a program needing more keeps its
+/// true count in `regs`, so the verifier rejects it (indices wrap rather than panic).
+fn assign_temporaries(registers: &mut Registers, intervals: Vec<Interval>) {
+    let temp_base = registers.regs.len();
+    // Which temporaries are free for which class. Starts only grow, so a register whose
+    // interval ended before the current start stays free until it is taken again.
+    let mut temps = TempRegs::new(intervals.iter().map(|x| x.width.max(1)).sum());
     let mut busy: std::collections::BinaryHeap<std::cmp::Reverse<(usize, usize)>> =
         Default::default(); // (end, temp register)
-    let mut value_reg = vec![u16::MAX; n];
-    let mut var_reg = vec![u16::MAX; f.vars.len()];
-    for (start, end, width, cls, who) in intervals {
-        let width = width.max(1);
+    for iv in intervals {
+        let width = iv.width.max(1);
         while let Some(&std::cmp::Reverse((e, r))) = busy.peek() {
-            if e >= start {
+            if e >= iv.start {
                 break;
             }
             busy.pop();
-            temps.set(r, Temp::Free(cls_index(regs[temp_base + r])));
+            temps.set(r, Temp::Free(cls_index(registers.regs[temp_base + r])));
         }
         // The lowest run of `width` registers free for the class (never used ones count).
-        let base = temps.lowest_run(cls_index(cls), width);
+        let base = temps.lowest_run(cls_index(iv.class), width);
         for r in base..base + width {
-            if temp_base + r >= regs.len() {
-                regs.push(cls);
+            if temp_base + r >= registers.regs.len() {
+                registers.regs.push(iv.class);
             }
             temps.set(r, Temp::Busy);
-            busy.push(std::cmp::Reverse((end, r)));
+            busy.push(std::cmp::Reverse((iv.end, r)));
         }
         let reg = (temp_base + base) as u16;
-        match who {
-            Who::Val(i) => value_reg[i] = reg,
-            Who::Var(i) => var_reg[i] = reg,
+        match iv.who {
+            Who::Val(i) => registers.value_reg[i] = reg,
+            Who::Var(i) => registers.var_reg[i] = reg,
         }
     }
+}
 
-    let storage_reg = |s: Storage| -> u16 {
-        match s {
-            Storage::Field(fid) => field_regs[fid.0 as usize] as u16,
-            Storage::Var(v) => var_reg[v.0 as usize],
-        }
-    };
-    let reg_of = |v: Value| -> Reg {
-        let (root, off) = resolve(v, &loc);
-        Reg(match root {
-            Loc::Storage(s, _) => storage_reg(s).wrapping_add(off),
-            Loc::Const(c) => (const_regs[c] as u16).wrapping_add(off),
-            Loc::Value(r, _) => value_reg[r.0 as usize].wrapping_add(off),
-            Loc::Own | Loc::Into(_) => unreachable!("resolve returns roots only"),
-        })
-    };
-
-    // Step 4: code.
-    let zero_reg = zero_const.map(|c| Reg(const_regs[c] as u16));
+/// Step 4: the code, and the program around it.
+fn emit(f: &Function, locations: &Locations, registers: Registers) -> Program {
+    let zero_reg = locations
+        .zero_const
+        .map(|c| Reg(registers.const_regs[c] as u16));
     let mut e = Emitter {
         f,
         zero_reg,
         code: Vec::new(),
-        reg_of: &reg_of,
-        storage_reg: &storage_reg,
-        loc: &loc,
+        locations,
+        registers: &registers,
     };
     e.block(&f.body);
     let code = e.code;
+    let fields = f
+        .fields
+        .iter()
+        .zip(&registers.field_regs)
+        .filter_map(|(fd, &r)| {
+            Some(FieldSlot {
+                name: fd.name.clone(),
+                ty: fd.ty.field_type()?,
+                reg: Reg(r as u16),
+                read: false,
+                written: false,
+            })
+        })
+        .collect();
     let mut program = Program {
         code,
-        regs,
-        fields: f
-            .fields
-            .iter()
-            .zip(&field_regs)
-            .filter_map(|(fd, &r)| {
-                Some(FieldSlot {
-                    name: fd.name.clone(),
-                    ty: fd.ty.field_type()?,
-                    reg: Reg(r as u16),
-                    read: false,
-                    written: false,
-                })
-            })
-            .collect(),
-        consts: pool,
+        regs: registers.regs,
+        fields,
+        consts: registers.pool,
         textures: f.textures.clone(),
     };
     program.derive_field_access();
@@ -307,11 +391,14 @@ fn analyse(f: &Function, b: &Block, a: &mut Analysis, pos: &mut usize) {
         let l = &mut a.last[v.0 as usize];
         *l = (*l).max(p);
     };
+    // The values this block defines (not the blocks nested in it).
+    let mut here: std::collections::HashSet<Value> = Default::default();
     for s in b {
         *pos += 1;
         let p = *pos;
         match s {
             Stmt::Def(v) => {
+                here.insert(*v);
                 a.def[v.0 as usize] = p;
                 a.last[v.0 as usize] = p;
                 let inst = &f.value(*v).inst;
@@ -324,6 +411,9 @@ fn analyse(f: &Function, b: &Block, a: &mut Analysis, pos: &mut usize) {
                 }
             }
             Stmt::Store(st, v, _) => {
+                if here.contains(v) {
+                    a.stored_defs.push((*v, *st, p));
+                }
                 use_at(a, *v, p);
                 a.stores.entry(*st).or_default().push(p);
                 if let Storage::Var(_) = st {
@@ -534,12 +624,39 @@ struct Emitter<'e> {
     f: &'e Function,
     zero_reg: Option<Reg>,
     code: Vec<Op>,
-    reg_of: &'e dyn Fn(Value) -> Reg,
-    storage_reg: &'e dyn Fn(Storage) -> u16,
-    loc: &'e [Loc],
+    locations: &'e Locations,
+    registers: &'e Registers,
 }
 
 impl Emitter<'_> {
+    /// The first register of `v`: its root's (a value with registers, a storage or a
+    /// constant), offset by the components the aliases on the way skip.
+    fn reg_of(&self, v: Value) -> Reg {
+        let loc = &self.locations.loc;
+        let mut cur = v;
+        let mut off = 0u16;
+        let root = loop {
+            match loc[cur.0 as usize] {
+                Loc::Value(src, o) => {
+                    off += o;
+                    cur = src;
+                }
+                Loc::Storage(s, o) => {
+                    off += o;
+                    break self.registers.storage(s);
+                }
+                Loc::Into(s) => break self.registers.storage(s),
+                Loc::Const(c) => break self.registers.const_regs[c] as u16,
+                Loc::Own => break self.registers.value_reg[cur.0 as usize],
+            }
+        };
+        Reg(root.wrapping_add(off))
+    }
+
+    fn storage_reg(&self, s: Storage) -> u16 {
+        self.registers.storage(s)
+    }
+
     fn width(&self, v: Value) -> usize {
         self.f.ty(v).width()
     }
@@ -564,8 +681,8 @@ impl Emitter<'_> {
             match s {
                 Stmt::Def(v) => self.def(*v),
                 Stmt::Store(st, v, _) => {
-                    let d = Reg((self.storage_reg)(*st));
-                    let a = (self.reg_of)(*v);
+                    let d = Reg(self.storage_reg(*st));
+                    let a = self.reg_of(*v);
                     let ty = self.f.storage_ty(*st);
                     let bc = self.width(*v) == 1 && ty.width() > 1;
                     self.mov(ty, d, a, ty.width(), bc);
@@ -575,7 +692,7 @@ impl Emitter<'_> {
                     then,
                     otherwise,
                 } => {
-                    let m = (self.reg_of)(*cond);
+                    let m = self.reg_of(*cond);
                     let at = self.code.len();
                     self.code.push(Op::If { m, else_pc: 0 });
                     self.block(then);
@@ -609,7 +726,7 @@ impl Emitter<'_> {
                     });
                     self.block(header);
                     let test = self.code.len();
-                    let m = (self.reg_of)(*cond);
+                    let m = self.reg_of(*cond);
                     self.code.push(Op::LoopIf { m, end_pc: 0 });
                     self.block(body);
                     let end = self.code.len() as u32;
@@ -627,10 +744,10 @@ impl Emitter<'_> {
     }
 
     fn def(&mut self, v: Value) {
-        if !matches!(self.loc[v.0 as usize], Loc::Own | Loc::Into(_)) {
+        if !matches!(self.locations.loc[v.0 as usize], Loc::Own | Loc::Into(_)) {
             return;
         }
-        let d = (self.reg_of)(v);
+        let d = self.reg_of(v);
         let data = self.f.value(v);
         let ty = data.ty;
         match &data.inst {
@@ -645,11 +762,11 @@ impl Emitter<'_> {
                 }
             }
             Inst::Load(s) => {
-                let a = Reg((self.storage_reg)(*s));
+                let a = Reg(self.storage_reg(*s));
                 self.mov(ty, d, a, ty.width(), false);
             }
             Inst::Swizzle(src, comps) => {
-                let a = (self.reg_of)(*src);
+                let a = self.reg_of(*src);
                 let bool_src = self.f.ty(*src) == Type::Bool;
                 for (k, c) in comps.iter().enumerate() {
                     let t = if bool_src { Type::Bool } else { Type::Float };
@@ -668,21 +785,21 @@ impl Emitter<'_> {
                     && parts.iter().all(|p| *p == first)
                     && self.width(first) == 1
                 {
-                    let a = (self.reg_of)(first);
+                    let a = self.reg_of(first);
                     self.mov(ty, d, a, ty.width(), true);
                     return;
                 }
                 let mut k = 0;
                 for p in parts {
                     let w = self.width(*p).max(1);
-                    let a = (self.reg_of)(*p);
+                    let a = self.reg_of(*p);
                     self.mov(self.f.ty(*p), Reg(d.0.wrapping_add(k)), a, w, false);
                     k += w as u16;
                 }
             }
             Inst::Texture(tex, uv, w) => {
-                let uv = (self.reg_of)(*uv);
-                let width = (self.reg_of)(*w);
+                let uv = self.reg_of(*uv);
+                let width = self.reg_of(*w);
                 self.code.push(Op::Texture {
                     d,
                     tex: *tex,
@@ -695,7 +812,7 @@ impl Emitter<'_> {
     }
 
     fn op(&mut self, op: Opcode, ty: Type, d: Reg, args: &[Value]) {
-        let r: SmallVec<[Reg; 3]> = args.iter().map(|a| (self.reg_of)(*a)).collect();
+        let r: SmallVec<[Reg; 3]> = args.iter().map(|a| self.reg_of(*a)).collect();
         if op == Opcode::Select && ty == Type::Bool {
             // Masks have no `sel`: m ? a : b == b ^ (m & (a ^ b)); d is disjoint from the
             // sources, so it can hold the partial results.
@@ -733,12 +850,9 @@ fn storage_root(v: Value, loc: &[Loc]) -> Option<(Storage, u16)> {
 /// covering S exactly (component-wise ops read component c before writing it).
 fn coalesce_stores(f: &Function, a: &Analysis, eff: &[usize], loc: &mut [Loc]) {
     // Store positions, in program order, with their block-local definitions.
-    let mut pairs: Vec<(Value, Storage, usize)> = Vec::new();
-    let mut pos = 0;
-    collect_pairs(&f.body, &mut pos, &mut pairs);
     let touching = Touching::new(f, a, eff, loc);
     let loc0 = loc.to_vec();
-    for (v, s, store_pos) in pairs {
+    for &(v, s, store_pos) in &a.stored_defs {
         let vi = v.0 as usize;
         let d = f.value(v);
         if loc[vi] != Loc::Own || !matches!(d.inst, Inst::Op(..)) {
@@ -866,36 +980,5 @@ impl Touching {
             })
             .collect();
         Touching { of }
-    }
-}
-
-fn collect_pairs(b: &Block, pos: &mut usize, out: &mut Vec<(Value, Storage, usize)>) {
-    let mut defs: HashMap<Value, ()> = HashMap::new();
-    for stmt in b {
-        *pos += 1;
-        match stmt {
-            Stmt::Def(v) => {
-                defs.insert(*v, ());
-            }
-            Stmt::Store(s, v, _) => {
-                if defs.contains_key(v) {
-                    out.push((*v, *s, *pos));
-                }
-            }
-            Stmt::If {
-                then, otherwise, ..
-            } => {
-                collect_pairs(then, pos, out);
-                *pos += 1;
-                collect_pairs(otherwise, pos, out);
-                *pos += 1;
-            }
-            Stmt::Loop { header, body, .. } => {
-                collect_pairs(header, pos, out);
-                *pos += 1;
-                collect_pairs(body, pos, out);
-                *pos += 1;
-            }
-        }
     }
 }
