@@ -1,6 +1,6 @@
 //! [`Session`]: the standard library plus user files, parsed and checked, ready to lower.
 
-use crate::ast::{Ident, Item, ShaderBody, ShaderDecl};
+use crate::ast::{Ident, Item, ShaderBody, ShaderDecl, TypeName};
 use crate::diag::{Diagnostic, Diagnostics, SourceMap, Span};
 use crate::ir::Function;
 use crate::lower::{Lowerer, Mode, Override, OverrideValue};
@@ -348,126 +348,62 @@ impl Session {
     /// duplicates, recursion, types. `earlier[i]` is the span of a definition in an earlier
     /// unit with the name item `i` defines.
     fn check_unit(&self, idx: usize, earlier: &[Option<Span>]) -> Vec<Diagnostic> {
-        let mut errs = Vec::new();
         let unit = &self.units[idx];
-        // The latest definition of each name in this unit, for duplicates within it.
-        let mut seen: HashMap<&str, Span> = HashMap::new();
-        let mut seen_fields: HashMap<&str, Span> = HashMap::new();
-        let mut seen_materials: HashMap<&str, Span> = HashMap::new();
         let syms = self.symbols();
-        for (item, earlier) in unit.items.iter().zip(earlier) {
-            match item {
-                Item::Shader(d) => {
-                    let n = d.name.name.as_str();
-                    if crate::lower::builtins::is_builtin(n) && !unit.std {
-                        errs.push(
-                            Diagnostic::error(
-                                d.name.span,
-                                format!("`{n}` is a built-in function"),
-                                "cannot be redefined",
-                            )
-                            .with_help("choose another name for the shader"),
-                        );
-                    } else if let Some(prev) = seen.get(n).or(earlier.as_ref()) {
-                        errs.push(duplicate("shader", n, d.name.span, *prev));
-                    }
-                    seen.insert(n, d.name.span);
-                    let mut params: HashMap<&str, Span> = HashMap::new();
-                    for p in &d.params {
-                        if let Some(prev) = params.insert(&p.name.name, p.name.span) {
-                            errs.push(duplicate("parameter", &p.name.name, p.name.span, prev));
-                        }
-                    }
-                }
-                Item::Field { name, ty, .. } => {
-                    let n = name.name.as_str();
-                    if poxel_vm::builtin_field(n).is_some() {
-                        errs.push(
-                            Diagnostic::error(
-                                name.span,
-                                format!("`{n}` is a built-in field"),
-                                "already defined",
-                            )
-                            .with_help("user fields need new names"),
-                        );
-                    } else if let Some(prev) = seen_fields.get(n).or(earlier.as_ref()) {
-                        errs.push(duplicate("field", n, name.span, *prev));
-                    }
-                    seen_fields.insert(n, name.span);
-                    match Type::from_name(&ty.name.name) {
-                        Some(
-                            Type::Float
-                            | Type::Int
-                            | Type::Bool
-                            | Type::Vec2
-                            | Type::Vec3
-                            | Type::Color,
-                        ) => {}
-                        _ => errs.push(
-                            Diagnostic::error(
-                                ty.name.span,
-                                format!("a field cannot have type `{}`", ty.name.name),
-                                "not a field type",
-                            )
-                            .with_help("fields are float, int, bool, vec2, vec3 or color"),
-                        ),
-                    }
-                }
-                Item::Material { name, .. } => {
-                    let n = name.name.as_str();
-                    if let Some(prev) = seen_materials.get(n).or(earlier.as_ref()) {
-                        errs.push(duplicate("material", n, name.span, *prev));
-                    }
-                    seen_materials.insert(n, name.span);
-                }
-                Item::Import { .. } => {}
-            }
-        }
+        let mut errs = check_names(unit, earlier);
         errs.extend(recursion(&unit.items, &syms));
         if !errs.is_empty() {
             // Duplicates or cycles make the rest unreliable; report what we have.
             return errs;
         }
         for item in &unit.items {
-            match item {
-                Item::Shader(d) => {
-                    let mut l = Lowerer::new(&syms, Mode::Check, &d.name.name);
-                    l.set_light_loop_bound(self.light_loop_bound);
-                    l.check_decl(d);
-                    errs.extend(l.errors);
-                }
-                Item::Material { name, body } => {
-                    let mut l = Lowerer::new(&syms, Mode::Check, &name.name);
-                    l.set_light_loop_bound(self.light_loop_bound);
-                    l.run_top(body, &Default::default());
-                    errs.extend(l.errors);
-                }
-                Item::Field { ty, default, .. } => {
-                    if let Some(t) = Type::from_name(&ty.name.name) {
-                        let mut l = Lowerer::new(&syms, Mode::Check, "field");
-                        if let Some(v) = l.value_of(default, &Default::default(), t) {
-                            let is_const = matches!(
-                                l.f.value(v).inst,
-                                crate::ir::Inst::Const(_) | crate::ir::Inst::Construct(_)
-                            );
-                            if !is_const {
-                                errs.push(
-                                    Diagnostic::error(
-                                        default.span,
-                                        "a field's default must be a constant",
-                                        "not a constant",
-                                    )
-                                    .with_help("write a literal such as `0.0` or `color(1.0)`"),
-                                );
-                            }
-                        }
-                        errs.extend(l.errors);
-                    }
-                }
-                Item::Import { .. } => {}
-            }
+            errs.extend(self.check_item(item, &syms));
         }
         errs
+    }
+
+    /// Type-checks one item: a shader's body, a material's expression, a field's default.
+    fn check_item(&self, item: &Item, syms: &Symbols<'_>) -> Vec<Diagnostic> {
+        match item {
+            Item::Shader(d) => {
+                let mut l = Lowerer::new(syms, Mode::Check, &d.name.name);
+                l.set_light_loop_bound(self.light_loop_bound);
+                l.check_decl(d);
+                l.errors
+            }
+            Item::Material { name, body } => {
+                let mut l = Lowerer::new(syms, Mode::Check, &name.name);
+                l.set_light_loop_bound(self.light_loop_bound);
+                l.run_top(body, &Default::default());
+                l.errors
+            }
+            Item::Field { ty, default, .. } => {
+                let Some(t) = Type::from_name(&ty.name.name) else {
+                    return Vec::new();
+                };
+                let mut l = Lowerer::new(syms, Mode::Check, "field");
+                let mut errs = Vec::new();
+                if let Some(v) = l.value_of(default, &Default::default(), t) {
+                    let is_const = matches!(
+                        l.f.value(v).inst,
+                        crate::ir::Inst::Const(_) | crate::ir::Inst::Construct(_)
+                    );
+                    if !is_const {
+                        errs.push(
+                            Diagnostic::error(
+                                default.span,
+                                "a field's default must be a constant",
+                                "not a constant",
+                            )
+                            .with_help("write a literal such as `0.0` or `color(1.0)`"),
+                        );
+                    }
+                }
+                errs.extend(l.errors);
+                errs
+            }
+            Item::Import { .. } => Vec::new(),
+        }
     }
 
     /// Adds the items built with [`crate::builder`] under the name `name`, as if they were a
@@ -637,6 +573,83 @@ impl Session {
     /// The source map (every file seen, for rendering diagnostics).
     pub fn sources(&self) -> &SourceMap {
         &self.sources
+    }
+}
+
+/// The names `unit` defines: no built-in redefined, no duplicate within the unit or of an
+/// earlier unit's (`earlier[i]`, for item `i`), no parameter given twice, fields of field types.
+fn check_names(unit: &Unit, earlier: &[Option<Span>]) -> Vec<Diagnostic> {
+    let mut errs = Vec::new();
+    // The latest definition of each name in this unit, for duplicates within it.
+    let mut seen: HashMap<&str, Span> = HashMap::new();
+    let mut seen_fields: HashMap<&str, Span> = HashMap::new();
+    let mut seen_materials: HashMap<&str, Span> = HashMap::new();
+    for (item, earlier) in unit.items.iter().zip(earlier) {
+        match item {
+            Item::Shader(d) => {
+                let n = d.name.name.as_str();
+                if crate::lower::builtins::is_builtin(n) && !unit.std {
+                    errs.push(
+                        Diagnostic::error(
+                            d.name.span,
+                            format!("`{n}` is a built-in function"),
+                            "cannot be redefined",
+                        )
+                        .with_help("choose another name for the shader"),
+                    );
+                } else if let Some(prev) = seen.get(n).or(earlier.as_ref()) {
+                    errs.push(duplicate("shader", n, d.name.span, *prev));
+                }
+                seen.insert(n, d.name.span);
+                let mut params: HashMap<&str, Span> = HashMap::new();
+                for p in &d.params {
+                    if let Some(prev) = params.insert(&p.name.name, p.name.span) {
+                        errs.push(duplicate("parameter", &p.name.name, p.name.span, prev));
+                    }
+                }
+            }
+            Item::Field { name, ty, .. } => {
+                let n = name.name.as_str();
+                if poxel_vm::builtin_field(n).is_some() {
+                    errs.push(
+                        Diagnostic::error(
+                            name.span,
+                            format!("`{n}` is a built-in field"),
+                            "already defined",
+                        )
+                        .with_help("user fields need new names"),
+                    );
+                } else if let Some(prev) = seen_fields.get(n).or(earlier.as_ref()) {
+                    errs.push(duplicate("field", n, name.span, *prev));
+                }
+                seen_fields.insert(n, name.span);
+                errs.extend(check_field_type(ty));
+            }
+            Item::Material { name, .. } => {
+                let n = name.name.as_str();
+                if let Some(prev) = seen_materials.get(n).or(earlier.as_ref()) {
+                    errs.push(duplicate("material", n, name.span, *prev));
+                }
+                seen_materials.insert(n, name.span);
+            }
+            Item::Import { .. } => {}
+        }
+    }
+    errs
+}
+
+/// A field's type must be a value type.
+fn check_field_type(ty: &TypeName) -> Option<Diagnostic> {
+    match Type::from_name(&ty.name.name) {
+        Some(Type::Float | Type::Int | Type::Bool | Type::Vec2 | Type::Vec3 | Type::Color) => None,
+        _ => Some(
+            Diagnostic::error(
+                ty.name.span,
+                format!("a field cannot have type `{}`", ty.name.name),
+                "not a field type",
+            )
+            .with_help("fields are float, int, bool, vec2, vec3 or color"),
+        ),
     }
 }
 
