@@ -20,7 +20,7 @@ use poxel_optimizer::{compile, split_on_param, Facts, Level, Options};
 use poxel_renderer::material::{mtl_source, param_value, session_for};
 use poxel_renderer::scene::{self, MaterialSource};
 use poxel_vm::host::{Host, Vec3Lanes, Vec3LanesMut};
-use poxel_vm::{Packet, Services, TestHost, TestLight, VerifiedProgram, Vm};
+use poxel_vm::{Packet, Services, TestHost, VerifiedProgram, Vm};
 use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::Path;
@@ -88,21 +88,9 @@ fn example_materials() -> Vec<Example> {
 const WIDTH: usize = 64;
 
 fn host() -> TestHost {
-    TestHost {
-        lights: vec![
-            TestLight {
-                position: [1.0, 4.0, 2.0],
-                intensity: [10.0, 9.0, 8.0],
-            },
-            TestLight {
-                position: [-3.0, 2.0, 1.0],
-                intensity: [2.0, 3.0, 4.0],
-            },
-        ],
-        occluder_y: Some(-5.0),
-        radiosity: [0.1, 0.2, 0.3],
-        calls: [0; 5],
-    }
+    TestHost::two_lights()
+        .with_occluder(-5.0)
+        .with_radiosity([0.1, 0.2, 0.3])
 }
 
 /// A host that first records the answers of [`TestHost`] (one entry per call, in call order)

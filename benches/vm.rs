@@ -284,19 +284,7 @@ const EXPONENT: f32 = 32.0;
 const KS: f32 = 0.5;
 
 fn lights_host() -> TestHost {
-    TestHost {
-        lights: vec![
-            TestLight {
-                position: [2.0, 3.0, 1.0],
-                intensity: [10.0, 9.0, 8.0],
-            },
-            TestLight {
-                position: [-3.0, 2.0, -1.0],
-                intensity: [3.0, 4.0, 6.0],
-            },
-        ],
-        ..TestHost::default()
-    }
+    TestHost::two_lights()
 }
 
 /// `kd = texture(uv); for each light: C += kd·Cl·max(N·L, 0) + ks·Cl·max(R·I, 0)^32`.

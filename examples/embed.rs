@@ -2,15 +2,16 @@
 //!
 //! This "renderer" knows nothing of poxel's: it intersects one analytic sphere with
 //! orthographic rays, has one point light of its own, and prints the image as characters.
-//! It builds a shading program with the [`Assembler`] (any bytecode works: a compiler's output
-//! or text parsed back), verifies it, fills a packet with its own samples — only the fields
-//! the program reads — runs the VM and reads the colour back.
+//! It takes a Lambert shader written in bytecode with the VM's assembler
+//! ([`Lambert`], verified; any bytecode works: a compiler's output or text parsed back), fills
+//! a packet with its own samples — only the fields the program reads — runs the VM and reads
+//! the colour back.
 //!
 //! Run with `cargo run --release --example embed`.
 
-use poxel_vm::asm::{Assembler, LightLoop};
 use poxel_vm::host::{Vec3Lanes, Vec3LanesMut};
-use poxel_vm::{verify, FieldType, Host, Op, Packet, RegType, Shape, Vm};
+use poxel_vm::testing::Lambert;
+use poxel_vm::{Host, Packet, Vm};
 
 /// The embedding renderer's lighting service: one point light, no shadows.
 struct MyLights {
@@ -46,63 +47,14 @@ impl Host for MyLights {
     }
 }
 
-/// `C = Σ lights kd · Cl · max(N·L, 0)` with `kd = 0.8`: a Lambert shader written as bytecode.
-fn lambert_program() -> poxel_vm::VerifiedProgram {
-    let mut a = Assembler::new();
-    let p = a.field("P", FieldType::Vec3);
-    let n = a.field("N", FieldType::Vec3);
-    let c = a.field("C", FieldType::Color);
-    let zero = a.constant(0.0);
-    let kd = a.constant(0.8);
-    let (l, cl) = (a.regs(3, RegType::Float), a.regs(3, RegType::Float));
-    let (dist, index, cos) = (a.temp(), a.temp(), a.temp());
-    let s1 = Shape::SCALAR;
-    a.push(Op::Mov {
-        s: Shape::VEC3.with_broadcast(0),
-        d: c,
-        a: zero,
-    });
-    // Up to 8 lights: L, Cl and Ldist of light `index` from (P, N) each iteration.
-    let regs = LightLoop {
-        index,
-        p,
-        n,
-        l,
-        cl,
-        dist,
-    };
-    a.begin_light_loop(8, regs);
-    a.push(Op::Dot {
-        s: Shape::VEC3,
-        d: cos,
-        a: n,
-        b: l,
-    });
-    a.push(Op::Max {
-        s: s1,
-        d: cos,
-        a: cos,
-        b: zero,
-    });
-    a.push(Op::Mul {
-        s: s1,
-        d: cos,
-        a: cos,
-        b: kd,
-    });
-    a.push(Op::Mad {
-        s: Shape::VEC3.with_broadcast(1),
-        d: c,
-        a: cl,
-        b: cos,
-        c,
-    });
-    a.end_loop();
-    verify(a.finish()).expect("the program verifies")
-}
-
 fn main() {
-    let program = lambert_program();
+    // `C = Σ lights kd · Cl · max(N·L, 0)`, up to 8 lights, written with the Assembler.
+    let program = Lambert {
+        max_lights: 8,
+        kd: 0.8,
+        shadowed: false,
+    }
+    .program();
     println!(
         "{} ops, services: {:?}",
         program.program().code.len(),

@@ -3,7 +3,7 @@
 //! in its own registers, every load and store a move), on random field values.
 
 use poxel_compiler::{codegen, codegen_plain, ir::Function, Session};
-use poxel_vm::{Packet, TestHost, TestLight, Vm};
+use poxel_vm::{Packet, TestHost, Vm};
 use proptest::prelude::*;
 
 fn outputs(f: &Function, plain: bool, seed: u64) -> Vec<(String, Vec<u32>)> {
@@ -23,21 +23,9 @@ fn outputs(f: &Function, plain: bool, seed: u64) -> Vec<(String, Vec<u32>)> {
             packet.set(slot, lane, &v);
         }
     }
-    let mut host = TestHost {
-        lights: vec![
-            TestLight {
-                position: [1.0, 2.0, 0.5],
-                intensity: [3.0, 2.0, 1.0],
-            },
-            TestLight {
-                position: [-2.0, 1.0, 1.0],
-                intensity: [1.0, 1.0, 1.0],
-            },
-        ],
-        occluder_y: Some(1.5),
-        radiosity: [0.1, 0.2, 0.3],
-        ..TestHost::default()
-    };
+    let mut host = TestHost::two_lights()
+        .with_occluder(1.5)
+        .with_radiosity([0.1, 0.2, 0.3]);
     Vm::new().run(&vp, &mut packet, &mut host);
     let mut out: Vec<(String, Vec<u32>)> = vp
         .program()

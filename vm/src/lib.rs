@@ -11,14 +11,16 @@ pub mod noise;
 pub mod op;
 pub mod packet;
 pub mod program;
+pub mod testing;
 pub mod text;
 pub mod verify;
 
-pub use host::{Host, TestHost, TestLight};
+pub use host::Host;
 pub use interp::{run_scalar, Isa, ScalarError, Vm};
 pub use op::{Kind, Op, Reg, Section, Services, Shape};
 pub use packet::{Packet, PacketError, DEFAULT_WIDTH, WIDTHS};
 pub use program::{
     builtin_field, BuiltinField, FieldSlot, FieldType, Program, RegType, BUILTIN_FIELDS,
 };
+pub use testing::{TestHost, TestLight};
 pub use verify::{verify, VerifiedProgram, VerifyError};

@@ -1,25 +1,12 @@
 //! `TestHost`: the whole-packet paths (one light index for every lane, the occluding plane)
 //! give the bits of the lane-by-lane formula.
 
-use poxel_vm::{Host, TestHost, TestLight};
+use poxel_vm::{Host, TestHost};
 
 const N: usize = 64;
 
 fn host() -> TestHost {
-    TestHost {
-        lights: vec![
-            TestLight {
-                position: [1.0, 4.0, 2.0],
-                intensity: [10.0, 9.0, 8.0],
-            },
-            TestLight {
-                position: [-3.0, 2.0, 1.0],
-                intensity: [2.0, 3.0, 4.0],
-            },
-        ],
-        occluder_y: Some(0.5),
-        ..TestHost::default()
-    }
+    TestHost::two_lights().with_occluder(0.5)
 }
 
 /// Positions around the lights, including one exactly at light 0 and non-finite values.

@@ -2,7 +2,8 @@
 //! random and extreme inputs; masks through nested `if` and bounded loops; packet widths and
 //! instruction sets giving identical bits.
 
-use poxel_vm::asm::{Assembler, LightLoop};
+use poxel_vm::asm::Assembler;
+use poxel_vm::testing::Lambert;
 use poxel_vm::{verify, FieldType, Isa, Op, Packet, Reg, RegType, Shape, TestHost, TestLight, Vm};
 
 /// Extreme values every op is run on, plus a deterministic random stream.
@@ -697,61 +698,14 @@ fn branches_no_lane_takes_are_skipped() {
 /// A light loop with shadows on the test host: two lights, one behind an occluder.
 #[test]
 fn light_loop_with_visibility_sums_visible_lights() {
-    let mut a = Assembler::new();
-    let pos = a.field("P", FieldType::Vec3);
-    let nrm = a.field("N", FieldType::Vec3);
-    let c = a.field("C", FieldType::Color);
-    let l = a.regs(3, RegType::Float);
-    let cl = a.regs(3, RegType::Float);
-    let dist = a.temp();
-    let i = a.temp();
-    let vis = a.regs(1, RegType::Mask);
-    let cos = a.temp();
-    let zero = a.constant(0.0);
-    let s3 = Shape::VEC3;
-    a.push(Op::Mov {
-        s: s3.with_broadcast(0),
-        d: c,
-        a: zero,
-    });
-    let regs = LightLoop {
-        index: i,
-        p: pos,
-        n: nrm,
-        l,
-        cl,
-        dist,
-    };
-    a.begin_light_loop(16, regs);
-    a.push(Op::Visible {
-        d: vis,
-        p: pos,
-        l,
-        dist,
-    });
-    a.begin_if(vis);
-    a.push(Op::Dot {
-        s: s3,
-        d: cos,
-        a: nrm,
-        b: l,
-    });
-    a.push(Op::Max {
-        s: Shape::SCALAR,
-        d: cos,
-        a: cos,
-        b: zero,
-    });
-    a.push(Op::Mad {
-        s: s3.with_broadcast(1),
-        d: c,
-        a: cl,
-        b: cos,
-        c,
-    });
-    a.end_if();
-    a.end_loop();
-    let p = verify(a.finish()).unwrap();
+    let p = Lambert {
+        max_lights: 16,
+        kd: 1.0,
+        shadowed: true,
+    }
+    .program();
+    let field = |name| p.program().field(name).unwrap().reg;
+    let (nrm, c) = (field("N"), field("C"));
     let mut host = TestHost {
         lights: vec![
             TestLight {

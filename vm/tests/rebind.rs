@@ -3,10 +3,9 @@
 //! programs whose temporaries and fields are written under masks.
 
 use poxel_vm::asm::{Assembler, LightLoop};
-use poxel_vm::host::{Vec3Lanes, Vec3LanesMut};
+use poxel_vm::testing::Recorder;
 use poxel_vm::{
-    verify, FieldType, Host, Isa, Op, Packet, Reg, RegType, Shape, TestHost, TestLight,
-    VerifiedProgram, Vm,
+    verify, FieldType, Isa, Op, Packet, Reg, RegType, Shape, TestHost, VerifiedProgram, Vm,
 };
 
 /// Masked writes everywhere: temporaries written only inside `if`/`else` parts and read in
@@ -188,73 +187,9 @@ fn scribbler() -> VerifiedProgram {
     verify(a.finish()).expect("verifies")
 }
 
-/// A host that records the inputs of every active lane of `light` and `visible`.
-#[derive(Default)]
-struct Recorder {
-    inner: TestHost,
-    log: Vec<u32>,
-}
-
-impl Recorder {
-    fn record(&mut self, active: &[bool], arrays: &[&[f32]]) {
-        for (i, &a) in active.iter().enumerate() {
-            if a {
-                self.log.push(i as u32);
-                self.log.extend(arrays.iter().map(|arr| arr[i].to_bits()));
-            }
-        }
-        self.log.push(u32::MAX);
-    }
-}
-
-impl Host for Recorder {
-    fn visible(
-        &mut self,
-        active: &[bool],
-        p: Vec3Lanes,
-        l: Vec3Lanes,
-        dist: &[f32],
-        out: &mut [bool],
-    ) {
-        self.record(active, &[p[0], p[1], p[2], l[0], l[1], l[2], dist]);
-        self.inner.visible(active, p, l, dist, out)
-    }
-    fn light_count(&mut self) -> u32 {
-        self.inner.light_count()
-    }
-    fn light_sample(
-        &mut self,
-        active: &[bool],
-        index: &[f32],
-        p: Vec3Lanes,
-        n: Vec3Lanes,
-        l: Vec3LanesMut,
-        cl: Vec3LanesMut,
-        dist: &mut [f32],
-    ) {
-        self.record(active, &[index, p[0], p[1], p[2], n[0], n[1], n[2]]);
-        self.inner.light_sample(active, index, p, n, l, cl, dist)
-    }
-}
-
-fn host() -> Recorder {
-    Recorder {
-        inner: TestHost {
-            lights: vec![
-                TestLight {
-                    position: [1.0, 4.0, 2.0],
-                    intensity: [10.0, 9.0, 8.0],
-                },
-                TestLight {
-                    position: [-3.0, 2.0, 1.0],
-                    intensity: [2.0, 3.0, 4.0],
-                },
-            ],
-            occluder_y: Some(0.25),
-            ..TestHost::default()
-        },
-        log: Vec::new(),
-    }
+/// The two test lights, behind a plane, logging every call's inputs.
+fn host() -> Recorder<TestHost> {
+    Recorder::new(TestHost::two_lights().with_occluder(0.25))
 }
 
 /// Deterministic values in about [-4, 4], a few of them special.

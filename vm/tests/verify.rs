@@ -4,10 +4,9 @@
 
 mod common;
 
+use poxel_vm::testing::Recorder;
 use poxel_vm::verify::{Reason, MAX_COST, MAX_LOOP_ITERATIONS, MAX_NESTING_DEPTH, MAX_REGISTERS};
-use poxel_vm::{
-    verify, FieldType, Host, Op, Packet, Program, Reg, RegType, TestHost, TestLight, Vm,
-};
+use poxel_vm::{verify, FieldType, Op, Packet, Program, Reg, RegType, TestHost, TestLight, Vm};
 use proptest::prelude::*;
 
 /// Registers: r0-r2 `P` (read), r3-r5 `C` (written only), r6 and r7 constants, r8-r13 float
@@ -701,89 +700,8 @@ fn short_vector_ops_on_the_last_registers_stay_in_bounds() {
     assert!((x - 3.0 / 10f32.sqrt()).abs() < 1e-6 && (y + 1.0 / 10f32.sqrt()).abs() < 1e-6);
 }
 
-/// A host that records a hash of the inputs of every active lane of every call.
-#[derive(Default)]
-struct Recorder {
-    inner: TestHost,
-    log: Vec<u64>,
-}
-
-fn hash_lanes(active: &[bool], arrays: &[&[f32]]) -> u64 {
-    let mut h = 0xcbf29ce484222325u64;
-    let mut mix = |x: u64| {
-        h ^= x;
-        h = h.wrapping_mul(0x100000001b3);
-    };
-    for (i, &a) in active.iter().enumerate() {
-        mix(a as u64);
-        if a {
-            for arr in arrays {
-                mix(arr[i].to_bits() as u64);
-            }
-        }
-    }
-    h
-}
-
-impl Host for Recorder {
-    fn texture(
-        &mut self,
-        tex: u32,
-        active: &[bool],
-        uv: [&[f32]; 2],
-        width: &[f32],
-        out: [&mut [f32]; 4],
-    ) {
-        self.log
-            .push(hash_lanes(active, &[uv[0], uv[1], width]) ^ tex as u64);
-        self.inner.texture(tex, active, uv, width, out)
-    }
-    fn visible(
-        &mut self,
-        active: &[bool],
-        p: [&[f32]; 3],
-        l: [&[f32]; 3],
-        dist: &[f32],
-        out: &mut [bool],
-    ) {
-        self.log.push(hash_lanes(
-            active,
-            &[p[0], p[1], p[2], l[0], l[1], l[2], dist],
-        ));
-        self.inner.visible(active, p, l, dist, out)
-    }
-    fn trace(&mut self, active: &[bool], o: [&[f32]; 3], d: [&[f32]; 3], out: [&mut [f32]; 3]) {
-        self.log
-            .push(hash_lanes(active, &[o[0], o[1], o[2], d[0], d[1], d[2]]));
-        self.inner.trace(active, o, d, out)
-    }
-    fn radiosity(&mut self, active: &[bool], p: [&[f32]; 3], n: [&[f32]; 3], out: [&mut [f32]; 3]) {
-        self.log
-            .push(hash_lanes(active, &[p[0], p[1], p[2], n[0], n[1], n[2]]));
-        self.inner.radiosity(active, p, n, out)
-    }
-    fn light_count(&mut self) -> u32 {
-        self.inner.light_count()
-    }
-    fn light_sample(
-        &mut self,
-        active: &[bool],
-        index: &[f32],
-        p: [&[f32]; 3],
-        n: [&[f32]; 3],
-        l: [&mut [f32]; 3],
-        cl: [&mut [f32]; 3],
-        dist: &mut [f32],
-    ) {
-        self.log.push(hash_lanes(
-            active,
-            &[index, p[0], p[1], p[2], n[0], n[1], n[2]],
-        ));
-        self.inner.light_sample(active, index, p, n, l, cl, dist)
-    }
-}
-
-fn test_host(t: &mut common::Tape) -> Recorder {
+/// Up to two random lights and maybe an occluder, logging every call's inputs.
+fn test_host(t: &mut common::Tape) -> Recorder<TestHost> {
     let mut inner = TestHost::default();
     for _ in 0..t.below(3) {
         inner.lights.push(TestLight {
@@ -794,10 +712,7 @@ fn test_host(t: &mut common::Tape) -> Recorder {
     if t.chance(50) {
         inner.occluder_y = Some(0.5);
     }
-    Recorder {
-        inner,
-        log: Vec::new(),
-    }
+    Recorder::new(inner)
 }
 
 /// Outcome counts of [`check_program`], for the coverage test.

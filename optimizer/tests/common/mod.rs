@@ -50,21 +50,9 @@ impl Rng {
 
 /// A host with two lights and an occluder, the same for every run.
 pub fn host() -> TestHost {
-    TestHost {
-        lights: vec![
-            TestLight {
-                position: [1.0, 4.0, 2.0],
-                intensity: [10.0, 9.0, 8.0],
-            },
-            TestLight {
-                position: [-3.0, 2.0, 1.0],
-                intensity: [2.0, 3.0, 4.0],
-            },
-        ],
-        occluder_y: Some(1.5),
-        radiosity: [0.1, 0.2, 0.3],
-        calls: [0; 5],
-    }
+    TestHost::two_lights()
+        .with_occluder(1.5)
+        .with_radiosity([0.1, 0.2, 0.3])
 }
 
 /// Random inputs for every field the program reads: `lanes` samples, one `Vec<f32>` per
