@@ -7,8 +7,8 @@
 //! - `native_packet`: hand-written Rust over the same packets, op by op over lane arrays with
 //!   the same lane kernels, as a SIMD shading engine's hand-written kernels would.
 //!
-//! Groups: `math_chain_256` (Cycles' math-node chain of REFERENCES.md: multiply, add, sine,
-//! subtract in turn, each with `uv.y` as second operand), `phong_textured_2lights`,
+//! Groups: `math_chain_256` (a chain of 256 math nodes as Cycles' shader graphs build them:
+//! multiply, add, sine, subtract in turn, each with `uv.y` as second operand), `phong_textured_2lights`,
 //! `fbm_4oct`, and `packet_width` (the chain on the VM at every packet width).
 
 // Sample loops index several parallel arrays with one index, as the VM's lane loops do.

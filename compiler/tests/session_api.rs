@@ -1,4 +1,5 @@
-//! The `Session` API the renderer calls (API.md): files and imports, materials, overrides.
+//! The `Session` API the renderer calls (documented on `poxel_compiler::Session`): files and
+//! imports, materials, overrides.
 
 use poxel_compiler::{Session, Value};
 

@@ -167,7 +167,8 @@ fn mirror_traces_the_reflected_direction() {
 
 #[test]
 fn fresnel_matches_the_reference_table() {
-    // REFERENCES.md: dielectric, IOR 1.5, from outside.
+    // Unpolarized Fresnel reflectance of a dielectric of IOR 1.5 seen from outside: the
+    // Fresnel equations at these angles, to the digits given.
     let table = [
         (0.0, 0.04),
         (30.0, 0.04152),

@@ -85,8 +85,8 @@ pub struct BuiltinField {
 
 macro_rules! builtins {
     ($( $name:literal : $ty:ident, $group:literal, $doc:literal; )*) => {
-        /// The built-in fields of the poxel (LANGUAGE.md). A renderer fills only those a
-        /// program reads.
+        /// The built-in fields of the poxel, with what each holds (the language's field
+        /// names, see `compiler/README.md`). A renderer fills only those a program reads.
         pub const BUILTIN_FIELDS: &[BuiltinField] = &[
             $( BuiltinField { name: $name, ty: FieldType::$ty, group: $group, doc: $doc }, )*
         ];
