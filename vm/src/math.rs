@@ -442,6 +442,19 @@ fn exp_f64(t: f64) -> f64 {
     p * scale
 }
 
+/// 2^t for |t| ≤ 200 (or NaN), relative error below 2^-48: the integral part of `t` scales
+/// exactly (so 2^k is exact), the fraction goes through `exp`'s polynomial.
+#[inline(always)]
+fn exp2_f64(t: f64) -> f64 {
+    let shifted = t + ROUND_F64;
+    let k = shifted - ROUND_F64;
+    let r = (t - k) * core::f64::consts::LN_2;
+    let p = (1.0 + r) + (r * r) * horner64(r, &EXP_E);
+    let k_bits = shifted.to_bits().wrapping_sub(ROUND_F64.to_bits());
+    let scale = f64::from_bits(k_bits.wrapping_add(1023) << 52);
+    p * scale
+}
+
 /// Clamp keeping NaN (the comparisons are false for it).
 #[inline(always)]
 fn clamp_keep_nan64(t: f64, lo: f64, hi: f64) -> f64 {
@@ -458,6 +471,12 @@ fn clamp_keep_nan64(t: f64, lo: f64, hi: f64) -> f64 {
 fn exp_core(x: f32) -> f32 {
     // e^±160 is far outside f32, and keeps the exponent construction in range.
     exp_f64(clamp_keep_nan64(x as f64, -160.0, 160.0)) as f32
+}
+
+#[inline(always)]
+fn exp2_core(x: f32) -> f32 {
+    // 2^±160 is far outside f32, and keeps the exponent construction in range.
+    exp2_f64(clamp_keep_nan64(x as f64, -160.0, 160.0)) as f32
 }
 
 /// ln x for a positive, finite, normal `f64`; relative error below 2^-44.
@@ -928,6 +947,10 @@ unary! {
     /// e^x, ≤ 1 ulp including subnormal results. exp(±0) = 1, exp(x > 88.72…) = +∞,
     /// exp(x < −103.97…) = +0, exp(+∞) = +∞, exp(−∞) = +0, exp(NaN) = NaN.
     exp, exp_lanes, exp_core;
+    /// 2^x, ≤ 1 ulp including subnormal results, exact at integers. exp2(±0) = 1,
+    /// exp2(x ≥ 128) = +∞, exp2(x < −150) = +0, exp2(+∞) = +∞, exp2(−∞) = +0,
+    /// exp2(NaN) = NaN.
+    exp2, exp2_lanes, exp2_core;
     /// Natural logarithm, ≤ 1 ulp including subnormal x. log(±0) = −∞, log(1) = +0,
     /// log(x < 0) = NaN, log(+∞) = +∞, log(−∞) = NaN, log(NaN) = NaN.
     log, log_lanes, log_core;

@@ -365,6 +365,10 @@ macro_rules! for_each_op {
                 Exp = "exp" { s: Shape, d: FD, a: FS }
                     nan: "exp(+Inf) = +Inf, exp(-Inf) = +0, overflow above 88.72 to +Inf; NaN gives NaN",
                     => kernel(math::exp_lanes);
+                /// `d = 2^a`, ≤ 1 ulp, exact at integers.
+                Exp2 = "exp2" { s: Shape, d: FD, a: FS }
+                    nan: "exp2(+Inf) = +Inf, exp2(-Inf) = +0, overflow from 128 to +Inf; NaN gives NaN",
+                    => kernel(math::exp2_lanes);
                 /// `d = ln(a)`, ≤ 1 ulp.
                 Log = "log" { s: Shape, d: FD, a: FS }
                     nan: "log(±0) = -Inf, a < 0 gives NaN, log(+Inf) = +Inf",

@@ -211,6 +211,7 @@ fn accurate_unary() -> Vec<Unary> {
         ("acos", math::acos, f64::acos, (-1.0, 1.0)),
         ("atan", math::atan, f64::atan, (-4.0, 4.0)),
         ("exp", math::exp, f64::exp, (-104.0, 89.0)),
+        ("exp2", math::exp2, f64::exp2, (-151.0, 128.0)),
         ("log", math::log, f64::ln, (0.0, 4.0)),
     ]
 }
@@ -428,7 +429,7 @@ type SpecialCase = (&'static str, fn(f32) -> f32, f32, f32);
 #[test]
 fn special_values_exact() {
     let (inf, nan) = (f32::INFINITY, f32::NAN);
-    let unary: [SpecialCase; 44] = [
+    let unary: [SpecialCase; 55] = [
         ("sin", math::sin, 0.0, 0.0),
         ("sin", math::sin, -0.0, -0.0),
         ("sin", math::sin, inf, nan),
@@ -461,6 +462,17 @@ fn special_values_exact() {
         ("exp", math::exp, inf, inf),
         ("exp", math::exp, -inf, 0.0),
         ("exp", math::exp, nan, nan),
+        ("exp2", math::exp2, 0.0, 1.0),
+        ("exp2", math::exp2, -0.0, 1.0),
+        ("exp2", math::exp2, 10.0, 1024.0),
+        ("exp2", math::exp2, -1.0, 0.5),
+        ("exp2", math::exp2, -149.0, 1e-45),
+        ("exp2", math::exp2, 127.0, 1.7014118e38),
+        ("exp2", math::exp2, 128.0, inf),
+        ("exp2", math::exp2, -151.0, 0.0),
+        ("exp2", math::exp2, inf, inf),
+        ("exp2", math::exp2, -inf, 0.0),
+        ("exp2", math::exp2, nan, nan),
         ("log", math::log, 0.0, -inf),
         ("log", math::log, -0.0, -inf),
         ("log", math::log, 1.0, 0.0),
@@ -636,7 +648,7 @@ lane_kernels! {
     floor floor_lanes; ceil ceil_lanes; fract fract_lanes;
     sin sin_lanes; cos cos_lanes; tan tan_lanes;
     asin asin_lanes; acos acos_lanes; atan atan_lanes;
-    exp exp_lanes; log log_lanes;
+    exp exp_lanes; exp2 exp2_lanes; log log_lanes;
     fast_sin fast_sin_lanes; fast_cos fast_cos_lanes; fast_exp fast_exp_lanes; fast_log fast_log_lanes;
 }
 

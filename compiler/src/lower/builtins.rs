@@ -67,6 +67,7 @@ builtins! {
     "acos" "(x)" => Map(Opcode::Acos, Ints::Float);
     "atan" "(x)" => Map(Opcode::Atan, Ints::Float);
     "exp" "(x)" => Map(Opcode::Exp, Ints::Float);
+    "exp2" "(x)" => Map(Opcode::Exp2, Ints::Float);
     "log" "(x)" => Map(Opcode::Log, Ints::Float);
     "min" "(a, b)" => Map(Opcode::Min, Ints::Kept);
     "max" "(a, b)" => Map(Opcode::Max, Ints::Kept);
