@@ -771,6 +771,55 @@ impl<'a, 's> Lowerer<'a, 's> {
         env: &Env<'a>,
         top: bool,
     ) {
+        let (bound, mut ok) = self.match_arguments(decl, args);
+        let mut callee_env = Env::new();
+        for (i, p) in decl.params.iter().enumerate() {
+            let ty = self.param_type(&p.ty);
+            let Some(ty) = ty else {
+                callee_env.insert_mut(p.name.name.clone(), Binding::Error);
+                continue;
+            };
+            let ov = if top {
+                let o = self.overrides.unwrap_or_default();
+                self.override_index
+                    .get(p.name.name.as_str())
+                    .map(|&i| &o[i])
+            } else {
+                None
+            };
+            let b = if let Some(ov) = ov {
+                self.override_binding(p, ty, ov)
+            } else if let Some(a) = bound[i] {
+                self.bind_param(p, Some(ty), &a.value, env, a.value.span)
+            } else if let Some(d) = &p.default {
+                let denv = callee_env.clone();
+                self.bind_param(p, Some(ty), d, &denv, d.span)
+            } else {
+                self.error(
+                    Diagnostic::error(
+                        span,
+                        format!("missing argument `{}` of `{}`", p.name.name, decl.name.name),
+                        format!("`{}: {}` has no default", p.name.name, ty),
+                    )
+                    .with_secondary(p.name.span, "parameter declared here"),
+                );
+                ok = false;
+                Binding::Error
+            };
+            callee_env.insert_mut(p.name.name.clone(), b);
+        }
+        if ok && self.mode == Mode::Lower {
+            self.inline_call(decl, &callee_env, span);
+        }
+    }
+
+    /// The argument given for each parameter of `decl` (positional, then named), and whether
+    /// the arguments fit (too many, unknown or repeated names are reported).
+    fn match_arguments(
+        &mut self,
+        decl: &'a ShaderDecl,
+        args: &'a [Arg],
+    ) -> (Vec<Option<&'a Arg>>, bool) {
         let mut bound: Vec<Option<&'a Arg>> = vec![None; decl.params.len()];
         // Named arguments find their parameter by a map (a scan per argument is quadratic).
         let by_name: HashMap<&str, usize> = if args.iter().any(|a| a.name.is_some()) {
@@ -838,70 +887,42 @@ impl<'a, 's> Lowerer<'a, 's> {
                 },
             }
         }
-        let mut callee_env = Env::new();
-        for (i, p) in decl.params.iter().enumerate() {
-            let ty = self.param_type(&p.ty);
-            let Some(ty) = ty else {
-                callee_env.insert_mut(p.name.name.clone(), Binding::Error);
-                continue;
-            };
-            let ov = if top {
-                let o = self.overrides.unwrap_or_default();
-                self.override_index
-                    .get(p.name.name.as_str())
-                    .map(|&i| &o[i])
-            } else {
-                None
-            };
-            let b = if let Some(ov) = ov {
-                ov.used.set(true);
-                match &ov.value {
-                    OverrideValue::Str(s) => Binding::Str(Some(s.clone())),
-                    OverrideValue::Num(t, c) => {
-                        let fits = *t == ty
-                            || (*t == Type::Int && ty == Type::Float)
-                            || (*t == Type::Vec3 && ty == Type::Color);
-                        if fits {
-                            let c = c.clone();
-                            Binding::Val(self.cconst(ty, &c))
-                        } else {
-                            self.error(
-                                Diagnostic::error(
-                                    p.name.span,
-                                    format!(
-                                        "override of `{}` has the wrong type: expected `{ty}`, found `{t}`",
-                                        p.name.name
-                                    ),
-                                    "parameter declared here",
-                                )
-                                .with_help("scene overrides must match the parameter's type"),
-                            );
-                            Binding::Error
-                        }
-                    }
+        (bound, ok)
+    }
+
+    /// The binding of a top-level parameter of type `ty` that the scene overrides with `ov`.
+    fn override_binding(&mut self, p: &'a Param, ty: Type, ov: &Override) -> Binding<'a> {
+        ov.used.set(true);
+        match &ov.value {
+            OverrideValue::Str(s) => Binding::Str(Some(s.clone())),
+            OverrideValue::Num(t, c) => {
+                let fits = *t == ty
+                    || (*t == Type::Int && ty == Type::Float)
+                    || (*t == Type::Vec3 && ty == Type::Color);
+                if fits {
+                    let c = c.clone();
+                    Binding::Val(self.cconst(ty, &c))
+                } else {
+                    self.error(
+                        Diagnostic::error(
+                            p.name.span,
+                            format!(
+                                "override of `{}` has the wrong type: expected `{ty}`, found `{t}`",
+                                p.name.name
+                            ),
+                            "parameter declared here",
+                        )
+                        .with_help("scene overrides must match the parameter's type"),
+                    );
+                    Binding::Error
                 }
-            } else if let Some(a) = bound[i] {
-                self.bind_param(p, Some(ty), &a.value, env, a.value.span)
-            } else if let Some(d) = &p.default {
-                let denv = callee_env.clone();
-                self.bind_param(p, Some(ty), d, &denv, d.span)
-            } else {
-                self.error(
-                    Diagnostic::error(
-                        span,
-                        format!("missing argument `{}` of `{}`", p.name.name, decl.name.name),
-                        format!("`{}: {}` has no default", p.name.name, ty),
-                    )
-                    .with_secondary(p.name.span, "parameter declared here"),
-                );
-                ok = false;
-                Binding::Error
-            };
-            callee_env.insert_mut(p.name.name.clone(), b);
+            }
         }
-        if !ok || self.mode == Mode::Check {
-            return;
-        }
+    }
+
+    /// Inlines the body of `decl` with its parameters bound in `callee_env`, unless the
+    /// material is already too large or the calls nest too deeply.
+    fn inline_call(&mut self, decl: &'a ShaderDecl, callee_env: &Env<'a>, span: Span) {
         if self.f.values.len() > MAX_IR_VALUES {
             if !self.too_large {
                 self.too_large = true;
@@ -926,7 +947,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         }
         self.depth += 1;
         self.inlined += 1;
-        self.as_instance(&decl.name.name, |s| s.run_body(decl, &callee_env));
+        self.as_instance(&decl.name.name, |s| s.run_body(decl, callee_env));
         self.depth -= 1;
     }
 
