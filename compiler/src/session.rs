@@ -4,21 +4,13 @@ use crate::ast::{Ident, Item, ShaderBody, ShaderDecl, TypeName};
 use crate::diag::{Diagnostic, Diagnostics, SourceMap, Span};
 use crate::ir::Function;
 use crate::lower::{Lowerer, Mode, Override, OverrideValue};
-use crate::symbols::{definition, ItemRef, SymbolTable, Symbols};
+use crate::symbols::{definition, ItemRef, SymbolTable, Symbols, Unit};
 use crate::types::Type;
 use crate::Value;
 use std::collections::{HashMap, HashSet};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-
-/// One parsed and checked file.
-#[derive(Debug, Clone)]
-pub(crate) struct Unit {
-    pub(crate) name: String,
-    pub(crate) items: Vec<Item>,
-    pub(crate) std: bool,
-}
 
 /// Where the text given to [`Session::add_material_expr`] comes from, for diagnostics.
 #[derive(Clone, Debug, PartialEq, Eq)]

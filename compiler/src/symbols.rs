@@ -3,10 +3,17 @@
 
 use crate::ast::{Expr, Item, ShaderDecl};
 use crate::diag::Span;
-use crate::session::Unit;
 use crate::types::Type;
 use std::collections::HashMap;
 use std::sync::Arc;
+
+/// One parsed and checked file.
+#[derive(Debug, Clone)]
+pub(crate) struct Unit {
+    pub(crate) name: String,
+    pub(crate) items: Vec<Item>,
+    pub(crate) std: bool,
+}
 
 /// Where a definition is: item `item` of unit `unit`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]

@@ -1,5 +1,5 @@
 //! The [`Host`] trait: services the VM calls out to (textures, shadow rays, secondary rays,
-//! radiosity, the lights). [`crate::testing`] has a small deterministic host for tests.
+//! radiosity, the lights). [`TestHost`](crate::TestHost) is a small deterministic one for tests.
 //!
 //! Every method works on one packet at a time: slices hold one value per lane (the packet's
 //! width), `active` says which lanes the call is for. Outputs of inactive lanes are ignored.
