@@ -1,9 +1,11 @@
-//! The instruction set: one [`Op`] enum, generated from one table.
+//! The instruction set: one table, [`for_each_op!`](crate::for_each_op), with a row per op
+//! (name, mnemonic, operands, semantics, NaN/Inf policy, how the interpreter runs it), and the
+//! [`Op`] enum generated from it.
 //!
 //! # Naming scheme
 //!
 //! Every operand is a *register* `rN` (one lane array), a [`Shape`], a jump target (`@pc`), an
-//! immediate or a texture slot. Operand kinds, as written in the table below:
+//! immediate or a texture slot. Operand kinds, as written in the table:
 //!
 //! | kind  | meaning |
 //! |-------|---------|

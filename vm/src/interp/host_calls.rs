@@ -1,12 +1,17 @@
 //! Host calls: texture lookups, shadow and secondary rays, radiosity and the light loop's
 //! samples, each one call of the [`Host`](crate::Host) for the active lanes of the packet.
+//!
+//! These handlers are kept out of the packet loop (`#[inline(never)]`): each is a dynamic call
+//! into the host whose own lane work is a few copies, and inlined they only grow the loop, which
+//! at 8 and 16 lanes is sensitive to its size (adding `exp2` made 16 lanes 50 % slower while
+//! these were inlined; `packet_width` in `benches/vm.rs`).
 
 use super::{store, Machine};
 use crate::op::Reg;
 use crate::packet::mask_value;
 
 /// `tex`.
-#[inline(always)]
+#[inline(never)]
 pub(super) fn texture<const W: usize>(
     m: &mut Machine<'_, W>,
     d: Reg,
@@ -32,7 +37,7 @@ pub(super) fn texture<const W: usize>(
 }
 
 /// `visible`.
-#[inline(always)]
+#[inline(never)]
 pub(super) fn visible<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, l: Reg, dist: Reg) {
     let active = m.ex.active();
     let mut vis = [false; W];
@@ -52,7 +57,7 @@ pub(super) fn visible<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, l:
 }
 
 /// `trace`.
-#[inline(always)]
+#[inline(never)]
 pub(super) fn trace<const W: usize>(m: &mut Machine<'_, W>, d: Reg, o: Reg, dir: Reg) {
     let active = m.ex.active();
     let mut out = [[0.0f32; W]; 3];
@@ -72,7 +77,7 @@ pub(super) fn trace<const W: usize>(m: &mut Machine<'_, W>, d: Reg, o: Reg, dir:
 }
 
 /// `radiosity`.
-#[inline(always)]
+#[inline(never)]
 pub(super) fn radiosity<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, n: Reg) {
     let active = m.ex.active();
     let mut out = [[0.0f32; W]; 3];
@@ -99,7 +104,7 @@ pub(super) fn light_count<const W: usize>(m: &mut Machine<'_, W>, d: Reg) {
 }
 
 /// `light`.
-#[inline(always)]
+#[inline(never)]
 pub(super) fn light_sample<const W: usize>(
     m: &mut Machine<'_, W>,
     l: Reg,
