@@ -7,8 +7,8 @@
 //! - `native_packet`: hand-written Rust over the same packets, op by op over lane arrays with
 //!   the same lane kernels, as a SIMD shading engine's hand-written kernels would.
 //!
-//! Groups: `math_chain_256` (Cycles' math-node chain of REFERENCES.md: multiply, add, sine,
-//! subtract in turn, each with `uv.y` as second operand), `phong_textured_2lights`,
+//! Groups: `math_chain_256` (a chain of 256 math nodes as Cycles' shader graphs build them:
+//! multiply, add, sine, subtract in turn, each with `uv.y` as second operand), `phong_textured_2lights`,
 //! `fbm_4oct`, and `packet_width` (the chain on the VM at every packet width).
 
 // Sample loops index several parallel arrays with one index, as the VM's lane loops do.
@@ -284,19 +284,7 @@ const EXPONENT: f32 = 32.0;
 const KS: f32 = 0.5;
 
 fn lights_host() -> TestHost {
-    TestHost {
-        lights: vec![
-            TestLight {
-                position: [2.0, 3.0, 1.0],
-                intensity: [10.0, 9.0, 8.0],
-            },
-            TestLight {
-                position: [-3.0, 2.0, -1.0],
-                intensity: [3.0, 4.0, 6.0],
-            },
-        ],
-        ..TestHost::default()
-    }
+    TestHost::two_lights()
 }
 
 /// `kd = texture(uv); for each light: C += kd·Cl·max(N·L, 0) + ks·Cl·max(R·I, 0)^32`.

@@ -2,7 +2,6 @@
 //! poxel fields bound to registers, the constant pool, texture names and host services.
 
 use crate::op::{Op, Reg, Services};
-use std::fmt;
 
 /// The class of a register: float lanes or a lane mask.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -86,8 +85,8 @@ pub struct BuiltinField {
 
 macro_rules! builtins {
     ($( $name:literal : $ty:ident, $group:literal, $doc:literal; )*) => {
-        /// The built-in fields of the poxel (LANGUAGE.md). A renderer fills only those a
-        /// program reads.
+        /// The built-in fields of the poxel, with what each holds (the language's field
+        /// names, see `compiler/README.md`). A renderer fills only those a program reads.
         pub const BUILTIN_FIELDS: &[BuiltinField] = &[
             $( BuiltinField { name: $name, ty: FieldType::$ty, group: $group, doc: $doc }, )*
         ];
@@ -198,12 +197,5 @@ impl Program {
     /// The number of registers.
     pub fn reg_count(&self) -> usize {
         self.regs.len()
-    }
-}
-
-impl fmt::Display for Program {
-    /// The text form (see [`crate::text`]); `Program::from_str` parses it back.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        crate::text::write_program(self, f)
     }
 }

@@ -13,6 +13,7 @@ use crate::ir::{Block, Function, Inst, Opcode, ShaderId, Stmt as IrStmt, Storage
 use crate::types::Type;
 
 mod body;
+pub(crate) mod builtins;
 use smallvec::{smallvec, SmallVec};
 use std::collections::HashMap;
 use std::rc::Rc;
@@ -239,7 +240,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         let mut prologue = self.blocks.pop().unwrap_or_default();
         prologue.extend(body);
         self.f.body = prologue;
-        crate::renumber::renumber(&mut self.f);
+        crate::ir::renumber(&mut self.f);
         (self.f, self.errors)
     }
 
@@ -297,27 +298,23 @@ impl<'a, 's> Lowerer<'a, 's> {
     }
 
     /// Emits `op` over `args` with result type `ty`. While lowering, comparisons and boolean
-    /// logic over constants fold (exact), so conditions on constant parameters pick a branch.
+    /// logic over constants fold (exactly, with the evaluator the optimizer folds with), so
+    /// conditions on constant parameters pick a branch.
     pub fn op(&mut self, op: Opcode, ty: Type, args: &[Value]) -> Value {
-        if self.mode == Mode::Lower {
-            let k: Option<Vec<f32>> = args.iter().map(|a| self.const_scalar(*a)).collect();
-            if let Some(k) = k {
-                let b = match (op, k.as_slice()) {
-                    (Opcode::Lt, [a, b]) => Some(a < b),
-                    (Opcode::Le, [a, b]) => Some(a <= b),
-                    (Opcode::Gt, [a, b]) => Some(a > b),
-                    (Opcode::Ge, [a, b]) => Some(a >= b),
-                    (Opcode::Eq, [a, b]) => Some(a == b),
-                    (Opcode::Ne, [a, b]) => Some(a != b),
-                    (Opcode::And, [a, b]) => Some(*a != 0.0 && *b != 0.0),
-                    (Opcode::Or, [a, b]) => Some(*a != 0.0 || *b != 0.0),
-                    (Opcode::Xor, [a, b]) => Some((*a != 0.0) != (*b != 0.0)),
-                    (Opcode::Not, [a]) => Some(*a == 0.0),
-                    _ => None,
-                };
-                if let Some(b) = b {
-                    return self.cconst(Type::Bool, &[b as u8 as f32]);
-                }
+        use Opcode as O;
+        let decides_branches = matches!(
+            op,
+            O::Lt | O::Le | O::Gt | O::Ge | O::Eq | O::Ne | O::And | O::Or | O::Xor | O::Not
+        );
+        if self.mode == Mode::Lower && decides_branches {
+            let k: Option<SmallVec<[f32; 3]>> =
+                args.iter().map(|a| self.const_scalar(*a)).collect();
+            let folded = k.and_then(|k| {
+                let refs: SmallVec<[&[f32]; 3]> = k.iter().map(std::slice::from_ref).collect();
+                crate::ir::eval::eval_op(op, &refs, 1)
+            });
+            if let Some(b) = folded {
+                return self.cconst(Type::Bool, &b);
             }
         }
         self.emit(ty, Inst::Op(op, args.iter().copied().collect()))
@@ -326,11 +323,6 @@ impl<'a, 's> Lowerer<'a, 's> {
     fn load(&mut self, s: Storage) -> Value {
         let ty = self.f.storage_ty(s);
         self.emit(ty, Inst::Load(s))
-    }
-
-    /// Loads a field by name.
-    pub fn load_field_pub(&mut self, name: &str) -> Value {
-        self.load_field(name)
     }
 
     fn load_field(&mut self, name: &str) -> Value {
@@ -592,7 +584,8 @@ impl<'a, 's> Lowerer<'a, 's> {
             ExprKind::Call { callee, .. } => {
                 !env.contains_key(&callee.name)
                     && self.syms.has_shader(&callee.name)
-                    && !(self.prefer_value.get() && crate::builtins::is_builtin(&callee.name))
+                    && !(self.prefer_value.get()
+                        && crate::lower::builtins::is_builtin(&callee.name))
             }
             _ => false,
         }
@@ -778,6 +771,55 @@ impl<'a, 's> Lowerer<'a, 's> {
         env: &Env<'a>,
         top: bool,
     ) {
+        let (bound, mut ok) = self.match_arguments(decl, args);
+        let mut callee_env = Env::new();
+        for (i, p) in decl.params.iter().enumerate() {
+            let ty = self.param_type(&p.ty);
+            let Some(ty) = ty else {
+                callee_env.insert_mut(p.name.name.clone(), Binding::Error);
+                continue;
+            };
+            let ov = if top {
+                let o = self.overrides.unwrap_or_default();
+                self.override_index
+                    .get(p.name.name.as_str())
+                    .map(|&i| &o[i])
+            } else {
+                None
+            };
+            let b = if let Some(ov) = ov {
+                self.override_binding(p, ty, ov)
+            } else if let Some(a) = bound[i] {
+                self.bind_param(p, Some(ty), &a.value, env, a.value.span)
+            } else if let Some(d) = &p.default {
+                let denv = callee_env.clone();
+                self.bind_param(p, Some(ty), d, &denv, d.span)
+            } else {
+                self.error(
+                    Diagnostic::error(
+                        span,
+                        format!("missing argument `{}` of `{}`", p.name.name, decl.name.name),
+                        format!("`{}: {}` has no default", p.name.name, ty),
+                    )
+                    .with_secondary(p.name.span, "parameter declared here"),
+                );
+                ok = false;
+                Binding::Error
+            };
+            callee_env.insert_mut(p.name.name.clone(), b);
+        }
+        if ok && self.mode == Mode::Lower {
+            self.inline_call(decl, &callee_env, span);
+        }
+    }
+
+    /// The argument given for each parameter of `decl` (positional, then named), and whether
+    /// the arguments fit (too many, unknown or repeated names are reported).
+    fn match_arguments(
+        &mut self,
+        decl: &'a ShaderDecl,
+        args: &'a [Arg],
+    ) -> (Vec<Option<&'a Arg>>, bool) {
         let mut bound: Vec<Option<&'a Arg>> = vec![None; decl.params.len()];
         // Named arguments find their parameter by a map (a scan per argument is quadratic).
         let by_name: HashMap<&str, usize> = if args.iter().any(|a| a.name.is_some()) {
@@ -845,70 +887,42 @@ impl<'a, 's> Lowerer<'a, 's> {
                 },
             }
         }
-        let mut callee_env = Env::new();
-        for (i, p) in decl.params.iter().enumerate() {
-            let ty = self.param_type(&p.ty);
-            let Some(ty) = ty else {
-                callee_env.insert_mut(p.name.name.clone(), Binding::Error);
-                continue;
-            };
-            let ov = if top {
-                let o = self.overrides.unwrap_or_default();
-                self.override_index
-                    .get(p.name.name.as_str())
-                    .map(|&i| &o[i])
-            } else {
-                None
-            };
-            let b = if let Some(ov) = ov {
-                ov.used.set(true);
-                match &ov.value {
-                    OverrideValue::Str(s) => Binding::Str(Some(s.clone())),
-                    OverrideValue::Num(t, c) => {
-                        let fits = *t == ty
-                            || (*t == Type::Int && ty == Type::Float)
-                            || (*t == Type::Vec3 && ty == Type::Color);
-                        if fits {
-                            let c = c.clone();
-                            Binding::Val(self.cconst(ty, &c))
-                        } else {
-                            self.error(
-                                Diagnostic::error(
-                                    p.name.span,
-                                    format!(
-                                        "override of `{}` has the wrong type: expected `{ty}`, found `{t}`",
-                                        p.name.name
-                                    ),
-                                    "parameter declared here",
-                                )
-                                .with_help("scene overrides must match the parameter's type"),
-                            );
-                            Binding::Error
-                        }
-                    }
+        (bound, ok)
+    }
+
+    /// The binding of a top-level parameter of type `ty` that the scene overrides with `ov`.
+    fn override_binding(&mut self, p: &'a Param, ty: Type, ov: &Override) -> Binding<'a> {
+        ov.used.set(true);
+        match &ov.value {
+            OverrideValue::Str(s) => Binding::Str(Some(s.clone())),
+            OverrideValue::Num(t, c) => {
+                let fits = *t == ty
+                    || (*t == Type::Int && ty == Type::Float)
+                    || (*t == Type::Vec3 && ty == Type::Color);
+                if fits {
+                    let c = c.clone();
+                    Binding::Val(self.cconst(ty, &c))
+                } else {
+                    self.error(
+                        Diagnostic::error(
+                            p.name.span,
+                            format!(
+                                "override of `{}` has the wrong type: expected `{ty}`, found `{t}`",
+                                p.name.name
+                            ),
+                            "parameter declared here",
+                        )
+                        .with_help("scene overrides must match the parameter's type"),
+                    );
+                    Binding::Error
                 }
-            } else if let Some(a) = bound[i] {
-                self.bind_param(p, Some(ty), &a.value, env, a.value.span)
-            } else if let Some(d) = &p.default {
-                let denv = callee_env.clone();
-                self.bind_param(p, Some(ty), d, &denv, d.span)
-            } else {
-                self.error(
-                    Diagnostic::error(
-                        span,
-                        format!("missing argument `{}` of `{}`", p.name.name, decl.name.name),
-                        format!("`{}: {}` has no default", p.name.name, ty),
-                    )
-                    .with_secondary(p.name.span, "parameter declared here"),
-                );
-                ok = false;
-                Binding::Error
-            };
-            callee_env.insert_mut(p.name.name.clone(), b);
+            }
         }
-        if !ok || self.mode == Mode::Check {
-            return;
-        }
+    }
+
+    /// Inlines the body of `decl` with its parameters bound in `callee_env`, unless the
+    /// material is already too large or the calls nest too deeply.
+    fn inline_call(&mut self, decl: &'a ShaderDecl, callee_env: &Env<'a>, span: Span) {
         if self.f.values.len() > MAX_IR_VALUES {
             if !self.too_large {
                 self.too_large = true;
@@ -933,7 +947,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         }
         self.depth += 1;
         self.inlined += 1;
-        self.as_instance(&decl.name.name, |s| s.run_body(decl, &callee_env));
+        self.as_instance(&decl.name.name, |s| s.run_body(decl, callee_env));
         self.depth -= 1;
     }
 
