@@ -47,7 +47,6 @@ pub use render::{RenderOptions, Stats};
 pub use scene::Scene;
 
 use geometry::Geometry;
-use lights::Light;
 use shade::Material;
 use texture::Texture;
 
@@ -57,8 +56,6 @@ pub struct Renderer {
     pub scene: Scene,
     /// Its geometry.
     pub geometry: Geometry,
-    /// Its lights (explicit ones first, then emissive materials).
-    pub lights: Vec<Light>,
     /// Materials, indexed like [`Scene::materials`].
     pub materials: Vec<Material>,
     /// Textures, referenced by [`Material::textures`].
@@ -111,7 +108,6 @@ impl Renderer {
         )?;
         let geometry = Geometry::build(&scene.triangles);
         let bvh_seconds = geometry.build_time.as_secs_f64();
-        let lights = lights::collect(&scene);
         let (centre, radius) = geometry.bounds();
         let far = 4.0 * (radius + centre.abs().max_element()) + 1.0;
         let wants_radiosity = materials
@@ -132,7 +128,6 @@ impl Renderer {
         Ok(Renderer {
             scene,
             geometry,
-            lights,
             materials,
             textures,
             radiosity,

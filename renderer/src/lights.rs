@@ -6,8 +6,11 @@
 //! `Le · cos θ_light · A / d²` (the Monte Carlo estimate of its irradiance), zero from behind a
 //! one-sided emitter.
 
-use crate::scene::{LightSpec, Scene};
+use crate::budget::MemoryBudget;
+use crate::error::SceneError;
+use crate::scene::{MaterialSpec, Triangle};
 use glam::Vec3;
+use std::path::Path;
 
 /// An emissive triangle of a mesh light.
 #[derive(Copy, Clone, Debug)]
@@ -89,6 +92,35 @@ pub struct LightSample {
 }
 
 impl Light {
+    /// A directional light whose light travels along the unit vector `direction`.
+    pub fn directional(direction: Vec3, irradiance: Vec3) -> Light {
+        Light::Directional {
+            to_light: -direction,
+            irradiance,
+        }
+    }
+
+    /// The parallelogram `corner + s·edge_u + t·edge_v` (of non-zero area), emitting
+    /// `radiance` towards `cross(edge_u, edge_v)`, or both ways if `two_sided`.
+    pub fn quad(
+        corner: Vec3,
+        edge_u: Vec3,
+        edge_v: Vec3,
+        radiance: Vec3,
+        two_sided: bool,
+    ) -> Light {
+        let n = edge_u.cross(edge_v);
+        Light::Quad {
+            corner,
+            edge_u,
+            edge_v,
+            normal: n.normalize(),
+            area: n.length(),
+            radiance,
+            two_sided,
+        }
+    }
+
     /// Samples the light from `p` (shading normal `n`) with three uniform numbers. `far` is a
     /// distance beyond the whole scene (for directional and environment lights).
     pub fn sample(&self, p: Vec3, n: Vec3, u: [f32; 3], far: f32) -> LightSample {
@@ -193,55 +225,39 @@ fn area_sample(l: Vec3, dist: f32, cos: f32, area: f32, radiance: Vec3) -> Light
     LightSample { l, cl, dist }
 }
 
-/// The scene's lights: its explicit lights, then one mesh light per emissive material.
-pub fn collect(scene: &Scene) -> Vec<Light> {
-    let mut out: Vec<Light> = scene
-        .lights
-        .iter()
-        .map(|l| match *l {
-            LightSpec::Point {
-                position,
-                intensity,
-            } => Light::Point {
-                position,
-                intensity,
-            },
-            LightSpec::Directional {
-                direction,
-                irradiance,
-            } => Light::Directional {
-                to_light: -direction,
-                irradiance,
-            },
-            LightSpec::Environment { radiance } => Light::Environment { radiance },
-            LightSpec::Quad {
-                corner,
-                edge_u,
-                edge_v,
-                radiance,
-                two_sided,
-            } => {
-                let n = edge_u.cross(edge_v);
-                Light::Quad {
-                    corner,
-                    edge_u,
-                    edge_v,
-                    normal: n.normalize(),
-                    area: n.length(),
-                    radiance,
-                    two_sided,
-                }
-            }
-        })
-        .collect();
-    for (m, spec) in scene.materials.iter().enumerate() {
+/// Bytes a mesh light keeps per emissive triangle: the triangle and its cumulative area.
+pub const EMITTER_BYTES: u64 = (std::mem::size_of::<EmitterTri>() + 4) as u64;
+
+/// One mesh light per emissive material (non-zero `emission`) with triangles of positive
+/// area, in material order. Their memory is held in `memory` first (the error names `path`).
+pub fn mesh_lights(
+    materials: &[MaterialSpec],
+    triangles: &[Triangle],
+    memory: &mut MemoryBudget,
+    path: &Path,
+) -> Result<Vec<Light>, SceneError> {
+    let emits = |t: &&Triangle| {
+        materials
+            .get(t.material as usize)
+            .is_some_and(|m| m.fields.emits())
+    };
+    let emitters = triangles.iter().filter(emits).count() as u64;
+    if emitters > 0 {
+        memory.hold(
+            path,
+            &format!("the mesh lights' {emitters} emissive triangles"),
+            emitters.saturating_mul(EMITTER_BYTES),
+        )?;
+    }
+    let mut out = Vec::new();
+    for (m, spec) in materials.iter().enumerate() {
         if !spec.fields.emits() {
             continue;
         }
         let mut tris = Vec::new();
         let mut cdf = Vec::new();
         let mut area = 0.0f32;
-        for t in scene.triangles.iter().filter(|t| t.material == m as u32) {
+        for t in triangles.iter().filter(|t| t.material == m as u32) {
             let (e1, e2) = (t.p[1] - t.p[0], t.p[2] - t.p[0]);
             let n = e1.cross(e2);
             let a = 0.5 * n.length();
@@ -267,7 +283,7 @@ pub fn collect(scene: &Scene) -> Vec<Light> {
             });
         }
     }
-    out
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -307,5 +323,49 @@ mod tests {
                 .cl,
             Vec3::ZERO
         );
+    }
+
+    #[test]
+    fn mesh_lights_hold_their_triangles_and_skip_other_materials() {
+        use crate::scene::{MaterialFields, MaterialSource};
+        let material = |name: &str, emission: [f32; 3]| MaterialSpec {
+            name: name.into(),
+            source: MaterialSource::Expr("emission()".into()),
+            overrides: Vec::new(),
+            shader_span: None,
+            fields: MaterialFields {
+                emission,
+                ..MaterialFields::default()
+            },
+        };
+        let materials = [material("dark", [0.0; 3]), material("lamp", [2.0; 3])];
+        let triangle = |material: u32, x: f32| Triangle {
+            p: [
+                Vec3::new(x, 0.0, 0.0),
+                Vec3::new(x + 1.0, 0.0, 0.0),
+                Vec3::Y,
+            ],
+            n: None,
+            uv: None,
+            material,
+        };
+        let triangles = [triangle(0, 0.0), triangle(1, 0.0), triangle(1, 2.0)];
+        let path = Path::new("s.toml");
+        let mut memory = MemoryBudget::new(1 << 20);
+        let lights = mesh_lights(&materials, &triangles, &mut memory, path).unwrap();
+        assert_eq!(memory.held(), 2 * EMITTER_BYTES);
+        let [Light::Mesh {
+            material,
+            tris,
+            area,
+            ..
+        }] = lights.as_slice()
+        else {
+            panic!("{lights:?}")
+        };
+        assert_eq!((*material, tris.len(), *area), (1, 2, 1.0));
+        let mut small = MemoryBudget::new(EMITTER_BYTES);
+        let e = mesh_lights(&materials, &triangles, &mut small, path).unwrap_err();
+        assert!(matches!(e, SceneError::MemoryLimit { .. }), "{e}");
     }
 }

@@ -88,7 +88,7 @@ pub fn param_value(v: &ParamValue) -> Value {
 pub fn session_for(scene: &Scene) -> Result<(Session, Vec<String>), SceneError> {
     let mut session = Session::new();
     // Every light loop visits every light (`scene::load` refuses more than a loop may run).
-    let lights = crate::lights::collect(scene).len();
+    let lights = scene.lights.len();
     session.set_light_loop_bound(u32::try_from(lights).unwrap_or(u32::MAX));
     for f in &scene.shader_files {
         session.add_file(f).map_err(|d| SceneError::Material {
@@ -231,7 +231,7 @@ pub fn compile_all(
 ) -> Result<(Vec<VerifiedProgram>, f64), SceneError> {
     let start = Instant::now();
     let (session, names) = session_for(scene)?;
-    let light_count = crate::lights::collect(scene).len() as u32;
+    let light_count = scene.lights.len() as u32;
     let mut programs = Vec::with_capacity(names.len());
     for (spec, name) in scene.materials.iter().zip(&names) {
         programs.push(compile_material_with(

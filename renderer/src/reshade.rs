@@ -224,7 +224,7 @@ pub fn render_varying_into(
             ))
         })?;
     let (session, names) = session_for(scene)?;
-    let light_count = crate::lights::collect(scene).len() as u32;
+    let light_count = scene.lights.len() as u32;
     let split_options = Options {
         facts: Facts {
             light_count: Some(light_count),

@@ -871,7 +871,7 @@ impl Host for PacketHost<'_> {
     }
 
     fn light_count(&mut self) -> u32 {
-        self.renderer.lights.len() as u32
+        self.renderer.scene.lights.len() as u32
     }
 
     fn light_sample(
@@ -893,7 +893,7 @@ impl Host for PacketHost<'_> {
             }
             let idx = index[i];
             let light = (idx >= 0.0 && idx.is_finite())
-                .then(|| self.renderer.lights.get(idx as usize))
+                .then(|| self.renderer.scene.lights.get(idx as usize))
                 .flatten();
             let rng = &mut self.lanes[i].rng;
             let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];

@@ -17,6 +17,7 @@ pub mod schema;
 use crate::budget::{Limits, Size};
 use crate::camera::Camera;
 use crate::error::SceneError;
+use crate::lights::{self, Light};
 use glam::{Vec2, Vec3};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -148,43 +149,6 @@ pub struct MaterialSpec {
     pub fields: MaterialFields,
 }
 
-/// An explicit light of the scene.
-#[derive(Clone, Debug, PartialEq)]
-pub enum LightSpec {
-    /// A point light.
-    Point {
-        /// Position.
-        position: Vec3,
-        /// Intensity.
-        intensity: Vec3,
-    },
-    /// A directional light.
-    Directional {
-        /// Unit direction the light travels.
-        direction: Vec3,
-        /// Irradiance at normal incidence.
-        irradiance: Vec3,
-    },
-    /// A uniform environment.
-    Environment {
-        /// Radiance from every direction.
-        radiance: Vec3,
-    },
-    /// A quad area light.
-    Quad {
-        /// A corner.
-        corner: Vec3,
-        /// First edge.
-        edge_u: Vec3,
-        /// Second edge.
-        edge_v: Vec3,
-        /// Emitted radiance.
-        radiance: Vec3,
-        /// Emits on both faces.
-        two_sided: bool,
-    },
-}
-
 /// Radiosity settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RadiositySettings {
@@ -226,8 +190,10 @@ pub struct Scene {
     pub settings: Settings,
     /// The camera.
     pub camera: Camera,
-    /// Explicit lights (emissive surfaces become lights when the scene is prepared).
-    pub lights: Vec<LightSpec>,
+    /// Every light, as the renderer samples it: the explicit lights in file order, then one
+    /// mesh light per emissive material (the material's surfaces). Every light loop visits
+    /// all of them.
+    pub lights: Vec<Light>,
     /// Materials, indexed by [`Triangle::material`].
     pub materials: Vec<MaterialSpec>,
     /// Shader files to compile with the std library.
@@ -328,6 +294,23 @@ pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, S
         b.object(i, o)?;
     }
     let shader_files = file.shaders.iter().map(|s| dir.join(s)).collect();
+    lights.extend(lights::mesh_lights(
+        &b.materials,
+        &b.triangles,
+        &mut b.limits.memory,
+        path,
+    )?);
+    // Every light loop visits every light: more than a loop may run cannot be rendered.
+    if lights.len() > MAX_LIGHTS {
+        return Err(SceneError::invalid(
+            path,
+            "lights",
+            format!(
+                "the scene has {} lights (explicit ones and one per emissive material); at most {MAX_LIGHTS} are supported",
+                lights.len()
+            ),
+        ));
+    }
     // Vec growth may have left up to twice the room; the budget holds what is kept.
     b.triangles.shrink_to_fit();
     let scene = Scene {
@@ -344,17 +327,6 @@ pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, S
         inputs: b.inputs,
         limits: b.limits,
     };
-    // Every light loop visits every light: more than a loop may run cannot be rendered.
-    let lights = crate::lights::collect(&scene).len();
-    if lights > MAX_LIGHTS {
-        return Err(SceneError::invalid(
-            path,
-            "lights",
-            format!(
-                "the scene has {lights} lights (explicit ones and one per emissive material); at most {MAX_LIGHTS} are supported"
-            ),
-        ));
-    }
     Ok(scene)
 }
 
@@ -665,24 +637,24 @@ impl Builder {
         })
     }
 
-    fn light(&mut self, i: usize, l: &schema::LightSection) -> Result<LightSpec, SceneError> {
+    fn light(&mut self, i: usize, l: &schema::LightSection) -> Result<Light, SceneError> {
         let f = |n: &str| format!("lights[{i}].{n}");
         Ok(match l {
             schema::LightSection::Point {
                 position,
                 intensity,
-            } => LightSpec::Point {
+            } => Light::Point {
                 position: self.vec3(&f("position"), *position)?,
                 intensity: self.colour(&f("intensity"), *intensity)?,
             },
             schema::LightSection::Directional {
                 direction,
                 irradiance,
-            } => LightSpec::Directional {
-                direction: self.direction(&f("direction"), *direction)?,
-                irradiance: self.colour(&f("irradiance"), *irradiance)?,
-            },
-            schema::LightSection::Environment { radiance } => LightSpec::Environment {
+            } => Light::directional(
+                self.direction(&f("direction"), *direction)?,
+                self.colour(&f("irradiance"), *irradiance)?,
+            ),
+            schema::LightSection::Environment { radiance } => Light::Environment {
                 radiance: self.colour(&f("radiance"), *radiance)?,
             },
             schema::LightSection::Quad {
@@ -705,13 +677,13 @@ impl Builder {
                     self.triangles
                         .extend(mesh::quad(corner, edge_u, edge_v, id));
                 }
-                LightSpec::Quad {
+                Light::quad(
                     corner,
                     edge_u,
                     edge_v,
-                    radiance: self.colour(&f("radiance"), *radiance)?,
-                    two_sided: *two_sided,
-                }
+                    self.colour(&f("radiance"), *radiance)?,
+                    *two_sided,
+                )
             }
         })
     }
