@@ -17,7 +17,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use poxel_compiler::Session;
 use poxel_compiler::Value;
 use poxel_optimizer::{compile, split_on_param, Facts, Level, Options};
-use poxel_renderer::material::{mtl_source, param_value, session_for};
+use poxel_renderer::material::{mtl_source, session_for};
 use poxel_renderer::scene::{self, MaterialSource};
 use poxel_vm::host::{Host, Vec3Lanes, Vec3LanesMut};
 use poxel_vm::{Packet, Services, TestHost, TestLight, VerifiedProgram, Vm};
@@ -61,11 +61,7 @@ fn example_materials() -> Vec<Example> {
                 MaterialSource::Expr(e) => e.trim().to_string(),
                 MaterialSource::Mtl(m) => mtl_source(m),
             };
-            let overrides: Vec<(String, Value)> = spec
-                .overrides
-                .iter()
-                .map(|(k, v)| (k.clone(), param_value(v)))
-                .collect();
+            let overrides = spec.overrides.clone();
             let key = format!("{source} {overrides:?}");
             if let Some(&i) = by_source.get(&key) {
                 out[i].uses += 1;

@@ -4,9 +4,9 @@
 //! `lower → optimize → codegen → verify` is called.
 
 use crate::error::SceneError;
-use crate::scene::{MaterialSource, MaterialSpec, MtlMaterial, ParamValue, Scene};
+use crate::scene::{MaterialSource, MaterialSpec, MtlMaterial, Scene};
 use crate::Renderer;
-use poxel_compiler::{ExprOrigin, Session, Value};
+use poxel_compiler::{ExprOrigin, Session};
 use poxel_optimizer::{Facts, Level, Options};
 use poxel_vm::{Services, VerifiedProgram};
 use std::fmt::Write;
@@ -66,18 +66,6 @@ pub fn mtl_source(m: &MtlMaterial) -> String {
         let _ = write!(s, " >> mtl_illum({})", m.illum);
     }
     s
-}
-
-/// A scene parameter value as the compiler's [`Value`] (for overrides).
-pub fn param_value(v: &ParamValue) -> Value {
-    match v {
-        ParamValue::Float(x) => Value::Float(*x),
-        ParamValue::Int(x) => Value::Int(*x),
-        ParamValue::Bool(x) => Value::Bool(*x),
-        ParamValue::Vec2(x) => Value::Vec2(*x),
-        ParamValue::Vec3(x) => Value::Vec3(*x),
-        ParamValue::Str(x) => Value::Str(x.clone()),
-    }
 }
 
 /// The session every material of `scene` compiles in: std, the scene's shader files, and one
@@ -171,11 +159,6 @@ pub fn compile_material_with(
     scene_facts: bool,
     light_count: u32,
 ) -> Result<VerifiedProgram, SceneError> {
-    let overrides: Vec<(String, Value)> = spec
-        .overrides
-        .iter()
-        .map(|(k, v)| (k.clone(), param_value(v)))
-        .collect();
     let facts = if scene_facts {
         Facts {
             light_count: Some(light_count),
@@ -193,12 +176,13 @@ pub fn compile_material_with(
         facts,
         ..base.clone()
     };
-    let compiled = poxel_optimizer::compile(session, name, &overrides, &options).map_err(|d| {
-        SceneError::Material {
-            material: spec.name.clone(),
-            message: d.to_string(),
-        }
-    })?;
+    let compiled =
+        poxel_optimizer::compile(session, name, &spec.overrides, &options).map_err(|d| {
+            SceneError::Material {
+                material: spec.name.clone(),
+                message: d.to_string(),
+            }
+        })?;
     poxel_vm::verify(compiled.program).map_err(|e| SceneError::Material {
         material: spec.name.clone(),
         message: format!("the compiled program does not verify: {e}"),

@@ -24,7 +24,7 @@ use crate::film::Film;
 use crate::material::{compile_material_with, session_for};
 use crate::render::{in_pool, RenderOptions, RAYS_PER_BATCH, TILE};
 use crate::sampling::{stratified, Rng};
-use crate::scene::{ParamValue, Scene};
+use crate::scene::Scene;
 use crate::shade::{Capture, CapturedPacket, Material, RayQuery, Worker};
 use crate::{Renderer, SceneError};
 use glam::Vec3;
@@ -131,35 +131,13 @@ pub fn parse_values(text: &str) -> Result<Vec<Value>, String> {
     Ok(out)
 }
 
-fn scene_value(v: &Value) -> ParamValue {
-    match v {
-        Value::Float(x) => ParamValue::Float(*x),
-        Value::Int(x) => ParamValue::Int(*x),
-        Value::Bool(x) => ParamValue::Bool(*x),
-        Value::Vec2(x) => ParamValue::Vec2(*x),
-        Value::Vec3(x) => ParamValue::Vec3(*x),
-        Value::Str(x) => ParamValue::Str(x.clone()),
-    }
-}
-
-fn compiler_value(v: &ParamValue) -> Value {
-    match v {
-        ParamValue::Float(x) => Value::Float(*x),
-        ParamValue::Int(x) => Value::Int(*x),
-        ParamValue::Bool(x) => Value::Bool(*x),
-        ParamValue::Vec2(x) => Value::Vec2(*x),
-        ParamValue::Vec3(x) => Value::Vec3(*x),
-        ParamValue::Str(x) => Value::Str(x.clone()),
-    }
-}
-
 /// `scene` with the parameter override `param = value` on material `material` (replacing an
 /// override the scene has).
 pub fn with_override(scene: &Scene, material: usize, param: &str, value: &Value) -> Scene {
     let mut scene = scene.clone();
     let spec = &mut scene.materials[material];
     spec.overrides.retain(|(n, _)| n != param);
-    spec.overrides.push((param.to_string(), scene_value(value)));
+    spec.overrides.push((param.to_string(), value.clone()));
     scene
 }
 
@@ -240,11 +218,7 @@ pub fn render_varying_into(
         ..options.clone()
     };
     let spec = &scene.materials[mi];
-    let overrides: Vec<(String, Value)> = spec
-        .overrides
-        .iter()
-        .map(|(k, v)| (k.clone(), compiler_value(v)))
-        .collect();
+    let overrides = &spec.overrides;
     let split_error = |e: SplitError| SceneError::Material {
         material: material.to_string(),
         message: match e {
@@ -260,7 +234,7 @@ pub fn render_varying_into(
     let split = match poxel_optimizer::split_on_param(
         &session,
         &names[mi],
-        &overrides,
+        overrides,
         param,
         &values,
         &split_options,
@@ -280,7 +254,7 @@ pub fn render_varying_into(
                     poxel_optimizer::split_on_param(
                         &session,
                         &names[mi],
-                        &overrides,
+                        overrides,
                         param,
                         &values,
                         &split_options,

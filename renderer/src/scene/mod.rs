@@ -19,6 +19,7 @@ use crate::camera::Camera;
 use crate::error::SceneError;
 use crate::lights::{self, Light};
 use glam::{Vec2, Vec3};
+use poxel_compiler::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -45,23 +46,6 @@ pub struct Triangle {
     pub uv: Option<[Vec2; 3]>,
     /// Index into [`Scene::materials`].
     pub material: u32,
-}
-
-/// A shader parameter value given by the scene (converted to the compiler's `Value`).
-#[derive(Clone, Debug, PartialEq)]
-pub enum ParamValue {
-    /// A float.
-    Float(f32),
-    /// An integer.
-    Int(i32),
-    /// A boolean.
-    Bool(bool),
-    /// Two floats.
-    Vec2([f32; 2]),
-    /// Three floats (also a colour).
-    Vec3([f32; 3]),
-    /// A string (file names are resolved against the scene's directory).
-    Str(String),
 }
 
 /// The material fields (group M) the renderer fills before a material's program runs.
@@ -140,8 +124,9 @@ pub struct MaterialSpec {
     pub name: String,
     /// The shader.
     pub source: MaterialSource,
-    /// Parameter overrides.
-    pub overrides: Vec<(String, ParamValue)>,
+    /// Overrides of the top-level shaders' parameters (`params`); a string names a file
+    /// relative to the scene's directory.
+    pub overrides: Vec<(String, Value)>,
     /// The bytes of the `shader` string (with its quotes) in the scene file, for a material
     /// the scene file defines.
     pub shader_span: Option<std::ops::Range<usize>>,
@@ -572,7 +557,7 @@ impl Builder {
         }))
     }
 
-    fn param(&self, field: &str, v: &toml::Value) -> Result<ParamValue, SceneError> {
+    fn param(&self, field: &str, v: &toml::Value) -> Result<Value, SceneError> {
         let num = |x: &toml::Value| -> Option<f32> {
             match x {
                 toml::Value::Float(f) => Some(*f as f32),
@@ -581,21 +566,21 @@ impl Builder {
             }
         };
         let value = match v {
-            toml::Value::Float(f) => ParamValue::Float(self.finite(field, [*f as f32])?[0]),
+            toml::Value::Float(f) => Value::Float(self.finite(field, [*f as f32])?[0]),
             toml::Value::Integer(i) => {
-                ParamValue::Int(i32::try_from(*i).map_err(|_| {
+                Value::Int(i32::try_from(*i).map_err(|_| {
                     self.invalid(field, format!("{i} does not fit a 32-bit integer"))
                 })?)
             }
-            toml::Value::Boolean(b) => ParamValue::Bool(*b),
-            toml::Value::String(s) => ParamValue::Str(s.clone()),
+            toml::Value::Boolean(b) => Value::Bool(*b),
+            toml::Value::String(s) => Value::Str(s.clone()),
             toml::Value::Array(a) if a.len() == 2 || a.len() == 3 => {
                 let xs: Option<Vec<f32>> = a.iter().map(num).collect();
                 let xs = xs.ok_or_else(|| self.invalid(field, "array elements must be numbers"))?;
                 if xs.len() == 2 {
-                    ParamValue::Vec2(self.finite(field, [xs[0], xs[1]])?)
+                    Value::Vec2(self.finite(field, [xs[0], xs[1]])?)
                 } else {
-                    ParamValue::Vec3(self.finite(field, [xs[0], xs[1], xs[2]])?)
+                    Value::Vec3(self.finite(field, [xs[0], xs[1], xs[2]])?)
                 }
             }
             _ => {
@@ -821,9 +806,9 @@ impl Builder {
         let scale = match &t.scale {
             None => Vec3::ONE,
             Some(v) => match self.param(&format!("{field}.scale"), v)? {
-                ParamValue::Float(s) => Vec3::splat(s),
-                ParamValue::Int(s) => Vec3::splat(s as f32),
-                ParamValue::Vec3(s) => Vec3::from(s),
+                Value::Float(s) => Vec3::splat(s),
+                Value::Int(s) => Vec3::splat(s as f32),
+                Value::Vec3(s) => Vec3::from(s),
                 _ => {
                     return Err(
                         self.invalid(format!("{field}.scale"), "expected a number or [x, y, z]")
