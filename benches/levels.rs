@@ -16,8 +16,9 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use poxel_compiler::Session;
 use poxel_compiler::Value;
-use poxel_optimizer::{compile, split_on_param, Facts, Level, Options};
-use poxel_renderer::material::{mtl_source, session_for};
+use poxel_optimizer::{split_on_param, Facts, Level, Options};
+use poxel_renderer::material::mtl_source;
+use poxel_renderer::prepare::{compile_material, generate, SceneSession};
 use poxel_renderer::scene::{self, MaterialSource};
 use poxel_vm::host::{Host, Vec3Lanes, Vec3LanesMut};
 use poxel_vm::{Packet, Services, TestHost, TestLight, VerifiedProgram, Vm};
@@ -31,7 +32,7 @@ struct Example {
     /// `scene/material` of its first use.
     name: String,
     /// The session of that scene.
-    session: std::rc::Rc<Session>,
+    session: std::rc::Rc<SceneSession>,
     /// The name to compile in it.
     material: String,
     /// The scene's parameter overrides.
@@ -53,10 +54,10 @@ fn example_materials() -> Vec<Example> {
     let mut out: Vec<Example> = Vec::new();
     for file in files {
         let scene = scene::load(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
-        let (session, names) = session_for(&scene).unwrap_or_else(|e| panic!("{e}"));
+        let session = SceneSession::new(&scene).unwrap_or_else(|e| panic!("{e}"));
         let session = std::rc::Rc::new(session);
         let stem = file.file_stem().unwrap().to_string_lossy().into_owned();
-        for (spec, compiled_name) in scene.materials.iter().zip(names) {
+        for (i, spec) in scene.materials.iter().enumerate() {
             let source = match &spec.source {
                 MaterialSource::Expr(e) => e.trim().to_string(),
                 MaterialSource::Mtl(m) => mtl_source(m),
@@ -72,7 +73,7 @@ fn example_materials() -> Vec<Example> {
             out.push(Example {
                 name: format!("{stem}/{short}"),
                 session: session.clone(),
-                material: compiled_name,
+                material: session.material_name(i).to_string(),
                 overrides,
                 uses: 1,
             });
@@ -260,10 +261,10 @@ fn programs(e: &Example) -> Vec<(Level, VerifiedProgram, usize)> {
     [Level::O0, Level::O1, Level::O2, Level::O3]
         .into_iter()
         .map(|l| {
-            let c = compile(&e.session, &e.material, &e.overrides, &options(l))
+            let c = compile_material(e.session.session(), &e.material, &e.overrides, &options(l))
                 .unwrap_or_else(|d| panic!("{}: {d}", e.name));
-            let ops = c.program.code.len();
-            (l, poxel_vm::verify(c.program).expect("verifies"), ops)
+            let ops = c.program.program().code.len();
+            (l, c.program, ops)
         })
         .collect()
 }
@@ -356,9 +357,9 @@ fn reshade_summary() {
     let o = options(Level::O2);
     let values = [Value::Float(1.0), Value::Float(2.0)];
     let split = split_on_param(&s, "m", &[], "gain", &values, &o).unwrap();
-    let whole = poxel_vm::verify(compile(&s, "m", &[], &o).unwrap().program).unwrap();
-    let inv = poxel_vm::verify(poxel_compiler::codegen(&split.invariant)).unwrap();
-    let var = poxel_vm::verify(poxel_compiler::codegen(&split.variant)).unwrap();
+    let whole = compile_material(&s, "m", &[], &o).unwrap().program;
+    let inv = generate(&split.invariant).unwrap();
+    let var = generate(&split.variant).unwrap();
     // Fill the variant's cache fields from one run of the invariant part.
     let mut pi = packet(&inv);
     Vm::new().run(&inv, &mut pi, &mut host());

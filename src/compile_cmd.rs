@@ -1,7 +1,8 @@
 //! `poxel compile`: compile a `.pxl` file and print its AST, IR, bytecode or statistics.
 use crate::console::Console;
-use poxel_compiler::{codegen, Session};
+use poxel_compiler::Session;
 use poxel_optimizer::{Level, Options};
+use poxel_renderer::prepare::{compile_material, CompileError, CompiledMaterial};
 use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 
@@ -81,22 +82,11 @@ fn compile(args: &CompileArgs, color: bool, out: &mut Console, err: &mut dyn Wri
         let _ = write!(err, "{}", d.render(color));
         return BAD_INPUT;
     }
-    let (materials, shaders) = definitions(&session);
     if args.emit == Emit::Ast {
-        for (name, items) in session.user_files() {
-            let mut text = String::new();
-            for item in items {
-                let item_name = item_name(item);
-                if args.material.is_none() || args.material.as_deref() == item_name.as_deref() {
-                    let _ = poxel_compiler::builder::write_item(&mut text, item);
-                }
-            }
-            if !text.is_empty() {
-                out.text(format_args!("// {name}\n{text}"));
-            }
-        }
+        print_ast(&session, args.material.as_deref(), out);
         return 0;
     }
+    let (materials, shaders) = definitions(&session);
     let targets: Vec<String> = match &args.material {
         Some(m) => vec![m.clone()],
         None if !materials.is_empty() => materials,
@@ -111,19 +101,14 @@ fn compile(args: &CompileArgs, color: bool, out: &mut Console, err: &mut dyn Wri
     }
     let mut status = 0;
     for name in targets {
-        let (f, stats) = match session.lower_with_stats(&name, &[]) {
-            Ok(r) => r,
-            Err(d) => {
+        let compiled = match compile_material(&session, &name, &[], &options) {
+            Ok(c) => c,
+            Err(CompileError::Source(d)) => {
                 let _ = write!(err, "{}", d.render(color));
                 status = BAD_INPUT;
                 continue;
             }
-        };
-        let (f, passes) = poxel_optimizer::optimize(f, &options);
-        let program = codegen(&f);
-        let verified = match poxel_vm::verify(program.clone()) {
-            Ok(v) => v,
-            Err(e) => {
+            Err(CompileError::Unverified(e)) => {
                 let _ = writeln!(
                     err,
                     "internal compiler error: the program for `{name}` does not verify: {e}"
@@ -133,59 +118,77 @@ fn compile(args: &CompileArgs, color: bool, out: &mut Console, err: &mut dyn Wri
         };
         match args.emit {
             Emit::Ast => unreachable!("handled above"),
-            Emit::Ir => out.text(&f),
+            Emit::Ir => out.text(&compiled.function),
             Emit::Bytecode => {
                 out.line(format_args!("; material {name}"));
-                out.text(&program);
+                out.text(compiled.program.program());
             }
-            Emit::Stats => {
-                let p = verified.program();
-                let names = |pred: fn(&poxel_vm::FieldSlot) -> bool| -> Vec<&str> {
-                    p.fields
-                        .iter()
-                        .filter(|s| pred(s))
-                        .map(|s| s.name.as_str())
-                        .collect()
-                };
-                let host_calls = p
-                    .code
-                    .iter()
-                    .filter(|op| op.service() != poxel_vm::Services::NONE)
-                    .count();
-                let removed_by_passes: usize = passes.iter().map(|p| p.shaders_removed).sum();
-                let pass_stats: Vec<_> = passes
-                    .iter()
-                    .map(|p| {
-                        serde_json::json!({
-                            "name": p.name,
-                            "instructions_before": p.instructions_before,
-                            "instructions_after": p.instructions_after,
-                            "shaders_removed": p.shaders_removed,
-                            "seconds": p.seconds,
-                        })
-                    })
-                    .collect();
-                let json = serde_json::json!({
-                    "material": name,
-                    "level": args.opt_level,
-                    "optimized": !passes.is_empty(),
-                    "instructions": p.code.len(),
-                    "registers": p.reg_count(),
-                    "constants": p.consts.len(),
-                    "fields_read": names(|s| s.read),
-                    "fields_written": names(|s| s.written),
-                    "host_calls": host_calls,
-                    "services": p.services().names(),
-                    "textures": p.textures,
-                    "shaders_inlined": stats.shaders_inlined,
-                    "shaders_removed": stats.shaders_removed + removed_by_passes,
-                    "passes": pass_stats,
-                });
-                out.line(json);
-            }
+            Emit::Stats => out.line(stats(&name, args.opt_level, &compiled)),
         }
     }
     status
+}
+
+/// The syntax tree of every user file of `session` (of the item named `only`, if given), as
+/// fully parenthesized source.
+fn print_ast(session: &Session, only: Option<&str>, out: &mut Console) {
+    for (name, items) in session.user_files() {
+        let mut text = String::new();
+        for item in items {
+            if only.is_none() || only == item_name(item).as_deref() {
+                let _ = poxel_compiler::builder::write_item(&mut text, item);
+            }
+        }
+        if !text.is_empty() {
+            out.text(format_args!("// {name}\n{text}"));
+        }
+    }
+}
+
+/// The `--emit stats` record of material `name` compiled at `level`.
+fn stats(name: &str, level: u8, compiled: &CompiledMaterial) -> serde_json::Value {
+    let p = compiled.program.program();
+    let names = |pred: fn(&poxel_vm::FieldSlot) -> bool| -> Vec<&str> {
+        p.fields
+            .iter()
+            .filter(|s| pred(s))
+            .map(|s| s.name.as_str())
+            .collect()
+    };
+    let host_calls = p
+        .code
+        .iter()
+        .filter(|op| op.service() != poxel_vm::Services::NONE)
+        .count();
+    let passes: Vec<_> = compiled
+        .passes
+        .iter()
+        .map(|p| {
+            serde_json::json!({
+                "name": p.name,
+                "instructions_before": p.instructions_before,
+                "instructions_after": p.instructions_after,
+                "shaders_removed": p.shaders_removed,
+                "seconds": p.seconds,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "material": name,
+        "level": level,
+        "optimized": !passes.is_empty(),
+        "instructions": p.code.len(),
+        "registers": p.reg_count(),
+        "constants": p.consts.len(),
+        "fields_read": names(|s| s.read),
+        "fields_written": names(|s| s.written),
+        "host_calls": host_calls,
+        "services": p.services().names(),
+        "textures": p.textures,
+        "shaders_inlined": compiled.shaders_inlined,
+        "shaders_removed": compiled.shaders_removed,
+        "passes": passes,
+    })
 }
 
 /// The materials of the user files and, for files without materials, the shaders that can

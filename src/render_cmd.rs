@@ -3,8 +3,9 @@ use crate::console::{eprint_line, Console};
 use poxel_optimizer::Level;
 use poxel_renderer::budget::Limits;
 use poxel_renderer::film::{self, OutputTarget};
+use poxel_renderer::prepare::{CompileOptions, Compiled};
 use poxel_renderer::reshade::{self, Frame, FrameKind, FrameSink, Method};
-use poxel_renderer::{material, scene, RenderOptions, Renderer, SceneError};
+use poxel_renderer::{scene, RenderOptions, SceneError};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::str::FromStr;
@@ -128,8 +129,8 @@ fn render_varying(
         reshaded: false,
     };
     reshade::render_varying_into(
-        &scene,
-        &poxel_optimizer::Options::level(args.opt),
+        scene,
+        &CompileOptions::level(args.opt),
         &vary.material,
         &vary.param,
         &vary.values,
@@ -348,7 +349,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     if args.force {
         limits.max_frame_seconds = None;
     }
-    let mut scene = scene::load_with(&args.scene, limits)?;
+    let scene = scene::load_with(&args.scene, limits)?;
     for w in &scene.warnings {
         eprint_line(format_args!("warning: {w}"));
     }
@@ -356,12 +357,11 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     if let Some(vary) = &args.vary {
         return render_varying(args, vary, scene, &targets, console);
     }
-    let (programs, _compile_seconds) =
-        material::compile_all(&mut scene, &poxel_optimizer::Options::level(args.opt), true)?;
-    refuse_inputs(&targets, &scene.inputs)?;
-    let renderer = Renderer::from_programs(scene, programs)?;
-    let load =
-        start.elapsed().as_secs_f64() - renderer.prepare_seconds.0 - renderer.prepare_seconds.1;
+    let compiled = Compiled::new(scene, CompileOptions::level(args.opt))?;
+    refuse_inputs(&targets, &compiled.scene.inputs)?;
+    let renderer = compiled.assemble()?.renderer;
+    let prepared = renderer.prepare_seconds;
+    let load = start.elapsed().as_secs_f64() - prepared.bvh - prepared.radiosity;
     let options = RenderOptions {
         size: args.size,
         spp: args.spp,

@@ -191,6 +191,8 @@ pub struct PassStats {
 pub struct Compiled {
     /// The bytecode.
     pub program: poxel_vm::Program,
+    /// The optimized IR the bytecode was generated from.
+    pub function: ir::Function,
     /// What each pass did.
     pub passes: Vec<PassStats>,
     /// Shader calls the front end inlined.
@@ -237,6 +239,7 @@ pub fn compile(
     let shaders_removed = lowered.shaders_removed + removed_by_passes;
     Ok(Compiled {
         program,
+        function: f,
         passes,
         shaders_inlined: lowered.shaders_inlined,
         shaders_removed,

@@ -8,7 +8,8 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use glam::{Vec3, Vec3A};
 use obvhs::ray::{Ray, RayHit};
 use poxel_optimizer::Level;
-use poxel_renderer::{material, scene, RenderOptions, Renderer, Scene};
+use poxel_renderer::prepare::{CompileOptions, Prepared};
+use poxel_renderer::{scene, RenderOptions, Renderer, Scene};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 
@@ -37,7 +38,9 @@ fn spot_scene() -> Scene {
 }
 
 fn prepared(s: Scene) -> Renderer {
-    material::prepare(s, Level::O0).unwrap().0
+    Prepared::new(s, CompileOptions::level(Level::O0))
+        .unwrap()
+        .renderer
 }
 
 /// Origin and direction.

@@ -6,9 +6,10 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use poxel_compiler::Value;
-use poxel_optimizer::{Level, Options};
+use poxel_optimizer::Level;
+use poxel_renderer::prepare::{CompileOptions, Prepared};
 use poxel_renderer::reshade::{render_varying, Method};
-use poxel_renderer::{material, scene, RenderOptions};
+use poxel_renderer::{scene, RenderOptions};
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
@@ -16,8 +17,8 @@ use std::time::Duration;
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/scenes/reshade.toml");
     let s = scene::load(&path).unwrap();
-    let options = Options::level(Level::O2);
-    let (renderer, _) = material::prepare_with(s.clone(), &options, true).unwrap();
+    let options = CompileOptions::level(Level::O2);
+    let renderer = Prepared::new(s.clone(), options.clone()).unwrap().renderer;
     let opts = RenderOptions::default();
     let values = |n: usize| -> Vec<Value> {
         (0..n)
@@ -33,10 +34,12 @@ fn bench(c: &mut Criterion) {
     });
     for n in [2, 10] {
         let v = values(n);
-        let first = render_varying(&s, &options, "glossy", "ns", &v, &opts).unwrap();
+        let first = render_varying(s.clone(), &options, "glossy", "ns", &v, &opts).unwrap();
         assert!(matches!(first.method, Method::Reshaded { .. }));
         g.bench_function(format!("vary_{n}"), |b| {
-            b.iter(|| black_box(render_varying(&s, &options, "glossy", "ns", &v, &opts).unwrap()))
+            b.iter(|| {
+                black_box(render_varying(s.clone(), &options, "glossy", "ns", &v, &opts).unwrap())
+            })
         });
     }
     g.finish();

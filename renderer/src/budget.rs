@@ -491,8 +491,7 @@ impl Renderer {
         spp: u32,
         threads: usize,
     ) -> FrameCost {
-        use crate::sampling::{stratified, Rng};
-        use crate::shade::{RayQuery, Worker};
+        use crate::shade::Worker;
         let camera = self.scene.camera.with_size(width, height);
         let side = (PILOT_SAMPLES as f64).sqrt() as u32;
         let mut queries = Vec::with_capacity((side * side) as usize);
@@ -501,13 +500,7 @@ impl Renderer {
                 let x = ((2 * i + 1) as u64 * width as u64 / (2 * side) as u64) as u32;
                 let y = y0 + ((2 * j + 1) as u64 * (y1 - y0) as u64 / (2 * side) as u64) as u32;
                 let s = (j * side + i) % spp;
-                let mut rng = Rng::for_sample(x, y, s);
-                let (jx, jy) = stratified(s, spp, &mut rng);
-                queries.push(RayQuery {
-                    ray: camera.ray(x as f32 + jx, y as f32 + jy),
-                    rng,
-                    layers: 0,
-                });
+                queries.push(crate::render::camera_query(&camera, x, y, s, spp));
             }
         }
         let mut worker = Worker::default();

@@ -7,7 +7,8 @@ use thiserror::Error;
 ///
 /// Every variant names the file it concerns (and the line where one is known), so the CLI can
 /// print it as is. All are bad input (exit status 2) but [`SceneError::Write`], a runtime
-/// failure (status 1; see [`SceneError::is_runtime_failure`]).
+/// failure, and [`SceneError::Unverified`], a compiler bug (status 1; see
+/// [`SceneError::is_runtime_failure`]).
 #[derive(Debug, Error)]
 pub enum SceneError {
     /// A file could not be read.
@@ -67,6 +68,17 @@ pub enum SceneError {
         material: String,
         /// The compiler's diagnostics, rendered.
         message: String,
+    },
+    /// A material's compiled program does not verify: a bug in the compiler, not in the
+    /// input (a failure, status 1).
+    #[error(
+        "material `{material}`: the compiled program does not verify (a compiler bug): {source}"
+    )]
+    Unverified {
+        /// The scene's material name.
+        material: String,
+        /// What the verifier found.
+        source: poxel_vm::VerifyError,
     },
     /// The render would need more memory than the limit (`--memory-limit`); nothing was
     /// allocated for the item named.
@@ -141,9 +153,13 @@ pub enum SceneError {
 }
 
 impl SceneError {
-    /// True for a failure of the machine rather than of the input (exit status 1, not 2).
+    /// True for a failure of the machine or of poxel itself rather than of the input (exit
+    /// status 1, not 2).
     pub fn is_runtime_failure(&self) -> bool {
-        matches!(self, SceneError::Write { .. })
+        matches!(
+            self,
+            SceneError::Write { .. } | SceneError::Unverified { .. }
+        )
     }
 
     /// A [`SceneError::Read`] for `path`.

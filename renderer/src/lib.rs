@@ -4,10 +4,11 @@
 //!
 //! 1. [`scene::load`] reads a TOML scene (camera, lights, materials, OBJ/MTL and built-in
 //!    objects) into a [`Scene`] of world-space triangles;
-//! 2. [`material::prepare`] compiles every material (std library + the scene's shader files,
-//!    MTL materials mapped onto std shaders) through [`material::compile_material`], loads the
-//!    textures the programs name, builds the BVH ([`geometry`]), collects the lights
-//!    ([`lights`]) and solves radiosity if a program reads it ([`radiosity`]);
+//! 2. [`prepare::Prepared::new`] compiles every material (std library + the scene's shader
+//!    files, MTL materials mapped onto std shaders, [`material`]) through
+//!    [`prepare::compile_material`], loads the textures the programs name, builds the BVH
+//!    ([`geometry`]) and solves radiosity if a program reads it ([`radiosity`]); the lights
+//!    ([`lights`]) were built when the scene loaded;
 //! 3. [`Renderer::render_rows`] traces camera rays tile by tile (rayon), shades hits in
 //!    packets sorted by material ([`shade`]) and hands the rows over band by band
 //!    ([`Renderer::render`] collects them into a [`film::Film`]);
@@ -47,10 +48,11 @@ pub use render::{RenderOptions, Stats};
 pub use scene::Scene;
 
 use geometry::Geometry;
+use prepare::PrepareSeconds;
 use shade::Material;
-use texture::Texture;
+use texture::TextureSet;
 
-/// A scene prepared for rendering: compiled materials, textures, BVH, lights, radiosity.
+/// A scene prepared for rendering ([`prepare`]): compiled materials, textures, BVH, radiosity.
 pub struct Renderer {
     /// The scene.
     pub scene: Scene,
@@ -59,7 +61,7 @@ pub struct Renderer {
     /// Materials, indexed like [`Scene::materials`].
     pub materials: Vec<Material>,
     /// Textures, referenced by [`Material::textures`].
-    pub textures: Vec<Texture>,
+    pub textures: TextureSet,
     /// The radiosity solution, when some program reads `radiosity()`.
     pub radiosity: Option<radiosity::Solution>,
     /// Lanes per packet.
@@ -70,71 +72,5 @@ pub struct Renderer {
     /// A distance beyond the whole scene (the distance of directional lights).
     pub far: f32,
     /// Seconds spent building the BVH and solving radiosity.
-    pub prepare_seconds: (f64, f64),
-}
-
-impl Renderer {
-    /// Assembles a renderer from a scene and its prepared materials (one per
-    /// [`Scene::materials`] entry) and textures. Builds the BVH and the light list, and solves
-    /// radiosity if any material reads it.
-    pub fn new(
-        scene: Scene,
-        materials: Vec<Material>,
-        textures: Vec<Texture>,
-    ) -> Result<Renderer, SceneError> {
-        if materials.len() != scene.materials.len() {
-            return Err(SceneError::Material {
-                material: "<all>".into(),
-                message: format!(
-                    "{} programs for {} materials",
-                    materials.len(),
-                    scene.materials.len()
-                ),
-            });
-        }
-        let mut scene = scene;
-        let triangles = scene.triangles.len() as u64;
-        let bvh = format!("the BVH of {} triangles", scene::Count(triangles));
-        let memory = &mut scene.limits.memory;
-        memory.check(
-            &scene.path,
-            &bvh,
-            triangles.saturating_mul(geometry::BUILD_BYTES_PER_TRIANGLE),
-        )?;
-        memory.hold(
-            &scene.path,
-            &bvh,
-            triangles.saturating_mul(geometry::BYTES_PER_TRIANGLE),
-        )?;
-        let geometry = Geometry::build(&scene.triangles);
-        let bvh_seconds = geometry.build_time.as_secs_f64();
-        let (centre, radius) = geometry.bounds();
-        let far = 4.0 * (radius + centre.abs().max_element()) + 1.0;
-        let wants_radiosity = materials
-            .iter()
-            .any(|m| m.services.contains(poxel_vm::Services::RADIOSITY));
-        let start = std::time::Instant::now();
-        let radiosity = if wants_radiosity {
-            let (working, kept) = budget::radiosity_bytes(triangles);
-            let what = "the radiosity patches";
-            scene.limits.memory.check(&scene.path, what, working)?;
-            scene.limits.memory.hold(&scene.path, what, kept)?;
-            budget::check_radiosity_time(&scene)?;
-            Some(radiosity::Solution::solve(&scene, &geometry)?)
-        } else {
-            None
-        };
-        let radiosity_seconds = start.elapsed().as_secs_f64();
-        Ok(Renderer {
-            scene,
-            geometry,
-            materials,
-            textures,
-            radiosity,
-            packet_width: poxel_vm::DEFAULT_WIDTH,
-            dynamic: true,
-            far,
-            prepare_seconds: (bvh_seconds, radiosity_seconds),
-        })
-    }
+    pub prepare_seconds: PrepareSeconds,
 }

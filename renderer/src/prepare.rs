@@ -1,59 +1,580 @@
-//! From a scene and one program per material to a [`Renderer`]: resolve and load the textures
-//! the programs name (once each), prepare the field layout of each material.
+//! Scene → [`Renderer`]: the one preparation path.
+//!
+//! 1. [`SceneSession::new`]: one compiler session for the scene — std, the scene's shader
+//!    files and one material per scene material ([`crate::material`] gives its source) — with
+//!    every light loop bounded by the scene's light count (the lights are built once, when
+//!    the scene loads: [`Scene::lights`]);
+//! 2. [`Compiled::new`]: every material through [`compile_material`] with the scene's facts
+//!    ([`SceneSession::facts`]); the files compiling reads join [`Scene::inputs`], so a caller
+//!    can check its outputs against them before anything is loaded;
+//! 3. [`Compiled::assemble`] ([`Renderer::from_programs`] for programs from elsewhere): the
+//!    textures the programs name (each file once), the BVH, and the radiosity solution if a
+//!    program reads it, each checked against the scene's memory budget before it is made.
+//!
+//! [`compile_material`] is the pipeline `lower → optimize → codegen → verify`, the only one:
+//! `poxel compile`, the renderer, `poxel bench`'s strategies and the re-shading split
+//! ([`SceneSession::split`]) all compile through it or, for the split's two halves, through
+//! its last steps ([`generate`]).
+//!
+//! A [`Prepared`] scene keeps its session: [`Prepared::set_param`] recompiles one material
+//! with another parameter value, [`Prepared::recompile`] every material with other options;
+//! the triangles, BVH, lights and textures already loaded stay and are shared.
 
+use crate::budget::MemoryBudget;
 use crate::error::SceneError;
+use crate::geometry::{self, Geometry};
+use crate::scene::{MaterialSource, MaterialSpec, Scene};
 use crate::shade::Material;
-use crate::texture::{strip_linear_prefix, Texture};
-use crate::{Renderer, Scene};
-use poxel_vm::VerifiedProgram;
-use std::collections::HashMap;
+use crate::texture::{self, TextureSet};
+use crate::{budget, radiosity, scene, Renderer};
+use poxel_compiler::ir::Function;
+use poxel_compiler::{Diagnostics, Session, Value};
+use poxel_optimizer::{Facts, Level, Options, PassStats, SplitError};
+use poxel_vm::{Services, VerifiedProgram, VerifyError};
 use std::path::{Path, PathBuf};
+use std::time::Instant;
+use thiserror::Error;
 
-/// Where a texture name from a program points: absolute names as they are, relative ones
-/// against the scene's directory.
-pub fn resolve_texture(scene_dir: &Path, name: &str) -> (PathBuf, bool) {
-    let (name, linear) = strip_linear_prefix(name);
-    let p = Path::new(name);
-    let path = if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        scene_dir.join(p)
-    };
-    (path, linear)
+/// How a scene's materials are compiled.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompileOptions {
+    /// The optimizer's options (level, pass selection, error budget). Their `facts` are not
+    /// used: the scene's are given instead, or none.
+    pub optimizer: Options,
+    /// Give the optimizer the scene's facts ([`SceneSession::facts`]); off only to measure
+    /// what they are worth (`poxel bench --strategies no-specialize`).
+    pub scene_facts: bool,
+}
+
+impl CompileOptions {
+    /// The pipeline of `level` with the scene's facts.
+    pub fn level(level: Level) -> CompileOptions {
+        CompileOptions {
+            optimizer: Options::level(level),
+            scene_facts: true,
+        }
+    }
+}
+
+/// A material through the whole pipeline.
+#[derive(Clone, Debug)]
+pub struct CompiledMaterial {
+    /// The verified bytecode.
+    pub program: VerifiedProgram,
+    /// The optimized IR it was generated from.
+    pub function: Function,
+    /// What each optimizer pass did.
+    pub passes: Vec<PassStats>,
+    /// Shader calls the front end inlined.
+    pub shaders_inlined: usize,
+    /// Shaders removed by the front end and the passes (`poxel_optimizer::Compiled`).
+    pub shaders_removed: usize,
+}
+
+/// Why [`compile_material`] failed.
+#[derive(Debug, Error)]
+pub enum CompileError {
+    /// The source has errors: bad input.
+    #[error("{0}")]
+    Source(Diagnostics),
+    /// The generated program does not verify: a bug in the compiler, not in the input.
+    #[error("the compiled program does not verify (a compiler bug): {0}")]
+    Unverified(VerifyError),
+}
+
+/// Compiles material (or shader) `name` of `session` with its top-level parameters bound to
+/// `overrides`: `lower → optimize → codegen → verify`, the one pipeline.
+pub fn compile_material(
+    session: &Session,
+    name: &str,
+    overrides: &[(String, Value)],
+    options: &Options,
+) -> Result<CompiledMaterial, CompileError> {
+    let compiled = poxel_optimizer::compile(session, name, overrides, options)
+        .map_err(CompileError::Source)?;
+    let program = poxel_vm::verify(compiled.program).map_err(CompileError::Unverified)?;
+    Ok(CompiledMaterial {
+        program,
+        function: compiled.function,
+        passes: compiled.passes,
+        shaders_inlined: compiled.shaders_inlined,
+        shaders_removed: compiled.shaders_removed,
+    })
+}
+
+/// The last steps of the pipeline for an optimized function from elsewhere (a half of a
+/// split): `codegen → verify`.
+pub fn generate(function: &Function) -> Result<VerifiedProgram, VerifyError> {
+    poxel_vm::verify(poxel_compiler::codegen(function))
+}
+
+/// The compiler session of a scene: std, the scene's shader files, and one material per scene
+/// material that is not simply the name of a material of those files (its `shader` string
+/// parsed as exactly one shader expression, diagnostics pointing into the scene file; an MTL
+/// material as std-shader source). Every light loop visits every light of the scene.
+pub struct SceneSession {
+    session: Session,
+    /// The name to compile for each scene material.
+    names: Vec<String>,
+    /// The scene's light count.
+    light_count: u32,
+}
+
+impl SceneSession {
+    /// The session for `scene`; a shader file or shader string with errors is an error naming
+    /// it.
+    pub fn new(scene: &Scene) -> Result<SceneSession, SceneError> {
+        let mut session = Session::new();
+        // `scene::load` refuses more lights than a loop may run.
+        let light_count = u32::try_from(scene.lights.len()).unwrap_or(u32::MAX);
+        session.set_light_loop_bound(light_count);
+        for f in &scene.shader_files {
+            session.add_file(f).map_err(|d| SceneError::Material {
+                material: format!("(shader file {})", f.display()),
+                message: d.to_string(),
+            })?;
+        }
+        let scene_file = session.add_context_file(&scene.path.display().to_string(), &scene.text);
+        let mut names = Vec::with_capacity(scene.materials.len());
+        for spec in &scene.materials {
+            if let MaterialSource::Expr(e) = &spec.source {
+                if session.has_material(e.trim()) {
+                    names.push(e.trim().to_string());
+                    continue;
+                }
+            }
+            let (text, origin) = crate::material::shader_source(scene, scene_file, spec);
+            // A name no source can define (not an identifier), so it never clashes.
+            let name = format!("scene:{}", spec.name);
+            session
+                .add_material_expr(&name, &text, origin)
+                .map_err(|d| SceneError::Material {
+                    material: spec.name.clone(),
+                    message: d.to_string(),
+                })?;
+            names.push(name);
+        }
+        Ok(SceneSession {
+            session,
+            names,
+            light_count,
+        })
+    }
+
+    /// The compiler session.
+    pub fn session(&self) -> &Session {
+        &self.session
+    }
+
+    /// The name in [`SceneSession::session`] of scene material `material`.
+    pub fn material_name(&self, material: usize) -> &str {
+        &self.names[material]
+    }
+
+    /// What the optimizer may assume of every program of the scene: the light count, every
+    /// service, that only `C` and `opacity` are read back, and whether `visible` is worth a
+    /// test before asking (`costly_visibility`; `PacketHost::visible` traces a ray per lane).
+    pub fn facts(&self, costly_visibility: bool) -> Facts {
+        Facts {
+            light_count: Some(self.light_count),
+            services: Some(Services(
+                Services::ALL.iter().fold(0, |acc, (s, _)| acc | s.0),
+            )),
+            outputs: Some(vec!["C".into(), "opacity".into()]),
+            costly_visibility,
+        }
+    }
+
+    /// Compiles scene material `material`, specified by `spec` (the scene's, or a changed
+    /// copy of it), with `options`.
+    pub fn compile(
+        &self,
+        material: usize,
+        spec: &MaterialSpec,
+        options: &CompileOptions,
+    ) -> Result<VerifiedProgram, SceneError> {
+        let facts = if options.scene_facts {
+            self.facts(true)
+        } else {
+            Facts::default()
+        };
+        let optimizer = Options {
+            facts,
+            ..options.optimizer.clone()
+        };
+        compile_material(
+            &self.session,
+            self.material_name(material),
+            &spec.overrides,
+            &optimizer,
+        )
+        .map(|c| c.program)
+        .map_err(|e| material_error(&spec.name, e))
+    }
+
+    /// Compiles every material of `scene`, in order.
+    pub fn compile_all(
+        &self,
+        scene: &Scene,
+        options: &CompileOptions,
+    ) -> Result<Vec<VerifiedProgram>, SceneError> {
+        (scene.materials.iter().enumerate())
+            .map(|(i, spec)| self.compile(i, spec, options))
+            .collect()
+    }
+
+    /// Splits scene material `material` (`spec`) on its parameter `param` for the `values`
+    /// given (the re-shading of `--vary`): optimized at `-O2` at least, with the scene's facts
+    /// but for narrowed shadow rays, which would depend on the parameter (through the value
+    /// the lit branch stores) and move every ray into the per-frame part. A plain number
+    /// given for a colour or vector parameter means a grey or uniform vector: when the values
+    /// as given do not lower, they are tried as such.
+    pub fn split(
+        &self,
+        material: usize,
+        spec: &MaterialSpec,
+        param: &str,
+        values: &[Value],
+        options: &CompileOptions,
+    ) -> Result<SplitMaterial, SceneError> {
+        let optimizer = Options {
+            facts: self.facts(false),
+            level: options.optimizer.level.max(Level::O2),
+            ..options.optimizer.clone()
+        };
+        let split = |values: &[Value]| {
+            poxel_optimizer::split_on_param(
+                &self.session,
+                self.material_name(material),
+                &spec.overrides,
+                param,
+                values,
+                &optimizer,
+            )
+        };
+        let split = match split(values) {
+            Err(SplitError::Lower(as_given)) => match uniform_vectors(values) {
+                Some(wide) => match split(&wide) {
+                    Err(SplitError::Lower(_)) => Err(SplitError::Lower(as_given)),
+                    r => r.map(|s| (s, wide)),
+                },
+                None => Err(SplitError::Lower(as_given)),
+            },
+            r => r.map(|s| (s, values.to_vec())),
+        };
+        let (split, values) = split.map_err(|e| SceneError::Material {
+            material: spec.name.clone(),
+            message: match e {
+                SplitError::NoField(_) => format!(
+                    "cannot vary `{param}`: it is not a parameter of a top-level shader of \
+                     this material, or it has no effect on the program"
+                ),
+                e => format!("cannot vary `{param}`: {e}"),
+            },
+        })?;
+        let part = |f: &Function, part: &str| {
+            generate(f).map_err(|source| SceneError::Unverified {
+                material: format!("{} (the {part} part of its split)", spec.name),
+                source,
+            })
+        };
+        Ok(SplitMaterial {
+            invariant: part(&split.invariant, "invariant")?,
+            variant: part(&split.variant, "variant")?,
+            cache_fields: split.cache_fields,
+            varying_field: split.varying_field,
+            values,
+        })
+    }
+
+    /// What compiling `programs` read: the shader files with their imports, and the textures
+    /// the programs name ([`texture::resolve`]).
+    fn files_read(&self, scene: &Scene, programs: &[VerifiedProgram]) -> Vec<PathBuf> {
+        let textures = programs
+            .iter()
+            .flat_map(|p| p.program().textures.iter())
+            .map(|name| texture::resolve(&scene.dir, name).0);
+        self.session
+            .files_read()
+            .into_iter()
+            .chain(textures)
+            .collect()
+    }
+}
+
+/// `values` as three-component vectors, if every one is a plain number.
+fn uniform_vectors(values: &[Value]) -> Option<Vec<Value>> {
+    values
+        .iter()
+        .map(|v| match v {
+            Value::Float(x) => Some(Value::Vec3([*x; 3])),
+            Value::Int(x) => Some(Value::Vec3([*x as f32; 3])),
+            _ => None,
+        })
+        .collect()
+}
+
+/// A [`CompileError`] of scene material `material` as a [`SceneError`].
+fn material_error(material: &str, e: CompileError) -> SceneError {
+    match e {
+        CompileError::Source(d) => SceneError::Material {
+            material: material.to_string(),
+            message: d.to_string(),
+        },
+        CompileError::Unverified(source) => SceneError::Unverified {
+            material: material.to_string(),
+            source,
+        },
+    }
+}
+
+/// A material split on one parameter for re-shading ([`SceneSession::split`]).
+pub struct SplitMaterial {
+    /// Run once per sample: everything that does not depend on the parameter, written to the
+    /// cache fields.
+    pub invariant: VerifiedProgram,
+    /// Run per value: reads the parameter, the cache fields and the ordinary inputs, and
+    /// writes the material's outputs.
+    pub variant: VerifiedProgram,
+    /// The fields the invariant part writes and the variant part reads.
+    pub cache_fields: Vec<String>,
+    /// The variant part's field holding the parameter.
+    pub varying_field: String,
+    /// The values the split was made for (plain numbers made vectors where the parameter is
+    /// one).
+    pub values: Vec<Value>,
+}
+
+/// A scene with every material compiled, nothing loaded yet for rendering.
+pub struct Compiled {
+    /// The scene; its [`Scene::inputs`] include what compiling read.
+    pub scene: Scene,
+    /// Its session.
+    pub session: SceneSession,
+    /// One program per material.
+    pub programs: Vec<VerifiedProgram>,
+    /// The options they were compiled with.
+    pub options: CompileOptions,
+    /// Seconds spent making the session and compiling.
+    pub seconds: f64,
+}
+
+impl Compiled {
+    /// Compiles every material of `scene` with `options`.
+    pub fn new(scene: Scene, options: CompileOptions) -> Result<Compiled, SceneError> {
+        let start = Instant::now();
+        let session = SceneSession::new(&scene)?;
+        let mut compiled = Compiled::with_session(scene, session, options)?;
+        compiled.seconds = start.elapsed().as_secs_f64();
+        Ok(compiled)
+    }
+
+    /// [`Compiled::new`] in a session already made for `scene`.
+    pub fn with_session(
+        mut scene: Scene,
+        session: SceneSession,
+        options: CompileOptions,
+    ) -> Result<Compiled, SceneError> {
+        let start = Instant::now();
+        let programs = session.compile_all(&scene, &options)?;
+        for f in session.files_read(&scene, &programs) {
+            if !scene.inputs.contains(&f) {
+                scene.inputs.push(f);
+            }
+        }
+        Ok(Compiled {
+            scene,
+            session,
+            programs,
+            options,
+            seconds: start.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// Loads what the programs need and builds the renderer ([`Renderer::from_programs`]).
+    pub fn assemble(self) -> Result<Prepared, SceneError> {
+        Ok(Prepared {
+            renderer: Renderer::from_programs(self.scene, self.programs)?,
+            session: self.session,
+            options: self.options,
+            compile_seconds: self.seconds,
+        })
+    }
+}
+
+/// A renderer with the session its materials were compiled in.
+pub struct Prepared {
+    /// The renderer.
+    pub renderer: Renderer,
+    /// The scene's session.
+    pub session: SceneSession,
+    /// The options the materials were compiled with.
+    pub options: CompileOptions,
+    /// Seconds spent compiling.
+    pub compile_seconds: f64,
+}
+
+impl Prepared {
+    /// Compiles every material of `scene` with `options`, then loads and builds what they
+    /// need: [`Compiled::new`], then [`Compiled::assemble`].
+    pub fn new(scene: Scene, options: CompileOptions) -> Result<Prepared, SceneError> {
+        Compiled::new(scene, options)?.assemble()
+    }
+
+    /// Sets parameter `param` of material `material` to `value` (replacing the scene's
+    /// override) and recompiles that material alone; the rest of the renderer stays.
+    pub fn set_param(
+        &mut self,
+        material: usize,
+        param: &str,
+        value: Value,
+    ) -> Result<(), SceneError> {
+        let mut spec = self.renderer.scene.materials[material].clone();
+        spec.set_override(param, value);
+        let program = self.session.compile(material, &spec, &self.options)?;
+        self.renderer.scene.materials[material] = spec;
+        self.renderer.set_program(material, program)
+    }
+
+    /// Recompiles every material with `options`; returns the seconds spent compiling.
+    pub fn recompile(&mut self, options: CompileOptions) -> Result<f64, SceneError> {
+        let start = Instant::now();
+        let programs = self.session.compile_all(&self.renderer.scene, &options)?;
+        let seconds = start.elapsed().as_secs_f64();
+        for (i, program) in programs.into_iter().enumerate() {
+            self.renderer.set_program(i, program)?;
+        }
+        self.options = options;
+        self.compile_seconds = seconds;
+        Ok(seconds)
+    }
+}
+
+/// Seconds spent preparing a renderer beyond compiling.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct PrepareSeconds {
+    /// Building the BVH.
+    pub bvh: f64,
+    /// Solving radiosity.
+    pub radiosity: f64,
 }
 
 impl Renderer {
-    /// A renderer for `scene` whose material `i` runs `programs[i]`. Textures named by the
-    /// programs are loaded now; a missing or undecodable one is an error naming the file.
+    /// A renderer for `scene` whose material `i` runs `programs[i]`: the textures the
+    /// programs name are loaded (a missing or undecodable one is an error naming the file),
+    /// the BVH is built, and radiosity is solved if a program reads it, each checked against
+    /// the scene's memory budget first.
+    ///
+    /// # Panics
+    ///
+    /// If there is not one program per material of the scene.
     pub fn from_programs(
         mut scene: Scene,
         programs: Vec<VerifiedProgram>,
     ) -> Result<Renderer, SceneError> {
-        let mut textures: Vec<Texture> = Vec::new();
-        let mut by_path: HashMap<(PathBuf, bool), usize> = HashMap::new();
+        assert_eq!(
+            programs.len(),
+            scene.materials.len(),
+            "one program per scene material"
+        );
+        let mut textures = TextureSet::default();
         let mut materials = Vec::with_capacity(programs.len());
         for (spec, program) in scene.materials.iter().zip(programs) {
-            let mut slots = Vec::new();
-            for name in &program.program().textures {
-                let key = resolve_texture(&scene.dir, name);
-                let index = match by_path.get(&key) {
-                    Some(&i) => i,
-                    None => {
-                        let t = Texture::load(&key.0, key.1, &mut scene.limits.memory)?;
-                        textures.push(t);
-                        by_path.insert(key, textures.len() - 1);
-                        textures.len() - 1
-                    }
-                };
-                slots.push(index);
-            }
-            materials.push(Material::new(
-                spec.name.clone(),
-                program,
-                spec.fields.clone(),
-                slots,
-            ));
+            let memory = &mut scene.limits.memory;
+            materials.push(material(spec, program, &mut textures, &scene.dir, memory)?);
         }
-        Renderer::new(scene, materials, textures)
+        let geometry = build_bvh(&mut scene)?;
+        let (centre, radius) = geometry.bounds();
+        let mut renderer = Renderer {
+            prepare_seconds: PrepareSeconds {
+                bvh: geometry.build_time.as_secs_f64(),
+                radiosity: 0.0,
+            },
+            far: 4.0 * (radius + centre.abs().max_element()) + 1.0,
+            scene,
+            geometry,
+            materials,
+            textures,
+            radiosity: None,
+            packet_width: poxel_vm::DEFAULT_WIDTH,
+            dynamic: true,
+        };
+        renderer.solve_radiosity_if_read()?;
+        Ok(renderer)
     }
+
+    /// Replaces the program of material `material` (loading the textures it names that are
+    /// not loaded yet, and solving radiosity if it reads it and nothing did before).
+    pub fn set_program(
+        &mut self,
+        material: usize,
+        program: VerifiedProgram,
+    ) -> Result<(), SceneError> {
+        let spec = &self.scene.materials[material];
+        let memory = &mut self.scene.limits.memory;
+        self.materials[material] =
+            self::material(spec, program, &mut self.textures, &self.scene.dir, memory)?;
+        self.solve_radiosity_if_read()
+    }
+
+    /// Solves radiosity if some program reads it and it is not solved yet, its memory and
+    /// worst-case time checked first.
+    fn solve_radiosity_if_read(&mut self) -> Result<(), SceneError> {
+        let read = self
+            .materials
+            .iter()
+            .any(|m| m.services.contains(Services::RADIOSITY));
+        if !read || self.radiosity.is_some() {
+            return Ok(());
+        }
+        let start = Instant::now();
+        let scene = &mut self.scene;
+        let (working, kept) = budget::radiosity_bytes(scene.triangles.len() as u64);
+        let what = "the radiosity patches";
+        scene.limits.memory.check(&scene.path, what, working)?;
+        scene.limits.memory.hold(&scene.path, what, kept)?;
+        budget::check_radiosity_time(scene)?;
+        self.radiosity = Some(radiosity::Solution::solve(scene, &self.geometry)?);
+        self.prepare_seconds.radiosity += start.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+/// Material `spec` running `program`, with the textures it names in `textures` (loaded the
+/// first time, relative to `scene_dir`, within `memory`).
+fn material(
+    spec: &MaterialSpec,
+    program: VerifiedProgram,
+    textures: &mut TextureSet,
+    scene_dir: &Path,
+    memory: &mut MemoryBudget,
+) -> Result<Material, SceneError> {
+    let slots = (program.program().textures.iter())
+        .map(|name| textures.slot(scene_dir, name, memory))
+        .collect::<Result<_, _>>()?;
+    Ok(Material::new(
+        spec.name.clone(),
+        program,
+        spec.fields.clone(),
+        slots,
+    ))
+}
+
+/// The BVH of the scene's triangles, its memory checked (while it is built) and held (what it
+/// keeps) first.
+fn build_bvh(scene: &mut Scene) -> Result<Geometry, SceneError> {
+    let triangles = scene.triangles.len() as u64;
+    let what = format!("the BVH of {} triangles", scene::Count(triangles));
+    let memory = &mut scene.limits.memory;
+    memory.check(
+        &scene.path,
+        &what,
+        triangles.saturating_mul(geometry::BUILD_BYTES_PER_TRIANGLE),
+    )?;
+    memory.hold(
+        &scene.path,
+        &what,
+        triangles.saturating_mul(geometry::BYTES_PER_TRIANGLE),
+    )?;
+    Ok(Geometry::build(&scene.triangles))
 }

@@ -7,6 +7,7 @@
 //! sums its samples in sample order, so a pixel's value depends only on the pixel: a band
 //! rendered alone is bit-identical to the same rows of the full frame.
 
+use crate::camera::Camera;
 use crate::film::{Band, Film, ImageLayout};
 use crate::sampling::{stratified, Rng};
 use crate::shade::{per_material, RayQuery, Worker, WorkerStats};
@@ -214,13 +215,7 @@ impl Renderer {
         let tiles_per_row = width.div_ceil(TILE) as usize;
         let tile_rows = (y1 - y0).div_ceil(TILE) as usize;
         let total = tiles_per_row * tile_rows;
-        let rect = |i: usize| -> (u32, u32, u32, u32) {
-            let (tx, ty) = (
-                (i % tiles_per_row) as u32 * TILE,
-                y0 + (i / tiles_per_row) as u32 * TILE,
-            );
-            (tx, ty, (tx + TILE).min(width), (ty + TILE).min(y1))
-        };
+        let rect = |i: usize| tile_rect(width, (y0, y1), i);
         let done = AtomicU64::new(0);
         let render = |i: usize, worker: &mut Worker| -> Tile {
             let before = worker.stats.clone();
@@ -293,8 +288,8 @@ impl Renderer {
         Ok(Stats {
             seconds: Seconds {
                 load: 0.0,
-                bvh: self.prepare_seconds.0,
-                radiosity: self.prepare_seconds.1,
+                bvh: self.prepare_seconds.bvh,
+                radiosity: self.prepare_seconds.radiosity,
                 render: start.elapsed().as_secs_f64(),
                 render_bound: cost.seconds,
                 shade: stats.shade.as_secs_f64(),
@@ -312,46 +307,95 @@ impl Renderer {
     fn render_tile(
         &self,
         worker: &mut Worker,
-        camera: &crate::camera::Camera,
+        camera: &Camera,
+        spp: u32,
+        rect: (u32, u32, u32, u32),
+    ) -> Vec<Vec3> {
+        let (x0, y0, x1, y1) = rect;
+        let mut acc = vec![Vec3::ZERO; ((x1 - x0) * (y1 - y0)) as usize];
+        self.shade_tile(worker, camera, spp, rect, |_, radiance| {
+            accumulate(&mut acc, radiance)
+        });
+        mean(acc, spp)
+    }
+
+    /// Shades the `spp` camera samples of each pixel of the tile `x0..x1 × y0..y1` in batches
+    /// of about [`RAYS_PER_BATCH`] rays and hands each batch's radiance to `batch`. A batch
+    /// holds whole samples, sample-major: every pixel's sample `s`, row by row, then sample
+    /// `s + 1`, so each pixel meets its samples in increasing order.
+    pub(crate) fn shade_tile(
+        &self,
+        worker: &mut Worker,
+        camera: &Camera,
         spp: u32,
         (x0, y0, x1, y1): (u32, u32, u32, u32),
-    ) -> Vec<Vec3> {
+        mut batch: impl FnMut(&mut Worker, &[Vec3]),
+    ) {
         let npix = ((x1 - x0) * (y1 - y0)) as usize;
-        let mut acc = vec![Vec3::ZERO; npix];
-        let batch = (RAYS_PER_BATCH / npix).max(1) as u32;
-        let mut queries = Vec::with_capacity(npix * batch as usize);
+        let per_batch = (RAYS_PER_BATCH / npix).max(1) as u32;
+        let mut queries = Vec::with_capacity(npix * per_batch as usize);
         let mut radiance = Vec::new();
         let mut s0 = 0;
         while s0 < spp {
-            let s1 = (s0 + batch).min(spp);
+            let s1 = (s0 + per_batch).min(spp);
             queries.clear();
-            // Sample-major order: each pixel then adds its samples in increasing order.
             for s in s0..s1 {
                 for y in y0..y1 {
                     for x in x0..x1 {
-                        let mut rng = Rng::for_sample(x, y, s);
-                        let (jx, jy) = stratified(s, spp, &mut rng);
-                        queries.push(RayQuery {
-                            ray: camera.ray(x as f32 + jx, y as f32 + jy),
-                            rng,
-                            layers: 0,
-                        });
+                        queries.push(camera_query(camera, x, y, s, spp));
                     }
                 }
             }
             radiance.clear();
             radiance.resize(queries.len(), Vec3::ZERO);
             self.shade_rays(worker, &queries, 0, &mut radiance);
-            for chunk in radiance.chunks(npix) {
-                for (a, c) in acc.iter_mut().zip(chunk) {
-                    *a += *c;
-                }
-            }
+            batch(worker, &radiance);
             s0 = s1;
         }
-        let inv = 1.0 / spp as f32;
-        acc.into_iter().map(|a| a * inv).collect()
     }
+}
+
+/// The camera ray of sample `s` of `spp` of pixel `(x, y)`, with its own random stream.
+pub(crate) fn camera_query(camera: &Camera, x: u32, y: u32, s: u32, spp: u32) -> RayQuery {
+    let mut rng = Rng::for_sample(x, y, s);
+    let (jx, jy) = stratified(s, spp, &mut rng);
+    RayQuery {
+        ray: camera.ray(x as f32 + jx, y as f32 + jy),
+        rng,
+        layers: 0,
+    }
+}
+
+/// Adds a batch's radiance (whole samples of a tile's pixels, sample-major) into the tile's
+/// per-pixel sums `acc`.
+pub(crate) fn accumulate(acc: &mut [Vec3], radiance: &[Vec3]) {
+    for chunk in radiance.chunks(acc.len()) {
+        for (a, c) in acc.iter_mut().zip(chunk) {
+            *a += *c;
+        }
+    }
+}
+
+/// Per-pixel sums of `spp` samples as means.
+pub(crate) fn mean(acc: Vec<Vec3>, spp: u32) -> Vec<Vec3> {
+    let inv = 1.0 / spp as f32;
+    acc.into_iter().map(|a| a * inv).collect()
+}
+
+/// Tile `i` (row by row, left to right) of the rows `y0..y1` of a frame `width` wide.
+pub(crate) fn tile_rect(width: u32, (y0, y1): (u32, u32), i: usize) -> (u32, u32, u32, u32) {
+    let tiles_per_row = width.div_ceil(TILE) as usize;
+    let (tx, ty) = (
+        (i % tiles_per_row) as u32 * TILE,
+        y0 + (i / tiles_per_row) as u32 * TILE,
+    );
+    (tx, ty, (tx + TILE).min(width), (ty + TILE).min(y1))
+}
+
+/// Every tile of the rows `y0..y1` of a frame `width` wide, in order.
+pub(crate) fn tile_rects(width: u32, (y0, y1): (u32, u32)) -> Vec<(u32, u32, u32, u32)> {
+    let count = width.div_ceil(TILE) as usize * (y1 - y0).div_ceil(TILE) as usize;
+    (0..count).map(|i| tile_rect(width, (y0, y1), i)).collect()
 }
 
 /// Rows `[start, end)` of band `i` of `n` in an image `height` rows tall.

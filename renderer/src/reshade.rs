@@ -21,15 +21,13 @@
 
 use crate::camera::Camera;
 use crate::film::Film;
-use crate::material::{compile_material_with, session_for};
-use crate::render::{in_pool, RenderOptions, RAYS_PER_BATCH, TILE};
-use crate::sampling::{stratified, Rng};
+use crate::prepare::{CompileOptions, Compiled, Prepared, SceneSession};
+use crate::render::{accumulate, in_pool, mean, RenderOptions};
 use crate::scene::Scene;
-use crate::shade::{Capture, CapturedPacket, Material, RayQuery, Worker};
+use crate::shade::{read_colour, Capture, CapturePlan, CapturedPacket, Material, Worker};
 use crate::{Renderer, SceneError};
 use glam::Vec3;
 use poxel_compiler::Value;
-use poxel_optimizer::{Facts, Level, Options, SplitError};
 use poxel_vm::{FieldSlot, Host, Packet, Reg, Services, VerifiedProgram, Vm};
 use rayon::prelude::*;
 use std::path::PathBuf;
@@ -90,8 +88,40 @@ pub enum Method {
     /// One full render per value, for the reason given.
     FullRenders {
         /// Why the scene could not be re-shaded.
-        reason: String,
+        reason: FullRenderReason,
     },
+}
+
+/// Why the frames of a `--vary` are rendered in full instead of re-shaded.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FullRenderReason {
+    /// This material traces secondary rays, in which the varied material may be seen.
+    Traces(String),
+    /// The part of the program that depends on the parameter calls host services.
+    VariantCallsServices,
+    /// A camera ray met a partly transparent surface, behind which the varied material may
+    /// be seen.
+    Transparency,
+}
+
+impl std::fmt::Display for FullRenderReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FullRenderReason::Traces(material) => write!(
+                f,
+                "material `{material}` traces secondary rays, in which the varied material may \
+                 be seen"
+            ),
+            FullRenderReason::VariantCallsServices => f.write_str(
+                "the part of the program that depends on the parameter calls host services \
+                 (lights, shadows, textures or rays)",
+            ),
+            FullRenderReason::Transparency => f.write_str(
+                "a camera ray met a partly transparent surface, behind which the varied \
+                 material may be seen",
+            ),
+        }
+    }
 }
 
 /// The result of [`render_varying`].
@@ -131,23 +161,13 @@ pub fn parse_values(text: &str) -> Result<Vec<Value>, String> {
     Ok(out)
 }
 
-/// `scene` with the parameter override `param = value` on material `material` (replacing an
-/// override the scene has).
-pub fn with_override(scene: &Scene, material: usize, param: &str, value: &Value) -> Scene {
-    let mut scene = scene.clone();
-    let spec = &mut scene.materials[material];
-    spec.overrides.retain(|(n, _)| n != param);
-    spec.overrides.push((param.to_string(), value.clone()));
-    scene
-}
-
 /// Renders `scene` once per value of parameter `param` of the material named `material`,
 /// compiling with `options` (the split uses at least `-O2` and the scene's light count), and
 /// returns every frame. See the module documentation for when frames are re-shaded and when
 /// they are full renders. `opts.tile` is not supported.
 pub fn render_varying(
-    scene: &Scene,
-    options: &Options,
+    scene: Scene,
+    options: &CompileOptions,
     material: &str,
     param: &str,
     values: &[Value],
@@ -174,263 +194,77 @@ pub fn render_varying(
 
 /// As [`render_varying`], handing each frame to `sink` as soon as it is made (so memory holds
 /// one frame, and a failure later loses none already delivered). Returns how the frames were
-/// made.
+/// made. One renderer serves every frame: a frame rendered in full recompiles only the varied
+/// material.
 pub fn render_varying_into(
-    scene: &Scene,
-    options: &Options,
+    mut scene: Scene,
+    options: &CompileOptions,
     material: &str,
     param: &str,
     values: &[Value],
     opts: &RenderOptions,
     sink: &mut dyn FrameSink,
 ) -> Result<Method, SceneError> {
-    let bad = |m: String| SceneError::invalid(&scene.path, "--vary", m);
     if opts.tile.is_some() {
-        return Err(bad(
-            "--vary renders whole frames; it cannot be combined with --tile".into(),
+        return Err(SceneError::invalid(
+            &scene.path,
+            "--vary",
+            "--vary renders whole frames; it cannot be combined with --tile",
         ));
     }
-    let mi = scene
-        .materials
-        .iter()
-        .position(|m| m.name == material)
-        .ok_or_else(|| {
-            let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
-            bad(format!(
-                "the scene has no material `{material}` (it has: {})",
-                names.join(", ")
-            ))
-        })?;
-    let (session, names) = session_for(scene)?;
-    let light_count = scene.lights.len() as u32;
-    let split_options = Options {
-        facts: Facts {
-            light_count: Some(light_count),
-            services: Some(Services(
-                Services::ALL.iter().fold(0, |acc, (s, _)| acc | s.0),
-            )),
-            outputs: Some(vec!["C".into(), "opacity".into()]),
-            // Narrowed shadow rays would depend on the varied parameter (through the value
-            // the lit branch stores), moving every ray into the per-frame part.
-            costly_visibility: false,
-        },
-        level: options.level.max(Level::O2),
-        ..options.clone()
-    };
-    let spec = &scene.materials[mi];
-    let overrides = &spec.overrides;
-    let split_error = |e: SplitError| SceneError::Material {
-        material: material.to_string(),
-        message: match e {
-            SplitError::NoField(_) => format!(
-                "cannot vary `{param}`: it is not a parameter of a top-level shader of this \
-                 material, or it has no effect on the program"
-            ),
-            e => format!("cannot vary `{param}`: {e}"),
-        },
-    };
-    // A plain number given for a colour or vector parameter means a grey / uniform vector.
-    let mut values = values.to_vec();
-    let split = match poxel_optimizer::split_on_param(
-        &session,
-        &names[mi],
-        overrides,
+    let mi = material_index(&scene, material)?;
+    let session = SceneSession::new(&scene)?;
+    let split = session.split(mi, &scene.materials[mi], param, values, options)?;
+    // The first frame's programs: the material at the first value.
+    scene.materials[mi].set_override(param, split.values[0].clone());
+    let mut compiled = Compiled::with_session(scene, session, options.clone())?;
+    sink.inputs(&compiled.scene.inputs)?;
+    let frames = Frames {
+        material: mi,
         param,
-        &values,
-        &split_options,
-    ) {
-        Err(SplitError::Lower(msg)) if msg.contains("wrong type") => {
-            let widened: Option<Vec<Value>> = values
-                .iter()
-                .map(|v| match v {
-                    Value::Float(x) => Some(Value::Vec3([*x; 3])),
-                    Value::Int(x) => Some(Value::Vec3([*x as f32; 3])),
-                    _ => None,
-                })
-                .collect();
-            match widened {
-                Some(w) => {
-                    values = w;
-                    poxel_optimizer::split_on_param(
-                        &session,
-                        &names[mi],
-                        overrides,
-                        param,
-                        &values,
-                        &split_options,
-                    )
-                    .map_err(split_error)?
-                }
-                None => return Err(split_error(SplitError::Lower(msg))),
-            }
-        }
-        r => r.map_err(split_error)?,
+        values: &split.values,
+        opts,
     };
-    let compile = |s: &Scene| -> Result<Vec<VerifiedProgram>, SceneError> {
-        s.materials
-            .iter()
-            .zip(&names)
-            .map(|(spec, name)| {
-                compile_material_with(&session, spec, name, options, true, light_count)
-            })
-            .collect()
-    };
-    let mut first = with_override(scene, mi, param, &values[0]);
-    let mut programs = compile(&first)?;
-    crate::material::add_compiled_inputs(&mut first, &session, &programs);
-    sink.inputs(&first.inputs)?;
-    let verified = |f: &poxel_optimizer::ir::Function, part: &str| {
-        poxel_vm::verify(poxel_compiler::codegen(f)).map_err(|e| SceneError::Material {
-            material: material.to_string(),
-            message: format!("the {part} part of the split does not verify: {e}"),
-        })
-    };
-    let variant = verified(&split.variant, "variant")?;
-    let full_frame = |v: &Value| -> Result<Frame, SceneError> {
-        let start = Instant::now();
-        let s = with_override(scene, mi, param, v);
-        let renderer = Renderer::from_programs(s.clone(), compile(&s)?)?;
-        let (film, _) = renderer.render(opts)?;
-        Ok(Frame {
-            value: v.clone(),
-            film,
-            seconds: start.elapsed().as_secs_f64(),
-            kind: FrameKind::Full,
-        })
-    };
-    let full_renders = |reason: String, sink: &mut dyn FrameSink| -> Result<Method, SceneError> {
-        let method = Method::FullRenders { reason };
-        sink.method(&method);
-        for (k, v) in values.iter().enumerate() {
-            sink.frame(k, full_frame(v)?)?;
-        }
-        Ok(method)
-    };
-    if let Some(reason) = full_render_reason(&first, &programs, &variant) {
-        check_vary_memory(scene, opts, None)?;
-        return full_renders(reason, sink);
+    if let Some(reason) = full_render_reason(&compiled.scene, &compiled.programs, &split.variant) {
+        let mut prepared = compiled.assemble()?;
+        check_vary_memory(&prepared.renderer, opts, None)?;
+        return frames.render_in_full(&mut prepared, reason, sink);
     }
     let start = Instant::now();
-    let invariant = verified(&split.invariant, "invariant")?;
-    let invariant_ops = invariant.program().code.len();
-    let variant_ops = variant.program().code.len();
-    let field = |p: &VerifiedProgram, name: &str| p.program().field(name).cloned();
-    let mut copies = Vec::new();
-    for name in &split.cache_fields {
-        if let (Some(from), Some(to)) = (field(&invariant, name), field(&variant, name)) {
-            for c in 0..to.ty.components() as u16 {
-                copies.push((Reg(from.reg.0 + c), Reg(to.reg.0 + c)));
-            }
-        }
-    }
-    let varying = field(&variant, &split.varying_field);
-    let inputs: Vec<Reg> = variant
-        .program()
-        .fields
-        .iter()
-        .filter(|f| f.read && f.name != split.varying_field)
-        .flat_map(|f| (0..f.ty.components() as u16).map(move |c| Reg(f.reg.0 + c)))
-        .collect();
-    let written = |name: &str| field(&variant, name).filter(|f| f.written).map(|f| f.reg);
-    let (c_out, opacity_out) = (written("C"), written("opacity"));
-    let variant = Arc::new(Material::new(
-        spec.name.clone(),
-        variant,
-        spec.fields.clone(),
-        Vec::new(),
-    ));
-    programs[mi] = invariant;
-    let renderer = Renderer::from_programs(first, programs)?;
-    check_vary_memory(&renderer.scene, opts, Some(inputs.len()))?;
-    let template = Capture {
-        material: mi,
-        variant: variant.clone(),
-        copies,
-        inputs: inputs.clone(),
-        packets: Vec::new(),
-        transparent: false,
-    };
-    let cache = renderer.record_frame(&template, opts)?;
+    compiled.programs[mi] = split.invariant;
+    let mut prepared = compiled.assemble()?;
+    let reshading = Reshading::new(
+        &prepared.renderer,
+        mi,
+        split.variant,
+        &split.cache_fields,
+        &split.varying_field,
+    );
+    check_vary_memory(&prepared.renderer, opts, Some(reshading.plan.inputs.len()))?;
+    let cache = prepared.renderer.record_frame(&reshading.plan, opts)?;
     if cache.transparent {
-        return full_renders(
-            "a camera ray met a partly transparent surface, behind which the varied material \
-             may be seen"
-                .into(),
-            sink,
-        );
+        return frames.render_in_full(&mut prepared, FullRenderReason::Transparency, sink);
     }
-    let samples = cache
-        .tiles
-        .iter()
-        .flat_map(|t| &t.batches)
-        .flat_map(|b| &b.packets)
-        .map(|p| p.rays.len() as u64)
-        .sum();
-    let pass = VariantPass {
-        program: &variant.program,
-        inputs: &inputs,
-        varying: varying.as_ref(),
-        c_out,
-        opacity_out,
-        width: renderer.packet_width,
-        dynamic: renderer.dynamic,
-    };
-    let mut method = Method::Reshaded {
-        cache_fields: split.cache_fields.len(),
-        invariant_ops,
-        variant_ops,
-        samples,
-        full_frames: Vec::new(),
-    };
-    sink.method(&method);
-    let mut frame_start = start;
-    for (k, v) in values.iter().enumerate() {
-        let frame = match pass.frame(&cache, v, opts)? {
-            Some(film) => Frame {
-                value: v.clone(),
-                film,
-                seconds: frame_start.elapsed().as_secs_f64(),
-                kind: FrameKind::Reshaded,
-            },
-            None => {
-                // The varied material itself is partly transparent at this value: what lies
-                // behind it was never traced, so this frame is rendered in full.
-                if let Method::Reshaded { full_frames, .. } = &mut method {
-                    full_frames.push(k);
-                }
-                full_frame(v)?
-            }
-        };
-        sink.frame(k, frame)?;
-        frame_start = Instant::now();
-    }
-    Ok(method)
+    frames.reshade(&mut prepared, &reshading, &cache, start, sink)
 }
 
-/// Checks the memory `--vary` holds beyond what one render holds (which the renderer checks):
-/// the film of the frame being made (12 bytes per pixel; each frame is handed to the sink as
-/// soon as it is made), up to three more copies of
-/// the scene's triangles (the frames are rendered from copies with the parameter overridden)
-/// and, when re-shading with a variant part reading `inputs` registers, the first frame's
-/// cache: per camera sample its radiance (12 bytes) and, for the samples of the varied
-/// material (at most all of them), the variant's inputs and the sample's index.
-fn check_vary_memory(
-    scene: &Scene,
-    opts: &RenderOptions,
-    inputs: Option<usize>,
-) -> Result<(), SceneError> {
-    let s = &scene.settings;
-    let (w, h) = opts.size.unwrap_or((s.width, s.height));
-    let pixels = w as u64 * h as u64;
-    let samples = pixels * opts.spp.unwrap_or(s.spp) as u64;
-    let film = pixels * 12;
-    let copies = 3 * scene.triangles.len() as u64 * crate::scene::TRIANGLE_BYTES;
-    let cache = inputs.map_or(0, |n| samples * (12 + 4 + 4 * n as u64));
-    scene.limits.memory.check(
-        &scene.path,
-        &format!("--vary: a frame of {w}x{h} and the cache of {samples} camera samples"),
-        film.saturating_add(copies).saturating_add(cache),
-    )
+/// The index of the material named `name`, or an error listing the scene's materials.
+fn material_index(scene: &Scene, name: &str) -> Result<usize, SceneError> {
+    scene
+        .materials
+        .iter()
+        .position(|m| m.name == name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
+            SceneError::invalid(
+                &scene.path,
+                "--vary",
+                format!(
+                    "the scene has no material `{name}` (it has: {})",
+                    names.join(", ")
+                ),
+            )
+        })
 }
 
 /// Why the frames must be full renders (`None`: they can be re-shaded).
@@ -438,21 +272,126 @@ fn full_render_reason(
     scene: &Scene,
     programs: &[VerifiedProgram],
     variant: &VerifiedProgram,
-) -> Option<String> {
+) -> Option<FullRenderReason> {
     for (spec, p) in scene.materials.iter().zip(programs) {
         if p.program().services().contains(Services::TRACE) {
-            return Some(format!(
-                "material `{}` traces secondary rays, in which the varied material may be seen",
-                spec.name
-            ));
+            return Some(FullRenderReason::Traces(spec.name.clone()));
         }
     }
-    let needs = variant.program().services();
-    (needs != Services::NONE).then(|| {
-        "the part of the program that depends on the parameter calls host services (lights, \
-         shadows, textures or rays)"
-            .to_string()
-    })
+    (variant.program().services() != Services::NONE)
+        .then_some(FullRenderReason::VariantCallsServices)
+}
+
+/// Checks the memory `--vary` holds beyond what one render holds (which the renderer checks):
+/// the film of the frame being made (12 bytes per pixel; each frame is handed to the sink as
+/// soon as it is made) and, when re-shading with a variant part reading `inputs` registers,
+/// the first frame's cache: per camera sample its radiance (12 bytes) and, for the samples of
+/// the varied material (at most all of them), the variant's inputs and the sample's index.
+/// Every frame shares the renderer's triangles, BVH and textures.
+fn check_vary_memory(
+    renderer: &Renderer,
+    opts: &RenderOptions,
+    inputs: Option<usize>,
+) -> Result<(), SceneError> {
+    let (w, h, spp) = renderer.frame_settings(opts);
+    let pixels = w as u64 * h as u64;
+    let samples = pixels * spp as u64;
+    let film = pixels * 12;
+    let cache = inputs.map_or(0, |n| samples * (12 + 4 + 4 * n as u64));
+    let scene = &renderer.scene;
+    scene.limits.memory.check(
+        &scene.path,
+        &format!("--vary: a frame of {w}x{h} and the cache of {samples} camera samples"),
+        film.saturating_add(cache),
+    )
+}
+
+/// The frames of one `--vary`: parameter `param` of material `material` at each of `values`.
+struct Frames<'a> {
+    material: usize,
+    param: &'a str,
+    values: &'a [Value],
+    opts: &'a RenderOptions,
+}
+
+impl Frames<'_> {
+    /// Every frame rendered in full, for `reason`.
+    fn render_in_full(
+        &self,
+        prepared: &mut Prepared,
+        reason: FullRenderReason,
+        sink: &mut dyn FrameSink,
+    ) -> Result<Method, SceneError> {
+        let method = Method::FullRenders { reason };
+        sink.method(&method);
+        for (k, v) in self.values.iter().enumerate() {
+            sink.frame(k, self.full_frame(prepared, v)?)?;
+        }
+        Ok(method)
+    }
+
+    /// The frame for `value`, rendered in full: the material recompiled with the value, the
+    /// rest of the renderer as it is.
+    fn full_frame(&self, prepared: &mut Prepared, value: &Value) -> Result<Frame, SceneError> {
+        let start = Instant::now();
+        prepared.set_param(self.material, self.param, value.clone())?;
+        let (film, _) = prepared.renderer.render(self.opts)?;
+        Ok(Frame {
+            value: value.clone(),
+            film,
+            seconds: start.elapsed().as_secs_f64(),
+            kind: FrameKind::Full,
+        })
+    }
+
+    /// Every frame re-shaded from `cache` (the first frame's work began at `start`), but
+    /// those at which the material comes out partly transparent, which are rendered in full.
+    fn reshade(
+        &self,
+        prepared: &mut Prepared,
+        reshading: &Reshading,
+        cache: &FrameCache,
+        start: Instant,
+        sink: &mut dyn FrameSink,
+    ) -> Result<Method, SceneError> {
+        let samples = cache
+            .tiles
+            .iter()
+            .flat_map(|t| &t.batches)
+            .flat_map(|b| &b.packets)
+            .map(|p| p.rays.len() as u64)
+            .sum();
+        let mut method = Method::Reshaded {
+            cache_fields: reshading.cache_fields,
+            invariant_ops: reshading.invariant_ops,
+            variant_ops: reshading.plan.variant.program.program().code.len(),
+            samples,
+            full_frames: Vec::new(),
+        };
+        sink.method(&method);
+        let mut frame_start = start;
+        for (k, v) in self.values.iter().enumerate() {
+            let frame = match reshading.frame(cache, v, self.opts)? {
+                Some(film) => Frame {
+                    value: v.clone(),
+                    film,
+                    seconds: frame_start.elapsed().as_secs_f64(),
+                    kind: FrameKind::Reshaded,
+                },
+                None => {
+                    // The varied material itself is partly transparent at this value: what
+                    // lies behind it was never traced, so this frame is rendered in full.
+                    if let Method::Reshaded { full_frames, .. } = &mut method {
+                        full_frames.push(k);
+                    }
+                    self.full_frame(prepared, v)?
+                }
+            };
+            sink.frame(k, frame)?;
+            frame_start = Instant::now();
+        }
+        Ok(method)
+    }
 }
 
 /// What the first frame recorded: per tile, per batch of samples, the radiance of every
@@ -479,39 +418,26 @@ struct BatchCache {
 impl Renderer {
     /// The first frame's shared work: every camera ray traced and shaded as
     /// [`Renderer::render`] does (the varied material running its invariant part), recording
-    /// the variant part's inputs.
+    /// what `plan` asks for.
     fn record_frame(
         &self,
-        template: &Capture,
+        plan: &Arc<CapturePlan>,
         opts: &RenderOptions,
     ) -> Result<FrameCache, SceneError> {
-        let (width, height, spp) = self.frame_settings(opts);
-        let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
-        if width == 0 || height == 0 || width > crate::scene::MAX_IMAGE_SIDE {
-            return Err(bad(format!("image size {width}x{height} is out of range")));
-        }
-        if height > crate::scene::MAX_IMAGE_SIDE || spp == 0 || spp > crate::scene::MAX_SPP {
-            return Err(bad(format!(
-                "size {width}x{height} / spp {spp} out of range"
-            )));
-        }
+        let frame = self.plan(opts)?;
+        let (width, height, spp) = (frame.width, frame.height, frame.spp);
         let camera = self.scene.camera.with_size(width, height);
-        let mut rects = Vec::new();
-        for ty in (0..height).step_by(TILE as usize) {
-            for tx in (0..width).step_by(TILE as usize) {
-                rects.push((tx, ty, (tx + TILE).min(width), (ty + TILE).min(height)));
-            }
-        }
+        let rects = crate::render::tile_rects(width, (0, height));
         let work = || {
             rects
                 .par_iter()
                 .map_init(Worker::default, |worker, &rect| {
-                    let (batches, transparent) =
-                        self.record_tile(worker, template, &camera, spp, rect);
+                    let (batches, transparent) = self.record_tile(worker, plan, &camera, spp, rect);
                     (TileCache { rect, batches }, transparent)
                 })
                 .collect::<Vec<_>>()
         };
+        let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
         let results = in_pool(opts.threads, work).map_err(bad)?;
         let transparent = results.iter().any(|(_, t)| *t);
         Ok(FrameCache {
@@ -523,53 +449,30 @@ impl Renderer {
         })
     }
 
-    /// As `Renderer::render_tile` (same batches, same sample order), keeping each batch's
-    /// radiance and recorded packets instead of summing them.
+    /// As `Renderer::render_tile` (the same batches, the same sample order), keeping each
+    /// batch's radiance and recorded packets instead of summing them; and whether a camera ray
+    /// met a partly transparent surface.
     fn record_tile(
         &self,
         worker: &mut Worker,
-        template: &Capture,
+        plan: &Arc<CapturePlan>,
         camera: &Camera,
         spp: u32,
-        (x0, y0, x1, y1): (u32, u32, u32, u32),
+        rect: (u32, u32, u32, u32),
     ) -> (Vec<BatchCache>, bool) {
         let mut transparent = false;
-        let npix = ((x1 - x0) * (y1 - y0)) as usize;
-        let batch = (RAYS_PER_BATCH / npix).max(1) as u32;
         let mut batches = Vec::new();
-        let mut s0 = 0;
-        while s0 < spp {
-            let s1 = (s0 + batch).min(spp);
-            let mut queries = Vec::with_capacity(npix * (s1 - s0) as usize);
-            for s in s0..s1 {
-                for y in y0..y1 {
-                    for x in x0..x1 {
-                        let mut rng = Rng::for_sample(x, y, s);
-                        let (jx, jy) = stratified(s, spp, &mut rng);
-                        queries.push(RayQuery {
-                            ray: camera.ray(x as f32 + jx, y as f32 + jy),
-                            rng,
-                            layers: 0,
-                        });
-                    }
-                }
-            }
-            let mut radiance = vec![Vec3::ZERO; queries.len()];
-            worker.capture = Some(Capture {
-                material: template.material,
-                variant: template.variant.clone(),
-                copies: template.copies.clone(),
-                inputs: template.inputs.clone(),
-                packets: Vec::new(),
-                transparent: false,
+        worker.capture = Some(Capture::new(plan.clone()));
+        self.shade_tile(worker, camera, spp, rect, |worker, radiance| {
+            let capture = worker.capture.replace(Capture::new(plan.clone()));
+            let capture = capture.expect("shade_rays keeps the capture");
+            transparent |= capture.transparent;
+            batches.push(BatchCache {
+                radiance: radiance.to_vec(),
+                packets: capture.packets,
             });
-            self.shade_rays(worker, &queries, 0, &mut radiance);
-            let capture = worker.capture.take();
-            transparent |= capture.as_ref().is_some_and(|c| c.transparent);
-            let packets = capture.map(|c| c.packets).unwrap_or_default();
-            batches.push(BatchCache { radiance, packets });
-            s0 = s1;
-        }
+        });
+        worker.capture = None;
         (batches, transparent)
     }
 }
@@ -578,18 +481,76 @@ impl Renderer {
 struct NoServices;
 impl Host for NoServices {}
 
-/// Everything a frame needs to run the variant part over the recorded packets.
-struct VariantPass<'a> {
-    program: &'a VerifiedProgram,
-    inputs: &'a [Reg],
-    varying: Option<&'a FieldSlot>,
+/// What re-shading a split material needs: what to record in the first frame, and where the
+/// variant part reads the parameter and writes its results.
+struct Reshading {
+    /// What the first frame records.
+    plan: Arc<CapturePlan>,
+    /// The variant part's field holding the parameter.
+    varying: Option<FieldSlot>,
+    /// The variant part's `C` and `opacity`, where it writes them.
     c_out: Option<Reg>,
     opacity_out: Option<Reg>,
+    /// Cache fields per sample.
+    cache_fields: usize,
+    /// VM instructions of the invariant part.
+    invariant_ops: usize,
+    /// The renderer's packet width and dynamic optimization.
     width: usize,
     dynamic: bool,
 }
 
-impl VariantPass<'_> {
+impl Reshading {
+    /// Re-shading material `material` of `renderer`, which runs the invariant part of its
+    /// split, with the split's `variant` part, its `cache_fields` and its `varying_field`.
+    fn new(
+        renderer: &Renderer,
+        material: usize,
+        variant: VerifiedProgram,
+        cache_fields: &[String],
+        varying_field: &str,
+    ) -> Reshading {
+        let invariant = &renderer.materials[material].program;
+        let field = |p: &VerifiedProgram, name: &str| p.program().field(name).cloned();
+        let mut copies = Vec::new();
+        for name in cache_fields {
+            if let (Some(from), Some(to)) = (field(invariant, name), field(&variant, name)) {
+                for c in 0..to.ty.components() as u16 {
+                    copies.push((Reg(from.reg.0 + c), Reg(to.reg.0 + c)));
+                }
+            }
+        }
+        let inputs: Vec<Reg> = variant
+            .program()
+            .fields
+            .iter()
+            .filter(|f| f.read && f.name != varying_field)
+            .flat_map(|f| (0..f.ty.components() as u16).map(move |c| Reg(f.reg.0 + c)))
+            .collect();
+        let written = |name: &str| field(&variant, name).filter(|f| f.written).map(|f| f.reg);
+        let spec = &renderer.scene.materials[material];
+        Reshading {
+            varying: field(&variant, varying_field),
+            c_out: written("C"),
+            opacity_out: written("opacity"),
+            cache_fields: cache_fields.len(),
+            invariant_ops: invariant.program().code.len(),
+            width: renderer.packet_width,
+            dynamic: renderer.dynamic,
+            plan: Arc::new(CapturePlan {
+                material,
+                variant: Material::new(spec.name.clone(), variant, spec.fields.clone(), Vec::new()),
+                copies,
+                inputs,
+            }),
+        }
+    }
+
+    /// The variant program.
+    fn program(&self) -> &VerifiedProgram {
+        &self.plan.variant.program
+    }
+
     /// The frame for `value`: the variant part over every recorded packet, then the film
     /// accumulated as `Renderer::render_tile` does. `None` if some sample of the varied
     /// material came out partly transparent (the ordinary path would trace behind it).
@@ -615,8 +576,8 @@ impl VariantPass<'_> {
                     || {
                         let mut vm = Vm::default();
                         vm.set_dynamic(self.dynamic);
-                        let packet =
-                            Packet::new(self.program, self.width).expect("packet width is checked");
+                        let packet = Packet::new(self.program(), self.width)
+                            .expect("packet width is checked");
                         (vm, packet)
                     },
                     |(vm, packet), tile| self.tile(vm, packet, tile, cache.spp, &components),
@@ -659,45 +620,50 @@ impl VariantPass<'_> {
             radiance.clear();
             radiance.extend_from_slice(&batch.radiance);
             for recorded in &batch.packets {
-                let n = recorded.rays.len();
-                packet.bind(self.program);
-                packet.set_len(n).expect("recorded packets fit the width");
-                for (k, &r) in self.inputs.iter().enumerate() {
-                    packet.lanes_mut(r)[..n].copy_from_slice(&recorded.values[k * n..(k + 1) * n]);
-                }
-                if let Some(slot) = self.varying {
-                    for lane in 0..n {
-                        packet.set(slot, lane, value);
-                    }
-                }
-                vm.run(self.program, packet, &mut NoServices);
-                for (lane, &ri) in recorded.rays.iter().enumerate() {
-                    let c = match self.c_out {
-                        Some(r) => Vec3::new(
-                            packet.lanes(r)[lane],
-                            packet.lanes(Reg(r.0 + 1))[lane],
-                            packet.lanes(Reg(r.0 + 2))[lane],
-                        ),
-                        None => Vec3::ZERO,
-                    };
-                    // As the ordinary path: a NaN or infinite result counts as black.
-                    radiance[ri as usize] = if c.is_finite() { c } else { Vec3::ZERO };
-                    // NaN opacity counts as opaque, as in the ordinary path.
-                    if self
-                        .opacity_out
-                        .is_some_and(|r| packet.lanes(r)[lane] < 1.0)
-                    {
-                        return None;
-                    }
+                if !self.run(vm, packet, recorded, value, &mut radiance) {
+                    return None;
                 }
             }
-            for chunk in radiance.chunks(npix) {
-                for (a, c) in acc.iter_mut().zip(chunk) {
-                    *a += *c;
-                }
+            accumulate(&mut acc, &radiance);
+        }
+        Some(mean(acc, spp))
+    }
+
+    /// Runs the variant part over one recorded packet at the parameter `value`, writing each
+    /// lane's radiance into `radiance`; false if a lane came out partly transparent.
+    fn run(
+        &self,
+        vm: &mut Vm,
+        packet: &mut Packet,
+        recorded: &CapturedPacket,
+        value: &[f32],
+        radiance: &mut [Vec3],
+    ) -> bool {
+        let program = self.program();
+        let n = recorded.rays.len();
+        packet.bind(program);
+        packet.set_len(n).expect("recorded packets fit the width");
+        for (k, &r) in self.plan.inputs.iter().enumerate() {
+            packet.lanes_mut(r)[..n].copy_from_slice(&recorded.values[k * n..(k + 1) * n]);
+        }
+        if let Some(slot) = &self.varying {
+            for lane in 0..n {
+                packet.set(slot, lane, value);
             }
         }
-        let inv = 1.0 / spp as f32;
-        Some(acc.into_iter().map(|a| a * inv).collect())
+        vm.run(program, packet, &mut NoServices);
+        for (lane, &ri) in recorded.rays.iter().enumerate() {
+            let c = read_colour(packet, self.c_out, lane);
+            // As the ordinary path: a NaN or infinite result counts as black.
+            radiance[ri as usize] = if c.is_finite() { c } else { Vec3::ZERO };
+            // NaN opacity counts as opaque, as in the ordinary path.
+            if self
+                .opacity_out
+                .is_some_and(|r| packet.lanes(r)[lane] < 1.0)
+            {
+                return false;
+            }
+        }
+        true
     }
 }

@@ -297,24 +297,41 @@ pub struct Worker {
 }
 
 /// What [`Renderer::shade_rays`] records for re-shading (`crate::reshade`): for each packet of
-/// depth-0 hits of `material` (whose program is the invariant part of a split), the registers
-/// the variant part reads, filled as an ordinary render would fill them, with the cache fields
-/// copied from the invariant program's packet.
-pub(crate) struct Capture {
+/// depth-0 hits of the plan's material (whose program is the invariant part of a split), the
+/// registers the variant part reads, filled as an ordinary render would fill them, with the
+/// cache fields copied from the invariant program's packet.
+pub(crate) struct CapturePlan {
     /// The material whose hits are recorded.
     pub material: usize,
     /// The variant program, with the fields it reads (filled like any material).
-    pub variant: std::sync::Arc<Material>,
+    pub variant: Material,
     /// (register in the invariant packet, register in the variant packet) per cache-field
     /// component.
     pub copies: Vec<(Reg, Reg)>,
     /// The variant registers recorded per lane, in order.
     pub inputs: Vec<Reg>,
+}
+
+/// A recording in progress ([`CapturePlan`]).
+pub(crate) struct Capture {
+    /// What to record.
+    pub plan: std::sync::Arc<CapturePlan>,
     /// The recorded packets, in shading order.
     pub packets: Vec<CapturedPacket>,
     /// Set when a camera ray met a partly transparent surface (of any material): what lies
     /// behind it may be the varied material, so the frame cannot be re-shaded.
     pub transparent: bool,
+}
+
+impl Capture {
+    /// An empty recording of `plan`.
+    pub fn new(plan: std::sync::Arc<CapturePlan>) -> Capture {
+        Capture {
+            plan,
+            packets: Vec::new(),
+            transparent: false,
+        }
+    }
 }
 
 /// One recorded packet: the rays (indices into the `rays` of that `shade_rays` call) and the
@@ -447,6 +464,18 @@ fn surface(tri: &Triangle, hit: &Hit, ray: &DiffRay, regs: &FieldRegs) -> Surfac
     s
 }
 
+/// The colour in registers `r`, `r + 1`, `r + 2` of `lane` (black without `r`).
+pub(crate) fn read_colour(packet: &Packet, r: Option<Reg>, lane: usize) -> Vec3 {
+    match r {
+        Some(r) => Vec3::new(
+            packet.lanes(r)[lane],
+            packet.lanes(Reg(r.0 + 1))[lane],
+            packet.lanes(Reg(r.0 + 2))[lane],
+        ),
+        None => Vec3::ZERO,
+    }
+}
+
 #[inline]
 fn put(p: &mut Packet, r: Option<Reg>, lane: usize, v: &[f32]) {
     if let Some(r) = r {
@@ -570,19 +599,12 @@ impl Renderer {
                     worker.in_vm = false;
                 }
                 worker.stats.samples[m] += chunk.len() as u64;
-                if let Some(cap) = capture.as_mut().filter(|c| c.material == m) {
+                if let Some(cap) = capture.as_mut().filter(|c| c.plan.material == m) {
                     self.record(cap, &mut variant_packet, &packet, chunk, rays, &hits, depth);
                 }
                 for (lane, &ri) in chunk.iter().enumerate() {
                     let ri = ri as usize;
-                    let c = match mat.regs.c_out {
-                        Some(r) => Vec3::new(
-                            packet.lanes(r)[lane],
-                            packet.lanes(Reg(r.0 + 1))[lane],
-                            packet.lanes(Reg(r.0 + 2))[lane],
-                        ),
-                        None => Vec3::ZERO,
-                    };
+                    let c = read_colour(&packet, mat.regs.c_out, lane);
                     out[ri] = if c.is_finite() {
                         c
                     } else {
@@ -650,23 +672,24 @@ impl Renderer {
         hits: &[Option<Hit>],
         depth: u32,
     ) {
+        let plan = &*cap.plan;
         let vp = variant_packet.get_or_insert_with(|| {
-            Packet::new(&cap.variant.program, packet.width()).expect("packet width is checked")
+            Packet::new(&plan.variant.program, packet.width()).expect("packet width is checked")
         });
-        vp.bind(&cap.variant.program);
+        vp.bind(&plan.variant.program);
         for (lane, &ri) in chunk.iter().enumerate() {
             let q = &rays[ri as usize];
             let hit = hits[ri as usize].as_ref().expect("bucketed rays hit");
             let tri = &self.scene.triangles[hit.triangle as usize];
-            let s = surface(tri, hit, &q.ray, &cap.variant.regs);
-            self.fill(vp, &cap.variant, lane, &s, q, hit, depth);
+            let s = surface(tri, hit, &q.ray, &plan.variant.regs);
+            self.fill(vp, &plan.variant, lane, &s, q, hit, depth);
         }
         let n = chunk.len();
-        for &(from, to) in &cap.copies {
+        for &(from, to) in &plan.copies {
             vp.lanes_mut(to)[..n].copy_from_slice(&packet.lanes(from)[..n]);
         }
-        let mut values = Vec::with_capacity(cap.inputs.len() * n);
-        for &r in &cap.inputs {
+        let mut values = Vec::with_capacity(plan.inputs.len() * n);
+        for &r in &plan.inputs {
             values.extend_from_slice(&vp.lanes(r)[..n]);
         }
         cap.packets.push(CapturedPacket {

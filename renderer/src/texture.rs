@@ -162,6 +162,57 @@ pub fn strip_linear_prefix(name: &str) -> (&str, bool) {
     }
 }
 
+/// Where a texture name from a program points: absolute names as they are, relative ones
+/// against the scene's directory; and whether it is data (`linear:` prefix, no sRGB decoding).
+pub fn resolve(scene_dir: &Path, name: &str) -> (PathBuf, bool) {
+    let (name, linear) = strip_linear_prefix(name);
+    let p = Path::new(name);
+    let path = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        scene_dir.join(p)
+    };
+    (path, linear)
+}
+
+/// The textures of a renderer, each file (and way of decoding it) loaded once.
+#[derive(Debug, Default)]
+pub struct TextureSet {
+    textures: Vec<Texture>,
+    slots: std::collections::HashMap<(PathBuf, bool), usize>,
+}
+
+impl TextureSet {
+    /// The texture in `slot`.
+    pub fn get(&self, slot: usize) -> Option<&Texture> {
+        self.textures.get(slot)
+    }
+
+    /// The textures, by slot.
+    pub fn iter(&self) -> impl Iterator<Item = &Texture> {
+        self.textures.iter()
+    }
+
+    /// The slot of the texture a program of the scene in `scene_dir` names `name`
+    /// ([`resolve`]), loaded ([`Texture::load`], within `memory`) the first time it is asked
+    /// for.
+    pub fn slot(
+        &mut self,
+        scene_dir: &Path,
+        name: &str,
+        memory: &mut MemoryBudget,
+    ) -> Result<usize, SceneError> {
+        let key = resolve(scene_dir, name);
+        if let Some(&slot) = self.slots.get(&key) {
+            return Ok(slot);
+        }
+        let texture = Texture::load(&key.0, key.1, memory)?;
+        self.textures.push(texture);
+        self.slots.insert(key, self.textures.len() - 1);
+        Ok(self.textures.len() - 1)
+    }
+}
+
 fn looks_like_data(path: &Path) -> bool {
     let name = path
         .file_name()

@@ -3,6 +3,8 @@
 mod common;
 
 use common::*;
+use poxel_optimizer::Level;
+use poxel_renderer::prepare::{CompileOptions, Prepared};
 use poxel_renderer::RenderOptions;
 
 /// White furnace: a Lambertian sphere of albedo ρ in a uniform environment of radiance 1 shows
@@ -170,9 +172,9 @@ fn ggx_directional_albedo_in_a_furnace() {
             alpha.sqrt()
         );
         let s = load(&text, "ggx.toml");
-        let r = poxel_renderer::material::prepare(s, poxel_optimizer::Level::O0)
+        let r = Prepared::new(s, CompileOptions::level(Level::O0))
             .unwrap()
-            .0;
+            .renderer;
         let (film, stats) = r.render(&RenderOptions::default()).unwrap();
         assert_eq!(stats.nonfinite, 0);
         let mean: f32 = film.pixels.iter().map(|p| p[0]).sum::<f32>() / film.pixels.len() as f32;

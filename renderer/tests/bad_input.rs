@@ -5,7 +5,9 @@ mod common;
 
 use common::*;
 use poxel_compiler::input::InputError;
-use poxel_renderer::{film::Film, material, scene, SceneError};
+use poxel_optimizer::Level;
+use poxel_renderer::prepare::{CompileOptions, Prepared};
+use poxel_renderer::{film::Film, scene, SceneError};
 use std::path::{Path, PathBuf};
 
 /// A fresh scratch directory for one test.
@@ -236,7 +238,7 @@ fn shader_errors_name_the_material() {
          [[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"shiny\"\n"
     );
     let s = scene::load_str(Path::new("s.toml"), &text).unwrap();
-    let e = match material::prepare(s, poxel_optimizer::Level::O0) {
+    let e = match Prepared::new(s, CompileOptions::level(Level::O0)) {
         Ok(_) => panic!("an unknown shader compiled"),
         Err(e) => e,
     };
@@ -244,7 +246,7 @@ fn shader_errors_name_the_material() {
     assert!(e.to_string().contains("no_such_shader"), "{e}");
     let text = format!("shaders = [\"missing.pxl\"]\n{CAMERA}");
     let s = scene::load_str(Path::new("s.toml"), &text).unwrap();
-    let e = match material::prepare(s, poxel_optimizer::Level::O0) {
+    let e = match Prepared::new(s, CompileOptions::level(Level::O0)) {
         Ok(_) => panic!("a missing shader file loaded"),
         Err(e) => e,
     };
@@ -289,7 +291,9 @@ fn empty_and_unlit_scenes_render() {
          [[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 3.0\nmaterial = \"m\"\n"
     );
     let s = scene::load_str(Path::new("unlit.toml"), &text).unwrap();
-    let r = material::prepare(s, poxel_optimizer::Level::O2).unwrap().0;
+    let r = Prepared::new(s, CompileOptions::level(Level::O2))
+        .unwrap()
+        .renderer;
     let (film, stats) = r.render(&Default::default()).unwrap();
     assert!(film.pixels.iter().all(|p| *p == [0.0; 3]));
     assert_eq!(stats.nonfinite, 0);

@@ -5,8 +5,9 @@
 use poxel_optimizer::Level;
 use poxel_renderer::budget::{Limits, MemoryBudget, PROGRAM_BYTES};
 use poxel_renderer::film::Film;
+use poxel_renderer::prepare::{CompileOptions, Prepared};
 use poxel_renderer::shade::RayBudget;
-use poxel_renderer::{material, scene, RenderOptions, Renderer, SceneError, Stats};
+use poxel_renderer::{scene, RenderOptions, Renderer, SceneError, Stats};
 use std::path::{Path, PathBuf};
 
 /// A fresh scratch directory for one test.
@@ -27,9 +28,9 @@ fn options(size: u32, spp: u32) -> RenderOptions {
 
 fn prepare_str(text: &str, level: Level) -> Renderer {
     let s = scene::load_str(Path::new("budget.toml"), text).unwrap_or_else(|e| panic!("{e}"));
-    material::prepare(s, level)
+    Prepared::new(s, CompileOptions::level(level))
         .unwrap_or_else(|e| panic!("{e}"))
-        .0
+        .renderer
 }
 
 fn render(r: &Renderer, opts: &RenderOptions) -> (Film, Stats) {
@@ -397,7 +398,9 @@ fn a_texture_larger_than_the_budget_is_refused_from_its_header() {
     let path = dir.join("s.toml");
     // 9 MB of 8-bit texels are kept as they are; the float mips add 12 MB.
     let s = load_limited(&path, &text, 16 << 20).unwrap();
-    let e = material::prepare(s, Level::O2).err().expect("refused");
+    let e = Prepared::new(s, CompileOptions::level(Level::O2))
+        .err()
+        .expect("refused");
     let (needed, _, message) = memory_error(e);
     assert!(
         message.contains("big.png") && message.contains("3000x3000"),
@@ -405,8 +408,10 @@ fn a_texture_larger_than_the_budget_is_refused_from_its_header() {
     );
     assert!(needed > 20 << 20, "{message}");
     let s = load_limited(&path, &text, 64 << 20).unwrap();
-    let (r, _) = material::prepare(s, Level::O2).unwrap();
-    let held = r.textures[0].bytes();
+    let r = Prepared::new(s, CompileOptions::level(Level::O2))
+        .unwrap()
+        .renderer;
+    let held = r.textures.get(0).unwrap().bytes();
     assert!(held < 22 << 20 && held > 9_000_000, "{held}");
 }
 
@@ -420,7 +425,11 @@ fn radiosity_the_film_and_vary_caches_are_checked_before_they_are_allocated() {
     let path = Path::new("rad.toml");
     // The solver may use up to 20 000 patches and a 64 MB form-factor cache.
     let s = load_limited(path, &text, 32 << 20).unwrap();
-    let (_, _, message) = memory_error(material::prepare(s, Level::O2).err().expect("refused"));
+    let (_, _, message) = memory_error(
+        Prepared::new(s, CompileOptions::level(Level::O2))
+            .err()
+            .expect("refused"),
+    );
     assert!(message.contains("radiosity"), "{message}");
 
     let flat = format!(
@@ -428,7 +437,9 @@ fn radiosity_the_film_and_vary_caches_are_checked_before_they_are_allocated() {
          edge_u = [2.0, 0.0, 0.0]\nedge_v = [0.0, 2.0, 0.0]\nmaterial = \"white\"\n"
     );
     let s = load_limited(path, &flat, 64 << 20).unwrap();
-    let (r, _) = material::prepare(s, Level::O2).unwrap();
+    let r = Prepared::new(s, CompileOptions::level(Level::O2))
+        .unwrap()
+        .renderer;
     // In memory, the whole film is held; streamed, a few rows of tiles.
     let (_, _, message) = memory_error(r.render(&options(4096, 1)).expect_err("refused"));
     assert!(
@@ -449,8 +460,8 @@ fn radiosity_the_film_and_vary_caches_are_checked_before_they_are_allocated() {
         .map(|k| poxel_compiler::Value::Vec3([k as f32 / 64.0; 3]))
         .collect();
     let e = poxel_renderer::reshade::render_varying(
-        &s,
-        &poxel_optimizer::Options::level(Level::O2),
+        s,
+        &CompileOptions::level(Level::O2),
         "white",
         "intensity",
         &values,
@@ -492,7 +503,9 @@ fn a_frame_of_nested_loops_around_marble_is_refused_unless_forced() {
     );
     let path = dir.join("s.toml");
     let s = scene::load_str(&path, &text).unwrap();
-    let (mut r, _) = material::prepare(s, Level::O2).unwrap();
+    let mut r = Prepared::new(s, CompileOptions::level(Level::O2))
+        .unwrap()
+        .renderer;
     let cost = r.frame_cost(256, 256, 1, 1);
     // About 4 M runs of marble per packet: seconds per packet, hours for 1024 packets.
     assert!(cost.costliest.1 > 5_000_000_000, "{cost:?}");
@@ -513,7 +526,9 @@ fn a_radiosity_solve_of_a_trillion_rays_is_refused_unless_forced() {
          material = \"rad\"\n"
     );
     let s = scene::load_str(Path::new("rad.toml"), &text).unwrap();
-    let e = material::prepare(s, Level::O2).err().expect("refused");
+    let e = Prepared::new(s, CompileOptions::level(Level::O2))
+        .err()
+        .expect("refused");
     assert!(matches!(e, SceneError::FrameCost { .. }), "{e}");
     assert!(e.to_string().contains("max_rays"), "{e}");
     let mut s = scene::load_str(Path::new("rad.toml"), &text).unwrap();

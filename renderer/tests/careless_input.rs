@@ -3,7 +3,8 @@
 
 use poxel_compiler::input::InputError;
 use poxel_optimizer::Level;
-use poxel_renderer::{material, scene, RenderOptions, SceneError};
+use poxel_renderer::prepare::{CompileOptions, Prepared};
+use poxel_renderer::{scene, RenderOptions, SceneError};
 use std::path::{Path, PathBuf};
 
 fn scratch(name: &str) -> PathBuf {
@@ -81,11 +82,15 @@ fn scene_obj_mtl_and_shader_files_must_be_regular_files() {
         format!("shaders = [\"{file}\"]\n{CAMERA}\n[materials.m]\nshader = \"lambert()\"\n")
     };
     let s = scene::load_str(&path, &shaders("/dev/zero")).unwrap();
-    let e = material::prepare(s, Level::O0).err().unwrap();
+    let e = Prepared::new(s, CompileOptions::level(Level::O0))
+        .err()
+        .unwrap();
     assert!(e.to_string().contains("is not a regular file"), "{e}");
     std::fs::write(dir.join("imp.pxl"), "import \"fifo\";\n").unwrap();
     let s = scene::load_str(&path, &shaders("imp.pxl")).unwrap();
-    let e = material::prepare(s, Level::O0).err().unwrap();
+    let e = Prepared::new(s, CompileOptions::level(Level::O0))
+        .err()
+        .unwrap();
     assert!(e.to_string().contains("is not a regular file"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -93,7 +98,7 @@ fn scene_obj_mtl_and_shader_files_must_be_regular_files() {
 /// The error for the scene `text` (at `scene.toml`), with colour codes removed.
 fn material_error(text: &str) -> String {
     let s = scene::load_str(Path::new("scene.toml"), text).unwrap();
-    match material::prepare(s, Level::O0) {
+    match Prepared::new(s, CompileOptions::level(Level::O0)) {
         Ok(_) => panic!("the materials compiled"),
         Err(e) => plain(&e.to_string()),
     }
@@ -161,7 +166,9 @@ fn point(position: [f32; 3], intensity: f32) -> String {
 
 fn mean_red(text: &str, level: Level) -> f64 {
     let s = scene::load_str(Path::new("lights.toml"), text).unwrap();
-    let (r, _) = material::prepare(s, level).unwrap();
+    let r = Prepared::new(s, CompileOptions::level(level))
+        .unwrap()
+        .renderer;
     let (film, _) = r.render(&RenderOptions::default()).unwrap();
     film.pixels.iter().map(|p| p[0] as f64).sum::<f64>() / film.pixels.len() as f64
 }

@@ -6,7 +6,8 @@
 //! meet.
 
 use poxel_optimizer::Level;
-use poxel_renderer::{material, scene};
+use poxel_renderer::prepare::{CompileOptions, SceneSession};
+use poxel_renderer::scene;
 use std::path::Path;
 use std::time::Instant;
 
@@ -30,9 +31,11 @@ fn seconds(n: usize, runs: usize) -> f64 {
         .map(|_| {
             let s = scene::load_str(Path::new("scaling.toml"), &text).unwrap();
             let start = Instant::now();
-            let (session, names) = material::session_for(&s).unwrap();
-            for (spec, name) in s.materials.iter().zip(&names) {
-                material::compile_material(&session, spec, name, Level::O0, 1).unwrap();
+            let session = SceneSession::new(&s).unwrap();
+            for (i, spec) in s.materials.iter().enumerate() {
+                session
+                    .compile(i, spec, &CompileOptions::level(Level::O0))
+                    .unwrap();
             }
             start.elapsed().as_secs_f64()
         })

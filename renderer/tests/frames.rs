@@ -5,15 +5,17 @@
 mod common;
 
 use common::examples_dir;
+use poxel_compiler::Value;
 use poxel_optimizer::Level;
 use poxel_renderer::film::{self, Film, Format};
-use poxel_renderer::{material, scene, RenderOptions, Renderer};
+use poxel_renderer::prepare::{CompileOptions, Prepared};
+use poxel_renderer::{scene, RenderOptions, Renderer};
 
 fn prepare(name: &str, level: Level) -> Renderer {
     let s = scene::load(&examples_dir().join(name)).unwrap_or_else(|e| panic!("{e}"));
-    material::prepare(s, level)
+    Prepared::new(s, CompileOptions::level(level))
         .unwrap_or_else(|e| panic!("{e}"))
-        .0
+        .renderer
 }
 
 fn small(size: (u32, u32), spp: u32) -> RenderOptions {
@@ -138,4 +140,43 @@ fn o2_traces_no_shadow_ray_whose_answer_cannot_change_the_image() {
         s2.rays,
         s0.rays
     );
+}
+
+#[test]
+fn a_recompiled_material_renders_as_a_fresh_preparation_and_shares_the_rest() {
+    let options = small((40, 24), 1);
+    let load = || scene::load(&examples_dir().join("textured.toml")).unwrap();
+    let mut prepared = Prepared::new(load(), CompileOptions::level(Level::O2)).unwrap();
+    let floor = (prepared.renderer.scene.materials.iter())
+        .position(|m| m.name == "floor")
+        .unwrap();
+    let held = prepared.renderer.scene.limits.memory.held();
+    let textures = prepared.renderer.textures.iter().count();
+    let grey = Value::Vec3([0.5; 3]);
+    prepared.set_param(floor, "a", grey.clone()).unwrap();
+    // The triangles, BVH and textures were not made again.
+    assert_eq!(prepared.renderer.scene.limits.memory.held(), held);
+    assert_eq!(prepared.renderer.textures.iter().count(), textures);
+    let mut scene = load();
+    scene.materials[floor].set_override("a", grey);
+    let fresh = Prepared::new(scene, CompileOptions::level(Level::O2)).unwrap();
+    let (shared, _) = prepared.renderer.render(&options).unwrap();
+    let (alone, _) = fresh.renderer.render(&options).unwrap();
+    assert!(bits(&shared) == bits(&alone), "the shared renderer differs");
+    let (before, _) = Prepared::new(load(), CompileOptions::level(Level::O2))
+        .unwrap()
+        .renderer
+        .render(&options)
+        .unwrap();
+    assert!(
+        bits(&shared) != bits(&before),
+        "the parameter changed nothing"
+    );
+    // Every material recompiled at -O0: the same image (-O2 is exact), nothing loaded again.
+    prepared
+        .recompile(CompileOptions::level(Level::O0))
+        .unwrap();
+    assert_eq!(prepared.renderer.scene.limits.memory.held(), held);
+    let (o0, _) = prepared.renderer.render(&options).unwrap();
+    assert!(bits(&o0) == bits(&alone), "-O0 differs from -O2");
 }

@@ -2,9 +2,10 @@
 //! of files a render reads, streamed rows, byte-reproducible PNG and EXR, band metadata and
 //! the checks of merge, and temporary files that never outlive a failed write.
 
-use poxel_optimizer::{Level, Options};
+use poxel_optimizer::Level;
 use poxel_renderer::film::{self, Band, Film, Format, ImageLayout, OutputTarget};
-use poxel_renderer::{material, scene, RenderOptions, Renderer, Scene, SceneError};
+use poxel_renderer::prepare::{CompileOptions, Compiled, Prepared};
+use poxel_renderer::{scene, RenderOptions, Renderer, SceneError};
 use std::path::{Path, PathBuf};
 
 /// A scene reading every kind of input: a shader file importing another, a texture named by
@@ -49,9 +50,9 @@ fn scene_dir() -> tempfile::TempDir {
 
 fn prepared(dir: &Path) -> Renderer {
     let s = scene::load(&dir.join("scene.toml")).unwrap_or_else(|e| panic!("{e}"));
-    material::prepare(s, Level::O2)
+    Prepared::new(s, CompileOptions::level(Level::O2))
         .unwrap_or_else(|e| panic!("{e}"))
-        .0
+        .renderer
 }
 
 fn canonical(p: &Path) -> PathBuf {
@@ -62,9 +63,9 @@ fn canonical(p: &Path) -> PathBuf {
 fn the_input_list_holds_every_file_the_render_reads() {
     let dir = scene_dir();
     let d = dir.path();
-    let mut s: Scene = scene::load(&d.join("scene.toml")).unwrap();
-    let (programs, _) = material::compile_all(&mut s, &Options::level(Level::O2), true).unwrap();
-    let inputs: Vec<PathBuf> = s.inputs.iter().map(|p| canonical(p)).collect();
+    let s = scene::load(&d.join("scene.toml")).unwrap();
+    let compiled = Compiled::new(s, CompileOptions::level(Level::O2)).unwrap();
+    let inputs: Vec<PathBuf> = compiled.scene.inputs.iter().map(|p| canonical(p)).collect();
     for name in [
         "scene.toml",
         "quad.obj",
@@ -80,8 +81,9 @@ fn the_input_list_holds_every_file_the_render_reads() {
         );
     }
     // The list is what the prepared renderer keeps too.
-    let r = Renderer::from_programs(s.clone(), programs).unwrap();
-    assert_eq!(r.scene.inputs, s.inputs);
+    let expected = compiled.scene.inputs.clone();
+    let r = compiled.assemble().unwrap().renderer;
+    assert_eq!(r.scene.inputs, expected);
 }
 
 #[test]

@@ -6,13 +6,14 @@ mod common;
 
 use common::examples_dir;
 use poxel_compiler::Value;
-use poxel_optimizer::{Level, Options};
+use poxel_optimizer::Level;
 use poxel_renderer::film::Film;
+use poxel_renderer::prepare::{CompileOptions, Prepared};
 use poxel_renderer::reshade::{
-    parse_values, render_varying, render_varying_into, with_override, Frame, FrameKind, FrameSink,
-    Method, Varied,
+    parse_values, render_varying, render_varying_into, Frame, FrameKind, FrameSink,
+    FullRenderReason, Method, Varied,
 };
-use poxel_renderer::{material, scene, RenderOptions, Scene, SceneError};
+use poxel_renderer::{scene, RenderOptions, Scene, SceneError};
 
 fn load(name: &str) -> Scene {
     scene::load(&examples_dir().join(name)).unwrap_or_else(|e| panic!("{e}"))
@@ -33,17 +34,19 @@ fn full(scene: &Scene, material: &str, param: &str, value: &Value, level: Level)
         .iter()
         .position(|m| m.name == material)
         .expect("material exists");
-    let s = with_override(scene, mi, param, value);
-    let (r, _) =
-        material::prepare_with(s, &Options::level(level), true).unwrap_or_else(|e| panic!("{e}"));
+    let mut s = scene.clone();
+    s.materials[mi].set_override(param, value.clone());
+    let r = Prepared::new(s, CompileOptions::level(level))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .renderer;
     r.render(&small((48, 32), 2)).unwrap().0
 }
 
 fn vary(scene: &Scene, material: &str, param: &str, values: &str, level: Level) -> Varied {
     let values = parse_values(values).unwrap();
     render_varying(
-        scene,
-        &Options::level(level),
+        scene.clone(),
+        &CompileOptions::level(level),
         material,
         param,
         &values,
@@ -127,8 +130,8 @@ fn a_parameter_that_selects_code_cannot_be_split() {
     let s = load("reshade.toml");
     let values = parse_values("1,2").unwrap();
     let err = render_varying(
-        &s,
-        &Options::level(Level::O2),
+        s,
+        &CompileOptions::level(Level::O2),
         "glossy",
         "illum",
         &values,
@@ -144,10 +147,10 @@ fn a_parameter_that_selects_code_cannot_be_split() {
 #[test]
 fn bad_requests_give_clear_errors() {
     let s = load("reshade.toml");
-    let opts = Options::level(Level::O2);
+    let opts = CompileOptions::level(Level::O2);
     let run = |m: &str, p: &str, v: &str| {
         render_varying(
-            &s,
+            s.clone(),
             &opts,
             m,
             p,
@@ -192,7 +195,9 @@ fn scenes_with_secondary_rays_fall_back_to_full_renders() {
         .clone();
     let v = vary(&s, &name, "kd", "0.1:0.1:0.8,0.8:0.1:0.1", Level::O2);
     match &v.method {
-        Method::FullRenders { reason } => assert!(reason.contains("secondary rays"), "{reason}"),
+        Method::FullRenders {
+            reason: FullRenderReason::Traces(m),
+        } => assert!(m.ends_with("Sphere"), "{m}"),
         m => panic!("{m:?}"),
     }
     assert_frames_equal_full_renders(&s, &name, "kd", &v, Level::O2);
@@ -204,7 +209,9 @@ fn transparency_seen_by_camera_rays_falls_back_to_full_renders() {
     let s = load("invisible.toml");
     let v = vary(&s, "ground", "scale", "2.0,8.0", Level::O2);
     match &v.method {
-        Method::FullRenders { reason } => assert!(reason.contains("transparent"), "{reason}"),
+        Method::FullRenders {
+            reason: FullRenderReason::Transparency,
+        } => {}
         m => panic!("{m:?}"),
     }
     assert_frames_equal_full_renders(&s, "ground", "scale", &v, Level::O2);
@@ -267,8 +274,8 @@ fn frames_are_delivered_one_by_one_after_the_inputs_are_known() {
             fail_at,
         };
         let r = render_varying_into(
-            &s,
-            &Options::level(Level::O2),
+            s.clone(),
+            &CompileOptions::level(Level::O2),
             "glossy",
             "ns",
             &values,

@@ -1,6 +1,8 @@
 //! Scene values that used to be dropped or let through silently: arrays with extra elements,
 //! OBJ geometry beyond the coordinate limit, OBJ files without faces.
 
+use poxel_optimizer::Level;
+use poxel_renderer::prepare::{CompileOptions, Prepared};
 use poxel_renderer::{scene, SceneError};
 use std::path::{Path, PathBuf};
 
@@ -149,7 +151,7 @@ fn a_texture_that_is_a_directory_device_or_fifo_is_named_as_such() {
         let path = d.join("scene.toml");
         std::fs::write(&path, text).unwrap();
         let s = scene::load(&path).unwrap();
-        let e = match poxel_renderer::material::prepare(s, poxel_optimizer::Level::O2) {
+        let e = match Prepared::new(s, CompileOptions::level(Level::O2)) {
             Ok(_) => panic!("{name}: the scene prepared"),
             Err(e) => e.to_string(),
         };

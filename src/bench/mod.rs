@@ -11,7 +11,8 @@ use crate::console::{eprint_line, Console};
 use metrics::{compare, pareto_front, ErrorMetrics};
 use plot::{write_time_error_plot, PlotPoint};
 use poxel_optimizer::Level;
-use poxel_renderer::{film, material, scene, RenderOptions, Renderer, SceneError};
+use poxel_renderer::prepare::Prepared;
+use poxel_renderer::{film, scene, RenderOptions, Renderer, SceneError};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -115,13 +116,22 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     };
 
     eprint_line(format_args!("reference: -O0, {} spp", args.reference_spp));
-    let (reference_renderer, _) = prepare(&scene, Level::O0, &Strategy::default())?;
-    let (reference, _) = render(&reference_renderer, &options(args.reference_spp))?;
+    // One renderer for every run: a strategy and level recompile the materials; the
+    // triangles, BVH, textures and radiosity are shared.
+    let reference_strategy = Strategy::default();
+    let mut prepared = Prepared::new(scene, reference_strategy.compile_options(Level::O0))
+        .map_err(|e| e.to_string())?;
+    reference_strategy.configure(&mut prepared.renderer);
+    let (reference, _) = render(&prepared.renderer, &options(args.reference_spp))?;
 
     let mut runs = Vec::new();
     for strategy in &strategies {
         for &level in &levels {
-            let (renderer, compile_seconds) = prepare(&scene, level, strategy)?;
+            let compile_seconds = prepared
+                .recompile(strategy.compile_options(level))
+                .map_err(|e| e.to_string())?;
+            strategy.configure(&mut prepared.renderer);
+            let renderer = &prepared.renderer;
             let instructions = renderer
                 .materials
                 .iter()
@@ -130,7 +140,7 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
             for &spp in &args.spp {
                 let mut best: Option<(Vec<f32>, poxel_renderer::Stats)> = None;
                 for _ in 0..args.repeat.max(1) {
-                    let (image, stats) = render(&renderer, &options(spp))?;
+                    let (image, stats) = render(renderer, &options(spp))?;
                     if best
                         .as_ref()
                         .is_none_or(|(_, b)| stats.seconds.render < b.seconds.render)
@@ -164,18 +174,6 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     }
     write_outputs(&args.out, &args.scene, &runs)?;
     Ok(runs)
-}
-
-fn prepare(
-    scene: &scene::Scene,
-    level: Level,
-    strategy: &Strategy,
-) -> Result<(Renderer, f64), String> {
-    let (mut renderer, seconds) =
-        material::prepare_with(scene.clone(), &strategy.options(level), strategy.specialize)
-            .map_err(|e| e.to_string())?;
-    strategy.configure(&mut renderer);
-    Ok((renderer, seconds))
 }
 
 fn render(

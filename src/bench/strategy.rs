@@ -1,6 +1,7 @@
 //! Optimization strategies `poxel bench` compares: named pass pipelines and runtime switches.
 
 use poxel_optimizer::{Level, Options};
+use poxel_renderer::prepare::CompileOptions;
 use poxel_renderer::Renderer;
 
 /// A strategy: changes to the level's pass pipeline and to the renderer's runtime settings.
@@ -116,11 +117,18 @@ impl Strategy {
         }
     }
 
-    /// Applies the runtime switches to a prepared renderer.
-    pub fn configure(&self, renderer: &mut Renderer) {
-        if let Some(w) = self.width {
-            renderer.packet_width = w;
+    /// How this strategy compiles a scene's materials at `level`.
+    pub fn compile_options(&self, level: Level) -> CompileOptions {
+        CompileOptions {
+            optimizer: self.options(level),
+            scene_facts: self.specialize,
         }
+    }
+
+    /// Applies the runtime switches to a prepared renderer (every switch, so a renderer
+    /// another strategy configured is reset).
+    pub fn configure(&self, renderer: &mut Renderer) {
+        renderer.packet_width = self.width.unwrap_or(poxel_vm::DEFAULT_WIDTH);
         renderer.dynamic = self.dynamic;
     }
 }

@@ -4,7 +4,8 @@
 
 use super::{Finding, Report};
 use poxel_optimizer::Level;
-use poxel_renderer::{material, scene, RenderOptions};
+use poxel_renderer::prepare::{CompileOptions, Prepared};
+use poxel_renderer::{scene, RenderOptions};
 use std::path::Path;
 
 /// The scales every stress scene is rendered at.
@@ -196,7 +197,9 @@ fn run_in(dir: &Path, report: &mut Report) -> Result<(), String> {
 /// Renders a scene at -O2; returns (non-finite pixels in the image, non-finite samples).
 fn render(path: &Path) -> Result<(u64, u64), String> {
     let scene = scene::load(path).map_err(|e| e.to_string())?;
-    let (renderer, _) = material::prepare(scene, Level::O2).map_err(|e| e.to_string())?;
+    let renderer = Prepared::new(scene, CompileOptions::level(Level::O2))
+        .map_err(|e| e.to_string())?
+        .renderer;
     let (film, stats) = renderer
         .render(&RenderOptions::default())
         .map_err(|e| e.to_string())?;

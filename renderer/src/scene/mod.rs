@@ -85,7 +85,7 @@ impl MaterialFields {
     }
 }
 
-/// An MTL material, to be mapped onto std shaders (API.md).
+/// An MTL material, to be mapped onto std shaders (`docs/scenes.md`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MtlMaterial {
     /// `Kd`.
@@ -117,7 +117,7 @@ pub enum MaterialSource {
     Mtl(MtlMaterial),
 }
 
-/// A material as the scene specifies it; `material::compile_material` turns it into a program.
+/// A material as the scene specifies it; [`crate::prepare`] compiles it into a program.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MaterialSpec {
     /// Its name (scene name, or `file.obj:mtlname` for MTL materials).
@@ -132,6 +132,14 @@ pub struct MaterialSpec {
     pub shader_span: Option<std::ops::Range<usize>>,
     /// Initial material fields.
     pub fields: MaterialFields,
+}
+
+impl MaterialSpec {
+    /// Binds parameter `param` to `value`, replacing an override of it.
+    pub fn set_override(&mut self, param: &str, value: Value) {
+        self.overrides.retain(|(name, _)| name != param);
+        self.overrides.push((param.to_string(), value));
+    }
 }
 
 /// Radiosity settings.
@@ -190,7 +198,7 @@ pub struct Scene {
     /// The text of the scene file (diagnostics about its shader strings quote it).
     pub text: std::sync::Arc<str>,
     /// Every file read to make the scene: the scene file, OBJ and MTL files, the textures
-    /// MTL files name; [`crate::material::compile_all`] adds the shader files with what they
+    /// MTL files name; [`crate::prepare::Compiled::new`] adds the shader files with what they
     /// import and the textures the programs name. An output must be none of them.
     pub inputs: Vec<PathBuf>,
     /// What preparing and rendering the scene may use; its memory budget holds the
