@@ -343,6 +343,53 @@ pub(crate) struct CapturedPacket {
     pub values: Vec<f32>,
 }
 
+/// The rays one call of the packet path shades, with their trees, closest hits and depth.
+struct RayBatch<'a> {
+    rays: &'a [RayQuery],
+    trees: &'a [u32],
+    hits: &'a [Option<Hit>],
+    depth: u32,
+}
+
+/// The rays that continue behind partly transparent surfaces, and how to blend them.
+#[derive(Default)]
+struct Behind {
+    /// (index of the ray in front, the surface's opacity) per continuing ray.
+    blend: Vec<(u32, f32)>,
+    rays: Vec<RayQuery>,
+    trees: Vec<u32>,
+}
+
+impl Behind {
+    /// Ray `ri` of `batch`, whose hit has `opacity` (in `[0, 1)`), continues behind its
+    /// surface with a fork of the lane's random stream `rng`.
+    fn push(
+        &mut self,
+        renderer: &Renderer,
+        batch: &RayBatch,
+        ri: usize,
+        opacity: f32,
+        mut rng: Rng,
+    ) {
+        let q = &batch.rays[ri];
+        let hit = batch.hits[ri].as_ref().expect("shaded rays hit");
+        let tri = &renderer.scene.triangles[hit.triangle as usize];
+        let s = surface(tri, hit, &q.ray, &FieldRegs::default());
+        self.blend.push((ri as u32, opacity));
+        self.trees.push(batch.trees[ri]);
+        self.rays.push(RayQuery {
+            ray: DiffRay {
+                origin: offset_origin(s.p, s.ng, q.ray.dir),
+                dodx: s.dpdx,
+                dody: s.dpdy,
+                ..q.ray
+            },
+            rng: rng.fork(),
+            layers: q.layers + 1,
+        });
+    }
+}
+
 /// What the host needs to know about one lane of a packet.
 #[derive(Copy, Clone, Debug)]
 struct LaneInfo {
@@ -519,8 +566,44 @@ impl Renderer {
         } else {
             None
         };
-        let mut variant_packet = None;
         // Step 1: closest hits; misses see the background. Hits are bucketed by material.
+        let (hits, buckets) = self.closest_hits(rays, out);
+        // Step 2: shade each material's hits in packets; collect rays that continue behind
+        // partly transparent surfaces.
+        let batch = RayBatch {
+            rays,
+            trees,
+            hits: &hits,
+            depth,
+        };
+        let mut behind = Behind::default();
+        for (m, bucket) in buckets.iter().enumerate() {
+            if !bucket.is_empty() {
+                self.shade_material(worker, &batch, m, bucket, &mut capture, out, &mut behind);
+            }
+        }
+        if capture.is_some() {
+            worker.capture = capture;
+        }
+        // Step 3: what lies behind transparent surfaces, blended by opacity.
+        if !behind.rays.is_empty() {
+            let mut radiance = vec![Vec3::ZERO; behind.rays.len()];
+            self.shade_tree_rays(worker, &behind.rays, &behind.trees, depth, &mut radiance);
+            for (&(ri, opacity), l) in behind.blend.iter().zip(radiance) {
+                let c = out[ri as usize];
+                out[ri as usize] = c * opacity + l * (1.0 - opacity);
+            }
+        }
+    }
+
+    /// The closest hit of each ray, and the indices of the rays that hit each material; a ray
+    /// that hits nothing sees the background (written to `out`).
+    fn closest_hits(
+        &self,
+        rays: &[RayQuery],
+        out: &mut [Vec3],
+    ) -> (Vec<Option<Hit>>, Vec<Vec<u32>>) {
+        let nmat = self.materials.len();
         let mut hits: Vec<Option<Hit>> = Vec::with_capacity(rays.len());
         let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); nmat];
         for (i, q) in rays.iter().enumerate() {
@@ -536,141 +619,130 @@ impl Renderer {
             }
             hits.push(h);
         }
-        // Step 2: shade each material's hits in packets; collect rays that continue behind
-        // partly transparent surfaces.
-        let mut behind: Vec<(u32, f32)> = Vec::new();
-        let mut behind_rays: Vec<RayQuery> = Vec::new();
-        let mut behind_trees: Vec<u32> = Vec::new();
+        (hits, buckets)
+    }
+
+    /// Shades the rays of `batch` listed in `bucket`, which hit material `m`, packet by packet
+    /// (recording them when `capture` asks for `m`): their radiance into `out`, and the rays
+    /// that continue behind a partly transparent surface into `behind`.
+    #[allow(clippy::too_many_arguments)]
+    fn shade_material(
+        &self,
+        worker: &mut Worker,
+        batch: &RayBatch,
+        m: usize,
+        bucket: &[u32],
+        capture: &mut Option<Capture>,
+        out: &mut [Vec3],
+        behind: &mut Behind,
+    ) {
+        let mat = &self.materials[m];
         let width = self.packet_width;
-        for (m, bucket) in buckets.iter().enumerate() {
-            if bucket.is_empty() {
-                continue;
+        let mut packet = match worker.packets.pop() {
+            Some(mut p) if p.width() == width => {
+                p.bind(&mat.program);
+                p
             }
-            let mat = &self.materials[m];
-            let mut packet = match worker.packets.pop() {
-                Some(mut p) if p.width() == width => {
-                    p.bind(&mat.program);
-                    p
-                }
-                _ => Packet::new(&mat.program, width).expect("packet width is checked"),
-            };
-            let mut vm = worker.vms.pop().unwrap_or_default();
-            vm.set_dynamic(self.dynamic);
-            let mut lanes: Vec<LaneInfo> = Vec::with_capacity(width);
-            for chunk in bucket.chunks(width) {
-                packet.bind(&mat.program);
-                packet.set_len(chunk.len()).expect("chunk fits the packet");
-                lanes.clear();
-                for (lane, &ri) in chunk.iter().enumerate() {
-                    let q = &rays[ri as usize];
-                    let hit = hits[ri as usize].as_ref().expect("bucketed rays hit");
-                    let tri = &self.scene.triangles[hit.triangle as usize];
-                    let s = surface(tri, hit, &q.ray, &mat.regs);
-                    self.fill(&mut packet, mat, lane, &s, q, hit, depth);
-                    let mut rng = q.rng;
-                    lanes.push(LaneInfo {
-                        tree: trees[ri as usize],
-                        ng: s.ng,
-                        triangle: hit.triangle,
-                        b1: hit.b1,
-                        b2: hit.b2,
-                        rng: rng.fork(),
-                        dpdx: s.dpdx,
-                        dpdy: s.dpdy,
-                        dddx: q.ray.dddx,
-                        dddy: q.ray.dddy,
-                    });
-                }
-                let outermost = !worker.in_vm;
-                worker.in_vm = true;
-                let start = outermost.then(Instant::now);
-                {
-                    let mut host = PacketHost {
-                        renderer: self,
-                        worker,
-                        material: m,
-                        lanes: &mut lanes,
-                        depth,
-                    };
-                    vm.run(&mat.program, &mut packet, &mut host);
-                }
-                if let Some(start) = start {
-                    worker.stats.shade += start.elapsed();
-                    worker.in_vm = false;
-                }
-                worker.stats.samples[m] += chunk.len() as u64;
-                if let Some(cap) = capture.as_mut().filter(|c| c.plan.material == m) {
-                    self.record(cap, &mut variant_packet, &packet, chunk, rays, &hits, depth);
-                }
-                for (lane, &ri) in chunk.iter().enumerate() {
-                    let ri = ri as usize;
-                    let c = read_colour(&packet, mat.regs.c_out, lane);
-                    out[ri] = if c.is_finite() {
-                        c
-                    } else {
-                        worker.stats.nonfinite[m] += 1;
-                        Vec3::ZERO
-                    };
-                    let opacity = match mat.regs.opacity_out {
-                        Some(r) => packet.lanes(r)[lane],
-                        None => mat.fields.opacity,
-                    };
-                    let q = &rays[ri];
-                    if opacity < 1.0 && q.layers < MAX_LAYERS {
-                        // NaN opacity counts as opaque (the comparison fails).
-                        let opacity = opacity.max(0.0);
-                        let hit = hits[ri].as_ref().expect("shaded rays hit");
-                        let tri = &self.scene.triangles[hit.triangle as usize];
-                        let s = surface(tri, hit, &q.ray, &FieldRegs::default());
-                        let mut rng = lanes[lane].rng;
-                        if let Some(cap) = capture.as_mut() {
-                            cap.transparent = true;
-                        }
-                        behind.push((ri as u32, opacity));
-                        behind_trees.push(trees[ri]);
-                        behind_rays.push(RayQuery {
-                            ray: DiffRay {
-                                origin: offset_origin(s.p, s.ng, q.ray.dir),
-                                dodx: s.dpdx,
-                                dody: s.dpdy,
-                                ..q.ray
-                            },
-                            rng: rng.fork(),
-                            layers: q.layers + 1,
-                        });
+            _ => Packet::new(&mat.program, width).expect("packet width is checked"),
+        };
+        let mut vm = worker.vms.pop().unwrap_or_default();
+        vm.set_dynamic(self.dynamic);
+        let mut variant_packet = None;
+        let mut lanes: Vec<LaneInfo> = Vec::with_capacity(width);
+        for chunk in bucket.chunks(width) {
+            packet.bind(&mat.program);
+            packet.set_len(chunk.len()).expect("chunk fits the packet");
+            lanes.clear();
+            for (lane, &ri) in chunk.iter().enumerate() {
+                lanes.push(self.fill_lane(&mut packet, mat, lane, batch, ri as usize));
+            }
+            let outermost = !worker.in_vm;
+            worker.in_vm = true;
+            let start = outermost.then(Instant::now);
+            {
+                let mut host = PacketHost {
+                    renderer: self,
+                    worker,
+                    material: m,
+                    lanes: &mut lanes,
+                    depth: batch.depth,
+                };
+                vm.run(&mat.program, &mut packet, &mut host);
+            }
+            if let Some(start) = start {
+                worker.stats.shade += start.elapsed();
+                worker.in_vm = false;
+            }
+            worker.stats.samples[m] += chunk.len() as u64;
+            if let Some(cap) = capture.as_mut().filter(|c| c.plan.material == m) {
+                self.record(cap, &mut variant_packet, &packet, chunk, batch);
+            }
+            for (lane, &ri) in chunk.iter().enumerate() {
+                let ri = ri as usize;
+                let c = read_colour(&packet, mat.regs.c_out, lane);
+                out[ri] = if c.is_finite() {
+                    c
+                } else {
+                    worker.stats.nonfinite[m] += 1;
+                    Vec3::ZERO
+                };
+                let opacity = match mat.regs.opacity_out {
+                    Some(r) => packet.lanes(r)[lane],
+                    None => mat.fields.opacity,
+                };
+                // NaN opacity counts as opaque (the comparison fails).
+                if opacity < 1.0 && batch.rays[ri].layers < MAX_LAYERS {
+                    if let Some(cap) = capture.as_mut() {
+                        cap.transparent = true;
                     }
+                    behind.push(self, batch, ri, opacity.max(0.0), lanes[lane].rng);
                 }
             }
-            worker.packets.push(packet);
-            worker.vms.push(vm);
         }
-        if capture.is_some() {
-            worker.capture = capture;
-        }
-        // Step 3: what lies behind transparent surfaces, blended by opacity.
-        if !behind_rays.is_empty() {
-            let mut radiance = vec![Vec3::ZERO; behind_rays.len()];
-            self.shade_tree_rays(worker, &behind_rays, &behind_trees, depth, &mut radiance);
-            for (&(ri, opacity), l) in behind.iter().zip(radiance) {
-                let c = out[ri as usize];
-                out[ri as usize] = c * opacity + l * (1.0 - opacity);
-            }
+        worker.packets.push(packet);
+        worker.vms.push(vm);
+    }
+
+    /// Fills the fields `mat` reads for ray `ri` of `batch` into `lane` of `packet`; returns
+    /// what the host needs to know of the lane.
+    fn fill_lane(
+        &self,
+        packet: &mut Packet,
+        mat: &Material,
+        lane: usize,
+        batch: &RayBatch,
+        ri: usize,
+    ) -> LaneInfo {
+        let q = &batch.rays[ri];
+        let hit = batch.hits[ri].as_ref().expect("bucketed rays hit");
+        let tri = &self.scene.triangles[hit.triangle as usize];
+        let s = surface(tri, hit, &q.ray, &mat.regs);
+        self.fill(packet, mat, lane, &s, q, hit, batch.depth);
+        let mut rng = q.rng;
+        LaneInfo {
+            tree: batch.trees[ri],
+            ng: s.ng,
+            triangle: hit.triangle,
+            b1: hit.b1,
+            b2: hit.b2,
+            rng: rng.fork(),
+            dpdx: s.dpdx,
+            dpdy: s.dpdy,
+            dddx: q.ray.dddx,
+            dddy: q.ray.dddy,
         }
     }
 
-    /// Re-shading: fills a packet for `cap.variant` for the lanes of `chunk`, copies the
-    /// cache fields in from `packet` (the invariant program's, after it ran) and records the
-    /// variant's inputs.
-    #[allow(clippy::too_many_arguments)]
+    /// Re-shading: fills a packet for the plan's variant for the rays `chunk` of `batch`,
+    /// copies the cache fields in from `packet` (the invariant program's, after it ran) and
+    /// records the variant's inputs.
     fn record(
         &self,
         cap: &mut Capture,
         variant_packet: &mut Option<Packet>,
         packet: &Packet,
         chunk: &[u32],
-        rays: &[RayQuery],
-        hits: &[Option<Hit>],
-        depth: u32,
+        batch: &RayBatch,
     ) {
         let plan = &*cap.plan;
         let vp = variant_packet.get_or_insert_with(|| {
@@ -678,11 +750,11 @@ impl Renderer {
         });
         vp.bind(&plan.variant.program);
         for (lane, &ri) in chunk.iter().enumerate() {
-            let q = &rays[ri as usize];
-            let hit = hits[ri as usize].as_ref().expect("bucketed rays hit");
+            let q = &batch.rays[ri as usize];
+            let hit = batch.hits[ri as usize].as_ref().expect("bucketed rays hit");
             let tri = &self.scene.triangles[hit.triangle as usize];
             let s = surface(tri, hit, &q.ray, &plan.variant.regs);
-            self.fill(vp, &plan.variant, lane, &s, q, hit, depth);
+            self.fill(vp, &plan.variant, lane, &s, q, hit, batch.depth);
         }
         let n = chunk.len();
         for &(from, to) in &plan.copies {

@@ -129,7 +129,8 @@ pub fn scan_obj(bytes: &[u8]) -> ObjCounts {
 
 /// Loads an OBJ with its MTL into the builder's triangles and materials. Both must be regular
 /// files within [`MAX_OBJ_BYTES`] and [`MAX_MTL_BYTES`]. `what` names the scene's object
-/// (`objects[2]`) in messages.
+/// (`objects[2]`) in messages; `xf` places it; `forced` is the scene material of every face,
+/// if given, and `mapped` maps MTL material (or OBJ object) names to scene materials.
 pub(super) fn load_obj(
     b: &mut Builder,
     what: &str,
@@ -140,8 +141,54 @@ pub(super) fn load_obj(
 ) -> Result<(), SceneError> {
     let bytes = read_regular_file(path, MAX_OBJ_BYTES)?;
     b.inputs.push(path.to_path_buf());
-    // The memory tobj and the triangles will need, before tobj allocates it.
-    let counts = scan_obj(&bytes);
+    reserve_for_obj(b, what, path, &bytes)?;
+    let obj_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let (models, mtls) = parse_obj(b, path, &obj_dir, &bytes)?;
+    if models.iter().all(|m| m.mesh.indices.is_empty()) {
+        return Err(SceneError::Mesh {
+            path: path.to_path_buf(),
+            message: "the file has no faces (no `f` line with three or more vertices): is it an \
+                      OBJ file?"
+                .into(),
+        });
+    }
+    let mut materials = ObjMaterials {
+        file_name: path
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        obj_dir,
+        ids: vec![None; mtls.len()],
+        mtls,
+        forced,
+        mapped,
+    };
+    let mut placement = Placement {
+        path,
+        what,
+        xf,
+        normal_xf: normal_matrix(xf),
+        dropped: 0,
+        fixed_normals: 0,
+    };
+    for model in &models {
+        placement.check_positions(model)?;
+        let material = materials.of(b, model);
+        placement.add_triangles(b, model, material)?;
+    }
+    placement.warn(b);
+    Ok(())
+}
+
+/// Checks the memory tobj and the triangles of the OBJ `bytes` will need, before tobj
+/// allocates it, and holds the triangles'.
+fn reserve_for_obj(
+    b: &mut Builder,
+    what: &str,
+    path: &Path,
+    bytes: &[u8],
+) -> Result<(), SceneError> {
+    let counts = scan_obj(bytes);
     let object = format!("{what} ({})", path.display());
     b.limits.memory.check(
         path,
@@ -153,11 +200,19 @@ pub(super) fn load_obj(
             .tobj_bytes()
             .saturating_add(counts.triangles.saturating_mul(super::TRIANGLE_BYTES)),
     )?;
-    b.reserve_triangles_of(path, &object, counts.triangles)?;
-    let obj_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    // An MTL file that is there but is no regular file (or too large) is an error; one that
-    // is missing or does not parse falls back to the default material, as before. The MTL
-    // files read are inputs too.
+    b.reserve_triangles_of(path, &object, counts.triangles)
+}
+
+/// The models of the OBJ `bytes` (the file `path` in `obj_dir`) and its MTL materials. An MTL
+/// file that is there but is no regular file (or too large) is an error; one that is missing
+/// or does not parse leaves the faces the default material, with a warning. The MTL files
+/// read are inputs of the scene.
+fn parse_obj(
+    b: &mut Builder,
+    path: &Path,
+    obj_dir: &Path,
+    bytes: &[u8],
+) -> Result<(Vec<tobj::Model>, Vec<tobj::Material>), SceneError> {
     let mtl_refused: std::cell::RefCell<Option<InputError>> = Default::default();
     let mtl_files = std::cell::RefCell::new(Vec::new());
     let (models, mtls) = tobj::load_obj_buf(&mut &bytes[..], &tobj::GPU_LOAD_OPTIONS, |mtl| {
@@ -182,86 +237,124 @@ pub(super) fn load_obj(
         return Err(e.into());
     }
     b.inputs.extend(mtl_files.into_inner());
-    let file_name = path
-        .file_name()
-        .map(|f| f.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let mtls = match mtls {
-        Ok(m) => m,
-        Err(e) => {
-            b.warnings.push(format!(
-                "{}: its MTL file could not be loaded ({e}); faces use the default material",
-                path.display()
-            ));
-            Vec::new()
+    let mtls = mtls.unwrap_or_else(|e| {
+        b.warnings.push(format!(
+            "{}: its MTL file could not be loaded ({e}); faces use the default material",
+            path.display()
+        ));
+        Vec::new()
+    });
+    Ok((models, mtls))
+}
+
+/// Which scene material each model of an OBJ file gets.
+struct ObjMaterials<'a> {
+    /// The OBJ file's name (MTL materials are named `file.obj:name`).
+    file_name: String,
+    /// Its directory (MTL textures are relative to it).
+    obj_dir: PathBuf,
+    /// Its MTL materials.
+    mtls: Vec<tobj::Material>,
+    /// The scene material made for each MTL material, once used.
+    ids: Vec<Option<u32>>,
+    /// The scene's material for every face, if given.
+    forced: Option<u32>,
+    /// MTL material (or OBJ object) name → scene material.
+    mapped: &'a BTreeMap<String, u32>,
+}
+
+impl ObjMaterials<'_> {
+    /// The scene material of `model`: the forced one; else the scene material its MTL
+    /// material or its object name maps to; else its MTL material (made a scene material on
+    /// first use); else the default material.
+    fn of(&mut self, b: &mut Builder, model: &tobj::Model) -> u32 {
+        if let Some(m) = self.forced {
+            return m;
         }
-    };
-    if models.iter().all(|m| m.mesh.indices.is_empty()) {
-        return Err(SceneError::Mesh {
-            path: path.to_path_buf(),
-            message: "the file has no faces (no `f` line with three or more vertices): is it an \
-                      OBJ file?"
-                .into(),
-        });
+        let by_object = self.mapped.get(&model.name).copied();
+        let Some(id) = model.mesh.material_id.filter(|&i| i < self.mtls.len()) else {
+            return by_object.unwrap_or_else(|| default_material(b));
+        };
+        if let Some(&m) = self.mapped.get(&self.mtls[id].name) {
+            return m;
+        }
+        if let Some(m) = by_object.or(self.ids[id]) {
+            return m;
+        }
+        let spec = mtl_material(b, &self.obj_dir, &self.file_name, &self.mtls[id]);
+        let m = b.push_material(spec);
+        self.ids[id] = Some(m);
+        m
     }
-    // MTL material index → scene material, created on first use.
-    let mut mtl_ids: Vec<Option<u32>> = vec![None; mtls.len()];
-    let mut dropped = 0usize;
-    let mut fixed_normals = 0usize;
-    let normal_xf = normal_matrix(xf);
-    for model in &models {
+}
+
+/// The models of one OBJ file placed in the scene, with what was repaired on the way.
+struct Placement<'a> {
+    /// The file.
+    path: &'a Path,
+    /// The scene's object (`objects[2]`).
+    what: &'a str,
+    /// Its transform, and the one of its normals.
+    xf: &'a Affine3A,
+    normal_xf: glam::Mat3,
+    /// Zero-area triangles dropped.
+    dropped: usize,
+    /// Zero or invalid vertex normals replaced by the face normal.
+    fixed_normals: usize,
+}
+
+impl Placement<'_> {
+    fn mesh_error(&self, message: String) -> SceneError {
+        SceneError::Mesh {
+            path: self.path.to_path_buf(),
+            message,
+        }
+    }
+
+    /// Every vertex of `model` is finite and, placed, within the coordinate limit.
+    fn check_positions(&self, model: &tobj::Model) -> Result<(), SceneError> {
         let mesh = &model.mesh;
         if mesh.positions.iter().any(|x| !x.is_finite()) {
-            return Err(SceneError::Mesh {
-                path: path.to_path_buf(),
-                message: format!("object `{}` has a non-finite vertex position", model.name),
-            });
+            return Err(self.mesh_error(format!(
+                "object `{}` has a non-finite vertex position",
+                model.name
+            )));
         }
         for (k, v) in mesh.positions.chunks_exact(3).enumerate() {
-            let p = xf.transform_point3(Vec3::new(v[0], v[1], v[2]));
+            let p = self.xf.transform_point3(Vec3::new(v[0], v[1], v[2]));
             if !within_limit(p) {
-                let placed = if *xf == Affine3A::IDENTITY {
+                let placed = if *self.xf == Affine3A::IDENTITY {
                     String::new()
                 } else {
-                    format!(" placed by {what}.transform at {p}")
+                    format!(" placed by {}.transform at {p}", self.what)
                 };
-                return Err(SceneError::Mesh {
-                    path: path.to_path_buf(),
-                    message: format!(
-                        "object `{}`: vertex {} ({}, {}, {}){placed} is beyond the coordinate \
-                         limit (magnitude {:e})",
-                        model.name,
-                        k + 1,
-                        v[0],
-                        v[1],
-                        v[2],
-                        super::MAX_COORDINATE
-                    ),
-                });
+                return Err(self.mesh_error(format!(
+                    "object `{}`: vertex {} ({}, {}, {}){placed} is beyond the coordinate limit \
+                     (magnitude {:e})",
+                    model.name,
+                    k + 1,
+                    v[0],
+                    v[1],
+                    v[2],
+                    super::MAX_COORDINATE
+                )));
             }
         }
-        let material = if let Some(m) = forced {
-            m
-        } else if let Some(id) = mesh.material_id.filter(|&i| i < mtls.len()) {
-            if let Some(&m) = mapped.get(&mtls[id].name) {
-                m
-            } else if let Some(&m) = mapped.get(&model.name) {
-                m
-            } else if let Some(m) = mtl_ids[id] {
-                m
-            } else {
-                let spec = mtl_material(b, &obj_dir, &file_name, &mtls[id]);
-                let m = b.push_material(spec);
-                mtl_ids[id] = Some(m);
-                m
-            }
-        } else if let Some(&m) = mapped.get(&model.name) {
-            m
-        } else {
-            default_material(b)
-        };
+        Ok(())
+    }
+
+    /// Adds the triangles of `model` with `material` to the builder: zero-area ones dropped,
+    /// zero or invalid normals replaced by the face normal, non-finite uvs by zero.
+    fn add_triangles(
+        &mut self,
+        b: &mut Builder,
+        model: &tobj::Model,
+        material: u32,
+    ) -> Result<(), SceneError> {
+        let mesh = &model.mesh;
         let has_n = mesh.normals.len() == mesh.positions.len();
         let has_uv = mesh.texcoords.len() / 2 == mesh.positions.len() / 3;
+        let xf = self.xf;
         let pos = |i: u32| -> Vec3 {
             let i = i as usize * 3;
             xf.transform_point3(Vec3::new(
@@ -276,26 +369,26 @@ pub(super) fn load_obj(
                 .iter()
                 .any(|&i| i as usize * 3 + 2 >= mesh.positions.len())
             {
-                return Err(SceneError::Mesh {
-                    path: path.to_path_buf(),
-                    message: format!("object `{}` has a vertex index out of range", model.name),
-                });
+                return Err(self.mesh_error(format!(
+                    "object `{}` has a vertex index out of range",
+                    model.name
+                )));
             }
             let p = [pos(tri[0]), pos(tri[1]), pos(tri[2])];
             let ng = (p[1] - p[0]).cross(p[2] - p[0]);
             if !ng.is_finite() || ng.length() <= 0.0 {
-                dropped += 1;
+                self.dropped += 1;
                 continue;
             }
             let ng = ng.normalize();
             let n = has_n.then(|| {
                 tri.map(|i| {
                     let i = i as usize * 3;
-                    let n = normal_xf
+                    let n = self.normal_xf
                         * Vec3::new(mesh.normals[i], mesh.normals[i + 1], mesh.normals[i + 2]);
                     let n = n.normalize_or_zero();
                     if n == Vec3::ZERO || !n.is_finite() {
-                        fixed_normals += 1;
+                        self.fixed_normals += 1;
                         ng
                     } else {
                         n
@@ -315,20 +408,26 @@ pub(super) fn load_obj(
             });
             b.triangles.push(Triangle { p, n, uv, material });
         }
+        Ok(())
     }
-    if dropped > 0 {
-        b.warnings.push(format!(
-            "{}: dropped {dropped} zero-area triangle(s)",
-            path.display()
-        ));
+
+    /// The warnings for what was repaired.
+    fn warn(&self, b: &mut Builder) {
+        if self.dropped > 0 {
+            b.warnings.push(format!(
+                "{}: dropped {} zero-area triangle(s)",
+                self.path.display(),
+                self.dropped
+            ));
+        }
+        if self.fixed_normals > 0 {
+            b.warnings.push(format!(
+                "{}: {} zero or invalid vertex normal(s) replaced by face normals",
+                self.path.display(),
+                self.fixed_normals
+            ));
+        }
     }
-    if fixed_normals > 0 {
-        b.warnings.push(format!(
-            "{}: {fixed_normals} zero or invalid vertex normal(s) replaced by face normals",
-            path.display()
-        ));
-    }
-    Ok(())
 }
 
 /// True if every coordinate of `p` is finite and within [`super::MAX_COORDINATE`].
