@@ -654,7 +654,7 @@ impl Renderer {
             packet.set_len(chunk.len()).expect("chunk fits the packet");
             lanes.clear();
             for (lane, &ri) in chunk.iter().enumerate() {
-                lanes.push(self.fill_lane(&mut packet, mat, lane, batch, ri as usize));
+                self.fill_lane(&mut packet, mat, lane, batch, ri as usize, &mut lanes);
             }
             let outermost = !worker.in_vm;
             worker.in_vm = true;
@@ -703,8 +703,8 @@ impl Renderer {
         worker.vms.push(vm);
     }
 
-    /// Fills the fields `mat` reads for ray `ri` of `batch` into `lane` of `packet`; returns
-    /// what the host needs to know of the lane.
+    /// Fills the fields `mat` reads for ray `ri` of `batch` into `lane` of `packet`, and adds
+    /// what the host needs to know of the lane to `lanes`.
     fn fill_lane(
         &self,
         packet: &mut Packet,
@@ -712,14 +712,15 @@ impl Renderer {
         lane: usize,
         batch: &RayBatch,
         ri: usize,
-    ) -> LaneInfo {
+        lanes: &mut Vec<LaneInfo>,
+    ) {
         let q = &batch.rays[ri];
         let hit = batch.hits[ri].as_ref().expect("bucketed rays hit");
         let tri = &self.scene.triangles[hit.triangle as usize];
         let s = surface(tri, hit, &q.ray, &mat.regs);
         self.fill(packet, mat, lane, &s, q, hit, batch.depth);
         let mut rng = q.rng;
-        LaneInfo {
+        lanes.push(LaneInfo {
             tree: batch.trees[ri],
             ng: s.ng,
             triangle: hit.triangle,
@@ -730,7 +731,7 @@ impl Renderer {
             dpdy: s.dpdy,
             dddx: q.ray.dddx,
             dddy: q.ray.dddy,
-        }
+        });
     }
 
     /// Re-shading: fills a packet for the plan's variant for the rays `chunk` of `batch`,
