@@ -1,31 +1,16 @@
 //! The `poxel` binary end to end: output paths checked before work, exit statuses, `--vary`
 //! frames, bands and `merge`, signals and failed writes.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+mod common;
 
-fn poxel(dir: &Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_poxel"));
-    c.current_dir(dir).stdin(Stdio::null());
-    c
-}
-
-fn examples() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes")
-}
-
-fn run(c: &mut Command) -> Output {
-    c.output().unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{examples, poxel, run, stderr};
+use std::path::Path;
+use std::process::{Command, Stdio};
 
 /// A scratch directory with `scene.toml`: a quad textured with `tex_1.png` and a quad whose
 /// checker colour `c.a` can be varied.
 fn scratch() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     std::fs::copy(
         examples().join("bullet_textured/checker_blue.png"),
         dir.path().join("tex_1.png"),
@@ -57,7 +42,7 @@ fn temporaries(dir: &Path) -> Vec<String> {
 
 #[test]
 fn the_readme_render_command_makes_its_output_directory() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::scratch();
     let o = run(poxel(dir.path())
         .arg("render")
         .arg(examples().join("cornell_box.toml"))

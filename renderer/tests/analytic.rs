@@ -4,7 +4,6 @@ mod common;
 
 use common::*;
 use poxel_optimizer::Level;
-use poxel_renderer::prepare::{CompileOptions, Prepared};
 use poxel_renderer::RenderOptions;
 
 /// White furnace: a Lambertian sphere of albedo ρ in a uniform environment of radiance 1 shows
@@ -172,9 +171,7 @@ fn ggx_directional_albedo_in_a_furnace() {
             alpha.sqrt()
         );
         let s = load(&text, "ggx.toml");
-        let r = Prepared::new(s, CompileOptions::level(Level::O0))
-            .unwrap()
-            .renderer;
+        let r = prepare(s, Level::O0);
         let (film, stats) = r.render(&RenderOptions::default()).unwrap();
         assert_eq!(stats.nonfinite, 0);
         let mean: f32 = film.pixels.iter().map(|p| p[0]).sum::<f32>() / film.pixels.len() as f32;

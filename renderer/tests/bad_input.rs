@@ -6,30 +6,8 @@ mod common;
 use common::*;
 use poxel_compiler::input::InputError;
 use poxel_optimizer::Level;
-use poxel_renderer::prepare::{CompileOptions, Prepared};
-use poxel_renderer::{film::Film, scene, SceneError};
-use std::path::{Path, PathBuf};
-
-/// A fresh scratch directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("poxel-renderer-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-const CAMERA: &str = r#"
-[camera]
-position = [0.0, 0.0, -4.0]
-look_at = [0.0, 0.0, 0.0]
-"#;
-
-fn load_err(text: &str) -> SceneError {
-    match scene::load_str(Path::new("bad.toml"), text) {
-        Ok(_) => panic!("the scene loaded"),
-        Err(e) => e,
-    }
-}
+use poxel_renderer::{film::Film, scene, Renderer, SceneError};
+use std::path::Path;
 
 #[test]
 fn missing_scene_names_the_file() {
@@ -50,7 +28,7 @@ fn malformed_toml_gives_line_and_column() {
 fn schema_errors_give_line_and_column() {
     let text = format!("{CAMERA}\n[render]\nsamples = 4\n");
     let e = load_err(&text);
-    assert!(matches!(e, SceneError::Syntax { line: 7, .. }), "{e}");
+    assert!(matches!(e, SceneError::Syntax { line: 6, .. }), "{e}");
     assert!(e.to_string().contains("samples"), "{e}");
     let e = load_err("[camera]\nposition = [0.0, 0.0]\nlook_at = [0.0, 0.0, 1.0]\n");
     assert!(matches!(e, SceneError::Syntax { line: 2, .. }), "{e}");
@@ -122,7 +100,8 @@ fn nan_and_absurd_numbers_are_rejected() {
 
 #[test]
 fn missing_and_malformed_obj_name_the_file() {
-    let dir = scratch("obj");
+    let tmp = scratch();
+    let dir = tmp.path();
     let scene = |obj: &str| format!("{CAMERA}\n[[objects]]\ntype = \"obj\"\nfile = \"{obj}\"\n");
     let path = dir.join("s.toml");
     let e = scene::load_str(&path, &scene("missing.obj")).unwrap_err();
@@ -150,7 +129,8 @@ fn missing_and_malformed_obj_name_the_file() {
 
 #[test]
 fn zero_area_triangles_and_zero_normals_fall_back_with_warnings() {
-    let dir = scratch("degenerate");
+    let tmp = scratch();
+    let dir = tmp.path();
     std::fs::write(
         dir.join("d.obj"),
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nvn 0 0 0\nvn 0 0 1\n\
@@ -213,7 +193,8 @@ fn texture_option_strings_and_missing_maps_warn() {
 
 #[test]
 fn undecodable_and_missing_shader_textures_are_errors() {
-    let dir = scratch("tex");
+    let tmp = scratch();
+    let dir = tmp.path();
     std::fs::write(dir.join("broken.png"), b"this is not a png").unwrap();
     for (name, expect) in [("broken.png", "broken.png"), ("absent.png", "absent.png")] {
         let text = format!(
@@ -222,7 +203,7 @@ fn undecodable_and_missing_shader_textures_are_errors() {
              material = \"m\"\n"
         );
         let s = scene::load_str(&dir.join("s.toml"), &text).unwrap();
-        let e = match poxel_renderer::Renderer::from_programs(s, vec![textured(name)]) {
+        let e = match Renderer::from_programs(s, vec![textured(name)]) {
             Ok(_) => panic!("a bad texture loaded"),
             Err(e) => e,
         };
@@ -238,24 +219,19 @@ fn shader_errors_name_the_material() {
          [[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"shiny\"\n"
     );
     let s = scene::load_str(Path::new("s.toml"), &text).unwrap();
-    let e = match Prepared::new(s, CompileOptions::level(Level::O0)) {
-        Ok(_) => panic!("an unknown shader compiled"),
-        Err(e) => e,
-    };
+    let e = prepare_err(s, Level::O0);
     assert!(e.to_string().contains("shiny"), "{e}");
     assert!(e.to_string().contains("no_such_shader"), "{e}");
     let text = format!("shaders = [\"missing.pxl\"]\n{CAMERA}");
     let s = scene::load_str(Path::new("s.toml"), &text).unwrap();
-    let e = match Prepared::new(s, CompileOptions::level(Level::O0)) {
-        Ok(_) => panic!("a missing shader file loaded"),
-        Err(e) => e,
-    };
+    let e = prepare_err(s, Level::O0);
     assert!(e.to_string().contains("missing.pxl"), "{e}");
 }
 
 #[test]
 fn failed_writes_leave_no_file() {
-    let dir = scratch("write");
+    let tmp = scratch();
+    let dir = tmp.path();
     let film = Film::new(4, 4, 0, 4);
     // A missing directory is made; a path under a file cannot be.
     film.write(&dir.join("newdir/x.png")).unwrap();
@@ -268,7 +244,7 @@ fn failed_writes_leave_no_file() {
     assert!(e.to_string().contains(".png or .exr"), "{e}");
     film.write(&dir.join("ok.png")).unwrap();
     film.write(&dir.join("ok.exr")).unwrap();
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
+    let mut names: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
@@ -281,7 +257,7 @@ fn empty_and_unlit_scenes_render() {
     // No objects: every pixel is the background.
     let text = format!("[render]\nsize = [8, 8]\nspp = 1\nbackground = [0.25, 0.5, 1.0]\n{CAMERA}");
     let s = scene::load_str(Path::new("empty.toml"), &text).unwrap();
-    let r = poxel_renderer::Renderer::from_programs(s, Vec::new()).unwrap();
+    let r = Renderer::from_programs(s, Vec::new()).unwrap();
     let (film, stats) = r.render(&Default::default()).unwrap();
     assert!(film.pixels.iter().all(|p| *p == [0.25, 0.5, 1.0]));
     assert_eq!(stats.shading_samples, 0);
@@ -291,9 +267,7 @@ fn empty_and_unlit_scenes_render() {
          [[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 3.0\nmaterial = \"m\"\n"
     );
     let s = scene::load_str(Path::new("unlit.toml"), &text).unwrap();
-    let r = Prepared::new(s, CompileOptions::level(Level::O2))
-        .unwrap()
-        .renderer;
+    let r = prepare(s, Level::O2);
     let (film, stats) = r.render(&Default::default()).unwrap();
     assert!(film.pixels.iter().all(|p| *p == [0.0; 3]));
     assert_eq!(stats.nonfinite, 0);

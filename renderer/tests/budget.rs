@@ -2,35 +2,24 @@
 //! memory estimates refused before allocating, the frame-time estimate, thread counts.
 //! Everything here uses small inputs with small limits; nothing is timed.
 
+mod common;
+
+use common::*;
 use poxel_optimizer::Level;
 use poxel_renderer::budget::{Limits, MemoryBudget, PROGRAM_BYTES};
 use poxel_renderer::film::Film;
-use poxel_renderer::prepare::{CompileOptions, Prepared};
+use poxel_renderer::prepare::CompileOptions;
 use poxel_renderer::shade::RayBudget;
 use poxel_renderer::{scene, RenderOptions, Renderer, SceneError, Stats};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// A fresh scratch directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("poxel-budget-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
+/// Render options for a square image `size` pixels on a side at `spp`.
 fn options(size: u32, spp: u32) -> RenderOptions {
-    RenderOptions {
-        size: Some((size, size)),
-        spp: Some(spp),
-        ..RenderOptions::default()
-    }
+    small((size, size), spp)
 }
 
 fn prepare_str(text: &str, level: Level) -> Renderer {
-    let s = scene::load_str(Path::new("budget.toml"), text).unwrap_or_else(|e| panic!("{e}"));
-    Prepared::new(s, CompileOptions::level(level))
-        .unwrap_or_else(|e| panic!("{e}"))
-        .renderer
+    prepare(load(text, "budget.toml"), level)
 }
 
 fn render(r: &Renderer, opts: &RenderOptions) -> (Film, Stats) {
@@ -59,10 +48,6 @@ fn standard_errors_apart(a: &Film, b: &Film) -> f64 {
     let m = d.iter().sum::<f64>() / n;
     let var = d.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0);
     m.abs() / (var / n).sqrt()
-}
-
-fn bits(film: &Film) -> Vec<u32> {
-    film.pixels.iter().flatten().map(|c| c.to_bits()).collect()
 }
 
 /// Two parallel panes (thin slabs) of std `glass()` seen at an angle, the background behind:
@@ -286,14 +271,8 @@ fn the_worst_case_ray_count_is_a_geometric_sum_within_the_cap() {
 
 // ---- memory ---------------------------------------------------------------------------------
 
-const CAMERA: &str = r#"
-[camera]
-position = [0.0, 0.0, -4.0]
-look_at = [0.0, 0.0, 0.0]
-
-[materials.white]
-shader = "constant()"
-"#;
+/// A material the memory tests' objects use.
+const WHITE: &str = "[materials.white]\nshader = \"constant()\"\n";
 
 /// Loads `text` with a memory limit of `bytes` besides what the program itself takes.
 fn load_limited(path: &Path, text: &str, bytes: u64) -> Result<scene::Scene, SceneError> {
@@ -311,7 +290,7 @@ fn memory_error(e: SceneError) -> (u64, u64, String) {
 #[test]
 fn a_huge_sphere_is_refused_before_its_triangles_are_made() {
     let text = format!(
-        "{CAMERA}\n[[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\n\
+        "{CAMERA}{WHITE}\n[[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\n\
          material = \"white\"\nrings = 4096\n"
     );
     // 16 GiB is far below the tens of GB the sphere needs (a limit given, not the machine's
@@ -338,7 +317,8 @@ fn a_huge_sphere_is_refused_before_its_triangles_are_made() {
 
 #[test]
 fn a_large_obj_is_counted_and_refused_before_tobj_parses_it() {
-    let dir = scratch("obj");
+    let tmp = scratch();
+    let dir = tmp.path();
     let obj = dir.join("grid.obj");
     let n = 200;
     let mut text = String::new();
@@ -361,7 +341,7 @@ fn a_large_obj_is_counted_and_refused_before_tobj_parses_it() {
     assert_eq!(counts.triangles, 2 * (n as u64).pow(2));
     assert_eq!(counts.groups, 1);
     let scene_text = format!(
-        "{CAMERA}\n[[objects]]\ntype = \"obj\"\nfile = \"grid.obj\"\nmaterial = \"white\"\n"
+        "{CAMERA}{WHITE}\n[[objects]]\ntype = \"obj\"\nfile = \"grid.obj\"\nmaterial = \"white\"\n"
     );
     let path = dir.join("s.toml");
     let (_, _, message) = memory_error(load_limited(&path, &scene_text, 8 << 20).unwrap_err());
@@ -372,7 +352,8 @@ fn a_large_obj_is_counted_and_refused_before_tobj_parses_it() {
 
 #[test]
 fn an_obj_without_line_breaks_is_counted_as_one_long_line() {
-    let dir = scratch("oneline");
+    let tmp = scratch();
+    let dir = tmp.path();
     let obj = dir.join("one.obj");
     std::fs::write(&obj, "v 0 0 0 ".repeat(100_000)).unwrap();
     let counts = scene::scan_obj(&std::fs::read(&obj).unwrap());
@@ -388,19 +369,18 @@ fn grey_png(path: &Path, w: u32, h: u32) {
 
 #[test]
 fn a_texture_larger_than_the_budget_is_refused_from_its_header() {
-    let dir = scratch("texture");
+    let tmp = scratch();
+    let dir = tmp.path();
     grey_png(&dir.join("big.png"), 3000, 3000);
     let text = format!(
-        "{CAMERA}\n[materials.tex]\nshader = 'texture_map(\"big.png\")'\n\
+        "{CAMERA}{WHITE}\n[materials.tex]\nshader = 'texture_map(\"big.png\")'\n\
          [[objects]]\ntype = \"quad\"\ncorner = [-1.0, -1.0, 0.0]\nedge_u = [2.0, 0.0, 0.0]\n\
          edge_v = [0.0, 2.0, 0.0]\nmaterial = \"tex\"\n"
     );
     let path = dir.join("s.toml");
     // 9 MB of 8-bit texels are kept as they are; the float mips add 12 MB.
     let s = load_limited(&path, &text, 16 << 20).unwrap();
-    let e = Prepared::new(s, CompileOptions::level(Level::O2))
-        .err()
-        .expect("refused");
+    let e = prepare_err(s, Level::O2);
     let (needed, _, message) = memory_error(e);
     assert!(
         message.contains("big.png") && message.contains("3000x3000"),
@@ -408,9 +388,7 @@ fn a_texture_larger_than_the_budget_is_refused_from_its_header() {
     );
     assert!(needed > 20 << 20, "{message}");
     let s = load_limited(&path, &text, 64 << 20).unwrap();
-    let r = Prepared::new(s, CompileOptions::level(Level::O2))
-        .unwrap()
-        .renderer;
+    let r = prepare(s, Level::O2);
     let held = r.textures.get(0).unwrap().bytes();
     assert!(held < 22 << 20 && held > 9_000_000, "{held}");
 }
@@ -418,28 +396,22 @@ fn a_texture_larger_than_the_budget_is_refused_from_its_header() {
 #[test]
 fn radiosity_the_film_and_vary_caches_are_checked_before_they_are_allocated() {
     let text = format!(
-        "{CAMERA}\n[materials.rad]\nshader = \"radiosity()\"\nemission = [1.0, 1.0, 1.0]\n\
+        "{CAMERA}{WHITE}\n[materials.rad]\nshader = \"radiosity()\"\nemission = [1.0, 1.0, 1.0]\n\
          [[objects]]\ntype = \"box\"\nmin = [-1.0, -1.0, -1.0]\nmax = [1.0, 1.0, 1.0]\n\
          material = \"rad\"\n"
     );
     let path = Path::new("rad.toml");
     // The solver may use up to 20 000 patches and a 64 MB form-factor cache.
     let s = load_limited(path, &text, 32 << 20).unwrap();
-    let (_, _, message) = memory_error(
-        Prepared::new(s, CompileOptions::level(Level::O2))
-            .err()
-            .expect("refused"),
-    );
+    let (_, _, message) = memory_error(prepare_err(s, Level::O2));
     assert!(message.contains("radiosity"), "{message}");
 
     let flat = format!(
-        "{CAMERA}\n[[objects]]\ntype = \"quad\"\ncorner = [-1.0, -1.0, 0.0]\n\
+        "{CAMERA}{WHITE}\n[[objects]]\ntype = \"quad\"\ncorner = [-1.0, -1.0, 0.0]\n\
          edge_u = [2.0, 0.0, 0.0]\nedge_v = [0.0, 2.0, 0.0]\nmaterial = \"white\"\n"
     );
     let s = load_limited(path, &flat, 64 << 20).unwrap();
-    let r = Prepared::new(s, CompileOptions::level(Level::O2))
-        .unwrap()
-        .renderer;
+    let r = prepare(s, Level::O2);
     // In memory, the whole film is held; streamed, a few rows of tiles.
     let (_, _, message) = memory_error(r.render(&options(4096, 1)).expect_err("refused"));
     assert!(
@@ -488,7 +460,8 @@ fn the_memory_budget_can_be_asked_directly() {
 
 #[test]
 fn a_frame_of_nested_loops_around_marble_is_refused_unless_forced() {
-    let dir = scratch("cost");
+    let tmp = scratch();
+    let dir = tmp.path();
     std::fs::write(
         dir.join("heavy.pxl"),
         "shader darken() { C += kd * 0.001; }\n\
@@ -497,15 +470,13 @@ fn a_frame_of_nested_loops_around_marble_is_refused_unless_forced() {
     )
     .unwrap();
     let text = format!(
-        "shaders = [\"heavy.pxl\"]\n{CAMERA}\n[materials.h]\nshader = \"heavy\"\n\
+        "shaders = [\"heavy.pxl\"]\n{CAMERA}{WHITE}\n[materials.h]\nshader = \"heavy\"\n\
          [[objects]]\ntype = \"quad\"\ncorner = [-1.0, -1.0, 0.0]\nedge_u = [2.0, 0.0, 0.0]\n\
          edge_v = [0.0, 2.0, 0.0]\nmaterial = \"h\"\n"
     );
     let path = dir.join("s.toml");
     let s = scene::load_str(&path, &text).unwrap();
-    let mut r = Prepared::new(s, CompileOptions::level(Level::O2))
-        .unwrap()
-        .renderer;
+    let mut r = prepare(s, Level::O2);
     let cost = r.frame_cost(256, 256, 1, 1);
     // About 4 M runs of marble per packet: seconds per packet, hours for 1024 packets.
     assert!(cost.costliest.1 > 5_000_000_000, "{cost:?}");
@@ -520,15 +491,13 @@ fn a_frame_of_nested_loops_around_marble_is_refused_unless_forced() {
 #[test]
 fn a_radiosity_solve_of_a_trillion_rays_is_refused_unless_forced() {
     let text = format!(
-        "[render.radiosity]\nmax_rays = 1099511627776\nrays = 4096\n{CAMERA}\n\
+        "[render.radiosity]\nmax_rays = 1099511627776\nrays = 4096\n{CAMERA}{WHITE}\n\
          [materials.rad]\nshader = \"radiosity()\"\nemission = [1.0, 1.0, 1.0]\n\
          [[objects]]\ntype = \"box\"\nmin = [-1.0, -1.0, -1.0]\nmax = [1.0, 1.0, 1.0]\n\
          material = \"rad\"\n"
     );
     let s = scene::load_str(Path::new("rad.toml"), &text).unwrap();
-    let e = Prepared::new(s, CompileOptions::level(Level::O2))
-        .err()
-        .expect("refused");
+    let e = prepare_err(s, Level::O2);
     assert!(matches!(e, SceneError::FrameCost { .. }), "{e}");
     assert!(e.to_string().contains("max_rays"), "{e}");
     let mut s = scene::load_str(Path::new("rad.toml"), &text).unwrap();

@@ -1,20 +1,13 @@
 //! Hostile and careless input around compilation: inputs that are not regular files, shader
 //! strings that try to be source, and scenes with many lights.
 
+mod common;
+
+use common::*;
 use poxel_compiler::input::InputError;
 use poxel_optimizer::Level;
-use poxel_renderer::prepare::{CompileOptions, Prepared};
 use poxel_renderer::{scene, RenderOptions, SceneError};
-use std::path::{Path, PathBuf};
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("poxel-careless-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-const CAMERA: &str = "[render]\nsize = [8, 8]\nspp = 1\n\n[camera]\nposition = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 30.0\n";
+use std::path::Path;
 
 /// Removes ANSI colour codes (diagnostics are coloured when stderr is a terminal).
 fn plain(s: &str) -> String {
@@ -34,18 +27,11 @@ fn plain(s: &str) -> String {
     out
 }
 
-fn mkfifo(path: &Path) {
-    let ok = std::process::Command::new("mkfifo")
-        .arg(path)
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(ok, "mkfifo failed");
-}
-
 #[test]
 fn scene_obj_mtl_and_shader_files_must_be_regular_files() {
-    let dir = scratch("regular");
-    let e = scene::load(&dir).unwrap_err();
+    let tmp = scratch();
+    let dir = tmp.path();
+    let e = scene::load(dir).unwrap_err();
     assert!(
         matches!(e, SceneError::Input(InputError::Directory { .. })),
         "{e}"
@@ -82,26 +68,18 @@ fn scene_obj_mtl_and_shader_files_must_be_regular_files() {
         format!("shaders = [\"{file}\"]\n{CAMERA}\n[materials.m]\nshader = \"lambert()\"\n")
     };
     let s = scene::load_str(&path, &shaders("/dev/zero")).unwrap();
-    let e = Prepared::new(s, CompileOptions::level(Level::O0))
-        .err()
-        .unwrap();
+    let e = prepare_err(s, Level::O0);
     assert!(e.to_string().contains("is not a regular file"), "{e}");
     std::fs::write(dir.join("imp.pxl"), "import \"fifo\";\n").unwrap();
     let s = scene::load_str(&path, &shaders("imp.pxl")).unwrap();
-    let e = Prepared::new(s, CompileOptions::level(Level::O0))
-        .err()
-        .unwrap();
+    let e = prepare_err(s, Level::O0);
     assert!(e.to_string().contains("is not a regular file"), "{e}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// The error for the scene `text` (at `scene.toml`), with colour codes removed.
 fn material_error(text: &str) -> String {
     let s = scene::load_str(Path::new("scene.toml"), text).unwrap();
-    match Prepared::new(s, CompileOptions::level(Level::O0)) {
-        Ok(_) => panic!("the materials compiled"),
-        Err(e) => plain(&e.to_string()),
-    }
+    plain(&prepare_err(s, Level::O0).to_string())
 }
 
 #[test]
@@ -110,28 +88,28 @@ fn a_shader_string_is_one_expression_and_errors_point_into_the_scene_file() {
     let got = material_error(&format!(
         "{CAMERA}\n[materials.floor]\nshader = \"lambert(); material x = lambert()\"\n"
     ));
-    let want = "material `floor`: Error: expected the end of the shader expression, found `;` (scene.toml:11:20)
-    ╭─[ scene.toml:11:20 ]
-    │
- 11 │ shader = \"lambert(); material x = lambert()\"
-    │                    ┬  
-    │                    ╰── nothing may follow the expression
-    │ 
-    │ Help: a material's shader is one expression; join shaders with `>>`, and define materials and shaders in a shader file
-────╯
+    let want = "material `floor`: Error: expected the end of the shader expression, found `;` (scene.toml:6:20)
+   ╭─[ scene.toml:6:20 ]
+   │
+ 6 │ shader = \"lambert(); material x = lambert()\"
+   │                    ┬  
+   │                    ╰── nothing may follow the expression
+   │ 
+   │ Help: a material's shader is one expression; join shaders with `>>`, and define materials and shaders in a shader file
+───╯
 ";
     assert_eq!(got, want);
     // A type error deep in the string: the true line and column in the scene file.
     let got = material_error(&format!(
         "{CAMERA}\n[materials.wall]\nkd = [0.5, 0.5, 0.5]\nshader = 'lambert() >> mirror(nope)'\n"
     ));
-    let want = "material `wall`: Error: unknown name `nope` (scene.toml:12:31)
-    ╭─[ scene.toml:12:31 ]
-    │
- 12 │ shader = 'lambert() >> mirror(nope)'
-    │                               ──┬─  
-    │                                 ╰─── not found in this scope
-────╯
+    let want = "material `wall`: Error: unknown name `nope` (scene.toml:7:31)
+   ╭─[ scene.toml:7:31 ]
+   │
+ 7 │ shader = 'lambert() >> mirror(nope)'
+   │                               ──┬─  
+   │                                 ╰─── not found in this scope
+───╯
 ";
     assert_eq!(got, want);
     // With escapes the positions inside do not map: the error points at the string and says
@@ -140,7 +118,7 @@ fn a_shader_string_is_one_expression_and_errors_point_into_the_scene_file() {
         "{CAMERA}\n[materials.glass]\nshader = \"lambert() >> \\u006dirror(nope)\"\n"
     ));
     assert!(
-        got.starts_with("material `glass`: Error: unknown name `nope` (scene.toml:11:10)"),
+        got.starts_with("material `glass`: Error: unknown name `nope` (scene.toml:6:10)"),
         "{got}"
     );
     assert!(
@@ -166,9 +144,7 @@ fn point(position: [f32; 3], intensity: f32) -> String {
 
 fn mean_red(text: &str, level: Level) -> f64 {
     let s = scene::load_str(Path::new("lights.toml"), text).unwrap();
-    let r = Prepared::new(s, CompileOptions::level(level))
-        .unwrap()
-        .renderer;
+    let r = prepare(s, level);
     let (film, _) = r.render(&RenderOptions::default()).unwrap();
     film.pixels.iter().map(|p| p[0] as f64).sum::<f64>() / film.pixels.len() as f64
 }

@@ -4,31 +4,16 @@
 
 mod common;
 
-use common::examples_dir;
+use common::*;
 use poxel_compiler::Value;
 use poxel_optimizer::Level;
-use poxel_renderer::film::{self, Film, Format};
+use poxel_renderer::film::{self, Format};
 use poxel_renderer::prepare::{CompileOptions, Prepared};
-use poxel_renderer::{scene, RenderOptions, Renderer};
-
-fn prepare(name: &str, level: Level) -> Renderer {
-    let s = scene::load(&examples_dir().join(name)).unwrap_or_else(|e| panic!("{e}"));
-    Prepared::new(s, CompileOptions::level(level))
-        .unwrap_or_else(|e| panic!("{e}"))
-        .renderer
-}
-
-fn small(size: (u32, u32), spp: u32) -> RenderOptions {
-    RenderOptions {
-        size: Some(size),
-        spp: Some(spp),
-        ..RenderOptions::default()
-    }
-}
+use poxel_renderer::RenderOptions;
 
 #[test]
 fn a_tile_renders_identically_alone_and_in_the_frame() {
-    let r = prepare("cornell_box.toml", Level::O0);
+    let r = prepare(example("cornell_box.toml"), Level::O0);
     let (full, _) = r.render(&small((40, 30), 4)).unwrap();
     let n = 4;
     let mut tiles = Vec::new();
@@ -51,8 +36,8 @@ fn a_tile_renders_identically_alone_and_in_the_frame() {
     assert_eq!(tiles.iter().map(|t| t.rows).sum::<u32>(), 30);
 
     // Merging the encoded bands gives the single render's file, byte for byte.
-    let dir = std::env::temp_dir().join(format!("poxel-merge-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = scratch();
+    let dir = tmp.path();
     for format in [Format::Png, Format::Exr] {
         let ext = if format == Format::Png { "png" } else { "exr" };
         let paths: Vec<_> = tiles
@@ -73,7 +58,7 @@ fn a_tile_renders_identically_alone_and_in_the_frame() {
 
 #[test]
 fn thread_count_does_not_change_the_image() {
-    let r = prepare("cornell_box.toml", Level::O0);
+    let r = prepare(example("cornell_box.toml"), Level::O0);
     let one = r
         .render(&RenderOptions {
             threads: Some(1),
@@ -91,10 +76,6 @@ fn thread_count_does_not_change_the_image() {
     assert_eq!(one, two);
 }
 
-fn bits(f: &Film) -> Vec<u32> {
-    f.pixels.iter().flatten().map(|x| x.to_bits()).collect()
-}
-
 #[test]
 fn every_example_renders_finite_and_identically_at_exact_levels() {
     let mut names: Vec<String> = std::fs::read_dir(examples_dir())
@@ -109,7 +90,7 @@ fn every_example_renders_finite_and_identically_at_exact_levels() {
     for name in &names {
         let mut reference: Option<Vec<u32>> = None;
         for level in [Level::O0, Level::O1, Level::O2] {
-            let r = prepare(name, level);
+            let r = prepare(example(name), level);
             let (film, stats) = r.render(&small((32, 32), 2)).unwrap();
             assert_eq!(
                 stats.nonfinite, 0,
@@ -131,8 +112,12 @@ fn o2_traces_no_shadow_ray_whose_answer_cannot_change_the_image() {
     // Lights behind a surface point (N·L ≤ 0) contribute ±0: at -O2 the renderer does not ask
     // whether they are visible (`narrow_visibility`), and the image keeps every bit.
     let options = small((48, 48), 2);
-    let (f0, s0) = prepare("spheres.toml", Level::O0).render(&options).unwrap();
-    let (f2, s2) = prepare("spheres.toml", Level::O2).render(&options).unwrap();
+    let (f0, s0) = prepare(example("spheres.toml"), Level::O0)
+        .render(&options)
+        .unwrap();
+    let (f2, s2) = prepare(example("spheres.toml"), Level::O2)
+        .render(&options)
+        .unwrap();
     assert!(bits(&f0) == bits(&f2), "-O2 changed the image");
     assert!(
         s2.rays * 10 < s0.rays * 9,
@@ -145,7 +130,7 @@ fn o2_traces_no_shadow_ray_whose_answer_cannot_change_the_image() {
 #[test]
 fn a_recompiled_material_renders_as_a_fresh_preparation_and_shares_the_rest() {
     let options = small((40, 24), 1);
-    let load = || scene::load(&examples_dir().join("textured.toml")).unwrap();
+    let load = || example("textured.toml");
     let mut prepared = Prepared::new(load(), CompileOptions::level(Level::O2)).unwrap();
     let floor = (prepared.renderer.scene.materials.iter())
         .position(|m| m.name == "floor")
@@ -163,11 +148,7 @@ fn a_recompiled_material_renders_as_a_fresh_preparation_and_shares_the_rest() {
     let (shared, _) = prepared.renderer.render(&options).unwrap();
     let (alone, _) = fresh.renderer.render(&options).unwrap();
     assert!(bits(&shared) == bits(&alone), "the shared renderer differs");
-    let (before, _) = Prepared::new(load(), CompileOptions::level(Level::O2))
-        .unwrap()
-        .renderer
-        .render(&options)
-        .unwrap();
+    let (before, _) = prepare(load(), Level::O2).render(&options).unwrap();
     assert!(
         bits(&shared) != bits(&before),
         "the parameter changed nothing"

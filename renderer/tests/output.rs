@@ -2,16 +2,19 @@
 //! of files a render reads, streamed rows, byte-reproducible PNG and EXR, band metadata and
 //! the checks of merge, and temporary files that never outlive a failed write.
 
+mod common;
+
+use common::{mkfifo, prepare, scratch};
 use poxel_optimizer::Level;
 use poxel_renderer::film::{self, Band, Film, Format, ImageLayout, OutputTarget};
-use poxel_renderer::prepare::{CompileOptions, Compiled, Prepared};
+use poxel_renderer::prepare::{CompileOptions, Compiled};
 use poxel_renderer::{scene, RenderOptions, Renderer, SceneError};
 use std::path::{Path, PathBuf};
 
 /// A scene reading every kind of input: a shader file importing another, a texture named by
 /// shader source, an OBJ with its MTL and the MTL's texture.
 fn scene_dir() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = scratch();
     let d = dir.path();
     let write = |name: &str, text: &str| std::fs::write(d.join(name), text).unwrap();
     let texture = |name: &str, rgb: [u8; 3]| {
@@ -50,9 +53,7 @@ fn scene_dir() -> tempfile::TempDir {
 
 fn prepared(dir: &Path) -> Renderer {
     let s = scene::load(&dir.join("scene.toml")).unwrap_or_else(|e| panic!("{e}"));
-    Prepared::new(s, CompileOptions::level(Level::O2))
-        .unwrap_or_else(|e| panic!("{e}"))
-        .renderer
+    prepare(s, Level::O2)
 }
 
 fn canonical(p: &Path) -> PathBuf {
@@ -88,7 +89,7 @@ fn the_input_list_holds_every_file_the_render_reads() {
 
 #[test]
 fn an_output_is_checked_before_any_work() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = scratch();
     let d = dir.path();
     // Missing directories are made.
     let t = OutputTarget::prepare(&d.join("a/b/x.png")).unwrap();
@@ -102,11 +103,7 @@ fn an_output_is_checked_before_any_work() {
     perm.set_readonly(true);
     std::fs::set_permissions(d.join("ro.png"), perm).unwrap();
     let fifo = d.join("fifo.png");
-    assert!(std::process::Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .unwrap()
-        .success());
+    mkfifo(&fifo);
     std::os::unix::fs::symlink(d.join("nowhere/x.png"), d.join("dangling.png")).unwrap();
     for (path, says) in [
         (d.join("x.jpg"), ".png or .exr"),
@@ -129,7 +126,7 @@ fn an_output_is_checked_before_any_work() {
 
 #[test]
 fn an_output_that_is_an_input_is_refused_whatever_the_path() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = scratch();
     let d = dir.path();
     std::fs::create_dir(d.join("sub")).unwrap();
     std::fs::write(d.join("in.png"), "input").unwrap();
@@ -184,7 +181,7 @@ fn temporaries(dir: &Path) -> Vec<String> {
 
 #[test]
 fn a_failed_write_leaves_the_old_file_and_no_temporary() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = scratch();
     let d = dir.path();
     let out = d.join("x.exr");
     std::fs::write(&out, "old").unwrap();
@@ -367,7 +364,7 @@ fn merging_bands_in_any_order_gives_the_single_render_and_bad_sets_are_refused()
             "{e}"
         );
         // A band of another split, and one of another frame size.
-        let other = tempfile::tempdir().unwrap();
+        let other = scratch();
         let thirds = write_bands(&r, &opts, 3, other.path(), ext);
         let e = fails(&[&bands[..4], &thirds[2..]].concat());
         assert!(names_file(&e, &thirds[2]), "{e:?}");

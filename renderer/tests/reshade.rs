@@ -4,28 +4,16 @@
 
 mod common;
 
-use common::examples_dir;
+use common::*;
 use poxel_compiler::Value;
 use poxel_optimizer::Level;
 use poxel_renderer::film::Film;
-use poxel_renderer::prepare::{CompileOptions, Prepared};
+use poxel_renderer::prepare::CompileOptions;
 use poxel_renderer::reshade::{
     parse_values, render_varying, render_varying_into, Frame, FrameKind, FrameSink,
     FullRenderReason, Method, Varied,
 };
-use poxel_renderer::{scene, RenderOptions, Scene, SceneError};
-
-fn load(name: &str) -> Scene {
-    scene::load(&examples_dir().join(name)).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn small(size: (u32, u32), spp: u32) -> RenderOptions {
-    RenderOptions {
-        size: Some(size),
-        spp: Some(spp),
-        ..RenderOptions::default()
-    }
-}
+use poxel_renderer::{Scene, SceneError};
 
 /// A full render of `scene` with `material.param = value`, compiled at `level`.
 fn full(scene: &Scene, material: &str, param: &str, value: &Value, level: Level) -> Film {
@@ -36,9 +24,7 @@ fn full(scene: &Scene, material: &str, param: &str, value: &Value, level: Level)
         .expect("material exists");
     let mut s = scene.clone();
     s.materials[mi].set_override(param, value.clone());
-    let r = Prepared::new(s, CompileOptions::level(level))
-        .unwrap_or_else(|e| panic!("{e}"))
-        .renderer;
+    let r = prepare(s, level);
     r.render(&small((48, 32), 2)).unwrap().0
 }
 
@@ -86,7 +72,7 @@ fn assert_frames_equal_full_renders(
 
 #[test]
 fn cornell_ambient_intensity_frames_equal_full_renders() {
-    let s = load("cornell_box.toml");
+    let s = example("cornell_box.toml");
     // A plain number for a colour parameter means a grey.
     let v = vary(&s, "white", "intensity", "0,0.02,0.3", Level::O2);
     assert!(
@@ -100,7 +86,7 @@ fn cornell_ambient_intensity_frames_equal_full_renders() {
 
 #[test]
 fn phong_exponent_and_marble_vein_frames_equal_full_renders() {
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let v = vary(&s, "glossy", "ns", "5,20.0,320", Level::O2);
     // The glossy material writes `opacity` (MTL `d` = 1): opaque, so every frame re-shades.
     let Method::Reshaded { full_frames, .. } = &v.method else {
@@ -120,14 +106,14 @@ fn phong_exponent_and_marble_vein_frames_equal_full_renders() {
 #[test]
 fn frames_at_o0_equal_full_renders_at_o0() {
     // The split is optimized at -O2 at least; -O2 is exact, so -O0 references agree.
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let v = vary(&s, "glossy", "ns", "8,60", Level::O0);
     assert_frames_equal_full_renders(&s, "glossy", "ns", &v, Level::O0);
 }
 
 #[test]
 fn a_parameter_that_selects_code_cannot_be_split() {
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let values = parse_values("1,2").unwrap();
     let err = render_varying(
         s,
@@ -146,7 +132,7 @@ fn a_parameter_that_selects_code_cannot_be_split() {
 
 #[test]
 fn bad_requests_give_clear_errors() {
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let opts = CompileOptions::level(Level::O2);
     let run = |m: &str, p: &str, v: &str| {
         render_varying(
@@ -185,7 +171,7 @@ fn bad_requests_give_clear_errors() {
 #[test]
 fn scenes_with_secondary_rays_fall_back_to_full_renders() {
     // spheres.toml has a mirror and a glass sphere: the varied wall is also seen in them.
-    let s = load("spheres.toml");
+    let s = example("spheres.toml");
     let name = s
         .materials
         .iter()
@@ -206,7 +192,7 @@ fn scenes_with_secondary_rays_fall_back_to_full_renders() {
 #[test]
 fn transparency_seen_by_camera_rays_falls_back_to_full_renders() {
     // invisible.toml: camera rays pass through an invisible and a half-transparent sphere.
-    let s = load("invisible.toml");
+    let s = example("invisible.toml");
     let v = vary(&s, "ground", "scale", "2.0,8.0", Level::O2);
     match &v.method {
         Method::FullRenders {
@@ -221,7 +207,7 @@ fn transparency_seen_by_camera_rays_falls_back_to_full_renders() {
 fn a_value_that_makes_the_material_transparent_is_rendered_in_full() {
     // MTL `d` is the opacity: at 1 the frame re-shades, at 0.5 the ordinary path must trace
     // behind the sphere, so that frame is a full render.
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let v = vary(&s, "glossy", "d", "1.0,0.5", Level::O2);
     match &v.method {
         Method::Reshaded { full_frames, .. } => assert_eq!(full_frames, &[1]),
@@ -265,7 +251,7 @@ impl FrameSink for Recorder {
 
 #[test]
 fn frames_are_delivered_one_by_one_after_the_inputs_are_known() {
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let values = parse_values("5,20,80").unwrap();
     let vary = |fail_at| {
         let mut sink = Recorder {

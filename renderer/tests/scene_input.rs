@@ -1,19 +1,12 @@
 //! Scene values that used to be dropped or let through silently: arrays with extra elements,
 //! OBJ geometry beyond the coordinate limit, OBJ files without faces.
 
+mod common;
+
+use common::*;
 use poxel_optimizer::Level;
-use poxel_renderer::prepare::{CompileOptions, Prepared};
 use poxel_renderer::{scene, SceneError};
 use std::path::{Path, PathBuf};
-
-fn load_err(text: &str) -> SceneError {
-    match scene::load_str(Path::new("bad.toml"), text) {
-        Ok(_) => panic!("the scene loaded:\n{text}"),
-        Err(e) => e,
-    }
-}
-
-const CAMERA: &str = "[camera]\nposition = [0.0, 0.0, -4.0]\nlook_at = [0.0, 0.0, 0.0]\n";
 
 #[test]
 fn arrays_with_extra_or_missing_elements_are_errors_with_their_line() {
@@ -55,11 +48,11 @@ fn arrays_with_extra_or_missing_elements_are_errors_with_their_line() {
     .unwrap();
 }
 
-/// A scratch directory with an OBJ file of `obj` text and a scene placing it with `transform`.
-fn obj_scene(name: &str, obj: &str, transform: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("poxel-scene-input-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+/// A scratch directory with an OBJ file of `obj` text and a scene placing it with
+/// `transform`, and the scene's path.
+fn obj_scene(obj: &str, transform: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = scratch();
+    let d = dir.path();
     std::fs::write(d.join("m.obj"), obj).unwrap();
     let scene = format!(
         "{CAMERA}[materials.m]\nshader = \"lambert()\"\n\n[[objects]]\ntype = \"obj\"\n\
@@ -67,18 +60,17 @@ fn obj_scene(name: &str, obj: &str, transform: &str) -> PathBuf {
     );
     let path = d.join("scene.toml");
     std::fs::write(&path, scene).unwrap();
-    path
+    (dir, path)
 }
 
 const TRIANGLE: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
 
 #[test]
 fn obj_vertices_and_transforms_beyond_the_coordinate_limit_are_errors() {
-    let far = obj_scene("far", "v 1e38 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n", "");
+    let (_far, far) = obj_scene("v 1e38 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n", "");
     let e = scene::load(&far).unwrap_err().to_string();
     assert!(e.contains("m.obj") && e.contains("coordinate limit"), "{e}");
-    let scaled = obj_scene(
-        "scaled",
+    let (_scaled, scaled) = obj_scene(
         "v 5e6 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n",
         "transform = { scale = 4.0 }",
     );
@@ -87,7 +79,7 @@ fn obj_vertices_and_transforms_beyond_the_coordinate_limit_are_errors() {
         e.contains("objects[0].transform") && e.contains("coordinate limit"),
         "{e}"
     );
-    let huge = obj_scene("huge", TRIANGLE, "transform = { scale = 1e30 }");
+    let (_huge, huge) = obj_scene(TRIANGLE, "transform = { scale = 1e30 }");
     let e = scene::load(&huge).unwrap_err().to_string();
     assert!(e.contains("objects[0].transform.scale"), "{e}");
     let sphere = format!(
@@ -99,14 +91,13 @@ fn obj_vertices_and_transforms_beyond_the_coordinate_limit_are_errors() {
         e.contains("objects[0]") && e.contains("coordinate limit"),
         "{e}"
     );
-    let moved = obj_scene(
-        "moved",
+    let (_moved, moved) = obj_scene(
         TRIANGLE,
         "transform = { translate = [9e6, 0.0, 0.0], scale = 2e6 }",
     );
     let e = scene::load(&moved).unwrap_err().to_string();
     assert!(e.contains("coordinate limit"), "{e}");
-    let fine = obj_scene("fine", TRIANGLE, "transform = { scale = 1e6 }");
+    let (_fine, fine) = obj_scene(TRIANGLE, "transform = { scale = 1e6 }");
     assert_eq!(scene::load(&fine).unwrap().triangles.len(), 1);
 }
 
@@ -120,7 +111,7 @@ fn an_obj_without_faces_is_an_error() {
             "root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1::/usr/sbin:/usr/sbin/nologin\n",
         ),
     ] {
-        let path = obj_scene(name, text, "");
+        let (_path, path) = obj_scene(text, "");
         let e = scene::load(&path).unwrap_err().to_string();
         assert!(e.contains("m.obj") && e.contains("no faces"), "{name}: {e}");
     }
@@ -128,15 +119,10 @@ fn an_obj_without_faces_is_an_error() {
 
 #[test]
 fn a_texture_that_is_a_directory_device_or_fifo_is_named_as_such() {
-    let d = std::env::temp_dir().join(format!("poxel-scene-input-tex-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+    let dir = scratch();
+    let d = dir.path();
     std::fs::create_dir_all(d.join("dir.png")).unwrap();
-    let fifo = d.join("fifo.png");
-    assert!(std::process::Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .unwrap()
-        .success());
+    mkfifo(&d.join("fifo.png"));
     for (name, expect) in [
         ("dir.png", "is a directory"),
         ("/dev/zero", "is not a regular file"),
@@ -151,10 +137,7 @@ fn a_texture_that_is_a_directory_device_or_fifo_is_named_as_such() {
         let path = d.join("scene.toml");
         std::fs::write(&path, text).unwrap();
         let s = scene::load(&path).unwrap();
-        let e = match Prepared::new(s, CompileOptions::level(Level::O2)) {
-            Ok(_) => panic!("{name}: the scene prepared"),
-            Err(e) => e.to_string(),
-        };
+        let e = prepare_err(s, Level::O2).to_string();
         assert!(e.contains(name) && e.contains(expect), "{name}: {e}");
     }
 }

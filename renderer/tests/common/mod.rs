@@ -1,12 +1,19 @@
-//! Shared test helpers: programs assembled by hand from VM ops (so renderer tests do not
-//! depend on the compiler), and small scene builders.
+//! What the renderer's tests share: programs assembled by hand from VM ops (so renderer tests
+//! need not depend on the compiler), scene snippets and loaders, preparation at a level, small
+//! render options, scratch directories and FIFOs, and the bits of an image.
 #![allow(dead_code)]
 
+use poxel_optimizer::Level;
+use poxel_renderer::film::Film;
+use poxel_renderer::prepare::{CompileOptions, Prepared};
 use poxel_renderer::scene;
-use poxel_renderer::{Renderer, Scene};
+use poxel_renderer::{RenderOptions, Renderer, Scene, SceneError};
 use poxel_vm::asm::{Assembler, LightLoop};
 use poxel_vm::{verify, FieldType, Op, Reg, RegType, Shape, VerifiedProgram};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// A camera on the −z axis looking at the origin, for scenes whose image does not matter.
+pub const CAMERA: &str = "[camera]\nposition = [0.0, 0.0, -4.0]\nlook_at = [0.0, 0.0, 0.0]\n";
 
 /// `C = emission; each light: [if visible] C += kd/π · Cl · max(dot(N, L), 0)`.
 pub fn lambert(shadowed: bool) -> VerifiedProgram {
@@ -191,6 +198,67 @@ pub fn load(text: &str, name: &str) -> Scene {
     scene::load_str(Path::new(name), text).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The error loading the scene `text` (as `bad.toml`) gives.
+pub fn load_err(text: &str) -> SceneError {
+    match scene::load_str(Path::new("bad.toml"), text) {
+        Ok(_) => panic!("the scene loaded:\n{text}"),
+        Err(e) => e,
+    }
+}
+
+/// The example scene `name` (`cornell_box.toml`).
+pub fn example(name: &str) -> Scene {
+    scene::load(&examples_dir().join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// `scene` compiled at `level` and prepared for rendering.
+pub fn prepare(scene: Scene, level: Level) -> Renderer {
+    Prepared::new(scene, CompileOptions::level(level))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .renderer
+}
+
+/// The error preparing `scene` at `level` gives.
+pub fn prepare_err(scene: Scene, level: Level) -> SceneError {
+    match Prepared::new(scene, CompileOptions::level(level)) {
+        Ok(_) => panic!("the scene prepared"),
+        Err(e) => e,
+    }
+}
+
+/// Render options for an image of `size` at `spp` samples per pixel, all else the default.
+pub fn small(size: (u32, u32), spp: u32) -> RenderOptions {
+    RenderOptions {
+        size: Some(size),
+        spp: Some(spp),
+        ..RenderOptions::default()
+    }
+}
+
+/// The bits of every pixel component, for comparisons that must be exact.
+pub fn bits(film: &Film) -> Vec<u32> {
+    film.pixels.iter().flatten().map(|c| c.to_bits()).collect()
+}
+
+/// A fresh scratch directory, removed when dropped.
+pub fn scratch() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+/// Makes a FIFO at `path`.
+pub fn mkfifo(path: &Path) {
+    let ok = std::process::Command::new("mkfifo")
+        .arg(path)
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(ok, "mkfifo {} failed", path.display());
+}
+
+/// The workspace's examples directory.
+pub fn examples_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/scenes")
+}
+
 /// A renderer running `program` for every material of `scene`.
 pub fn renderer_with(scene: Scene, program: impl Fn(usize) -> VerifiedProgram) -> Renderer {
     let programs = (0..scene.materials.len()).map(program).collect();
@@ -200,9 +268,4 @@ pub fn renderer_with(scene: Scene, program: impl Fn(usize) -> VerifiedProgram) -
 /// Register helper for tests that poke packets.
 pub fn reg(r: u16) -> Reg {
     Reg(r)
-}
-
-/// The workspace's examples directory.
-pub fn examples_dir() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/scenes")
 }
