@@ -1,10 +1,10 @@
 //! Lights as the shaders' light loop sees them: point, directional, quad area lights and
 //! emissive meshes (MTL `Ke` or a scene material's `emission`), each sampled per shading point.
 //!
-//! A sample returns `Cl`, the irradiance it delivers at normal incidence (API.md): for a point
-//! light `I / d²`; for an area light sampled uniformly over its area `A`,
-//! `Le · cos θ_light · A / d²` (the Monte Carlo estimate of its irradiance), zero from behind a
-//! one-sided emitter.
+//! A sample returns `Cl`, the irradiance it delivers at normal incidence (the light loop's
+//! `Cl` field; a shader multiplies it by the cosine at the receiver): for a point light
+//! `I / d²`; for an area light sampled uniformly over its area `A`, `Le · cos θ_light · A / d²`
+//! (the Monte Carlo estimate of its irradiance), zero from behind a one-sided emitter.
 
 use crate::budget::MemoryBudget;
 use crate::error::SceneError;

@@ -99,17 +99,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn mtl_source_follows_the_api_mapping() {
+    fn mtl_source_follows_the_documented_mapping() {
         let m = MtlMaterial {
             kd: [0.5, 0.25, 1.0],
-            ks: [0.0; 3],
-            ns: 10.0,
-            ni: 1.5,
-            d: 1.0,
-            ke: [0.0; 3],
-            illum: 2,
-            diffuse_texture: None,
-            normal_texture: None,
+            ..MtlMaterial::default()
         };
         assert_eq!(
             mtl_source(&m),

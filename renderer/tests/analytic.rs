@@ -1,4 +1,6 @@
-//! Whole-image checks against closed forms (REFERENCES.md), with hand-assembled programs.
+//! Whole-image checks against closed forms (each stated with its test), with hand-assembled
+//! programs: pbrt-v4's white furnace, the Lambert sphere's phase curve, a point light inside a
+//! sphere, single-scatter GGX albedo.
 
 mod common;
 
@@ -104,8 +106,8 @@ fn lambert_sphere_closed_form() {
 
 /// Inside a closed sphere of Lambertian ρ = 0.5 with a point light of intensity π at the
 /// centre, direct lighting gives E = π / r² on the wall, so radiance ρ/π · E = 0.5 for r = 1.
-/// (REFERENCES.md's "radiance 1 everywhere" includes the interreflections, which sum to a
-/// factor 1/(1−ρ) = 2; direct lighting alone must give exactly half of it.)
+/// (With the interreflections the radiance is 1 everywhere: they sum to a factor
+/// 1/(1−ρ) = 2; direct lighting alone must give exactly half of it.)
 #[test]
 fn point_light_inside_a_sphere() {
     let text = r#"
@@ -139,7 +141,8 @@ fn point_light_inside_a_sphere() {
 
 /// Single-scatter GGX (F = 1, height-correlated Smith) loses energy: in a uniform environment
 /// of radiance 1, std's `cook_torrance` with kd = 0 and ks = 1 shows its directional albedo,
-/// E(0°) = 0.6878 for α = 0.5 and 0.3069 for α = 1 (REFERENCES.md), never more than 1.
+/// E(0°) = 0.6878 for α = 0.5 and 0.3069 for α = 1 (computed independently by numerical
+/// integration), never more than 1.
 #[test]
 fn ggx_directional_albedo_in_a_furnace() {
     for (alpha, want) in [(0.5f32, 0.6878f32), (1.0, 0.3069)] {

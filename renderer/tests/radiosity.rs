@@ -1,5 +1,7 @@
-//! Radiosity against REFERENCES.md: analytic form factors (Howell C-11, C-14, the coaxial
-//! disk) within 1 %, reciprocity, and B = E/(1−ρ) in a closed uniform enclosure.
+//! Radiosity against closed forms: form factors of Howell's catalogue (Siegel & Howell,
+//! *Thermal Radiation Heat Transfer*: C-11 parallel opposed rectangles, C-14 perpendicular
+//! rectangles sharing an edge, the differential area to a coaxial disk, F = R²/(1+R²)) within
+//! 1 %, reciprocity and closure, and B = E/(1−ρ) in a closed uniform enclosure.
 
 mod common;
 

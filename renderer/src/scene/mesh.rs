@@ -447,15 +447,8 @@ fn default_material(b: &mut Builder) -> u32 {
         return id;
     }
     let m = MtlMaterial {
-        kd: [0.8; 3],
-        ks: [0.0; 3],
-        ns: 10.0,
-        ni: 1.5,
-        d: 1.0,
-        ke: [0.0; 3],
         illum: 1,
-        diffuse_texture: None,
-        normal_texture: None,
+        ..MtlMaterial::default()
     };
     let fields = mtl_fields(&m);
     b.push_material(MaterialSpec {
@@ -517,17 +510,18 @@ fn mtl_material(b: &mut Builder, dir: &Path, file_name: &str, m: &tobj::Material
         }
     };
     let diffuse_texture = texture("map_Kd", &m.diffuse_texture);
+    let default = MtlMaterial::default();
     let normal_texture = texture("map_Bump", &m.normal_texture);
     // Textures the mapping does not use are still checked, so a broken reference is reported.
     let _ = texture("map_Ka", &m.ambient_texture);
     let mtl = MtlMaterial {
-        kd: clean(m.diffuse, [0.8; 3]),
-        ks: clean(m.specular, [0.0; 3]),
-        ns: num(m.shininess, 10.0, 0.0, 10000.0),
-        ni: num(m.optical_density, 1.5, 1e-3, 100.0),
-        d: num(m.dissolve, 1.0, 0.0, 1.0),
-        ke: clean(m.emissive, [0.0; 3]),
-        illum: m.illumination_model.unwrap_or(2).min(10),
+        kd: clean(m.diffuse, default.kd),
+        ks: clean(m.specular, default.ks),
+        ns: num(m.shininess, default.ns, 0.0, 10000.0),
+        ni: num(m.optical_density, default.ni, 1e-3, 100.0),
+        d: num(m.dissolve, default.d, 0.0, 1.0),
+        ke: clean(m.emissive, default.ke),
+        illum: m.illumination_model.unwrap_or(default.illum).min(10),
         diffuse_texture,
         normal_texture,
     };

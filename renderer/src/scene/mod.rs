@@ -108,6 +108,24 @@ pub struct MtlMaterial {
     pub normal_texture: Option<PathBuf>,
 }
 
+impl Default for MtlMaterial {
+    /// What an MTL statement left out means: `Kd 0.8`, black `Ks` and `Ke`, `Ns 10`,
+    /// `Ni 1.5`, `d 1`, `illum 2`, no textures.
+    fn default() -> MtlMaterial {
+        MtlMaterial {
+            kd: [0.8; 3],
+            ks: [0.0; 3],
+            ns: 10.0,
+            ni: 1.5,
+            d: 1.0,
+            ke: [0.0; 3],
+            illum: 2,
+            diffuse_texture: None,
+            normal_texture: None,
+        }
+    }
+}
+
 /// Where a material's shader comes from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MaterialSource {
