@@ -97,6 +97,16 @@ fn obj_vertices_and_transforms_beyond_the_coordinate_limit_are_errors() {
     );
     let e = scene::load(&moved).unwrap_err().to_string();
     assert!(e.contains("coordinate limit"), "{e}");
+    let lamp = format!(
+        "{CAMERA}[materials.m]\nshader = \"emission()\"\nemission = [1.0, 1.0, 1.0]\n\
+         [[lights]]\ntype = \"quad\"\ncorner = [9e6, 0.0, 0.0]\nedge_u = [9e6, 0.0, 0.0]\n\
+         edge_v = [0.0, 1.0, 0.0]\nradiance = [1.0, 1.0, 1.0]\nmaterial = \"m\"\n"
+    );
+    let e = load_err(&lamp).to_string();
+    assert!(
+        e.contains("lights[0]") && e.contains("coordinate limit"),
+        "{e}"
+    );
     let (_fine, fine) = obj_scene(TRIANGLE, "transform = { scale = 1e6 }");
     assert_eq!(scene::load(&fine).unwrap().triangles.len(), 1);
 }

@@ -685,8 +685,10 @@ impl Builder {
                 if let Some(m) = material {
                     let id = self.material_id(&f("material"), m)?;
                     self.reserve_triangles(&format!("lights[{i}] (quad)"), 2)?;
+                    let first = self.triangles.len();
                     self.triangles
                         .extend(mesh::quad(corner, edge_u, edge_v, id));
+                    self.check_reach(&format!("lights[{i}]"), first)?;
                 }
                 Light::quad(
                     corner,
@@ -702,19 +704,24 @@ impl Builder {
     fn object(&mut self, i: usize, o: &schema::ObjectSection) -> Result<(), SceneError> {
         let first = self.triangles.len();
         self.add_object(i, o)?;
-        // Built-in shapes are checked whole: a centre and a radius, or a box and its
-        // transform, may each be in range while the surface is not.
-        if let Some(p) = self.triangles[first..]
+        self.check_reach(&format!("objects[{i}]"), first)
+    }
+
+    /// Checks the triangles from `first` on, which `field` made, whole: a centre and a radius,
+    /// a corner and its edges, or a box and its transform may each be in range while the
+    /// surface is not.
+    fn check_reach(&self, field: &str, first: usize) -> Result<(), SceneError> {
+        match self.triangles[first..]
             .iter()
             .flat_map(|t| t.p)
             .find(|&p| !mesh::within_limit(p))
         {
-            return Err(self.invalid(
-                format!("objects[{i}]"),
+            Some(p) => Err(self.invalid(
+                field,
                 format!("reaches {p}, beyond the coordinate limit (magnitude {MAX_COORDINATE:e})"),
-            ));
+            )),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     fn add_object(&mut self, i: usize, o: &schema::ObjectSection) -> Result<(), SceneError> {
