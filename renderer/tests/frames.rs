@@ -4,29 +4,16 @@
 
 mod common;
 
-use common::examples_dir;
+use common::*;
+use poxel_compiler::Value;
 use poxel_optimizer::Level;
-use poxel_renderer::film::{self, Film, Format};
-use poxel_renderer::{material, scene, RenderOptions, Renderer};
-
-fn prepare(name: &str, level: Level) -> Renderer {
-    let s = scene::load(&examples_dir().join(name)).unwrap_or_else(|e| panic!("{e}"));
-    material::prepare(s, level)
-        .unwrap_or_else(|e| panic!("{e}"))
-        .0
-}
-
-fn small(size: (u32, u32), spp: u32) -> RenderOptions {
-    RenderOptions {
-        size: Some(size),
-        spp: Some(spp),
-        ..RenderOptions::default()
-    }
-}
+use poxel_renderer::film::{self, Format};
+use poxel_renderer::prepare::{CompileOptions, Prepared};
+use poxel_renderer::RenderOptions;
 
 #[test]
 fn a_tile_renders_identically_alone_and_in_the_frame() {
-    let r = prepare("cornell_box.toml", Level::O0);
+    let r = prepare(example("cornell_box.toml"), Level::O0);
     let (full, _) = r.render(&small((40, 30), 4)).unwrap();
     let n = 4;
     let mut tiles = Vec::new();
@@ -49,8 +36,8 @@ fn a_tile_renders_identically_alone_and_in_the_frame() {
     assert_eq!(tiles.iter().map(|t| t.rows).sum::<u32>(), 30);
 
     // Merging the encoded bands gives the single render's file, byte for byte.
-    let dir = std::env::temp_dir().join(format!("poxel-merge-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = scratch();
+    let dir = tmp.path();
     for format in [Format::Png, Format::Exr] {
         let ext = if format == Format::Png { "png" } else { "exr" };
         let paths: Vec<_> = tiles
@@ -71,7 +58,7 @@ fn a_tile_renders_identically_alone_and_in_the_frame() {
 
 #[test]
 fn thread_count_does_not_change_the_image() {
-    let r = prepare("cornell_box.toml", Level::O0);
+    let r = prepare(example("cornell_box.toml"), Level::O0);
     let one = r
         .render(&RenderOptions {
             threads: Some(1),
@@ -89,10 +76,6 @@ fn thread_count_does_not_change_the_image() {
     assert_eq!(one, two);
 }
 
-fn bits(f: &Film) -> Vec<u32> {
-    f.pixels.iter().flatten().map(|x| x.to_bits()).collect()
-}
-
 #[test]
 fn every_example_renders_finite_and_identically_at_exact_levels() {
     let mut names: Vec<String> = std::fs::read_dir(examples_dir())
@@ -107,7 +90,7 @@ fn every_example_renders_finite_and_identically_at_exact_levels() {
     for name in &names {
         let mut reference: Option<Vec<u32>> = None;
         for level in [Level::O0, Level::O1, Level::O2] {
-            let r = prepare(name, level);
+            let r = prepare(example(name), level);
             let (film, stats) = r.render(&small((32, 32), 2)).unwrap();
             assert_eq!(
                 stats.nonfinite, 0,
@@ -129,8 +112,12 @@ fn o2_traces_no_shadow_ray_whose_answer_cannot_change_the_image() {
     // Lights behind a surface point (N·L ≤ 0) contribute ±0: at -O2 the renderer does not ask
     // whether they are visible (`narrow_visibility`), and the image keeps every bit.
     let options = small((48, 48), 2);
-    let (f0, s0) = prepare("spheres.toml", Level::O0).render(&options).unwrap();
-    let (f2, s2) = prepare("spheres.toml", Level::O2).render(&options).unwrap();
+    let (f0, s0) = prepare(example("spheres.toml"), Level::O0)
+        .render(&options)
+        .unwrap();
+    let (f2, s2) = prepare(example("spheres.toml"), Level::O2)
+        .render(&options)
+        .unwrap();
     assert!(bits(&f0) == bits(&f2), "-O2 changed the image");
     assert!(
         s2.rays * 10 < s0.rays * 9,
@@ -138,4 +125,39 @@ fn o2_traces_no_shadow_ray_whose_answer_cannot_change_the_image() {
         s2.rays,
         s0.rays
     );
+}
+
+#[test]
+fn a_recompiled_material_renders_as_a_fresh_preparation_and_shares_the_rest() {
+    let options = small((40, 24), 1);
+    let load = || example("textured.toml");
+    let mut prepared = Prepared::new(load(), CompileOptions::level(Level::O2)).unwrap();
+    let floor = (prepared.renderer.scene.materials.iter())
+        .position(|m| m.name == "floor")
+        .unwrap();
+    let held = prepared.renderer.scene.limits.memory.held();
+    let textures = prepared.renderer.textures.iter().count();
+    let grey = Value::Vec3([0.5; 3]);
+    prepared.set_param(floor, "a", grey.clone()).unwrap();
+    // The triangles, BVH and textures were not made again.
+    assert_eq!(prepared.renderer.scene.limits.memory.held(), held);
+    assert_eq!(prepared.renderer.textures.iter().count(), textures);
+    let mut scene = load();
+    scene.materials[floor].set_override("a", grey);
+    let fresh = Prepared::new(scene, CompileOptions::level(Level::O2)).unwrap();
+    let (shared, _) = prepared.renderer.render(&options).unwrap();
+    let (alone, _) = fresh.renderer.render(&options).unwrap();
+    assert!(bits(&shared) == bits(&alone), "the shared renderer differs");
+    let (before, _) = prepare(load(), Level::O2).render(&options).unwrap();
+    assert!(
+        bits(&shared) != bits(&before),
+        "the parameter changed nothing"
+    );
+    // Every material recompiled at -O0: the same image (-O2 is exact), nothing loaded again.
+    prepared
+        .recompile(CompileOptions::level(Level::O0))
+        .unwrap();
+    assert_eq!(prepared.renderer.scene.limits.memory.held(), held);
+    let (o0, _) = prepared.renderer.render(&options).unwrap();
+    assert!(bits(&o0) == bits(&alone), "-O0 differs from -O2");
 }

@@ -2,15 +2,19 @@
 //! of files a render reads, streamed rows, byte-reproducible PNG and EXR, band metadata and
 //! the checks of merge, and temporary files that never outlive a failed write.
 
-use poxel_optimizer::{Level, Options};
+mod common;
+
+use common::{mkfifo, prepare, scratch};
+use poxel_optimizer::Level;
 use poxel_renderer::film::{self, Band, Film, Format, ImageLayout, OutputTarget};
-use poxel_renderer::{material, scene, RenderOptions, Renderer, Scene, SceneError};
+use poxel_renderer::prepare::{CompileOptions, Compiled};
+use poxel_renderer::{scene, RenderOptions, Renderer, SceneError};
 use std::path::{Path, PathBuf};
 
 /// A scene reading every kind of input: a shader file importing another, a texture named by
 /// shader source, an OBJ with its MTL and the MTL's texture.
 fn scene_dir() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = scratch();
     let d = dir.path();
     let write = |name: &str, text: &str| std::fs::write(d.join(name), text).unwrap();
     let texture = |name: &str, rgb: [u8; 3]| {
@@ -49,9 +53,7 @@ fn scene_dir() -> tempfile::TempDir {
 
 fn prepared(dir: &Path) -> Renderer {
     let s = scene::load(&dir.join("scene.toml")).unwrap_or_else(|e| panic!("{e}"));
-    material::prepare(s, Level::O2)
-        .unwrap_or_else(|e| panic!("{e}"))
-        .0
+    prepare(s, Level::O2)
 }
 
 fn canonical(p: &Path) -> PathBuf {
@@ -62,9 +64,9 @@ fn canonical(p: &Path) -> PathBuf {
 fn the_input_list_holds_every_file_the_render_reads() {
     let dir = scene_dir();
     let d = dir.path();
-    let mut s: Scene = scene::load(&d.join("scene.toml")).unwrap();
-    let (programs, _) = material::compile_all(&mut s, &Options::level(Level::O2), true).unwrap();
-    let inputs: Vec<PathBuf> = s.inputs.iter().map(|p| canonical(p)).collect();
+    let s = scene::load(&d.join("scene.toml")).unwrap();
+    let compiled = Compiled::new(s, CompileOptions::level(Level::O2)).unwrap();
+    let inputs: Vec<PathBuf> = compiled.scene.inputs.iter().map(|p| canonical(p)).collect();
     for name in [
         "scene.toml",
         "quad.obj",
@@ -80,13 +82,14 @@ fn the_input_list_holds_every_file_the_render_reads() {
         );
     }
     // The list is what the prepared renderer keeps too.
-    let r = Renderer::from_programs(s.clone(), programs).unwrap();
-    assert_eq!(r.scene.inputs, s.inputs);
+    let expected = compiled.scene.inputs.clone();
+    let r = compiled.assemble().unwrap().renderer;
+    assert_eq!(r.scene.inputs, expected);
 }
 
 #[test]
 fn an_output_is_checked_before_any_work() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = scratch();
     let d = dir.path();
     // Missing directories are made.
     let t = OutputTarget::prepare(&d.join("a/b/x.png")).unwrap();
@@ -100,11 +103,7 @@ fn an_output_is_checked_before_any_work() {
     perm.set_readonly(true);
     std::fs::set_permissions(d.join("ro.png"), perm).unwrap();
     let fifo = d.join("fifo.png");
-    assert!(std::process::Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .unwrap()
-        .success());
+    mkfifo(&fifo);
     std::os::unix::fs::symlink(d.join("nowhere/x.png"), d.join("dangling.png")).unwrap();
     for (path, says) in [
         (d.join("x.jpg"), ".png or .exr"),
@@ -127,7 +126,7 @@ fn an_output_is_checked_before_any_work() {
 
 #[test]
 fn an_output_that_is_an_input_is_refused_whatever_the_path() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = scratch();
     let d = dir.path();
     std::fs::create_dir(d.join("sub")).unwrap();
     std::fs::write(d.join("in.png"), "input").unwrap();
@@ -182,7 +181,7 @@ fn temporaries(dir: &Path) -> Vec<String> {
 
 #[test]
 fn a_failed_write_leaves_the_old_file_and_no_temporary() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = scratch();
     let d = dir.path();
     let out = d.join("x.exr");
     std::fs::write(&out, "old").unwrap();
@@ -365,7 +364,7 @@ fn merging_bands_in_any_order_gives_the_single_render_and_bad_sets_are_refused()
             "{e}"
         );
         // A band of another split, and one of another frame size.
-        let other = tempfile::tempdir().unwrap();
+        let other = scratch();
         let thirds = write_bands(&r, &opts, 3, other.path(), ext);
         let e = fails(&[&bands[..4], &thirds[2..]].concat());
         assert!(names_file(&e, &thirds[2]), "{e:?}");

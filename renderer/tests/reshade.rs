@@ -4,27 +4,16 @@
 
 mod common;
 
-use common::examples_dir;
+use common::*;
 use poxel_compiler::Value;
-use poxel_optimizer::{Level, Options};
+use poxel_optimizer::Level;
 use poxel_renderer::film::Film;
+use poxel_renderer::prepare::CompileOptions;
 use poxel_renderer::reshade::{
-    parse_values, render_varying, render_varying_into, with_override, Frame, FrameKind, FrameSink,
-    Method, Varied,
+    parse_values, render_varying, render_varying_into, Frame, FrameKind, FrameSink,
+    FullRenderReason, Method, Varied,
 };
-use poxel_renderer::{material, scene, RenderOptions, Scene, SceneError};
-
-fn load(name: &str) -> Scene {
-    scene::load(&examples_dir().join(name)).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn small(size: (u32, u32), spp: u32) -> RenderOptions {
-    RenderOptions {
-        size: Some(size),
-        spp: Some(spp),
-        ..RenderOptions::default()
-    }
-}
+use poxel_renderer::{Scene, SceneError};
 
 /// A full render of `scene` with `material.param = value`, compiled at `level`.
 fn full(scene: &Scene, material: &str, param: &str, value: &Value, level: Level) -> Film {
@@ -33,17 +22,17 @@ fn full(scene: &Scene, material: &str, param: &str, value: &Value, level: Level)
         .iter()
         .position(|m| m.name == material)
         .expect("material exists");
-    let s = with_override(scene, mi, param, value);
-    let (r, _) =
-        material::prepare_with(s, &Options::level(level), true).unwrap_or_else(|e| panic!("{e}"));
+    let mut s = scene.clone();
+    s.materials[mi].set_override(param, value.clone());
+    let r = prepare(s, level);
     r.render(&small((48, 32), 2)).unwrap().0
 }
 
 fn vary(scene: &Scene, material: &str, param: &str, values: &str, level: Level) -> Varied {
     let values = parse_values(values).unwrap();
     render_varying(
-        scene,
-        &Options::level(level),
+        scene.clone(),
+        &CompileOptions::level(level),
         material,
         param,
         &values,
@@ -83,7 +72,7 @@ fn assert_frames_equal_full_renders(
 
 #[test]
 fn cornell_ambient_intensity_frames_equal_full_renders() {
-    let s = load("cornell_box.toml");
+    let s = example("cornell_box.toml");
     // A plain number for a colour parameter means a grey.
     let v = vary(&s, "white", "intensity", "0,0.02,0.3", Level::O2);
     assert!(
@@ -97,7 +86,7 @@ fn cornell_ambient_intensity_frames_equal_full_renders() {
 
 #[test]
 fn phong_exponent_and_marble_vein_frames_equal_full_renders() {
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let v = vary(&s, "glossy", "ns", "5,20.0,320", Level::O2);
     // The glossy material writes `opacity` (MTL `d` = 1): opaque, so every frame re-shades.
     let Method::Reshaded { full_frames, .. } = &v.method else {
@@ -117,18 +106,18 @@ fn phong_exponent_and_marble_vein_frames_equal_full_renders() {
 #[test]
 fn frames_at_o0_equal_full_renders_at_o0() {
     // The split is optimized at -O2 at least; -O2 is exact, so -O0 references agree.
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let v = vary(&s, "glossy", "ns", "8,60", Level::O0);
     assert_frames_equal_full_renders(&s, "glossy", "ns", &v, Level::O0);
 }
 
 #[test]
 fn a_parameter_that_selects_code_cannot_be_split() {
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let values = parse_values("1,2").unwrap();
     let err = render_varying(
-        &s,
-        &Options::level(Level::O2),
+        s,
+        &CompileOptions::level(Level::O2),
         "glossy",
         "illum",
         &values,
@@ -143,11 +132,11 @@ fn a_parameter_that_selects_code_cannot_be_split() {
 
 #[test]
 fn bad_requests_give_clear_errors() {
-    let s = load("reshade.toml");
-    let opts = Options::level(Level::O2);
+    let s = example("reshade.toml");
+    let opts = CompileOptions::level(Level::O2);
     let run = |m: &str, p: &str, v: &str| {
         render_varying(
-            &s,
+            s.clone(),
             &opts,
             m,
             p,
@@ -182,7 +171,7 @@ fn bad_requests_give_clear_errors() {
 #[test]
 fn scenes_with_secondary_rays_fall_back_to_full_renders() {
     // spheres.toml has a mirror and a glass sphere: the varied wall is also seen in them.
-    let s = load("spheres.toml");
+    let s = example("spheres.toml");
     let name = s
         .materials
         .iter()
@@ -192,7 +181,9 @@ fn scenes_with_secondary_rays_fall_back_to_full_renders() {
         .clone();
     let v = vary(&s, &name, "kd", "0.1:0.1:0.8,0.8:0.1:0.1", Level::O2);
     match &v.method {
-        Method::FullRenders { reason } => assert!(reason.contains("secondary rays"), "{reason}"),
+        Method::FullRenders {
+            reason: FullRenderReason::Traces(m),
+        } => assert!(m.ends_with("Sphere"), "{m}"),
         m => panic!("{m:?}"),
     }
     assert_frames_equal_full_renders(&s, &name, "kd", &v, Level::O2);
@@ -201,10 +192,12 @@ fn scenes_with_secondary_rays_fall_back_to_full_renders() {
 #[test]
 fn transparency_seen_by_camera_rays_falls_back_to_full_renders() {
     // invisible.toml: camera rays pass through an invisible and a half-transparent sphere.
-    let s = load("invisible.toml");
+    let s = example("invisible.toml");
     let v = vary(&s, "ground", "scale", "2.0,8.0", Level::O2);
     match &v.method {
-        Method::FullRenders { reason } => assert!(reason.contains("transparent"), "{reason}"),
+        Method::FullRenders {
+            reason: FullRenderReason::Transparency,
+        } => {}
         m => panic!("{m:?}"),
     }
     assert_frames_equal_full_renders(&s, "ground", "scale", &v, Level::O2);
@@ -214,7 +207,7 @@ fn transparency_seen_by_camera_rays_falls_back_to_full_renders() {
 fn a_value_that_makes_the_material_transparent_is_rendered_in_full() {
     // MTL `d` is the opacity: at 1 the frame re-shades, at 0.5 the ordinary path must trace
     // behind the sphere, so that frame is a full render.
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let v = vary(&s, "glossy", "d", "1.0,0.5", Level::O2);
     match &v.method {
         Method::Reshaded { full_frames, .. } => assert_eq!(full_frames, &[1]),
@@ -258,7 +251,7 @@ impl FrameSink for Recorder {
 
 #[test]
 fn frames_are_delivered_one_by_one_after_the_inputs_are_known() {
-    let s = load("reshade.toml");
+    let s = example("reshade.toml");
     let values = parse_values("5,20,80").unwrap();
     let vary = |fail_at| {
         let mut sink = Recorder {
@@ -267,8 +260,8 @@ fn frames_are_delivered_one_by_one_after_the_inputs_are_known() {
             fail_at,
         };
         let r = render_varying_into(
-            &s,
-            &Options::level(Level::O2),
+            s.clone(),
+            &CompileOptions::level(Level::O2),
             "glossy",
             "ns",
             &values,

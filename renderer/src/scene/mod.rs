@@ -17,7 +17,9 @@ pub mod schema;
 use crate::budget::{Limits, Size};
 use crate::camera::Camera;
 use crate::error::SceneError;
+use crate::lights::{self, Light};
 use glam::{Vec2, Vec3};
+use poxel_compiler::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -44,23 +46,6 @@ pub struct Triangle {
     pub uv: Option<[Vec2; 3]>,
     /// Index into [`Scene::materials`].
     pub material: u32,
-}
-
-/// A shader parameter value given by the scene (converted to the compiler's `Value`).
-#[derive(Clone, Debug, PartialEq)]
-pub enum ParamValue {
-    /// A float.
-    Float(f32),
-    /// An integer.
-    Int(i32),
-    /// A boolean.
-    Bool(bool),
-    /// Two floats.
-    Vec2([f32; 2]),
-    /// Three floats (also a colour).
-    Vec3([f32; 3]),
-    /// A string (file names are resolved against the scene's directory).
-    Str(String),
 }
 
 /// The material fields (group M) the renderer fills before a material's program runs.
@@ -100,7 +85,7 @@ impl MaterialFields {
     }
 }
 
-/// An MTL material, to be mapped onto std shaders (API.md).
+/// An MTL material, to be mapped onto std shaders (`docs/scenes.md`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MtlMaterial {
     /// `Kd`.
@@ -123,6 +108,24 @@ pub struct MtlMaterial {
     pub normal_texture: Option<PathBuf>,
 }
 
+impl Default for MtlMaterial {
+    /// What an MTL statement left out means: `Kd 0.8`, black `Ks` and `Ke`, `Ns 10`,
+    /// `Ni 1.5`, `d 1`, `illum 2`, no textures.
+    fn default() -> MtlMaterial {
+        MtlMaterial {
+            kd: [0.8; 3],
+            ks: [0.0; 3],
+            ns: 10.0,
+            ni: 1.5,
+            d: 1.0,
+            ke: [0.0; 3],
+            illum: 2,
+            diffuse_texture: None,
+            normal_texture: None,
+        }
+    }
+}
+
 /// Where a material's shader comes from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MaterialSource {
@@ -132,15 +135,16 @@ pub enum MaterialSource {
     Mtl(MtlMaterial),
 }
 
-/// A material as the scene specifies it; `material::compile_material` turns it into a program.
+/// A material as the scene specifies it; [`crate::prepare`] compiles it into a program.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MaterialSpec {
     /// Its name (scene name, or `file.obj:mtlname` for MTL materials).
     pub name: String,
     /// The shader.
     pub source: MaterialSource,
-    /// Parameter overrides.
-    pub overrides: Vec<(String, ParamValue)>,
+    /// Overrides of the top-level shaders' parameters (`params`); a string names a file
+    /// relative to the scene's directory.
+    pub overrides: Vec<(String, Value)>,
     /// The bytes of the `shader` string (with its quotes) in the scene file, for a material
     /// the scene file defines.
     pub shader_span: Option<std::ops::Range<usize>>,
@@ -148,41 +152,12 @@ pub struct MaterialSpec {
     pub fields: MaterialFields,
 }
 
-/// An explicit light of the scene.
-#[derive(Clone, Debug, PartialEq)]
-pub enum LightSpec {
-    /// A point light.
-    Point {
-        /// Position.
-        position: Vec3,
-        /// Intensity.
-        intensity: Vec3,
-    },
-    /// A directional light.
-    Directional {
-        /// Unit direction the light travels.
-        direction: Vec3,
-        /// Irradiance at normal incidence.
-        irradiance: Vec3,
-    },
-    /// A uniform environment.
-    Environment {
-        /// Radiance from every direction.
-        radiance: Vec3,
-    },
-    /// A quad area light.
-    Quad {
-        /// A corner.
-        corner: Vec3,
-        /// First edge.
-        edge_u: Vec3,
-        /// Second edge.
-        edge_v: Vec3,
-        /// Emitted radiance.
-        radiance: Vec3,
-        /// Emits on both faces.
-        two_sided: bool,
-    },
+impl MaterialSpec {
+    /// Binds parameter `param` to `value`, replacing an override of it.
+    pub fn set_override(&mut self, param: &str, value: Value) {
+        self.overrides.retain(|(name, _)| name != param);
+        self.overrides.push((param.to_string(), value));
+    }
 }
 
 /// Radiosity settings.
@@ -226,8 +201,10 @@ pub struct Scene {
     pub settings: Settings,
     /// The camera.
     pub camera: Camera,
-    /// Explicit lights (emissive surfaces become lights when the scene is prepared).
-    pub lights: Vec<LightSpec>,
+    /// Every light, as the renderer samples it: the explicit lights in file order, then one
+    /// mesh light per emissive material (the material's surfaces). Every light loop visits
+    /// all of them.
+    pub lights: Vec<Light>,
     /// Materials, indexed by [`Triangle::material`].
     pub materials: Vec<MaterialSpec>,
     /// Shader files to compile with the std library.
@@ -239,7 +216,7 @@ pub struct Scene {
     /// The text of the scene file (diagnostics about its shader strings quote it).
     pub text: std::sync::Arc<str>,
     /// Every file read to make the scene: the scene file, OBJ and MTL files, the textures
-    /// MTL files name; [`crate::material::compile_all`] adds the shader files with what they
+    /// MTL files name; [`crate::prepare::Compiled::new`] adds the shader files with what they
     /// import and the textures the programs name. An output must be none of them.
     pub inputs: Vec<PathBuf>,
     /// What preparing and rendering the scene may use; its memory budget holds the
@@ -328,6 +305,23 @@ pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, S
         b.object(i, o)?;
     }
     let shader_files = file.shaders.iter().map(|s| dir.join(s)).collect();
+    lights.extend(lights::mesh_lights(
+        &b.materials,
+        &b.triangles,
+        &mut b.limits.memory,
+        path,
+    )?);
+    // Every light loop visits every light: more than a loop may run cannot be rendered.
+    if lights.len() > MAX_LIGHTS {
+        return Err(SceneError::invalid(
+            path,
+            "lights",
+            format!(
+                "the scene has {} lights (explicit ones and one per emissive material); at most {MAX_LIGHTS} are supported",
+                lights.len()
+            ),
+        ));
+    }
     // Vec growth may have left up to twice the room; the budget holds what is kept.
     b.triangles.shrink_to_fit();
     let scene = Scene {
@@ -344,17 +338,6 @@ pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, S
         inputs: b.inputs,
         limits: b.limits,
     };
-    // Every light loop visits every light: more than a loop may run cannot be rendered.
-    let lights = crate::lights::collect(&scene).len();
-    if lights > MAX_LIGHTS {
-        return Err(SceneError::invalid(
-            path,
-            "lights",
-            format!(
-                "the scene has {lights} lights (explicit ones and one per emissive material); at most {MAX_LIGHTS} are supported"
-            ),
-        ));
-    }
     Ok(scene)
 }
 
@@ -600,7 +583,7 @@ impl Builder {
         }))
     }
 
-    fn param(&self, field: &str, v: &toml::Value) -> Result<ParamValue, SceneError> {
+    fn param(&self, field: &str, v: &toml::Value) -> Result<Value, SceneError> {
         let num = |x: &toml::Value| -> Option<f32> {
             match x {
                 toml::Value::Float(f) => Some(*f as f32),
@@ -609,21 +592,21 @@ impl Builder {
             }
         };
         let value = match v {
-            toml::Value::Float(f) => ParamValue::Float(self.finite(field, [*f as f32])?[0]),
+            toml::Value::Float(f) => Value::Float(self.finite(field, [*f as f32])?[0]),
             toml::Value::Integer(i) => {
-                ParamValue::Int(i32::try_from(*i).map_err(|_| {
+                Value::Int(i32::try_from(*i).map_err(|_| {
                     self.invalid(field, format!("{i} does not fit a 32-bit integer"))
                 })?)
             }
-            toml::Value::Boolean(b) => ParamValue::Bool(*b),
-            toml::Value::String(s) => ParamValue::Str(s.clone()),
+            toml::Value::Boolean(b) => Value::Bool(*b),
+            toml::Value::String(s) => Value::Str(s.clone()),
             toml::Value::Array(a) if a.len() == 2 || a.len() == 3 => {
                 let xs: Option<Vec<f32>> = a.iter().map(num).collect();
                 let xs = xs.ok_or_else(|| self.invalid(field, "array elements must be numbers"))?;
                 if xs.len() == 2 {
-                    ParamValue::Vec2(self.finite(field, [xs[0], xs[1]])?)
+                    Value::Vec2(self.finite(field, [xs[0], xs[1]])?)
                 } else {
-                    ParamValue::Vec3(self.finite(field, [xs[0], xs[1], xs[2]])?)
+                    Value::Vec3(self.finite(field, [xs[0], xs[1], xs[2]])?)
                 }
             }
             _ => {
@@ -665,24 +648,24 @@ impl Builder {
         })
     }
 
-    fn light(&mut self, i: usize, l: &schema::LightSection) -> Result<LightSpec, SceneError> {
+    fn light(&mut self, i: usize, l: &schema::LightSection) -> Result<Light, SceneError> {
         let f = |n: &str| format!("lights[{i}].{n}");
         Ok(match l {
             schema::LightSection::Point {
                 position,
                 intensity,
-            } => LightSpec::Point {
+            } => Light::Point {
                 position: self.vec3(&f("position"), *position)?,
                 intensity: self.colour(&f("intensity"), *intensity)?,
             },
             schema::LightSection::Directional {
                 direction,
                 irradiance,
-            } => LightSpec::Directional {
-                direction: self.direction(&f("direction"), *direction)?,
-                irradiance: self.colour(&f("irradiance"), *irradiance)?,
-            },
-            schema::LightSection::Environment { radiance } => LightSpec::Environment {
+            } => Light::directional(
+                self.direction(&f("direction"), *direction)?,
+                self.colour(&f("irradiance"), *irradiance)?,
+            ),
+            schema::LightSection::Environment { radiance } => Light::Environment {
                 radiance: self.colour(&f("radiance"), *radiance)?,
             },
             schema::LightSection::Quad {
@@ -702,16 +685,18 @@ impl Builder {
                 if let Some(m) = material {
                     let id = self.material_id(&f("material"), m)?;
                     self.reserve_triangles(&format!("lights[{i}] (quad)"), 2)?;
+                    let first = self.triangles.len();
                     self.triangles
                         .extend(mesh::quad(corner, edge_u, edge_v, id));
+                    self.check_reach(&format!("lights[{i}]"), first)?;
                 }
-                LightSpec::Quad {
+                Light::quad(
                     corner,
                     edge_u,
                     edge_v,
-                    radiance: self.colour(&f("radiance"), *radiance)?,
-                    two_sided: *two_sided,
-                }
+                    self.colour(&f("radiance"), *radiance)?,
+                    *two_sided,
+                )
             }
         })
     }
@@ -719,19 +704,24 @@ impl Builder {
     fn object(&mut self, i: usize, o: &schema::ObjectSection) -> Result<(), SceneError> {
         let first = self.triangles.len();
         self.add_object(i, o)?;
-        // Built-in shapes are checked whole: a centre and a radius, or a box and its
-        // transform, may each be in range while the surface is not.
-        if let Some(p) = self.triangles[first..]
+        self.check_reach(&format!("objects[{i}]"), first)
+    }
+
+    /// Checks the triangles from `first` on, which `field` made, whole: a centre and a radius,
+    /// a corner and its edges, or a box and its transform may each be in range while the
+    /// surface is not.
+    fn check_reach(&self, field: &str, first: usize) -> Result<(), SceneError> {
+        match self.triangles[first..]
             .iter()
             .flat_map(|t| t.p)
             .find(|&p| !mesh::within_limit(p))
         {
-            return Err(self.invalid(
-                format!("objects[{i}]"),
+            Some(p) => Err(self.invalid(
+                field,
                 format!("reaches {p}, beyond the coordinate limit (magnitude {MAX_COORDINATE:e})"),
-            ));
+            )),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     fn add_object(&mut self, i: usize, o: &schema::ObjectSection) -> Result<(), SceneError> {
@@ -849,9 +839,9 @@ impl Builder {
         let scale = match &t.scale {
             None => Vec3::ONE,
             Some(v) => match self.param(&format!("{field}.scale"), v)? {
-                ParamValue::Float(s) => Vec3::splat(s),
-                ParamValue::Int(s) => Vec3::splat(s as f32),
-                ParamValue::Vec3(s) => Vec3::from(s),
+                Value::Float(s) => Vec3::splat(s),
+                Value::Int(s) => Vec3::splat(s as f32),
+                Value::Vec3(s) => Vec3::from(s),
                 _ => {
                     return Err(
                         self.invalid(format!("{field}.scale"), "expected a number or [x, y, z]")
