@@ -11,4 +11,5 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../std/procedural.pxl"),
     ),
     ("<std>/mtl.pxl", include_str!("../std/mtl.pxl")),
+    ("<std>/pathtrace.pxl", include_str!("../std/pathtrace.pxl")),
 ];

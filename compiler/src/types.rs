@@ -38,7 +38,7 @@ impl Type {
             Type::Vec2 => 2,
             Type::Vec3 | Type::Color => 3,
             Type::Vec4 => 4,
-            Type::Light => 7,
+            Type::Light => 8,
             Type::Str | Type::Shader | Type::Error => 0,
         }
     }

@@ -133,7 +133,7 @@ fn v3(x: &[f32]) -> [&[f32]; 3] {
 }
 
 fn service(op: Opcode, a: &[&[f32]], width: usize, host: &mut dyn Host) -> Comps {
-    let mut o = [[0.0f32]; 7];
+    let mut o = [[0.0f32]; 8];
     match op {
         Opcode::Visible => {
             let mut vis = [false];
@@ -148,9 +148,22 @@ fn service(op: Opcode, a: &[&[f32]], width: usize, host: &mut dyn Host) -> Comps
             let [x, y, z, ..] = &mut o;
             host.radiosity(&[true], v3(a[0]), v3(a[1]), [x, y, z]);
         }
+        Opcode::RadiosityIndirect => {
+            let [x, y, z, ..] = &mut o;
+            host.radiosity_indirect(&[true], v3(a[0]), v3(a[1]), [x, y, z]);
+        }
+        Opcode::Bounce => {
+            let [x, y, z, ..] = &mut o;
+            host.bounce(&[true], v3(a[0]), v3(a[1]), v3(a[2]), &a[3][..1], [x, y, z]);
+        }
+        Opcode::LightPdf => host.light_pdf(&[true], &mut o[0]),
+        Opcode::Sample => {
+            let [x, y, z, ..] = &mut o;
+            host.sample(&[true], &a[0][..1], [x, y, z]);
+        }
         Opcode::LightCount => o[0][0] = host.light_count() as f32,
         Opcode::LightSample => {
-            let [l0, l1, l2, c0, c1, c2, d] = &mut o;
+            let [l0, l1, l2, c0, c1, c2, d, pdf] = &mut o;
             host.light_sample(
                 &[true],
                 &a[0][..1],
@@ -159,6 +172,7 @@ fn service(op: Opcode, a: &[&[f32]], width: usize, host: &mut dyn Host) -> Comps
                 [l0, l1, l2],
                 [c0, c1, c2],
                 d,
+                pdf,
             );
         }
         // `fma`: a fused multiply-add, only at -O3; the reference needs it only to check the

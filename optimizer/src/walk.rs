@@ -13,7 +13,14 @@ use poxel_compiler::types::Type;
 pub fn is_service(op: Opcode) -> bool {
     matches!(
         op,
-        Opcode::Visible | Opcode::Trace | Opcode::Radiosity | Opcode::LightSample
+        Opcode::Visible
+            | Opcode::Trace
+            | Opcode::Bounce
+            | Opcode::Radiosity
+            | Opcode::RadiosityIndirect
+            | Opcode::LightSample
+            | Opcode::LightPdf
+            | Opcode::Sample
     )
 }
 

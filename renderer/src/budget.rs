@@ -378,9 +378,9 @@ pub fn op_nanoseconds(program: &poxel_vm::Program, op: &Op) -> u64 {
         | Op::Exp { s, .. }
         | Op::Log { s, .. } => TRANSCENDENTAL_NS * n(s),
         Op::Texture { .. } => TEXTURE_NS,
-        Op::Visible { .. } | Op::Trace { .. } => RAY_NS * 64,
+        Op::Visible { .. } | Op::Trace { .. } | Op::Bounce { .. } => RAY_NS * 64,
         Op::LightSample { .. } => LIGHT_SAMPLE_NS,
-        Op::Radiosity { .. } => RADIOSITY_NS,
+        Op::Radiosity { .. } | Op::RadiosityIndirect { .. } => RADIOSITY_NS,
         _ => PLAIN_NS,
     }
 }
@@ -503,13 +503,14 @@ impl Renderer {
         use crate::shade::Worker;
         let camera = self.scene.camera.with_size(width, height);
         let side = (PILOT_SAMPLES as f64).sqrt() as u32;
+        let seed = self.scene.settings.seed;
         let mut queries = Vec::with_capacity((side * side) as usize);
         for j in 0..side {
             for i in 0..side {
                 let x = ((2 * i + 1) as u64 * width as u64 / (2 * side) as u64) as u32;
                 let y = y0 + ((2 * j + 1) as u64 * (y1 - y0) as u64 / (2 * side) as u64) as u32;
                 let s = (j * side + i) % spp;
-                queries.push(crate::render::camera_query(&camera, x, y, s, spp));
+                queries.push(crate::render::camera_query(&camera, (x, y), s, spp, seed));
             }
         }
         let mut worker = Worker::default();

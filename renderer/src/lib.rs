@@ -23,8 +23,11 @@
 //! The integrator is what the shaders make of it: the renderer provides direct light samples
 //! (`light()`/`visible()`), secondary rays (`trace()`), textures and radiosity; shaders such as
 //! std's `mirror`/`glass` call `trace`, so reflections and refractions are as deep as
-//! `max_depth` allows. There is no implicit path tracing of diffuse interreflection; the
-//! radiosity solution provides it for the shaders that ask for it.
+//! `max_depth` allows. Global illumination is a shader too: std's path-tracing shaders
+//! (`compiler/std/pathtrace.pxl`) sample a direction from the BSDF with the sampler
+//! (`sample()`) and follow it with `bounce()`, whose hits weigh the light they find on
+//! emitters against light sampling (`ray_pdf`, `light_pdf()`); the radiosity solution is
+//! the other way, for the shaders that ask for it.
 #![deny(missing_docs)]
 
 pub mod budget;
@@ -71,6 +74,9 @@ pub struct Renderer {
     pub dynamic: bool,
     /// A distance beyond the whole scene (the distance of directional lights).
     pub far: f32,
+    /// The summed radiance of the scene's environment lights (the part of the background
+    /// that light sampling also finds).
+    pub environment: glam::Vec3,
     /// Seconds spent building the BVH and solving radiosity.
     pub prepare_seconds: PrepareSeconds,
 }

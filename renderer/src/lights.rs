@@ -5,6 +5,13 @@
 //! `Cl` field; a shader multiplies it by the cosine at the receiver): for a point light
 //! `I / d²`; for an area light sampled uniformly over its area `A`, `Le · cos θ_light · A / d²`
 //! (the Monte Carlo estimate of its irradiance), zero from behind a one-sided emitter.
+//!
+//! Each sample also carries the solid-angle density of its direction (the light loop's
+//! `Lpdf`), which a path tracer needs to weigh light samples against the directions its BSDF
+//! sampling finds the same light by (multiple importance sampling): `d² / (cos θ_light · A)`
+//! for area lights, `cos θ / π` for the environment, `+∞` for point and directional lights
+//! (no sampled direction ever finds them). [`Light::pdf_of_point`] gives the same density for
+//! a point a ray found on an emitter.
 
 use crate::budget::MemoryBudget;
 use crate::error::SceneError;
@@ -89,6 +96,19 @@ pub struct LightSample {
     pub cl: Vec3,
     /// Distance to the sampled point.
     pub dist: f32,
+    /// Solid-angle density of `l` (0 where `cl` is zero for want of a direction, `+∞` for
+    /// lights no sampled direction can find).
+    pub pdf: f32,
+}
+
+impl LightSample {
+    /// No light: a light at the point itself or seen from behind.
+    pub const NONE: LightSample = LightSample {
+        l: Vec3::ZERO,
+        cl: Vec3::ZERO,
+        dist: 0.0,
+        pdf: 0.0,
+    };
 }
 
 impl Light {
@@ -144,7 +164,12 @@ impl Light {
                 } else {
                     Vec3::ZERO
                 };
-                LightSample { l, cl, dist }
+                LightSample {
+                    l,
+                    cl,
+                    dist,
+                    pdf: f32::INFINITY,
+                }
             }
             Light::Directional {
                 to_light,
@@ -153,14 +178,14 @@ impl Light {
                 l: *to_light,
                 cl: *irradiance,
                 dist: far,
+                pdf: f32::INFINITY,
             },
             Light::Environment { radiance } => {
                 let n = n.normalize_or_zero();
                 if n == Vec3::ZERO || !n.is_finite() {
                     return LightSample {
-                        l: Vec3::ZERO,
-                        cl: Vec3::ZERO,
                         dist: far,
+                        ..LightSample::NONE
                     };
                 }
                 // Cosine-weighted direction (Malley's method) in the frame of n.
@@ -171,12 +196,20 @@ impl Light {
                 let z = (1.0 - u[0]).max(0.0).sqrt();
                 let l = (t * x + b * y + n * z).normalize();
                 let cos = n.dot(l);
-                let cl = if cos > 1e-6 {
-                    *radiance * (std::f32::consts::PI / cos)
+                let (cl, pdf) = if cos > 1e-6 {
+                    (
+                        *radiance * (std::f32::consts::PI / cos),
+                        cos / std::f32::consts::PI,
+                    )
                 } else {
-                    Vec3::ZERO
+                    (Vec3::ZERO, 0.0)
                 };
-                LightSample { l, cl, dist: far }
+                LightSample {
+                    l,
+                    cl,
+                    dist: far,
+                    pdf,
+                }
             }
             Light::Quad {
                 corner,
@@ -217,12 +250,82 @@ impl Light {
 }
 
 fn area_sample(l: Vec3, dist: f32, cos: f32, area: f32, radiance: Vec3) -> LightSample {
-    let cl = if cos > 0.0 && dist > 0.0 {
-        radiance * (cos * area / (dist * dist))
+    if cos > 0.0 && dist > 0.0 {
+        LightSample {
+            l,
+            cl: radiance * (cos * area / (dist * dist)),
+            dist,
+            pdf: area_pdf(dist, cos, area),
+        }
     } else {
-        Vec3::ZERO
-    };
-    LightSample { l, cl, dist }
+        LightSample {
+            l,
+            dist,
+            ..LightSample::NONE
+        }
+    }
+}
+
+/// The solid-angle density of a point chosen uniformly on an area `area`, seen at distance
+/// `dist` under the cosine `cos` at the emitter: `d² / (cos · A)` (0 from behind).
+fn area_pdf(dist: f32, cos: f32, area: f32) -> f32 {
+    if cos > 0.0 && area > 0.0 {
+        dist * dist / (cos * area)
+    } else {
+        0.0
+    }
+}
+
+impl Light {
+    /// The solid-angle density with which [`Light::sample`] picks, from a point at distance
+    /// `dist`, a point of this light whose emitting side is seen under the cosine `cos` (the
+    /// density a ray that found the point by other means is weighed against). `+∞` for lights
+    /// no ray can hit; for the environment, see [`Light::environment_pdf`].
+    pub fn pdf_of_point(&self, dist: f32, cos: f32) -> f32 {
+        match self {
+            Light::Point { .. } | Light::Directional { .. } => f32::INFINITY,
+            Light::Environment { .. } => 0.0,
+            Light::Quad {
+                area, two_sided, ..
+            } => area_pdf(dist, if *two_sided { cos.abs() } else { cos }, *area),
+            Light::Mesh { area, .. } => area_pdf(dist, cos, *area),
+        }
+    }
+
+    /// The density with which the environment light samples direction `dir` from a point
+    /// with normal `n`: `cos θ / π` (0 below the horizon).
+    pub fn environment_pdf(n: Vec3, dir: Vec3) -> f32 {
+        let n = n.normalize_or_zero();
+        let cos = n.dot(dir);
+        if cos > 1e-6 {
+            cos / std::f32::consts::PI
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The index in `lights` (as [`mesh_lights`] appends them, after the scene's own lights and
+/// in material order) of the mesh light of `material`'s surfaces, if it emits.
+pub fn mesh_light_of(lights: &[Light], material: u32) -> Option<usize> {
+    let first = lights.partition_point(|l| !matches!(l, Light::Mesh { .. }));
+    let mesh = &lights[first..];
+    let found = mesh.binary_search_by_key(&material, |l| match l {
+        Light::Mesh { material, .. } => *material,
+        _ => u32::MAX,
+    });
+    found.ok().map(|i| first + i)
+}
+
+/// The summed radiance of the environment lights among `lights`.
+pub fn environment_radiance(lights: &[Light]) -> Vec3 {
+    lights
+        .iter()
+        .map(|l| match l {
+            Light::Environment { radiance } => *radiance,
+            _ => Vec3::ZERO,
+        })
+        .sum()
 }
 
 /// Bytes a mesh light keeps per emissive triangle: the triangle and its cumulative area.
@@ -317,6 +420,9 @@ mod tests {
         };
         let s = l.sample(Vec3::ZERO, Vec3::Y, [0.5, 0.5, 0.0], 10.0);
         assert!((s.cl.x - 1e-4).abs() < 1e-8, "{}", s.cl);
+        // Area sampling's density in solid angle, d² / (cos · A), and Cl = Le / pdf.
+        assert!((s.pdf - 1e4).abs() < 1e-2, "{}", s.pdf);
+        assert_eq!(l.pdf_of_point(1.0, 1.0), s.pdf);
         // From above the quad sees its back: nothing.
         assert_eq!(
             l.sample(Vec3::new(0.0, 2.0, 0.0), Vec3::Y, [0.5; 3], 10.0)
@@ -364,6 +470,8 @@ mod tests {
             panic!("{lights:?}")
         };
         assert_eq!((*material, tris.len(), *area), (1, 2, 1.0));
+        assert_eq!(mesh_light_of(&lights, 1), Some(0));
+        assert_eq!(mesh_light_of(&lights, 0), None);
         let mut small = MemoryBudget::new(EMITTER_BYTES);
         let e = mesh_lights(&materials, &triangles, &mut small, path).unwrap_err();
         assert!(matches!(e, SceneError::MemoryLimit { .. }), "{e}");

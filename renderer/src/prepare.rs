@@ -491,6 +491,7 @@ impl Renderer {
                 radiosity: 0.0,
             },
             far: 4.0 * (radius + centre.abs().max_element()) + 1.0,
+            environment: crate::lights::environment_radiance(&scene.lights),
             scene,
             geometry,
             materials,

@@ -335,6 +335,7 @@ impl Renderer {
         let per_batch = (RAYS_PER_BATCH / npix).max(1) as u32;
         let mut queries = Vec::with_capacity(npix * per_batch as usize);
         let mut radiance = Vec::new();
+        let seed = self.scene.settings.seed;
         let mut s0 = 0;
         while s0 < spp {
             let s1 = (s0 + per_batch).min(spp);
@@ -342,7 +343,7 @@ impl Renderer {
             for s in s0..s1 {
                 for y in y0..y1 {
                     for x in x0..x1 {
-                        queries.push(camera_query(camera, x, y, s, spp));
+                        queries.push(camera_query(camera, (x, y), s, spp, seed));
                     }
                 }
             }
@@ -356,14 +357,16 @@ impl Renderer {
 }
 
 /// The camera ray of sample `s` of `spp` of pixel `(x, y)`, with its own random stream.
-pub(crate) fn camera_query(camera: &Camera, x: u32, y: u32, s: u32, spp: u32) -> RayQuery {
-    let mut rng = Rng::for_sample(x, y, s);
+pub(crate) fn camera_query(
+    camera: &Camera,
+    (x, y): (u32, u32),
+    s: u32,
+    spp: u32,
+    seed: u64,
+) -> RayQuery {
+    let mut rng = Rng::for_sample(x, y, s, seed);
     let (jx, jy) = stratified(s, spp, &mut rng);
-    RayQuery {
-        ray: camera.ray(x as f32 + jx, y as f32 + jy),
-        rng,
-        layers: 0,
-    }
+    RayQuery::new(camera.ray(x as f32 + jx, y as f32 + jy), rng)
 }
 
 /// Adds a batch's radiance (whole samples of a tile's pixels, sample-major) into the tile's

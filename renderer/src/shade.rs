@@ -27,6 +27,7 @@
 
 use crate::camera::DiffRay;
 use crate::geometry::{offset_origin, Hit};
+use crate::lights::{Light, LightSample};
 use crate::radiosity::Part;
 use crate::sampling::Rng;
 use crate::scene::{MaterialFields, Triangle};
@@ -104,6 +105,7 @@ pub struct FieldRegs {
     duvdx: Option<Reg>,
     duvdy: Option<Reg>,
     backface: Option<Reg>,
+    ray_pdf: Option<Reg>,
     kd: Option<Reg>,
     ks: Option<Reg>,
     roughness: Option<Reg>,
@@ -150,6 +152,7 @@ impl FieldRegs {
                 "duvdx" => f.duvdx = r,
                 "duvdy" => f.duvdy = r,
                 "backface" => f.backface = r,
+                "ray_pdf" => f.ray_pdf = r,
                 "kd" => f.kd = r,
                 "ks" => f.ks = r,
                 "roughness" => f.roughness = r,
@@ -206,8 +209,9 @@ impl Material {
     ) -> Material {
         let regs = FieldRegs::of(program.program());
         let services = program.program().services();
-        let traces =
-            program.weighted_cost_bound(|op| matches!(op, poxel_vm::Op::Trace { .. }) as u64);
+        let traces = program.weighted_cost_bound(|op| {
+            matches!(op, poxel_vm::Op::Trace { .. } | poxel_vm::Op::Bounce { .. }) as u64
+        });
         let may_be_transparent = fields.opacity < 1.0 || writes_opacity_below_one(&program);
         Material {
             name: name.into(),
@@ -248,6 +252,26 @@ pub struct RayQuery {
     pub rng: Rng,
     /// Transparent layers passed so far.
     pub layers: u8,
+    /// The solid-angle density with which a shader's `bounce` sampled the ray's direction
+    /// (the hit's `ray_pdf`): `+∞` for camera rays and `trace`, which no light sampling
+    /// competes with, and 0 for a `bounce` that leaves emitters to light sampling.
+    pub pdf: f32,
+    /// The weight of the environment's light in the radiance of the ray if it escapes (1
+    /// but for `bounce`, whose escaping rays compete with the environment light's samples).
+    pub escape_weight: f32,
+}
+
+impl RayQuery {
+    /// A ray from a camera or from `trace`, with its random stream.
+    pub fn new(ray: DiffRay, rng: Rng) -> RayQuery {
+        RayQuery {
+            ray,
+            rng,
+            layers: 0,
+            pdf: f32::INFINITY,
+            escape_weight: 1.0,
+        }
+    }
 }
 
 /// Counters and timers of one worker, summed over workers at the end.
@@ -387,6 +411,7 @@ impl Behind {
             },
             rng: rng.fork(),
             layers: q.layers + 1,
+            ..*q
         });
     }
 }
@@ -402,6 +427,14 @@ struct LaneInfo {
     triangle: u32,
     b1: f32,
     b2: f32,
+    /// Distance from the ray's origin to the hit.
+    t: f32,
+    /// Cosine between the geometric normal facing the ray and the direction back along it.
+    cos: f32,
+    /// The ray's `ray_pdf`.
+    ray_pdf: f32,
+    /// The ray's sampler key (`sampling::sample_dimensions`).
+    key: u64,
     rng: Rng,
     dpdx: Vec3,
     dpdy: Vec3,
@@ -618,11 +651,22 @@ impl Renderer {
                     let m = self.scene.triangles[h.triangle as usize].material as usize;
                     buckets[m.min(nmat.saturating_sub(1))].push(i as u32);
                 }
-                None => out[i] = self.scene.settings.background,
+                None => out[i] = self.escaped(q),
             }
             hits.push(h);
         }
         (hits, buckets)
+    }
+
+    /// The radiance of ray `q` that hits nothing: the background, in which the environment
+    /// lights' part is weighted by the ray's [`RayQuery::escape_weight`].
+    fn escaped(&self, q: &RayQuery) -> Vec3 {
+        let background = self.scene.settings.background;
+        if q.escape_weight == 1.0 {
+            return background;
+        }
+        let env = self.environment;
+        (background - env).max(Vec3::ZERO) + env * q.escape_weight
     }
 
     /// Shades the rays of `batch` listed in `bucket`, which hit material `m`, packet by packet
@@ -730,6 +774,10 @@ impl Renderer {
             triangle: hit.triangle,
             b1: hit.b1,
             b2: hit.b2,
+            t: hit.t,
+            cos: s.ng.dot(-q.ray.dir),
+            ray_pdf: q.pdf,
+            key: q.rng.key(),
             rng: rng.fork(),
             dpdx: s.dpdx,
             dpdy: s.dpdy,
@@ -811,6 +859,7 @@ impl Renderer {
         put(p, r.opacity, lane, &[f.opacity]);
         put(p, r.emission, lane, &f.emission);
         put(p, r.depth, lane, &[depth as f32]);
+        put(p, r.ray_pdf, lane, &[q.pdf]);
     }
 }
 
@@ -821,6 +870,126 @@ struct PacketHost<'a> {
     material: usize,
     lanes: &'a mut [LaneInfo],
     depth: u32,
+}
+
+impl PacketHost<'_> {
+    /// Part `part` of the radiosity solution at each active lane's hit point, on the side the
+    /// ray sees (black without a solution).
+    fn radiosity_part(&mut self, active: &[bool], part: Part, out: Vec3LanesMut) {
+        let [or, og, ob] = out;
+        for i in 0..self.lanes.len().min(active.len()) {
+            if !active[i] {
+                continue;
+            }
+            let lane = &self.lanes[i];
+            let b = match &self.renderer.radiosity {
+                Some(sol) => {
+                    let side = if lane.backface {
+                        crate::radiosity::BACK
+                    } else {
+                        crate::radiosity::FRONT
+                    };
+                    sol.lookup(lane.triangle, lane.b1, lane.b2, side, part)
+                }
+                None => Vec3::ZERO,
+            };
+            or[i] = b.x;
+            og[i] = b.y;
+            ob[i] = b.z;
+        }
+    }
+
+    /// Secondary rays from `o` along `dir` (`trace`, or `bounce` with the normal and density
+    /// of each sampled direction), within the depth limit and the ray budget, shaded one level
+    /// deeper: their radiance into `out`.
+    fn spawn(
+        &mut self,
+        active: &[bool],
+        o: Vec3Lanes,
+        dir: Vec3Lanes,
+        sampled: Option<(Vec3Lanes, &[f32])>,
+        out: Vec3LanesMut,
+    ) {
+        let n = self.lanes.len().min(active.len());
+        let [or, og, ob] = out;
+        let mut which = Vec::new();
+        let mut weights = Vec::new();
+        let mut trees = Vec::new();
+        let mut queries = Vec::new();
+        let budget = self.renderer.scene.limits.rays;
+        let traces = self.renderer.materials[self.material].traces;
+        for i in 0..n {
+            if !active[i] {
+                continue;
+            }
+            or[i] = 0.0;
+            og[i] = 0.0;
+            ob[i] = 0.0;
+            let pos = Vec3::new(o[0][i], o[1][i], o[2][i]);
+            let d = Vec3::new(dir[0][i], dir[1][i], dir[2][i]).normalize_or_zero();
+            if self.depth + 1 > self.renderer.scene.settings.max_depth
+                || d == Vec3::ZERO
+                || !d.is_finite()
+                || !pos.is_finite()
+            {
+                continue;
+            }
+            let lane = &mut self.lanes[i];
+            // The ray budget of the lane's tree.
+            let traced = &mut self.worker.tree_rays[lane.tree as usize];
+            if *traced >= budget.max {
+                continue;
+            }
+            let p = budget.survival(*traced, traces);
+            if p < 1.0 && lane.rng.next_f32() >= p {
+                continue;
+            }
+            *traced += 1;
+            which.push(i);
+            weights.push(p);
+            trees.push(lane.tree);
+            let ray = DiffRay {
+                origin: offset_origin(pos, lane.ng, d),
+                dir: d,
+                dodx: lane.dpdx,
+                dody: lane.dpdy,
+                dddx: lane.dddx,
+                dddy: lane.dddy,
+            };
+            let mut query = RayQuery::new(ray, lane.rng.fork());
+            if let Some((n, pdf)) = sampled {
+                // NaN densities count as "left to light sampling" (the comparison fails).
+                let pdf = if pdf[i] > 0.0 { pdf[i] } else { 0.0 };
+                let n = Vec3::new(n[0][i], n[1][i], n[2][i]);
+                query.pdf = pdf;
+                query.escape_weight = power_heuristic(pdf, Light::environment_pdf(n, d));
+            }
+            queries.push(query);
+        }
+        if queries.is_empty() {
+            return;
+        }
+        let mut radiance = vec![Vec3::ZERO; queries.len()];
+        self.renderer
+            .shade_tree_rays(self.worker, &queries, &trees, self.depth + 1, &mut radiance);
+        for ((&i, c), &p) in which.iter().zip(radiance).zip(&weights) {
+            // Within the budget p is 1 and the radiance is kept as it is.
+            let c = if p < 1.0 { c / p } else { c };
+            or[i] = c.x;
+            og[i] = c.y;
+            ob[i] = c.z;
+        }
+    }
+}
+
+/// The power heuristic (β = 2) weight of a strategy of density `a` against one of density
+/// `b`: `a² / (a² + b²)`, 1 when `a` is infinite or `b` is 0 (and `a` is not), 0 when `a` is 0.
+pub fn power_heuristic(a: f32, b: f32) -> f32 {
+    if a == 0.0 {
+        return 0.0;
+    }
+    let r = b / a;
+    1.0 / (1.0 + r * r)
 }
 
 impl Host for PacketHost<'_> {
@@ -885,95 +1054,74 @@ impl Host for PacketHost<'_> {
     }
 
     fn trace(&mut self, active: &[bool], o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
-        let n = self.lanes.len().min(active.len());
-        let [or, og, ob] = out;
-        let mut which = Vec::new();
-        let mut weights = Vec::new();
-        let mut trees = Vec::new();
-        let mut queries = Vec::new();
-        let budget = self.renderer.scene.limits.rays;
-        let traces = self.renderer.materials[self.material].traces;
-        for i in 0..n {
-            if !active[i] {
-                continue;
-            }
-            or[i] = 0.0;
-            og[i] = 0.0;
-            ob[i] = 0.0;
-            let pos = Vec3::new(o[0][i], o[1][i], o[2][i]);
-            let d = Vec3::new(dir[0][i], dir[1][i], dir[2][i]).normalize_or_zero();
-            if self.depth + 1 > self.renderer.scene.settings.max_depth
-                || d == Vec3::ZERO
-                || !d.is_finite()
-                || !pos.is_finite()
-            {
-                continue;
-            }
-            let lane = &mut self.lanes[i];
-            // The ray budget of the lane's tree.
-            let traced = &mut self.worker.tree_rays[lane.tree as usize];
-            if *traced >= budget.max {
-                continue;
-            }
-            let p = budget.survival(*traced, traces);
-            if p < 1.0 && lane.rng.next_f32() >= p {
-                continue;
-            }
-            *traced += 1;
-            which.push(i);
-            weights.push(p);
-            trees.push(lane.tree);
-            queries.push(RayQuery {
-                ray: DiffRay {
-                    origin: offset_origin(pos, lane.ng, d),
-                    dir: d,
-                    dodx: lane.dpdx,
-                    dody: lane.dpdy,
-                    dddx: lane.dddx,
-                    dddy: lane.dddy,
-                },
-                rng: lane.rng.fork(),
-                layers: 0,
-            });
-        }
-        if queries.is_empty() {
-            return;
-        }
-        let mut radiance = vec![Vec3::ZERO; queries.len()];
-        self.renderer
-            .shade_tree_rays(self.worker, &queries, &trees, self.depth + 1, &mut radiance);
-        for ((&i, c), &p) in which.iter().zip(radiance).zip(&weights) {
-            // Within the budget p is 1 and the radiance is kept as it is.
-            let c = if p < 1.0 { c / p } else { c };
-            or[i] = c.x;
-            og[i] = c.y;
-            ob[i] = c.z;
-        }
+        self.spawn(active, o, dir, None, out);
+    }
+
+    fn bounce(
+        &mut self,
+        active: &[bool],
+        o: Vec3Lanes,
+        dir: Vec3Lanes,
+        n: Vec3Lanes,
+        pdf: &[f32],
+        out: Vec3LanesMut,
+    ) {
+        self.spawn(active, o, dir, Some((n, pdf)), out);
     }
 
     /// The solution at the lane's hit point (the position and normal the shader passes are
     /// not needed: the hit's triangle and barycentrics locate the patch exactly).
     fn radiosity(&mut self, active: &[bool], _p: Vec3Lanes, _n: Vec3Lanes, out: Vec3LanesMut) {
-        let [or, og, ob] = out;
+        self.radiosity_part(active, Part::All, out);
+    }
+
+    /// The indirect part of the solution at the lane's hit point (as for `radiosity`).
+    fn radiosity_indirect(
+        &mut self,
+        active: &[bool],
+        _p: Vec3Lanes,
+        _n: Vec3Lanes,
+        out: Vec3LanesMut,
+    ) {
+        self.radiosity_part(active, Part::Indirect, out);
+    }
+
+    /// The density with which light sampling from the ray's origin picks the hit point: from
+    /// the mesh light of the packet's material (0 if its material is no light, and not needed
+    /// — so 0 — for rays no light sampling competes with).
+    fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
+        let lights = &self.renderer.scene.lights;
+        let light = crate::lights::mesh_light_of(lights, self.material as u32).map(|i| &lights[i]);
         for i in 0..self.lanes.len().min(active.len()) {
             if !active[i] {
                 continue;
             }
             let lane = &self.lanes[i];
-            let b = match &self.renderer.radiosity {
-                Some(sol) => {
-                    let side = if lane.backface {
-                        crate::radiosity::BACK
-                    } else {
-                        crate::radiosity::FRONT
-                    };
-                    sol.lookup(lane.triangle, lane.b1, lane.b2, side, Part::All)
+            out[i] = match light {
+                Some(light) if lane.ray_pdf.is_finite() => {
+                    // The emitting side is the winding normal's: seen from behind, no density.
+                    let cos = if lane.backface { -lane.cos } else { lane.cos };
+                    light.pdf_of_point(lane.t, cos)
                 }
-                None => Vec3::ZERO,
+                _ => 0.0,
             };
-            or[i] = b.x;
-            og[i] = b.y;
-            ob[i] = b.z;
+        }
+    }
+
+    /// Dimensions of the lane's sampler: [`crate::sampling::sample_dimensions`] of the lane's
+    /// ray (a dimension is the integer part of `dim`, negative or non-finite ones count as 0).
+    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+        let [x, y, z] = out;
+        for i in 0..self.lanes.len().min(active.len()) {
+            if !active[i] {
+                continue;
+            }
+            // `as` saturates: NaN gives 0, huge values the largest dimension.
+            let d = dim[i].max(0.0) as u32;
+            let u = crate::sampling::sample_dimensions(self.lanes[i].key, d);
+            x[i] = u[0];
+            y[i] = u[1];
+            z[i] = u[2];
         }
     }
 
@@ -990,6 +1138,7 @@ impl Host for PacketHost<'_> {
         l: Vec3LanesMut,
         cl: Vec3LanesMut,
         dist: &mut [f32],
+        pdf: &mut [f32],
     ) {
         let [lx, ly, lz] = l;
         let [cr, cg, cb] = cl;
@@ -1008,11 +1157,7 @@ impl Host for PacketHost<'_> {
             let nor = Vec3::new(n[0][i], n[1][i], n[2][i]);
             let s = match light {
                 Some(light) if pos.is_finite() => light.sample(pos, nor, u, far),
-                _ => crate::lights::LightSample {
-                    l: Vec3::ZERO,
-                    cl: Vec3::ZERO,
-                    dist: 0.0,
-                },
+                _ => LightSample::NONE,
             };
             lx[i] = s.l.x;
             ly[i] = s.l.y;
@@ -1021,6 +1166,7 @@ impl Host for PacketHost<'_> {
             cg[i] = s.cl.y;
             cb[i] = s.cl.z;
             dist[i] = s.dist;
+            pdf[i] = s.pdf;
         }
     }
 }

@@ -22,6 +22,7 @@ fn patch(a: Vec3, b: Vec3, c: Vec3) -> Patch {
         rho: Vec3::ZERO,
         emission: Vec3::ZERO,
         vertices: [0; 3],
+        shoots: true,
     }
 }
 

@@ -106,6 +106,7 @@ impl Host for StressHost {
         l: Vec3LanesMut,
         cl: Vec3LanesMut,
         dist: &mut [f32],
+        pdf: &mut [f32],
     ) {
         let [lx, ly, lz] = l;
         let [cr, cg, cb] = cl;
@@ -128,6 +129,64 @@ impl Host for StressHost {
             } else {
                 0.0
             };
+            // Point lights: no sampled direction finds them.
+            pdf[i] = f32::INFINITY;
+        }
+    }
+
+    fn bounce(
+        &mut self,
+        active: &[bool],
+        o: Vec3Lanes,
+        dir: Vec3Lanes,
+        n: Vec3Lanes,
+        pdf: &[f32],
+        out: Vec3LanesMut,
+    ) {
+        for (c, v) in out.into_iter().enumerate() {
+            for (i, x) in v.iter_mut().enumerate().take(active.len()) {
+                let inputs = [
+                    c as f32, o[0][i], o[1][i], o[2][i], dir[0][i], dir[1][i], dir[2][i], n[0][i],
+                    n[1][i], n[2][i], pdf[i],
+                ];
+                *x = hashed(self.seed, &inputs) * 4.0;
+            }
+        }
+    }
+
+    /// A constant: the call has no inputs to hash.
+    fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
+        out[..active.len()].fill(2.0);
+    }
+
+    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+        for (c, v) in out.into_iter().enumerate() {
+            for (i, x) in v.iter_mut().enumerate().take(active.len()) {
+                *x = hashed(self.seed, &[dim[i], c as f32]);
+            }
+        }
+    }
+
+    fn radiosity_indirect(
+        &mut self,
+        active: &[bool],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        out: Vec3LanesMut,
+    ) {
+        for (c, v) in out.into_iter().enumerate() {
+            for (i, x) in v.iter_mut().enumerate().take(active.len()) {
+                let inputs = [
+                    c as f32 + 3.0,
+                    p[0][i],
+                    p[1][i],
+                    p[2][i],
+                    n[0][i],
+                    n[1][i],
+                    n[2][i],
+                ];
+                *x = hashed(self.seed, &inputs) * 0.5;
+            }
         }
     }
 }

@@ -207,10 +207,14 @@ impl Assembler {
             b: count,
         });
         self.loop_if(more);
+        // The sample's density is for multiple importance sampling, which these loops do not
+        // do: it goes to a temporary.
+        let pdf = self.temp();
         self.push(Op::LightSample {
             l: regs.l,
             cl: regs.cl,
             dist: regs.dist,
+            pdf,
             index: regs.index,
             p: regs.p,
             n: regs.n,

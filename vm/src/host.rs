@@ -67,8 +67,10 @@ pub trait Host {
     }
 
     /// Samples light `index[i]` (an integer-valued float) as seen from `p` with normal `n`:
-    /// writes the unit direction to the sampled point, the light arriving (`Cl`) and the
-    /// distance to it.
+    /// writes the unit direction to the sampled point, the light arriving (`Cl`), the
+    /// distance to it and the solid-angle density of the direction (`+Inf` for lights a
+    /// direction cannot find, such as point and directional lights). This default (no lights)
+    /// writes zeros, the density included.
     #[allow(clippy::too_many_arguments)]
     fn light_sample(
         &mut self,
@@ -79,11 +81,62 @@ pub trait Host {
         l: Vec3LanesMut,
         cl: Vec3LanesMut,
         dist: &mut [f32],
+        pdf: &mut [f32],
     ) {
         let _ = (active, index, p, n);
         for c in l.into_iter().chain(cl) {
             c.fill(0.0);
         }
         dist.fill(0.0);
+        pdf.fill(0.0);
+    }
+
+    /// A secondary ray the shader sampled: radiance arriving at `o` from direction `dir`,
+    /// where `dir` was drawn with solid-angle density `pdf` about the normal `n`. A host with
+    /// light sampling weights the light the ray finds on emitters against it (multiple
+    /// importance sampling); this default traces it as [`Host::trace`] does.
+    fn bounce(
+        &mut self,
+        active: &[bool],
+        o: Vec3Lanes,
+        dir: Vec3Lanes,
+        n: Vec3Lanes,
+        pdf: &[f32],
+        out: Vec3LanesMut,
+    ) {
+        let _ = (n, pdf);
+        self.trace(active, o, dir, out);
+    }
+
+    /// The solid-angle density with which light sampling, from the origin of the ray that hit
+    /// the shaded point, picks that point (0 where the point is on no light).
+    fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
+        let _ = active;
+        out.fill(0.0);
+    }
+
+    /// Dimensions `dim[i]`, `dim[i] + 1` and `dim[i] + 2` of the lane's sample: numbers in
+    /// `[0, 1)`, the same whenever the same dimension is asked for. This default answers the
+    /// middle of the unit cube.
+    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+        let _ = (active, dim);
+        for c in out {
+            c.fill(0.5);
+        }
+    }
+
+    /// The indirect part of the radiosity solution at the shaded point `p` with normal `n`:
+    /// the light that arrived there after at least one reflection.
+    fn radiosity_indirect(
+        &mut self,
+        active: &[bool],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        out: Vec3LanesMut,
+    ) {
+        let _ = (active, p, n);
+        for c in out {
+            c.fill(0.0);
+        }
     }
 }

@@ -510,10 +510,33 @@ macro_rules! for_each_op {
                     nan: "none: an exact count",
                     => handler(host_calls::light_count);
                 /// Samples light `index` from `p` with normal `n`: `l` unit direction to the
-                /// light, `cl` the light arriving, `dist` the distance to the sampled point.
-                LightSample = "light" { l: V3D, cl: V3D, dist: F1D, index: F1S, p: V3S, n: V3S }
+                /// light, `cl` the light arriving, `dist` the distance to the sampled point,
+                /// `pdf` the solid-angle density of `l` (+Inf for point and directional lights).
+                LightSample = "light" { l: V3D, cl: V3D, dist: F1D, pdf: F1D, index: F1S, p: V3S, n: V3S }
                     nan: "the host's",
                     => handler(host_calls::light_sample);
+                /// `d = bounce(o, dir, n, pdf)`: like `trace`, for a direction the shader
+                /// sampled with solid-angle density `pdf` about the normal `n`: light the ray
+                /// finds on emitters is weighted against light sampling (multiple importance
+                /// sampling, power heuristic).
+                Bounce = "bounce" { d: V3D, o: V3S, dir: V3S, n: V3S, pdf: F1S }
+                    nan: "the host's",
+                    => handler(host_calls::bounce);
+                /// `d = light_pdf()`: the solid-angle density with which light sampling from
+                /// the ray's origin picks the shaded point (0 where the point is on no light).
+                LightPdf = "lightpdf" { d: F1D }
+                    nan: "the host's",
+                    => handler(host_calls::light_pdf);
+                /// `d = sample(dim)`: three numbers in `[0, 1)`, dimensions `dim`, `dim + 1`
+                /// and `dim + 2` of the lane's sample (the same for the same `dim`).
+                Sample = "sample" { d: V3D, dim: F1S }
+                    nan: "the host's",
+                    => handler(host_calls::sample);
+                /// `d = radiosity_indirect(p, n)`: the indirect part of the radiosity solution
+                /// at the shaded point (light reflected at least once before it arrived).
+                RadiosityIndirect = "radind" { d: V3D, p: V3S, n: V3S }
+                    nan: "the host's",
+                    => handler(host_calls::radiosity_indirect);
             }
             codegen {
                 /// `d = a` (component-wise copy).
@@ -686,22 +709,25 @@ impl Services {
     pub const TEXTURE: Services = Services(1);
     /// `visible()` (shadow rays).
     pub const VISIBLE: Services = Services(2);
-    /// `trace()` (secondary rays).
+    /// `trace()` and `bounce()` (secondary rays).
     pub const TRACE: Services = Services(4);
-    /// `radiosity()`.
+    /// `radiosity()` and `radiosity_indirect()`.
     pub const RADIOSITY: Services = Services(8);
-    /// The light loop: `nlights` and `light`.
+    /// The light loop: `nlights` and `light`, and `lightpdf`.
     pub const LIGHTS: Services = Services(16);
+    /// The sampler: `sample`.
+    pub const SAMPLER: Services = Services(32);
 
     /// No service.
     pub const NONE: Services = Services(0);
     /// Every service with its name.
-    pub const ALL: [(Services, &'static str); 5] = [
+    pub const ALL: [(Services, &'static str); 6] = [
         (Services::TEXTURE, "texture"),
         (Services::VISIBLE, "visible"),
         (Services::TRACE, "trace"),
         (Services::RADIOSITY, "radiosity"),
         (Services::LIGHTS, "lights"),
+        (Services::SAMPLER, "sampler"),
     ];
 
     /// True if every service in `other` is in `self`.
@@ -728,9 +754,12 @@ impl Op {
         match self {
             Op::Texture { .. } => Services::TEXTURE,
             Op::Visible { .. } => Services::VISIBLE,
-            Op::Trace { .. } => Services::TRACE,
-            Op::Radiosity { .. } => Services::RADIOSITY,
-            Op::LightCount { .. } | Op::LightSample { .. } => Services::LIGHTS,
+            Op::Trace { .. } | Op::Bounce { .. } => Services::TRACE,
+            Op::Radiosity { .. } | Op::RadiosityIndirect { .. } => Services::RADIOSITY,
+            Op::LightCount { .. } | Op::LightSample { .. } | Op::LightPdf { .. } => {
+                Services::LIGHTS
+            }
+            Op::Sample { .. } => Services::SAMPLER,
             _ => Services::NONE,
         }
     }

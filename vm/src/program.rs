@@ -116,6 +116,8 @@ builtins! {
     "Cl": Color, 'L', "light arriving from the current light sample";
     "Ldist": Float, 'L', "distance to the current light sample";
     "light": Int, 'L', "index of the current light";
+    "Lpdf": Float, 'L', "solid-angle density of the current light sample's direction (+inf for point and directional lights)";
+    "ray_pdf": Float, 'G', "solid-angle density of the sampled direction that made the ray (`bounce`); +inf for camera rays and `trace`";
     "C": Color, 'C', "the result colour (radiance towards the viewer)";
     "depth": Int, 'C', "ray depth (0 for camera rays)";
 }

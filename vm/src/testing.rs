@@ -95,9 +95,12 @@ impl Host for TestHost {
         l: Vec3LanesMut,
         cl: Vec3LanesMut,
         dist: &mut [f32],
+        pdf: &mut [f32],
     ) {
         self.calls[4] += 1;
         let n = active.len();
+        // Point lights: no direction finds them.
+        pdf[..n].fill(f32::INFINITY);
         // The light loop gives every lane the same index: one light for the whole packet.
         let first = index.first().map_or(0, |i| i.to_bits());
         if index[..n]
@@ -128,6 +131,32 @@ impl Host for TestHost {
             [lx[i], ly[i], lz[i]] = s.l;
             [cr[i], cg[i], cb[i]] = s.cl;
             dist[i] = s.dist;
+        }
+    }
+
+    /// The fractional parts of `(dim + c) · φ⁻¹ + ½` for components `c` = 0, 1, 2: a pure
+    /// function of the dimension, spread over `[0, 1)`.
+    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+        for (c, o) in out.into_iter().enumerate() {
+            for i in 0..active.len() {
+                let x = (dim[i] + c as f32) * 0.618_034 + 0.5;
+                let f = x - x.floor();
+                o[i] = if f < 1.0 { f } else { 0.0 };
+            }
+        }
+    }
+
+    /// Half of [`TestHost::radiosity`].
+    fn radiosity_indirect(
+        &mut self,
+        active: &[bool],
+        _p: Vec3Lanes,
+        _n: Vec3Lanes,
+        out: Vec3LanesMut,
+    ) {
+        self.calls[3] += 1;
+        for (c, o) in out.into_iter().enumerate() {
+            o[..active.len()].fill(self.radiosity[c] * 0.5);
         }
     }
 }
@@ -292,6 +321,14 @@ impl<H> Recorder<H> {
     pub const RADIOSITY: u32 = 0xffff_ff03;
     /// The log entry of a `light_sample` call.
     pub const LIGHT_SAMPLE: u32 = 0xffff_ff04;
+    /// The log entry of a `bounce` call.
+    pub const BOUNCE: u32 = 0xffff_ff05;
+    /// The log entry of a `light_pdf` call.
+    pub const LIGHT_PDF: u32 = 0xffff_ff06;
+    /// The log entry of a `sample` call.
+    pub const SAMPLE: u32 = 0xffff_ff07;
+    /// The log entry of a `radiosity_indirect` call.
+    pub const RADIOSITY_INDIRECT: u32 = 0xffff_ff08;
 
     /// A recorder answering as `inner`, with an empty log.
     pub fn new(inner: H) -> Recorder<H> {
@@ -360,10 +397,46 @@ impl<H: Host> Host for Recorder<H> {
         l: Vec3LanesMut,
         cl: Vec3LanesMut,
         dist: &mut [f32],
+        pdf: &mut [f32],
     ) {
         let inputs = [index, p[0], p[1], p[2], n[0], n[1], n[2]];
         self.record(Self::LIGHT_SAMPLE, active, &inputs);
-        self.inner.light_sample(active, index, p, n, l, cl, dist)
+        self.inner
+            .light_sample(active, index, p, n, l, cl, dist, pdf)
+    }
+    fn bounce(
+        &mut self,
+        active: &[bool],
+        o: Vec3Lanes,
+        dir: Vec3Lanes,
+        n: Vec3Lanes,
+        pdf: &[f32],
+        out: Vec3LanesMut,
+    ) {
+        let inputs = [
+            o[0], o[1], o[2], dir[0], dir[1], dir[2], n[0], n[1], n[2], pdf,
+        ];
+        self.record(Self::BOUNCE, active, &inputs);
+        self.inner.bounce(active, o, dir, n, pdf, out)
+    }
+    fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
+        self.record(Self::LIGHT_PDF, active, &[]);
+        self.inner.light_pdf(active, out)
+    }
+    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+        self.record(Self::SAMPLE, active, &[dim]);
+        self.inner.sample(active, dim, out)
+    }
+    fn radiosity_indirect(
+        &mut self,
+        active: &[bool],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        out: Vec3LanesMut,
+    ) {
+        let inputs = [p[0], p[1], p[2], n[0], n[1], n[2]];
+        self.record(Self::RADIOSITY_INDIRECT, active, &inputs);
+        self.inner.radiosity_indirect(active, p, n, out)
     }
 }
 

@@ -31,7 +31,7 @@
 //! component. `cross`, `refract`, `reflect`, `norm`, `dot`, `len`, `noise`, `fbm`, the
 //! comparisons, mask ops and host services read all their sources before writing anything, so
 //! any overlap with them is fine; `faceforward` reads `i` and `nref` first but `n`
-//! component by component, so only `n` follows the component-wise rule. The three
+//! component by component, so only `n` follows the component-wise rule. The four
 //! destinations of `light` must not overlap each other.
 //!
 //! *Control flow.* `if m, @e` … (`else @x` …) `endif`: `e` is the index of the matching `else`

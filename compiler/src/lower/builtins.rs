@@ -95,7 +95,11 @@ builtins! {
     "texture_alpha" "(file[, uv])" => Special(texture);
     "visible" "() or (p, l, dist)" => Special(visible);
     "trace" "(origin, direction)" => Special(trace);
+    "bounce" "(origin, direction, normal, pdf)" => Special(bounce);
+    "light_pdf" "()" => Special(light_pdf);
+    "sample" "(dimension)" => Special(sample);
     "radiosity" "() or (p, n)" => Special(radiosity);
+    "radiosity_indirect" "() or (p, n)" => Special(radiosity);
     // Optics and colour.
     "fresnel" "(cos_theta, eta)" => Special(fresnel);
     "schlick" "(cos_theta, f0)" => Special(schlick);
@@ -557,7 +561,44 @@ fn trace(l: &mut Lowerer, call: &Call) -> Option<Value> {
     Some(l.op(Opcode::Trace, Type::Color, &[call.arg(0), call.arg(1)]))
 }
 
-/// `radiosity()` (at `P`, `N`) or `radiosity(p, n)`.
+/// `bounce(origin, direction, normal, pdf)`: a secondary ray along a direction the shader
+/// sampled with solid-angle density `pdf` about `normal` (the host weights the light it finds
+/// on emitters against light sampling).
+fn bounce(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 4) {
+        return None;
+    }
+    for i in 0..3 {
+        if !l.expect_arg(call, i, |t| t == Type::Vec3, "a `vec3`") {
+            return None;
+        }
+    }
+    if !l.expect_arg(call, 3, |t| t.is_scalar(), "a `float` density") {
+        return None;
+    }
+    let args = [call.arg(0), call.arg(1), call.arg(2), call.arg(3)];
+    Some(l.op(Opcode::Bounce, Type::Color, &args))
+}
+
+/// `light_pdf()`: the density with which light sampling from the ray's origin picks the
+/// shaded point.
+fn light_pdf(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 0) {
+        return None;
+    }
+    Some(l.op(Opcode::LightPdf, Type::Float, &[]))
+}
+
+/// `sample(dimension)`: dimensions `dimension` to `dimension + 2` of the sample, a `vec3` in
+/// `[0, 1)³`.
+fn sample(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 1) || !l.expect_arg(call, 0, |t| t.is_scalar(), "a number (the dimension)") {
+        return None;
+    }
+    Some(l.op(Opcode::Sample, Type::Vec3, &[call.arg(0)]))
+}
+
+/// `radiosity()` and `radiosity_indirect()` (at `P`, `N`), or with `(p, n)`.
 fn radiosity(l: &mut Lowerer, call: &Call) -> Option<Value> {
     let (p, n) = match call.n() {
         0 => (l.load_field("P"), l.load_field("N")),
@@ -574,7 +615,12 @@ fn radiosity(l: &mut Lowerer, call: &Call) -> Option<Value> {
             return None;
         }
     };
-    Some(l.op(Opcode::Radiosity, Type::Color, &[p, n]))
+    let op = if call.name == "radiosity_indirect" {
+        Opcode::RadiosityIndirect
+    } else {
+        Opcode::Radiosity
+    };
+    Some(l.op(op, Type::Color, &[p, n]))
 }
 
 // ---- optics and colour -----------------------------------------------------------------------

@@ -696,8 +696,8 @@ impl<'a, 's> Lowerer<'a, 's> {
         }
     }
 
-    /// `each_light(body)`: a bounded loop over the lights that sets `L`, `Cl`, `Ldist` and
-    /// `light` before each run of the body.
+    /// `each_light(body)`: a bounded loop over the lights that sets `L`, `Cl`, `Ldist`,
+    /// `Lpdf` and `light` before each run of the body.
     pub fn each_light(&mut self, span: Span, body: impl FnOnce(&mut Self)) {
         let caller = self.shader;
         self.as_instance("each_light", |s| s.light_loop(span, caller, body));
@@ -724,9 +724,11 @@ impl<'a, 's> Lowerer<'a, 's> {
             let l = s.swizzle(sample, Type::Vec3, &[0, 1, 2]);
             let cl = s.swizzle(sample, Type::Color, &[3, 4, 5]);
             let dist = s.swizzle(sample, Type::Float, &[6]);
+            let pdf = s.swizzle(sample, Type::Float, &[7]);
             s.store_field("L", l);
             s.store_field("Cl", cl);
             s.store_field("Ldist", dist);
+            s.store_field("Lpdf", pdf);
             s.store_field("light", iv);
             let this = std::mem::replace(&mut s.shader, caller);
             body(s);

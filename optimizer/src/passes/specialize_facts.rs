@@ -6,8 +6,9 @@ use poxel_compiler::ir::{Function, Inst, Opcode};
 use poxel_vm::Services;
 
 /// Replaces service calls by what the host returns when it lacks the service (the `Host`
-/// trait's defaults: black texels, nothing occludes so `visible` is true, black `trace` and
-/// `radiosity`, no lights) and `nlights` by `Facts::light_count`.
+/// trait's defaults: black texels, nothing occludes so `visible` is true, black `trace`,
+/// `bounce` and `radiosity`, no lights and no light density, the middle of the unit cube for
+/// `sample`) and `nlights` by `Facts::light_count`.
 ///
 /// Exact given true facts: the replaced call returns exactly that constant for every lane.
 /// Material parameters need no pass: `Session::lower` binds them (and scene overrides) as
@@ -22,9 +23,12 @@ pub fn specialize_facts(f: &mut Function, cx: &PassContext) {
             Inst::Texture(..) if !has(Services::TEXTURE) => constant(0.0),
             Inst::Op(op, _) => match op {
                 Opcode::Visible if !has(Services::VISIBLE) => constant(1.0),
-                Opcode::Trace if !has(Services::TRACE) => constant(0.0),
-                Opcode::Radiosity if !has(Services::RADIOSITY) => constant(0.0),
-                Opcode::LightSample if !has(Services::LIGHTS) => constant(0.0),
+                Opcode::Trace | Opcode::Bounce if !has(Services::TRACE) => constant(0.0),
+                Opcode::Radiosity | Opcode::RadiosityIndirect if !has(Services::RADIOSITY) => {
+                    constant(0.0)
+                }
+                Opcode::LightSample | Opcode::LightPdf if !has(Services::LIGHTS) => constant(0.0),
+                Opcode::Sample if !has(Services::SAMPLER) => constant(0.5),
                 Opcode::LightCount if !has(Services::LIGHTS) => constant(0.0),
                 Opcode::LightCount => facts.light_count.and_then(|n| constant(n as f32)),
                 _ => None,

@@ -253,11 +253,55 @@ impl Host for FactHost {
         l: Vec3LanesMut,
         cl: Vec3LanesMut,
         dist: &mut [f32],
+        pdf: &mut [f32],
     ) {
         if self.services.contains(Services::LIGHTS) {
-            self.inner.light_sample(active, index, p, n, l, cl, dist)
+            self.inner
+                .light_sample(active, index, p, n, l, cl, dist, pdf)
         } else {
-            Empty.light_sample(active, index, p, n, l, cl, dist)
+            Empty.light_sample(active, index, p, n, l, cl, dist, pdf)
+        }
+    }
+    fn bounce(
+        &mut self,
+        active: &[bool],
+        o: Vec3Lanes,
+        dir: Vec3Lanes,
+        n: Vec3Lanes,
+        pdf: &[f32],
+        out: Vec3LanesMut,
+    ) {
+        if self.services.contains(Services::TRACE) {
+            self.inner.bounce(active, o, dir, n, pdf, out)
+        } else {
+            Empty.bounce(active, o, dir, n, pdf, out)
+        }
+    }
+    fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
+        if self.services.contains(Services::LIGHTS) {
+            self.inner.light_pdf(active, out)
+        } else {
+            Empty.light_pdf(active, out)
+        }
+    }
+    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+        if self.services.contains(Services::SAMPLER) {
+            self.inner.sample(active, dim, out)
+        } else {
+            Empty.sample(active, dim, out)
+        }
+    }
+    fn radiosity_indirect(
+        &mut self,
+        active: &[bool],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        out: Vec3LanesMut,
+    ) {
+        if self.services.contains(Services::RADIOSITY) {
+            self.inner.radiosity_indirect(active, p, n, out)
+        } else {
+            Empty.radiosity_indirect(active, p, n, out)
         }
     }
 }

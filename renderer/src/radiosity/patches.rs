@@ -21,6 +21,11 @@ pub struct Patch {
     pub emission: Vec3,
     /// Grid vertex indices (into the solution's vertex values) of the corners.
     pub vertices: [u32; 3],
+    /// False for the patches of a triangle with the same three corners as an earlier one
+    /// (OBJ files duplicate faces, e.g. the McGuire Cornell box's blocks): they receive light
+    /// as the original does, for lookups, but do not emit or reflect it again, which would
+    /// light the scene twice from the same surface.
+    pub shoots: bool,
 }
 
 /// The subdivision of all triangles.
@@ -55,7 +60,11 @@ impl Patches {
         let mut level = Vec::with_capacity(tris.len());
         let mut first_vertex = Vec::with_capacity(tris.len());
         let mut next = 0u32;
+        let mut seen = std::collections::HashSet::new();
         for t in tris {
+            let mut corners = t.p.map(|v| v.to_array().map(f32::to_bits));
+            corners.sort_unstable();
+            let shoots = seen.insert(corners);
             let [p0, p1, p2] = t.p;
             let longest = (p1 - p0)
                 .length()
@@ -83,6 +92,7 @@ impl Patches {
                         rho,
                         emission,
                         vertices: [a, b, c].map(|(i, j)| next + grid_index(i, j, k)),
+                        shoots,
                     });
                 }
             };

@@ -285,9 +285,16 @@ impl Solution {
         let mut indirect: Vec<Sides<Vec3>> = vec![[Vec3::ZERO; 2]; n];
         // Unshot radiance, split into emitted light not yet shot (what it lights is direct
         // light) and reflected light (what it lights is indirect).
-        let mut unshot_emitted: Vec<Sides<Vec3>> = radiance.clone();
+        let mut unshot_emitted: Vec<Sides<Vec3>> = ps
+            .iter()
+            .map(|p| [if p.shoots { p.emission } else { Vec3::ZERO }, Vec3::ZERO])
+            .collect();
         let mut unshot_reflected: Vec<Sides<Vec3>> = vec![[Vec3::ZERO; 2]; n];
-        let emitted: f32 = ps.iter().map(|p| luminance(p.emission) * p.area).sum();
+        let emitted: f32 = ps
+            .iter()
+            .filter(|p| p.shoots)
+            .map(|p| luminance(p.emission) * p.area)
+            .sum();
         let mut shots = 0;
         let mut residual = 0.0;
         let cached = n * n <= MAX_CACHED_FORM_FACTORS;
@@ -356,7 +363,9 @@ impl Solution {
                         let bounced = r.rho * du_reflected * f[t];
                         radiance[j][t] += direct + bounced;
                         indirect[j][t] += bounced;
-                        unshot_reflected[j][t] += direct + bounced;
+                        if r.shoots {
+                            unshot_reflected[j][t] += direct + bounced;
+                        }
                     }
                 }
             }

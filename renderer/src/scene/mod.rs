@@ -186,6 +186,8 @@ pub struct Settings {
     pub max_depth: u32,
     /// Radiance of rays that escape.
     pub background: Vec3,
+    /// The seed of the random streams and the sampler.
+    pub seed: u64,
     /// Radiosity settings.
     pub radiosity: RadiositySettings,
 }
@@ -491,6 +493,7 @@ impl Builder {
             spp: r.spp,
             max_depth: r.max_depth,
             background: self.colour("render.background", r.background)?,
+            seed: r.seed,
             radiosity: RadiositySettings {
                 patch_size: rad.patch_size,
                 tolerance: rad.tolerance,

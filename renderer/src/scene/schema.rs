@@ -66,6 +66,10 @@ pub struct RenderSection {
     /// Radiance of rays that hit nothing.
     #[serde(default, deserialize_with = "exact")]
     pub background: [f32; 3],
+    /// The seed of every random stream and of the sampler (another seed, another
+    /// independent image of the same expectation).
+    #[serde(default)]
+    pub seed: u64,
     /// Radiosity settings (used only when some material reads `radiosity()`).
     #[serde(default)]
     pub radiosity: RadiositySection,
@@ -78,6 +82,7 @@ impl Default for RenderSection {
             spp: default_spp(),
             max_depth: default_max_depth(),
             background: [0.0; 3],
+            seed: 0,
             radiosity: RadiositySection::default(),
         }
     }

@@ -105,19 +105,21 @@ pub(super) fn light_count<const W: usize>(m: &mut Machine<'_, W>, d: Reg) {
 
 /// `light`.
 #[inline(never)]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn light_sample<const W: usize>(
     m: &mut Machine<'_, W>,
     l: Reg,
     cl: Reg,
     dist: Reg,
+    pdf: Reg,
     index: Reg,
     p: Reg,
     n: Reg,
 ) {
     let active = m.ex.active();
-    let mut out = [[0.0f32; W]; 7];
+    let mut out = [[0.0f32; W]; 8];
     {
-        let [l0, l1, l2, c0, c1, c2, ds] = &mut out;
+        let [l0, l1, l2, c0, c1, c2, ds, pd] = &mut out;
         let r = &*m.r;
         m.host.light_sample(
             &active,
@@ -127,6 +129,7 @@ pub(super) fn light_sample<const W: usize>(
             [l0, l1, l2],
             [c0, c1, c2],
             ds,
+            pd,
         );
     }
     for c in 0..3 {
@@ -134,4 +137,77 @@ pub(super) fn light_sample<const W: usize>(
         store(&mut m.r[cl.offset(c)], &out[3 + c], &m.ex);
     }
     store(&mut m.r[dist.index()], &out[6], &m.ex);
+    store(&mut m.r[pdf.index()], &out[7], &m.ex);
+}
+
+/// `bounce`.
+#[inline(never)]
+pub(super) fn bounce<const W: usize>(
+    m: &mut Machine<'_, W>,
+    d: Reg,
+    o: Reg,
+    dir: Reg,
+    n: Reg,
+    pdf: Reg,
+) {
+    let active = m.ex.active();
+    let mut out = [[0.0f32; W]; 3];
+    {
+        let [o0, o1, o2] = &mut out;
+        let r = &*m.r;
+        m.host.bounce(
+            &active,
+            [&r[o.index()], &r[o.offset(1)], &r[o.offset(2)]],
+            [&r[dir.index()], &r[dir.offset(1)], &r[dir.offset(2)]],
+            [&r[n.index()], &r[n.offset(1)], &r[n.offset(2)]],
+            &r[pdf.index()],
+            [o0, o1, o2],
+        );
+    }
+    for (c, v) in out.iter().enumerate() {
+        store(&mut m.r[d.offset(c)], v, &m.ex);
+    }
+}
+
+/// `lightpdf`.
+#[inline(never)]
+pub(super) fn light_pdf<const W: usize>(m: &mut Machine<'_, W>, d: Reg) {
+    let active = m.ex.active();
+    let mut out = [0.0f32; W];
+    m.host.light_pdf(&active, &mut out);
+    store(&mut m.r[d.index()], &out, &m.ex);
+}
+
+/// `sample`.
+#[inline(never)]
+pub(super) fn sample<const W: usize>(m: &mut Machine<'_, W>, d: Reg, dim: Reg) {
+    let active = m.ex.active();
+    let mut out = [[0.0f32; W]; 3];
+    {
+        let [o0, o1, o2] = &mut out;
+        m.host.sample(&active, &m.r[dim.index()], [o0, o1, o2]);
+    }
+    for (c, v) in out.iter().enumerate() {
+        store(&mut m.r[d.offset(c)], v, &m.ex);
+    }
+}
+
+/// `radind`.
+#[inline(never)]
+pub(super) fn radiosity_indirect<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, n: Reg) {
+    let active = m.ex.active();
+    let mut out = [[0.0f32; W]; 3];
+    {
+        let [o0, o1, o2] = &mut out;
+        let r = &*m.r;
+        m.host.radiosity_indirect(
+            &active,
+            [&r[p.index()], &r[p.offset(1)], &r[p.offset(2)]],
+            [&r[n.index()], &r[n.offset(1)], &r[n.offset(2)]],
+            [o0, o1, o2],
+        );
+    }
+    for (c, v) in out.iter().enumerate() {
+        store(&mut m.r[d.offset(c)], v, &m.ex);
+    }
 }
