@@ -202,13 +202,14 @@ impl Host for Recorded {
         l: Vec3LanesMut,
         cl: Vec3LanesMut,
         dist: &mut [f32],
+        pdf: &mut [f32],
     ) {
         let ([lx, ly, lz], [r, g, b]) = (l, cl);
-        self.answer(&mut [lx, ly, lz, r, g, b, dist], |h, o| {
-            let [lx, ly, lz, r, g, b, d] = o else {
+        self.answer(&mut [lx, ly, lz, r, g, b, dist, pdf], |h, o| {
+            let [lx, ly, lz, r, g, b, d, pdf] = o else {
                 unreachable!()
             };
-            h.light_sample(active, index, p, n, [lx, ly, lz], [r, g, b], d)
+            h.light_sample(active, index, p, n, [lx, ly, lz], [r, g, b], d, pdf)
         });
     }
 }

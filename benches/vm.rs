@@ -470,7 +470,8 @@ fn phong_packet<const W: usize>(s: &Shading, start: usize, host: &mut TestHost, 
     let count = host.light_count();
     for li in 0..count {
         let index = [li as f32; W];
-        let (mut l, mut cl, mut dist) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3], [0.0f32; W]);
+        let (mut l, mut cl, mut dist, mut pdf) =
+            ([[0.0f32; W]; 3], [[0.0f32; W]; 3], [0.0f32; W], [0.0f32; W]);
         {
             let [l0, l1, l2] = &mut l;
             let [c0, c1, c2] = &mut cl;
@@ -482,6 +483,7 @@ fn phong_packet<const W: usize>(s: &Shading, start: usize, host: &mut TestHost, 
                 [l0, l1, l2],
                 [c0, c1, c2],
                 &mut dist,
+                &mut pdf,
             );
         }
         let mut spec = [0.0f32; W];

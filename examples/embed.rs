@@ -33,6 +33,7 @@ impl Host for MyLights {
         l: Vec3LanesMut,
         cl: Vec3LanesMut,
         dist: &mut [f32],
+        pdf: &mut [f32],
     ) {
         let [lx, ly, lz] = l;
         let [cr, cg, cb] = cl;
@@ -43,6 +44,8 @@ impl Host for MyLights {
             let e = self.intensity / (len * len);
             (cr[i], cg[i], cb[i]) = (e, e, e);
             dist[i] = len;
+            // A point light: no sampled direction finds it.
+            pdf[i] = f32::INFINITY;
         }
     }
 }

@@ -158,9 +158,13 @@ fn every_folded_opcode_matches_the_interpreter_on_special_values() {
                     Opcode::Fma
                         | Opcode::Visible
                         | Opcode::Trace
+                        | Opcode::Bounce
                         | Opcode::Radiosity
+                        | Opcode::RadiosityIndirect
                         | Opcode::LightCount
                         | Opcode::LightSample
+                        | Opcode::LightPdf
+                        | Opcode::Sample
                 ),
                 "`{}` does not fold",
                 op.mnemonic()

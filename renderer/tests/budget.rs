@@ -106,7 +106,7 @@ look_at = [0.4, 0.1, 1.0]
 fov = 60.0
 
 [materials.mirrors]
-shader = "emission() >> mirror(0.5) >> mirror(0.5)"
+shader = "emission(two_sided: true) >> mirror(0.5) >> mirror(0.5)"
 emission = [1.0, 1.0, 1.0]
 
 [[objects]]

@@ -861,7 +861,7 @@ fn text_position(op: &Op, reg_index: usize) -> usize {
 /// Checks that no op reads a register it has already overwritten, and that the destinations
 /// of `light` are disjoint (see *Overlap* in the module documentation).
 fn check_overlap(op: &Op, regs: &[Range]) -> Result<(), Reason> {
-    let dsts: smallvec::SmallVec<[&Range; 3]> = regs.iter().filter(|r| r.kind.is_def()).collect();
+    let dsts: smallvec::SmallVec<[&Range; 4]> = regs.iter().filter(|r| r.kind.is_def()).collect();
     for (k, a) in dsts.iter().enumerate() {
         if let Some(b) = dsts[k + 1..].iter().find(|b| a.overlaps(b)) {
             return Err(Reason::DestinationsOverlap {

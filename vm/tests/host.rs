@@ -31,12 +31,12 @@ fn points(seed: u64) -> [[f32; N]; 3] {
     p
 }
 
-/// One light sample with outputs pre-filled with `fill`: (l, cl, dist) as bits.
+/// One light sample with outputs pre-filled with `fill`: (l, cl, dist, pdf) as bits.
 fn sample(host: &mut TestHost, index: &[f32; N], p: &[[f32; N]; 3], fill: f32) -> Vec<u32> {
     let active = [true; N];
     let n = [[0.0f32; N]; 3];
-    let mut out = [[fill; N]; 7];
-    let [l0, l1, l2, c0, c1, c2, d] = &mut out;
+    let mut out = [[fill; N]; 8];
+    let [l0, l1, l2, c0, c1, c2, d, pdf] = &mut out;
     host.light_sample(
         &active,
         index,
@@ -45,6 +45,7 @@ fn sample(host: &mut TestHost, index: &[f32; N], p: &[[f32; N]; 3], fill: f32) -
         [l0, l1, l2],
         [c0, c1, c2],
         d,
+        pdf,
     );
     out.iter().flatten().map(|x| x.to_bits()).collect()
 }
@@ -52,12 +53,12 @@ fn sample(host: &mut TestHost, index: &[f32; N], p: &[[f32; N]; 3], fill: f32) -
 /// Lane `i` sampled alone (a packet whose other lanes ask for a light that does not exist,
 /// so only the lane-by-lane path can serve it).
 fn lane_by_lane(index: f32, p: &[[f32; N]; 3], fill: f32) -> Vec<u32> {
-    let mut out = vec![0u32; 7 * N];
+    let mut out = vec![0u32; 8 * N];
     for i in 0..N {
         let mut idx = [1e9f32; N];
         idx[i] = index;
         let one = sample(&mut host(), &idx, p, fill);
-        for k in 0..7 {
+        for k in 0..8 {
             out[k * N + i] = one[k * N + i];
         }
     }

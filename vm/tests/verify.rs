@@ -225,7 +225,7 @@ fn every_register_of_an_operand_is_range_checked() {
     rejects("tex r13, t0, r0, r6", Some(0), out(1, 13, 4));
     rejects("tex r8, t0, r15, r6", Some(0), out(3, 15, 2));
     rejects("visible r15, r0, r14, r6", Some(0), out(3, 14, 3));
-    rejects("light r8, r11, r16, r6, r0, r0", Some(0), out(3, 16, 1));
+    rejects("light r8, r11, r16, r4, r6, r0, r0", Some(0), out(3, 16, 1));
     rejects("if r16, @1\nendif", Some(0), out(1, 16, 1));
     // A broadcast source is one register.
     accepts("mov.1 r13, r6\nadd.3 r8, r0, r13.x");
@@ -260,7 +260,7 @@ fn writes_to_constants() {
     rejects("mov.3 r5, r0", Some(0), Reason::WriteToConstant { reg: 6 });
     rejects("nlights r7", Some(0), Reason::WriteToConstant { reg: 7 });
     rejects(
-        "light r8, r11, r7, r6, r0, r0",
+        "light r8, r11, r7, r4, r6, r0, r0",
         Some(0),
         Reason::WriteToConstant { reg: 7 },
     );
@@ -310,7 +310,7 @@ fn destination_and_source_overlap() {
 #[test]
 fn light_destinations_must_not_overlap() {
     rejects(
-        "light r8, r10, r13, r6, r0, r0",
+        "light r8, r10, r13, r4, r6, r0, r0",
         Some(0),
         Reason::DestinationsOverlap {
             first: 8,
@@ -318,14 +318,14 @@ fn light_destinations_must_not_overlap() {
         },
     );
     rejects(
-        "light r8, r11, r10, r6, r0, r0",
+        "light r8, r11, r10, r4, r6, r0, r0",
         Some(0),
         Reason::DestinationsOverlap {
             first: 8,
             second: 10,
         },
     );
-    accepts("light r8, r11, r3, r6, r0, r0");
+    accepts("light r8, r11, r3, r4, r6, r0, r0");
 }
 
 // ---- control flow ------------------------------------------------------------------------
