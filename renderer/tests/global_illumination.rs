@@ -12,13 +12,16 @@ use poxel_optimizer::Level;
 use poxel_renderer::film::Film;
 use poxel_renderer::RenderOptions;
 
+/// Pixel rows `y0..y1` and columns `x0..x1` as `(y0, y1, x0, x1)`.
+type Rect = (usize, usize, usize, usize);
+
 /// The McGuire box's blocks have duplicated faces (the short block's "bottom" repeats its
 /// front): the path tracer sees one of each pair, the radiosity solver lets only the first
 /// shoot.
 ///
 /// `(name, (first row, end row, first column, end column))` at 128×128: rectangles that
 /// each lie inside one face (found with Mitsuba's normal AOV).
-const REGIONS: [(&str, (usize, usize, usize, usize)); 7] = [
+const REGIONS: [(&str, Rect); 7] = [
     ("ceiling", (0, 8, 8, 119)),
     ("right_wall", (24, 105, 106, 128)),
     ("left_wall", (13, 66, 0, 10)),
@@ -90,7 +93,7 @@ fn pixel(film: &Film, row: usize, col: usize) -> [f32; 3] {
     film.pixels[row * film.width as usize + col]
 }
 
-fn mean(film: &Film, (y0, y1, x0, x1): (usize, usize, usize, usize)) -> [f32; 3] {
+fn mean(film: &Film, (y0, y1, x0, x1): Rect) -> [f32; 3] {
     let mut sum = [0.0f64; 3];
     for y in y0..y1 {
         for x in x0..x1 {
@@ -268,6 +271,51 @@ material = "furnace"
     }
 }
 
+/// The McGuire box with glossy walls and blocks (`cook_torrance`, roughness 0.3) shaded by
+/// `shader`.
+fn glossy(shader: &str) -> String {
+    mcguire(shader, "").replace(
+        "kd = [0.725, 0.71, 0.68]",
+        "kd = [0.4, 0.4, 0.4]\nks = [0.3, 0.3, 0.3]\nroughness = 0.3",
+    )
+}
+
+#[test]
+fn microfacet_light_sampling_bsdf_sampling_and_mis_agree() {
+    // Three estimators of the same glossy box: emitters by light sampling alone, by the GGX
+    // visible-normal sampling alone, and by both with MIS. Each is unbiased only if its
+    // weights and densities are right (BSDF sampling alone tests the sampling density, MIS
+    // that both densities agree); MIS also has the least noise.
+    let below_light = (20, 128, 0, 128);
+    let stats = |shader: &str| {
+        let film = render(&glossy(shader), Level::O2, &small((128, 128), 32));
+        let m = mean(&film, below_light);
+        let (y0, y1, x0, x1) = below_light;
+        let mut sq = 0.0f64;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let p = pixel(&film, y, x);
+                sq += ((p[0] + p[1] + p[2]) as f64 - m.iter().sum::<f32>() as f64).powi(2);
+            }
+        }
+        (m, (sq / ((y1 - y0) * (x1 - x0)) as f64).sqrt())
+    };
+    let (mis, mis_noise) = stats("path_cook_torrance()");
+    let (nee, _) = stats("shadowed(cook_torrance()) >> microfacet_bounce(0)");
+    let (bsdf, bsdf_noise) = stats("microfacet_bounce(2)");
+    let r = ratio(nee, mis);
+    assert!(
+        (r - 1.0).abs() < 0.015,
+        "light sampling {nee:?}, MIS {mis:?}"
+    );
+    let r = ratio(bsdf, mis);
+    assert!(
+        (r - 1.0).abs() < 0.04,
+        "BSDF sampling {bsdf:?}, MIS {mis:?}"
+    );
+    assert!(mis_noise < bsdf_noise, "{mis_noise} {bsdf_noise}");
+}
+
 #[test]
 fn error_falls_as_one_over_the_square_root_of_the_samples() {
     // The difference of two independent renders (two seeds) is the estimator's noise: four
@@ -296,8 +344,16 @@ fn error_falls_as_one_over_the_square_root_of_the_samples() {
 
 #[test]
 fn path_tracing_gives_the_same_pixels_at_every_exact_level_thread_count_and_tile_split() {
-    let text = mcguire("path_lambert()", "");
     let opts = small((32, 32), 4);
+    let glossy = glossy("path_cook_torrance()");
+    let reference = bits(&render(&glossy, Level::O0, &opts));
+    for level in [Level::O1, Level::O2] {
+        assert!(
+            bits(&render(&glossy, level, &opts)) == reference,
+            "{level:?} differs from -O0"
+        );
+    }
+    let text = mcguire("path_lambert()", "");
     let reference = bits(&render(&text, Level::O0, &opts));
     for level in [Level::O1, Level::O2] {
         assert!(

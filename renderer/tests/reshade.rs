@@ -70,9 +70,36 @@ fn assert_frames_equal_full_renders(
     assert!(distinct > 0, "every frame is the same image");
 }
 
+/// The measured Cornell box lit directly plus an ambient term (`white.intensity`).
+const CORNELL_AMBIENT: &str = r#"
+[camera]
+position = [278.0, 273.0, -800.0]
+look_at = [278.0, 273.0, 0.0]
+fov = 39.31
+
+[materials.white]
+shader = "shadowed(lambert()) >> ambient(color(0.02))"
+kd = [0.725, 0.71, 0.68]
+[materials.red]
+shader = "shadowed(lambert())"
+kd = [0.63, 0.065, 0.05]
+[materials.green]
+shader = "shadowed(lambert())"
+kd = [0.14, 0.45, 0.091]
+[materials.light]
+shader = "emission()"
+emission = [17.0, 12.0, 4.0]
+
+[[objects]]
+type = "obj"
+file = "cornell_original_mm/cornell_box.obj"
+materials = { white = "white", red = "red", green = "green", light = "light", blue = "white" }
+"#;
+
 #[test]
 fn cornell_ambient_intensity_frames_equal_full_renders() {
-    let s = example("cornell_box.toml");
+    let path = common::examples_dir().join("cornell_ambient.toml");
+    let s = common::load(CORNELL_AMBIENT, path.to_str().unwrap());
     // A plain number for a colour parameter means a grey.
     let v = vary(&s, "white", "intensity", "0,0.02,0.3", Level::O2);
     assert!(
