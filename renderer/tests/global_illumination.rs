@@ -111,9 +111,10 @@ fn ratio(a: [f32; 3], b: [f32; 3]) -> f32 {
     a.iter().sum::<f32>() / b.iter().sum::<f32>()
 }
 
-/// Checks the image mean (within `image_tol`) and every region (within `region_tol`) of a
-/// 128×128 render of the McGuire box against Mitsuba's converged global illumination.
-fn assert_matches_mitsuba(film: &Film, image_tol: f32, region_tol: f32) {
+/// Checks the image mean (within `image_tol`), every wall region (within `wall_tol`) and the
+/// blocks' fronts (within `block_tol`) of a 128×128 render of the McGuire box against
+/// Mitsuba's converged global illumination.
+fn assert_matches_mitsuba(film: &Film, image_tol: f32, wall_tol: f32, block_tol: f32) {
     let image = mean(film, (0, 128, 0, 128));
     let r = ratio(image, MITSUBA_IMAGE_MEAN);
     assert!(
@@ -123,8 +124,13 @@ fn assert_matches_mitsuba(film: &Film, image_tol: f32, region_tol: f32) {
     for ((name, rect), reference) in REGIONS.iter().zip(MITSUBA_GI) {
         let m = mean(film, *rect);
         let r = ratio(m, reference);
+        let tol = if name.ends_with("box_front") {
+            block_tol
+        } else {
+            wall_tol
+        };
         assert!(
-            (r - 1.0).abs() < region_tol,
+            (r - 1.0).abs() < tol,
             "{name}: {m:?} against {reference:?}: ratio {r}"
         );
     }
@@ -137,7 +143,7 @@ fn path_traced_cornell_box_matches_mitsuba() {
         Level::O2,
         &small((128, 128), 32),
     );
-    assert_matches_mitsuba(&film, 0.01, 0.03);
+    assert_matches_mitsuba(&film, 0.01, 0.03, 0.03);
 }
 
 #[test]
@@ -145,7 +151,7 @@ fn direct_light_plus_indirect_is_the_same_global_illumination() {
     // Emitters the bounce finds are left to the light loop: no double counting, nothing lost.
     let shader = "shadowed(lambert()) >> indirect()";
     let film = render(&mcguire(shader, ""), Level::O2, &small((128, 128), 32));
-    assert_matches_mitsuba(&film, 0.01, 0.03);
+    assert_matches_mitsuba(&film, 0.01, 0.03, 0.03);
 }
 
 #[test]
@@ -154,7 +160,8 @@ fn two_pass_radiosity_matches_mitsuba() {
     let shader = "shadowed(lambert()) >> radiosity_indirect()";
     let extra = "[render.radiosity]\npatch_size = 0.05\ntolerance = 0.001";
     let film = render(&mcguire(shader, extra), Level::O2, &small((128, 128), 16));
-    assert_matches_mitsuba(&film, 0.01, 0.04);
+    // The short block's front sees no light directly: all of it is the solution's.
+    assert_matches_mitsuba(&film, 0.01, 0.03, 0.04);
 }
 
 /// A closed cube of side 2 about the origin, every face wound to face inwards, as OBJ text.
@@ -212,6 +219,60 @@ fn inward_sphere(rings: u32) -> String {
         }
     }
     text
+}
+
+#[test]
+fn a_one_sided_area_light_lights_nothing_behind_its_plane() {
+    // A lamp above a floor, in the dark: facing up, the floor sees only its back, which emits
+    // nothing, by light sampling or by bounces; turned over, it lights the floor.
+    let text = |shader: &str, lamp_edges: &str| {
+        format!(
+            r#"
+[render]
+max_depth = 8
+
+[camera]
+position = [0.0, 1.5, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov = 40.0
+
+[materials.floor]
+shader = "{shader}"
+kd = [0.5, 0.5, 0.5]
+[materials.lamp]
+shader = "emission()"
+emission = [10.0, 10.0, 10.0]
+
+[[objects]]
+type = "quad"
+corner = [-2.0, 0.0, -2.0]
+edge_u = [0.0, 0.0, 4.0]
+edge_v = [4.0, 0.0, 0.0]
+material = "floor"
+[[objects]]
+type = "quad"
+corner = [-0.5, 1.0, -0.5]
+{lamp_edges}
+material = "lamp"
+"#
+        )
+    };
+    let up = "edge_u = [0.0, 0.0, 1.0]\nedge_v = [1.0, 0.0, 0.0]";
+    let down = "edge_u = [1.0, 0.0, 0.0]\nedge_v = [0.0, 0.0, 1.0]";
+    for shader in ["path_lambert()", "shadowed(lambert()) >> indirect()"] {
+        let floor = |edges: &str| {
+            let path = examples_dir().join("lamp.toml");
+            let s = load(&text(shader, edges), path.to_str().unwrap());
+            let film = prepare(s, Level::O2)
+                .render(&small((32, 32), 16))
+                .unwrap()
+                .0;
+            // The bottom rows show the floor in front of the lamp.
+            mean(&film, (28, 32, 0, 32))
+        };
+        assert_eq!(floor(up), [0.0; 3], "{shader}: lit from behind the lamp");
+        assert!(floor(down)[0] > 0.005, "{shader}: {:?}", floor(down));
+    }
 }
 
 #[test]
