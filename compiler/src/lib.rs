@@ -59,3 +59,39 @@ pub enum Value {
     /// A string (a file name).
     Str(String),
 }
+
+impl Value {
+    /// The type of the value as written (`Vec3` for three floats, `Str` for a string).
+    pub fn ty(&self) -> Type {
+        match self {
+            Value::Float(_) => Type::Float,
+            Value::Int(_) => Type::Int,
+            Value::Bool(_) => Type::Bool,
+            Value::Vec2(_) => Type::Vec2,
+            Value::Vec3(_) => Type::Vec3,
+            Value::Str(_) => Type::Str,
+        }
+    }
+
+    /// Whether the value may override a parameter of type `ty`: its own type, an `Int` for a
+    /// `float`, a `Vec3` for a `color`.
+    pub fn fits(&self, ty: Type) -> bool {
+        let own = self.ty();
+        own == ty
+            || (own == Type::Int && ty == Type::Float)
+            || (own == Type::Vec3 && ty == Type::Color)
+    }
+
+    /// The components as an IR constant holds them (ints and bools as floats, `false` = 0,
+    /// `true` = 1); none for a string.
+    pub fn components(&self) -> smallvec::SmallVec<[f32; 4]> {
+        match self {
+            Value::Float(x) => smallvec::smallvec![*x],
+            Value::Int(i) => smallvec::smallvec![*i as f32],
+            Value::Bool(b) => smallvec::smallvec![*b as u8 as f32],
+            Value::Vec2(v) => v.iter().copied().collect(),
+            Value::Vec3(v) => v.iter().copied().collect(),
+            Value::Str(_) => smallvec::SmallVec::new(),
+        }
+    }
+}

@@ -3,7 +3,7 @@
 use crate::ast::{Ident, Item, ShaderBody, ShaderDecl, TypeName};
 use crate::diag::{Diagnostic, Diagnostics, SourceMap, Span};
 use crate::ir::Function;
-use crate::lower::{Lowerer, Mode, Override, OverrideValue};
+use crate::lower::{Lowerer, Mode, Override};
 use crate::symbols::{definition, ItemRef, SymbolTable, Symbols, Unit};
 use crate::types::Type;
 use crate::Value;
@@ -486,18 +486,7 @@ impl Session {
             .iter()
             .map(|(n, v)| Override {
                 name: n.clone(),
-                value: match v {
-                    Value::Float(x) => OverrideValue::Num(Type::Float, [*x].into_iter().collect()),
-                    Value::Int(i) => {
-                        OverrideValue::Num(Type::Int, [*i as f32].into_iter().collect())
-                    }
-                    Value::Bool(b) => {
-                        OverrideValue::Num(Type::Bool, [*b as u8 as f32].into_iter().collect())
-                    }
-                    Value::Vec2(v) => OverrideValue::Num(Type::Vec2, v.iter().copied().collect()),
-                    Value::Vec3(v) => OverrideValue::Num(Type::Vec3, v.iter().copied().collect()),
-                    Value::Str(s) => OverrideValue::Str(s.clone()),
-                },
+                value: v.clone(),
                 used: std::cell::Cell::new(false),
             })
             .collect();

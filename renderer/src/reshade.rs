@@ -560,14 +560,7 @@ impl Reshading {
         value: &Value,
         opts: &RenderOptions,
     ) -> Result<Option<Film>, SceneError> {
-        let components: Vec<f32> = match value {
-            Value::Float(x) => vec![*x],
-            Value::Int(x) => vec![*x as f32],
-            Value::Bool(b) => vec![*b as u8 as f32],
-            Value::Vec2(v) => v.to_vec(),
-            Value::Vec3(v) => v.to_vec(),
-            Value::Str(_) => Vec::new(),
-        };
+        let components = value.components();
         let work = || {
             cache
                 .tiles

@@ -84,18 +84,10 @@ pub enum Lowered<'a> {
 pub struct Override {
     /// The parameter name.
     pub name: String,
-    /// Its value: components, or a string.
-    pub value: OverrideValue,
+    /// Its value, as the scene or the command line gave it.
+    pub value: crate::Value,
     /// Set when some top-level shader used it.
     pub used: std::cell::Cell<bool>,
-}
-
-/// The value of an [`Override`].
-pub enum OverrideValue {
-    /// Numbers with a type.
-    Num(Type, SmallVec<[f32; 4]>),
-    /// A string.
-    Str(String),
 }
 
 /// The walker.
@@ -894,15 +886,12 @@ impl<'a, 's> Lowerer<'a, 's> {
     fn override_binding(&mut self, p: &'a Param, ty: Type, ov: &Override) -> Binding<'a> {
         ov.used.set(true);
         match &ov.value {
-            OverrideValue::Str(s) => Binding::Str(Some(s.clone())),
-            OverrideValue::Num(t, c) => {
-                let fits = *t == ty
-                    || (*t == Type::Int && ty == Type::Float)
-                    || (*t == Type::Vec3 && ty == Type::Color);
-                if fits {
-                    let c = c.clone();
-                    Binding::Val(self.cconst(ty, &c))
+            crate::Value::Str(s) => Binding::Str(Some(s.clone())),
+            v => {
+                if v.fits(ty) {
+                    Binding::Val(self.cconst(ty, &v.components()))
                 } else {
+                    let t = v.ty();
                     self.error(
                         Diagnostic::error(
                             p.name.span,
