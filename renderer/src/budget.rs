@@ -491,7 +491,8 @@ impl Renderer {
     /// size measured: [`PILOT_SAMPLES`] camera samples on a grid over the band are traced and
     /// shaded as the render would (their results are dropped), and the frame is estimated
     /// from their shadings and rays per sample, each shading at the costliest material's
-    /// worst case.
+    /// worst case. It shades on the calling thread, which needs a deep stack in debug builds
+    /// ([`crate::render::SHADING_STACK_BYTES`]; [`Renderer::render_rows`] calls it in its pool).
     pub fn pilot_cost(
         &self,
         width: u32,

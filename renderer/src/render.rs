@@ -7,6 +7,7 @@
 //! sums its samples in sample order, so a pixel's value depends only on the pixel: a band
 //! rendered alone is bit-identical to the same rows of the full frame.
 
+use crate::budget::FrameCost;
 use crate::camera::Camera;
 use crate::film::{Band, Film, ImageLayout};
 use crate::sampling::{stratified, Rng};
@@ -31,7 +32,7 @@ pub struct RenderOptions {
     pub size: Option<(u32, u32)>,
     /// Samples per pixel instead of the scene's.
     pub spp: Option<u32>,
-    /// Worker threads (default: rayon's choice, one per core).
+    /// Worker threads (default: rayon's count, one per core unless `RAYON_NUM_THREADS` says).
     pub threads: Option<usize>,
     /// Render only band `index` (0-based) of `count` horizontal bands.
     pub tile: Option<(u32, u32)>,
@@ -114,19 +115,26 @@ pub(crate) const AHEAD_ROWS: usize = 2;
 /// See [`AHEAD_ROWS`].
 pub(crate) const AHEAD_TILES_PER_THREAD: usize = 4;
 
-/// Runs `work` on `threads` threads (a pool made for it), or on rayon's global pool.
+/// The stack of each thread that shades. Shading recurses once per ray depth (a `trace` in a
+/// shader shades the rays it asks for before it returns), and unoptimized builds keep large
+/// frames: at `max_depth` 64 a debug build needs about 24 MiB (measured with two mirrors and
+/// with two glass panes), a release build under 1 MiB. Only the pages used are committed.
+pub const SHADING_STACK_BYTES: usize = 64 << 20;
+
+/// Runs `work` in a pool made for it, of `threads` threads (default: rayon's count, one per
+/// core), each with a [`SHADING_STACK_BYTES`] stack; the calling thread only waits, so its
+/// stack does not matter. Everything that shades (tiles, the cost pilot, re-shading) runs here.
 pub(crate) fn in_pool<T: Send>(
     threads: Option<usize>,
     work: impl FnOnce() -> T + Send,
 ) -> Result<T, String> {
-    match threads {
-        Some(n) => Ok(rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .map_err(|e| format!("cannot start {n} threads: {e}"))?
-            .install(work)),
-        None => Ok(work()),
-    }
+    let n = threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    Ok(rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .stack_size(SHADING_STACK_BYTES)
+        .build()
+        .map_err(|e| format!("cannot start {n} threads: {e}"))?
+        .install(work))
 }
 
 impl Renderer {
@@ -210,7 +218,6 @@ impl Renderer {
             Some(n) => crate::budget::check_threads(n).map_err(bad)?,
             None => rayon::current_num_threads(),
         };
-        let cost = self.check_frame(width, plan.height, (y0, y1), spp, threads)?;
         let camera = self.scene.camera.with_size(width, plan.height);
         let tiles_per_row = width.div_ceil(TILE) as usize;
         let tile_rows = (y1 - y0).div_ceil(TILE) as usize;
@@ -228,12 +235,14 @@ impl Renderer {
             subtract(&mut delta, &before);
             (pixels, delta)
         };
-        let start = Instant::now();
-        let work = || -> Result<WorkerStats, SceneError> {
+        let work = || -> Result<(FrameCost, f64, WorkerStats), SceneError> {
+            // In the pool, as the cost pilot shades.
+            let cost = self.check_frame(width, plan.height, (y0, y1), spp, threads)?;
+            let start = Instant::now();
             let ahead = (AHEAD_ROWS * tiles_per_row)
                 .max(AHEAD_TILES_PER_THREAD * rayon::current_num_threads());
             let queue = TileQueue::new(total, ahead);
-            rayon::scope(|scope| {
+            let stats = rayon::scope(|scope| {
                 // Every thread of the pool renders tiles; this one also hands rows to `sink`
                 // (and renders tiles while the next row of tiles is unfinished).
                 scope.spawn_broadcast(|_, _| {
@@ -281,16 +290,17 @@ impl Renderer {
                     }
                 }
                 Ok(stats)
-            })
+            })?;
+            Ok((cost, start.elapsed().as_secs_f64(), stats))
         };
         let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
-        let stats = in_pool(opts.threads, work).map_err(bad)??;
+        let (cost, render_seconds, stats) = in_pool(opts.threads, work).map_err(bad)??;
         Ok(Stats {
             seconds: Seconds {
                 load: 0.0,
                 bvh: self.prepare_seconds.bvh,
                 radiosity: self.prepare_seconds.radiosity,
-                render: start.elapsed().as_secs_f64(),
+                render: render_seconds,
                 render_bound: cost.seconds,
                 shade: stats.shade.as_secs_f64(),
             },
@@ -556,4 +566,31 @@ pub fn terminal_progress() -> Option<Box<dyn Fn(u64, u64) + Send + Sync>> {
             bar.finish_and_clear();
         }
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FRAME: usize = 64 << 10;
+
+    /// Recurses `depth` levels deep, each level holding a `FRAME`-byte array on the stack.
+    fn recurse(depth: usize) -> u8 {
+        let frame = std::hint::black_box([depth as u8; FRAME]);
+        if depth == 0 {
+            frame[0]
+        } else {
+            recurse(depth - 1).wrapping_add(frame[FRAME - 1])
+        }
+    }
+
+    #[test]
+    fn pool_threads_have_the_shading_stack() {
+        // Half the shading stack: far more than a thread's default 2 MiB (an overflow aborts).
+        let depth = SHADING_STACK_BYTES / 2 / FRAME;
+        let expected = (1..=depth).fold(0u8, |sum, d| sum.wrapping_add(d as u8));
+        for threads in [Some(1), Some(2), None] {
+            assert_eq!(in_pool(threads, || recurse(depth)), Ok(expected));
+        }
+    }
 }
