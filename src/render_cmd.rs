@@ -158,6 +158,10 @@ impl FrameSink for FrameWriter<'_> {
         refuse_inputs(self.targets, inputs)
     }
 
+    fn warnings(&mut self, warnings: &[String]) {
+        print_warnings(warnings);
+    }
+
     fn method(&mut self, method: &Method) {
         let vary = self.vary;
         match method {
@@ -303,6 +307,13 @@ fn parse_tile(s: &str) -> Result<(u32, u32), String> {
     Ok((i, n))
 }
 
+/// Prints a scene's warnings (those of loading, then those preparing the renderer adds).
+fn print_warnings(warnings: &[String]) {
+    for w in warnings {
+        eprint_line(format_args!("warning: {w}"));
+    }
+}
+
 /// Prints `e`; exit status 1 for a runtime failure (a write that failed), 2 for bad input.
 fn fail(e: &SceneError) -> ExitCode {
     eprint_line(format_args!("error: {e}"));
@@ -350,9 +361,8 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         limits.max_frame_seconds = None;
     }
     let scene = scene::load_with(&args.scene, limits)?;
-    for w in &scene.warnings {
-        eprint_line(format_args!("warning: {w}"));
-    }
+    print_warnings(&scene.warnings);
+    let loaded_warnings = scene.warnings.len();
     refuse_inputs(&targets, &scene.inputs)?;
     if let Some(vary) = &args.vary {
         return render_varying(args, vary, scene, &targets, console);
@@ -360,6 +370,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     let compiled = Compiled::new(scene, CompileOptions::level(args.opt))?;
     refuse_inputs(&targets, &compiled.scene.inputs)?;
     let renderer = compiled.assemble()?.renderer;
+    print_warnings(&renderer.scene.warnings[loaded_warnings..]);
     let prepared = renderer.prepare_seconds;
     let load = start.elapsed().as_secs_f64() - prepared.bvh - prepared.radiosity;
     let options = RenderOptions {

@@ -269,3 +269,69 @@ fn a_write_that_fails_exits_1_and_keeps_the_old_output() {
     assert_eq!(std::fs::read(d.join("out.exr")).unwrap(), b"old");
     assert!(temporaries(d).is_empty());
 }
+
+#[test]
+fn a_radiosity_solve_that_does_not_converge_warns_and_reports_its_residual() {
+    let dir = common::scratch();
+    let d = dir.path();
+    let room = std::fs::read_to_string(examples().join("radiosity_room.toml"))
+        .unwrap()
+        .replace("tolerance = 0.001", "tolerance = 0.001\nmax_rays = 100")
+        .replace(
+            "shader = \"radiosity()\"\nkd = [0.725",
+            "shader = \"radiosity() >> ambient(color(0.0))\"\nkd = [0.725",
+        )
+        .replace(
+            "\"cornell_original_mm/",
+            &format!("\"{}/", examples().join("cornell_original_mm").display()),
+        );
+    std::fs::write(d.join("room.toml"), room).unwrap();
+    let o = run(poxel(d).args([
+        "render",
+        "room.toml",
+        "--size",
+        "8x8",
+        "--spp",
+        "1",
+        "--stats",
+        "-o",
+        "room.png",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("warning: room.toml: radiosity did not converge")
+            && err.contains("`render.radiosity.max_rays` (100) was spent"),
+        "{err}"
+    );
+    let stats: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rad = &stats["radiosity"];
+    assert_eq!(rad["stop"], "max_rays", "{stats}");
+    assert_eq!(rad["tolerance"].as_f64(), Some(0.001));
+    let residual = rad["residual"].as_f64().unwrap();
+    assert!(residual > 0.001, "{stats}");
+    assert!(
+        err.contains(&format!("{residual:.4} of the emitted power")),
+        "{err}"
+    );
+    // Every frame of a `--vary` is made with that solution: the warning comes once.
+    let o = run(poxel(d).args([
+        "render",
+        "room.toml",
+        "--size",
+        "8x8",
+        "--spp",
+        "1",
+        "-o",
+        "vary.png",
+        "--vary",
+        "white.intensity=0,0.1",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o).matches("radiosity did not converge").count(),
+        1,
+        "{}",
+        stderr(&o)
+    );
+}

@@ -518,7 +518,8 @@ impl Renderer {
     }
 
     /// Solves radiosity if some program reads it and it is not solved yet, its memory and
-    /// worst-case time checked first.
+    /// worst-case time checked first. A solution that did not converge adds a warning to
+    /// [`Scene::warnings`].
     fn solve_radiosity_if_read(&mut self) -> Result<(), SceneError> {
         let read = self
             .materials
@@ -534,10 +535,38 @@ impl Renderer {
         scene.limits.memory.check(&scene.path, what, working)?;
         scene.limits.memory.hold(&scene.path, what, kept)?;
         budget::check_radiosity_time(scene)?;
-        self.radiosity = Some(radiosity::Solution::solve(scene, &self.geometry)?);
+        let solution = radiosity::Solution::solve(scene, &self.geometry)?;
+        if let Some(w) =
+            unconverged_warning(&scene.path, &solution, scene.settings.radiosity.max_rays)
+        {
+            scene.warnings.push(w);
+        }
+        self.radiosity = Some(solution);
         self.prepare_seconds.radiosity += start.elapsed().as_secs_f64();
         Ok(())
     }
+}
+
+/// The warning for a radiosity solution that stopped before its tolerance (`max_rays` as the
+/// scene set it), if it did.
+fn unconverged_warning(path: &Path, s: &radiosity::Solution, max_rays: u64) -> Option<String> {
+    let limit = match s.stop {
+        radiosity::Stop::Converged => return None,
+        radiosity::Stop::MaxRays => {
+            format!("`render.radiosity.max_rays` ({max_rays}) was spent; raise it or the tolerance")
+        }
+        radiosity::Stop::MaxShots => {
+            "the solver takes no more shots for this many patches; raise the tolerance".into()
+        }
+    };
+    Some(format!(
+        "{}: radiosity did not converge: {:.4} of the emitted power is still unshot (missing \
+         from the image), above `render.radiosity.tolerance` = {}, after {} shot(s): {limit}",
+        path.display(),
+        s.residual,
+        s.tolerance,
+        s.shots,
+    ))
 }
 
 /// Material `spec` running `program`, with the textures it names in `textures` (loaded the

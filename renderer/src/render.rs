@@ -75,6 +75,21 @@ pub struct Stats {
     /// The estimated peak memory of loading, preparing and rendering, in bytes
     /// (`crate::budget`).
     pub memory_bound: u64,
+    /// How the radiosity solve ended, when the scene has one.
+    pub radiosity: Option<RadiosityStats>,
+}
+
+/// How the radiosity solve ended ([`crate::radiosity::Solution`]), for `--stats`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RadiosityStats {
+    /// Shots taken.
+    pub shots: usize,
+    /// The unshot power left, relative to the emitted power.
+    pub residual: f32,
+    /// The residual the solve was asked to reach.
+    pub tolerance: f32,
+    /// Why it stopped.
+    pub stop: crate::radiosity::Stop,
 }
 
 /// What a render covers: the frame, its samples per pixel and the rows rendered (all of them,
@@ -310,6 +325,12 @@ impl Renderer {
             nonfinite: stats.nonfinite.iter().sum(),
             nonfinite_materials: per_material(&self.materials, &stats.nonfinite),
             memory_bound: self.scene.limits.memory.peak(),
+            radiosity: self.radiosity.as_ref().map(|r| RadiosityStats {
+                shots: r.shots,
+                residual: r.residual,
+                tolerance: r.tolerance,
+                stop: r.stop,
+            }),
         })
     }
 

@@ -30,6 +30,7 @@ use glam::Vec3;
 use poxel_compiler::Value;
 use poxel_vm::{FieldSlot, Host, Packet, Reg, Services, VerifiedProgram, Vm};
 use rayon::prelude::*;
+use std::cell::Cell;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -62,6 +63,10 @@ pub trait FrameSink {
     /// Every input file of the render ([`Scene::inputs`] with what compiling read), once
     /// known: after compiling, before anything is rendered. An error stops the render.
     fn inputs(&mut self, inputs: &[PathBuf]) -> Result<(), SceneError>;
+    /// Warnings preparing the renderer added to the scene's (those of loading are in
+    /// [`Scene::warnings`] already), as they arise: a radiosity solution that did not
+    /// converge.
+    fn warnings(&mut self, warnings: &[String]);
     /// How the frames will be made, before the first one (`full_frames` still empty).
     fn method(&mut self, method: &Method);
     /// Frame `index`, as soon as it is made. An error stops the frames after it.
@@ -130,6 +135,8 @@ pub struct Varied {
     pub frames: Vec<Frame>,
     /// How they were made.
     pub method: Method,
+    /// Warnings preparing the renderer added to the scene's ([`FrameSink::warnings`]).
+    pub warnings: Vec<String>,
 }
 
 /// Parses the values of `--vary MATERIAL.PARAM=v1,v2,…`: each is a number (a float, or an
@@ -173,22 +180,30 @@ pub fn render_varying(
     values: &[Value],
     opts: &RenderOptions,
 ) -> Result<Varied, SceneError> {
-    struct Collect(Vec<Frame>);
+    #[derive(Default)]
+    struct Collect {
+        frames: Vec<Frame>,
+        warnings: Vec<String>,
+    }
     impl FrameSink for Collect {
         fn inputs(&mut self, _: &[PathBuf]) -> Result<(), SceneError> {
             Ok(())
         }
+        fn warnings(&mut self, warnings: &[String]) {
+            self.warnings.extend_from_slice(warnings);
+        }
         fn method(&mut self, _: &Method) {}
         fn frame(&mut self, _: usize, frame: Frame) -> Result<(), SceneError> {
-            self.0.push(frame);
+            self.frames.push(frame);
             Ok(())
         }
     }
-    let mut frames = Collect(Vec::new());
-    let method = render_varying_into(scene, options, material, param, values, opts, &mut frames)?;
+    let mut collect = Collect::default();
+    let method = render_varying_into(scene, options, material, param, values, opts, &mut collect)?;
     Ok(Varied {
-        frames: frames.0,
+        frames: collect.frames,
         method,
+        warnings: collect.warnings,
     })
 }
 
@@ -213,6 +228,7 @@ pub fn render_varying_into(
         ));
     }
     let mi = material_index(&scene, material)?;
+    let loaded_warnings = scene.warnings.len();
     let session = SceneSession::new(&scene)?;
     let split = session.split(mi, &scene.materials[mi], param, values, options)?;
     // The first frame's programs: the material at the first value.
@@ -224,15 +240,18 @@ pub fn render_varying_into(
         param,
         values: &split.values,
         opts,
+        warnings_reported: Cell::new(loaded_warnings),
     };
     if let Some(reason) = full_render_reason(&compiled.scene, &compiled.programs, &split.variant) {
         let mut prepared = compiled.assemble()?;
+        frames.report_warnings(&prepared, sink);
         check_vary_memory(&prepared.renderer, opts, None)?;
         return frames.render_in_full(&mut prepared, reason, sink);
     }
     let start = Instant::now();
     compiled.programs[mi] = split.invariant;
     let mut prepared = compiled.assemble()?;
+    frames.report_warnings(&prepared, sink);
     let reshading = Reshading::new(
         &prepared.renderer,
         mi,
@@ -312,9 +331,23 @@ struct Frames<'a> {
     param: &'a str,
     values: &'a [Value],
     opts: &'a RenderOptions,
+    /// How many of the scene's warnings the sink has.
+    warnings_reported: Cell<usize>,
 }
 
 impl Frames<'_> {
+    /// Hands `sink` the scene's warnings it does not have yet.
+    fn report_warnings(&self, prepared: &Prepared, sink: &mut dyn FrameSink) {
+        let warnings = &prepared.renderer.scene.warnings;
+        let new = warnings
+            .get(self.warnings_reported.get()..)
+            .unwrap_or_default();
+        if !new.is_empty() {
+            sink.warnings(new);
+        }
+        self.warnings_reported.set(warnings.len());
+    }
+
     /// Every frame rendered in full, for `reason`.
     fn render_in_full(
         &self,
@@ -325,7 +358,9 @@ impl Frames<'_> {
         let method = Method::FullRenders { reason };
         sink.method(&method);
         for (k, v) in self.values.iter().enumerate() {
-            sink.frame(k, self.full_frame(prepared, v)?)?;
+            let frame = self.full_frame(prepared, v)?;
+            self.report_warnings(prepared, sink);
+            sink.frame(k, frame)?;
         }
         Ok(method)
     }
@@ -384,7 +419,9 @@ impl Frames<'_> {
                     if let Method::Reshaded { full_frames, .. } = &mut method {
                         full_frames.push(k);
                     }
-                    self.full_frame(prepared, v)?
+                    let frame = self.full_frame(prepared, v)?;
+                    self.report_warnings(prepared, sink);
+                    frame
                 }
             };
             sink.frame(k, frame)?;

@@ -6,9 +6,10 @@
 mod common;
 
 use glam::Vec3;
+use poxel_optimizer::Level;
 use poxel_renderer::geometry::Geometry;
 use poxel_renderer::radiosity::{
-    point_to_patch_form_factor, Part, Patch, Patches, Solution, BACK, FRONT,
+    point_to_patch_form_factor, Part, Patch, Patches, Solution, Stop, BACK, FRONT,
 };
 use poxel_renderer::scene::Triangle;
 
@@ -252,4 +253,63 @@ fn cornell_ceiling_receives_interreflected_light() {
         sol.shots,
         sol.residual
     );
+}
+
+#[test]
+fn a_solve_reports_why_it_stopped() {
+    let tris = closed_cube(2.0);
+    let geometry = Geometry::build(&tris);
+    let solve = |rho: f32, tolerance: f32, max_rays: u64| {
+        let patches = Patches::build(&tris, 1.0, &[Vec3::splat(rho)], &[Vec3::ONE]);
+        Solution::shoot(patches, Some(&geometry), 4, tolerance, max_rays, 1.0)
+    };
+    let sol = solve(0.5, 1e-3, u64::MAX);
+    assert_eq!((sol.stop, sol.tolerance), (Stop::Converged, 1e-3));
+    assert!(sol.residual < 1e-3, "{}", sol.residual);
+    // The first shot spends the rays; nearly all the power is still unshot.
+    let sol = solve(0.5, 1e-3, 1);
+    assert_eq!((sol.stop, sol.shots), (Stop::MaxRays, 1));
+    assert!(sol.residual > 0.5, "{}", sol.residual);
+    // Walls that reflect almost everything keep the light bouncing past the shot limit.
+    let sol = solve(0.99, 1e-9, u64::MAX);
+    assert_eq!(sol.stop, Stop::MaxShots);
+    assert!(sol.residual >= 1e-9, "{}", sol.residual);
+}
+
+/// The example radiosity room, coarse, its tolerance and what else `[render.radiosity]` holds
+/// replaced by `settings`.
+fn radiosity_room(settings: &str) -> poxel_renderer::Scene {
+    let path = common::examples_dir().join("radiosity_room.toml");
+    let text = std::fs::read_to_string(&path).unwrap().replace(
+        "patch_size = 60.0\ntolerance = 0.001",
+        &format!("patch_size = 200.0\n{settings}"),
+    );
+    poxel_renderer::scene::load_str(&path, &text).unwrap()
+}
+
+#[test]
+fn a_solution_that_does_not_converge_is_a_warning_and_in_the_stats() {
+    let r = common::prepare(
+        radiosity_room("tolerance = 0.001\nmax_rays = 100"),
+        Level::O2,
+    );
+    let warning = r.scene.warnings.last().expect("a warning");
+    assert!(
+        warning.contains("radiosity did not converge")
+            && warning.contains("above `render.radiosity.tolerance` = 0.001")
+            && warning.contains("`render.radiosity.max_rays` (100) was spent"),
+        "{warning}"
+    );
+    let (_, stats) = r.render(&common::small((8, 8), 1)).unwrap();
+    let rad = stats.radiosity.expect("radiosity stats");
+    assert_eq!(rad.stop, Stop::MaxRays);
+    assert!(rad.residual > rad.tolerance);
+    assert!(warning.contains(&format!("{:.4} of the emitted power", rad.residual)));
+    // Converged: no warning, and the stats say so.
+    let r = common::prepare(radiosity_room("tolerance = 0.05"), Level::O2);
+    assert!(r.scene.warnings.is_empty(), "{:?}", r.scene.warnings);
+    let (_, stats) = r.render(&common::small((8, 8), 1)).unwrap();
+    let rad = stats.radiosity.expect("radiosity stats");
+    assert_eq!(rad.stop, Stop::Converged);
+    assert!(rad.residual < 0.05);
 }

@@ -220,6 +220,7 @@ fn a_value_that_makes_the_material_transparent_is_rendered_in_full() {
 #[derive(Debug, PartialEq)]
 enum Event {
     Inputs,
+    Warnings(Vec<String>),
     Method,
     Frame(usize, FrameKind),
 }
@@ -236,6 +237,9 @@ impl FrameSink for Recorder {
         self.events.push(Event::Inputs);
         self.inputs = inputs.to_vec();
         Ok(())
+    }
+    fn warnings(&mut self, warnings: &[String]) {
+        self.events.push(Event::Warnings(warnings.to_vec()));
     }
     fn method(&mut self, _: &Method) {
         self.events.push(Event::Method);

@@ -18,6 +18,6 @@ mod solve;
 
 pub use patches::{Patch, Patches};
 pub use solve::{
-    point_to_patch_form_factor, point_to_patch_form_factors, Part, Sides, Solution, BACK, FRONT,
-    MAX_CACHED_FORM_FACTORS, MAX_PATCHES, MAX_SHOTS,
+    point_to_patch_form_factor, point_to_patch_form_factors, Part, Sides, Solution, Stop, BACK,
+    FRONT, MAX_CACHED_FORM_FACTORS, MAX_PATCHES, MAX_SHOTS,
 };

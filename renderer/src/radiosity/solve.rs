@@ -201,6 +201,22 @@ pub struct Solution {
     pub shots: usize,
     /// Unshot power left, relative to the emitted power.
     pub residual: f32,
+    /// The tolerance the solve was asked for.
+    pub tolerance: f32,
+    /// Why the solve stopped.
+    pub stop: Stop,
+}
+
+/// Why a radiosity solve stopped shooting.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stop {
+    /// The unshot power fell below the tolerance (or nothing emits).
+    Converged,
+    /// The visibility rays allowed (`max_rays`) were spent.
+    MaxRays,
+    /// The most shots the solver takes ([`MAX_SHOTS`], fewer for few patches) were taken.
+    MaxShots,
 }
 
 fn luminance(c: Vec3) -> f32 {
@@ -268,7 +284,8 @@ impl Solution {
 
     /// Progressive refinement: repeatedly shoot the patch side with the most unshot power to
     /// every patch side it can reach, until the total unshot power is below `tolerance` times
-    /// the emitted power (or `max_rays` visibility rays are spent, or [`MAX_SHOTS`] shots).
+    /// the emitted power (or `max_rays` visibility rays are spent, or [`MAX_SHOTS`] shots;
+    /// [`Solution::stop`] says which).
     /// What is left unshot is reported as [`Solution::residual`], not spread as an ambient
     /// term: an ambient term lights surfaces no light reaches.
     pub fn shoot(
@@ -290,6 +307,7 @@ impl Solution {
         let emitted: f32 = ps.iter().map(|p| luminance(p.emission) * p.area).sum();
         let mut shots = 0;
         let mut residual = 0.0;
+        let mut stop = Stop::Converged;
         let cached = n * n <= MAX_CACHED_FORM_FACTORS;
         let mut rows: Vec<Option<std::sync::Arc<Vec<Sides<f32>>>>> =
             if cached { vec![None; n] } else { Vec::new() };
@@ -309,7 +327,15 @@ impl Solution {
                     }
                 }
                 residual = left / emitted;
-                if residual < tolerance || shots >= max_shots || ray_budget == 0 {
+                if residual < tolerance {
+                    break;
+                }
+                if shots >= max_shots || ray_budget == 0 {
+                    stop = if ray_budget == 0 {
+                        Stop::MaxRays
+                    } else {
+                        Stop::MaxShots
+                    };
                     break;
                 }
                 shots += 1;
@@ -371,6 +397,8 @@ impl Solution {
             vertex_indirect,
             shots,
             residual,
+            tolerance,
+            stop,
         }
     }
 
