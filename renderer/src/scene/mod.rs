@@ -211,7 +211,8 @@ pub struct Scene {
     pub shader_files: Vec<PathBuf>,
     /// All geometry, in world space.
     pub triangles: Vec<Triangle>,
-    /// Problems that had a fallback.
+    /// Problems that had a fallback: those of loading, then those preparing the renderer adds
+    /// (a radiosity solve that stopped before its tolerance).
     pub warnings: Vec<String>,
     /// The text of the scene file (diagnostics about its shader strings quote it).
     pub text: std::sync::Arc<str>,
