@@ -376,6 +376,7 @@ pub fn op_nanoseconds(program: &poxel_vm::Program, op: &Op) -> u64 {
         | Op::Acos { s, .. }
         | Op::Atan { s, .. }
         | Op::Exp { s, .. }
+        | Op::Exp2 { s, .. }
         | Op::Log { s, .. } => TRANSCENDENTAL_NS * n(s),
         Op::Texture { .. } => TEXTURE_NS,
         Op::Visible { .. } | Op::Trace { .. } => RAY_NS * 64,
@@ -387,7 +388,7 @@ pub fn op_nanoseconds(program: &poxel_vm::Program, op: &Op) -> u64 {
 
 /// An arithmetic, move, mask or control op over a packet.
 const PLAIN_NS: u64 = 25;
-/// `exp`, `log`, the trigonometric functions, per component.
+/// `exp`, `exp2`, `log`, the trigonometric functions, per component.
 const TRANSCENDENTAL_NS: u64 = 200;
 /// `pow`, per component.
 const POW_NS: u64 = 600;
