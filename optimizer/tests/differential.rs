@@ -8,6 +8,7 @@ mod common;
 use poxel_compiler::ir::{FieldId, Function, Inst, Opcode, Stmt, Storage, Value, VarId};
 use poxel_compiler::types::Type;
 use poxel_optimizer::{optimize_verified, Facts, Level, Options};
+use poxel_vm::Kind;
 use proptest::prelude::*;
 use smallvec::smallvec;
 
@@ -51,6 +52,7 @@ const F_UN: &[Opcode] = &[
     Opcode::Acos,
     Opcode::Atan,
     Opcode::Exp,
+    Opcode::Exp2,
     Opcode::Log,
 ];
 const F_TERN: &[Opcode] = &[Opcode::Mad, Opcode::Mix, Opcode::Clamp, Opcode::Smoothstep];
@@ -543,5 +545,37 @@ proptest! {
         if let Err(e) = common::compare_exact(&vm, &reference, &outputs) {
             prop_assert!(false, "VM vs reference: {e}\n{f}");
         }
+    }
+}
+
+#[test]
+fn the_random_programs_draw_from_every_plain_float_op_of_the_op_table() {
+    // Left out: what only `-O3` emits, and vector ops (those the programs use are built on
+    // vectors above).
+    let left_out = [
+        Opcode::Fma,
+        Opcode::FastPow,
+        Opcode::FastSin,
+        Opcode::FastCos,
+        Opcode::FastExp,
+        Opcode::FastLog,
+        Opcode::Reflect,
+        Opcode::Normalize,
+        Opcode::Faceforward,
+    ];
+    for &op in Opcode::ALL {
+        let sig = op.vm_signature();
+        let list = match sig {
+            [Kind::Shape, Kind::FD, Kind::FS] => F_UN,
+            [Kind::Shape, Kind::FD, Kind::FS, Kind::FS] => F_BIN,
+            [Kind::Shape, Kind::FD, Kind::FS, Kind::FS, Kind::FS] => F_TERN,
+            [Kind::MD, Kind::F1S, Kind::F1S] => CMP,
+            _ => continue,
+        };
+        assert!(
+            list.contains(&op) || left_out.contains(&op),
+            "`{}` ({sig:?}) is in no list of the random programs",
+            op.mnemonic()
+        );
     }
 }
