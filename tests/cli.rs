@@ -286,17 +286,12 @@ fn a_radiosity_solve_that_does_not_converge_warns_and_reports_its_residual() {
             &format!("\"{}/", examples().join("cornell_original_mm").display()),
         );
     std::fs::write(d.join("room.toml"), room).unwrap();
-    let o = run(poxel(d).args([
-        "render",
-        "room.toml",
-        "--size",
-        "8x8",
-        "--spp",
-        "1",
-        "--stats",
-        "-o",
-        "room.png",
-    ]));
+    let render = |args: &[&str]| {
+        run(poxel(d)
+            .args(["render", "room.toml", "--size", "8x8", "--spp", "1"])
+            .args(args))
+    };
+    let o = render(&["--stats", "-o", "room.png"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let err = stderr(&o);
     assert!(
@@ -315,18 +310,7 @@ fn a_radiosity_solve_that_does_not_converge_warns_and_reports_its_residual() {
         "{err}"
     );
     // Every frame of a `--vary` is made with that solution: the warning comes once.
-    let o = run(poxel(d).args([
-        "render",
-        "room.toml",
-        "--size",
-        "8x8",
-        "--spp",
-        "1",
-        "-o",
-        "vary.png",
-        "--vary",
-        "white.intensity=0,0.1",
-    ]));
+    let o = render(&["-o", "vary.png", "--vary", "white.intensity=0,0.1"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         stderr(&o).matches("radiosity did not converge").count(),
