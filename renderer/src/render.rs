@@ -92,6 +92,18 @@ pub struct RadiosityStats {
     pub stop: crate::radiosity::Stop,
 }
 
+impl RadiosityStats {
+    /// What `solution` reports of its solve.
+    pub fn of(solution: &crate::radiosity::Solution) -> RadiosityStats {
+        RadiosityStats {
+            shots: solution.shots,
+            residual: solution.residual,
+            tolerance: solution.tolerance,
+            stop: solution.stop,
+        }
+    }
+}
+
 /// What a render covers: the frame, its samples per pixel and the rows rendered (all of them,
 /// or band `tile` of `--tile I/N`), checked to be in range.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -325,12 +337,7 @@ impl Renderer {
             nonfinite: stats.nonfinite.iter().sum(),
             nonfinite_materials: per_material(&self.materials, &stats.nonfinite),
             memory_bound: self.scene.limits.memory.peak(),
-            radiosity: self.radiosity.as_ref().map(|r| RadiosityStats {
-                shots: r.shots,
-                residual: r.residual,
-                tolerance: r.tolerance,
-                stop: r.stop,
-            }),
+            radiosity: self.radiosity.as_ref().map(RadiosityStats::of),
         })
     }
 

@@ -219,6 +219,20 @@ pub enum Stop {
     MaxShots,
 }
 
+impl Stop {
+    /// Why a solve that emitted `emitted` stopped with `residual` unshot and `rays_left` of
+    /// its visibility rays.
+    fn after(emitted: f32, residual: f32, tolerance: f32, rays_left: u64) -> Stop {
+        if emitted <= 0.0 || residual < tolerance {
+            Stop::Converged
+        } else if rays_left == 0 {
+            Stop::MaxRays
+        } else {
+            Stop::MaxShots
+        }
+    }
+}
+
 fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
@@ -307,7 +321,6 @@ impl Solution {
         let emitted: f32 = ps.iter().map(|p| luminance(p.emission) * p.area).sum();
         let mut shots = 0;
         let mut residual = 0.0;
-        let mut stop = Stop::Converged;
         let cached = n * n <= MAX_CACHED_FORM_FACTORS;
         let mut rows: Vec<Option<std::sync::Arc<Vec<Sides<f32>>>>> =
             if cached { vec![None; n] } else { Vec::new() };
@@ -327,15 +340,7 @@ impl Solution {
                     }
                 }
                 residual = left / emitted;
-                if residual < tolerance {
-                    break;
-                }
-                if shots >= max_shots || ray_budget == 0 {
-                    stop = if ray_budget == 0 {
-                        Stop::MaxRays
-                    } else {
-                        Stop::MaxShots
-                    };
+                if residual < tolerance || shots >= max_shots || ray_budget == 0 {
                     break;
                 }
                 shots += 1;
@@ -398,7 +403,7 @@ impl Solution {
             shots,
             residual,
             tolerance,
-            stop,
+            stop: Stop::after(emitted, residual, tolerance, ray_budget),
         }
     }
 
