@@ -376,6 +376,7 @@ pub fn op_nanoseconds(program: &poxel_vm::Program, op: &Op) -> u64 {
         | Op::Acos { s, .. }
         | Op::Atan { s, .. }
         | Op::Exp { s, .. }
+        | Op::Exp2 { s, .. }
         | Op::Log { s, .. } => TRANSCENDENTAL_NS * n(s),
         Op::Texture { .. } => TEXTURE_NS,
         Op::Visible { .. } | Op::Trace { .. } | Op::Bounce { .. } => RAY_NS * 64,
@@ -387,7 +388,7 @@ pub fn op_nanoseconds(program: &poxel_vm::Program, op: &Op) -> u64 {
 
 /// An arithmetic, move, mask or control op over a packet.
 const PLAIN_NS: u64 = 25;
-/// `exp`, `log`, the trigonometric functions, per component.
+/// `exp`, `exp2`, `log`, the trigonometric functions, per component.
 const TRANSCENDENTAL_NS: u64 = 200;
 /// `pow`, per component.
 const POW_NS: u64 = 600;
@@ -491,7 +492,8 @@ impl Renderer {
     /// size measured: [`PILOT_SAMPLES`] camera samples on a grid over the band are traced and
     /// shaded as the render would (their results are dropped), and the frame is estimated
     /// from their shadings and rays per sample, each shading at the costliest material's
-    /// worst case.
+    /// worst case. It shades on the calling thread, which needs a deep stack in debug builds
+    /// ([`crate::render::SHADING_STACK_BYTES`]; [`Renderer::render_rows`] calls it in its pool).
     pub fn pilot_cost(
         &self,
         width: u32,

@@ -201,6 +201,36 @@ pub struct Solution {
     pub shots: usize,
     /// Unshot power left, relative to the emitted power.
     pub residual: f32,
+    /// The tolerance the solve was asked for.
+    pub tolerance: f32,
+    /// Why the solve stopped.
+    pub stop: Stop,
+}
+
+/// Why a radiosity solve stopped shooting.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stop {
+    /// The unshot power fell below the tolerance (or nothing emits).
+    Converged,
+    /// The visibility rays allowed (`max_rays`) were spent.
+    MaxRays,
+    /// The most shots the solver takes ([`MAX_SHOTS`], fewer for few patches) were taken.
+    MaxShots,
+}
+
+impl Stop {
+    /// Why a solve that emitted `emitted` stopped with `residual` unshot and `rays_left` of
+    /// its visibility rays.
+    fn after(emitted: f32, residual: f32, tolerance: f32, rays_left: u64) -> Stop {
+        if emitted <= 0.0 || residual < tolerance {
+            Stop::Converged
+        } else if rays_left == 0 {
+            Stop::MaxRays
+        } else {
+            Stop::MaxShots
+        }
+    }
 }
 
 fn luminance(c: Vec3) -> f32 {
@@ -268,7 +298,8 @@ impl Solution {
 
     /// Progressive refinement: repeatedly shoot the patch side with the most unshot power to
     /// every patch side it can reach, until the total unshot power is below `tolerance` times
-    /// the emitted power (or `max_rays` visibility rays are spent, or [`MAX_SHOTS`] shots).
+    /// the emitted power (or `max_rays` visibility rays are spent, or [`MAX_SHOTS`] shots;
+    /// [`Solution::stop`] says which).
     /// What is left unshot is reported as [`Solution::residual`], not spread as an ambient
     /// term: an ambient term lights surfaces no light reaches.
     pub fn shoot(
@@ -380,6 +411,8 @@ impl Solution {
             vertex_indirect,
             shots,
             residual,
+            tolerance,
+            stop: Stop::after(emitted, residual, tolerance, ray_budget),
         }
     }
 
