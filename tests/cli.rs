@@ -278,8 +278,8 @@ fn a_radiosity_solve_that_does_not_converge_warns_and_reports_its_residual() {
         .unwrap()
         .replace("tolerance = 0.001", "tolerance = 0.001\nmax_rays = 100")
         .replace(
-            "shader = \"radiosity()\"\nkd = [0.725",
-            "shader = \"radiosity() >> ambient(color(0.0))\"\nkd = [0.725",
+            "radiosity_indirect()\"\nkd = [0.725",
+            "radiosity_indirect() >> ambient(color(0.0))\"\nkd = [0.725",
         )
         .replace(
             "\"cornell_original_mm/",
