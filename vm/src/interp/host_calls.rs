@@ -9,6 +9,31 @@
 use super::{store, Machine};
 use crate::op::Reg;
 use crate::packet::mask_value;
+use crate::Host;
+
+/// The three lane arrays of the vector in registers `reg`, `reg + 1`, `reg + 2`.
+fn lanes3<const W: usize>(r: &[[f32; W]], reg: Reg) -> [&[f32]; 3] {
+    [&r[reg.index()], &r[reg.offset(1)], &r[reg.offset(2)]]
+}
+
+/// A host call that answers a vector (a colour or a direction) per lane: `call` gets the
+/// host, the active lanes, the registers and the three components to write; what it writes
+/// goes to `d` in the active lanes.
+fn vec3_call<const W: usize>(
+    m: &mut Machine<'_, W>,
+    d: Reg,
+    call: impl FnOnce(&mut dyn Host, &[bool], &[[f32; W]], [&mut [f32]; 3]),
+) {
+    let active = m.ex.active();
+    let mut out = [[0.0f32; W]; 3];
+    {
+        let [o0, o1, o2] = &mut out;
+        call(&mut *m.host, &active, m.r, [o0, o1, o2]);
+    }
+    for (c, v) in out.iter().enumerate() {
+        store(&mut m.r[d.offset(c)], v, &m.ex);
+    }
+}
 
 /// `tex`.
 #[inline(never)]
@@ -44,8 +69,8 @@ pub(super) fn visible<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, l:
     let r = &*m.r;
     m.host.visible(
         &active,
-        [&r[p.index()], &r[p.offset(1)], &r[p.offset(2)]],
-        [&r[l.index()], &r[l.offset(1)], &r[l.offset(2)]],
+        lanes3(r, p),
+        lanes3(r, l),
         &r[dist.index()],
         &mut vis,
     );
@@ -59,41 +84,17 @@ pub(super) fn visible<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, l:
 /// `trace`.
 #[inline(never)]
 pub(super) fn trace<const W: usize>(m: &mut Machine<'_, W>, d: Reg, o: Reg, dir: Reg) {
-    let active = m.ex.active();
-    let mut out = [[0.0f32; W]; 3];
-    {
-        let [o0, o1, o2] = &mut out;
-        let r = &*m.r;
-        m.host.trace(
-            &active,
-            [&r[o.index()], &r[o.offset(1)], &r[o.offset(2)]],
-            [&r[dir.index()], &r[dir.offset(1)], &r[dir.offset(2)]],
-            [o0, o1, o2],
-        );
-    }
-    for (c, v) in out.iter().enumerate() {
-        store(&mut m.r[d.offset(c)], v, &m.ex);
-    }
+    vec3_call(m, d, |host, active, r, out| {
+        host.trace(active, lanes3(r, o), lanes3(r, dir), out)
+    });
 }
 
 /// `radiosity`.
 #[inline(never)]
 pub(super) fn radiosity<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, n: Reg) {
-    let active = m.ex.active();
-    let mut out = [[0.0f32; W]; 3];
-    {
-        let [o0, o1, o2] = &mut out;
-        let r = &*m.r;
-        m.host.radiosity(
-            &active,
-            [&r[p.index()], &r[p.offset(1)], &r[p.offset(2)]],
-            [&r[n.index()], &r[n.offset(1)], &r[n.offset(2)]],
-            [o0, o1, o2],
-        );
-    }
-    for (c, v) in out.iter().enumerate() {
-        store(&mut m.r[d.offset(c)], v, &m.ex);
-    }
+    vec3_call(m, d, |host, active, r, out| {
+        host.radiosity(active, lanes3(r, p), lanes3(r, n), out)
+    });
 }
 
 /// `nlights`.
@@ -124,8 +125,8 @@ pub(super) fn light_sample<const W: usize>(
         m.host.light_sample(
             &active,
             &r[index.index()],
-            [&r[p.index()], &r[p.offset(1)], &r[p.offset(2)]],
-            [&r[n.index()], &r[n.offset(1)], &r[n.offset(2)]],
+            lanes3(r, p),
+            lanes3(r, n),
             [l0, l1, l2],
             [c0, c1, c2],
             ds,
@@ -150,23 +151,10 @@ pub(super) fn bounce<const W: usize>(
     n: Reg,
     pdf: Reg,
 ) {
-    let active = m.ex.active();
-    let mut out = [[0.0f32; W]; 3];
-    {
-        let [o0, o1, o2] = &mut out;
-        let r = &*m.r;
-        m.host.bounce(
-            &active,
-            [&r[o.index()], &r[o.offset(1)], &r[o.offset(2)]],
-            [&r[dir.index()], &r[dir.offset(1)], &r[dir.offset(2)]],
-            [&r[n.index()], &r[n.offset(1)], &r[n.offset(2)]],
-            &r[pdf.index()],
-            [o0, o1, o2],
-        );
-    }
-    for (c, v) in out.iter().enumerate() {
-        store(&mut m.r[d.offset(c)], v, &m.ex);
-    }
+    vec3_call(m, d, |host, active, r, out| {
+        let (o, dir, n) = (lanes3(r, o), lanes3(r, dir), lanes3(r, n));
+        host.bounce(active, o, dir, n, &r[pdf.index()], out)
+    });
 }
 
 /// `lightpdf`.
@@ -181,33 +169,15 @@ pub(super) fn light_pdf<const W: usize>(m: &mut Machine<'_, W>, d: Reg) {
 /// `sample`.
 #[inline(never)]
 pub(super) fn sample<const W: usize>(m: &mut Machine<'_, W>, d: Reg, dim: Reg) {
-    let active = m.ex.active();
-    let mut out = [[0.0f32; W]; 3];
-    {
-        let [o0, o1, o2] = &mut out;
-        m.host.sample(&active, &m.r[dim.index()], [o0, o1, o2]);
-    }
-    for (c, v) in out.iter().enumerate() {
-        store(&mut m.r[d.offset(c)], v, &m.ex);
-    }
+    vec3_call(m, d, |host, active, r, out| {
+        host.sample(active, &r[dim.index()], out)
+    });
 }
 
 /// `radind`.
 #[inline(never)]
 pub(super) fn radiosity_indirect<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, n: Reg) {
-    let active = m.ex.active();
-    let mut out = [[0.0f32; W]; 3];
-    {
-        let [o0, o1, o2] = &mut out;
-        let r = &*m.r;
-        m.host.radiosity_indirect(
-            &active,
-            [&r[p.index()], &r[p.offset(1)], &r[p.offset(2)]],
-            [&r[n.index()], &r[n.offset(1)], &r[n.offset(2)]],
-            [o0, o1, o2],
-        );
-    }
-    for (c, v) in out.iter().enumerate() {
-        store(&mut m.r[d.offset(c)], v, &m.ex);
-    }
+    vec3_call(m, d, |host, active, r, out| {
+        host.radiosity_indirect(active, lanes3(r, p), lanes3(r, n), out)
+    });
 }
