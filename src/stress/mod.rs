@@ -15,6 +15,10 @@ mod scenes;
 
 pub use graphs::Class;
 
+/// Fields holding solid-angle densities, `+∞` where no sampled direction can find a light
+/// (point and directional lights) or for rays no sampling made: not findings when infinite.
+const DENSITY_FIELDS: [&str; 2] = ["Lpdf", "ray_pdf"];
+
 use crate::console::{eprint_line, Console};
 use poxel_compiler::Session;
 use poxel_optimizer::{compile, Level, Options};
@@ -226,9 +230,14 @@ fn run_case(
         report.lanes += LANES as u64;
     }
 
-    // Finite results from finite inputs; NaN/Inf from NaN/Inf inputs is contained.
+    // Finite results from finite inputs (but densities); NaN/Inf from NaN/Inf inputs is
+    // contained.
     let mut contained = false;
     for (fname, lanes) in &outputs[0] {
+        // A density is +∞ by definition for point lights and camera rays.
+        if DENSITY_FIELDS.contains(&fname.as_str()) {
+            continue;
+        }
         let bad = lanes.iter().any(|v| v.iter().any(|x| !x.is_finite()));
         if !bad {
             continue;
