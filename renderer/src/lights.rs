@@ -112,6 +112,33 @@ impl LightSample {
 }
 
 impl Light {
+    /// The solid-angle density with which [`Light::sample`] picks, from a point at distance
+    /// `dist`, a point of this light whose emitting side is seen under the cosine `cos` (the
+    /// density a ray that found the point by other means is weighed against). `+∞` for lights
+    /// no ray can hit; for the environment, see [`Light::environment_pdf`].
+    pub fn pdf_of_point(&self, dist: f32, cos: f32) -> f32 {
+        match self {
+            Light::Point { .. } | Light::Directional { .. } => f32::INFINITY,
+            Light::Environment { .. } => 0.0,
+            Light::Quad {
+                area, two_sided, ..
+            } => area_pdf(dist, if *two_sided { cos.abs() } else { cos }, *area),
+            Light::Mesh { area, .. } => area_pdf(dist, cos, *area),
+        }
+    }
+
+    /// The density with which the environment light samples direction `dir` from a point
+    /// with normal `n`: `cos θ / π` (0 below the horizon).
+    pub fn environment_pdf(n: Vec3, dir: Vec3) -> f32 {
+        let n = n.normalize_or_zero();
+        let cos = n.dot(dir);
+        if cos > 1e-6 {
+            cos / std::f32::consts::PI
+        } else {
+            0.0
+        }
+    }
+
     /// A directional light whose light travels along the unit vector `direction`.
     pub fn directional(direction: Vec3, irradiance: Vec3) -> Light {
         Light::Directional {
@@ -273,35 +300,6 @@ fn area_pdf(dist: f32, cos: f32, area: f32) -> f32 {
         dist * dist / (cos * area)
     } else {
         0.0
-    }
-}
-
-impl Light {
-    /// The solid-angle density with which [`Light::sample`] picks, from a point at distance
-    /// `dist`, a point of this light whose emitting side is seen under the cosine `cos` (the
-    /// density a ray that found the point by other means is weighed against). `+∞` for lights
-    /// no ray can hit; for the environment, see [`Light::environment_pdf`].
-    pub fn pdf_of_point(&self, dist: f32, cos: f32) -> f32 {
-        match self {
-            Light::Point { .. } | Light::Directional { .. } => f32::INFINITY,
-            Light::Environment { .. } => 0.0,
-            Light::Quad {
-                area, two_sided, ..
-            } => area_pdf(dist, if *two_sided { cos.abs() } else { cos }, *area),
-            Light::Mesh { area, .. } => area_pdf(dist, cos, *area),
-        }
-    }
-
-    /// The density with which the environment light samples direction `dir` from a point
-    /// with normal `n`: `cos θ / π` (0 below the horizon).
-    pub fn environment_pdf(n: Vec3, dir: Vec3) -> f32 {
-        let n = n.normalize_or_zero();
-        let cos = n.dot(dir);
-        if cos > 1e-6 {
-            cos / std::f32::consts::PI
-        } else {
-            0.0
-        }
     }
 }
 
