@@ -244,4 +244,12 @@ pub enum ExprKind {
     },
     /// `each_light(body)`
     EachLight(Box<Expr>),
+    /// `sample_lights(count, body)`: `count` lights drawn by their importance at the shading
+    /// point, each weighted by the inverse of its probability.
+    SampleLights {
+        /// The literal number of lights drawn per shading point.
+        count: (i64, Span),
+        /// The shader run for each drawn light.
+        body: Box<Expr>,
+    },
 }

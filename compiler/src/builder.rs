@@ -104,6 +104,13 @@ pub fn while_max(cond: E, bound: i64, body: E) -> E {
 pub fn each_light(body: E) -> E {
     mk(ExprKind::EachLight(Box::new(body.0)))
 }
+/// `sample_lights(count, body)`.
+pub fn sample_lights(count: i64, body: E) -> E {
+    mk(ExprKind::SampleLights {
+        count: (count, Span::default()),
+        body: Box::new(body.0),
+    })
+}
 
 /// An argument: positional, or named with [`Arg::named`].
 #[derive(Clone, Debug, PartialEq)]
@@ -510,6 +517,11 @@ pub fn write_expr(f: &mut dyn Write, e: &ast::Expr) -> fmt::Result {
         ExprKind::EachLight(b) => {
             f.write_str("each_light(")?;
             write_expr(f, b)?;
+            f.write_str(")")
+        }
+        ExprKind::SampleLights { count, body } => {
+            write!(f, "sample_lights({}, ", count.0)?;
+            write_expr(f, body)?;
             f.write_str(")")
         }
     }

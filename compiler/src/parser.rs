@@ -723,6 +723,19 @@ impl Parser<'_> {
                             });
                         }
                     }
+                    if callee.name == "sample_lights" && args.iter().all(|a| a.name.is_none()) {
+                        if let [count, body] = args.as_slice() {
+                            if let ExprKind::Int(n) = count.value.kind {
+                                return Ok(Expr {
+                                    kind: ExprKind::SampleLights {
+                                        count: (n, count.value.span),
+                                        body: Box::new(body.value.clone()),
+                                    },
+                                    span: start.to(self.prev_span()),
+                                });
+                            }
+                        }
+                    }
                     ExprKind::Call { callee, args }
                 } else {
                     ExprKind::Name(callee.name)

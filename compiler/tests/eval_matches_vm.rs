@@ -153,19 +153,7 @@ fn every_folded_opcode_matches_the_interpreter_on_special_values() {
         if eval_op(op, &refs, 1).is_none() {
             // Host services and `fma` are never folded.
             assert!(
-                matches!(
-                    op,
-                    Opcode::Fma
-                        | Opcode::Visible
-                        | Opcode::Trace
-                        | Opcode::Bounce
-                        | Opcode::Radiosity
-                        | Opcode::RadiosityIndirect
-                        | Opcode::LightCount
-                        | Opcode::LightSample
-                        | Opcode::LightPdf
-                        | Opcode::Sample
-                ),
+                op == Opcode::Fma || op.service() != poxel_vm::Services::NONE,
                 "`{}` does not fold",
                 op.mnemonic()
             );

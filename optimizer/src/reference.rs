@@ -3,6 +3,7 @@
 
 use crate::eval::{eval_op, truth, Comps};
 use poxel_compiler::ir::{Block, Function, Inst, Opcode, Stmt, Storage};
+use poxel_vm::host::Vec3LanesMut;
 use poxel_vm::Host;
 
 /// The state of one sample: a value per field (by `FieldId`) and per variable.
@@ -162,18 +163,15 @@ fn service(op: Opcode, a: &[&[f32]], width: usize, host: &mut dyn Host) -> Comps
             host.sample(&[true], &a[0][..1], [x, y, z]);
         }
         Opcode::LightCount => o[0][0] = host.light_count() as f32,
-        Opcode::LightSample => {
+        Opcode::LightSample | Opcode::LightPick => {
             let [l0, l1, l2, c0, c1, c2, d, pdf] = &mut o;
-            host.light_sample(
-                &[true],
-                &a[0][..1],
-                v3(a[1]),
-                v3(a[2]),
-                [l0, l1, l2],
-                [c0, c1, c2],
-                d,
-                pdf,
-            );
+            let (which, p, n) = (&a[0][..1], v3(a[1]), v3(a[2]));
+            let (l, c): (Vec3LanesMut, Vec3LanesMut) = ([l0, l1, l2], [c0, c1, c2]);
+            if op == Opcode::LightSample {
+                host.light_sample(&[true], which, p, n, l, c, d, pdf);
+            } else {
+                host.light_pick(&[true], which, p, n, l, c, d, pdf);
+            }
         }
         // `fma`: a fused multiply-add, only at -O3; the reference needs it only to check the
         // budget, where a libm call is acceptable.

@@ -7,21 +7,13 @@ pub use poxel_compiler::ir::compact;
 pub use poxel_compiler::ir::walk::*;
 use poxel_compiler::ir::{Block, Function, Inst, Opcode, Stmt, Storage};
 use poxel_compiler::types::Type;
+use poxel_vm::Services;
 
 /// True for opcodes that call a host service whose result depends on the scene (not CSE-able:
-/// two shadow rays may be sampled differently by a stochastic host).
+/// two shadow rays may be sampled differently by a stochastic host). The light count is the
+/// one service answer that is the same for every lane and call.
 pub fn is_service(op: Opcode) -> bool {
-    matches!(
-        op,
-        Opcode::Visible
-            | Opcode::Trace
-            | Opcode::Bounce
-            | Opcode::Radiosity
-            | Opcode::RadiosityIndirect
-            | Opcode::LightSample
-            | Opcode::LightPdf
-            | Opcode::Sample
-    )
+    op.service() != Services::NONE && op != Opcode::LightCount
 }
 
 /// Two types whose values occupy the same registers of the same class, so one value may stand

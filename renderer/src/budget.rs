@@ -381,6 +381,7 @@ pub fn op_nanoseconds(program: &poxel_vm::Program, op: &Op) -> u64 {
         Op::Texture { .. } => TEXTURE_NS,
         Op::Visible { .. } | Op::Trace { .. } | Op::Bounce { .. } => RAY_NS * 64,
         Op::LightSample { .. } => LIGHT_SAMPLE_NS,
+        Op::LightPick { .. } => LIGHT_PICK_NS,
         Op::Radiosity { .. } | Op::RadiosityIndirect { .. } => RADIOSITY_NS,
         _ => PLAIN_NS,
     }
@@ -398,6 +399,9 @@ const NOISE_NS: u64 = 350;
 const TEXTURE_NS: u64 = 4_000;
 /// A light sample in every lane.
 const LIGHT_SAMPLE_NS: u64 = 2_000;
+/// A light drawn from the light hierarchy and sampled, in every lane: a descent of the tree
+/// (two importance evaluations per level, some twenty levels for a million emitters).
+const LIGHT_PICK_NS: u64 = 40_000;
 /// A radiosity lookup in every lane.
 const RADIOSITY_NS: u64 = 1_500;
 /// One ray through the BVH (closest hit or occlusion).

@@ -35,6 +35,7 @@ pub mod camera;
 pub mod error;
 pub mod film;
 pub mod geometry;
+pub mod light_tree;
 pub mod lights;
 pub mod material;
 pub mod prepare;
@@ -67,6 +68,8 @@ pub struct Renderer {
     pub textures: TextureSet,
     /// The radiosity solution, when some program reads `radiosity()`.
     pub radiosity: Option<radiosity::Solution>,
+    /// The light hierarchy, when some program draws lights with `sample_lights`.
+    pub light_tree: Option<light_tree::LightTree>,
     /// Lanes per packet.
     pub packet_width: usize,
     /// Dynamic optimization in the VM (skipping regions no lane enters; see

@@ -497,10 +497,12 @@ impl Renderer {
             materials,
             textures,
             radiosity: None,
+            light_tree: None,
             packet_width: poxel_vm::DEFAULT_WIDTH,
             dynamic: true,
         };
         renderer.solve_radiosity_if_read()?;
+        renderer.build_light_tree_if_used()?;
         Ok(renderer)
     }
 
@@ -515,7 +517,28 @@ impl Renderer {
         let memory = &mut self.scene.limits.memory;
         self.materials[material] =
             self::material(spec, program, &mut self.textures, &self.scene.dir, memory)?;
-        self.solve_radiosity_if_read()
+        self.solve_radiosity_if_read()?;
+        self.build_light_tree_if_used()
+    }
+
+    /// Builds the light hierarchy if some program draws lights from it and it is not built
+    /// yet, its memory held first.
+    fn build_light_tree_if_used(&mut self) -> Result<(), SceneError> {
+        let used = self
+            .materials
+            .iter()
+            .any(|m| m.services.contains(Services::LIGHT_SELECTION));
+        if !used || self.light_tree.is_some() {
+            return Ok(());
+        }
+        let scene = &mut self.scene;
+        let tree = crate::light_tree::LightTree::build(
+            &scene.lights,
+            &mut scene.limits.memory,
+            &scene.path,
+        )?;
+        self.light_tree = Some(tree);
+        Ok(())
     }
 
     /// Solves radiosity if some program reads it and it is not solved yet, its memory and

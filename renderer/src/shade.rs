@@ -872,7 +872,50 @@ struct PacketHost<'a> {
     depth: u32,
 }
 
+/// The outputs of a light sample call, lane by lane.
+struct LightLanes<'a> {
+    l: Vec3LanesMut<'a>,
+    cl: Vec3LanesMut<'a>,
+    dist: &'a mut [f32],
+    pdf: &'a mut [f32],
+}
+
 impl PacketHost<'_> {
+    /// Writes `sample(pos, normal, rng, lane)` of every active lane with a finite position
+    /// into `out` (no light elsewhere): the one loop of the light services.
+    fn light_lanes(
+        &mut self,
+        active: &[bool],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        out: LightLanes,
+        mut sample: impl FnMut(Vec3, Vec3, &mut Rng, usize) -> LightSample,
+    ) {
+        let LightLanes { l, cl, dist, pdf } = out;
+        let [lx, ly, lz] = l;
+        let [cr, cg, cb] = cl;
+        for i in 0..self.lanes.len().min(active.len()) {
+            if !active[i] {
+                continue;
+            }
+            let pos = Vec3::new(p[0][i], p[1][i], p[2][i]);
+            let nor = Vec3::new(n[0][i], n[1][i], n[2][i]);
+            let s = if pos.is_finite() {
+                sample(pos, nor, &mut self.lanes[i].rng, i)
+            } else {
+                LightSample::NONE
+            };
+            lx[i] = s.l.x;
+            ly[i] = s.l.y;
+            lz[i] = s.l.z;
+            cr[i] = s.cl.x;
+            cg[i] = s.cl.y;
+            cb[i] = s.cl.z;
+            dist[i] = s.dist;
+            pdf[i] = s.pdf;
+        }
+    }
+
     /// Part `part` of the radiosity solution at each active lane's hit point, on the side the
     /// ray sees (black without a solution).
     fn radiosity_part(&mut self, active: &[bool], part: Part, out: Vec3LanesMut) {
@@ -1140,34 +1183,58 @@ impl Host for PacketHost<'_> {
         dist: &mut [f32],
         pdf: &mut [f32],
     ) {
-        let [lx, ly, lz] = l;
-        let [cr, cg, cb] = cl;
+        let lights = &self.renderer.scene.lights;
         let far = self.renderer.far;
-        for i in 0..self.lanes.len().min(active.len()) {
-            if !active[i] {
-                continue;
-            }
+        let samples = LightLanes { l, cl, dist, pdf };
+        self.light_lanes(active, p, n, samples, |pos, nor, rng, i| {
             let idx = index[i];
             let light = (idx >= 0.0 && idx.is_finite())
-                .then(|| self.renderer.scene.lights.get(idx as usize))
+                .then(|| lights.get(idx as usize))
                 .flatten();
-            let rng = &mut self.lanes[i].rng;
             let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-            let pos = Vec3::new(p[0][i], p[1][i], p[2][i]);
-            let nor = Vec3::new(n[0][i], n[1][i], n[2][i]);
-            let s = match light {
-                Some(light) if pos.is_finite() => light.sample(pos, nor, u, far),
-                _ => LightSample::NONE,
+            match light {
+                Some(light) => light.sample(pos, nor, u, far),
+                None => LightSample::NONE,
+            }
+        });
+    }
+
+    /// A light drawn from the light hierarchy by its importance at the lane's point: the
+    /// sample of the drawn emitter, `Cl` divided by the probability of the draw and the
+    /// density multiplied by it.
+    fn light_pick(
+        &mut self,
+        active: &[bool],
+        _slot: &[f32],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        l: Vec3LanesMut,
+        cl: Vec3LanesMut,
+        dist: &mut [f32],
+        pdf: &mut [f32],
+    ) {
+        let lights = &self.renderer.scene.lights;
+        let tree = self.renderer.light_tree.as_ref();
+        let far = self.renderer.far;
+        let samples = LightLanes { l, cl, dist, pdf };
+        self.light_lanes(active, p, n, samples, |pos, nor, rng, _| {
+            let choice = rng.next_f32();
+            let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+            let Some((emitter, pmf)) = tree.and_then(|t| t.draw(pos, nor, choice)) else {
+                return LightSample::NONE;
             };
-            lx[i] = s.l.x;
-            ly[i] = s.l.y;
-            lz[i] = s.l.z;
-            cr[i] = s.cl.x;
-            cg[i] = s.cl.y;
-            cb[i] = s.cl.z;
-            dist[i] = s.dist;
-            pdf[i] = s.pdf;
-        }
+            let s = crate::light_tree::sample_emitter(lights, emitter, pos, nor, u, far);
+            let pmf = pmf as f32;
+            if pmf > 0.0 {
+                LightSample {
+                    cl: s.cl / pmf,
+                    pdf: s.pdf * pmf,
+                    ..s
+                }
+            } else {
+                LightSample::NONE
+            }
+        });
     }
 }
 

@@ -91,6 +91,32 @@ pub trait Host {
         pdf.fill(0.0);
     }
 
+    /// Samples one light drawn from all of them, for choice `slot[i]` (0, 1, … of the
+    /// shading point `p` with normal `n`; an integer-valued float) with a probability that
+    /// follows the lights' importance there: writes what [`Host::light_sample`] writes for
+    /// the drawn light, with `Cl` divided by the probability of the draw and the density
+    /// multiplied by it, so that the sample estimates the light of every light at once. This
+    /// default (no lights) writes zeros, the density included.
+    #[allow(clippy::too_many_arguments)]
+    fn light_pick(
+        &mut self,
+        active: &[bool],
+        slot: &[f32],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        l: Vec3LanesMut,
+        cl: Vec3LanesMut,
+        dist: &mut [f32],
+        pdf: &mut [f32],
+    ) {
+        let _ = (active, slot, p, n);
+        for c in l.into_iter().chain(cl) {
+            c.fill(0.0);
+        }
+        dist.fill(0.0);
+        pdf.fill(0.0);
+    }
+
     /// A secondary ray the shader sampled: radiance arriving at `o` from direction `dir`,
     /// where `dir` was drawn with solid-angle density `pdf` about the normal `n`. A host with
     /// light sampling weights the light the ray finds on emitters against it (multiple

@@ -515,6 +515,13 @@ macro_rules! for_each_op {
                 LightSample = "light" { l: V3D, cl: V3D, dist: F1D, pdf: F1D, index: F1S, p: V3S, n: V3S }
                     nan: "the host's",
                     => handler(host_calls::light_sample);
+                /// Samples one light drawn from all of them by their importance at `p` with
+                /// normal `n` (choice `slot` of the shading point, 0, 1, …): `l` and `dist` as
+                /// `light`; `cl` the light arriving divided by the probability of the choice,
+                /// `pdf` the solid-angle density of `l` times that probability.
+                LightPick = "lightpick" { l: V3D, cl: V3D, dist: F1D, pdf: F1D, slot: F1S, p: V3S, n: V3S }
+                    nan: "the host's",
+                    => handler(host_calls::light_pick);
                 /// `d = bounce(o, dir, n, pdf)`: like `trace`, for a direction the shader
                 /// sampled with solid-angle density `pdf` about the normal `n`: light the ray
                 /// finds on emitters is weighted against light sampling (multiple importance
@@ -717,17 +724,20 @@ impl Services {
     pub const LIGHTS: Services = Services(16);
     /// The sampler: `sample`.
     pub const SAMPLER: Services = Services(32);
+    /// Light selection by importance: `lightpick` (the host keeps a light hierarchy for it).
+    pub const LIGHT_SELECTION: Services = Services(64);
 
     /// No service.
     pub const NONE: Services = Services(0);
     /// Every service with its name.
-    pub const ALL: [(Services, &'static str); 6] = [
+    pub const ALL: [(Services, &'static str); 7] = [
         (Services::TEXTURE, "texture"),
         (Services::VISIBLE, "visible"),
         (Services::TRACE, "trace"),
         (Services::RADIOSITY, "radiosity"),
         (Services::LIGHTS, "lights"),
         (Services::SAMPLER, "sampler"),
+        (Services::LIGHT_SELECTION, "light_selection"),
     ];
 
     /// True if every service in `other` is in `self`.
@@ -760,6 +770,7 @@ impl Op {
                 Services::LIGHTS
             }
             Op::Sample { .. } => Services::SAMPLER,
+            Op::LightPick { .. } => Services::LIGHT_SELECTION,
             _ => Services::NONE,
         }
     }

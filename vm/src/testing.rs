@@ -134,6 +134,37 @@ impl Host for TestHost {
         }
     }
 
+    /// Light `slot mod n` of the `n` lights, each drawn with probability `1 / n`: `Cl`
+    /// times `n`.
+    fn light_pick(
+        &mut self,
+        active: &[bool],
+        slot: &[f32],
+        p: Vec3Lanes,
+        _n: Vec3Lanes,
+        l: Vec3LanesMut,
+        cl: Vec3LanesMut,
+        dist: &mut [f32],
+        pdf: &mut [f32],
+    ) {
+        self.calls[4] += 1;
+        let count = self.lights.len();
+        let [lx, ly, lz] = l;
+        let [cr, cg, cb] = cl;
+        for i in 0..active.len() {
+            let chosen = (slot[i].max(0.0) as usize).checked_rem(count);
+            let Some(light) = chosen.and_then(|c| self.lights.get(c)) else {
+                [lx[i], ly[i], lz[i], cr[i], cg[i], cb[i], dist[i], pdf[i]] = [0.0; 8];
+                continue;
+            };
+            let s = point_light(light, [p[0][i], p[1][i], p[2][i]]);
+            [lx[i], ly[i], lz[i]] = s.l;
+            [cr[i], cg[i], cb[i]] = s.cl.map(|c| c * count as f32);
+            dist[i] = s.dist;
+            pdf[i] = f32::INFINITY;
+        }
+    }
+
     /// The fractional parts of `(dim + c) · φ⁻¹ + ½` for components `c` = 0, 1, 2: a pure
     /// function of the dimension, spread over `[0, 1)`.
     fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
@@ -329,6 +360,8 @@ impl<H> Recorder<H> {
     pub const SAMPLE: u32 = 0xffff_ff07;
     /// The log entry of a `radiosity_indirect` call.
     pub const RADIOSITY_INDIRECT: u32 = 0xffff_ff08;
+    /// The log entry of a `light_pick` call.
+    pub const LIGHT_PICK: u32 = 0xffff_ff09;
 
     /// A recorder answering as `inner`, with an empty log.
     pub fn new(inner: H) -> Recorder<H> {
@@ -403,6 +436,21 @@ impl<H: Host> Host for Recorder<H> {
         self.record(Self::LIGHT_SAMPLE, active, &inputs);
         self.inner
             .light_sample(active, index, p, n, l, cl, dist, pdf)
+    }
+    fn light_pick(
+        &mut self,
+        active: &[bool],
+        slot: &[f32],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        l: Vec3LanesMut,
+        cl: Vec3LanesMut,
+        dist: &mut [f32],
+        pdf: &mut [f32],
+    ) {
+        let inputs = [slot, p[0], p[1], p[2], n[0], n[1], n[2]];
+        self.record(Self::LIGHT_PICK, active, &inputs);
+        self.inner.light_pick(active, slot, p, n, l, cl, dist, pdf)
     }
     fn bounce(
         &mut self,

@@ -3,7 +3,7 @@
 //! mnemonic, documentation and operands in the same order, so codegen's IR → VM mapping
 //! ([`Opcode::vm_op`]) is generic.
 
-use poxel_vm::{Kind, Op, Reg, Shape};
+use poxel_vm::{Kind, Op, Reg, Services, Shape};
 
 /// 1 for a source operand kind, 0 for the rest (the arity counts sources).
 macro_rules! source_count {
@@ -82,6 +82,15 @@ macro_rules! ir_opcodes {
             /// The VM op's operand kinds, in table order.
             pub fn vm_signature(self) -> &'static [Kind] {
                 match self { $( Opcode::$name => &[$(Kind::$kind),*], )* }
+            }
+
+            /// The host service the opcode calls, if any (the VM op's, [`Op::service`]).
+            pub fn service(self) -> Services {
+                // Every opcode has at most this many operands; their registers do not matter.
+                const MOST_OPERANDS: usize = 8;
+                let n = self.arity();
+                let regs = [Reg(0); MOST_OPERANDS];
+                self.vm_op(Reg(0), &regs[..n], &[1; MOST_OPERANDS][..n], 1).service()
             }
 
             /// The VM op that computes this opcode: the result in the registers from `d` on,

@@ -301,7 +301,9 @@ impl<'a, 's> Lowerer<'a, 's> {
             },
             ExprKind::Binary(op, a, b) => self.binary(*op, a, b, env),
             ExprKind::If(c, t, o) => self.value_if(e, c, t, o.as_deref(), env),
-            ExprKind::While { .. } | ExprKind::EachLight(_) => Lowered::Error,
+            ExprKind::While { .. } | ExprKind::EachLight(_) | ExprKind::SampleLights { .. } => {
+                Lowered::Error
+            }
         }
     }
 
@@ -387,6 +389,17 @@ impl<'a, 's> Lowerer<'a, 's> {
                 } else {
                     "only shaders and built-in functions take arguments".to_string()
                 }),
+            );
+            return Lowered::Error;
+        }
+        if callee.name == "sample_lights" {
+            self.error(
+                Diagnostic::error(
+                    span,
+                    "`sample_lights` takes a whole number and a shader",
+                    "wrong arguments",
+                )
+                .with_help("write `sample_lights(4, lambert())`: the number of lights drawn per shading point, then the shader run for each"),
             );
             return Lowered::Error;
         }

@@ -113,6 +113,7 @@ builtins! {
     "vec3" "(components…)" => Special(construct);
     "color" "(components…)" => Special(construct);
     "each_light" "(x)" => Lowering::Shader;
+    "sample_lights" "(count, x)" => Lowering::Shader;
 }
 
 /// The built-in named `name`.

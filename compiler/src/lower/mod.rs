@@ -21,6 +21,16 @@ use std::rc::Rc;
 /// The most lights one `each_light` visits unless the embedder says otherwise
 /// ([`crate::Session::set_light_loop_bound`]; the renderer sets its scene's light count).
 pub const MAX_LIGHTS: u32 = 64;
+/// The two light loops: every light in turn (`each_light`), or a number of lights drawn by
+/// importance (`sample_lights`).
+#[derive(Copy, Clone)]
+enum LightLoop {
+    Every,
+    Drawn(u32),
+}
+
+/// The most lights one `sample_lights` draws per shading point.
+pub const MAX_LIGHT_DRAWS: i64 = 256;
 /// The largest bound a `while … max N` may give.
 pub const MAX_LOOP_BOUND: i64 = 65536;
 /// The deepest chain of shader calls inlined into one another.
@@ -564,9 +574,10 @@ impl<'a, 's> Lowerer<'a, 's> {
     /// True if `e` denotes a shader (decided by its form and the names it uses).
     fn is_shader_expr(&self, e: &Expr, env: &Env<'a>) -> bool {
         match &e.kind {
-            ExprKind::Binary(BinOp::Seq, ..) | ExprKind::While { .. } | ExprKind::EachLight(_) => {
-                true
-            }
+            ExprKind::Binary(BinOp::Seq, ..)
+            | ExprKind::While { .. }
+            | ExprKind::EachLight(_)
+            | ExprKind::SampleLights { .. } => true,
             ExprKind::If(_, t, _) => self.is_shader_expr(t, env),
             ExprKind::Name(n) => match env.get(n) {
                 Some(Binding::Shader(_)) => true,
@@ -666,6 +677,20 @@ impl<'a, 's> Lowerer<'a, 's> {
                 }
             }
             ExprKind::EachLight(body) => self.each_light(e.span, |s| s.run_expr(body, env)),
+            ExprKind::SampleLights { count, body } => {
+                let count = match *count {
+                    (n, _) if (1..=MAX_LIGHT_DRAWS).contains(&n) => n as u32,
+                    (_, span) => {
+                        self.error(Diagnostic::error(
+                            span,
+                            "light count out of range",
+                            format!("`sample_lights` draws between 1 and {MAX_LIGHT_DRAWS} lights per shading point"),
+                        ));
+                        1
+                    }
+                };
+                self.sample_lights(e.span, count, |s| s.run_expr(body, env))
+            }
             ExprKind::Name(n) => match env.get(n) {
                 Some(Binding::Shader(c)) => {
                     let c = c.clone();
@@ -692,14 +717,40 @@ impl<'a, 's> Lowerer<'a, 's> {
     /// `Lpdf` and `light` before each run of the body.
     pub fn each_light(&mut self, span: Span, body: impl FnOnce(&mut Self)) {
         let caller = self.shader;
-        self.as_instance("each_light", |s| s.light_loop(span, caller, body));
+        self.as_instance("each_light", |s| {
+            s.light_loop(span, caller, LightLoop::Every, body)
+        });
     }
 
-    /// The loop of [`Self::each_light`]; `body` runs as the code of `caller`.
-    fn light_loop(&mut self, span: Span, caller: Option<ShaderId>, body: impl FnOnce(&mut Self)) {
-        let bound = self.light_loop_bound;
+    /// `sample_lights(count, body)`: `count` runs of the body, each with a light drawn by
+    /// importance (`lightpick`): `L` and `Ldist` as in `each_light`, `Cl` divided by `count`
+    /// times the probability of the draw and `Lpdf` multiplied by it (the density of the
+    /// `count` draws together, for multiple importance sampling), `light` = -1.
+    pub fn sample_lights(&mut self, span: Span, count: u32, body: impl FnOnce(&mut Self)) {
+        let caller = self.shader;
+        self.as_instance("sample_lights", |s| {
+            s.light_loop(span, caller, LightLoop::Drawn(count), body)
+        });
+    }
+
+    /// The loop of [`Self::each_light`] and [`Self::sample_lights`]; `body` runs as the code
+    /// of `caller`.
+    fn light_loop(
+        &mut self,
+        span: Span,
+        caller: Option<ShaderId>,
+        kind: LightLoop,
+        body: impl FnOnce(&mut Self),
+    ) {
+        let bound = match kind {
+            LightLoop::Every => self.light_loop_bound,
+            LightLoop::Drawn(count) => count,
+        };
         let outer = self.enter_loop(bound, span);
-        let n = self.op(Opcode::LightCount, Type::Float, &[]);
+        let n = match kind {
+            LightLoop::Every => self.op(Opcode::LightCount, Type::Float, &[]),
+            LightLoop::Drawn(count) => self.cconst(Type::Int, &[count as f32]),
+        };
         let i = self.f.var("light_index", Type::Int);
         let zero = self.cconst(Type::Int, &[0.0]);
         self.store_to(Storage::Var(i), zero);
@@ -712,16 +763,29 @@ impl<'a, 's> Lowerer<'a, 's> {
             let iv = s.load(Storage::Var(i));
             let p = s.load_field("P");
             let nn = s.load_field("N");
-            let sample = s.op(Opcode::LightSample, Type::Light, &[iv, p, nn]);
+            let sample = match kind {
+                LightLoop::Every => s.op(Opcode::LightSample, Type::Light, &[iv, p, nn]),
+                LightLoop::Drawn(_) => s.op(Opcode::LightPick, Type::Light, &[iv, p, nn]),
+            };
             let l = s.swizzle(sample, Type::Vec3, &[0, 1, 2]);
-            let cl = s.swizzle(sample, Type::Color, &[3, 4, 5]);
+            let mut cl = s.swizzle(sample, Type::Color, &[3, 4, 5]);
             let dist = s.swizzle(sample, Type::Float, &[6]);
-            let pdf = s.swizzle(sample, Type::Float, &[7]);
+            let mut pdf = s.swizzle(sample, Type::Float, &[7]);
+            let light = match kind {
+                LightLoop::Every => iv,
+                LightLoop::Drawn(count) => {
+                    let share = s.cconst(Type::Float, &[1.0 / count as f32]);
+                    cl = s.op(Opcode::Mul, Type::Color, &[cl, share]);
+                    let draws = s.cconst(Type::Float, &[count as f32]);
+                    pdf = s.op(Opcode::Mul, Type::Float, &[pdf, draws]);
+                    s.cconst(Type::Int, &[-1.0])
+                }
+            };
             s.store_field("L", l);
             s.store_field("Cl", cl);
             s.store_field("Ldist", dist);
             s.store_field("Lpdf", pdf);
-            s.store_field("light", iv);
+            s.store_field("light", light);
             let this = std::mem::replace(&mut s.shader, caller);
             body(s);
             s.shader = this;
@@ -1092,7 +1156,9 @@ fn count_shaders(e: &Expr) -> usize {
         ExprKind::Call { .. } | ExprKind::Name(_) => 1,
         ExprKind::Binary(_, a, b) => count_shaders(a) + count_shaders(b),
         ExprKind::If(_, t, o) => count_shaders(t) + o.as_ref().map_or(0, |o| count_shaders(o)),
-        ExprKind::While { body, .. } | ExprKind::EachLight(body) => 1 + count_shaders(body),
+        ExprKind::While { body, .. }
+        | ExprKind::EachLight(body)
+        | ExprKind::SampleLights { body, .. } => 1 + count_shaders(body),
         _ => 0,
     }
 }
@@ -1136,9 +1202,11 @@ pub fn shader_refs<'e>(e: &'e Expr, out: &mut Vec<(&'e str, Span)>) {
                 shader_refs(&a.value, out);
             }
         }
-        ExprKind::Swizzle(x, _) | ExprKind::Neg(x) | ExprKind::Not(x) | ExprKind::EachLight(x) => {
-            shader_refs(x, out)
-        }
+        ExprKind::Swizzle(x, _)
+        | ExprKind::Neg(x)
+        | ExprKind::Not(x)
+        | ExprKind::EachLight(x)
+        | ExprKind::SampleLights { body: x, .. } => shader_refs(x, out),
         ExprKind::Binary(_, a, b) => {
             shader_refs(a, out);
             shader_refs(b, out);

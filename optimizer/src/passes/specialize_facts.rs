@@ -29,6 +29,7 @@ pub fn specialize_facts(f: &mut Function, cx: &PassContext) {
                 }
                 Opcode::LightSample | Opcode::LightPdf if !has(Services::LIGHTS) => constant(0.0),
                 Opcode::Sample if !has(Services::SAMPLER) => constant(0.5),
+                Opcode::LightPick if !has(Services::LIGHT_SELECTION) => constant(0.0),
                 Opcode::LightCount if !has(Services::LIGHTS) => constant(0.0),
                 Opcode::LightCount => facts.light_count.and_then(|n| constant(n as f32)),
                 _ => None,

@@ -7,6 +7,7 @@
 //! these were inlined; `packet_width` in `benches/vm.rs`).
 
 use super::{store, Machine};
+use crate::host::Vec3LanesMut;
 use crate::op::Reg;
 use crate::packet::mask_value;
 use crate::Host;
@@ -104,8 +105,47 @@ pub(super) fn light_count<const W: usize>(m: &mut Machine<'_, W>, d: Reg) {
     store(&mut m.r[d.index()], &[n; W], &m.ex);
 }
 
-/// `light`.
+/// The light sample of one light-loop step: the lights' or the light selection's.
+#[derive(Copy, Clone)]
+enum LightQuery {
+    /// `light`: the light of the index register.
+    Light,
+    /// `lightpick`: a light drawn by importance, choice `slot` of the shading point.
+    Pick,
+}
+
+/// `light` and `lightpick`.
 #[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn light_query<const W: usize>(
+    m: &mut Machine<'_, W>,
+    query: LightQuery,
+    [l, cl, dist, pdf]: [Reg; 4],
+    which: Reg,
+    p: Reg,
+    n: Reg,
+) {
+    let active = m.ex.active();
+    let mut out = [[0.0f32; W]; 8];
+    {
+        let [l0, l1, l2, c0, c1, c2, ds, pd] = &mut out;
+        let r = &*m.r;
+        let (which, p, n) = (&r[which.index()], lanes3(r, p), lanes3(r, n));
+        let (l, c): (Vec3LanesMut, Vec3LanesMut) = ([l0, l1, l2], [c0, c1, c2]);
+        match query {
+            LightQuery::Light => m.host.light_sample(&active, which, p, n, l, c, ds, pd),
+            LightQuery::Pick => m.host.light_pick(&active, which, p, n, l, c, ds, pd),
+        }
+    }
+    for c in 0..3 {
+        store(&mut m.r[l.offset(c)], &out[c], &m.ex);
+        store(&mut m.r[cl.offset(c)], &out[3 + c], &m.ex);
+    }
+    store(&mut m.r[dist.index()], &out[6], &m.ex);
+    store(&mut m.r[pdf.index()], &out[7], &m.ex);
+}
+
+/// `light`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn light_sample<const W: usize>(
     m: &mut Machine<'_, W>,
@@ -117,28 +157,22 @@ pub(super) fn light_sample<const W: usize>(
     p: Reg,
     n: Reg,
 ) {
-    let active = m.ex.active();
-    let mut out = [[0.0f32; W]; 8];
-    {
-        let [l0, l1, l2, c0, c1, c2, ds, pd] = &mut out;
-        let r = &*m.r;
-        m.host.light_sample(
-            &active,
-            &r[index.index()],
-            lanes3(r, p),
-            lanes3(r, n),
-            [l0, l1, l2],
-            [c0, c1, c2],
-            ds,
-            pd,
-        );
-    }
-    for c in 0..3 {
-        store(&mut m.r[l.offset(c)], &out[c], &m.ex);
-        store(&mut m.r[cl.offset(c)], &out[3 + c], &m.ex);
-    }
-    store(&mut m.r[dist.index()], &out[6], &m.ex);
-    store(&mut m.r[pdf.index()], &out[7], &m.ex);
+    light_query(m, LightQuery::Light, [l, cl, dist, pdf], index, p, n);
+}
+
+/// `lightpick`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn light_pick<const W: usize>(
+    m: &mut Machine<'_, W>,
+    l: Reg,
+    cl: Reg,
+    dist: Reg,
+    pdf: Reg,
+    slot: Reg,
+    p: Reg,
+    n: Reg,
+) {
+    light_query(m, LightQuery::Pick, [l, cl, dist, pdf], slot, p, n);
 }
 
 /// `bounce`.
