@@ -401,7 +401,7 @@ const TEXTURE_NS: u64 = 4_000;
 const LIGHT_SAMPLE_NS: u64 = 2_000;
 /// A light drawn from the light hierarchy and sampled, in every lane: a descent of the tree
 /// (two importance evaluations per level, some twenty levels for a million emitters).
-const LIGHT_PICK_NS: u64 = 40_000;
+const LIGHT_PICK_NS: u64 = 200_000;
 /// A radiosity lookup in every lane.
 const RADIOSITY_NS: u64 = 1_500;
 /// One ray through the BVH (closest hit or occlusion).

@@ -16,7 +16,7 @@
 use crate::budget::MemoryBudget;
 use crate::error::SceneError;
 use crate::lights::{EmitterTri, Light, LightSample};
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -38,10 +38,10 @@ struct LightBounds {
     phi: f64,
     /// The axis of the cone bounding the emitters' normals.
     axis: Vec3,
-    /// Cosine of the half-angle of the normals' cone.
-    cos_o: f64,
-    /// Cosine of the angle beyond the normals within which they emit (π/2 for Lambertian).
-    cos_e: f64,
+    /// The half-angle of the normals' cone.
+    theta_o: f64,
+    /// The angle beyond the normals within which they emit (π/2 for Lambertian).
+    theta_e: f64,
     /// Some emitter emits on both sides of its surface.
     two_sided: bool,
 }
@@ -50,8 +50,93 @@ struct LightBounds {
 /// its second is at `second`.
 #[derive(Copy, Clone, Debug)]
 struct Node {
-    bounds: LightBounds,
+    bounds: NodeBounds,
     kind: NodeKind,
+}
+
+/// [`LightBounds`] as the descent reads them: the bounding sphere of the box and the sines
+/// precomputed.
+#[derive(Copy, Clone, Debug)]
+struct NodeBounds {
+    centre: Vec3,
+    radius: f32,
+    phi: f64,
+    axis: Vec3,
+    cos_o: f32,
+    sin_o: f32,
+    cos_e: f32,
+    two_sided: bool,
+}
+
+impl From<LightBounds> for NodeBounds {
+    fn from(b: LightBounds) -> NodeBounds {
+        NodeBounds {
+            centre: (b.lo + b.hi) * 0.5,
+            radius: (b.hi - b.lo).length() * 0.5,
+            phi: b.phi,
+            axis: b.axis,
+            cos_o: b.theta_o.cos() as f32,
+            sin_o: b.theta_o.sin() as f32,
+            cos_e: b.theta_e.cos() as f32,
+            two_sided: b.two_sided,
+        }
+    }
+}
+
+impl NodeBounds {
+    /// The importance of the bounded emitters for the point `p` with normal `n` (zero
+    /// for none): power over the squared distance to the bounds' centre (at least the
+    /// bounding sphere's radius, pbrt-v4's clamp), times bounds of the cosines at the
+    /// emitters and at the point, each widened by the angle under which the bounding sphere
+    /// is seen.
+    #[inline]
+    fn importance(&self, p: Vec3, n: Vec3) -> f64 {
+        let dv = p - self.centre;
+        let dist2 = dv.length_squared();
+        let inside = dist2 <= self.radius * self.radius;
+        let inv_dist = if dist2 > 0.0 {
+            dist2.sqrt().recip()
+        } else {
+            0.0
+        };
+        let wi = dv * inv_dist;
+        // The half-angle θb under which the bounding sphere is seen (everything, inside).
+        let (cos_b, sin_b) = if inside {
+            (-1.0, 0.0)
+        } else {
+            let sin_b = (self.radius * inv_dist).min(1.0);
+            ((1.0 - sin_b * sin_b).max(0.0).sqrt(), sin_b)
+        };
+        // θ' = max(0, θw − θo − θb): the smallest angle between an emitter's normal cone
+        // and a direction from the bounds to p.
+        let cos_p = if self.cos_o <= -1.0 || inside {
+            1.0
+        } else {
+            let mut cos_w = self.axis.dot(wi);
+            if self.two_sided {
+                cos_w = cos_w.abs();
+            }
+            let (cos_x, sin_x) = angle_minus((cos_w, sin_of32(cos_w)), (self.cos_o, self.sin_o));
+            angle_minus((cos_x, sin_x), (cos_b, sin_b)).0
+        };
+        if cos_p <= self.cos_e {
+            return 0.0;
+        }
+        let mut cosines = cos_p;
+        if n != Vec3::ZERO && !inside {
+            let cos_i = wi.dot(n).abs().min(1.0);
+            cosines *= angle_minus((cos_i, sin_of32(cos_i)), (cos_b, sin_b))
+                .0
+                .max(0.0);
+        }
+        let d2 = f64::from(dist2.max(self.radius)).max(1e-30);
+        (self.phi * f64::from(cosines) / d2).max(0.0)
+    }
+}
+
+/// `sin θ` from `cos θ` for θ in [0, π].
+fn sin_of32(cos: f32) -> f32 {
+    (1.0 - cos * cos).max(0.0).sqrt()
 }
 
 #[derive(Copy, Clone, Debug)]
@@ -127,8 +212,8 @@ impl LightTree {
                             hi: *position,
                             phi,
                             axis: Vec3::Z,
-                            cos_o: -1.0,
-                            cos_e: 0.0,
+                            theta_o: PI,
+                            theta_e: PI / 2.0,
                             two_sided: false,
                         },
                         Emitter {
@@ -159,8 +244,8 @@ impl LightTree {
                             hi: corners.iter().fold(Vec3::NEG_INFINITY, |a, c| a.max(*c)),
                             phi: PI * sides * f64::from(radiance.max_element() * area),
                             axis: *normal,
-                            cos_o: 1.0,
-                            cos_e: 0.0,
+                            theta_o: 0.0,
+                            theta_e: PI / 2.0,
                             two_sided: *two_sided,
                         },
                         Emitter {
@@ -180,8 +265,8 @@ impl LightTree {
                                 hi: a.max(b).max(c),
                                 phi: PI * le * area,
                                 axis: tri.normal,
-                                cos_o: 1.0,
-                                cos_e: 0.0,
+                                theta_o: 0.0,
+                                theta_e: PI / 2.0,
                                 two_sided: false,
                             },
                             Emitter {
@@ -216,7 +301,7 @@ impl LightTree {
         let at = self.nodes.len() as u32;
         if let [(item, index)] = items {
             self.nodes.push(Node {
-                bounds: item.bounds,
+                bounds: item.bounds.into(),
                 kind: NodeKind::Leaf { emitter: *index },
             });
             self.trails[*index as usize] = trail;
@@ -228,7 +313,7 @@ impl LightTree {
             .reduce(LightBounds::union)
             .expect("a subtree has emitters");
         self.nodes.push(Node {
-            bounds,
+            bounds: bounds.into(),
             kind: NodeKind::Interior { second: 0 },
         });
         let mid = split(items, &bounds, depth);
@@ -271,7 +356,6 @@ impl LightTree {
             return None;
         }
         u = remap(u, p_infinite, 1.0);
-        let (p, n) = (p.as_dvec3(), n.as_dvec3());
         let mut pmf = 1.0 - p_infinite;
         let mut node = 0usize;
         if matches!(self.nodes[0].kind, NodeKind::Leaf { .. })
@@ -309,7 +393,6 @@ impl LightTree {
     /// The probability with which [`LightTree::draw`] draws emitter `emitter` (an index into
     /// the tree's emitters, see [`LightTree::emitter`]) for the point `p` with normal `n`.
     pub fn pmf(&self, p: Vec3, n: Vec3, emitter: usize) -> f64 {
-        let (p, n) = (p.as_dvec3(), n.as_dvec3());
         let trail = self.trails[emitter];
         let mut pmf = 1.0 - self.infinite_probability();
         let mut node = 0usize;
@@ -446,14 +529,14 @@ impl Item {
 impl LightBounds {
     /// Bounds of both sets (pbrt-v4's `Union` of light bounds and direction cones).
     fn union(self, other: LightBounds) -> LightBounds {
-        let (axis, cos_o) = cone_union((self.axis, self.cos_o), (other.axis, other.cos_o));
+        let (axis, theta_o) = cone_union((self.axis, self.theta_o), (other.axis, other.theta_o));
         LightBounds {
             lo: self.lo.min(other.lo),
             hi: self.hi.max(other.hi),
             phi: self.phi + other.phi,
             axis,
-            cos_o,
-            cos_e: self.cos_e.min(other.cos_e),
+            theta_o,
+            theta_e: self.theta_e.max(other.theta_e),
             two_sided: self.two_sided || other.two_sided,
         }
     }
@@ -461,64 +544,23 @@ impl LightBounds {
     /// The split cost of a child with these bounds: power × the solid-angle measure of its
     /// emission directions × its surface area (pbrt-v4's `EvaluateCost` without `Kr`).
     fn cost(&self) -> f64 {
-        let theta_o = self.cos_o.clamp(-1.0, 1.0).acos();
-        let theta_e = self.cos_e.clamp(-1.0, 1.0).acos();
+        let (theta_o, theta_e) = (self.theta_o, self.theta_e);
+        let cos_o = theta_o.cos();
         let theta_w = (theta_o + theta_e).min(PI);
         let sin_o = theta_o.sin();
-        let m_omega = 2.0 * PI * (1.0 - self.cos_o)
+        let m_omega = 2.0 * PI * (1.0 - cos_o)
             + PI / 2.0
                 * (2.0 * theta_w * sin_o - (theta_o - 2.0 * theta_w).cos() - 2.0 * theta_o * sin_o
-                    + self.cos_o);
+                    + cos_o);
         let d = (self.hi - self.lo).as_dvec3();
         let area = 2.0 * (d.x * d.y + d.y * d.z + d.z * d.x);
         self.phi * m_omega * area
     }
-
-    /// The importance of the bounded emitters for the point `p` with normal `n` (zero
-    /// for none): power over the squared distance to the bounds' centre (at least half the
-    /// bounds' diagonal), times the cosine bounds at the emitters and at the point.
-    fn importance(&self, p: DVec3, n: DVec3) -> f64 {
-        let (lo, hi) = (self.lo.as_dvec3(), self.hi.as_dvec3());
-        let centre = (lo + hi) * 0.5;
-        let radius = (hi - lo).length() * 0.5;
-        let d2 = p.distance_squared(centre).max(radius).max(1e-30);
-        let wi = (p - centre).normalize_or_zero();
-        let mut cos_w = self.axis.as_dvec3().dot(wi);
-        if self.two_sided {
-            cos_w = cos_w.abs();
-        }
-        // The half-angle under which the bounds' sphere is seen from p (everything, inside).
-        let cos_b = if p.distance_squared(centre) < radius * radius {
-            -1.0
-        } else {
-            (1.0 - radius * radius / p.distance_squared(centre))
-                .max(0.0)
-                .sqrt()
-        };
-        // θ' = max(0, θw − θo − θb): the smallest angle between an emitter's normal cone
-        // and a direction from the bounds to p.
-        let (cos_x, sin_x) = angle_minus((cos_w, sin_of(cos_w)), (self.cos_o, sin_of(self.cos_o)));
-        let (cos_p, _) = angle_minus((cos_x, sin_x), (cos_b, sin_of(cos_b)));
-        if cos_p <= self.cos_e {
-            return 0.0;
-        }
-        let mut importance = self.phi * cos_p / d2;
-        if n != DVec3::ZERO {
-            let cos_i = wi.dot(n).abs();
-            let (cos_pi, _) = angle_minus((cos_i, sin_of(cos_i)), (cos_b, sin_of(cos_b)));
-            importance *= cos_pi;
-        }
-        importance.max(0.0)
-    }
-}
-
-/// `sin θ` from `cos θ` for θ in [0, π].
-fn sin_of(cos: f64) -> f64 {
-    (1.0 - cos * cos).max(0.0).sqrt()
 }
 
 /// `(cos, sin)` of `max(0, a − b)` for angles in [0, π] given as `(cos, sin)`.
-fn angle_minus((cos_a, sin_a): (f64, f64), (cos_b, sin_b): (f64, f64)) -> (f64, f64) {
+#[inline]
+fn angle_minus((cos_a, sin_a): (f32, f32), (cos_b, sin_b): (f32, f32)) -> (f32, f32) {
     if cos_a > cos_b {
         (1.0, 0.0)
     } else {
@@ -526,29 +568,27 @@ fn angle_minus((cos_a, sin_a): (f64, f64), (cos_b, sin_b): (f64, f64)) -> (f64, 
     }
 }
 
-/// The smallest cone `(axis, cos half-angle)` holding both cones (pbrt-v4's
+/// The smallest cone `(axis, half-angle)` holding both cones (pbrt-v4's
 /// `DirectionCone::Union`).
-fn cone_union((wa, cos_a): (Vec3, f64), (wb, cos_b): (Vec3, f64)) -> (Vec3, f64) {
-    let theta_a = cos_a.clamp(-1.0, 1.0).acos();
-    let theta_b = cos_b.clamp(-1.0, 1.0).acos();
+fn cone_union((wa, theta_a): (Vec3, f64), (wb, theta_b): (Vec3, f64)) -> (Vec3, f64) {
     let theta_d = f64::from(wa.dot(wb)).clamp(-1.0, 1.0).acos();
     if (theta_d + theta_b).min(PI) <= theta_a {
-        return (wa, cos_a);
+        return (wa, theta_a);
     }
     if (theta_d + theta_a).min(PI) <= theta_b {
-        return (wb, cos_b);
+        return (wb, theta_b);
     }
     let theta_o = (theta_a + theta_d + theta_b) / 2.0;
     if theta_o >= PI {
-        return (wa, -1.0);
+        return (wa, PI);
     }
     let axis = wa.cross(wb);
     if axis.length_squared() == 0.0 {
-        return (wa, -1.0);
+        return (wa, PI);
     }
     // Rotate wa towards wb by θo − θa about their common normal.
     let rotation = glam::Quat::from_axis_angle(axis.normalize(), (theta_o - theta_a) as f32);
-    ((rotation * wa).normalize(), theta_o.cos())
+    ((rotation * wa).normalize(), theta_o)
 }
 
 /// Samples emitter `e` of `lights` from `p` (normal `n`) with three uniform numbers: the

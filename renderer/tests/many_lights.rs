@@ -140,8 +140,18 @@ fn a_thousand_lights_give_what_ten_of_the_same_total_give_in_the_mean() {
     // room alike on average (not a fifth as bright, as a cap of 64 lights once made it).
     let dir = scratch();
     let shader = "unshadowed(lambert())";
-    let many = image_mean(&render(&room(shader, &point_lights(1000), ""), dir.path(), 1, Level::O2));
-    let few = image_mean(&render(&room(shader, &point_lights(10), ""), dir.path(), 1, Level::O2));
+    let many = image_mean(&render(
+        &room(shader, &point_lights(1000), ""),
+        dir.path(),
+        1,
+        Level::O2,
+    ));
+    let few = image_mean(&render(
+        &room(shader, &point_lights(10), ""),
+        dir.path(),
+        1,
+        Level::O2,
+    ));
     assert!((many / few - 1.0).abs() < 0.25, "{many} vs {few}");
 }
 
@@ -181,7 +191,12 @@ type = "obj"
 file = "panel.obj"
 material = "panel"
 "#;
-    let every = render(&room("shadowed(lambert())", "", panel), dir.path(), 64, Level::O2);
+    let every = render(
+        &room("shadowed(lambert())", "", panel),
+        dir.path(),
+        64,
+        Level::O2,
+    );
     let drawn = render(
         &room("sampled_shadowed(lambert())", "", panel),
         dir.path(),
@@ -197,6 +212,9 @@ fn sampled_lights_give_the_same_pixels_at_every_exact_level() {
     let text = room("sampled_shadowed(lambert())", &point_lights(50), "");
     let reference = bits(&render(&text, dir.path(), 2, Level::O0));
     for level in [Level::O1, Level::O2] {
-        assert!(reference == bits(&render(&text, dir.path(), 2, level)), "{level:?}");
+        assert!(
+            reference == bits(&render(&text, dir.path(), 2, level)),
+            "{level:?}"
+        );
     }
 }
