@@ -23,6 +23,10 @@ pub struct RenderArgs {
     /// Samples per pixel (overrides the scene).
     #[arg(long)]
     pub spp: Option<u32>,
+    /// The sampler: independent, stratified or sobol (overrides the scene's `[render]
+    /// sampler`; default sobol).
+    #[arg(long, value_name = "NAME")]
+    pub sampler: Option<poxel_renderer::sampling::SamplerKind>,
     /// Image size WxH (overrides the scene), e.g. 640x480.
     #[arg(long, value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
@@ -360,7 +364,10 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     if args.force {
         limits.max_frame_seconds = None;
     }
-    let scene = scene::load_with(&args.scene, limits)?;
+    let mut scene = scene::load_with(&args.scene, limits)?;
+    if let Some(sampler) = args.sampler {
+        scene.settings.sampler = sampler;
+    }
     print_warnings(&scene.warnings);
     let loaded_warnings = scene.warnings.len();
     refuse_inputs(&targets, &scene.inputs)?;

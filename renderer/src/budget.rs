@@ -512,7 +512,9 @@ impl Renderer {
                 let x = ((2 * i + 1) as u64 * width as u64 / (2 * side) as u64) as u32;
                 let y = y0 + ((2 * j + 1) as u64 * (y1 - y0) as u64 / (2 * side) as u64) as u32;
                 let s = (j * side + i) % spp;
-                queries.push(crate::render::camera_query(&camera, (x, y), s, spp, seed));
+                let pixel = (x, y);
+                let q = crate::render::camera_query(&camera, pixel, s, spp, self.sampler, seed);
+                queries.push(q);
             }
         }
         let mut worker = Worker::default();

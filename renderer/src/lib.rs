@@ -72,6 +72,8 @@ pub struct Renderer {
     /// Dynamic optimization in the VM (skipping regions no lane enters; see
     /// `poxel_vm::Vm::set_dynamic`). On by default; results are the same either way.
     pub dynamic: bool,
+    /// The sampler every camera sample uses (the scene's `[render] sampler` unless changed).
+    pub sampler: sampling::SamplerKind,
     /// A distance beyond the whole scene (the distance of directional lights).
     pub far: f32,
     /// The summed radiance of the scene's environment lights (the part of the background

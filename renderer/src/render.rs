@@ -3,14 +3,15 @@
 //! ahead of the oldest unfinished one) and handed over row by row as each row of tiles
 //! completes; [`Renderer::render`] collects the rows into a [`Film`].
 //!
-//! Every camera sample draws from its own random stream ([`Rng::for_sample`]) and every pixel
-//! sums its samples in sample order, so a pixel's value depends only on the pixel: a band
-//! rendered alone is bit-identical to the same rows of the full frame.
+//! Every number a camera sample's ray tree draws is a pure function of pixel, sample index,
+//! samples per pixel, seed and what it is for ([`RaySampler`]), and every pixel sums its
+//! samples in sample order, so a pixel's value depends only on the pixel: a band rendered
+//! alone is bit-identical to the same rows of the full frame.
 
 use crate::budget::FrameCost;
 use crate::camera::Camera;
 use crate::film::{Band, Film, ImageLayout};
-use crate::sampling::{stratified, Rng};
+use crate::sampling::{RaySampler, SamplerKind};
 use crate::shade::{per_material, RayQuery, Worker, WorkerStats};
 use crate::{Renderer, SceneError};
 use glam::Vec3;
@@ -373,7 +374,7 @@ impl Renderer {
         let per_batch = (RAYS_PER_BATCH / npix).max(1) as u32;
         let mut queries = Vec::with_capacity(npix * per_batch as usize);
         let mut radiance = Vec::new();
-        let seed = self.scene.settings.seed;
+        let (seed, sampler) = (self.scene.settings.seed, self.sampler);
         let mut s0 = 0;
         while s0 < spp {
             let s1 = (s0 + per_batch).min(spp);
@@ -381,7 +382,7 @@ impl Renderer {
             for s in s0..s1 {
                 for y in y0..y1 {
                     for x in x0..x1 {
-                        queries.push(camera_query(camera, (x, y), s, spp, seed));
+                        queries.push(camera_query(camera, (x, y), s, spp, sampler, seed));
                     }
                 }
             }
@@ -394,17 +395,18 @@ impl Renderer {
     }
 }
 
-/// The camera ray of sample `s` of `spp` of pixel `(x, y)`, with its own random stream.
+/// The camera ray of sample `s` of `spp` of pixel `(x, y)`, with its sampler.
 pub(crate) fn camera_query(
     camera: &Camera,
     (x, y): (u32, u32),
     s: u32,
     spp: u32,
+    kind: SamplerKind,
     seed: u64,
 ) -> RayQuery {
-    let mut rng = Rng::for_sample(x, y, s, seed);
-    let (jx, jy) = stratified(s, spp, &mut rng);
-    RayQuery::new(camera.ray(x as f32 + jx, y as f32 + jy), rng)
+    let sampler = RaySampler::camera(kind, (x, y), s, spp, seed);
+    let [jx, jy] = sampler.pixel_offset();
+    RayQuery::new(camera.ray(x as f32 + jx, y as f32 + jy), sampler)
 }
 
 /// Adds a batch's radiance (whole samples of a tile's pixels, sample-major) into the tile's

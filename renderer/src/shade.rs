@@ -29,7 +29,7 @@ use crate::camera::DiffRay;
 use crate::geometry::{offset_origin, Hit};
 use crate::lights::{Light, LightSample};
 use crate::radiosity::Part;
-use crate::sampling::Rng;
+use crate::sampling::{Child, LightCalls, RaySampler};
 use crate::scene::{MaterialFields, Triangle};
 use crate::Renderer;
 use glam::{Vec2, Vec3};
@@ -248,8 +248,8 @@ fn writes_opacity_below_one(program: &VerifiedProgram) -> bool {
 pub struct RayQuery {
     /// The ray and its differentials.
     pub ray: DiffRay,
-    /// The sample's random stream.
-    pub rng: Rng,
+    /// The ray's sampler (its camera sample and its place in the ray tree).
+    pub sampler: RaySampler,
     /// Transparent layers passed so far.
     pub layers: u8,
     /// The solid-angle density with which a shader's `bounce` sampled the ray's direction
@@ -262,11 +262,11 @@ pub struct RayQuery {
 }
 
 impl RayQuery {
-    /// A ray from a camera or from `trace`, with its random stream.
-    pub fn new(ray: DiffRay, rng: Rng) -> RayQuery {
+    /// A ray from a camera or from `trace`, with its sampler.
+    pub fn new(ray: DiffRay, sampler: RaySampler) -> RayQuery {
         RayQuery {
             ray,
-            rng,
+            sampler,
             layers: 0,
             pdf: f32::INFINITY,
             escape_weight: 1.0,
@@ -387,15 +387,8 @@ struct Behind {
 
 impl Behind {
     /// Ray `ri` of `batch`, whose hit has `opacity` (in `[0, 1)`), continues behind its
-    /// surface with a fork of the lane's random stream `rng`.
-    fn push(
-        &mut self,
-        renderer: &Renderer,
-        batch: &RayBatch,
-        ri: usize,
-        opacity: f32,
-        mut rng: Rng,
-    ) {
+    /// surface, its sampler the ray's child behind it.
+    fn push(&mut self, renderer: &Renderer, batch: &RayBatch, ri: usize, opacity: f32) {
         let q = &batch.rays[ri];
         let hit = batch.hits[ri].as_ref().expect("shaded rays hit");
         let tri = &renderer.scene.triangles[hit.triangle as usize];
@@ -409,7 +402,7 @@ impl Behind {
                 dody: s.dpdy,
                 ..q.ray
             },
-            rng: rng.fork(),
+            sampler: q.sampler.child(Child::Behind),
             layers: q.layers + 1,
             ..*q
         });
@@ -433,13 +426,24 @@ struct LaneInfo {
     cos: f32,
     /// The ray's `ray_pdf`.
     ray_pdf: f32,
-    /// The ray's sampler key (`sampling::sample_dimensions`).
-    key: u64,
-    rng: Rng,
+    /// The ray's sampler.
+    sampler: RaySampler,
+    /// The children the shaders asked for so far (`trace`, `bounce`): the next one's ordinal.
+    children: u32,
+    /// The light-loop calls so far.
+    light_calls: LightCalls,
     dpdx: Vec3,
     dpdy: Vec3,
     dddx: Vec3,
     dddy: Vec3,
+}
+
+impl LaneInfo {
+    /// The numbers of the point on light `light` for the lane's current light-loop call.
+    fn light_point(&mut self, light: u32) -> [f32; 3] {
+        let call = self.light_calls.call_of(light);
+        self.sampler.light_point(call, light)
+    }
 }
 
 /// Surface attributes at a hit.
@@ -742,7 +746,7 @@ impl Renderer {
                     if let Some(cap) = capture.as_mut() {
                         cap.transparent = true;
                     }
-                    behind.push(self, batch, ri, opacity.max(0.0), lanes[lane].rng);
+                    behind.push(self, batch, ri, opacity.max(0.0));
                 }
             }
         }
@@ -766,7 +770,6 @@ impl Renderer {
         let tri = &self.scene.triangles[hit.triangle as usize];
         let s = surface(tri, hit, &q.ray, &mat.regs);
         self.fill(packet, mat, lane, &s, q, hit, batch.depth);
-        let mut rng = q.rng;
         lanes.push(LaneInfo {
             tree: batch.trees[ri],
             ng: s.ng,
@@ -777,8 +780,9 @@ impl Renderer {
             t: hit.t,
             cos: s.ng.dot(-q.ray.dir),
             ray_pdf: q.pdf,
-            key: q.rng.key(),
-            rng: rng.fork(),
+            sampler: q.sampler,
+            children: 0,
+            light_calls: LightCalls::default(),
             dpdx: s.dpdx,
             dpdy: s.dpdy,
             dddx: q.ray.dddx,
@@ -935,13 +939,17 @@ impl PacketHost<'_> {
                 continue;
             }
             let lane = &mut self.lanes[i];
+            // Every request has its ordinal, traced or not: the same path position has the
+            // same dimensions in every sample.
+            let child = lane.children;
+            lane.children = lane.children.saturating_add(1);
             // The ray budget of the lane's tree.
             let traced = &mut self.worker.tree_rays[lane.tree as usize];
             if *traced >= budget.max {
                 continue;
             }
             let p = budget.survival(*traced, traces);
-            if p < 1.0 && lane.rng.next_f32() >= p {
+            if p < 1.0 && lane.sampler.roulette(child) >= p {
                 continue;
             }
             *traced += 1;
@@ -956,7 +964,7 @@ impl PacketHost<'_> {
                 dddx: lane.dddx,
                 dddy: lane.dddy,
             };
-            let mut query = RayQuery::new(ray, lane.rng.fork());
+            let mut query = RayQuery::new(ray, lane.sampler.child(Child::Spawn(child)));
             if let Some((n, pdf)) = sampled {
                 // NaN densities count as "left to light sampling" (the comparison fails).
                 let pdf = if pdf[i] > 0.0 { pdf[i] } else { 0.0 };
@@ -1108,8 +1116,8 @@ impl Host for PacketHost<'_> {
         }
     }
 
-    /// Dimensions of the lane's sampler: [`crate::sampling::sample_dimensions`] of the lane's
-    /// ray (a dimension is the integer part of `dim`, negative or non-finite ones count as 0).
+    /// Dimensions of the lane's sampler: [`RaySampler::shader_dimensions`] of the lane's ray
+    /// (a dimension is the integer part of `dim`, negative or non-finite ones count as 0).
     fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
         let [x, y, z] = out;
         for i in 0..self.lanes.len().min(active.len()) {
@@ -1118,7 +1126,7 @@ impl Host for PacketHost<'_> {
             }
             // `as` saturates: NaN gives 0, huge values the largest dimension.
             let d = dim[i].max(0.0) as u32;
-            let u = crate::sampling::sample_dimensions(self.lanes[i].key, d);
+            let u = self.lanes[i].sampler.shader_dimensions(d);
             x[i] = u[0];
             y[i] = u[1];
             z[i] = u[2];
@@ -1151,8 +1159,7 @@ impl Host for PacketHost<'_> {
             let light = (idx >= 0.0 && idx.is_finite())
                 .then(|| self.renderer.scene.lights.get(idx as usize))
                 .flatten();
-            let rng = &mut self.lanes[i].rng;
-            let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+            let u = light.map_or([0.0; 3], |_| self.lanes[i].light_point(idx as u32));
             let pos = Vec3::new(p[0][i], p[1][i], p[2][i]);
             let nor = Vec3::new(n[0][i], n[1][i], n[2][i]);
             let s = match light {

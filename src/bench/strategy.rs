@@ -2,6 +2,7 @@
 
 use poxel_optimizer::{Level, Options};
 use poxel_renderer::prepare::CompileOptions;
+use poxel_renderer::sampling::SamplerKind;
 use poxel_renderer::Renderer;
 
 /// A strategy: changes to the level's pass pipeline and to the renderer's runtime settings.
@@ -19,6 +20,8 @@ pub struct Strategy {
     pub width: Option<usize>,
     /// Uniform-branch skipping and unmasked execution in the VM.
     pub dynamic: bool,
+    /// The sampler (`None`: the scene's).
+    pub sampler: Option<SamplerKind>,
 }
 
 impl Default for Strategy {
@@ -30,6 +33,7 @@ impl Default for Strategy {
             specialize: true,
             width: None,
             dynamic: true,
+            sampler: None,
         }
     }
 }
@@ -59,6 +63,10 @@ pub const STRATEGIES: &[(&str, &str)] = &[
         "the VM runs every branch masked, even when no lane or every lane takes it",
     ),
     ("width8, width16, width32, width64", "the VM's packet width"),
+    (
+        "sampler:independent, sampler:stratified, sampler:sobol",
+        "the sampler instead of the scene's",
+    ),
     ("passes:a+b+c", "exactly the passes a, b, c in that order"),
     ("no:a+b", "the level's pipeline without the passes a and b"),
 ];
@@ -91,6 +99,11 @@ impl Strategy {
                         ));
                     }
                     s.width = Some(width);
+                } else if let Some(kind) = name.strip_prefix("sampler:") {
+                    let kind = kind
+                        .parse()
+                        .map_err(|e| format!("strategy `{name}`: {e}"))?;
+                    s.sampler = Some(kind);
                 } else if let Some(list) = name.strip_prefix("no:") {
                     s.disable = pass_list(list);
                 } else if let Some(list) = name.strip_prefix("passes:") {
@@ -130,6 +143,7 @@ impl Strategy {
     pub fn configure(&self, renderer: &mut Renderer) {
         renderer.packet_width = self.width.unwrap_or(poxel_vm::DEFAULT_WIDTH);
         renderer.dynamic = self.dynamic;
+        renderer.sampler = self.sampler.unwrap_or(renderer.scene.settings.sampler);
     }
 }
 
@@ -171,6 +185,11 @@ mod tests {
         let n = Strategy::parse("no:fuse_mad+hoist_invariants").unwrap();
         assert_eq!(n.disable, ["fuse_mad", "hoist_invariants"]);
         assert_eq!(n.passes, None);
+        for kind in SamplerKind::ALL {
+            let s = Strategy::parse(&format!("sampler:{kind}")).unwrap();
+            assert_eq!(s.sampler, Some(kind));
+            assert_eq!(s.options(Level::O2), Strategy::default().options(Level::O2));
+        }
     }
 
     #[test]
@@ -184,6 +203,9 @@ mod tests {
         assert!(Strategy::parse("passes:no_such_pass")
             .unwrap_err()
             .contains("unknown pass"));
+        assert!(Strategy::parse("sampler:halton")
+            .unwrap_err()
+            .contains("unknown sampler `halton`"));
         assert!(Strategy::parse("no:no_such_pass")
             .unwrap_err()
             .contains("unknown pass"));

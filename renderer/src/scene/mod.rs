@@ -188,6 +188,8 @@ pub struct Settings {
     pub background: Vec3,
     /// The seed of the random streams and the sampler.
     pub seed: u64,
+    /// The sampler.
+    pub sampler: crate::sampling::SamplerKind,
     /// Radiosity settings.
     pub radiosity: RadiositySettings,
 }
@@ -495,6 +497,7 @@ impl Builder {
             max_depth: r.max_depth,
             background: self.colour("render.background", r.background)?,
             seed: r.seed,
+            sampler: r.sampler,
             radiosity: RadiositySettings {
                 patch_size: rad.patch_size,
                 tolerance: rad.tolerance,

@@ -70,6 +70,9 @@ pub struct RenderSection {
     /// independent image of the same expectation).
     #[serde(default)]
     pub seed: u64,
+    /// The sampler (`independent`, `stratified` or `sobol`, the default).
+    #[serde(default)]
+    pub sampler: crate::sampling::SamplerKind,
     /// Radiosity settings (used only when some material reads `radiosity()`).
     #[serde(default)]
     pub radiosity: RadiositySection,
@@ -83,6 +86,7 @@ impl Default for RenderSection {
             max_depth: default_max_depth(),
             background: [0.0; 3],
             seed: 0,
+            sampler: Default::default(),
             radiosity: RadiositySection::default(),
         }
     }

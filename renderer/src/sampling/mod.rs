@@ -1,0 +1,274 @@
+//! The samplers: where every random number of a render comes from.
+//!
+//! A number is a pure function of the camera sample — pixel, sample index, samples per pixel,
+//! the scene's seed — and of a *dimension id*, so a pixel's value does not depend on which
+//! other pixels are rendered, in which tile or on which thread. The dimension id names what
+//! the number is for: the pixel position, a dimension `d` of the shaders' `sample(d)`, the
+//! point on light `i` in the `k`-th light loop, the `k`-th light choice, the ray budget's
+//! roulette. Each ray of a camera sample's tree has a *path* id (the camera ray's is fixed, a
+//! child's is derived from its parent's and its ordinal among the parent's children), and the
+//! dimension ids are derived from it: a child's dimensions differ from its parent's and its
+//! siblings', and the same path position has the same dimension ids in every sample of a
+//! pixel, so a sampler that correlates samples across the sample index stratifies bounces
+//! too.
+//!
+//! Numbers come in pairs: a dimension id names a pair `(u, v)`, which is what the samplers
+//! stratify ([`SamplerKind`]); the shaders' dimensions `2j` and `2j + 1` are pair `j`.
+
+mod independent;
+mod sobol;
+mod stratified;
+
+pub use sobol::GENERATORS;
+
+use serde::Deserialize;
+use std::fmt;
+use std::str::FromStr;
+
+/// The samplers, chosen by `[render] sampler` and `poxel render --sampler`.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SamplerKind {
+    /// Uniform random numbers, independent across dimensions and samples.
+    Independent,
+    /// Jittered strata per dimension pair (`nx × ny = spp`), the strata of each pair visited
+    /// in their own random order (pbrt's `StratifiedSampler`).
+    Stratified,
+    /// Each dimension pair the first two dimensions of Sobol's sequence (a (0, 2)-sequence),
+    /// Owen-scrambled by a hash of pixel, seed and dimension id, with the sample index
+    /// shuffled per dimension id (pbrt-v4's padded Sobol sampler with Burley's hash-based
+    /// Owen scrambling). The most accurate per sample (`docs/bench.md`), so the default.
+    #[default]
+    Sobol,
+}
+
+impl SamplerKind {
+    /// Every sampler.
+    pub const ALL: [SamplerKind; 3] = [
+        SamplerKind::Independent,
+        SamplerKind::Stratified,
+        SamplerKind::Sobol,
+    ];
+
+    /// The name in scene files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SamplerKind::Independent => "independent",
+            SamplerKind::Stratified => "stratified",
+            SamplerKind::Sobol => "sobol",
+        }
+    }
+}
+
+impl fmt::Display for SamplerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A sampler name that is none of [`SamplerKind::ALL`].
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown sampler `{0}`; the samplers are independent, stratified, sobol")]
+pub struct UnknownSampler(pub String);
+
+impl FromStr for SamplerKind {
+    type Err = UnknownSampler;
+
+    fn from_str(s: &str) -> Result<SamplerKind, UnknownSampler> {
+        SamplerKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| UnknownSampler(s.to_string()))
+    }
+}
+
+/// What a dimension id is for (its first component; see [`RaySampler`]).
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+#[repr(u64)]
+enum Domain {
+    /// The image-plane position of a camera ray.
+    Pixel = 1,
+    /// A pair of the shaders' `sample(d)` dimensions.
+    Shader,
+    /// A pair of the numbers of a point on a light.
+    LightPoint,
+    /// A pair of light choices.
+    LightChoice,
+    /// A pair of the ray budget's roulette numbers (one per child).
+    Roulette,
+}
+
+/// Which child of a ray a secondary ray is.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Child {
+    /// The `n`-th ray the shaders asked for at the parent's hit (`trace`, `bounce`), counted
+    /// from 0 per hit whether or not it was traced.
+    Spawn(u32),
+    /// The continuation behind a partly transparent surface.
+    Behind,
+}
+
+/// One camera sample: what, besides the dimension id, every number of its ray tree depends
+/// on.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+struct CameraSample {
+    /// The hash of pixel and seed.
+    pixel: u64,
+    /// The sample index.
+    index: u32,
+    /// Samples per pixel.
+    spp: u32,
+    /// Columns of the stratified sampler's strata (a divisor of `spp`; the rows are
+    /// `spp / strata_x`).
+    strata_x: u32,
+    kind: SamplerKind,
+}
+
+/// The sampler of one ray: its camera sample and its path id.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct RaySampler {
+    sample: CameraSample,
+    path: u64,
+}
+
+/// The path id of camera rays.
+const CAMERA_PATH: u64 = 0x6a09_e667_f3bc_c908;
+
+impl RaySampler {
+    /// The camera ray of sample `index` of `spp` of pixel `(x, y)` with sampler `kind` and
+    /// the scene seed `seed`.
+    pub fn camera(kind: SamplerKind, (x, y): (u32, u32), index: u32, spp: u32, seed: u64) -> Self {
+        let spp = spp.max(1);
+        RaySampler {
+            sample: CameraSample {
+                pixel: mix64(mix64(((y as u64) << 32) | x as u64) ^ mix64(seed ^ 0x5eed)),
+                index,
+                spp,
+                strata_x: stratified::columns(spp),
+                kind,
+            },
+            path: CAMERA_PATH,
+        }
+    }
+
+    /// The sampler of this ray's child `child`.
+    pub fn child(&self, child: Child) -> RaySampler {
+        let ordinal = match child {
+            Child::Spawn(n) => n as u64,
+            Child::Behind => 1 << 32,
+        };
+        RaySampler {
+            path: mix64(self.path.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ mix64(ordinal)),
+            ..*self
+        }
+    }
+
+    /// The offset in `[0, 1)²` of the camera ray within its pixel.
+    pub fn pixel_offset(&self) -> [f32; 2] {
+        self.pair(Domain::Pixel, 0, 0)
+    }
+
+    /// Shader dimensions `d`, `d + 1` and `d + 2` (`sample(d)`): the same `d` gives the same
+    /// numbers on one ray, and dimension `d + 1` of a query at `d` is dimension `d + 1` of
+    /// every other query.
+    pub fn shader_dimensions(&self, d: u32) -> [f32; 3] {
+        let first = self.pair(Domain::Shader, d / 2, 0);
+        let next = self.pair(Domain::Shader, d / 2 + 1, 0);
+        if d % 2 == 0 {
+            [first[0], first[1], next[0]]
+        } else {
+            [first[1], next[0], next[1]]
+        }
+    }
+
+    /// The three numbers of the point on light `light` in the lane's light-loop call `call`
+    /// (the first two one stratified pair: the point on a quad, disc or triangle; the third
+    /// the triangle of a mesh light).
+    pub fn light_point(&self, call: u32, light: u32) -> [f32; 3] {
+        let [u, v] = self.pair(Domain::LightPoint, call, 2 * light as u64);
+        let [w, _] = self.pair(Domain::LightPoint, call, 2 * light as u64 + 1);
+        [u, v, w]
+    }
+
+    /// The number choosing the light of slot `slot` in light-selection call `call` (slots
+    /// `2j` and `2j + 1` are one stratified pair).
+    pub fn light_choice(&self, call: u32, slot: u32) -> f32 {
+        self.pair(Domain::LightChoice, call, (slot / 2) as u64)[(slot % 2) as usize]
+    }
+
+    /// The ray budget's roulette number for the ray's child [`Child::Spawn`]`(n)`.
+    pub fn roulette(&self, n: u32) -> f32 {
+        self.pair(Domain::Roulette, n / 2, 0)[(n % 2) as usize]
+    }
+
+    /// The pair of dimension id `(path, domain, a, b)`.
+    fn pair(&self, domain: Domain, a: u32, b: u64) -> [f32; 2] {
+        let id = mix64(
+            self.path ^ mix64((domain as u64) << 56 ^ (a as u64) << 24 ^ mix64(b)),
+        );
+        let s = &self.sample;
+        let [u, v] = match s.kind {
+            SamplerKind::Independent => independent::pair(s.pixel, s.index, id),
+            SamplerKind::Stratified => {
+                stratified::pair(s.pixel, s.index, s.spp, s.strata_x, id)
+            }
+            SamplerKind::Sobol => sobol::pair(s.pixel, s.index, id),
+        };
+        [unit(u), unit(v)]
+    }
+}
+
+/// Which light-loop call of a lane a light sample belongs to: the light loop visits lights in
+/// increasing index order, so a light index not above the previous one starts the next call.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+pub struct LightCalls {
+    /// Calls started so far.
+    started: u32,
+    /// The light index of the previous sample.
+    last: u32,
+}
+
+impl LightCalls {
+    /// The call (0-based) the sample of light `light` belongs to.
+    pub fn call_of(&mut self, light: u32) -> u32 {
+        if self.started == 0 || light <= self.last {
+            self.started = self.started.saturating_add(1);
+        }
+        self.last = light;
+        self.started - 1
+    }
+}
+
+/// The SplitMix64 finalizer: a bijective 64-bit mix.
+#[inline]
+pub fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// `bits / 2³²` rounded down to 24 bits: a float in `[0, 1)`, exact.
+#[inline]
+fn unit(bits: u32) -> f32 {
+    (bits >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+}
+
+/// Hash-based Owen scrambling of `v` as a binary fraction (bit 31 first): each bit is flipped
+/// by a hash of `seed` and the bits before it, so aligned intervals map onto aligned
+/// intervals of the same size (Burley 2020, "Practical Hash-based Owen Scrambling"; the
+/// constants are those pbrt-v4's `FastOwenScrambler` uses). In the reversed bit order a
+/// multiplication by an even number, or an addition, changes each bit only as a function of
+/// the lower ones; multiplying by an odd number keeps the bit itself.
+#[inline]
+fn owen_scramble(v: u32, seed: u32) -> u32 {
+    let mut v = v.reverse_bits();
+    v ^= v.wrapping_mul(0x3d20_adea);
+    v = v.wrapping_add(seed);
+    v = v.wrapping_mul((seed >> 16) | 1);
+    v ^= v.wrapping_mul(0x0552_6c56);
+    v ^= v.wrapping_mul(0x53a2_2864);
+    v.reverse_bits()
+}
+
+#[cfg(test)]
+mod tests;
