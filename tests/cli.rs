@@ -52,6 +52,30 @@ fn the_readme_render_command_makes_its_output_directory() {
 }
 
 #[test]
+fn the_sampler_flag_overrides_the_scene_and_unknown_samplers_exit_2() {
+    let dir = scratch();
+    let render = |sampler: &str, out: &str| {
+        run(poxel(dir.path())
+            .args(["render", "scene.toml", "--spp", "4", "-o", out])
+            .args(["--sampler", sampler]))
+    };
+    let o = render("halton", "h.png");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("halton"), "{}", stderr(&o));
+    assert!(!dir.path().join("h.png").exists());
+    for sampler in ["independent", "stratified", "sobol"] {
+        let o = render(sampler, &format!("{sampler}.png"));
+        assert!(o.status.success(), "{sampler}: {}", stderr(&o));
+    }
+    // The scene's default is sobol; the flag picks the numbers (pixel positions differ).
+    let o = run(poxel(dir.path()).args(["render", "scene.toml", "--spp", "4", "-o", "d.png"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |name: &str| std::fs::read(dir.path().join(name)).unwrap();
+    assert_eq!(read("d.png"), read("sobol.png"));
+    assert_ne!(read("independent.png"), read("sobol.png"));
+}
+
+#[test]
 fn bad_outputs_exit_2_before_any_work_and_no_input_is_overwritten() {
     let dir = scratch();
     let d = dir.path();

@@ -32,6 +32,11 @@ fn schema_errors_give_line_and_column() {
     assert!(e.to_string().contains("samples"), "{e}");
     let e = load_err("[camera]\nposition = [0.0, 0.0]\nlook_at = [0.0, 0.0, 1.0]\n");
     assert!(matches!(e, SceneError::Syntax { line: 2, .. }), "{e}");
+    // A sampler that does not exist is named, with the ones that do.
+    let e = load_err(&format!("{CAMERA}\n[render]\nsampler = \"halton\"\n"));
+    assert!(matches!(e, SceneError::Syntax { line: 6, .. }), "{e}");
+    let s = e.to_string();
+    assert!(s.contains("halton") && s.contains("sobol"), "{s}");
 }
 
 #[test]

@@ -9,11 +9,20 @@ use poxel_compiler::Value;
 use poxel_optimizer::Level;
 use poxel_renderer::film::{self, Format};
 use poxel_renderer::prepare::{CompileOptions, Prepared};
-use poxel_renderer::RenderOptions;
+use poxel_renderer::sampling::SamplerKind;
+use poxel_renderer::{RenderOptions, Renderer};
 
 #[test]
 fn a_tile_renders_identically_alone_and_in_the_frame() {
-    let r = prepare(example("cornell_box.toml"), Level::O0);
+    let mut r = prepare(example("cornell_box.toml"), Level::O0);
+    for sampler in SamplerKind::ALL {
+        r.sampler = sampler;
+        tiles_merge_into_the_frame(&r);
+    }
+}
+
+/// Bands of `r`'s frame are the same rows of the whole frame, and merge to its bytes.
+fn tiles_merge_into_the_frame(r: &Renderer) {
     let (full, _) = r.render(&small((40, 30), 4)).unwrap();
     let n = 4;
     let mut tiles = Vec::new();
@@ -58,7 +67,14 @@ fn a_tile_renders_identically_alone_and_in_the_frame() {
 
 #[test]
 fn thread_count_does_not_change_the_image() {
-    let r = prepare(example("cornell_box.toml"), Level::O0);
+    let mut r = prepare(example("cornell_box.toml"), Level::O0);
+    for sampler in SamplerKind::ALL {
+        r.sampler = sampler;
+        same_image_on_one_and_two_threads(&r);
+    }
+}
+
+fn same_image_on_one_and_two_threads(r: &Renderer) {
     let one = r
         .render(&RenderOptions {
             threads: Some(1),

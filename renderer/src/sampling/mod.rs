@@ -203,15 +203,11 @@ impl RaySampler {
 
     /// The pair of dimension id `(path, domain, a, b)`.
     fn pair(&self, domain: Domain, a: u32, b: u64) -> [f32; 2] {
-        let id = mix64(
-            self.path ^ mix64((domain as u64) << 56 ^ (a as u64) << 24 ^ mix64(b)),
-        );
+        let id = mix64(self.path ^ mix64((domain as u64) << 56 ^ (a as u64) << 24 ^ mix64(b)));
         let s = &self.sample;
         let [u, v] = match s.kind {
             SamplerKind::Independent => independent::pair(s.pixel, s.index, id),
-            SamplerKind::Stratified => {
-                stratified::pair(s.pixel, s.index, s.spp, s.strata_x, id)
-            }
+            SamplerKind::Stratified => stratified::pair(s.pixel, s.index, s.spp, s.strata_x, id),
             SamplerKind::Sobol => sobol::pair(s.pixel, s.index, id),
         };
         [unit(u), unit(v)]

@@ -31,7 +31,10 @@ fn names_parse_and_print() {
     }
     assert_eq!(SamplerKind::default(), SamplerKind::Sobol);
     let e = "halton".parse::<SamplerKind>().unwrap_err();
-    assert!(e.to_string().contains("independent, stratified, sobol"), "{e}");
+    assert!(
+        e.to_string().contains("independent, stratified, sobol"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -50,9 +53,15 @@ fn every_sampler_is_uniform_in_every_kind_of_dimension() {
                 let n = xs.len() as f64;
                 let mean = xs.iter().sum::<f64>() / n;
                 let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
-                assert!((mean - 0.5).abs() < 0.01, "{kind} pair {pair}.{c}: mean {mean}");
+                assert!(
+                    (mean - 0.5).abs() < 0.01,
+                    "{kind} pair {pair}.{c}: mean {mean}"
+                );
                 // The variance of the estimate of 1/12 is about (1/80 - 1/144)/n.
-                assert!((var - 1.0 / 12.0).abs() < 0.003, "{kind} pair {pair}.{c}: var {var}");
+                assert!(
+                    (var - 1.0 / 12.0).abs() < 0.003,
+                    "{kind} pair {pair}.{c}: var {var}"
+                );
             }
         }
         // Components of one pair and different pairs are uncorrelated.
@@ -67,7 +76,10 @@ fn every_sampler_is_uniform_in_every_kind_of_dimension() {
         };
         for (a, ca, b, cb) in [(0, 0, 0, 1), (0, 0, 1, 0), (1, 0, 2, 0), (3, 1, 4, 1)] {
             let r = corr(a, ca, b, cb);
-            assert!(r.abs() < 0.04, "{kind}: correlation {r} of {a}.{ca} and {b}.{cb}");
+            assert!(
+                r.abs() < 0.04,
+                "{kind}: correlation {r} of {a}.{ca} and {b}.{cb}"
+            );
         }
     }
 }
@@ -87,7 +99,10 @@ fn numbers_are_pure_functions_of_pixel_sample_seed_and_dimension() {
         assert_eq!(a.shader_dimensions(3), a.shader_dimensions(3));
         assert_eq!(a.shader_dimensions(3)[1], a.shader_dimensions(4)[0]);
         assert_eq!(a.shader_dimensions(4)[2], a.shader_dimensions(6)[0]);
-        assert_eq!(a.shader_dimensions(u32::MAX)[0], a.shader_dimensions(u32::MAX - 1)[1]);
+        assert_eq!(
+            a.shader_dimensions(u32::MAX)[0],
+            a.shader_dimensions(u32::MAX - 1)[1]
+        );
         // A child's dimensions are its own: not its parent's, not its siblings'.
         let kids = [
             a,
@@ -134,7 +149,10 @@ fn sobol_puts_one_point_per_pixel_in_every_elementary_interval_of_every_pair() {
                 .collect();
             for pair in 0..samples[0].len() {
                 let points: Vec<[f32; 2]> = samples.iter().map(|p| p[pair]).collect();
-                assert!(is_02_net(&points), "spp {spp}, pixel {pixel:?}, pair {pair}");
+                assert!(
+                    is_02_net(&points),
+                    "spp {spp}, pixel {pixel:?}, pair {pair}"
+                );
             }
         }
     }
@@ -169,7 +187,10 @@ fn stratified_puts_one_point_in_every_stratum_of_every_pair() {
                 for p in &samples {
                     let [u, v] = p[pair];
                     let cell = (v * ny as f32) as usize * nx as usize + (u * nx as f32) as usize;
-                    assert!(!std::mem::replace(&mut seen[cell], true), "spp {spp} pair {pair}");
+                    assert!(
+                        !std::mem::replace(&mut seen[cell], true),
+                        "spp {spp} pair {pair}"
+                    );
                 }
             }
             // Different pairs visit the strata in different orders.
@@ -206,7 +227,14 @@ fn permutations_are_permutations() {
 fn the_generator_matrices_are_sobols() {
     assert_eq!(
         GENERATORS[1][..6],
-        [0x8000_0000, 0xc000_0000, 0xa000_0000, 0xf000_0000, 0x8800_0000, 0xcc00_0000]
+        [
+            0x8000_0000,
+            0xc000_0000,
+            0xa000_0000,
+            0xf000_0000,
+            0x8800_0000,
+            0xcc00_0000
+        ]
     );
     for i in [0, 1, 2, 3, 77, 1 << 20, u32::MAX] {
         assert_eq!(sobol::sobol(i, 0), i.reverse_bits());
