@@ -929,6 +929,10 @@ impl PacketHost<'_> {
             or[i] = 0.0;
             og[i] = 0.0;
             ob[i] = 0.0;
+            // Every request has its ordinal, traced or not: the same path position has the
+            // same dimensions in every sample.
+            let child = self.lanes[i].children;
+            self.lanes[i].children = child.saturating_add(1);
             let pos = Vec3::new(o[0][i], o[1][i], o[2][i]);
             let d = Vec3::new(dir[0][i], dir[1][i], dir[2][i]).normalize_or_zero();
             if self.depth + 1 > self.renderer.scene.settings.max_depth
@@ -939,10 +943,6 @@ impl PacketHost<'_> {
                 continue;
             }
             let lane = &mut self.lanes[i];
-            // Every request has its ordinal, traced or not: the same path position has the
-            // same dimensions in every sample.
-            let child = lane.children;
-            lane.children = lane.children.saturating_add(1);
             // The ray budget of the lane's tree.
             let traced = &mut self.worker.tree_rays[lane.tree as usize];
             if *traced >= budget.max {

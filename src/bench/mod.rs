@@ -33,10 +33,11 @@ pub struct BenchArgs {
     #[arg(long, value_parser = crate::render_cmd::parse_size)]
     pub size: Option<(u32, u32)>,
     /// Strategies, comma-separated (see `docs/bench.md`): default, no-fold, no-dce, no-cse,
-    /// no-specialize, no-dynamic, width8 … width64, passes:a+b+c.
+    /// no-specialize, no-dynamic, width8 … width64, passes:a+b+c,
+    /// sampler:independent|stratified|sobol.
     #[arg(long, default_value = "default", value_delimiter = ',')]
     pub strategies: Vec<String>,
-    /// Samples per pixel of the reference render (rendered at -O0).
+    /// Samples per pixel of the reference render (rendered at -O0, with another seed).
     #[arg(long, default_value_t = 256)]
     pub reference_spp: u32,
     /// Worker threads (default: one per core).
@@ -90,6 +91,9 @@ pub fn run(args: BenchArgs) -> ExitCode {
     console.exit(code)
 }
 
+/// What the reference's seed differs from the scene's by.
+const REFERENCE_SEED: u64 = 0x7265_6665_7265_6e63;
+
 /// Runs the benchmark of `args` and returns its runs (also written to `args.out`).
 pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     let levels: Vec<Level> = args
@@ -122,7 +126,12 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     let mut prepared = Prepared::new(scene, reference_strategy.compile_options(Level::O0))
         .map_err(|e| e.to_string())?;
     reference_strategy.configure(&mut prepared.renderer);
+    // The reference draws other numbers than the runs (another seed): a run's samples are
+    // otherwise the first samples of the reference's, and its error against it is too low.
+    let seed = prepared.renderer.scene.settings.seed;
+    prepared.renderer.scene.settings.seed = seed ^ REFERENCE_SEED;
     let (reference, _) = render(&prepared.renderer, &options(args.reference_spp))?;
+    prepared.renderer.scene.settings.seed = seed;
 
     let mut runs = Vec::new();
     for strategy in &strategies {

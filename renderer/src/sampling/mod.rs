@@ -174,7 +174,7 @@ impl RaySampler {
     pub fn shader_dimensions(&self, d: u32) -> [f32; 3] {
         let first = self.pair(Domain::Shader, d / 2, 0);
         let next = self.pair(Domain::Shader, d / 2 + 1, 0);
-        if d % 2 == 0 {
+        if d.is_multiple_of(2) {
             [first[0], first[1], next[0]]
         } else {
             [first[1], next[0], next[1]]

@@ -29,29 +29,55 @@ const fn generators() -> [[u32; 32]; 2] {
     g
 }
 
-/// Dimension `dim` (0 or 1) of Sobol's point number `index`, as a 32-bit fraction.
-#[inline]
-pub(super) fn sobol(index: u32, dim: usize) -> u32 {
+/// Dimension `dim` (0 or 1) of Sobol's point number `index`, as a 32-bit fraction: the XOR of
+/// the generator columns of the index's set bits.
+pub(super) const fn sobol(index: u32, dim: usize) -> u32 {
     let mut v = 0;
-    let mut i = index;
     let mut j = 0;
-    while i != 0 {
-        if i & 1 != 0 {
+    while j < 32 {
+        if index >> j & 1 != 0 {
             v ^= GENERATORS[dim][j];
         }
-        i >>= 1;
         j += 1;
     }
     v
+}
+
+/// Dimension 1 of Sobol's sequence by bytes of the index: `BYTES[k][b]` is the XOR of the
+/// columns `8k … 8k + 7` selected by the byte `b` (so a point costs four lookups, not a
+/// branch per index bit).
+static BYTES: [[u32; 256]; 4] = bytes();
+
+const fn bytes() -> [[u32; 256]; 4] {
+    let mut t = [[0; 256]; 4];
+    let mut k = 0;
+    while k < 4 {
+        let mut b = 0;
+        while b < 256 {
+            t[k][b] = sobol((b as u32) << (8 * k), 1);
+            b += 1;
+        }
+        k += 1;
+    }
+    t
+}
+
+/// Dimensions 0 and 1 of Sobol's point number `index` ([`sobol`], fast): dimension 0 is the
+/// index's bits reversed.
+#[inline]
+pub(super) fn sobol_pair(index: u32) -> [u32; 2] {
+    let [b0, b1, b2, b3] = index.to_le_bytes();
+    let v = BYTES[0][b0 as usize]
+        ^ BYTES[1][b1 as usize]
+        ^ BYTES[2][b2 as usize]
+        ^ BYTES[3][b3 as usize];
+    [index.reverse_bits(), v]
 }
 
 /// The pair of dimension id `id` of sample `index` of the pixel hashed as `pixel`.
 pub(super) fn pair(pixel: u64, index: u32, id: u64) -> [u32; 2] {
     let h = mix64(pixel ^ id);
     let shuffle = mix64(h ^ 0x7f4a_7c15_9e37_79b9) as u32;
-    let i = owen_scramble(index, shuffle);
-    [
-        owen_scramble(sobol(i, 0), h as u32),
-        owen_scramble(sobol(i, 1), (h >> 32) as u32),
-    ]
+    let [u, v] = sobol_pair(owen_scramble(index, shuffle));
+    [owen_scramble(u, h as u32), owen_scramble(v, (h >> 32) as u32)]
 }

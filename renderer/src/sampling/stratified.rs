@@ -9,7 +9,7 @@ use super::mix64;
 /// square root (the rows are `spp / columns`; a prime `spp` gets one column).
 pub(super) fn columns(spp: u32) -> u32 {
     let mut nx = spp.max(1).isqrt();
-    while spp % nx != 0 {
+    while !spp.is_multiple_of(nx) {
         nx -= 1;
     }
     nx
