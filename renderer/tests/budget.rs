@@ -148,18 +148,34 @@ fn glass_panes_at_depth_64_finish_with_a_bounded_ray_count() {
 
 #[test]
 fn double_mirrors_at_depth_64_finish_with_a_bounded_ray_count_and_the_exact_mean() {
-    let r = prepare_str(&mirror_box(64), Level::O2);
+    let mut r = prepare_str(&mirror_box(64), Level::O2);
     let budget = r.scene.limits.rays;
-    let (film, stats) = render(&r, &options(8, 4));
-    let samples = 8 * 8 * 4;
+    // Unbudgeted the tree would have 2^65 rays; unbiased roulette keeps the mean at 65. The
+    // roulette's weights compound along the paths, so one tree's value has a standard
+    // deviation of about 170: the frame means of 16 seeds (256 trees each) are compared with
+    // 65 within four standard errors of their mean (measured about 2.7, so 4 SE ≈ 17 %).
+    let means: Vec<f64> = (0..16)
+        .map(|seed| {
+            r.scene.settings.seed = seed;
+            let (film, stats) = render(&r, &options(8, 4));
+            let samples = 8 * 8 * 4;
+            assert!(
+                stats.rays <= samples * (1 + budget.max as u64),
+                "{} rays",
+                stats.rays
+            );
+            mean(&film)
+        })
+        .collect();
+    let n = means.len() as f64;
+    let m = means.iter().sum::<f64>() / n;
+    let se = (means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    eprintln!("mean {m}, standard error {se}, frame means {means:?}");
     assert!(
-        stats.rays <= samples * (1 + budget.max as u64),
-        "{} rays",
-        stats.rays
+        se < 0.1 * 65.0,
+        "standard error {se}: the check says nothing"
     );
-    // Unbudgeted the tree would have 2^65 rays; unbiased roulette keeps the mean at 65.
-    let m = mean(&film);
-    assert!((m - 65.0).abs() < 0.05 * 65.0, "mean {m}");
+    assert!((m - 65.0).abs() < 4.0 * se, "mean {m} ± {se}");
 }
 
 #[test]

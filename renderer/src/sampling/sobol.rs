@@ -79,5 +79,8 @@ pub(super) fn pair(pixel: u64, index: u32, id: u64) -> [u32; 2] {
     let h = mix64(pixel ^ id);
     let shuffle = mix64(h ^ 0x7f4a_7c15_9e37_79b9) as u32;
     let [u, v] = sobol_pair(owen_scramble(index, shuffle));
-    [owen_scramble(u, h as u32), owen_scramble(v, (h >> 32) as u32)]
+    [
+        owen_scramble(u, h as u32),
+        owen_scramble(v, (h >> 32) as u32),
+    ]
 }

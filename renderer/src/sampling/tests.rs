@@ -243,7 +243,10 @@ fn the_generator_matrices_are_sobols() {
     let mut x = 1u32;
     for _ in 0..10_000 {
         x = x.wrapping_mul(0x9e37_79b9).wrapping_add(0x7f4a_7c15);
-        assert_eq!(sobol::sobol_pair(x), [sobol::sobol(x, 0), sobol::sobol(x, 1)]);
+        assert_eq!(
+            sobol::sobol_pair(x),
+            [sobol::sobol(x, 0), sobol::sobol(x, 1)]
+        );
     }
     // The first 2^m points of the unscrambled pair are a (0, m, 2)-net.
     let points: Vec<[f32; 2]> = (0..1024)
