@@ -379,28 +379,41 @@ fn microfacet_light_sampling_bsdf_sampling_and_mis_agree() {
 
 #[test]
 fn error_falls_as_one_over_the_square_root_of_the_samples() {
-    // The difference of two independent renders (two seeds) is the estimator's noise: four
-    // times the samples halve it.
-    let noise = |spp: u32| {
+    // The difference of two independent renders (two seeds) is the estimator's noise: with
+    // independent samples four times the samples halve it; Sobol's (0, 2)-nets make it fall
+    // faster. The path tracer's fireflies make one pair of frames a poor measure (the ratio of
+    // one pair ranged from 1.4 to 2.95 at 8 spp), so the squared noise is pooled over four
+    // pairs (measured: independent ÷ 2.02, sobol ÷ 4.5).
+    let noise = |sampler: &str, spp: u32| {
         let frame = |seed: u32| {
-            let text = mcguire("path_lambert()", &format!("seed = {seed}"));
+            let text = mcguire(
+                "path_lambert()",
+                &format!("seed = {seed}\nsampler = \"{sampler}\""),
+            );
             render(&text, Level::O2, &small((64, 64), spp))
         };
-        let (a, b) = (frame(1), frame(2));
-        let sq: f64 = a
-            .pixels
-            .iter()
-            .flatten()
-            .zip(b.pixels.iter().flatten())
-            .map(|(x, y)| ((x - y) as f64).powi(2))
-            .sum();
-        (sq / a.pixels.len() as f64).sqrt()
+        let mut sq = 0.0;
+        let mut n = 0;
+        for pair in 0..4 {
+            let (a, b) = (frame(2 * pair + 1), frame(2 * pair + 2));
+            sq += a
+                .pixels
+                .iter()
+                .flatten()
+                .zip(b.pixels.iter().flatten())
+                .map(|(x, y)| ((x - y) as f64).powi(2))
+                .sum::<f64>();
+            n += a.pixels.len();
+        }
+        (sq / n as f64).sqrt()
     };
-    let ratio = noise(2) / noise(8);
+    let independent = noise("independent", 2) / noise("independent", 8);
     assert!(
-        (1.7..2.3).contains(&ratio),
-        "4× the samples: noise ÷ {ratio}"
+        (1.6..2.5).contains(&independent),
+        "independent: 4× the samples: noise ÷ {independent}"
     );
+    let sobol = noise("sobol", 2) / noise("sobol", 8);
+    assert!(sobol > 3.0, "sobol: 4× the samples: noise ÷ {sobol}");
 }
 
 #[test]
