@@ -642,7 +642,7 @@ fn sample_triangle(tri: &EmitterTri, radiance: Vec3, p: Vec3, u: [f32; 3]) -> Li
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sampling::Rng;
+    use crate::sampling::SplitMix as Rng;
 
     fn tree(lights: &[Light]) -> LightTree {
         let mut memory = MemoryBudget::new(1 << 30);

@@ -29,7 +29,7 @@ use crate::camera::DiffRay;
 use crate::geometry::{offset_origin, Hit};
 use crate::lights::{Light, LightSample};
 use crate::radiosity::Part;
-use crate::sampling::Rng;
+use crate::sampling::{Child, LightCalls, RaySampler};
 use crate::scene::{MaterialFields, Triangle};
 use crate::Renderer;
 use glam::{Vec2, Vec3};
@@ -248,8 +248,8 @@ fn writes_opacity_below_one(program: &VerifiedProgram) -> bool {
 pub struct RayQuery {
     /// The ray and its differentials.
     pub ray: DiffRay,
-    /// The sample's random stream.
-    pub rng: Rng,
+    /// The ray's sampler (its camera sample and its place in the ray tree).
+    pub sampler: RaySampler,
     /// Transparent layers passed so far.
     pub layers: u8,
     /// The solid-angle density with which a shader's `bounce` sampled the ray's direction
@@ -262,11 +262,11 @@ pub struct RayQuery {
 }
 
 impl RayQuery {
-    /// A ray from a camera or from `trace`, with its random stream.
-    pub fn new(ray: DiffRay, rng: Rng) -> RayQuery {
+    /// A ray from a camera or from `trace`, with its sampler.
+    pub fn new(ray: DiffRay, sampler: RaySampler) -> RayQuery {
         RayQuery {
             ray,
-            rng,
+            sampler,
             layers: 0,
             pdf: f32::INFINITY,
             escape_weight: 1.0,
@@ -387,15 +387,8 @@ struct Behind {
 
 impl Behind {
     /// Ray `ri` of `batch`, whose hit has `opacity` (in `[0, 1)`), continues behind its
-    /// surface with a fork of the lane's random stream `rng`.
-    fn push(
-        &mut self,
-        renderer: &Renderer,
-        batch: &RayBatch,
-        ri: usize,
-        opacity: f32,
-        mut rng: Rng,
-    ) {
+    /// surface, its sampler the ray's child behind it.
+    fn push(&mut self, renderer: &Renderer, batch: &RayBatch, ri: usize, opacity: f32) {
         let q = &batch.rays[ri];
         let hit = batch.hits[ri].as_ref().expect("shaded rays hit");
         let tri = &renderer.scene.triangles[hit.triangle as usize];
@@ -409,7 +402,7 @@ impl Behind {
                 dody: s.dpdy,
                 ..q.ray
             },
-            rng: rng.fork(),
+            sampler: q.sampler.child(Child::Behind),
             layers: q.layers + 1,
             ..*q
         });
@@ -433,13 +426,36 @@ struct LaneInfo {
     cos: f32,
     /// The ray's `ray_pdf`.
     ray_pdf: f32,
-    /// The ray's sampler key (`sampling::sample_dimensions`).
-    key: u64,
-    rng: Rng,
+    /// The ray's sampler.
+    sampler: RaySampler,
+    /// The children the shaders asked for so far (`trace`, `bounce`): the next one's ordinal.
+    children: u32,
+    /// The light-loop calls so far.
+    light_calls: LightCalls,
+    /// The `sample_lights` calls so far.
+    drawn_calls: LightCalls,
     dpdx: Vec3,
     dpdy: Vec3,
     dddx: Vec3,
     dddy: Vec3,
+}
+
+impl LaneInfo {
+    /// The numbers of the point on light `light` for the lane's current light-loop call.
+    fn light_point(&mut self, light: u32) -> [f32; 3] {
+        let call = self.light_calls.call_of(light);
+        self.sampler.light_point(call, light)
+    }
+
+    /// The number choosing the light of draw `slot` of the lane's current `sample_lights`
+    /// call, and the numbers of the point on it.
+    fn drawn_light_numbers(&mut self, slot: u32) -> (f32, [f32; 3]) {
+        let call = self.drawn_calls.call_of(slot);
+        (
+            self.sampler.light_choice(call, slot),
+            self.sampler.drawn_light_point(call, slot),
+        )
+    }
 }
 
 /// Surface attributes at a hit.
@@ -742,7 +758,7 @@ impl Renderer {
                     if let Some(cap) = capture.as_mut() {
                         cap.transparent = true;
                     }
-                    behind.push(self, batch, ri, opacity.max(0.0), lanes[lane].rng);
+                    behind.push(self, batch, ri, opacity.max(0.0));
                 }
             }
         }
@@ -766,7 +782,6 @@ impl Renderer {
         let tri = &self.scene.triangles[hit.triangle as usize];
         let s = surface(tri, hit, &q.ray, &mat.regs);
         self.fill(packet, mat, lane, &s, q, hit, batch.depth);
-        let mut rng = q.rng;
         lanes.push(LaneInfo {
             tree: batch.trees[ri],
             ng: s.ng,
@@ -777,8 +792,10 @@ impl Renderer {
             t: hit.t,
             cos: s.ng.dot(-q.ray.dir),
             ray_pdf: q.pdf,
-            key: q.rng.key(),
-            rng: rng.fork(),
+            sampler: q.sampler,
+            children: 0,
+            light_calls: LightCalls::default(),
+            drawn_calls: LightCalls::default(),
             dpdx: s.dpdx,
             dpdy: s.dpdy,
             dddx: q.ray.dddx,
@@ -881,7 +898,7 @@ struct LightLanes<'a> {
 }
 
 impl PacketHost<'_> {
-    /// Writes `sample(pos, normal, rng, lane)` of every active lane with a finite position
+    /// Writes `sample(pos, normal, lane info, lane)` of every active lane with a finite position
     /// into `out` (no light elsewhere): the one loop of the light services.
     fn light_lanes(
         &mut self,
@@ -889,7 +906,7 @@ impl PacketHost<'_> {
         p: Vec3Lanes,
         n: Vec3Lanes,
         out: LightLanes,
-        mut sample: impl FnMut(Vec3, Vec3, &mut Rng, usize) -> LightSample,
+        mut sample: impl FnMut(Vec3, Vec3, &mut LaneInfo, usize) -> LightSample,
     ) {
         let LightLanes { l, cl, dist, pdf } = out;
         let [lx, ly, lz] = l;
@@ -901,7 +918,7 @@ impl PacketHost<'_> {
             let pos = Vec3::new(p[0][i], p[1][i], p[2][i]);
             let nor = Vec3::new(n[0][i], n[1][i], n[2][i]);
             let s = if pos.is_finite() {
-                sample(pos, nor, &mut self.lanes[i].rng, i)
+                sample(pos, nor, &mut self.lanes[i], i)
             } else {
                 LightSample::NONE
             };
@@ -968,6 +985,10 @@ impl PacketHost<'_> {
             or[i] = 0.0;
             og[i] = 0.0;
             ob[i] = 0.0;
+            // Every request has its ordinal, traced or not: the same path position has the
+            // same dimensions in every sample.
+            let child = self.lanes[i].children;
+            self.lanes[i].children = child.saturating_add(1);
             let pos = Vec3::new(o[0][i], o[1][i], o[2][i]);
             let d = Vec3::new(dir[0][i], dir[1][i], dir[2][i]).normalize_or_zero();
             if self.depth + 1 > self.renderer.scene.settings.max_depth
@@ -984,7 +1005,7 @@ impl PacketHost<'_> {
                 continue;
             }
             let p = budget.survival(*traced, traces);
-            if p < 1.0 && lane.rng.next_f32() >= p {
+            if p < 1.0 && lane.sampler.roulette(child) >= p {
                 continue;
             }
             *traced += 1;
@@ -999,7 +1020,7 @@ impl PacketHost<'_> {
                 dddx: lane.dddx,
                 dddy: lane.dddy,
             };
-            let mut query = RayQuery::new(ray, lane.rng.fork());
+            let mut query = RayQuery::new(ray, lane.sampler.child(Child::Spawn(child)));
             if let Some((n, pdf)) = sampled {
                 // NaN densities count as "left to light sampling" (the comparison fails).
                 let pdf = if pdf[i] > 0.0 { pdf[i] } else { 0.0 };
@@ -1151,8 +1172,8 @@ impl Host for PacketHost<'_> {
         }
     }
 
-    /// Dimensions of the lane's sampler: [`crate::sampling::sample_dimensions`] of the lane's
-    /// ray (a dimension is the integer part of `dim`, negative or non-finite ones count as 0).
+    /// Dimensions of the lane's sampler: [`RaySampler::shader_dimensions`] of the lane's ray
+    /// (a dimension is the integer part of `dim`, negative or non-finite ones count as 0).
     fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
         let [x, y, z] = out;
         for i in 0..self.lanes.len().min(active.len()) {
@@ -1161,7 +1182,7 @@ impl Host for PacketHost<'_> {
             }
             // `as` saturates: NaN gives 0, huge values the largest dimension.
             let d = dim[i].max(0.0) as u32;
-            let u = crate::sampling::sample_dimensions(self.lanes[i].key, d);
+            let u = self.lanes[i].sampler.shader_dimensions(d);
             x[i] = u[0];
             y[i] = u[1];
             z[i] = u[2];
@@ -1186,12 +1207,12 @@ impl Host for PacketHost<'_> {
         let lights = &self.renderer.scene.lights;
         let far = self.renderer.far;
         let samples = LightLanes { l, cl, dist, pdf };
-        self.light_lanes(active, p, n, samples, |pos, nor, rng, i| {
+        self.light_lanes(active, p, n, samples, |pos, nor, lane, i| {
             let idx = index[i];
             let light = (idx >= 0.0 && idx.is_finite())
                 .then(|| lights.get(idx as usize))
                 .flatten();
-            let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+            let u = light.map_or([0.0; 3], |_| lane.light_point(idx as u32));
             match light {
                 Some(light) => light.sample(pos, nor, u, far),
                 None => LightSample::NONE,
@@ -1205,7 +1226,7 @@ impl Host for PacketHost<'_> {
     fn light_pick(
         &mut self,
         active: &[bool],
-        _slot: &[f32],
+        slot: &[f32],
         p: Vec3Lanes,
         n: Vec3Lanes,
         l: Vec3LanesMut,
@@ -1217,9 +1238,8 @@ impl Host for PacketHost<'_> {
         let tree = self.renderer.light_tree.as_ref();
         let far = self.renderer.far;
         let samples = LightLanes { l, cl, dist, pdf };
-        self.light_lanes(active, p, n, samples, |pos, nor, rng, _| {
-            let choice = rng.next_f32();
-            let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+        self.light_lanes(active, p, n, samples, |pos, nor, lane, i| {
+            let (choice, u) = lane.drawn_light_numbers(slot[i].max(0.0) as u32);
             let Some((emitter, pmf)) = tree.and_then(|t| t.draw(pos, nor, choice)) else {
                 return LightSample::NONE;
             };

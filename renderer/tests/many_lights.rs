@@ -8,7 +8,7 @@ mod common;
 use common::{bits, load, prepare, scratch, small};
 use poxel_optimizer::Level;
 use poxel_renderer::film::Film;
-use poxel_renderer::sampling::Rng;
+use poxel_renderer::sampling::SplitMix as Rng;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -46,7 +46,6 @@ material = "grey"
 "#
     )
 }
-
 /// `n` point lights over the room, of total intensity 5 (each's share random).
 fn point_lights(n: usize) -> String {
     let mut rng = Rng::new(42);
