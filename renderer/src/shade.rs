@@ -427,6 +427,8 @@ struct LaneInfo {
     triangle: u32,
     b1: f32,
     b2: f32,
+    /// The ray's origin.
+    origin: Vec3,
     /// Distance from the ray's origin to the hit.
     t: f32,
     /// Cosine between the geometric normal facing the ray and the direction back along it.
@@ -774,6 +776,7 @@ impl Renderer {
             triangle: hit.triangle,
             b1: hit.b1,
             b2: hit.b2,
+            origin: q.ray.origin,
             t: hit.t,
             cos: s.ng.dot(-q.ray.dir),
             ray_pdf: q.pdf,
@@ -1092,6 +1095,7 @@ impl Host for PacketHost<'_> {
     fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
         let lights = &self.renderer.scene.lights;
         let light = crate::lights::mesh_light_of(lights, self.material as u32).map(|i| &lights[i]);
+        let method = self.renderer.scene.settings.light_sampling;
         for i in 0..self.lanes.len().min(active.len()) {
             if !active[i] {
                 continue;
@@ -1101,7 +1105,13 @@ impl Host for PacketHost<'_> {
                 Some(light) if lane.ray_pdf.is_finite() => {
                     // The emitting side is the winding normal's: seen from behind, no density.
                     let cos = if lane.backface { -lane.cos } else { lane.cos };
-                    light.pdf_of_point(lane.t, cos)
+                    let hit = crate::lights::EmitterHit {
+                        from: lane.origin,
+                        triangle: lane.triangle,
+                        dist: lane.t,
+                        cos,
+                    };
+                    light.pdf_of_point(method, &hit)
                 }
                 _ => 0.0,
             };
@@ -1143,6 +1153,7 @@ impl Host for PacketHost<'_> {
         let [lx, ly, lz] = l;
         let [cr, cg, cb] = cl;
         let far = self.renderer.far;
+        let method = self.renderer.scene.settings.light_sampling;
         for i in 0..self.lanes.len().min(active.len()) {
             if !active[i] {
                 continue;
@@ -1156,7 +1167,7 @@ impl Host for PacketHost<'_> {
             let pos = Vec3::new(p[0][i], p[1][i], p[2][i]);
             let nor = Vec3::new(n[0][i], n[1][i], n[2][i]);
             let s = match light {
-                Some(light) if pos.is_finite() => light.sample(pos, nor, u, far),
+                Some(light) if pos.is_finite() => light.sample(method, pos, nor, u, far),
                 _ => LightSample::NONE,
             };
             lx[i] = s.l.x;

@@ -188,6 +188,8 @@ pub struct Settings {
     pub background: Vec3,
     /// The seed of the random streams and the sampler.
     pub seed: u64,
+    /// How area lights are sampled.
+    pub light_sampling: lights::LightSampling,
     /// Radiosity settings.
     pub radiosity: RadiositySettings,
 }
@@ -291,6 +293,7 @@ pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, S
         materials: Vec::new(),
         by_name: BTreeMap::new(),
         triangles: Vec::new(),
+        spheres: Vec::new(),
         warnings: Vec::new(),
         inputs: vec![path.to_path_buf()],
         limits,
@@ -311,6 +314,7 @@ pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, S
     lights.extend(lights::mesh_lights(
         &b.materials,
         &b.triangles,
+        &b.spheres,
         &mut b.limits.memory,
         path,
     )?);
@@ -374,6 +378,8 @@ struct Builder {
     materials: Vec<MaterialSpec>,
     by_name: BTreeMap<String, u32>,
     triangles: Vec<Triangle>,
+    /// The sphere objects, whose triangles mesh lights sample as spheres.
+    spheres: Vec<lights::SphereObject>,
     warnings: Vec<String>,
     inputs: Vec<PathBuf>,
     limits: Limits,
@@ -495,6 +501,7 @@ impl Builder {
             max_depth: r.max_depth,
             background: self.colour("render.background", r.background)?,
             seed: r.seed,
+            light_sampling: r.light_sampling,
             radiosity: RadiositySettings {
                 patch_size: rad.patch_size,
                 tolerance: rad.tolerance,
@@ -772,7 +779,13 @@ impl Builder {
                     &format!("sphere objects[{i}] rings = {rings}"),
                     mesh::sphere_triangles(rings),
                 )?;
+                let first = self.triangles.len();
                 mesh::sphere(&mut self.triangles, c, r, rings, id);
+                self.spheres.push(lights::SphereObject {
+                    center: c,
+                    radius: r,
+                    triangles: first..self.triangles.len(),
+                });
             }
             schema::ObjectSection::Plane {
                 point,

@@ -70,6 +70,9 @@ pub struct RenderSection {
     /// independent image of the same expectation).
     #[serde(default)]
     pub seed: u64,
+    /// How area lights are sampled: `"area"` or `"solid-angle"` (the default).
+    #[serde(default)]
+    pub light_sampling: crate::lights::LightSampling,
     /// Radiosity settings (used only when some material reads `radiosity()`).
     #[serde(default)]
     pub radiosity: RadiositySection,
@@ -83,6 +86,7 @@ impl Default for RenderSection {
             max_depth: default_max_depth(),
             background: [0.0; 3],
             seed: 0,
+            light_sampling: crate::lights::LightSampling::default(),
             radiosity: RadiositySection::default(),
         }
     }
