@@ -30,7 +30,7 @@
 //! point on the true sphere is nearer than the tessellation's facet along its direction, so a
 //! shadow ray towards it is never blocked by the lamp's own triangles. The mean differs from
 //! the tessellation's by the solid angle between the facets and the sphere, a relative
-//! `≈ (π / rings)² / 6` at most (0.04 % at the default 64 rings; the test
+//! 0.08 % dimmer at the default 64 rings, 5 % at 8 (the test
 //! `sphere_cone_agrees_with_area_sampling_of_the_tessellation` measures it).
 //!
 //! Each sample also carries the solid-angle density of its direction (the light loop's
