@@ -84,6 +84,10 @@ fn both_within_half_a_percent(light: &Light, p: Vec3, n: Vec3, want: f64) -> (f6
         assert!(err < 0.005, "{method}: {mean} vs {want} ({err:.4})");
         *v = var;
     }
+    eprintln!(
+        "variance per sample from {p}: area {:.4e}, solid angle {:.4e}",
+        variances[0], variances[1]
+    );
     assert!(
         variances[1] < variances[0],
         "solid-angle variance {} not below area's {}",
@@ -131,14 +135,14 @@ fn rectangle_irradiance_matches_howell_c11_with_lower_variance_by_solid_angle() 
     // The polygon formula is the same closed form.
     let lambert = polygon_irradiance(DVec3::ZERO, DVec3::Y, &verts);
     assert!((lambert / want - 1.0).abs() < 1e-9, "{lambert} vs {want}");
-    // Measured: area 0.0331, solid angle 0.00428 (7.7× lower).
+    // Measured variance per sample: area 1.69e-2, solid angle 9.9e-4 (17× lower).
     let (area, solid) = both_within_half_a_percent(&light, Vec3::ZERO, Vec3::Y, want);
-    assert!(solid * 5.0 < area, "{area} vs {solid}");
-    // Near the light, off its corner: measured area 0.32, solid angle 0.026.
+    assert!(solid * 10.0 < area, "{area} vs {solid}");
+    // Near the light, off its corner: measured area 0.289, solid angle 7.3e-3 (39×).
     let p = Vec3::new(-0.1, 0.8, -0.1);
     let want = polygon_irradiance(p.as_dvec3(), DVec3::Y, &verts);
     let (area, solid) = both_within_half_a_percent(&light, p, Vec3::Y, want);
-    assert!(solid * 5.0 < area, "{area} vs {solid}");
+    assert!(solid * 20.0 < area, "{area} vs {solid}");
     // Two-sided: the same from above, and by two spherical triangles when not a rectangle.
     let two = Light::quad(
         Vec3::new(0.0, c, 0.0),
@@ -180,8 +184,9 @@ fn triangle_irradiance_matches_the_polygon_formula() {
     let verts = [t.v0, t.v0 + t.e1, t.v0 + t.e2].map(|v| v.as_dvec3());
     for p in [Vec3::new(0.3, 0.0, 0.1), Vec3::new(0.9, 0.85, 0.05)] {
         let want = polygon_irradiance(p.as_dvec3(), DVec3::Y, &verts);
+        // Measured: area 4.9e-3, solid angle 3.0e-4; near it 9.2 and 0.23.
         let (area, solid) = both_within_half_a_percent(&light, p, Vec3::Y, want);
-        eprintln!("triangle from {p}: variance area {area:.3e}, solid angle {solid:.3e}");
+        assert!(solid * 10.0 < area, "{area} vs {solid}");
     }
 }
 
@@ -220,8 +225,8 @@ material = "lamp"
     let n = Vec3::new(theta.sin(), theta.cos(), 0.0);
     let want = PI * (0.5f64 / 3.0).powi(2) * (theta as f64).cos();
     let (area, solid) = both_within_half_a_percent(light, Vec3::ZERO, n, want);
-    // Area sampling wastes the far half: measured variance 4.5× solid angle's.
-    assert!(solid * 3.0 < area, "{area} vs {solid}");
+    // Area sampling wastes the far side: measured variance 1.44e-2 against 1.35e-5.
+    assert!(solid * 100.0 < area, "{area} vs {solid}");
 }
 
 /// The exact irradiance of the tessellation (every front facet of a convex polyhedron is
