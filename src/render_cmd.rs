@@ -3,6 +3,7 @@ use crate::console::{eprint_line, Console};
 use poxel_optimizer::Level;
 use poxel_renderer::budget::Limits;
 use poxel_renderer::film::{self, OutputTarget};
+use poxel_renderer::lights::LightSampling;
 use poxel_renderer::prepare::{CompileOptions, Compiled};
 use poxel_renderer::reshade::{self, Frame, FrameKind, FrameSink, Method};
 use poxel_renderer::{scene, RenderOptions, SceneError};
@@ -54,6 +55,11 @@ pub struct RenderArgs {
     /// Writes OUT_0.png, OUT_1.png, … and prints the seconds per frame.
     #[arg(long, value_name = "MATERIAL.PARAM=V1,V2,…", value_parser = parse_vary)]
     pub vary: Option<Vary>,
+    /// How area lights are sampled: `area` (points uniform by area) or `solid-angle`
+    /// (directions uniform over the light's solid angle; the default). Overrides the scene's
+    /// `[render] light_sampling`.
+    #[arg(long, value_name = "NAME")]
+    pub light_sampling: Option<LightSampling>,
 }
 
 /// The parsed `--vary MATERIAL.PARAM=v1,v2,…`.
@@ -360,7 +366,10 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     if args.force {
         limits.max_frame_seconds = None;
     }
-    let scene = scene::load_with(&args.scene, limits)?;
+    let mut scene = scene::load_with(&args.scene, limits)?;
+    if let Some(method) = args.light_sampling {
+        scene.settings.light_sampling = method;
+    }
     print_warnings(&scene.warnings);
     let loaded_warnings = scene.warnings.len();
     refuse_inputs(&targets, &scene.inputs)?;

@@ -72,6 +72,9 @@ pub struct Renderer {
     /// Dynamic optimization in the VM (skipping regions no lane enters; see
     /// `poxel_vm::Vm::set_dynamic`). On by default; results are the same either way.
     pub dynamic: bool,
+    /// How area lights are sampled: the scene's `[render] light_sampling` unless changed
+    /// (results differ by noise only).
+    pub light_sampling: lights::LightSampling,
     /// A distance beyond the whole scene (the distance of directional lights).
     pub far: f32,
     /// The summed radiance of the scene's environment lights (the part of the background

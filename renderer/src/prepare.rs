@@ -492,6 +492,7 @@ impl Renderer {
             },
             far: 4.0 * (radius + centre.abs().max_element()) + 1.0,
             environment: crate::lights::environment_radiance(&scene.lights),
+            light_sampling: scene.settings.light_sampling,
             scene,
             geometry,
             materials,

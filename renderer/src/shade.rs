@@ -1095,7 +1095,7 @@ impl Host for PacketHost<'_> {
     fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
         let lights = &self.renderer.scene.lights;
         let light = crate::lights::mesh_light_of(lights, self.material as u32).map(|i| &lights[i]);
-        let method = self.renderer.scene.settings.light_sampling;
+        let method = self.renderer.light_sampling;
         for i in 0..self.lanes.len().min(active.len()) {
             if !active[i] {
                 continue;
@@ -1153,7 +1153,7 @@ impl Host for PacketHost<'_> {
         let [lx, ly, lz] = l;
         let [cr, cg, cb] = cl;
         let far = self.renderer.far;
-        let method = self.renderer.scene.settings.light_sampling;
+        let method = self.renderer.light_sampling;
         for i in 0..self.lanes.len().min(active.len()) {
             if !active[i] {
                 continue;

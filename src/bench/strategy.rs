@@ -1,6 +1,7 @@
 //! Optimization strategies `poxel bench` compares: named pass pipelines and runtime switches.
 
 use poxel_optimizer::{Level, Options};
+use poxel_renderer::lights::LightSampling;
 use poxel_renderer::prepare::CompileOptions;
 use poxel_renderer::Renderer;
 
@@ -19,6 +20,8 @@ pub struct Strategy {
     pub width: Option<usize>,
     /// Uniform-branch skipping and unmasked execution in the VM.
     pub dynamic: bool,
+    /// How area lights are sampled (`None`: as the scene says).
+    pub light_sampling: Option<LightSampling>,
 }
 
 impl Default for Strategy {
@@ -30,6 +33,7 @@ impl Default for Strategy {
             specialize: true,
             width: None,
             dynamic: true,
+            light_sampling: None,
         }
     }
 }
@@ -59,6 +63,10 @@ pub const STRATEGIES: &[(&str, &str)] = &[
         "the VM runs every branch masked, even when no lane or every lane takes it",
     ),
     ("width8, width16, width32, width64", "the VM's packet width"),
+    (
+        "lights:area, lights:solid-angle",
+        "area lights sampled by area or by solid angle (default: as the scene says)",
+    ),
     ("passes:a+b+c", "exactly the passes a, b, c in that order"),
     ("no:a+b", "the level's pipeline without the passes a and b"),
 ];
@@ -91,6 +99,12 @@ impl Strategy {
                         ));
                     }
                     s.width = Some(width);
+                } else if let Some(method) = name.strip_prefix("lights:") {
+                    s.light_sampling = Some(
+                        method
+                            .parse()
+                            .map_err(|e| format!("strategy `{name}`: {e}"))?,
+                    );
                 } else if let Some(list) = name.strip_prefix("no:") {
                     s.disable = pass_list(list);
                 } else if let Some(list) = name.strip_prefix("passes:") {
@@ -130,6 +144,9 @@ impl Strategy {
     pub fn configure(&self, renderer: &mut Renderer) {
         renderer.packet_width = self.width.unwrap_or(poxel_vm::DEFAULT_WIDTH);
         renderer.dynamic = self.dynamic;
+        renderer.light_sampling = self
+            .light_sampling
+            .unwrap_or(renderer.scene.settings.light_sampling);
     }
 }
 
@@ -171,6 +188,14 @@ mod tests {
         let n = Strategy::parse("no:fuse_mad+hoist_invariants").unwrap();
         assert_eq!(n.disable, ["fuse_mad", "hoist_invariants"]);
         assert_eq!(n.passes, None);
+        assert_eq!(
+            Strategy::parse("lights:area").unwrap().light_sampling,
+            Some(LightSampling::Area)
+        );
+        assert_eq!(
+            Strategy::parse("lights:solid-angle").unwrap().light_sampling,
+            Some(LightSampling::SolidAngle)
+        );
     }
 
     #[test]
@@ -181,6 +206,9 @@ mod tests {
         assert!(Strategy::parse("fast")
             .unwrap_err()
             .contains("unknown strategy"));
+        assert!(Strategy::parse("lights:cone")
+            .unwrap_err()
+            .contains("`area` or `solid-angle`"));
         assert!(Strategy::parse("passes:no_such_pass")
             .unwrap_err()
             .contains("unknown pass"));
