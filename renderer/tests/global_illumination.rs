@@ -138,12 +138,73 @@ fn assert_matches_mitsuba(film: &Film, image_tol: f32, wall_tol: f32, block_tol:
 
 #[test]
 fn path_traced_cornell_box_matches_mitsuba() {
-    let film = render(
-        &mcguire("path_lambert()", ""),
-        Level::O2,
-        &small((128, 128), 32),
-    );
-    assert_matches_mitsuba(&film, 0.01, 0.03, 0.03);
+    for method in ["area", "solid-angle"] {
+        let film = render(
+            &mcguire("path_lambert()", &format!("light_sampling = \"{method}\"")),
+            Level::O2,
+            &small((128, 128), 32),
+        );
+        assert_matches_mitsuba(&film, 0.01, 0.03, 0.03);
+    }
+}
+
+/// A floor under a small emissive sphere and an emissive quad (one mesh light of two parts),
+/// by either light sampling method: light sampling alone and MIS with BSDF sampling agree
+/// only if the densities `light_pdf()` gives for the points bounces find are the samples'
+/// (the sphere's cone and the quad's spherical triangles chosen by solid angle, or by area).
+#[test]
+fn emissive_sphere_mis_agrees_with_light_sampling_by_either_method() {
+    let scene = |shader: &str, method: &str| {
+        format!(
+            r#"
+[render]
+size = [64, 64]
+max_depth = 3
+light_sampling = "{method}"
+[camera]
+position = [0.0, 2.5, 3.0]
+look_at = [0.0, 0.0, 0.0]
+fov = 50.0
+[materials.floor]
+shader = "{shader}"
+kd = [0.6, 0.6, 0.6]
+[materials.lamp]
+shader = "emission()"
+kd = [0.0, 0.0, 0.0]
+emission = [8.0, 8.0, 8.0]
+[[objects]]
+type = "quad"
+corner = [0.6, 1.2, -0.5]
+edge_u = [0.4, 0.0, 0.0]
+edge_v = [0.0, 0.0, 0.6]
+material = "lamp"
+[[objects]]
+type = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+size = 6.0
+material = "floor"
+[[objects]]
+type = "sphere"
+center = [-0.4, 0.6, 0.0]
+radius = 0.25
+material = "lamp"
+"#
+        )
+    };
+    let whole = (0, 64, 0, 64);
+    for method in ["area", "solid-angle"] {
+        let opts = small((64, 64), 64);
+        let nee = render(&scene("shadowed(lambert())", method), Level::O2, &opts);
+        let mis = render(&scene("path_lambert()", method), Level::O2, &opts);
+        // One bounce off the floor lights nothing but the floor's own upper half-space: the
+        // path tracer's extra light is the lamp's light reflected by itself — none (kd 0) —
+        // so both estimate the direct light.
+        // Measured 1.0010 (area) and 0.99997 (solid angle); with light_pdf() halved, 1.042
+        // and 1.0072.
+        let r = ratio(mean(&mis, whole), mean(&nee, whole));
+        assert!((r - 1.0).abs() < 0.004, "{method}: MIS / light sampling = {r}");
+    }
 }
 
 #[test]
