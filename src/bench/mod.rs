@@ -33,7 +33,8 @@ pub struct BenchArgs {
     #[arg(long, value_parser = crate::render_cmd::parse_size)]
     pub size: Option<(u32, u32)>,
     /// Strategies, comma-separated (see `docs/bench.md`): default, no-fold, no-dce, no-cse,
-    /// no-specialize, no-dynamic, width8 … width64, passes:a+b+c.
+    /// no-specialize, no-dynamic, width8 … width64, lights:area, lights:solid-angle,
+    /// passes:a+b+c.
     #[arg(long, default_value = "default", value_delimiter = ',')]
     pub strategies: Vec<String>,
     /// Samples per pixel of the reference render (rendered at -O0).

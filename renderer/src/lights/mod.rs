@@ -143,6 +143,17 @@ pub struct SphereObject {
 pub enum PartShape {
     /// One triangle, sampled as a spherical triangle.
     Triangle,
+    /// Two triangles `(a, b, c)`, `(a, c, d)` that make the parallelogram `corner = a`,
+    /// `edge_u = b − a`, `edge_v = d − a` (an OBJ quad, a `quad` object), sampled as a quad
+    /// light is.
+    Parallelogram {
+        /// Corner.
+        corner: Vec3,
+        /// First edge.
+        edge_u: Vec3,
+        /// Second edge.
+        edge_v: Vec3,
+    },
     /// The tessellation of a sphere, sampled by its visible cone.
     Sphere {
         /// Centre.
@@ -318,6 +329,14 @@ impl Light {
                                     None => area_pdf(hit.dist, hit.cos, self.part_area(k)) as f64,
                                 }
                             }
+                            PartShape::Parallelogram {
+                                corner,
+                                edge_u,
+                                edge_v,
+                            } => match QuadRegion::new(p, corner, edge_u, edge_v) {
+                                Some(region) => 1.0 / region.solid_angle(),
+                                None => area_pdf(hit.dist, hit.cos, self.part_area(k)) as f64,
+                            },
                         };
                         finite_f32(chance * within)
                     }
@@ -527,20 +546,29 @@ impl Light {
                                     let (dir, dist) = cone.sample([u[0] as f64, u[1] as f64]);
                                     solid_angle_sample(dir, dist, cone.solid_angle(), *radiance)
                                 }
-                                None => {
-                                    // A speck or a point inside: by area over its triangles.
-                                    let (first, end) = (part.first as usize, part.end as usize);
-                                    let before = if first == 0 { 0.0 } else { cdf[first - 1] };
-                                    let target = before + u2 * (cdf[end - 1] - before);
-                                    let j = first
-                                        + cdf[first..end]
-                                            .partition_point(|&c| c <= target)
-                                            .min(end - first - 1);
-                                    let t = tris[j];
-                                    let (l, dist) = towards(t.uniform_point([u[0], u[1]]));
-                                    let part_area = self.part_area(k);
-                                    area_sample(l, dist, -t.normal.dot(l), part_area, *radiance)
-                                }
+                                // A speck or a point inside: by area.
+                                None => self.part_area_sample(k, p, [u[0], u[1]], u2),
+                            }
+                        }
+                        PartShape::Parallelogram {
+                            corner,
+                            edge_u,
+                            edge_v,
+                        } => {
+                            if !tris[part.first as usize].faces(pd) {
+                                return LightSample::NONE;
+                            }
+                            match QuadRegion::new(pd, corner, edge_u, edge_v) {
+                                Some(region) => match region.sample(pd, [u[0], u[1], u2]) {
+                                    Some((dir, dist)) => solid_angle_sample(
+                                        dir,
+                                        dist,
+                                        region.solid_angle(),
+                                        *radiance,
+                                    ),
+                                    None => LightSample::NONE,
+                                },
+                                None => self.part_area_sample(k, p, [u[0], u[1]], u2),
                             }
                         }
                     };
@@ -559,7 +587,9 @@ impl Light {
         let Light::Mesh { parts, area, .. } = self else {
             return 0.0;
         };
-        if parts.len() <= SOLID_ANGLE_CHOICE_MAX {
+        if parts.len() == 1 {
+            1.0
+        } else if parts.len() <= SOLID_ANGLE_CHOICE_MAX {
             let weights = self.part_weights(p);
             let total: f64 = weights.iter().sum();
             if total > 0.0 {
@@ -584,9 +614,39 @@ impl Light {
             .sum()
     }
 
+    /// Part `k` of a mesh light sampled by area from `p`: a triangle chosen by area with
+    /// `choice`, a point uniform in it with `u`.
+    fn part_area_sample(&self, k: usize, p: Vec3, u: [f32; 2], choice: f32) -> LightSample {
+        let Light::Mesh {
+            tris,
+            cdf,
+            parts,
+            radiance,
+            ..
+        } = self
+        else {
+            return LightSample::NONE;
+        };
+        let (first, end) = (parts[k].first as usize, parts[k].end as usize);
+        let before = if first == 0 { 0.0 } else { cdf[first - 1] };
+        let target = before + choice * (cdf[end - 1] - before);
+        let j = first
+            + cdf[first..end]
+                .partition_point(|&c| c <= target)
+                .min(end - first - 1);
+        let t = tris[j];
+        let d = t.uniform_point(u) - p;
+        let dist = d.length();
+        if !(dist > 0.0) {
+            return LightSample::NONE;
+        }
+        let l = d / dist;
+        area_sample(l, dist, -t.normal.dot(l), self.part_area(k), *radiance)
+    }
+
     /// What solid-angle sampling of a small mesh light weighs its parts by, seen from `p`:
-    /// their solid angles (their area's `A · cos / d²` where too small for the formulas), 0
-    /// from behind.
+    /// their solid angles (by Van Oosterom and Strackee's formula for triangles, cheaper than
+    /// building their spherical triangles; a speck of a sphere by `π r² / d²`), 0 from behind.
     fn part_weights(&self, p: DVec3) -> [f64; SOLID_ANGLE_CHOICE_MAX] {
         let mut weights = [0.0; SOLID_ANGLE_CHOICE_MAX];
         let Light::Mesh { tris, parts, .. } = self else {
@@ -596,15 +656,18 @@ impl Light {
             *w = match part.shape {
                 PartShape::Triangle => {
                     let t = &tris[part.first as usize];
-                    if !t.faces(p) {
-                        0.0
-                    } else if let Some(region) = spherical_triangle(p, t) {
-                        region.solid_angle()
+                    if t.faces(p) {
+                        t.solid_angle(p)
                     } else {
-                        let g = (t.v0 + (t.e1 + t.e2) / 3.0).as_dvec3() - p;
-                        let d2 = g.length_squared();
-                        let cos = -t.normal.as_dvec3().dot(g) / d2.sqrt();
-                        (t.area() as f64 * cos / d2).max(0.0)
+                        0.0
+                    }
+                }
+                PartShape::Parallelogram { .. } => {
+                    let run = &tris[part.first as usize..part.end as usize];
+                    if run[0].faces(p) {
+                        run.iter().map(|t| t.solid_angle(p)).sum()
+                    } else {
+                        0.0
                     }
                 }
                 PartShape::Sphere { center, radius } => {
@@ -643,7 +706,9 @@ impl Light {
         else {
             return None;
         };
-        if parts.len() <= SOLID_ANGLE_CHOICE_MAX {
+        if parts.len() == 1 {
+            Some((0, 1.0, u))
+        } else if parts.len() <= SOLID_ANGLE_CHOICE_MAX {
             let weights = self.part_weights(p);
             let total: f64 = weights.iter().sum();
             if !(total > 0.0 && total.is_finite()) {
@@ -684,6 +749,12 @@ impl Light {
 }
 
 impl EmitterTri {
+    /// The solid angle the triangle subtends from `p`.
+    fn solid_angle(&self, p: DVec3) -> f64 {
+        let v0 = self.v0.as_dvec3();
+        spherical::triangle_solid_angle(p, [v0, v0 + self.e1.as_dvec3(), v0 + self.e2.as_dvec3()])
+    }
+
     /// The triangle's area.
     pub fn area(&self) -> f32 {
         0.5 * self.e1.cross(self.e2).length()
@@ -937,6 +1008,7 @@ pub fn mesh_lights(
                 triangle: i as u32,
             });
         }
+        let parts = merge_parallelograms(&tris, parts);
         if !tris.is_empty() {
             out.push(Light::Mesh {
                 material: m as u32,
@@ -949,6 +1021,42 @@ pub fn mesh_lights(
         }
     }
     Ok(out)
+}
+
+/// `parts` with each pair of consecutive loose triangles `(a, b, c)`, `(a, c, d)` that make
+/// a parallelogram (to a millionth of its edges) merged into one part.
+fn merge_parallelograms(tris: &[EmitterTri], parts: Vec<EmitterPart>) -> Vec<EmitterPart> {
+    let mut out: Vec<EmitterPart> = Vec::with_capacity(parts.len());
+    let mut i = 0;
+    while i < parts.len() {
+        let part = parts[i];
+        if let (PartShape::Triangle, Some(next)) = (part.shape, parts.get(i + 1)) {
+            let (t, n) = (&tris[part.first as usize], &tris[next.first as usize]);
+            // t = (a, b, c), n = (a, c, d): same corner, n's first edge t's second.
+            let (edge_u, edge_v) = (t.e1, n.e2);
+            let miss = (edge_u + edge_v - t.e2).length();
+            if next.shape == PartShape::Triangle
+                && n.v0 == t.v0
+                && n.e1 == t.e2
+                && miss <= 1e-6 * (edge_u.length() + edge_v.length())
+            {
+                out.push(EmitterPart {
+                    shape: PartShape::Parallelogram {
+                        corner: t.v0,
+                        edge_u,
+                        edge_v,
+                    },
+                    first: part.first,
+                    end: next.end,
+                });
+                i += 2;
+                continue;
+            }
+        }
+        out.push(part);
+        i += 1;
+    }
+    out
 }
 
 #[cfg(test)]

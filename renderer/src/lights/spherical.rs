@@ -17,6 +17,16 @@ use std::f64::consts::PI;
 /// sampling is uniform in solid angle to within the speck's angular size.
 pub const MIN_SOLID_ANGLE: f64 = 1e-6;
 
+/// The solid angle the triangle `v` subtends from `p` (Van Oosterom & Strackee 1983:
+/// `tan(Ω/2) = |a·(b×c)| / (1 + a·b + b·c + c·a)` for the unit directions a, b, c), accurate
+/// for small and large triangles alike; 0 for a degenerate one or from its plane.
+pub fn triangle_solid_angle(p: DVec3, v: [DVec3; 3]) -> f64 {
+    let [a, b, c] = v.map(|q| (q - p).normalize_or_zero());
+    let num = a.dot(b.cross(c)).abs();
+    let den = 1.0 + a.dot(b) + b.dot(c) + c.dot(a);
+    2.0 * num.atan2(den)
+}
+
 /// The spherical triangle a triangle subtends from a point (Arvo 1995).
 #[derive(Copy, Clone, Debug)]
 pub struct SphericalTriangle {
@@ -267,14 +277,7 @@ mod tests {
         (0..n).map(|_| [next(), next()]).collect()
     }
 
-    /// The solid angle of a triangle by Van Oosterom & Strackee's formula (independent of
-    /// Arvo's angles).
-    fn oosterom(p: DVec3, v: [DVec3; 3]) -> f64 {
-        let [a, b, c] = v.map(|q| (q - p).normalize());
-        let num = a.dot(b.cross(c)).abs();
-        let den = 1.0 + a.dot(b) + b.dot(c) + c.dot(a);
-        2.0 * num.atan2(den)
-    }
+    use super::triangle_solid_angle as oosterom;
 
     #[test]
     fn triangle_solid_angle_matches_van_oosterom_from_near_and_far() {
