@@ -203,7 +203,10 @@ material = "lamp"
         // Measured 1.0010 (area) and 0.99997 (solid angle); with light_pdf() halved, 1.042
         // and 1.0072.
         let r = ratio(mean(&mis, whole), mean(&nee, whole));
-        assert!((r - 1.0).abs() < 0.004, "{method}: MIS / light sampling = {r}");
+        assert!(
+            (r - 1.0).abs() < 0.004,
+            "{method}: MIS / light sampling = {r}"
+        );
     }
 }
 

@@ -64,7 +64,10 @@ fn estimate(light: &Light, method: LightSampling, p: Vec3, n: Vec3, samples: usi
     let (mut sum, mut sum2) = (0.0f64, 0.0f64);
     for _ in 0..samples {
         let s = light.sample(method, p, n, u.three(), 1e6);
-        assert!(s.cl.is_finite() && s.pdf.is_finite() && s.l.is_finite(), "{s:?}");
+        assert!(
+            s.cl.is_finite() && s.pdf.is_finite() && s.l.is_finite(),
+            "{s:?}"
+        );
         let e = (s.cl.x * n.dot(s.l).max(0.0)) as f64;
         sum += e;
         sum2 += e * e;
@@ -348,27 +351,69 @@ fn lights_to_check() -> Vec<(&'static str, Light, Vec3)> {
             Vec3::new(0.2, 1.6, 0.0),
         ),
     ];
+    // A quad object: two triangles that make one parallelogram part.
     let two_triangles = load(
         "[[objects]]\ntype = \"quad\"\ncorner = [-0.5, 1.0, -0.3]\nedge_u = [1.0, 0.0, 0.0]\nedge_v = [0.0, 0.0, 0.8]\nmaterial = \"lamp\"\n",
     );
     out.push((
-        "two-triangle mesh",
+        "quad mesh",
         two_triangles.lights[0].clone(),
         Vec3::new(0.2, 0.1, 0.0),
     ));
-    // A box: twelve triangles, more than a solid-angle choice takes, so chosen by area.
-    let boxed = load(
-        "[[objects]]\ntype = \"box\"\nmin = [-0.3, 0.8, -0.2]\nmax = [0.4, 1.1, 0.3]\nmaterial = \"lamp\"\n",
+    // Two triangles of no parallelogram: two parts chosen by their solid angles.
+    let loose = load(
+        "[[objects]]\ntype = \"quad\"\ncorner = [-0.5, 1.0, -0.3]\nedge_u = [1.0, 0.0, 0.0]\nedge_v = [0.0, 0.0, 0.8]\nmaterial = \"lamp\"\n[[objects]]\ntype = \"quad\"\ncorner = [0.2, 0.7, 0.4]\nedge_u = [0.0, 0.0, 0.5]\nedge_v = [0.4, 0.3, 0.0]\nmaterial = \"lamp\"\n",
     );
+    let mut triangles = loose.triangles.clone();
+    triangles.swap(1, 2);
+    triangles.truncate(2);
+    let mut memory = poxel_renderer::budget::MemoryBudget::new(1 << 20);
+    let lights = poxel_renderer::lights::mesh_lights(
+        &loose.materials,
+        &triangles,
+        &[],
+        &mut memory,
+        Path::new("t"),
+    )
+    .unwrap();
+    let Light::Mesh { parts, .. } = &lights[0] else {
+        panic!()
+    };
+    assert!(parts.iter().all(|p| p.shape == PartShape::Triangle) && parts.len() == 2);
+    out.push((
+        "two loose triangles",
+        lights[0].clone(),
+        Vec3::new(-0.3, 0.85, 0.1),
+    ));
+    // A box: six parallelogram parts, chosen by solid angle (the three facing away get none).
+    let one_box = "[[objects]]\ntype = \"box\"\nmin = [-0.3, 0.8, -0.2]\nmax = [0.4, 1.1, 0.3]\nmaterial = \"lamp\"\n";
+    let boxed = load(one_box);
+    let Light::Mesh { parts, .. } = &boxed.lights[0] else {
+        panic!()
+    };
+    assert_eq!(parts.len(), 6, "{parts:?}");
     out.push((
         "box mesh",
         boxed.lights[0].clone(),
         Vec3::new(0.6, 0.1, 0.5),
     ));
+    // Two boxes: twelve parts, more than a solid-angle choice takes, so chosen by area.
+    let two_boxes = load(&format!(
+        "{one_box}[[objects]]\ntype = \"box\"\nmin = [0.5, 0.8, -0.2]\nmax = [0.7, 1.3, 0.1]\nmaterial = \"lamp\"\n"
+    ));
+    out.push((
+        "two boxes",
+        two_boxes.lights[0].clone(),
+        Vec3::new(0.6, 0.1, 0.5),
+    ));
     let sphere = load(
         "[[objects]]\ntype = \"sphere\"\ncenter = [0.0, 1.0, 0.0]\nradius = 0.4\nmaterial = \"lamp\"\nrings = 32\n",
     );
-    out.push(("sphere", sphere.lights[0].clone(), Vec3::new(0.3, -0.2, 0.1)));
+    out.push((
+        "sphere",
+        sphere.lights[0].clone(),
+        Vec3::new(0.3, -0.2, 0.1),
+    ));
     out
 }
 
@@ -392,8 +437,8 @@ fn hit_of(light: &Light, p: Vec3, d: DVec3) -> Option<EmitterHit> {
 
 /// ∫ pdf(ω) dω over the sphere of directions (Monte Carlo with uniform directions) is the
 /// chance that a sample is not empty: 1 where every sample finds the light, the front-facing
-/// share of the area where area sampling also picks back faces (of a box, of a sphere's
-/// tessellation) — for every light kind and method.
+/// share of the area where area sampling (or a choice of parts by area) also picks back faces
+/// (of a box, of a sphere's tessellation) — for every light kind and method.
 #[test]
 fn densities_integrate_to_the_chance_of_a_sample() {
     for (name, light, p) in lights_to_check() {
@@ -420,7 +465,7 @@ fn densities_integrate_to_the_chance_of_a_sample() {
                 (integral - found).abs() < 0.02,
                 "{name}, {method}: ∫ pdf = {integral}, non-empty samples {found}"
             );
-            if method == LightSampling::SolidAngle && name != "box mesh" {
+            if method == LightSampling::SolidAngle && name != "two boxes" {
                 assert_eq!(found, 1.0, "{name}");
             }
         }
@@ -495,7 +540,10 @@ fn grazing_and_far_away_samples_stay_finite() {
                 for _ in 0..2000 {
                     let s = light.sample(method, p, Vec3::Y, u.three(), 1e6);
                     assert!(
-                        s.l.is_finite() && s.cl.is_finite() && s.pdf.is_finite() && s.dist.is_finite(),
+                        s.l.is_finite()
+                            && s.cl.is_finite()
+                            && s.pdf.is_finite()
+                            && s.dist.is_finite(),
                         "{p}, {method}: {s:?}"
                     );
                     assert!(s.cl.min_element() >= 0.0 && s.pdf >= 0.0, "{s:?}");

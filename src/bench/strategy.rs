@@ -193,7 +193,9 @@ mod tests {
             Some(LightSampling::Area)
         );
         assert_eq!(
-            Strategy::parse("lights:solid-angle").unwrap().light_sampling,
+            Strategy::parse("lights:solid-angle")
+                .unwrap()
+                .light_sampling,
             Some(LightSampling::SolidAngle)
         );
     }

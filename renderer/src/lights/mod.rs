@@ -19,11 +19,13 @@
 //!   whatever the direction). Lights too small for the formulas (below
 //!   [`spherical::MIN_SOLID_ANGLE`]) are sampled by area there.
 //!
-//! A mesh light in solid-angle mode is a list of parts — its loose triangles and its
-//! spheres — and first chooses a part: with at most [`SOLID_ANGLE_CHOICE_MAX`] parts in
-//! proportion to each part's solid angle from the shading point (so a two-triangle lamp is
-//! sampled uniformly over its whole solid angle), with more by area (a part's solid angle
-//! for every part would cost as many formulas per sample as the mesh has triangles).
+//! A mesh light in solid-angle mode is a list of parts — its spheres, its pairs of triangles
+//! that make a parallelogram (an OBJ quad: sampled as a quad light is, a rectangle by one
+//! spherical rectangle) and its other triangles — and first chooses a part: with one part,
+//! that one; with at most [`SOLID_ANGLE_CHOICE_MAX`] in proportion to each part's solid angle
+//! from the shading point (so a box-shaped lamp is sampled uniformly over all it subtends,
+//! never its back faces); with more by area (a solid angle for every part would cost as many
+//! formulas per sample as the mesh has triangles).
 //!
 //! Spheres are rendered as their tessellation, whose vertices lie on the sphere: the cone of
 //! the true sphere contains every direction that meets the tessellation, and a cone sample's
@@ -311,8 +313,7 @@ impl Light {
                 match method {
                     LightSampling::Area => area_pdf(hit.dist, hit.cos, *area),
                     LightSampling::SolidAngle => {
-                        let Ok(j) = tris.binary_search_by_key(&hit.triangle, |t| t.triangle)
-                        else {
+                        let Ok(j) = tris.binary_search_by_key(&hit.triangle, |t| t.triangle) else {
                             return 0.0;
                         };
                         let k = parts.partition_point(|part| part.end as usize <= j);
@@ -1088,7 +1089,13 @@ mod tests {
             radiance: Vec3::ONE,
             two_sided: false,
         };
-        let s = l.sample(LightSampling::Area, Vec3::ZERO, Vec3::Y, [0.5, 0.5, 0.0], 10.0);
+        let s = l.sample(
+            LightSampling::Area,
+            Vec3::ZERO,
+            Vec3::Y,
+            [0.5, 0.5, 0.0],
+            10.0,
+        );
         assert!((s.cl.x - 1e-4).abs() < 1e-8, "{}", s.cl);
         // Area sampling's density in solid angle, d² / (cos · A), and Cl = Le / pdf.
         assert!((s.pdf - 1e4).abs() < 1e-2, "{}", s.pdf);

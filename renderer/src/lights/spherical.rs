@@ -256,7 +256,9 @@ impl SphereCone {
         // The near intersection: d cos θ − √(r² − d² sin² θ), the root's argument ≥ 0 inside
         // the cone (up to rounding at its edge).
         let perp = self.dist * sin;
-        let root = ((self.radius - perp) * (self.radius + perp)).max(0.0).sqrt();
+        let root = ((self.radius - perp) * (self.radius + perp))
+            .max(0.0)
+            .sqrt();
         (dir, self.dist * cos - root)
     }
 }
@@ -355,9 +357,14 @@ mod tests {
             let want = oosterom(p, [v[0], v[1], v[2]]) + oosterom(p, [v[0], v[2], v[3]]);
             assert!((r.solid_angle() - want).abs() < 1e-9 * want);
             // Uniformity: the share of samples in the left half is that half's solid angle.
-            let half = [corner, corner + ex * 0.5, corner + ex * 0.5 + ey, corner + ey];
-            let left = oosterom(p, [half[0], half[1], half[2]])
-                + oosterom(p, [half[0], half[2], half[3]]);
+            let half = [
+                corner,
+                corner + ex * 0.5,
+                corner + ex * 0.5 + ey,
+                corner + ey,
+            ];
+            let left =
+                oosterom(p, [half[0], half[1], half[2]]) + oosterom(p, [half[0], half[2], half[3]]);
             let share = left / want;
             let samples = uniforms(100_000);
             let mut count = 0;
