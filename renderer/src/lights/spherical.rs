@@ -142,18 +142,22 @@ impl SphericalRectangle {
         }
         let (x0, y0) = (d.dot(x), d.dot(y));
         let (x1, y1) = (x0 + exl, y0 + eyl);
-        // The normals of the planes through o and each edge, and the interior angles.
-        let n0 = DVec3::new(0.0, z0, -y0).normalize_or_zero();
-        let n1 = DVec3::new(-z0, 0.0, x1).normalize_or_zero();
-        let n2 = DVec3::new(0.0, -z0, y1).normalize_or_zero();
-        let n3 = DVec3::new(z0, 0.0, -x0).normalize_or_zero();
-        if z0 == 0.0 || [n0, n1, n2, n3].contains(&DVec3::ZERO) {
+        // The planes through o and each edge have the normals n0 = (0, z0, −y0) / r0,
+        // n1 = (−z0, 0, x1) / r1, n2 = (0, −z0, y1) / r2, n3 = (z0, 0, −x0) / r3; the interior
+        // angles are acos(−nᵢ·nⱼ) of neighbours, whose dots reduce to one product each.
+        let r0 = (z0 * z0 + y0 * y0).sqrt();
+        let r1 = (z0 * z0 + x1 * x1).sqrt();
+        let r2 = (z0 * z0 + y1 * y1).sqrt();
+        let r3 = (z0 * z0 + x0 * x0).sqrt();
+        if z0 == 0.0 || !(r0 > 0.0 && r1 > 0.0 && r2 > 0.0 && r3 > 0.0) {
             return None;
         }
-        let g0 = (-n0.dot(n1)).clamp(-1.0, 1.0).acos();
-        let g1 = (-n1.dot(n2)).clamp(-1.0, 1.0).acos();
-        let g2 = (-n2.dot(n3)).clamp(-1.0, 1.0).acos();
-        let g3 = (-n3.dot(n0)).clamp(-1.0, 1.0).acos();
+        let angle = |c: f64| c.clamp(-1.0, 1.0).acos();
+        let g0 = angle(x1 * y0 / (r0 * r1));
+        let g1 = angle(-x1 * y1 / (r1 * r2));
+        let g2 = angle(x0 * y1 / (r2 * r3));
+        let g3 = angle(-x0 * y0 / (r3 * r0));
+        let (b0, b1) = (-y0 / r0, y1 / r2);
         let k = 2.0 * PI - g2 - g3;
         let area = g0 + g1 - k;
         let ok = area.is_finite() && area >= MIN_SOLID_ANGLE && x.is_finite() && y.is_finite();
@@ -167,8 +171,8 @@ impl SphericalRectangle {
             x1,
             y0,
             y1,
-            b0: n0.z,
-            b1: n2.z,
+            b0,
+            b1,
             k,
             area,
         })
@@ -185,7 +189,8 @@ impl SphericalRectangle {
         // The x of the sampled direction's plane through o: the sub-rectangle left of it
         // has solid angle u₀·S.
         let au = u[0] * self.area + self.k;
-        let fu = (au.cos() * self.b0 - self.b1) / au.sin();
+        let (sin_au, cos_au) = au.sin_cos();
+        let fu = (cos_au * self.b0 - self.b1) / sin_au;
         let cu = (1.0 / (fu * fu + self.b0 * self.b0).sqrt()).copysign(fu);
         let cu = cu.clamp(-1.0, 1.0);
         let xu = -(cu * self.z0) / (1.0 - cu * cu).max(0.0).sqrt();
