@@ -293,10 +293,9 @@ fn first_hit(light: &Light, o: DVec3, d: DVec3) -> Option<(u32, f64, f64)> {
         let q = s.cross(e1);
         let b2 = d.dot(q) / det;
         let dist = e2.dot(q) / det;
-        if b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0 && dist > 0.0 {
-            if best.is_none_or(|b| dist < b.1) {
-                best = Some((t.triangle, dist, -t.normal.as_dvec3().dot(d)));
-            }
+        let inside = b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0 && dist > 0.0;
+        if inside && best.is_none_or(|b| dist < b.1) {
+            best = Some((t.triangle, dist, -t.normal.as_dvec3().dot(d)));
         }
     }
     best
@@ -321,7 +320,7 @@ fn quad_hit(light: &Light, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
         normal.as_dvec3(),
     );
     let dist = n.dot(c - o) / n.dot(d);
-    if !(dist > 0.0) {
+    if dist.is_nan() || dist <= 0.0 {
         return None;
     }
     let q = o + d * dist - c;

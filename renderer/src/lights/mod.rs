@@ -638,7 +638,7 @@ impl Light {
         let t = tris[j];
         let d = t.uniform_point(u) - p;
         let dist = d.length();
-        if !(dist > 0.0) {
+        if dist.is_nan() || dist <= 0.0 {
             return LightSample::NONE;
         }
         let l = d / dist;
