@@ -568,7 +568,9 @@ fn every_std_shader_compiles_on_its_own_or_in_a_material() {
     let s = poxel_compiler::Session::new();
     for (name, params) in s.std_shaders() {
         let src = match name.as_str() {
-            "shadowed" | "unshadowed" => format!("material m = {name}(lambert());"),
+            "shadowed" | "unshadowed" | "sampled_shadowed" => {
+                format!("material m = {name}(lambert());")
+            }
             "lod" => "material m = lod(lambert(), ambient());".to_string(),
             "texture_map" | "bump" | "normal_map" | "mtl_texture" | "mtl_bump" => {
                 format!("material m = {name}(\"t.png\");")

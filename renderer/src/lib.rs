@@ -77,6 +77,9 @@ pub struct Renderer {
     pub dynamic: bool,
     /// The sampler every camera sample uses (the scene's `[render] sampler` unless changed).
     pub sampler: sampling::SamplerKind,
+    /// How area lights are sampled: the scene's `[render] light_sampling` unless changed
+    /// (results differ by noise only).
+    pub light_sampling: lights::LightSampling,
     /// A distance beyond the whole scene (the distance of directional lights).
     pub far: f32,
     /// The summed radiance of the scene's environment lights (the part of the background

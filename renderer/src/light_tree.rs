@@ -15,18 +15,19 @@
 
 use crate::budget::MemoryBudget;
 use crate::error::SceneError;
-use crate::lights::{EmitterTri, Light, LightSample};
+use crate::lights::{Light, LightSample, LightSampling, PartShape};
 use glam::Vec3;
 use std::f64::consts::PI;
 use std::path::Path;
 
-/// What the tree draws: a whole light, or one triangle of a mesh light.
+/// What the tree draws: a whole light, or one part of a mesh light (a triangle, a
+/// parallelogram or a sphere's tessellation).
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub struct Emitter {
     /// Index of the light in the scene's lights.
     pub light: u32,
-    /// The triangle of a [`Light::Mesh`] (0 for other lights).
-    pub triangle: u32,
+    /// The part of a [`Light::Mesh`] (0 for other lights).
+    pub part: u32,
 }
 
 /// Bounds of a set of emitters: where they are, how much they emit and in which directions.
@@ -186,7 +187,7 @@ impl LightTree {
         let count: u64 = lights
             .iter()
             .map(|l| match l {
-                Light::Mesh { tris, .. } => tris.len() as u64,
+                Light::Mesh { parts, .. } => parts.len() as u64,
                 _ => 1,
             })
             .sum();
@@ -216,10 +217,7 @@ impl LightTree {
                             theta_e: PI / 2.0,
                             two_sided: false,
                         },
-                        Emitter {
-                            light: i,
-                            triangle: 0,
-                        },
+                        Emitter { light: i, part: 0 },
                     ));
                 }
                 Light::Quad {
@@ -248,30 +246,43 @@ impl LightTree {
                             theta_e: PI / 2.0,
                             two_sided: *two_sided,
                         },
-                        Emitter {
-                            light: i,
-                            triangle: 0,
-                        },
+                        Emitter { light: i, part: 0 },
                     ));
                 }
-                Light::Mesh { tris, radiance, .. } => {
+                Light::Mesh {
+                    tris,
+                    parts,
+                    radiance,
+                    ..
+                } => {
                     let le = f64::from(radiance.max_element());
-                    for (t, tri) in tris.iter().enumerate() {
-                        let [a, b, c] = [tri.v0, tri.v0 + tri.e1, tri.v0 + tri.e2];
-                        let area = 0.5 * f64::from(tri.e1.cross(tri.e2).length());
+                    for (k, part) in parts.iter().enumerate() {
+                        let run = &tris[part.first as usize..part.end as usize];
+                        let area: f64 = run.iter().map(|t| f64::from(t.area())).sum();
+                        let corners = run.iter().flat_map(|t| [t.v0, t.v0 + t.e1, t.v0 + t.e2]);
+                        let (lo, hi) = corners
+                            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), c| {
+                                (lo.min(c), hi.max(c))
+                            });
+                        // A sphere's triangles face every way; a triangle or a parallelogram
+                        // one way.
+                        let theta_o = match part.shape {
+                            PartShape::Sphere { .. } => PI,
+                            PartShape::Triangle | PartShape::Parallelogram { .. } => 0.0,
+                        };
                         items.push(Item::new(
                             LightBounds {
-                                lo: a.min(b).min(c),
-                                hi: a.max(b).max(c),
+                                lo,
+                                hi,
                                 phi: PI * le * area,
-                                axis: tri.normal,
-                                theta_o: 0.0,
+                                axis: run[0].normal,
+                                theta_o,
                                 theta_e: PI / 2.0,
                                 two_sided: false,
                             },
                             Emitter {
                                 light: i,
-                                triangle: t as u32,
+                                part: k as u32,
                             },
                         ));
                     }
@@ -350,7 +361,7 @@ impl LightTree {
             let count = self.infinite.len();
             let i = ((u / p_infinite * count as f64) as usize).min(count - 1);
             let light = self.infinite[i];
-            return Some((Emitter { light, triangle: 0 }, p_infinite / count as f64));
+            return Some((Emitter { light, part: 0 }, p_infinite / count as f64));
         }
         if self.nodes.is_empty() {
             return None;
@@ -591,57 +602,28 @@ fn cone_union((wa, theta_a): (Vec3, f64), (wb, theta_b): (Vec3, f64)) -> (Vec3, 
     ((rotation * wa).normalize(), theta_o)
 }
 
-/// Samples emitter `e` of `lights` from `p` (normal `n`) with three uniform numbers: the
-/// light's own sample, or for a mesh triangle a point uniform over that triangle (its density
-/// relative to the triangle alone).
+/// Samples emitter `e` of `lights` by `method` from `p` (normal `n`) with three uniform
+/// numbers: the light's own sample, or for a part of a mesh light that part's (its density
+/// relative to the part alone).
 pub fn sample_emitter(
     lights: &[Light],
     e: Emitter,
+    method: LightSampling,
     p: Vec3,
     n: Vec3,
     u: [f32; 3],
     far: f32,
 ) -> LightSample {
     match &lights[e.light as usize] {
-        Light::Mesh { tris, radiance, .. } => {
-            sample_triangle(&tris[e.triangle as usize], *radiance, p, u)
-        }
-        light => light.sample(p, n, u, far),
-    }
-}
-
-/// A point uniform by area on `tri`, seen from `p`.
-fn sample_triangle(tri: &EmitterTri, radiance: Vec3, p: Vec3, u: [f32; 3]) -> LightSample {
-    let su = u[0].sqrt();
-    let (b1, b2) = (su * (1.0 - u[1]), su * u[1]);
-    let q = tri.v0 + tri.e1 * b1 + tri.e2 * b2;
-    let d = q - p;
-    let dist = d.length();
-    if dist.is_nan() || dist <= 0.0 {
-        return LightSample::NONE;
-    }
-    let l = d / dist;
-    let cos = -tri.normal.dot(l);
-    let area = 0.5 * tri.e1.cross(tri.e2).length();
-    if cos > 0.0 && area > 0.0 {
-        LightSample {
-            l,
-            cl: radiance * (cos * area / (dist * dist)),
-            dist,
-            pdf: dist * dist / (cos * area),
-        }
-    } else {
-        LightSample {
-            l,
-            dist,
-            ..LightSample::NONE
-        }
+        light @ Light::Mesh { .. } => light.sample_part(e.part as usize, method, p, u),
+        light => light.sample(method, p, n, u, far),
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lights::{EmitterPart, EmitterTri};
     use crate::sampling::SplitMix as Rng;
 
     fn tree(lights: &[Light]) -> LightTree {
@@ -681,14 +663,23 @@ mod tests {
                 e1,
                 e2,
                 normal: n.normalize(),
+                triangle: tris.len() as u32,
             });
         }
+        let parts = (0..n as u32)
+            .map(|i| EmitterPart {
+                shape: PartShape::Triangle,
+                first: i,
+                end: i + 1,
+            })
+            .collect();
         Light::Mesh {
             material: 0,
             tris,
             cdf,
             area,
             radiance: Vec3::splat(2.0),
+            parts,
         }
     }
 
@@ -713,7 +704,8 @@ mod tests {
             for i in (0..tree.emitter_count()).filter(|&i| tree.pmf(p, n, i) == 0.0) {
                 for _ in 0..16 {
                     let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-                    let s = sample_emitter(&lights, tree.emitter(i), p, n, u, 1e3);
+                    let s =
+                        sample_emitter(&lights, tree.emitter(i), LightSampling::Area, p, n, u, 1e3);
                     let lit = s.cl.x
                         * if n == Vec3::ZERO {
                             1.0
@@ -768,7 +760,7 @@ mod tests {
         lights
             .iter()
             .map(|l| {
-                let s = l.sample(p, n, [0.5; 3], 1e3);
+                let s = l.sample(LightSampling::Area, p, n, [0.5; 3], 1e3);
                 f64::from(s.cl.x * n.dot(s.l).max(0.0))
             })
             .sum()
@@ -793,7 +785,7 @@ mod tests {
                 let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
                 let x = match tree.draw(p, n, rng.next_f32()) {
                     Some((e, pmf)) => {
-                        let s = sample_emitter(&lights, e, p, n, u, 1e3);
+                        let s = sample_emitter(&lights, e, LightSampling::SolidAngle, p, n, u, 1e3);
                         f64::from(s.cl.x * n.dot(s.l).max(0.0)) / pmf
                     }
                     None => 0.0,
@@ -832,7 +824,7 @@ mod tests {
             let m = 400_000;
             for _ in 0..m {
                 let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
-                let s = lights[0].sample(p, n, u, 1e3);
+                let s = lights[0].sample(LightSampling::Area, p, n, u, 1e3);
                 sum += f64::from(s.cl.x * n.dot(s.l).max(0.0));
             }
             sum / m as f64
@@ -842,7 +834,7 @@ mod tests {
         for _ in 0..draws {
             let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
             if let Some((e, pmf)) = tree.draw(p, n, rng.next_f32()) {
-                let s = sample_emitter(&lights, e, p, n, u, 1e3);
+                let s = sample_emitter(&lights, e, LightSampling::SolidAngle, p, n, u, 1e3);
                 sum += f64::from(s.cl.x * n.dot(s.l).max(0.0)) / pmf;
             }
         }

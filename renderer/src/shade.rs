@@ -420,6 +420,8 @@ struct LaneInfo {
     triangle: u32,
     b1: f32,
     b2: f32,
+    /// The ray's origin.
+    origin: Vec3,
     /// Distance from the ray's origin to the hit.
     t: f32,
     /// Cosine between the geometric normal facing the ray and the direction back along it.
@@ -789,6 +791,7 @@ impl Renderer {
             triangle: hit.triangle,
             b1: hit.b1,
             b2: hit.b2,
+            origin: q.ray.origin,
             t: hit.t,
             cos: s.ng.dot(-q.ray.dir),
             ray_pdf: q.pdf,
@@ -1156,6 +1159,7 @@ impl Host for PacketHost<'_> {
     fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
         let lights = &self.renderer.scene.lights;
         let light = crate::lights::mesh_light_of(lights, self.material as u32).map(|i| &lights[i]);
+        let method = self.renderer.light_sampling;
         for i in 0..self.lanes.len().min(active.len()) {
             if !active[i] {
                 continue;
@@ -1165,7 +1169,13 @@ impl Host for PacketHost<'_> {
                 Some(light) if lane.ray_pdf.is_finite() => {
                     // The emitting side is the winding normal's: seen from behind, no density.
                     let cos = if lane.backface { -lane.cos } else { lane.cos };
-                    light.pdf_of_point(lane.t, cos)
+                    let hit = crate::lights::EmitterHit {
+                        from: lane.origin,
+                        triangle: lane.triangle,
+                        dist: lane.t,
+                        cos,
+                    };
+                    light.pdf_of_point(method, &hit)
                 }
                 _ => 0.0,
             };
@@ -1206,6 +1216,7 @@ impl Host for PacketHost<'_> {
     ) {
         let lights = &self.renderer.scene.lights;
         let far = self.renderer.far;
+        let method = self.renderer.light_sampling;
         let samples = LightLanes { l, cl, dist, pdf };
         self.light_lanes(active, p, n, samples, |pos, nor, lane, i| {
             let idx = index[i];
@@ -1214,7 +1225,7 @@ impl Host for PacketHost<'_> {
                 .flatten();
             let u = light.map_or([0.0; 3], |_| lane.light_point(idx as u32));
             match light {
-                Some(light) => light.sample(pos, nor, u, far),
+                Some(light) => light.sample(method, pos, nor, u, far),
                 None => LightSample::NONE,
             }
         });
@@ -1237,13 +1248,14 @@ impl Host for PacketHost<'_> {
         let lights = &self.renderer.scene.lights;
         let tree = self.renderer.light_tree.as_ref();
         let far = self.renderer.far;
+        let method = self.renderer.light_sampling;
         let samples = LightLanes { l, cl, dist, pdf };
         self.light_lanes(active, p, n, samples, |pos, nor, lane, i| {
             let (choice, u) = lane.drawn_light_numbers(slot[i].max(0.0) as u32);
             let Some((emitter, pmf)) = tree.and_then(|t| t.draw(pos, nor, choice)) else {
                 return LightSample::NONE;
             };
-            let s = crate::light_tree::sample_emitter(lights, emitter, pos, nor, u, far);
+            let s = crate::light_tree::sample_emitter(lights, emitter, method, pos, nor, u, far);
             let pmf = pmf as f32;
             if pmf > 0.0 {
                 LightSample {

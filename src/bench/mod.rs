@@ -34,7 +34,7 @@ pub struct BenchArgs {
     pub size: Option<(u32, u32)>,
     /// Strategies, comma-separated (see `docs/bench.md`): default, no-fold, no-dce, no-cse,
     /// no-specialize, no-dynamic, width8 … width64, passes:a+b+c,
-    /// sampler:independent|stratified|sobol.
+    /// sampler:independent|stratified|sobol, lights:area|solid-angle.
     #[arg(long, default_value = "default", value_delimiter = ',')]
     pub strategies: Vec<String>,
     /// Samples per pixel of the reference render (rendered at -O0, with another seed).

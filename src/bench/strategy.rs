@@ -1,6 +1,7 @@
 //! Optimization strategies `poxel bench` compares: named pass pipelines and runtime switches.
 
 use poxel_optimizer::{Level, Options};
+use poxel_renderer::lights::LightSampling;
 use poxel_renderer::prepare::CompileOptions;
 use poxel_renderer::sampling::SamplerKind;
 use poxel_renderer::Renderer;
@@ -22,6 +23,8 @@ pub struct Strategy {
     pub dynamic: bool,
     /// The sampler (`None`: the scene's).
     pub sampler: Option<SamplerKind>,
+    /// How area lights are sampled (`None`: as the scene says).
+    pub light_sampling: Option<LightSampling>,
 }
 
 impl Default for Strategy {
@@ -34,6 +37,7 @@ impl Default for Strategy {
             width: None,
             dynamic: true,
             sampler: None,
+            light_sampling: None,
         }
     }
 }
@@ -66,6 +70,10 @@ pub const STRATEGIES: &[(&str, &str)] = &[
     (
         "sampler:independent, sampler:stratified, sampler:sobol",
         "the sampler instead of the scene's",
+    ),
+    (
+        "lights:area, lights:solid-angle",
+        "area lights sampled by area or by solid angle (default: as the scene says)",
     ),
     ("passes:a+b+c", "exactly the passes a, b, c in that order"),
     ("no:a+b", "the level's pipeline without the passes a and b"),
@@ -104,6 +112,12 @@ impl Strategy {
                         .parse()
                         .map_err(|e| format!("strategy `{name}`: {e}"))?;
                     s.sampler = Some(kind);
+                } else if let Some(method) = name.strip_prefix("lights:") {
+                    s.light_sampling = Some(
+                        method
+                            .parse()
+                            .map_err(|e| format!("strategy `{name}`: {e}"))?,
+                    );
                 } else if let Some(list) = name.strip_prefix("no:") {
                     s.disable = pass_list(list);
                 } else if let Some(list) = name.strip_prefix("passes:") {
@@ -144,6 +158,9 @@ impl Strategy {
         renderer.packet_width = self.width.unwrap_or(poxel_vm::DEFAULT_WIDTH);
         renderer.dynamic = self.dynamic;
         renderer.sampler = self.sampler.unwrap_or(renderer.scene.settings.sampler);
+        renderer.light_sampling = self
+            .light_sampling
+            .unwrap_or(renderer.scene.settings.light_sampling);
     }
 }
 
@@ -190,6 +207,16 @@ mod tests {
             assert_eq!(s.sampler, Some(kind));
             assert_eq!(s.options(Level::O2), Strategy::default().options(Level::O2));
         }
+        assert_eq!(
+            Strategy::parse("lights:area").unwrap().light_sampling,
+            Some(LightSampling::Area)
+        );
+        assert_eq!(
+            Strategy::parse("lights:solid-angle")
+                .unwrap()
+                .light_sampling,
+            Some(LightSampling::SolidAngle)
+        );
     }
 
     #[test]
@@ -200,6 +227,9 @@ mod tests {
         assert!(Strategy::parse("fast")
             .unwrap_err()
             .contains("unknown strategy"));
+        assert!(Strategy::parse("lights:cone")
+            .unwrap_err()
+            .contains("`area` or `solid-angle`"));
         assert!(Strategy::parse("passes:no_such_pass")
             .unwrap_err()
             .contains("unknown pass"));

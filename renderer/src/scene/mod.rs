@@ -190,6 +190,8 @@ pub struct Settings {
     pub seed: u64,
     /// The sampler.
     pub sampler: crate::sampling::SamplerKind,
+    /// How area lights are sampled.
+    pub light_sampling: lights::LightSampling,
     /// Radiosity settings.
     pub radiosity: RadiositySettings,
 }
@@ -293,6 +295,7 @@ pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, S
         materials: Vec::new(),
         by_name: BTreeMap::new(),
         triangles: Vec::new(),
+        spheres: Vec::new(),
         warnings: Vec::new(),
         inputs: vec![path.to_path_buf()],
         limits,
@@ -313,6 +316,7 @@ pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, S
     lights.extend(lights::mesh_lights(
         &b.materials,
         &b.triangles,
+        &b.spheres,
         &mut b.limits.memory,
         path,
     )?);
@@ -376,6 +380,8 @@ struct Builder {
     materials: Vec<MaterialSpec>,
     by_name: BTreeMap<String, u32>,
     triangles: Vec<Triangle>,
+    /// The sphere objects, whose triangles mesh lights sample as spheres.
+    spheres: Vec<lights::SphereObject>,
     warnings: Vec<String>,
     inputs: Vec<PathBuf>,
     limits: Limits,
@@ -498,6 +504,7 @@ impl Builder {
             background: self.colour("render.background", r.background)?,
             seed: r.seed,
             sampler: r.sampler,
+            light_sampling: r.light_sampling,
             radiosity: RadiositySettings {
                 patch_size: rad.patch_size,
                 tolerance: rad.tolerance,
@@ -775,7 +782,13 @@ impl Builder {
                     &format!("sphere objects[{i}] rings = {rings}"),
                     mesh::sphere_triangles(rings),
                 )?;
+                let first = self.triangles.len();
                 mesh::sphere(&mut self.triangles, c, r, rings, id);
+                self.spheres.push(lights::SphereObject {
+                    center: c,
+                    radius: r,
+                    triangles: first..self.triangles.len(),
+                });
             }
             schema::ObjectSection::Plane {
                 point,

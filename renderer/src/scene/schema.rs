@@ -73,6 +73,9 @@ pub struct RenderSection {
     /// The sampler (`independent`, `stratified` or `sobol`, the default).
     #[serde(default)]
     pub sampler: crate::sampling::SamplerKind,
+    /// How area lights are sampled: `"area"` or `"solid-angle"` (the default).
+    #[serde(default)]
+    pub light_sampling: crate::lights::LightSampling,
     /// Radiosity settings (used only when some material reads `radiosity()`).
     #[serde(default)]
     pub radiosity: RadiositySection,
@@ -87,6 +90,7 @@ impl Default for RenderSection {
             background: [0.0; 3],
             seed: 0,
             sampler: Default::default(),
+            light_sampling: crate::lights::LightSampling::default(),
             radiosity: RadiositySection::default(),
         }
     }
