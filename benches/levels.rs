@@ -20,7 +20,7 @@ use poxel_optimizer::{split_on_param, Facts, Level, Options};
 use poxel_renderer::material::mtl_source;
 use poxel_renderer::prepare::{compile_material, generate, SceneSession};
 use poxel_renderer::scene::{self, MaterialSource};
-use poxel_vm::host::{Host, Vec3Lanes, Vec3LanesMut};
+use poxel_vm::host::{Host, LaneMask, Vec3Lanes, Vec3LanesMut};
 use poxel_vm::{Packet, Services, TestHost, VerifiedProgram, Vm};
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -141,7 +141,7 @@ impl Host for Recorded {
     fn texture(
         &mut self,
         tex: u32,
-        active: &[bool],
+        active: LaneMask,
         uv: [&[f32]; 2],
         w: &[f32],
         out: [&mut [f32]; 4],
@@ -153,27 +153,23 @@ impl Host for Recorded {
         });
     }
 
-    fn visible(
-        &mut self,
-        active: &[bool],
-        p: Vec3Lanes,
-        l: Vec3Lanes,
-        d: &[f32],
-        out: &mut [bool],
-    ) {
-        if self.recording {
-            self.inner.visible(active, p, l, d, out);
-            self.tape
-                .push(out.iter().map(|&o| f32::from(u8::from(o))).collect());
+    fn visible(&mut self, active: LaneMask, p: Vec3Lanes, l: Vec3Lanes, d: &[f32]) -> LaneMask {
+        let out = if self.recording {
+            let out = self.inner.visible(active, p, l, d);
+            self.tape.push(vec![
+                f32::from_bits(out.bits() as u32),
+                f32::from_bits((out.bits() >> 32) as u32),
+            ]);
+            out
         } else {
-            for (o, &t) in out.iter_mut().zip(&self.tape[self.next]) {
-                *o = t != 0.0;
-            }
-        }
+            let t = &self.tape[self.next];
+            LaneMask::from_bits(u64::from(t[0].to_bits()) | u64::from(t[1].to_bits()) << 32)
+        };
         self.next += 1;
+        out
     }
 
-    fn trace(&mut self, active: &[bool], o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
+    fn trace(&mut self, active: LaneMask, o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
         let [x, y, z] = out;
         self.answer(&mut [x, y, z], |h, c| {
             let [x, y, z] = c else { unreachable!() };
@@ -181,7 +177,7 @@ impl Host for Recorded {
         });
     }
 
-    fn radiosity(&mut self, active: &[bool], p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
+    fn radiosity(&mut self, active: LaneMask, p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
         let [x, y, z] = out;
         self.answer(&mut [x, y, z], |h, c| {
             let [x, y, z] = c else { unreachable!() };
@@ -195,7 +191,7 @@ impl Host for Recorded {
 
     fn light_sample(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         index: &[f32],
         p: Vec3Lanes,
         n: Vec3Lanes,

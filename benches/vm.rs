@@ -464,7 +464,7 @@ fn phong_packet<const W: usize>(s: &Shading, start: usize, host: &mut TestHost, 
         s.n.each_ref().map(|v| sl(v)),
         s.i.each_ref().map(|v| sl(v)),
     );
-    let active = [true; W];
+    let active = poxel_vm::host::LaneMask::first(W);
     let kd = sl(&s.uv[0]);
     let mut c = [0.0f32; W];
     let count = host.light_count();
@@ -476,7 +476,7 @@ fn phong_packet<const W: usize>(s: &Shading, start: usize, host: &mut TestHost, 
             let [l0, l1, l2] = &mut l;
             let [c0, c1, c2] = &mut cl;
             host.light_sample(
-                &active,
+                active,
                 &index,
                 [&p[0], &p[1], &p[2]],
                 [&n[0], &n[1], &n[2]],

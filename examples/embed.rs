@@ -9,7 +9,7 @@
 //!
 //! Run with `cargo run --release --example embed`.
 
-use poxel_vm::host::{Vec3Lanes, Vec3LanesMut};
+use poxel_vm::host::{LaneMask, Vec3Lanes, Vec3LanesMut};
 use poxel_vm::testing::Lambert;
 use poxel_vm::{Host, Packet, Vm};
 
@@ -26,7 +26,7 @@ impl Host for MyLights {
 
     fn light_sample(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         _index: &[f32],
         p: Vec3Lanes,
         _n: Vec3Lanes,
@@ -37,7 +37,7 @@ impl Host for MyLights {
     ) {
         let [lx, ly, lz] = l;
         let [cr, cg, cb] = cl;
-        for i in (0..active.len()).filter(|&i| active[i]) {
+        for i in active {
             let d = [0, 1, 2].map(|c| self.position[c] - p[c][i]);
             let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             (lx[i], ly[i], lz[i]) = (d[0] / len, d[1] / len, d[2] / len);

@@ -3,6 +3,7 @@
 
 use crate::eval::{eval_op, truth, Comps};
 use poxel_compiler::ir::{Block, Function, Inst, Opcode, Stmt, Storage};
+use poxel_vm::host::LaneMask;
 use poxel_vm::Host;
 
 /// The state of one sample: a value per field (by `FieldId`) and per variable.
@@ -111,7 +112,7 @@ fn def(
             let [o0, o1, o2, o3] = &mut out;
             host.texture(
                 *t as u32,
-                &[true],
+                ONE_LANE,
                 [&uv[..1], &uv[1..2]],
                 &w[..1],
                 [o0, o1, o2, o3],
@@ -128,6 +129,9 @@ fn def(
     }
 }
 
+/// The one lane the reference interpreter asks the host about.
+const ONE_LANE: LaneMask = LaneMask::first(1);
+
 fn v3(x: &[f32]) -> [&[f32]; 3] {
     [&x[0..1], &x[1..2], &x[2..3]]
 }
@@ -136,36 +140,42 @@ fn service(op: Opcode, a: &[&[f32]], width: usize, host: &mut dyn Host) -> Comps
     let mut o = [[0.0f32]; 8];
     match op {
         Opcode::Visible => {
-            let mut vis = [false];
-            host.visible(&[true], v3(a[0]), v3(a[1]), &a[2][..1], &mut vis);
-            o[0][0] = if vis[0] { 1.0 } else { 0.0 };
+            let vis = host.visible(ONE_LANE, v3(a[0]), v3(a[1]), &a[2][..1]);
+            o[0][0] = if vis.contains(0) { 1.0 } else { 0.0 };
         }
         Opcode::Trace => {
             let [x, y, z, ..] = &mut o;
-            host.trace(&[true], v3(a[0]), v3(a[1]), [x, y, z]);
+            host.trace(ONE_LANE, v3(a[0]), v3(a[1]), [x, y, z]);
         }
         Opcode::Radiosity => {
             let [x, y, z, ..] = &mut o;
-            host.radiosity(&[true], v3(a[0]), v3(a[1]), [x, y, z]);
+            host.radiosity(ONE_LANE, v3(a[0]), v3(a[1]), [x, y, z]);
         }
         Opcode::RadiosityIndirect => {
             let [x, y, z, ..] = &mut o;
-            host.radiosity_indirect(&[true], v3(a[0]), v3(a[1]), [x, y, z]);
+            host.radiosity_indirect(ONE_LANE, v3(a[0]), v3(a[1]), [x, y, z]);
         }
         Opcode::Bounce => {
             let [x, y, z, ..] = &mut o;
-            host.bounce(&[true], v3(a[0]), v3(a[1]), v3(a[2]), &a[3][..1], [x, y, z]);
+            host.bounce(
+                ONE_LANE,
+                v3(a[0]),
+                v3(a[1]),
+                v3(a[2]),
+                &a[3][..1],
+                [x, y, z],
+            );
         }
-        Opcode::LightPdf => host.light_pdf(&[true], &mut o[0]),
+        Opcode::LightPdf => host.light_pdf(ONE_LANE, &mut o[0]),
         Opcode::Sample => {
             let [x, y, z, ..] = &mut o;
-            host.sample(&[true], &a[0][..1], [x, y, z]);
+            host.sample(ONE_LANE, &a[0][..1], [x, y, z]);
         }
         Opcode::LightCount => o[0][0] = host.light_count() as f32,
         Opcode::LightSample => {
             let [l0, l1, l2, c0, c1, c2, d, pdf] = &mut o;
             host.light_sample(
-                &[true],
+                ONE_LANE,
                 &a[0][..1],
                 v3(a[1]),
                 v3(a[2]),

@@ -33,7 +33,7 @@ use crate::sampling::Rng;
 use crate::scene::{MaterialFields, Triangle};
 use crate::Renderer;
 use glam::{Vec2, Vec3};
-use poxel_vm::host::{Vec3Lanes, Vec3LanesMut};
+use poxel_vm::host::{LaneMask, Vec3Lanes, Vec3LanesMut};
 use poxel_vm::{Host, Packet, Reg, Services, VerifiedProgram, Vm};
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -875,12 +875,10 @@ struct PacketHost<'a> {
 impl PacketHost<'_> {
     /// Part `part` of the radiosity solution at each active lane's hit point, on the side the
     /// ray sees (black without a solution).
-    fn radiosity_part(&mut self, active: &[bool], part: Part, out: Vec3LanesMut) {
+    fn radiosity_part(&mut self, active: LaneMask, part: Part, out: Vec3LanesMut) {
         let [or, og, ob] = out;
-        for i in 0..self.lanes.len().min(active.len()) {
-            if !active[i] {
-                continue;
-            }
+        let lanes = self.lanes.len();
+        for i in active.iter().take_while(|&i| i < lanes) {
             let lane = &self.lanes[i];
             let b = match &self.renderer.radiosity {
                 Some(sol) => {
@@ -904,13 +902,13 @@ impl PacketHost<'_> {
     /// deeper: their radiance into `out`.
     fn spawn(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         o: Vec3Lanes,
         dir: Vec3Lanes,
         sampled: Option<(Vec3Lanes, &[f32])>,
         out: Vec3LanesMut,
     ) {
-        let n = self.lanes.len().min(active.len());
+        let lanes = self.lanes.len();
         let [or, og, ob] = out;
         let mut which = Vec::new();
         let mut weights = Vec::new();
@@ -918,10 +916,7 @@ impl PacketHost<'_> {
         let mut queries = Vec::new();
         let budget = self.renderer.scene.limits.rays;
         let traces = self.renderer.materials[self.material].traces;
-        for i in 0..n {
-            if !active[i] {
-                continue;
-            }
+        for i in active.iter().take_while(|&i| i < lanes) {
             or[i] = 0.0;
             og[i] = 0.0;
             ob[i] = 0.0;
@@ -996,7 +991,7 @@ impl Host for PacketHost<'_> {
     fn texture(
         &mut self,
         tex: u32,
-        active: &[bool],
+        active: LaneMask,
         uv: [&[f32]; 2],
         width: &[f32],
         out: [&mut [f32]; 4],
@@ -1007,10 +1002,8 @@ impl Host for PacketHost<'_> {
             .get(tex as usize)
             .and_then(|&t| self.renderer.textures.get(t));
         let [r, g, b, a] = out;
-        for i in 0..self.lanes.len().min(active.len()) {
-            if !active[i] {
-                continue;
-            }
+        let lanes = self.lanes.len();
+        for i in active.iter().take_while(|&i| i < lanes) {
             let v = texture.map_or([0.0; 4], |t| t.sample(uv[0][i], uv[1][i], width[i]));
             r[i] = v[0];
             g[i] = v[1];
@@ -1019,22 +1012,14 @@ impl Host for PacketHost<'_> {
         }
     }
 
-    fn visible(
-        &mut self,
-        active: &[bool],
-        p: Vec3Lanes,
-        l: Vec3Lanes,
-        dist: &[f32],
-        out: &mut [bool],
-    ) {
-        for i in 0..self.lanes.len().min(active.len()) {
-            if !active[i] {
-                continue;
-            }
+    fn visible(&mut self, active: LaneMask, p: Vec3Lanes, l: Vec3Lanes, dist: &[f32]) -> LaneMask {
+        let mut out = LaneMask::NONE;
+        let lanes = self.lanes.len();
+        for i in active.iter().take_while(|&i| i < lanes) {
             let pos = Vec3::new(p[0][i], p[1][i], p[2][i]);
             let dir = Vec3::new(l[0][i], l[1][i], l[2][i]);
             let d = dist[i];
-            out[i] = if d.is_nan()
+            let visible = if d.is_nan()
                 || d <= 0.0
                 || !pos.is_finite()
                 || !dir.is_finite()
@@ -1050,16 +1035,18 @@ impl Host for PacketHost<'_> {
                 self.worker.stats.rays += 1;
                 end <= 0.0 || self.renderer.geometry.unoccluded(o, dir, end.min(f32::MAX))
             };
+            out.set(i, visible);
         }
+        out
     }
 
-    fn trace(&mut self, active: &[bool], o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
+    fn trace(&mut self, active: LaneMask, o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
         self.spawn(active, o, dir, None, out);
     }
 
     fn bounce(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         o: Vec3Lanes,
         dir: Vec3Lanes,
         n: Vec3Lanes,
@@ -1071,14 +1058,14 @@ impl Host for PacketHost<'_> {
 
     /// The solution at the lane's hit point (the position and normal the shader passes are
     /// not needed: the hit's triangle and barycentrics locate the patch exactly).
-    fn radiosity(&mut self, active: &[bool], _p: Vec3Lanes, _n: Vec3Lanes, out: Vec3LanesMut) {
+    fn radiosity(&mut self, active: LaneMask, _p: Vec3Lanes, _n: Vec3Lanes, out: Vec3LanesMut) {
         self.radiosity_part(active, Part::All, out);
     }
 
     /// The indirect part of the solution at the lane's hit point (as for `radiosity`).
     fn radiosity_indirect(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         _p: Vec3Lanes,
         _n: Vec3Lanes,
         out: Vec3LanesMut,
@@ -1089,13 +1076,11 @@ impl Host for PacketHost<'_> {
     /// The density with which light sampling from the ray's origin picks the hit point: from
     /// the mesh light of the packet's material (0 if its material is no light, and not needed
     /// — so 0 — for rays no light sampling competes with).
-    fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
+    fn light_pdf(&mut self, active: LaneMask, out: &mut [f32]) {
         let lights = &self.renderer.scene.lights;
         let light = crate::lights::mesh_light_of(lights, self.material as u32).map(|i| &lights[i]);
-        for i in 0..self.lanes.len().min(active.len()) {
-            if !active[i] {
-                continue;
-            }
+        let lanes = self.lanes.len();
+        for i in active.iter().take_while(|&i| i < lanes) {
             let lane = &self.lanes[i];
             out[i] = match light {
                 Some(light) if lane.ray_pdf.is_finite() => {
@@ -1110,12 +1095,10 @@ impl Host for PacketHost<'_> {
 
     /// Dimensions of the lane's sampler: [`crate::sampling::sample_dimensions`] of the lane's
     /// ray (a dimension is the integer part of `dim`, negative or non-finite ones count as 0).
-    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+    fn sample(&mut self, active: LaneMask, dim: &[f32], out: Vec3LanesMut) {
         let [x, y, z] = out;
-        for i in 0..self.lanes.len().min(active.len()) {
-            if !active[i] {
-                continue;
-            }
+        let lanes = self.lanes.len();
+        for i in active.iter().take_while(|&i| i < lanes) {
             // `as` saturates: NaN gives 0, huge values the largest dimension.
             let d = dim[i].max(0.0) as u32;
             let u = crate::sampling::sample_dimensions(self.lanes[i].key, d);
@@ -1131,7 +1114,7 @@ impl Host for PacketHost<'_> {
 
     fn light_sample(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         index: &[f32],
         p: Vec3Lanes,
         n: Vec3Lanes,
@@ -1143,10 +1126,8 @@ impl Host for PacketHost<'_> {
         let [lx, ly, lz] = l;
         let [cr, cg, cb] = cl;
         let far = self.renderer.far;
-        for i in 0..self.lanes.len().min(active.len()) {
-            if !active[i] {
-                continue;
-            }
+        let lanes = self.lanes.len();
+        for i in active.iter().take_while(|&i| i < lanes) {
             let idx = index[i];
             let light = (idx >= 0.0 && idx.is_finite())
                 .then(|| self.renderer.scene.lights.get(idx as usize))

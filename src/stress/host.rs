@@ -3,7 +3,7 @@
 //! and point lights sampled without overflow at any distance.
 
 use super::Rng;
-use poxel_vm::host::{Vec3Lanes, Vec3LanesMut};
+use poxel_vm::host::{LaneMask, Vec3Lanes, Vec3LanesMut};
 use poxel_vm::Host;
 
 /// Two point lights, random finite textures, visibility, traced radiance and radiosity.
@@ -40,13 +40,13 @@ impl Host for StressHost {
     fn texture(
         &mut self,
         tex: u32,
-        active: &[bool],
+        _active: LaneMask,
         uv: [&[f32]; 2],
         width: &[f32],
         out: [&mut [f32]; 4],
     ) {
         for (c, o) in out.into_iter().enumerate() {
-            for (i, x) in o.iter_mut().enumerate().take(active.len()) {
+            for (i, x) in o.iter_mut().enumerate() {
                 *x = hashed(
                     self.seed,
                     &[tex as f32, c as f32, uv[0][i], uv[1][i], width[i]],
@@ -55,25 +55,20 @@ impl Host for StressHost {
         }
     }
 
-    fn visible(
-        &mut self,
-        active: &[bool],
-        p: Vec3Lanes,
-        l: Vec3Lanes,
-        dist: &[f32],
-        out: &mut [bool],
-    ) {
-        for (i, o) in out.iter_mut().enumerate().take(active.len()) {
+    fn visible(&mut self, _active: LaneMask, p: Vec3Lanes, l: Vec3Lanes, dist: &[f32]) -> LaneMask {
+        let mut out = LaneMask::NONE;
+        for i in 0..dist.len() {
             let inputs = [
                 p[0][i], p[1][i], p[2][i], l[0][i], l[1][i], l[2][i], dist[i],
             ];
-            *o = hashed(self.seed, &inputs) < 0.5;
+            out.set(i, hashed(self.seed, &inputs) < 0.5);
         }
+        out
     }
 
-    fn trace(&mut self, active: &[bool], o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
+    fn trace(&mut self, _active: LaneMask, o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
         for (c, v) in out.into_iter().enumerate() {
-            for (i, x) in v.iter_mut().enumerate().take(active.len()) {
+            for (i, x) in v.iter_mut().enumerate() {
                 let inputs = [
                     c as f32, o[0][i], o[1][i], o[2][i], dir[0][i], dir[1][i], dir[2][i],
                 ];
@@ -82,9 +77,9 @@ impl Host for StressHost {
         }
     }
 
-    fn radiosity(&mut self, active: &[bool], p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
+    fn radiosity(&mut self, _active: LaneMask, p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
         for (c, v) in out.into_iter().enumerate() {
-            for (i, x) in v.iter_mut().enumerate().take(active.len()) {
+            for (i, x) in v.iter_mut().enumerate() {
                 let inputs = [
                     c as f32, p[0][i], p[1][i], p[2][i], n[0][i], n[1][i], n[2][i],
                 ];
@@ -99,7 +94,7 @@ impl Host for StressHost {
 
     fn light_sample(
         &mut self,
-        active: &[bool],
+        _active: LaneMask,
         index: &[f32],
         p: Vec3Lanes,
         _n: Vec3Lanes,
@@ -110,7 +105,7 @@ impl Host for StressHost {
     ) {
         let [lx, ly, lz] = l;
         let [cr, cg, cb] = cl;
-        for i in 0..active.len() {
+        for i in 0..index.len() {
             let (pos, intensity) = self.lights[(index[i].max(0.0) as usize).min(1)];
             // Differences in f64: no overflow for |P| up to f32::MAX.
             let d = [0, 1, 2].map(|c| pos[c] as f64 - p[c][i] as f64);
@@ -136,7 +131,7 @@ impl Host for StressHost {
 
     fn bounce(
         &mut self,
-        active: &[bool],
+        _active: LaneMask,
         o: Vec3Lanes,
         dir: Vec3Lanes,
         n: Vec3Lanes,
@@ -144,7 +139,7 @@ impl Host for StressHost {
         out: Vec3LanesMut,
     ) {
         for (c, v) in out.into_iter().enumerate() {
-            for (i, x) in v.iter_mut().enumerate().take(active.len()) {
+            for (i, x) in v.iter_mut().enumerate() {
                 let inputs = [
                     c as f32, o[0][i], o[1][i], o[2][i], dir[0][i], dir[1][i], dir[2][i], n[0][i],
                     n[1][i], n[2][i], pdf[i],
@@ -155,13 +150,13 @@ impl Host for StressHost {
     }
 
     /// A constant: the call has no inputs to hash.
-    fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
-        out[..active.len()].fill(2.0);
+    fn light_pdf(&mut self, _active: LaneMask, out: &mut [f32]) {
+        out.fill(2.0);
     }
 
-    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+    fn sample(&mut self, _active: LaneMask, dim: &[f32], out: Vec3LanesMut) {
         for (c, v) in out.into_iter().enumerate() {
-            for (i, x) in v.iter_mut().enumerate().take(active.len()) {
+            for (i, x) in v.iter_mut().enumerate() {
                 *x = hashed(self.seed, &[dim[i], c as f32]);
             }
         }
@@ -169,13 +164,13 @@ impl Host for StressHost {
 
     fn radiosity_indirect(
         &mut self,
-        active: &[bool],
+        _active: LaneMask,
         p: Vec3Lanes,
         n: Vec3Lanes,
         out: Vec3LanesMut,
     ) {
         for (c, v) in out.into_iter().enumerate() {
-            for (i, x) in v.iter_mut().enumerate().take(active.len()) {
+            for (i, x) in v.iter_mut().enumerate() {
                 let inputs = [
                     c as f32 + 3.0,
                     p[0][i],

@@ -3,7 +3,7 @@
 //! call is asked, and [`Lambert`], a Lambert shader written in bytecode.
 
 use crate::asm::{Assembler, LightLoop};
-use crate::host::{Host, Vec3Lanes, Vec3LanesMut};
+use crate::host::{Host, LaneMask, Vec3Lanes, Vec3LanesMut};
 use crate::op::{Op, Shape};
 use crate::program::{FieldType, RegType};
 use crate::verify::{verify, VerifiedProgram};
@@ -37,14 +37,14 @@ impl Host for TestHost {
     fn texture(
         &mut self,
         _tex: u32,
-        active: &[bool],
+        _active: LaneMask,
         uv: [&[f32]; 2],
         width: &[f32],
         out: [&mut [f32]; 4],
     ) {
         self.calls[0] += 1;
         let [r, g, b, a] = out;
-        for i in 0..active.len() {
+        for i in 0..width.len() {
             r[i] = uv[0][i];
             g[i] = uv[1][i];
             b[i] = width[i];
@@ -52,33 +52,25 @@ impl Host for TestHost {
         }
     }
 
-    fn visible(
-        &mut self,
-        active: &[bool],
-        p: Vec3Lanes,
-        l: Vec3Lanes,
-        dist: &[f32],
-        out: &mut [bool],
-    ) {
+    fn visible(&mut self, active: LaneMask, p: Vec3Lanes, l: Vec3Lanes, dist: &[f32]) -> LaneMask {
         self.calls[1] += 1;
-        let n = active.len();
         match self.occluder_y {
-            None => out[..n].fill(true),
-            Some(y) => visible_past_plane(y, &p[1][..n], &l[1][..n], &dist[..n], &mut out[..n]),
+            None => active,
+            Some(y) => active & visible_past_plane(y, p[1], l[1], dist),
         }
     }
 
-    fn trace(&mut self, active: &[bool], _o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
+    fn trace(&mut self, _active: LaneMask, _o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
         self.calls[2] += 1;
         for (c, o) in out.into_iter().enumerate() {
-            o[..active.len()].copy_from_slice(&dir[c][..active.len()]);
+            o.copy_from_slice(dir[c]);
         }
     }
 
-    fn radiosity(&mut self, active: &[bool], _p: Vec3Lanes, _n: Vec3Lanes, out: Vec3LanesMut) {
+    fn radiosity(&mut self, _active: LaneMask, _p: Vec3Lanes, _n: Vec3Lanes, out: Vec3LanesMut) {
         self.calls[3] += 1;
         for (c, o) in out.into_iter().enumerate() {
-            o[..active.len()].fill(self.radiosity[c]);
+            o.fill(self.radiosity[c]);
         }
     }
 
@@ -88,7 +80,7 @@ impl Host for TestHost {
 
     fn light_sample(
         &mut self,
-        active: &[bool],
+        _active: LaneMask,
         index: &[f32],
         p: Vec3Lanes,
         _n: Vec3Lanes,
@@ -98,7 +90,7 @@ impl Host for TestHost {
         pdf: &mut [f32],
     ) {
         self.calls[4] += 1;
-        let n = active.len();
+        let n = index.len();
         // Point lights: no direction finds them.
         pdf[..n].fill(f32::INFINITY);
         // The light loop gives every lane the same index: one light for the whole packet.
@@ -136,9 +128,9 @@ impl Host for TestHost {
 
     /// The fractional parts of `(dim + c) · φ⁻¹ + ½` for components `c` = 0, 1, 2: a pure
     /// function of the dimension, spread over `[0, 1)`.
-    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+    fn sample(&mut self, _active: LaneMask, dim: &[f32], out: Vec3LanesMut) {
         for (c, o) in out.into_iter().enumerate() {
-            for i in 0..active.len() {
+            for i in 0..dim.len() {
                 let x = (dim[i] + c as f32) * 0.618_034 + 0.5;
                 let f = x - x.floor();
                 o[i] = if f < 1.0 { f } else { 0.0 };
@@ -149,14 +141,14 @@ impl Host for TestHost {
     /// Half of [`TestHost::radiosity`].
     fn radiosity_indirect(
         &mut self,
-        active: &[bool],
+        _active: LaneMask,
         _p: Vec3Lanes,
         _n: Vec3Lanes,
         out: Vec3LanesMut,
     ) {
         self.calls[3] += 1;
         for (c, o) in out.into_iter().enumerate() {
-            o[..active.len()].fill(self.radiosity[c] * 0.5);
+            o.fill(self.radiosity[c] * 0.5);
         }
     }
 }
@@ -237,30 +229,31 @@ fn point_light_loop(light: &TestLight, lanes: PointLightLanes) {
     }
 }
 
-/// `out[i]`: the segment from `p` along `l` up to `dist` stays on one side of the plane
+/// The lanes where the segment from `p` along `l` up to `dist` stays on one side of the plane
 /// `y = plane` (only the y components matter), compiled for AVX2 when the CPU has it.
-fn visible_past_plane(plane: f32, py: &[f32], ly: &[f32], dist: &[f32], out: &mut [bool]) {
+fn visible_past_plane(plane: f32, py: &[f32], ly: &[f32], dist: &[f32]) -> LaneMask {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         #[target_feature(enable = "avx2")]
-        unsafe fn wide(plane: f32, py: &[f32], ly: &[f32], dist: &[f32], out: &mut [bool]) {
-            visible_past_plane_loop(plane, py, ly, dist, out)
+        unsafe fn wide(plane: f32, py: &[f32], ly: &[f32], dist: &[f32]) -> LaneMask {
+            visible_past_plane_loop(plane, py, ly, dist)
         }
         // Safety: the CPU has AVX2 (checked just above).
-        unsafe { wide(plane, py, ly, dist, out) };
-        return;
+        return unsafe { wide(plane, py, ly, dist) };
     }
-    visible_past_plane_loop(plane, py, ly, dist, out)
+    visible_past_plane_loop(plane, py, ly, dist)
 }
 
 #[inline(always)]
-fn visible_past_plane_loop(plane: f32, py: &[f32], ly: &[f32], dist: &[f32], out: &mut [bool]) {
-    let n = out.len();
+fn visible_past_plane_loop(plane: f32, py: &[f32], ly: &[f32], dist: &[f32]) -> LaneMask {
+    let n = py.len().min(64);
     let (py, ly, dist) = (&py[..n], &ly[..n], &dist[..n]);
+    let mut bits = 0u64;
     for i in 0..n {
         let end = py[i] + ly[i] * dist[i];
-        out[i] = (py[i] - plane) * (end - plane) > 0.0;
+        bits |= u64::from((py[i] - plane) * (end - plane) > 0.0) << i;
     }
+    LaneMask::from_bits(bits)
 }
 
 impl TestHost {
@@ -338,13 +331,11 @@ impl<H> Recorder<H> {
         }
     }
 
-    fn record(&mut self, call: u32, active: &[bool], inputs: &[&[f32]]) {
+    fn record(&mut self, call: u32, active: LaneMask, inputs: &[&[f32]]) {
         self.log.push(call);
-        for (i, &a) in active.iter().enumerate() {
-            if a {
-                self.log.push(i as u32);
-                self.log.extend(inputs.iter().map(|x| x[i].to_bits()));
-            }
+        for i in active {
+            self.log.push(i as u32);
+            self.log.extend(inputs.iter().map(|x| x[i].to_bits()));
         }
         self.log.push(u32::MAX);
     }
@@ -354,7 +345,7 @@ impl<H: Host> Host for Recorder<H> {
     fn texture(
         &mut self,
         tex: u32,
-        active: &[bool],
+        active: LaneMask,
         uv: [&[f32]; 2],
         width: &[f32],
         out: [&mut [f32]; 4],
@@ -363,24 +354,17 @@ impl<H: Host> Host for Recorder<H> {
         self.record(tex, active, &[uv[0], uv[1], width]);
         self.inner.texture(tex, active, uv, width, out)
     }
-    fn visible(
-        &mut self,
-        active: &[bool],
-        p: Vec3Lanes,
-        l: Vec3Lanes,
-        dist: &[f32],
-        out: &mut [bool],
-    ) {
+    fn visible(&mut self, active: LaneMask, p: Vec3Lanes, l: Vec3Lanes, dist: &[f32]) -> LaneMask {
         let inputs = [p[0], p[1], p[2], l[0], l[1], l[2], dist];
         self.record(Self::VISIBLE, active, &inputs);
-        self.inner.visible(active, p, l, dist, out)
+        self.inner.visible(active, p, l, dist)
     }
-    fn trace(&mut self, active: &[bool], o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
+    fn trace(&mut self, active: LaneMask, o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
         let inputs = [o[0], o[1], o[2], dir[0], dir[1], dir[2]];
         self.record(Self::TRACE, active, &inputs);
         self.inner.trace(active, o, dir, out)
     }
-    fn radiosity(&mut self, active: &[bool], p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
+    fn radiosity(&mut self, active: LaneMask, p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
         let inputs = [p[0], p[1], p[2], n[0], n[1], n[2]];
         self.record(Self::RADIOSITY, active, &inputs);
         self.inner.radiosity(active, p, n, out)
@@ -390,7 +374,7 @@ impl<H: Host> Host for Recorder<H> {
     }
     fn light_sample(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         index: &[f32],
         p: Vec3Lanes,
         n: Vec3Lanes,
@@ -406,7 +390,7 @@ impl<H: Host> Host for Recorder<H> {
     }
     fn bounce(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         o: Vec3Lanes,
         dir: Vec3Lanes,
         n: Vec3Lanes,
@@ -419,17 +403,17 @@ impl<H: Host> Host for Recorder<H> {
         self.record(Self::BOUNCE, active, &inputs);
         self.inner.bounce(active, o, dir, n, pdf, out)
     }
-    fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
+    fn light_pdf(&mut self, active: LaneMask, out: &mut [f32]) {
         self.record(Self::LIGHT_PDF, active, &[]);
         self.inner.light_pdf(active, out)
     }
-    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+    fn sample(&mut self, active: LaneMask, dim: &[f32], out: Vec3LanesMut) {
         self.record(Self::SAMPLE, active, &[dim]);
         self.inner.sample(active, dim, out)
     }
     fn radiosity_indirect(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         p: Vec3Lanes,
         n: Vec3Lanes,
         out: Vec3LanesMut,

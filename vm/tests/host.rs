@@ -1,6 +1,7 @@
 //! `TestHost`: the whole-packet paths (one light index for every lane, the occluding plane)
 //! give the bits of the lane-by-lane formula.
 
+use poxel_vm::host::LaneMask;
 use poxel_vm::{Host, TestHost};
 
 const N: usize = 64;
@@ -33,12 +34,12 @@ fn points(seed: u64) -> [[f32; N]; 3] {
 
 /// One light sample with outputs pre-filled with `fill`: (l, cl, dist, pdf) as bits.
 fn sample(host: &mut TestHost, index: &[f32; N], p: &[[f32; N]; 3], fill: f32) -> Vec<u32> {
-    let active = [true; N];
+    let active = LaneMask::first(N);
     let n = [[0.0f32; N]; 3];
     let mut out = [[fill; N]; 8];
     let [l0, l1, l2, c0, c1, c2, d, pdf] = &mut out;
     host.light_sample(
-        &active,
+        active,
         index,
         [&p[0], &p[1], &p[2]],
         [&n[0], &n[1], &n[2]],
@@ -101,28 +102,24 @@ fn visible_tests_the_plane_per_lane() {
     let p = points(3);
     let l = points(4);
     let dist: Vec<f32> = (0..N).map(|i| i as f32 * 0.1).collect();
-    let mut out = [false; N];
     let mut h = host();
-    h.visible(
-        &[true; N],
-        [&p[0], &p[1], &p[2]],
-        [&l[0], &l[1], &l[2]],
-        &dist,
-        &mut out,
-    );
+    let all = LaneMask::first(N);
+    let out = h.visible(all, [&p[0], &p[1], &p[2]], [&l[0], &l[1], &l[2]], &dist);
     for i in 0..N {
         let end = p[1][i] + l[1][i] * dist[i];
-        assert_eq!(out[i], (p[1][i] - 0.5) * (end - 0.5) > 0.0, "lane {i}");
+        assert_eq!(
+            out.contains(i),
+            (p[1][i] - 0.5) * (end - 0.5) > 0.0,
+            "lane {i}"
+        );
     }
-    assert!(out.iter().any(|&v| v) && out.iter().any(|&v| !v));
+    assert!(!out.is_empty() && out != all);
+    // Lanes outside `active` are not answered as visible.
+    let odd: LaneMask = (0..N).filter(|i| i % 2 == 1).collect();
+    let some = h.visible(odd, [&p[0], &p[1], &p[2]], [&l[0], &l[1], &l[2]], &dist);
+    assert_eq!(some, out & odd);
     h.occluder_y = None;
-    h.visible(
-        &[true; N],
-        [&p[0], &p[1], &p[2]],
-        [&l[0], &l[1], &l[2]],
-        &dist,
-        &mut out,
-    );
-    assert!(out.iter().all(|&v| v));
-    assert_eq!(h.calls[1], 2);
+    let out = h.visible(all, [&p[0], &p[1], &p[2]], [&l[0], &l[1], &l[2]], &dist);
+    assert_eq!(out, all);
+    assert_eq!(h.calls[1], 3);
 }

@@ -2,7 +2,7 @@
 //! comparing results bit for bit.
 #![allow(dead_code)]
 
-use poxel_vm::host::{Vec3Lanes, Vec3LanesMut};
+use poxel_vm::host::{LaneMask, Vec3Lanes, Vec3LanesMut};
 use poxel_vm::{FieldType, Host, Packet, Program, Services, TestHost, TestLight, Vm};
 
 /// Interesting floats: specials, extremes, denormals and ordinary values.
@@ -198,7 +198,7 @@ impl Host for FactHost {
     fn texture(
         &mut self,
         tex: u32,
-        active: &[bool],
+        active: LaneMask,
         uv: [&[f32]; 2],
         width: &[f32],
         out: [&mut [f32]; 4],
@@ -209,28 +209,21 @@ impl Host for FactHost {
             Empty.texture(tex, active, uv, width, out)
         }
     }
-    fn visible(
-        &mut self,
-        active: &[bool],
-        p: Vec3Lanes,
-        l: Vec3Lanes,
-        dist: &[f32],
-        out: &mut [bool],
-    ) {
+    fn visible(&mut self, active: LaneMask, p: Vec3Lanes, l: Vec3Lanes, dist: &[f32]) -> LaneMask {
         if self.services.contains(Services::VISIBLE) {
-            self.inner.visible(active, p, l, dist, out)
+            self.inner.visible(active, p, l, dist)
         } else {
-            Empty.visible(active, p, l, dist, out)
+            Empty.visible(active, p, l, dist)
         }
     }
-    fn trace(&mut self, active: &[bool], o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
+    fn trace(&mut self, active: LaneMask, o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
         if self.services.contains(Services::TRACE) {
             self.inner.trace(active, o, dir, out)
         } else {
             Empty.trace(active, o, dir, out)
         }
     }
-    fn radiosity(&mut self, active: &[bool], p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
+    fn radiosity(&mut self, active: LaneMask, p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
         if self.services.contains(Services::RADIOSITY) {
             self.inner.radiosity(active, p, n, out)
         } else {
@@ -246,7 +239,7 @@ impl Host for FactHost {
     }
     fn light_sample(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         index: &[f32],
         p: Vec3Lanes,
         n: Vec3Lanes,
@@ -264,7 +257,7 @@ impl Host for FactHost {
     }
     fn bounce(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         o: Vec3Lanes,
         dir: Vec3Lanes,
         n: Vec3Lanes,
@@ -277,14 +270,14 @@ impl Host for FactHost {
             Empty.bounce(active, o, dir, n, pdf, out)
         }
     }
-    fn light_pdf(&mut self, active: &[bool], out: &mut [f32]) {
+    fn light_pdf(&mut self, active: LaneMask, out: &mut [f32]) {
         if self.services.contains(Services::LIGHTS) {
             self.inner.light_pdf(active, out)
         } else {
             Empty.light_pdf(active, out)
         }
     }
-    fn sample(&mut self, active: &[bool], dim: &[f32], out: Vec3LanesMut) {
+    fn sample(&mut self, active: LaneMask, dim: &[f32], out: Vec3LanesMut) {
         if self.services.contains(Services::SAMPLER) {
             self.inner.sample(active, dim, out)
         } else {
@@ -293,7 +286,7 @@ impl Host for FactHost {
     }
     fn radiosity_indirect(
         &mut self,
-        active: &[bool],
+        active: LaneMask,
         p: Vec3Lanes,
         n: Vec3Lanes,
         out: Vec3LanesMut,

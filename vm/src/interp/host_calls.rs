@@ -7,6 +7,7 @@
 //! these were inlined; `packet_width` in `benches/vm.rs`).
 
 use super::{store, Machine};
+use crate::host::LaneMask;
 use crate::op::Reg;
 use crate::packet::mask_value;
 use crate::Host;
@@ -22,13 +23,13 @@ fn lanes3<const W: usize>(r: &[[f32; W]], reg: Reg) -> [&[f32]; 3] {
 fn vec3_call<const W: usize>(
     m: &mut Machine<'_, W>,
     d: Reg,
-    call: impl FnOnce(&mut dyn Host, &[bool], &[[f32; W]], [&mut [f32]; 3]),
+    call: impl FnOnce(&mut dyn Host, LaneMask, &[[f32; W]], [&mut [f32]; 3]),
 ) {
-    let active = m.ex.active();
+    let active = m.ex.lanes();
     let mut out = [[0.0f32; W]; 3];
     {
         let [o0, o1, o2] = &mut out;
-        call(&mut *m.host, &active, m.r, [o0, o1, o2]);
+        call(&mut *m.host, active, m.r, [o0, o1, o2]);
     }
     for (c, v) in out.iter().enumerate() {
         store(&mut m.r[d.offset(c)], v, &m.ex);
@@ -44,13 +45,13 @@ pub(super) fn texture<const W: usize>(
     uv: Reg,
     width: Reg,
 ) {
-    let active = m.ex.active();
+    let active = m.ex.lanes();
     let mut out = [[0.0f32; W]; 4];
     {
         let [o0, o1, o2, o3] = &mut out;
         m.host.texture(
             tex as u32,
-            &active,
+            active,
             [&m.r[uv.index()], &m.r[uv.offset(1)]],
             &m.r[width.index()],
             [o0, o1, o2, o3],
@@ -64,19 +65,15 @@ pub(super) fn texture<const W: usize>(
 /// `visible`.
 #[inline(never)]
 pub(super) fn visible<const W: usize>(m: &mut Machine<'_, W>, d: Reg, p: Reg, l: Reg, dist: Reg) {
-    let active = m.ex.active();
-    let mut vis = [false; W];
+    let active = m.ex.lanes();
     let r = &*m.r;
-    m.host.visible(
-        &active,
-        lanes3(r, p),
-        lanes3(r, l),
-        &r[dist.index()],
-        &mut vis,
-    );
+    let vis = m
+        .host
+        .visible(active, lanes3(r, p), lanes3(r, l), &r[dist.index()])
+        .bits();
     let mut out = [0.0; W];
     for i in 0..W {
-        out[i] = mask_value(vis[i]);
+        out[i] = mask_value((vis >> i) & 1 != 0);
     }
     store(&mut m.r[d.index()], &out, &m.ex);
 }
@@ -117,13 +114,13 @@ pub(super) fn light_sample<const W: usize>(
     p: Reg,
     n: Reg,
 ) {
-    let active = m.ex.active();
+    let active = m.ex.lanes();
     let mut out = [[0.0f32; W]; 8];
     {
         let [l0, l1, l2, c0, c1, c2, ds, pd] = &mut out;
         let r = &*m.r;
         m.host.light_sample(
-            &active,
+            active,
             &r[index.index()],
             lanes3(r, p),
             lanes3(r, n),
@@ -160,9 +157,9 @@ pub(super) fn bounce<const W: usize>(
 /// `lightpdf`.
 #[inline(never)]
 pub(super) fn light_pdf<const W: usize>(m: &mut Machine<'_, W>, d: Reg) {
-    let active = m.ex.active();
+    let active = m.ex.lanes();
     let mut out = [0.0f32; W];
-    m.host.light_pdf(&active, &mut out);
+    m.host.light_pdf(active, &mut out);
     store(&mut m.r[d.index()], &out, &m.ex);
 }
 

@@ -21,7 +21,7 @@
 // Lane loops index several arrays with one lane index; iterators would obscure that.
 #![allow(clippy::needless_range_loop)]
 
-use crate::host::Host;
+use crate::host::{Host, LaneMask};
 use crate::math;
 use crate::op::{Op, Services};
 use crate::packet::Packet;
@@ -205,13 +205,15 @@ impl<const W: usize> Exec<W> {
         }
         self.full = full && self.dynamic;
     }
+    /// The active lanes as the [`Host`] gets them. Exec masks are canonical, so each lane's
+    /// top bit is its state.
     #[inline(always)]
-    fn active(&self) -> [bool; W] {
-        let mut a = [false; W];
+    fn lanes(&self) -> LaneMask {
+        let mut bits = 0u64;
         for i in 0..W {
-            a[i] = self.mask[i] != 0;
+            bits |= u64::from(self.mask[i] >> 31) << i;
         }
-        a
+        LaneMask::from_bits(bits)
     }
 }
 
