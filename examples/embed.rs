@@ -8,7 +8,8 @@
 //! C through the C API; `capi/tests/c_example.rs` checks that both give the same bits.
 //!
 //! `cargo run --release --example embed [-- WIDTH HEIGHT REPEAT]` prints the image as
-//! characters and the shading time per sample.
+//! characters and the time per sample: shading (packets filled, run and read back) and in
+//! all (camera rays included).
 
 // Shared with `capi/tests/c_example.rs` as a module, where `main` is not called.
 #![allow(dead_code)]
@@ -77,25 +78,63 @@ struct Hit {
     t: f32,
 }
 
-impl Hit {
-    /// The value of field `name` at this hit, or `None` for a field this renderer does not
-    /// know (left at zero).
-    fn field(&self, name: &str) -> Option<[f32; 3]> {
+/// The fields this renderer can fill.
+#[derive(Copy, Clone)]
+enum Known {
+    P,
+    N,
+    I,
+    Uv,
+    T,
+    Eye,
+    Kd,
+    Ks,
+    Roughness,
+    Ior,
+    Opacity,
+    RayPdf,
+}
+
+impl Known {
+    /// Which field `name` is (resolved once per field, not per lane), or `None` for a field
+    /// this renderer does not know (left at zero).
+    fn of(name: &str) -> Option<Known> {
         Some(match name {
-            "P" => self.p,
-            "N" | "Ng" => self.n,
-            "I" => self.i,
-            "uv" => [self.uv[0], self.uv[1], 0.0],
-            "t" => [self.t, 0.0, 0.0],
-            "eye" => [0.0; 3],
-            "kd" => [0.8; 3],
-            "ks" => [0.04; 3],
-            "roughness" => [0.35, 0.0, 0.0],
-            "ior" => [1.5, 0.0, 0.0],
-            "opacity" => [1.0, 0.0, 0.0],
-            "ray_pdf" => [f32::INFINITY, 0.0, 0.0],
+            "P" => Known::P,
+            "N" | "Ng" => Known::N,
+            "I" => Known::I,
+            "uv" => Known::Uv,
+            "t" => Known::T,
+            "eye" => Known::Eye,
+            "kd" => Known::Kd,
+            "ks" => Known::Ks,
+            "roughness" => Known::Roughness,
+            "ior" => Known::Ior,
+            "opacity" => Known::Opacity,
+            "ray_pdf" => Known::RayPdf,
             _ => return None,
         })
+    }
+}
+
+impl Hit {
+    /// Component `c` of field `f` at this hit.
+    fn field(&self, f: Known, c: usize) -> f32 {
+        let first = |x: f32| if c == 0 { x } else { 0.0 };
+        match f {
+            Known::P => self.p[c],
+            Known::N => self.n[c],
+            Known::I => self.i[c],
+            Known::Uv => self.uv.get(c).copied().unwrap_or(0.0),
+            Known::T => first(self.t),
+            Known::Eye => 0.0,
+            Known::Kd => 0.8,
+            Known::Ks => 0.04,
+            Known::Roughness => first(0.35),
+            Known::Ior => first(1.5),
+            Known::Opacity => first(1.0),
+            Known::RayPdf => first(f32::INFINITY),
+        }
     }
 }
 
@@ -189,31 +228,37 @@ pub fn compile(level: Level) -> Shader {
 /// Renders the `width`×`height` image with `shader`: linear RGB, row by row from the top,
 /// black where no sphere is hit.
 pub fn render(shader: &Shader, width: usize, height: usize) -> Vec<f32> {
-    let hits: Vec<Hit> = (0..height)
-        .flat_map(|y| (0..width).map(move |x| (x, y)))
-        .filter_map(|(x, y)| camera_hit(x, y, width, height))
-        .collect();
+    render_timed(shader, width, height).0
+}
+
+/// [`render`], and the seconds spent shading (filling packets, running them, reading them
+/// back: what goes through poxel), camera rays excluded.
+pub fn render_timed(shader: &Shader, width: usize, height: usize) -> (Vec<f32>, f64) {
+    let mut hits: Vec<Hit> = Vec::with_capacity(width * height);
+    for y in 0..height {
+        for x in 0..width {
+            hits.extend(camera_hit(x, y, width, height));
+        }
+    }
+    let start = std::time::Instant::now();
     let mut image = vec![0.0f32; width * height * 3];
     let mut packet = shader.packet(WIDTH).expect("a width of the VM");
     let mut vm = Vm::new();
     let mut lanes = [0.0f32; WIDTH];
     // Only the fields the program reads are filled (the rest of the packet is zero).
-    let inputs: Vec<(String, usize)> = shader
+    let inputs: Vec<(&str, Known, usize)> = shader
         .fields()
         .iter()
         .filter(|f| f.read)
-        .map(|f| (f.name.clone(), f.ty.components()))
+        .filter_map(|f| Some((f.name.as_str(), Known::of(&f.name)?, f.ty.components())))
         .collect();
     for chunk in hits.chunks(WIDTH) {
         packet.clear();
         packet.set_len(chunk.len()).expect("at most WIDTH lanes");
-        for (name, components) in &inputs {
-            if chunk[0].field(name).is_none() {
-                continue;
-            }
-            for c in 0..*components {
+        for &(name, id, components) in &inputs {
+            for c in 0..components {
                 for (lane, hit) in chunk.iter().enumerate() {
-                    lanes[lane] = hit.field(name).map_or(0.0, |v| v[c]);
+                    lanes[lane] = hit.field(id, c);
                 }
                 packet
                     .set_lanes(name, c, &lanes[..chunk.len()])
@@ -232,7 +277,7 @@ pub fn render(shader: &Shader, width: usize, height: usize) -> Vec<f32> {
             }
         }
     }
-    image
+    (image, start.elapsed().as_secs_f64())
 }
 
 fn main() {
@@ -259,8 +304,10 @@ fn main() {
     );
     let start = std::time::Instant::now();
     let mut image = Vec::new();
+    let mut shading = 0.0;
     for _ in 0..repeat {
-        image = render(&shader, width, height);
+        let (frame, seconds) = render_timed(&shader, width, height);
+        (image, shading) = (frame, shading + seconds);
     }
     let seconds = start.elapsed().as_secs_f64();
     let ramp = b" .:-=+*#%@";
@@ -274,8 +321,10 @@ fn main() {
             .collect();
         println!("{line}");
     }
+    let samples = (repeat * width * height) as f64;
     println!(
-        "{:.1} ns per sample ({width}x{height}, {repeat} frames, camera rays and packets included)",
-        seconds * 1e9 / (repeat * width * height) as f64
+        "{:.1} ns per sample shading, {:.1} ns per sample in all ({width}x{height}, {repeat} frames)",
+        shading * 1e9 / samples,
+        seconds * 1e9 / samples
     );
 }

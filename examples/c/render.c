@@ -77,24 +77,39 @@ typedef struct Hit {
     float p[3], n[3], i[3], uv[2], t;
 } Hit;
 
-/* The value of field `name` at a hit (3 numbers), or 0 for a field this renderer does not
- * know (left at zero). */
-static int field_value(const Hit *h, const char *name, float v[3]) {
-    v[0] = v[1] = v[2] = 0.0f;
-    if (!strcmp(name, "P")) memcpy(v, h->p, sizeof h->p);
-    else if (!strcmp(name, "N") || !strcmp(name, "Ng")) memcpy(v, h->n, sizeof h->n);
-    else if (!strcmp(name, "I")) memcpy(v, h->i, sizeof h->i);
-    else if (!strcmp(name, "uv")) { v[0] = h->uv[0]; v[1] = h->uv[1]; }
-    else if (!strcmp(name, "t")) v[0] = h->t;
-    else if (!strcmp(name, "eye")) {}
-    else if (!strcmp(name, "kd")) v[0] = v[1] = v[2] = 0.8f;
-    else if (!strcmp(name, "ks")) v[0] = v[1] = v[2] = 0.04f;
-    else if (!strcmp(name, "roughness")) v[0] = 0.35f;
-    else if (!strcmp(name, "ior")) v[0] = 1.5f;
-    else if (!strcmp(name, "opacity")) v[0] = 1.0f;
-    else if (!strcmp(name, "ray_pdf")) v[0] = INFINITY;
-    else return 0;
-    return 1;
+/* The fields this renderer can fill. */
+typedef enum Known {
+    F_P, F_N, F_I, F_UV, F_T, F_EYE, F_KD, F_KS, F_ROUGHNESS, F_IOR, F_OPACITY, F_RAY_PDF,
+    F_UNKNOWN
+} Known;
+
+/* Which field `name` is (resolved once per field, not per lane). */
+static Known known_field(const char *name) {
+    static const struct { const char *name; Known id; } names[] = {
+        {"P", F_P}, {"N", F_N}, {"Ng", F_N}, {"I", F_I}, {"uv", F_UV}, {"t", F_T},
+        {"eye", F_EYE}, {"kd", F_KD}, {"ks", F_KS}, {"roughness", F_ROUGHNESS}, {"ior", F_IOR},
+        {"opacity", F_OPACITY}, {"ray_pdf", F_RAY_PDF}};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
+        if (!strcmp(name, names[i].name)) return names[i].id;
+    return F_UNKNOWN;
+}
+
+/* Component c of field `f` at a hit. */
+static float field_value(const Hit *h, Known f, uint32_t c) {
+    switch (f) {
+    case F_P: return h->p[c];
+    case F_N: return h->n[c];
+    case F_I: return h->i[c];
+    case F_UV: return c < 2 ? h->uv[c] : 0.0f;
+    case F_T: return c == 0 ? h->t : 0.0f;
+    case F_KD: return 0.8f;
+    case F_KS: return 0.04f;
+    case F_ROUGHNESS: return c == 0 ? 0.35f : 0.0f;
+    case F_IOR: return c == 0 ? 1.5f : 0.0f;
+    case F_OPACITY: return c == 0 ? 1.0f : 0.0f;
+    case F_RAY_PDF: return c == 0 ? INFINITY : 0.0f;
+    default: return 0.0f;
+    }
 }
 
 /* The camera ray through pixel (x, y) and what it hits. */
@@ -169,23 +184,30 @@ static uint64_t visible(void *user, uint64_t active, size_t lanes, PxlLanes3 p, 
 
 typedef struct Input {
     const char *name;
+    Known id;
     uint32_t components;
 } Input;
 
-/* Shades every hit: image gets linear RGB, row by row from the top. */
-static void render(const PxlProgram *program, size_t width, size_t height, float *image) {
+static double now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + (double)t.tv_nsec * 1e-9;
+}
+
+/* Shades every hit: image gets linear RGB, row by row from the top. Returns the seconds spent
+ * shading (filling packets, running them, reading them back), camera rays excluded. */
+static double render(const PxlProgram *program, size_t width, size_t height, float *image) {
     size_t field_count = 0;
     check(pxl_program_field_count(program, &field_count), "pxl_program_field_count");
     Input *inputs = calloc(field_count ? field_count : 1, sizeof *inputs);
     size_t input_count = 0;
-    Hit probe = {0};
-    float ignored[3];
     for (size_t f = 0; f < field_count; f++) {
         PxlField field;
         check(pxl_program_field(program, f, &field), "pxl_program_field");
         /* Only the fields the program reads, and of those the ones this renderer knows. */
-        if (field.read && field_value(&probe, field.name, ignored))
-            inputs[input_count++] = (Input){field.name, field.components};
+        Known id = known_field(field.name);
+        if (field.read && id != F_UNKNOWN)
+            inputs[input_count++] = (Input){field.name, id, field.components};
     }
 
     Hit *hits = malloc(width * height * sizeof *hits);
@@ -194,6 +216,7 @@ static void render(const PxlProgram *program, size_t width, size_t height, float
         for (size_t x = 0; x < width; x++)
             if (camera_hit(x, y, width, height, &hits[hit_count])) hit_count++;
     memset(image, 0, width * height * 3 * sizeof *image);
+    double start = now();
 
     PxlPacket *packet = NULL;
     check(pxl_packet_new(program, PACKET_WIDTH, &packet), "pxl_packet_new");
@@ -211,11 +234,8 @@ static void render(const PxlProgram *program, size_t width, size_t height, float
         check(pxl_packet_set_len(packet, n), "pxl_packet_set_len");
         for (size_t k = 0; k < input_count; k++) {
             for (uint32_t c = 0; c < inputs[k].components; c++) {
-                float v[3];
-                for (size_t lane = 0; lane < n; lane++) {
-                    field_value(&chunk[lane], inputs[k].name, v);
-                    lanes[lane] = v[c];
-                }
+                for (size_t lane = 0; lane < n; lane++)
+                    lanes[lane] = field_value(&chunk[lane], inputs[k].id, c);
                 check(pxl_packet_set_lanes(packet, inputs[k].name, c, lanes, n),
                       "pxl_packet_set_lanes");
             }
@@ -227,8 +247,10 @@ static void render(const PxlProgram *program, size_t width, size_t height, float
         }
     }
     check(pxl_packet_free(packet), "pxl_packet_free");
+    double seconds = now() - start;
     free(hits);
     free(inputs);
+    return seconds;
 }
 
 /* Writes a PFM (little-endian floats, rows from the bottom as the format has them). */
@@ -267,13 +289,12 @@ int main(int argc, char **argv) {
     check(pxl_session_free(session), "pxl_session_free");
 
     float *image = malloc(width * height * 3 * sizeof *image);
-    struct timespec t0, t1;
-    clock_gettime(CLOCK_MONOTONIC, &t0);
-    for (size_t r = 0; r < repeat; r++) render(program, width, height, image);
-    clock_gettime(CLOCK_MONOTONIC, &t1);
-    double seconds = (double)(t1.tv_sec - t0.tv_sec) + (double)(t1.tv_nsec - t0.tv_nsec) * 1e-9;
-    printf("%.1f ns per sample (%zux%zu, %zu frames, camera rays and packets included)\n",
-           seconds * 1e9 / ((double)repeat * (double)width * (double)height), width, height, repeat);
+    double start = now(), shading = 0.0;
+    for (size_t r = 0; r < repeat; r++) shading += render(program, width, height, image);
+    double seconds = now() - start;
+    double samples = (double)repeat * (double)width * (double)height;
+    printf("%.1f ns per sample shading, %.1f ns per sample in all (%zux%zu, %zu frames)\n",
+           shading * 1e9 / samples, seconds * 1e9 / samples, width, height, repeat);
     check(pxl_program_free(program), "pxl_program_free");
 
     if (out && !write_pfm(out, image, width, height)) {
