@@ -319,3 +319,52 @@ fn a_radiosity_solve_that_does_not_converge_warns_and_reports_its_residual() {
         stderr(&o)
     );
 }
+
+#[test]
+fn light_sampling_is_chosen_on_the_command_line_and_bad_names_exit_2() {
+    let dir = common::scratch();
+    let d = dir.path();
+    let render = |method: &str, out: &str| {
+        run(poxel(d)
+            .arg("render")
+            .arg(examples().join("cornell_box.toml"))
+            .args([
+                "--size",
+                "24x16",
+                "--spp",
+                "2",
+                "--light-sampling",
+                method,
+                "-o",
+                out,
+            ]))
+    };
+    for (method, out) in [("area", "area.png"), ("solid-angle", "solid.png")] {
+        let o = render(method, out);
+        assert!(o.status.success(), "{method}: {}", stderr(&o));
+    }
+    // Another estimator of the same image: other noise, so other bytes.
+    let (a, s) = (
+        std::fs::read(d.join("area.png")).unwrap(),
+        std::fs::read(d.join("solid.png")).unwrap(),
+    );
+    assert_ne!(a, s);
+    let o = render("cone", "cone.png");
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("`area` or `solid-angle`"), "{e}");
+    assert!(!d.join("cone.png").exists());
+    // In the scene file: file, line and column.
+    std::fs::write(
+        d.join("bad.toml"),
+        "[render]\nlight_sampling = \"cone\"\n[camera]\nposition = [0.0, 0.0, -3.0]\nlook_at = [0.0, 0.0, 0.0]\n",
+    )
+    .unwrap();
+    let o = run(poxel(d).args(["render", "bad.toml", "-o", "bad.png"]));
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("bad.toml:2:") && e.contains("`solid-angle`"),
+        "{e}"
+    );
+}

@@ -111,20 +111,27 @@ fn every_example_renders_finite_and_identically_at_exact_levels() {
 fn o2_traces_no_shadow_ray_whose_answer_cannot_change_the_image() {
     // Lights behind a surface point (N·L ≤ 0) contribute ±0: at -O2 the renderer does not ask
     // whether they are visible (`narrow_visibility`), and the image keeps every bit.
+    // How many samples land behind depends on the light sampling: by area ≥ 10 % of the
+    // shadow rays go, by solid angle (the default, whose samples are spread evenly over what
+    // the lamp subtends) 7.8 % when measured.
+    use poxel_renderer::lights::LightSampling;
     let options = small((48, 48), 2);
-    let (f0, s0) = prepare(example("spheres.toml"), Level::O0)
-        .render(&options)
-        .unwrap();
-    let (f2, s2) = prepare(example("spheres.toml"), Level::O2)
-        .render(&options)
-        .unwrap();
-    assert!(bits(&f0) == bits(&f2), "-O2 changed the image");
-    assert!(
-        s2.rays * 10 < s0.rays * 9,
-        "expected ≥ 10 % fewer rays at -O2: {} vs {}",
-        s2.rays,
-        s0.rays
-    );
+    for (method, percent) in [(LightSampling::Area, 10), (LightSampling::SolidAngle, 5)] {
+        let render = |level| {
+            let mut renderer = prepare(example("spheres.toml"), level);
+            renderer.light_sampling = method;
+            renderer.render(&options).unwrap()
+        };
+        let (f0, s0) = render(Level::O0);
+        let (f2, s2) = render(Level::O2);
+        assert!(bits(&f0) == bits(&f2), "{method}: -O2 changed the image");
+        assert!(
+            s2.rays * 100 < s0.rays * (100 - percent),
+            "{method}: expected ≥ {percent} % fewer rays at -O2: {} vs {}",
+            s2.rays,
+            s0.rays
+        );
+    }
 }
 
 #[test]

@@ -30,10 +30,12 @@
 //! Spheres are rendered as their tessellation, whose vertices lie on the sphere: the cone of
 //! the true sphere contains every direction that meets the tessellation, and a cone sample's
 //! point on the true sphere is nearer than the tessellation's facet along its direction, so a
-//! shadow ray towards it is never blocked by the lamp's own triangles. The mean differs from
-//! the tessellation's by the solid angle between the facets and the sphere, a relative
-//! 0.08 % dimmer at the default 64 rings, 5 % at 8 (the test
-//! `sphere_cone_agrees_with_area_sampling_of_the_tessellation` measures it).
+//! shadow ray towards it is never blocked by the lamp's own triangles. The estimate is the
+//! true sphere's; the rendered tessellation delivers 0.05–0.08 % less at the default 64 rings
+//! and 3–5 % less at 8 (the exact irradiance of its facets, in the test
+//! `sphere_cone_agrees_with_area_sampling_of_the_tessellation`); with MIS, the directions
+//! between the facets and the sphere are counted by light sampling's weight only, a bias
+//! below that fraction.
 //!
 //! Each sample also carries the solid-angle density of its direction (the light loop's
 //! `Lpdf`), which a path tracer needs to weigh light samples against the directions its BSDF
