@@ -259,6 +259,10 @@ pub struct RayQuery {
     /// The weight of the environment's light in the radiance of the ray if it escapes (1
     /// but for `bounce`, whose escaping rays compete with the environment light's samples).
     pub escape_weight: f32,
+    /// The point whose light samples a `bounce`'s hit is weighed against: the shading point
+    /// itself, not the ray's origin, which is moved off its surface (light densities jump
+    /// across a lamp's plane, and the light loop sampled from the shading point).
+    pub from: Vec3,
 }
 
 impl RayQuery {
@@ -270,6 +274,7 @@ impl RayQuery {
             layers: 0,
             pdf: f32::INFINITY,
             escape_weight: 1.0,
+            from: ray.origin,
         }
     }
 }
@@ -427,7 +432,7 @@ struct LaneInfo {
     triangle: u32,
     b1: f32,
     b2: f32,
-    /// The ray's origin.
+    /// The point light sampling competes from ([`RayQuery::from`]).
     origin: Vec3,
     /// Distance from the ray's origin to the hit.
     t: f32,
@@ -776,7 +781,7 @@ impl Renderer {
             triangle: hit.triangle,
             b1: hit.b1,
             b2: hit.b2,
-            origin: q.ray.origin,
+            origin: q.from,
             t: hit.t,
             cos: s.ng.dot(-q.ray.dir),
             ray_pdf: q.pdf,
@@ -965,6 +970,7 @@ impl PacketHost<'_> {
                 let pdf = if pdf[i] > 0.0 { pdf[i] } else { 0.0 };
                 let n = Vec3::new(n[0][i], n[1][i], n[2][i]);
                 query.pdf = pdf;
+                query.from = pos;
                 query.escape_weight = power_heuristic(pdf, Light::environment_pdf(n, d));
             }
             queries.push(query);

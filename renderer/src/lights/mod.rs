@@ -321,6 +321,11 @@ impl Light {
                         let k = parts.partition_point(|part| part.end as usize <= j);
                         let p = hit.from.as_dvec3();
                         let chance = self.part_chance(p, k);
+                        if !tris[j].faces(p) && !matches!(parts[k].shape, PartShape::Sphere { .. })
+                        {
+                            // Never sampled from there (see `EmitterTri::faces`).
+                            return 0.0;
+                        }
                         let within = match parts[k].shape {
                             PartShape::Triangle => match spherical_triangle(p, &tris[j]) {
                                 Some(region) => 1.0 / region.solid_angle(),
@@ -771,9 +776,12 @@ impl EmitterTri {
         self.v0 + self.e1 * b1 + self.e2 * b2
     }
 
-    /// `p` is on the emitting side of the triangle's plane.
+    /// `p` is on the emitting side of the triangle's plane, above it by more than 10⁻⁶ rad
+    /// as seen from the first vertex (a point of the lamp's own plane, such as a wall of an
+    /// emitting room, would waste samples on grazing directions).
     fn faces(&self, p: DVec3) -> bool {
-        self.normal.as_dvec3().dot(p - self.v0.as_dvec3()) > 0.0
+        let d = p - self.v0.as_dvec3();
+        self.normal.as_dvec3().dot(d) > 1e-6 * d.length()
     }
 
     /// The distance from `p` along the unit direction `dir` to the triangle's plane, if it
