@@ -30,10 +30,12 @@
 //! Spheres are rendered as their tessellation, whose vertices lie on the sphere: the cone of
 //! the true sphere contains every direction that meets the tessellation, and a cone sample's
 //! point on the true sphere is nearer than the tessellation's facet along its direction, so a
-//! shadow ray towards it is never blocked by the lamp's own triangles. The mean differs from
-//! the tessellation's by the solid angle between the facets and the sphere, a relative
-//! 0.08 % dimmer at the default 64 rings, 5 % at 8 (the test
-//! `sphere_cone_agrees_with_area_sampling_of_the_tessellation` measures it).
+//! shadow ray towards it is never blocked by the lamp's own triangles. The estimate is the
+//! true sphere's; the rendered tessellation delivers 0.05–0.08 % less at the default 64 rings
+//! and 3–5 % less at 8 (the exact irradiance of its facets, in the test
+//! `sphere_cone_agrees_with_area_sampling_of_the_tessellation`); with MIS, the directions
+//! between the facets and the sphere are counted by light sampling's weight only, a bias
+//! below that fraction.
 //!
 //! Each sample also carries the solid-angle density of its direction (the light loop's
 //! `Lpdf`), which a path tracer needs to weigh light samples against the directions its BSDF
@@ -319,6 +321,11 @@ impl Light {
                         let k = parts.partition_point(|part| part.end as usize <= j);
                         let p = hit.from.as_dvec3();
                         let chance = self.part_chance(p, k);
+                        if !tris[j].faces(p) && !matches!(parts[k].shape, PartShape::Sphere { .. })
+                        {
+                            // Never sampled from there (see `EmitterTri::faces`).
+                            return 0.0;
+                        }
                         let within = match parts[k].shape {
                             PartShape::Triangle => match spherical_triangle(p, &tris[j]) {
                                 Some(region) => 1.0 / region.solid_angle(),
@@ -798,9 +805,12 @@ impl EmitterTri {
         self.v0 + self.e1 * b1 + self.e2 * b2
     }
 
-    /// `p` is on the emitting side of the triangle's plane.
+    /// `p` is on the emitting side of the triangle's plane, above it by more than 10⁻⁶ rad
+    /// as seen from the first vertex (a point of the lamp's own plane, such as a wall of an
+    /// emitting room, would waste samples on grazing directions).
     fn faces(&self, p: DVec3) -> bool {
-        self.normal.as_dvec3().dot(p - self.v0.as_dvec3()) > 0.0
+        let d = p - self.v0.as_dvec3();
+        self.normal.as_dvec3().dot(d) > 1e-6 * d.length()
     }
 
     /// The distance from `p` along the unit direction `dir` to the triangle's plane, if it
