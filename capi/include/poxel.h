@@ -82,6 +82,12 @@
 #define PXL_SERVICE_SAMPLER 32
 
 /**
+ * The program draws lights by importance (`sample_lights`); a C host answers as an empty
+ * scene (no light drawn).
+ */
+#define PXL_SERVICE_LIGHT_SELECTION 64
+
+/**
  * The most lanes a packet has: an active-lane mask is a `uint64_t`, bit `i` for lane `i`.
  */
 #define PXL_MAX_WIDTH 64

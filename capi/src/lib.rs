@@ -127,6 +127,9 @@ pub const PXL_SERVICE_RADIOSITY: u32 = 8;
 pub const PXL_SERVICE_LIGHTS: u32 = 16;
 /// The program calls `sample`.
 pub const PXL_SERVICE_SAMPLER: u32 = 32;
+/// The program draws lights by importance (`sample_lights`); a C host answers as an empty
+/// scene (no light drawn).
+pub const PXL_SERVICE_LIGHT_SELECTION: u32 = 64;
 
 /// The most lanes a packet has: an active-lane mask is a `uint64_t`, bit `i` for lane `i`.
 pub const PXL_MAX_WIDTH: usize = 64;
@@ -759,7 +762,7 @@ fn facts_of(f: &PxlFacts) -> Result<Facts, Failure> {
     };
     let services = match f.services {
         -1 => None,
-        s if (0..64).contains(&s) => Some(Services(s as u8)),
+        s if (0..128).contains(&s) => Some(Services(s as u8)),
         s => {
             return fail(
                 PxlStatus::OutOfRange,
@@ -1364,6 +1367,7 @@ mod tests {
             (PXL_SERVICE_RADIOSITY, Services::RADIOSITY),
             (PXL_SERVICE_LIGHTS, Services::LIGHTS),
             (PXL_SERVICE_SAMPLER, Services::SAMPLER),
+            (PXL_SERVICE_LIGHT_SELECTION, Services::LIGHT_SELECTION),
         ];
         for (c, rust) in pairs {
             assert_eq!(c, u32::from(rust.0));
