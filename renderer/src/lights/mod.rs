@@ -405,15 +405,7 @@ impl Light {
         u: [f32; 3],
         far: f32,
     ) -> LightSample {
-        let towards = |q: Vec3| -> (Vec3, f32) {
-            let d = q - p;
-            let dist = d.length();
-            if dist > 0.0 {
-                (d / dist, dist)
-            } else {
-                (Vec3::ZERO, 0.0)
-            }
-        };
+        let towards = |q: Vec3| unit_towards(p, q);
         match self {
             Light::Point {
                 position,
@@ -555,15 +547,7 @@ impl Light {
         if method == LightSampling::Area {
             return self.part_area_sample(k, p, [u[0], u[1]], u2);
         }
-        let towards = |q: Vec3| -> (Vec3, f32) {
-            let d = q - p;
-            let dist = d.length();
-            if dist > 0.0 {
-                (d / dist, dist)
-            } else {
-                (Vec3::ZERO, 0.0)
-            }
-        };
+        let towards = |q: Vec3| unit_towards(p, q);
         let pd = p.as_dvec3();
         let part = parts[k];
         match part.shape {
@@ -909,6 +893,17 @@ fn solid_angle_sample(dir: DVec3, dist: f64, omega: f64, radiance: Vec3) -> Ligh
 /// `x` in `f32`, at most `f32::MAX` (a density of a tiny solid angle stays finite).
 fn finite_f32(x: f64) -> f32 {
     x.min(f32::MAX as f64) as f32
+}
+
+/// The unit direction from `p` to `q` and the distance (zero for `q = p`).
+fn unit_towards(p: Vec3, q: Vec3) -> (Vec3, f32) {
+    let d = q - p;
+    let dist = d.length();
+    if dist > 0.0 {
+        (d / dist, dist)
+    } else {
+        (Vec3::ZERO, 0.0)
+    }
 }
 
 fn area_sample(l: Vec3, dist: f32, cos: f32, area: f32, radiance: Vec3) -> LightSample {
