@@ -3,7 +3,7 @@
 use std::fmt;
 
 /// A type. `Str` and `Shader` exist only in the front end; `Vec4` (a texture lookup) and
-/// `Light` (a light sample: `L`, `Cl`, `Ldist`) only in the IR.
+/// `Light` (a light sample: `L`, `Cl`, `Ldist`, `Lpdf`) only in the IR.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum Type {
     /// One float.
@@ -20,7 +20,8 @@ pub enum Type {
     Color,
     /// Four floats (RGBA of a texture lookup).
     Vec4,
-    /// Seven floats: light direction (3), light colour (3), distance (1).
+    /// Eight floats: light direction (3), light colour (3), distance (1), the direction's
+    /// solid-angle density (1).
     Light,
     /// A file name, known at compile time.
     Str,
