@@ -4,7 +4,7 @@ use poxel_optimizer::Level;
 use poxel_renderer::budget::Limits;
 use poxel_renderer::film::{self, OutputTarget};
 use poxel_renderer::lights::LightSampling;
-use poxel_renderer::prepare::{CompileOptions, Compiled};
+use poxel_renderer::prepare::{CompileOptions, Compiled, Specialize};
 use poxel_renderer::reshade::{self, Frame, FrameKind, FrameSink, Method};
 use poxel_renderer::{scene, RenderOptions, SceneError};
 use std::path::PathBuf;
@@ -64,6 +64,33 @@ pub struct RenderArgs {
     /// `[render] light_sampling`.
     #[arg(long, value_name = "NAME")]
     pub light_sampling: Option<LightSampling>,
+    /// What becomes of the materials' parameter values: `none` (one generic program per
+    /// shader graph, the values in per-material parameter blocks), `all` (every material
+    /// specialized on its values before rendering; the default from -O2 on) or `hot` (generic
+    /// first, the materials that shade most of the first tiles specialized meanwhile and
+    /// swapped in). The image is the same whatever the choice. `all` and `hot` need -O2 or -O3.
+    #[arg(long, value_name = "HOW", value_parser = parse_specialize)]
+    pub specialize: Option<Specialize>,
+}
+
+fn parse_specialize(s: &str) -> Result<Specialize, String> {
+    Specialize::from_name(s).ok_or_else(|| format!("`{s}`: expected none, all or hot"))
+}
+
+/// The compile options of `args`: its level, and its `--specialize` (refused with a level
+/// whose pipeline has no `specialize_params`).
+fn compile_options(args: &RenderArgs) -> Result<CompileOptions, String> {
+    let mut options = CompileOptions::level(args.opt);
+    if let Some(s) = args.specialize {
+        if s != Specialize::None && args.opt < Level::O2 {
+            return Err(format!(
+                "--specialize {} needs -O2 or -O3 (specialize_params is an -O2 pass)",
+                s.name()
+            ));
+        }
+        options.specialize = s;
+    }
+    Ok(options)
 }
 
 /// The parsed `--vary MATERIAL.PARAM=v1,v2,…`.
@@ -352,6 +379,8 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
             "must be at least 1",
         ));
     }
+    let compile_options =
+        compile_options(args).map_err(|m| SceneError::invalid(&args.scene, "--specialize", m))?;
     // The output paths are checked before any work (extension, directory, the kind of file
     // there, not the scene file), against the scene's other files once it is loaded, and
     // against the shader files and textures once the materials are compiled.
@@ -383,12 +412,13 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     if let Some(vary) = &args.vary {
         return render_varying(args, vary, scene, &targets, console);
     }
-    let compiled = Compiled::new(scene, CompileOptions::level(args.opt))?;
+    let compiled = Compiled::new(scene, compile_options)?;
     refuse_inputs(&targets, &compiled.scene.inputs)?;
-    let renderer = compiled.assemble()?.renderer;
+    let prepared = compiled.assemble()?;
+    let renderer = &prepared.renderer;
     print_warnings(&renderer.scene.warnings[loaded_warnings..]);
-    let prepared = renderer.prepare_seconds;
-    let load = start.elapsed().as_secs_f64() - prepared.bvh - prepared.radiosity;
+    let prepare = renderer.prepare_seconds;
+    let load = start.elapsed().as_secs_f64() - prepare.bvh - prepare.radiosity;
     let options = RenderOptions {
         size: args.size,
         spp: args.spp,
@@ -400,7 +430,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     // Rows go to the file as each band of tiles finishes.
     let mut stats = None;
     film::write_image(&targets[0], plan.layout(), |rows| {
-        stats = Some(renderer.render_rows(&options, |row| rows.linear_row(row))?);
+        stats = Some(prepared.render_rows(&options, |row| rows.linear_row(row))?);
         Ok(())
     })?;
     let mut stats = stats.expect("the render ran");

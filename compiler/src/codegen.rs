@@ -10,7 +10,7 @@
 //!    there while the load's value is live.
 //!    A value computed only to be stored, in the same block, into a field or variable that
 //!    nothing reads or writes in between, is computed in the destination's registers.
-//! 3. Fields take the first registers, constants the next; the rest is a linear scan over
+//! 3. Fields take the first registers, parameters the next, then constants; the rest is a linear scan over
 //!    live intervals: a value takes the lowest run of `width` consecutive registers of its
 //!    class that are free before its definition, so dead registers are reused. A destination
 //!    never overlaps a source of the same op (sources die only after the op).
@@ -19,7 +19,7 @@
 use crate::ir::walk::operands;
 use crate::ir::{Block, Function, Inst, Opcode, Stmt, Storage, Value};
 use crate::types::Type;
-use poxel_vm::{FieldSlot, Op, Program, Reg, RegType, Shape};
+use poxel_vm::{FieldSlot, Op, ParamSlot, Program, Reg, RegType, Shape};
 use smallvec::SmallVec;
 use std::collections::HashMap;
 
@@ -33,6 +33,10 @@ enum Loc {
     Storage(Storage, u16),
     /// A constant-pool entry.
     Const(usize),
+    /// A parameter's registers.
+    Param(usize),
+    /// Nowhere: a constant nothing reads (no register, no code).
+    Unused,
     /// Computed by its own op directly into a field or variable (a coalesced store).
     Into(Storage),
 }
@@ -115,7 +119,7 @@ struct Locations {
 
 /// Step 2: locations without code where possible.
 fn locate(f: &Function, a: &mut Analysis, aliases: bool) -> Locations {
-    let mut locations = pool_constants(f, aliases);
+    let mut locations = pool_constants(f, a, aliases);
     locations.eff = effective_last_uses(a, &locations.loc);
     if aliases {
         alias_loads(f, a, &mut locations);
@@ -124,15 +128,18 @@ fn locate(f: &Function, a: &mut Analysis, aliases: bool) -> Locations {
     locations
 }
 
-/// Constants go to the pool (deduplicated by bit pattern); with `aliases`, swizzles of
-/// consecutive components alias part of their operand.
-fn pool_constants(f: &Function, aliases: bool) -> Locations {
+/// Constants go to the pool (deduplicated by bit pattern; one nothing reads takes no register,
+/// so a program's layout does not depend on a dead constant's value); with `aliases`,
+/// swizzles of consecutive components alias part of their operand.
+fn pool_constants(f: &Function, a: &Analysis, aliases: bool) -> Locations {
     let mut loc = vec![Loc::Own; f.values.len()];
     let mut consts: Vec<(Vec<u32>, RegType)> = Vec::new();
     let mut const_index: HashMap<(Vec<u32>, bool), usize> = HashMap::new();
     let mut zero_const = None;
     for (i, d) in f.values.iter().enumerate() {
+        let unused = a.last[i] <= a.def[i];
         match &d.inst {
+            Inst::Const(_) if unused => loc[i] = Loc::Unused,
             Inst::Const(_) if d.ty == Type::Bool => {
                 // Constant registers hold floats only: a boolean constant is computed as
                 // `0 == 0` or `0 != 0` from the float constant 0 where it is defined.
@@ -152,6 +159,7 @@ fn pool_constants(f: &Function, aliases: bool) -> Locations {
                 });
                 loc[i] = Loc::Const(idx);
             }
+            Inst::Param(p) => loc[i] = Loc::Param(p.0 as usize),
             Inst::Swizzle(src, comps) if aliases => {
                 let consecutive = comps.windows(2).all(|w| w[1] == w[0] + 1);
                 if consecutive && !comps.is_empty() {
@@ -208,6 +216,8 @@ struct Registers {
     regs: Vec<RegType>,
     /// The first register of each field.
     field_regs: Vec<usize>,
+    /// The first register of each parameter.
+    param_regs: Vec<usize>,
     /// The first register of each pool entry.
     const_regs: Vec<usize>,
     /// The constant registers' values.
@@ -253,6 +263,13 @@ fn allocate(f: &Function, a: &Analysis, locations: &Locations) -> Registers {
             regs.push(class(fd.ty));
         }
     }
+    let mut param_regs = Vec::with_capacity(f.params.len());
+    for p in &f.params {
+        param_regs.push(regs.len());
+        for _ in 0..p.ty.width() {
+            regs.push(class(p.ty));
+        }
+    }
     let mut const_regs = Vec::with_capacity(locations.consts.len());
     let mut pool = Vec::new();
     for (bits, cls) in &locations.consts {
@@ -265,6 +282,7 @@ fn allocate(f: &Function, a: &Analysis, locations: &Locations) -> Registers {
     let mut registers = Registers {
         regs,
         field_regs,
+        param_regs,
         const_regs,
         pool,
         value_reg: vec![u16::MAX; f.values.len()],
@@ -374,12 +392,26 @@ fn emit(f: &Function, locations: &Locations, registers: Registers) -> Program {
             })
         })
         .collect();
+    let params = f
+        .params
+        .iter()
+        .zip(&registers.param_regs)
+        .filter_map(|(p, &r)| {
+            Some(ParamSlot {
+                name: p.name.clone(),
+                ty: p.ty.field_type()?,
+                reg: Reg(r as u16),
+                value: p.value.to_vec(),
+            })
+        })
+        .collect();
     let mut program = Program {
         code,
         regs: registers.regs,
         fields,
         consts: registers.pool,
         textures: f.textures.clone(),
+        params,
     };
     program.derive_field_access();
     program.fields.retain(|fs| fs.read || fs.written);
@@ -647,6 +679,9 @@ impl Emitter<'_> {
                 }
                 Loc::Into(s) => break self.registers.storage(s),
                 Loc::Const(c) => break self.registers.const_regs[c] as u16,
+                Loc::Param(p) => break self.registers.param_regs[p] as u16,
+                // Nothing reads it, so nothing asks where it is.
+                Loc::Unused => break u16::MAX,
                 Loc::Own => break self.registers.value_reg[cur.0 as usize],
             }
         };
@@ -765,6 +800,8 @@ impl Emitter<'_> {
                 let a = Reg(self.storage_reg(*s));
                 self.mov(ty, d, a, ty.width(), false);
             }
+            // A parameter lives in its own registers (`Loc::Param`): no code.
+            Inst::Param(_) => {}
             Inst::Swizzle(src, comps) => {
                 let a = self.reg_of(*src);
                 let bool_src = self.f.ty(*src) == Type::Bool;

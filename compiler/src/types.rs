@@ -82,6 +82,10 @@ impl Type {
             Type::Float | Type::Int | Type::Vec2 | Type::Vec3 | Type::Color | Type::Vec4
         )
     }
+    /// True for the types a run-time parameter may have: those of poxel fields.
+    pub fn is_parameter(self) -> bool {
+        self.field_type().is_some()
+    }
     /// True for one-register numeric types.
     pub fn is_scalar(self) -> bool {
         matches!(self, Type::Float | Type::Int)

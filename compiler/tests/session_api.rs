@@ -98,7 +98,7 @@ fn overrides_are_checked() {
 }
 
 #[test]
-fn an_override_changes_the_program() {
+fn an_override_changes_the_parameter_block_not_the_program() {
     let mut s = Session::new();
     s.add_source("a.pxl", "material m = mtl_material() >> mtl_illum(2);")
         .unwrap();
@@ -106,8 +106,14 @@ fn an_override_changes_the_program() {
     let b = s.lower("m", &[("illum".into(), Value::Int(4))]).unwrap();
     let pa = poxel_compiler::codegen(&a);
     let pb = poxel_compiler::codegen(&b);
-    assert!(!pa.services().contains(poxel_vm::Services::TRACE));
-    assert!(pb.services().contains(poxel_vm::Services::TRACE));
+    // The generic program keeps every illumination model: `illum` is read at run time.
+    assert_eq!(pa.code, pb.code);
+    assert!(pa.services().contains(poxel_vm::Services::TRACE));
+    assert_eq!(pa.param("illum").unwrap().value, [2.0]);
+    assert_eq!(pb.param("illum").unwrap().value, [4.0]);
+    // Every numeric top-level parameter is in the block, with its default where not given.
+    assert_eq!(pa.param("ns").unwrap().value, [10.0]);
+    assert_eq!(pa.param("kd").unwrap().value, [0.8; 3]);
 }
 
 #[test]

@@ -522,11 +522,12 @@ fn mtl_illum_models() {
                 .map(|k| (lambert + blinn) * cl[k] + 0.01 + if k == 1 { -1.0 } else { 0.0 }),
         };
         close(c, want, 1e-4);
+        // `illum` is a run-time parameter: the generic program keeps every model (the
+        // optimizer's `specialize_params` removes the others, optimizer/tests/specialize.rs).
         let services = r.program.program().services();
-        assert_eq!(
+        assert!(
             services.contains(poxel_vm::Services::TRACE),
-            illum >= 3,
-            "illum {illum}: the others are removed"
+            "illum {illum}: the generic program can trace"
         );
         // Without `specular` (Ks black) the highlight and the mirror term are left out.
         let diffuse = s.replace(
@@ -540,14 +541,6 @@ fn mtl_illum_models() {
             _ => [0, 1, 2].map(|k| lambert * cl[k] + 0.01 + if k == 1 { -1.0 } else { 0.0 }),
         };
         close(r.get("C"), want_diffuse, 1e-4);
-        assert_eq!(
-            r.program
-                .program()
-                .services()
-                .contains(poxel_vm::Services::TRACE),
-            illum == 4 || illum >= 6,
-            "illum {illum} without specular: only glass traces"
-        );
     }
 }
 

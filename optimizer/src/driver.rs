@@ -21,6 +21,12 @@ pub struct Pass {
 /// Every pass, by name.
 pub const PASSES: &[Pass] = &[
     Pass {
+        name: "specialize_params",
+        doc: "bind the material's parameter values: its generic program becomes its own",
+        run: specialize_params::specialize_params,
+        exact: true,
+    },
+    Pass {
         name: "specialize_facts",
         doc: "replace service calls and nlights by what the scene facts say they return",
         run: specialize_facts::specialize_facts,
@@ -132,6 +138,7 @@ pub fn pipeline(level: Level) -> Vec<&'static str> {
         Level::O0 => {}
         Level::O1 => p.extend(CLEANUP),
         Level::O2 | Level::O3 => {
+            p.push("specialize_params");
             p.push("specialize_facts");
             p.extend(CLEANUP);
             p.push("unroll_loops");
@@ -190,6 +197,7 @@ pub fn run(
     let mut working = crate::stats::working_shaders(&f);
     for p in selected(options) {
         let start = Instant::now();
+        let params = f.params.len();
         (p.run)(&mut f, &cx);
         crate::walk::compact(&mut f);
         let seconds = start.elapsed().as_secs_f64();
@@ -203,6 +211,7 @@ pub fn run(
             instructions_before: size,
             instructions_after: size_after,
             shaders_removed: working.difference(&working_after).count(),
+            params_bound: params.saturating_sub(f.params.len()),
             seconds,
         });
         (size, working) = (size_after, working_after);

@@ -181,6 +181,9 @@ pub struct PassStats {
     pub instructions_after: usize,
     /// Shaders it removed (see `docs/optimizer.md` for how they are counted).
     pub shaders_removed: usize,
+    /// Run-time parameters that left the parameter block (bound by `specialize_params`, or
+    /// no longer read).
+    pub params_bound: usize,
     /// Wall time, seconds.
     pub seconds: f64,
 }
@@ -222,8 +225,10 @@ pub fn optimize_verified(
 }
 
 /// The one pipeline: `session.lower` → [`optimize`] → `codegen`. Callers (CLI, renderer,
-/// embedders) use only this. Material parameters bound in the scene (`overrides`) become
-/// constants in `lower`, and the passes fold them.
+/// embedders) use only this (or its two halves, `lower_with_stats` and [`compile_lowered`]).
+/// Lowering makes the numeric top-level shader parameters run-time parameters, with the
+/// values of the scene's `overrides` (or the defaults) as the program's own; `-O2`'s
+/// `specialize_params` binds them and the passes fold them.
 pub fn compile(
     session: &Session,
     name: &str,
@@ -231,16 +236,26 @@ pub fn compile(
     options: &Options,
 ) -> Result<Compiled, Diagnostics> {
     let (f, lowered) = session.lower_with_stats(name, overrides)?;
+    Ok(compile_lowered(f, &lowered, options))
+}
+
+/// The pipeline after lowering: [`optimize`] → `codegen` of a function `session.lower` made
+/// (`lowered`: its statistics).
+pub fn compile_lowered(
+    f: ir::Function,
+    lowered: &poxel_compiler::LowerStats,
+    options: &Options,
+) -> Compiled {
     let working = stats::working_shaders(&f);
     let (f, passes) = optimize(f, options);
     let program = poxel_compiler::codegen(&f);
     let removed_by_passes = working.difference(&stats::working_shaders(&f)).count();
     let shaders_removed = lowered.shaders_removed + removed_by_passes;
-    Ok(Compiled {
+    Compiled {
         program,
         function: f,
         passes,
         shaders_inlined: lowered.shaders_inlined,
         shaders_removed,
-    })
+    }
 }

@@ -102,6 +102,7 @@ fn def(
     let get = |a: poxel_compiler::ir::Value| vals[a.0 as usize].as_slice();
     match &f.value(v).inst {
         Inst::Const(c) => c.clone(),
+        Inst::Param(p) => f.params[p.0 as usize].value.clone(),
         Inst::Load(Storage::Field(i)) => s.fields[i.0 as usize].clone(),
         Inst::Load(Storage::Var(i)) => s.vars[i.0 as usize].clone(),
         Inst::Swizzle(a, comps) => comps.iter().map(|&c| get(*a)[c as usize]).collect(),

@@ -21,10 +21,10 @@ pub enum SplitError {
     /// Fewer than two distinct values were given.
     #[error("varying `{0}` needs at least two distinct values")]
     TooFewValues(String),
-    /// The parameter changes the program's structure (it picks a branch at compile time),
-    /// so it cannot become a run-time input.
+    /// The parameter is no run-time parameter of the program (a file name, a shader, or a
+    /// value computed from fields), so it cannot become a per-sample input.
     #[error(
-        "parameter `{0}` changes the structure of the program (it selects code at compile time)"
+        "parameter `{0}` is not a run-time parameter of the program (a number, colour, vector or bool given to a top-level shader)"
     )]
     Structural(String),
 }
@@ -255,10 +255,12 @@ fn stmt_tainted(s: &Stmt, tainted: &[bool]) -> bool {
     }
 }
 
-/// Makes the material parameter `param` a run-time input: the material is lowered with two
-/// distinct values from `values`; the constants that differ become loads of a new field
-/// `$param.NAME` (the IR otherwise keeps parameters only as constants). Fails if the
-/// parameter changes the structure of the program (a branch chosen at compile time).
+/// Makes the material parameter `param` a per-sample input: the material is lowered to its
+/// generic program (every top-level numeric parameter a run-time parameter, `param` bound to
+/// the first of `values`, which checks its type), and the reads of `param` become loads of a
+/// new field `$param.NAME`, which the re-shader sets per frame; `split_on_field`'s optimizer
+/// run binds the other parameters (`specialize_params`). Fails if `param` is no run-time
+/// parameter: a string (a file), a shader, or a value computed from fields.
 pub fn parameterize(
     session: &Session,
     material: &str,
@@ -266,45 +268,47 @@ pub fn parameterize(
     param: &str,
     values: &[ParamValue],
 ) -> Result<Function, SplitError> {
-    let mut distinct = values.iter().filter(|v| **v != values[0]);
-    let (a, b) = match (values.first(), distinct.next()) {
-        (Some(a), Some(b)) => (a.clone(), b.clone()),
+    let first = match (values.first(), values.iter().any(|v| *v != values[0])) {
+        (Some(a), true) => a.clone(),
         _ => return Err(SplitError::TooFewValues(param.to_string())),
     };
-    let lower = |v: ParamValue| {
-        let mut o: Vec<(String, ParamValue)> = overrides
-            .iter()
-            .filter(|(n, _)| n != param)
-            .cloned()
-            .collect();
-        o.push((param.to_string(), v));
-        session
-            .lower(material, &o)
-            .map_err(|d| SplitError::Lower(d.to_string()))
+    let mut o: Vec<(String, ParamValue)> = overrides
+        .iter()
+        .filter(|(n, _)| n != param)
+        .cloned()
+        .collect();
+    o.push((param.to_string(), first));
+    let mut f = session
+        .lower(material, &o)
+        .map_err(|d| SplitError::Lower(d.to_string()))?;
+    // Every top-level call with the parameter has a slot of its own (`name`, `name.1`, …);
+    // an override sets them all.
+    let slots: Vec<usize> = (f.params.iter().enumerate())
+        .filter(|(_, p)| {
+            p.name == param
+                || p.name
+                    .strip_prefix(param)
+                    .and_then(|r| r.strip_prefix('.'))
+                    .is_some_and(|k| k.parse::<u32>().is_ok())
+        })
+        .map(|(i, _)| i)
+        .collect();
+    let Some(&slot) = slots.first() else {
+        return Err(SplitError::Structural(param.to_string()));
     };
-    let (mut fa, fb) = (lower(a)?, lower(b)?);
-    if fa.values.len() != fb.values.len() || fa.body != fb.body || fa.fields != fb.fields {
+    let ty = f.params[slot].ty;
+    if slots.iter().any(|&i| f.params[i].ty != ty) {
         return Err(SplitError::Structural(param.to_string()));
     }
-    let field_name = format!("$param.{param}");
-    for i in 0..fa.values.len() {
-        let (va, vb) = (&fa.values[i], &fb.values[i]);
-        if va.inst == vb.inst {
-            continue;
-        }
-        match (&va.inst, &vb.inst) {
-            (Inst::Const(_), Inst::Const(_)) if va.ty == vb.ty => {
-                let ty = va.ty;
-                let id = fa.field(&field_name, ty);
-                if fa.fields[id.0 as usize].ty != ty {
-                    return Err(SplitError::Structural(param.to_string()));
-                }
-                fa.values[i].inst = Inst::Load(Storage::Field(id));
+    let id = f.field(&format!("$param.{param}"), ty);
+    for d in &mut f.values {
+        if let Inst::Param(p) = d.inst {
+            if slots.contains(&(p.0 as usize)) {
+                d.inst = Inst::Load(Storage::Field(id));
             }
-            _ => return Err(SplitError::Structural(param.to_string())),
         }
     }
-    Ok(fa)
+    Ok(f)
 }
 
 /// [`parameterize`] then [`split_on_field`]: the API the renderer's `--vary MATERIAL.PARAM`

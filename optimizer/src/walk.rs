@@ -30,7 +30,7 @@ pub fn is_pure(inst: &Inst, stored: &[Storage]) -> bool {
         Inst::Op(op, _) => !is_service(*op),
         Inst::Load(st) => !stored.contains(st),
         Inst::Texture(..) => false,
-        Inst::Const(_) | Inst::Swizzle(..) | Inst::Construct(_) => true,
+        Inst::Const(_) | Inst::Param(_) | Inst::Swizzle(..) | Inst::Construct(_) => true,
     }
 }
 

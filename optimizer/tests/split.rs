@@ -91,18 +91,23 @@ fn invariant_then_variant_equals_the_whole_program() {
 }
 
 #[test]
-fn a_parameter_that_picks_code_at_compile_time_is_refused() {
-    let session = Session::new();
-    let mut s = session;
-    s.add_source("s.pxl", "material m = mtl_material() >> mtl_illum(2);")
-        .unwrap();
-    let e = split_on_param(
-        &s,
-        "m",
-        &[],
-        "illum",
-        &[Value::Int(1), Value::Int(2)],
-        &options(),
-    );
-    assert!(e.is_err());
+fn a_parameter_that_picks_code_splits_and_a_file_name_is_refused() {
+    let mut s = Session::new();
+    s.add_source(
+        "s.pxl",
+        "material m = mtl_material() >> mtl_texture(\"a.png\") >> mtl_illum(2);",
+    )
+    .unwrap();
+    // `illum` chooses the illumination model at run time: the choice is in the variant part.
+    let illum = [Value::Int(1), Value::Int(2)];
+    let split = split_on_param(&s, "m", &[], "illum", &illum, &options()).expect("splits");
+    assert!(split
+        .variant
+        .body
+        .iter()
+        .any(|st| matches!(st, poxel_compiler::ir::Stmt::If { .. })));
+    // A file name selects a texture when the program is made: no run-time parameter.
+    let files = [Value::Str("a.png".into()), Value::Str("b.png".into())];
+    let e = split_on_param(&s, "m", &[], "file", &files, &options()).unwrap_err();
+    assert!(e.to_string().contains("not a run-time parameter"), "{e}");
 }

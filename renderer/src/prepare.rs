@@ -44,14 +44,66 @@ pub struct CompileOptions {
     /// Give the optimizer the scene's facts ([`SceneSession::facts`]); off only to measure
     /// what they are worth (`poxel bench --strategies no-specialize`).
     pub scene_facts: bool,
+    /// What becomes of the materials' parameter values (`--specialize`).
+    pub specialize: Specialize,
 }
 
 impl CompileOptions {
-    /// The pipeline of `level` with the scene's facts.
+    /// The pipeline of `level` with the scene's facts; materials specialized from `-O2` on
+    /// (where `specialize_params` is in the pipeline), generic below.
     pub fn level(level: Level) -> CompileOptions {
         CompileOptions {
             optimizer: Options::level(level),
             scene_facts: true,
+            specialize: Specialize::default_for(level),
+        }
+    }
+}
+
+/// What becomes of the materials' parameter values (`poxel render --specialize`). The image
+/// is the same, bit for bit, whatever the choice: every pass is exact below `-O3`.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Specialize {
+    /// Generic programs: one per shader graph, compiled once and shared by every material
+    /// with that graph, each material with its own parameter block (the level's pipeline
+    /// without `specialize_params`).
+    None,
+    /// Every material specialized on its parameter values before rendering (the level's
+    /// pipeline, `specialize_params` first).
+    All,
+    /// Generic programs first; the materials that take most of the shading samples of the
+    /// first part of the render are specialized meanwhile, each swapped in between packets
+    /// once compiled ([`Prepared::render_specializing`]).
+    Hot,
+}
+
+impl Specialize {
+    /// The names `--specialize` takes.
+    pub const NAMES: [(&'static str, Specialize); 3] = [
+        ("none", Specialize::None),
+        ("all", Specialize::All),
+        ("hot", Specialize::Hot),
+    ];
+    /// The choice named `name`.
+    pub fn from_name(name: &str) -> Option<Specialize> {
+        Specialize::NAMES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, s)| *s)
+    }
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        Specialize::NAMES
+            .iter()
+            .find(|(_, s)| *s == self)
+            .map_or("none", |(n, _)| n)
+    }
+    /// `all` from `-O2` on (`specialize_params` is an `-O2` pass), `none` below.
+    pub fn default_for(level: Level) -> Specialize {
+        if level >= Level::O2 {
+            Specialize::All
+        } else {
+            Specialize::None
         }
     }
 }
@@ -90,8 +142,19 @@ pub fn compile_material(
     overrides: &[(String, Value)],
     options: &Options,
 ) -> Result<CompiledMaterial, CompileError> {
-    let compiled = poxel_optimizer::compile(session, name, overrides, options)
+    let (f, lowered) = session
+        .lower_with_stats(name, overrides)
         .map_err(CompileError::Source)?;
+    compile_lowered(f, &lowered, options)
+}
+
+/// [`compile_material`] after lowering: `optimize → codegen → verify` of `f`.
+pub fn compile_lowered(
+    f: Function,
+    lowered: &poxel_compiler::LowerStats,
+    options: &Options,
+) -> Result<CompiledMaterial, CompileError> {
+    let compiled = poxel_optimizer::compile_lowered(f, lowered, options);
     let program = poxel_vm::verify(compiled.program).map_err(CompileError::Unverified)?;
     Ok(CompiledMaterial {
         program,
@@ -185,42 +248,121 @@ impl SceneSession {
         }
     }
 
+    /// The optimizer's options for `options`: the scene's facts if asked for, and
+    /// `specialize_params` in the pipeline only if `specialized`.
+    fn optimizer_options(&self, options: &CompileOptions, specialized: bool) -> Options {
+        let facts = if options.scene_facts {
+            self.facts(true)
+        } else {
+            Facts::default()
+        };
+        let mut optimizer = Options {
+            facts,
+            ..options.optimizer.clone()
+        };
+        if !specialized {
+            optimizer.disable.push("specialize_params".into());
+        }
+        optimizer
+    }
+
     /// Compiles scene material `material`, specified by `spec` (the scene's, or a changed
-    /// copy of it), with `options`.
+    /// copy of it), with `options`: specialized on its parameter values with
+    /// [`Specialize::All`], else its generic program with its values as the program's own.
     pub fn compile(
         &self,
         material: usize,
         spec: &MaterialSpec,
         options: &CompileOptions,
     ) -> Result<VerifiedProgram, SceneError> {
-        let facts = if options.scene_facts {
-            self.facts(true)
-        } else {
-            Facts::default()
-        };
-        let optimizer = Options {
-            facts,
-            ..options.optimizer.clone()
-        };
+        self.compile_with(
+            material,
+            spec,
+            options,
+            options.specialize == Specialize::All,
+        )
+    }
+
+    /// Compiles scene material `material` specialized on its parameter values, whatever
+    /// `options.specialize` says (what [`Specialize::Hot`] does for a hot material).
+    pub fn specialize(
+        &self,
+        material: usize,
+        spec: &MaterialSpec,
+        options: &CompileOptions,
+    ) -> Result<VerifiedProgram, SceneError> {
+        self.compile_with(material, spec, options, true)
+    }
+
+    fn compile_with(
+        &self,
+        material: usize,
+        spec: &MaterialSpec,
+        options: &CompileOptions,
+        specialized: bool,
+    ) -> Result<VerifiedProgram, SceneError> {
         compile_material(
             &self.session,
             self.material_name(material),
             &spec.overrides,
-            &optimizer,
+            &self.optimizer_options(options, specialized),
         )
         .map(|c| c.program)
         .map_err(|e| material_error(&spec.name, e))
     }
 
-    /// Compiles every material of `scene`, in order.
+    /// Compiles every material of `scene`, in order. With [`Specialize::All`] each on its
+    /// own; else the materials are lowered, grouped by shader graph (equal generic IR but for
+    /// the parameter values), and each graph is optimized and generated once, its program
+    /// given to each of its materials with that material's parameter values.
     pub fn compile_all(
         &self,
         scene: &Scene,
         options: &CompileOptions,
     ) -> Result<Vec<VerifiedProgram>, SceneError> {
-        (scene.materials.iter().enumerate())
-            .map(|(i, spec)| self.compile(i, spec, options))
-            .collect()
+        if options.specialize == Specialize::All {
+            return (scene.materials.iter().enumerate())
+                .map(|(i, spec)| self.compile(i, spec, options))
+                .collect();
+        }
+        let optimizer = self.optimizer_options(options, false);
+        let mut graphs: std::collections::HashMap<String, VerifiedProgram> = Default::default();
+        let mut programs = Vec::with_capacity(scene.materials.len());
+        for (i, spec) in scene.materials.iter().enumerate() {
+            let failed = |e| material_error(&spec.name, e);
+            let (f, lowered) = (self.session)
+                .lower_with_stats(self.material_name(i), &spec.overrides)
+                .map_err(|d| failed(CompileError::Source(d)))?;
+            let key = graph_key(&f);
+            let generic = match graphs.get(&key) {
+                Some(p) => p,
+                None => {
+                    let c = compile_lowered(f.clone(), &lowered, &optimizer).map_err(failed)?;
+                    graphs.entry(key).or_insert(c.program)
+                }
+            };
+            let mut program = generic.clone();
+            let mut block = poxel_vm::ParamBlock::of(program.program());
+            for p in &f.params {
+                // The optimizer drops parameters nothing reads: those are not in the block.
+                if program.program().param(&p.name).is_some() {
+                    block
+                        .set(program.program(), &p.name, &p.value)
+                        .map_err(|e| SceneError::Material {
+                            material: spec.name.clone(),
+                            message: format!("parameter block (a compiler bug): {e}"),
+                        })?;
+                }
+            }
+            program
+                .set_param_values(&block)
+                .map_err(|e| SceneError::Material {
+                    material: spec.name.clone(),
+                    message: format!("parameter block (a compiler bug): {e}"),
+                })?;
+            programs.push(program);
+        }
+        Ok(programs)
     }
 
     /// Splits scene material `material` (`spec`) on its parameter `param` for the `values`
@@ -300,6 +442,22 @@ impl SceneSession {
             .chain(textures)
             .collect()
     }
+}
+
+/// What makes two lowered materials one shader graph: their IR with the parameter values and
+/// the function's name left out, and without the unused definitions (lowering leaves the
+/// constant each parameter's value came from), as text.
+fn graph_key(f: &Function) -> String {
+    let dead_code = Options {
+        passes: Some(vec!["eliminate_dead_code".into()]),
+        ..Options::default()
+    };
+    let (mut g, _) = poxel_optimizer::optimize(f.clone(), &dead_code);
+    g.name.clear();
+    for p in &mut g.params {
+        p.value.iter_mut().for_each(|x| *x = 0.0);
+    }
+    g.to_string()
 }
 
 /// `values` as three-component vectors, if every one is a plain number.
@@ -436,6 +594,130 @@ impl Prepared {
         self.renderer.set_program(material, program)
     }
 
+    /// Renders as [`Renderer::render_rows`], reporting what `--specialize` did. With
+    /// [`Specialize::Hot`] a second thread specializes meanwhile: it waits until the render
+    /// has shaded [`HOT_SHARE`] of the frame's camera samples (the first tiles), takes the
+    /// materials that shaded most of them ([`HOT_COVER`] of all, most first), compiles each
+    /// specialized and swaps it in; packets started after that run it. The pixels are the
+    /// same, bit for bit, whatever program shades them.
+    pub fn render_rows(
+        &self,
+        opts: &crate::RenderOptions,
+        sink: impl FnMut(&[[f32; 3]]) -> Result<(), SceneError> + Send,
+    ) -> Result<crate::render::Stats, SceneError> {
+        let mut programs: Vec<&poxel_vm::Program> = Vec::new();
+        for m in &self.renderer.materials {
+            let code = m.program.program();
+            if !programs
+                .iter()
+                .any(|p| p.code == code.code && p.consts == code.consts)
+            {
+                programs.push(code);
+            }
+        }
+        let mut report = crate::render::SpecializationStats {
+            strategy: self.options.specialize.name().into(),
+            programs: programs.len(),
+            compile_seconds: self.compile_seconds,
+            ..Default::default()
+        };
+        let mut stats = if self.options.specialize == Specialize::Hot {
+            let plan = self.renderer.plan(opts)?;
+            let samples = plan.width as u64 * (plan.y1 - plan.y0) as u64 * plan.spp as u64;
+            let done = std::sync::atomic::AtomicBool::new(false);
+            let start = Instant::now();
+            let (stats, hot) = std::thread::scope(|s| {
+                let specializer = s.spawn(|| self.specialize_hot(samples, &done, start));
+                let stats = self.renderer.render_rows(opts, sink);
+                done.store(true, std::sync::atomic::Ordering::Relaxed);
+                (stats, specializer.join())
+            });
+            let hot = hot.map_err(|_| SceneError::Material {
+                material: "(specialization)".into(),
+                message: "the specializing thread panicked (a compiler bug)".into(),
+            })??;
+            (
+                report.specialized,
+                report.background_seconds,
+                report.first_swap,
+            ) = hot;
+            stats?
+        } else {
+            self.renderer.render_rows(opts, sink)?
+        };
+        stats.specialization = Some(report);
+        Ok(stats)
+    }
+
+    /// The specializing thread of [`Prepared::render_rows`]: (materials specialized, seconds
+    /// compiling them, seconds from `start` to the first swap).
+    fn specialize_hot(
+        &self,
+        samples: u64,
+        done: &std::sync::atomic::AtomicBool,
+        start: Instant,
+    ) -> Result<(usize, f64, f64), SceneError> {
+        use std::sync::atomic::Ordering::Relaxed;
+        let materials = &self.renderer.materials;
+        let shaded = || {
+            materials
+                .iter()
+                .map(|m| m.shaded.load(Relaxed))
+                .sum::<u64>()
+        };
+        let wanted = ((samples as f64 * HOT_SHARE) as u64).max(1);
+        while shaded() < wanted {
+            if done.load(Relaxed) {
+                return Ok((0, 0.0, 0.0));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        let mut by_samples: Vec<(u64, usize)> = (materials.iter().enumerate())
+            .map(|(i, m)| (m.shaded.load(Relaxed), i))
+            .filter(|&(n, i)| n > 0 && materials[i].specialized.get().is_none())
+            .collect();
+        by_samples.sort_by(|a, b| b.cmp(a));
+        let total: u64 = by_samples.iter().map(|(n, _)| n).sum();
+        let (mut covered, mut count, mut compiling, mut first_swap) = (0u64, 0, 0.0, 0.0);
+        for (n, m) in by_samples {
+            if done.load(Relaxed) || covered as f64 >= HOT_COVER * total as f64 {
+                break;
+            }
+            covered += n;
+            let generic = &materials[m];
+            let spec = &self.renderer.scene.materials[m];
+            let t = Instant::now();
+            let program = self.session.specialize(m, spec, &self.options)?;
+            compiling += t.elapsed().as_secs_f64();
+            // Specialization only removes code: the textures are the generic program's.
+            if program.program().textures != generic.program.program().textures {
+                continue;
+            }
+            let fast = Material::new(
+                spec.name.clone(),
+                program,
+                spec.fields.clone(),
+                generic.textures.clone(),
+            );
+            if generic.specialized.set(Box::new(fast)).is_ok() {
+                count += 1;
+                if count == 1 {
+                    first_swap = start.elapsed().as_secs_f64();
+                }
+            }
+        }
+        Ok((count, compiling, first_swap))
+    }
+
+    /// Drops the programs `--specialize hot` swapped in and the sample counts it chose them
+    /// by, so the next render starts generic again (benchmarks repeat renders).
+    pub fn reset_specialization(&mut self) {
+        for m in &mut self.renderer.materials {
+            m.specialized.take();
+            *m.shaded.get_mut() = 0;
+        }
+    }
+
     /// Recompiles every material with `options`; returns the seconds spent compiling.
     pub fn recompile(&mut self, options: CompileOptions) -> Result<f64, SceneError> {
         let start = Instant::now();
@@ -449,6 +731,14 @@ impl Prepared {
         Ok(seconds)
     }
 }
+
+/// The share of a frame's camera samples `--specialize hot` lets the generic programs shade
+/// before it chooses what to specialize (the first tiles).
+pub const HOT_SHARE: f64 = 1.0 / 32.0;
+
+/// The share of the samples shaded so far that the materials `--specialize hot` specializes
+/// account for (the hottest first).
+pub const HOT_COVER: f64 = 0.95;
 
 /// Seconds spent preparing a renderer beyond compiling.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]

@@ -56,6 +56,9 @@ pub struct Seconds {
     pub render_bound: f64,
     /// Inside the VM, summed over threads (includes the host services it calls).
     pub shade: f64,
+    /// From the start of rendering to the first finished row (with `load`: the time to the
+    /// first pixel).
+    pub first_row: f64,
 }
 
 /// What a render did, for `--stats`.
@@ -78,6 +81,27 @@ pub struct Stats {
     pub memory_bound: u64,
     /// How the radiosity solve ended, when the scene has one.
     pub radiosity: Option<RadiosityStats>,
+    /// What became of the materials' parameters (`--specialize`), when the render was made
+    /// by [`crate::prepare::Prepared::render_rows`].
+    pub specialization: Option<SpecializationStats>,
+}
+
+/// What `--specialize` did, for `--stats`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SpecializationStats {
+    /// `none`, `all` or `hot`.
+    pub strategy: String,
+    /// Distinct programs the materials started the render with.
+    pub programs: usize,
+    /// Seconds compiling before the render.
+    pub compile_seconds: f64,
+    /// Materials specialized during the render (`hot`).
+    pub specialized: usize,
+    /// Seconds the background compiles took (`hot`).
+    pub background_seconds: f64,
+    /// Seconds from the start of rendering to the first specialized program swapped in
+    /// (`hot`; 0 if none was).
+    pub first_swap: f64,
 }
 
 /// How the radiosity solve ended ([`crate::radiosity::Solution`]), for `--stats`.
@@ -263,10 +287,11 @@ impl Renderer {
             subtract(&mut delta, &before);
             (pixels, delta)
         };
-        let work = || -> Result<(FrameCost, f64, WorkerStats), SceneError> {
+        let work = || -> Result<(FrameCost, f64, f64, WorkerStats), SceneError> {
             // In the pool, as the cost pilot shades.
             let cost = self.check_frame(width, plan.height, (y0, y1), spp, threads)?;
             let start = Instant::now();
+            let mut first_row = None;
             let ahead = (AHEAD_ROWS * tiles_per_row)
                 .max(AHEAD_TILES_PER_THREAD * rayon::current_num_threads());
             let queue = TileQueue::new(total, ahead);
@@ -308,6 +333,7 @@ impl Renderer {
                                 *dst = src.to_array();
                             }
                         }
+                        first_row.get_or_insert_with(|| start.elapsed().as_secs_f64());
                         if let Err(e) = sink(&row) {
                             queue.stop();
                             return Err(e);
@@ -319,10 +345,12 @@ impl Renderer {
                 }
                 Ok(stats)
             })?;
-            Ok((cost, start.elapsed().as_secs_f64(), stats))
+            let first_row = first_row.unwrap_or(0.0);
+            Ok((cost, start.elapsed().as_secs_f64(), first_row, stats))
         };
         let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
-        let (cost, render_seconds, stats) = in_pool(opts.threads, work).map_err(bad)??;
+        let (cost, render_seconds, first_row, stats) =
+            in_pool(opts.threads, work).map_err(bad)??;
         Ok(Stats {
             seconds: Seconds {
                 load: 0.0,
@@ -331,6 +359,7 @@ impl Renderer {
                 render: render_seconds,
                 render_bound: cost.seconds,
                 shade: stats.shade.as_secs_f64(),
+                first_row,
             },
             rays: stats.rays,
             shading_samples: stats.samples.iter().sum(),
@@ -339,6 +368,7 @@ impl Renderer {
             nonfinite_materials: per_material(&self.materials, &stats.nonfinite),
             memory_bound: self.scene.limits.memory.peak(),
             radiosity: self.radiosity.as_ref().map(RadiosityStats::of),
+            specialization: None,
         })
     }
 

@@ -197,6 +197,11 @@ pub struct Material {
     /// every write of `opacity` copies a constant of at least 1 (as MTL materials with `d 1`
     /// compile to). Used by the frame-time estimate.
     pub may_be_transparent: bool,
+    /// The material specialized on its parameter values, once a background compile has made
+    /// it (`--specialize hot`): packets started after that run it instead.
+    pub specialized: std::sync::OnceLock<Box<Material>>,
+    /// Samples shaded so far (all threads), for choosing what to specialize.
+    pub shaded: std::sync::atomic::AtomicU64,
 }
 
 impl Material {
@@ -222,7 +227,14 @@ impl Material {
             services,
             traces,
             may_be_transparent,
+            specialized: std::sync::OnceLock::new(),
+            shaded: std::sync::atomic::AtomicU64::new(0),
         }
+    }
+
+    /// What shades the next packet: the specialized material once there is one, else this.
+    pub fn current(&self) -> &Material {
+        self.specialized.get().map_or(self, |m| m)
     }
 }
 
@@ -706,20 +718,18 @@ impl Renderer {
         out: &mut [Vec3],
         behind: &mut Behind,
     ) {
-        let mat = &self.materials[m];
         let width = self.packet_width;
         let mut packet = match worker.packets.pop() {
-            Some(mut p) if p.width() == width => {
-                p.bind(&mat.program);
-                p
-            }
-            _ => Packet::new(&mat.program, width).expect("packet width is checked"),
+            Some(p) if p.width() == width => p,
+            _ => Packet::new(&self.materials[m].program, width).expect("packet width is checked"),
         };
         let mut vm = worker.vms.pop().unwrap_or_default();
         vm.set_dynamic(self.dynamic);
         let mut variant_packet = None;
         let mut lanes: Vec<LaneInfo> = Vec::with_capacity(width);
         for chunk in bucket.chunks(width) {
+            // A specialized program made meanwhile takes over between packets.
+            let mat = self.materials[m].current();
             packet.bind(&mat.program);
             packet.set_len(chunk.len()).expect("chunk fits the packet");
             lanes.clear();
@@ -734,6 +744,7 @@ impl Renderer {
                     renderer: self,
                     worker,
                     material: m,
+                    shading: mat,
                     lanes: &mut lanes,
                     depth: batch.depth,
                 };
@@ -744,6 +755,8 @@ impl Renderer {
                 worker.in_vm = false;
             }
             worker.stats.samples[m] += chunk.len() as u64;
+            (self.materials[m].shaded)
+                .fetch_add(chunk.len() as u64, std::sync::atomic::Ordering::Relaxed);
             if let Some(cap) = capture.as_mut().filter(|c| c.plan.material == m) {
                 self.record(cap, &mut variant_packet, &packet, chunk, batch);
             }
@@ -893,6 +906,8 @@ struct PacketHost<'a> {
     renderer: &'a Renderer,
     worker: &'a mut Worker,
     material: usize,
+    /// The material (generic or specialized) whose program is running.
+    shading: &'a Material,
     lanes: &'a mut [LaneInfo],
     depth: u32,
 }
@@ -981,7 +996,7 @@ impl PacketHost<'_> {
         let mut trees = Vec::new();
         let mut queries = Vec::new();
         let budget = self.renderer.scene.limits.rays;
-        let traces = self.renderer.materials[self.material].traces;
+        let traces = self.shading.traces;
         for i in active.iter().take_while(|&i| i < lanes) {
             or[i] = 0.0;
             og[i] = 0.0;
@@ -1067,7 +1082,7 @@ impl Host for PacketHost<'_> {
         width: &[f32],
         out: [&mut [f32]; 4],
     ) {
-        let mat = &self.renderer.materials[self.material];
+        let mat = self.shading;
         let texture = mat
             .textures
             .get(tex as usize)

@@ -139,22 +139,24 @@ fn frames_at_o0_equal_full_renders_at_o0() {
 }
 
 #[test]
-fn a_parameter_that_selects_code_cannot_be_split() {
+fn a_parameter_that_selects_code_is_a_run_time_choice() {
+    // `illum` picks the illumination model; it is a run-time parameter like any number, so
+    // it splits: the choice lands in the per-frame part. That part holds each model's light
+    // loop with its shadow rays, so the re-shader renders each frame in full instead, and
+    // each frame equals a full render.
     let s = example("reshade.toml");
-    let values = parse_values("1,2").unwrap();
-    let err = render_varying(
-        s,
-        &CompileOptions::level(Level::O2),
-        "glossy",
-        "illum",
-        &values,
-        &small((8, 8), 1),
-    )
-    .err()
-    .expect("illum picks code at compile time")
-    .to_string();
-    assert!(err.contains("changes the structure"), "{err}");
-    assert!(err.contains("illum"), "{err}");
+    let v = vary(&s, "glossy", "illum", "1,2", Level::O2);
+    assert!(
+        matches!(
+            v.method,
+            Method::FullRenders {
+                reason: poxel_renderer::reshade::FullRenderReason::VariantCallsServices
+            }
+        ),
+        "{:?}",
+        v.method
+    );
+    assert_frames_equal_full_renders(&s, "glossy", "illum", &v, Level::O2);
 }
 
 #[test]

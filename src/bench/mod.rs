@@ -12,7 +12,7 @@ use metrics::{compare, pareto_front, ErrorMetrics};
 use plot::{write_time_error_plot, PlotPoint};
 use poxel_optimizer::Level;
 use poxel_renderer::prepare::Prepared;
-use poxel_renderer::{film, scene, RenderOptions, Renderer, SceneError};
+use poxel_renderer::{film, scene, RenderOptions, SceneError};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -130,7 +130,7 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     // otherwise the first samples of the reference's, and its error against it is too low.
     let seed = prepared.renderer.scene.settings.seed;
     prepared.renderer.scene.settings.seed = seed ^ REFERENCE_SEED;
-    let (reference, _) = render(&prepared.renderer, &options(args.reference_spp))?;
+    let (reference, _) = render(&mut prepared, &options(args.reference_spp))?;
     prepared.renderer.scene.settings.seed = seed;
 
     let mut runs = Vec::new();
@@ -140,8 +140,7 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
                 .recompile(strategy.compile_options(level))
                 .map_err(|e| e.to_string())?;
             strategy.configure(&mut prepared.renderer);
-            let renderer = &prepared.renderer;
-            let instructions = renderer
+            let instructions = (prepared.renderer)
                 .materials
                 .iter()
                 .map(|m| m.program.program().code.len())
@@ -149,7 +148,7 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
             for &spp in &args.spp {
                 let mut best: Option<(Vec<f32>, poxel_renderer::Stats)> = None;
                 for _ in 0..args.repeat.max(1) {
-                    let (image, stats) = render(renderer, &options(spp))?;
+                    let (image, stats) = render(&mut prepared, &options(spp))?;
                     if best
                         .as_ref()
                         .is_none_or(|(_, b)| stats.seconds.render < b.seconds.render)
@@ -185,14 +184,19 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     Ok(runs)
 }
 
+/// One render from scratch (what `--specialize hot` swapped in before is dropped first).
 fn render(
-    renderer: &Renderer,
+    prepared: &mut Prepared,
     options: &RenderOptions,
 ) -> Result<(Vec<f32>, poxel_renderer::Stats), String> {
-    let (film, stats) = renderer
-        .render(options)
+    prepared.reset_specialization();
+    let mut image = Vec::new();
+    let stats = prepared
+        .render_rows(options, |row| {
+            image.extend(row.iter().flatten());
+            Ok(())
+        })
         .map_err(|e: SceneError| e.to_string())?;
-    let image = film.pixels.iter().flatten().copied().collect();
     Ok((image, stats))
 }
 

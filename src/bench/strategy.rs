@@ -2,7 +2,7 @@
 
 use poxel_optimizer::{Level, Options};
 use poxel_renderer::lights::LightSampling;
-use poxel_renderer::prepare::CompileOptions;
+use poxel_renderer::prepare::{CompileOptions, Specialize};
 use poxel_renderer::sampling::SamplerKind;
 use poxel_renderer::Renderer;
 
@@ -25,6 +25,8 @@ pub struct Strategy {
     pub sampler: Option<SamplerKind>,
     /// How area lights are sampled (`None`: as the scene says).
     pub light_sampling: Option<LightSampling>,
+    /// What becomes of parameter values (`None`: the level's default).
+    pub params: Option<Specialize>,
 }
 
 impl Default for Strategy {
@@ -38,6 +40,7 @@ impl Default for Strategy {
             dynamic: true,
             sampler: None,
             light_sampling: None,
+            params: None,
         }
     }
 }
@@ -74,6 +77,10 @@ pub const STRATEGIES: &[(&str, &str)] = &[
     (
         "lights:area, lights:solid-angle",
         "area lights sampled by area or by solid angle (default: as the scene says)",
+    ),
+    (
+        "specialize:none, specialize:all, specialize:hot",
+        "generic programs with parameter blocks, every material specialized, or the hot ones during the render (default: all from -O2 on)",
     ),
     ("passes:a+b+c", "exactly the passes a, b, c in that order"),
     ("no:a+b", "the level's pipeline without the passes a and b"),
@@ -118,6 +125,10 @@ impl Strategy {
                             .parse()
                             .map_err(|e| format!("strategy `{name}`: {e}"))?,
                     );
+                } else if let Some(how) = name.strip_prefix("specialize:") {
+                    s.params = Some(Specialize::from_name(how).ok_or_else(|| {
+                        format!("strategy `{name}`: expected specialize:none, :all or :hot")
+                    })?);
                 } else if let Some(list) = name.strip_prefix("no:") {
                     s.disable = pass_list(list);
                 } else if let Some(list) = name.strip_prefix("passes:") {
@@ -149,6 +160,7 @@ impl Strategy {
         CompileOptions {
             optimizer: self.options(level),
             scene_facts: self.specialize,
+            specialize: self.params.unwrap_or(Specialize::default_for(level)),
         }
     }
 

@@ -20,7 +20,8 @@ pub use interp::{run_scalar, Isa, ScalarError, Vm};
 pub use op::{Kind, Op, Reg, Section, Services, Shape};
 pub use packet::{Packet, PacketError, DEFAULT_WIDTH, WIDTHS};
 pub use program::{
-    builtin_field, BuiltinField, FieldSlot, FieldType, Program, RegType, BUILTIN_FIELDS,
+    builtin_field, BuiltinField, FieldSlot, FieldType, ParamBlock, ParamError, ParamSlot, Program,
+    RegType, BUILTIN_FIELDS,
 };
 pub use testing::{TestHost, TestLight};
 pub use verify::{verify, VerifiedProgram, VerifyError};

@@ -4,7 +4,7 @@
 //! component of a field is one contiguous lane array and the interpreter's lane loops vectorize.
 
 use crate::op::Reg;
-use crate::program::{FieldSlot, FieldType, RegType};
+use crate::program::{FieldSlot, FieldType, ParamBlock, ParamError, ParamSlot, RegType};
 use crate::verify::VerifiedProgram;
 use thiserror::Error;
 
@@ -32,6 +32,9 @@ pub enum PacketError {
     /// The program has no such field.
     #[error("the program has no field `{0}`")]
     NoField(String),
+    /// A parameter block that does not fit the program.
+    #[error("{0}")]
+    Params(#[from] ParamError),
 }
 
 /// The register file of one packet of samples.
@@ -62,7 +65,8 @@ impl Packet {
     ///
     /// # What needs a value before a run
     ///
-    /// * **Constants**: filled here.
+    /// * **Constants** and **parameters**: filled here (the parameters with the values the
+    ///   program was compiled with; [`Packet::bind_params`] gives others).
     /// * **Fields**, read or written, in every lane: zeroed here. The host fills the fields a
     ///   program reads, but perhaps not all of them nor every lane; and a written field keeps
     ///   its pre-run value in every lane its writes skip (writes inside an `if` are masked),
@@ -89,6 +93,41 @@ impl Packet {
         }
         for &(r, v) in &p.consts {
             self.lanes_mut(r).fill(v);
+        }
+        for slot in &p.params {
+            self.fill_param(slot, &slot.value);
+        }
+    }
+
+    /// Fills the parameter registers of `program` (the program this packet is bound to) with
+    /// `block`: uniform values, the same in every lane, until the next bind.
+    pub fn bind_params(
+        &mut self,
+        program: &VerifiedProgram,
+        block: &ParamBlock,
+    ) -> Result<(), PacketError> {
+        let p = program.program();
+        let expected = p.param_components();
+        if block.values().len() != expected || self.regs.len() < p.regs.len() * self.width {
+            return Err(PacketError::Params(ParamError::Layout {
+                expected,
+                found: block.values().len(),
+            }));
+        }
+        let mut offset = 0;
+        for slot in &p.params {
+            let n = slot.ty.components();
+            self.fill_param(slot, &block.values()[offset..offset + n]);
+            offset += n;
+        }
+        Ok(())
+    }
+
+    fn fill_param(&mut self, slot: &ParamSlot, value: &[f32]) {
+        let mask = slot.ty == FieldType::Bool;
+        for (k, &x) in value.iter().enumerate() {
+            let v = if mask { mask_value(x != 0.0) } else { x };
+            self.lanes_mut(Reg(slot.reg.0 + k as u16)).fill(v);
         }
     }
 

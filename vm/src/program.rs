@@ -142,10 +142,112 @@ pub struct FieldSlot {
     pub written: bool,
 }
 
+/// A run-time parameter: registers `reg .. reg + ty.components()` hold the same value in
+/// every lane, filled when a packet is bound (the program's own [`ParamSlot::value`] by
+/// [`Packet::bind`](crate::Packet::bind), another by
+/// [`Packet::bind_params`](crate::Packet::bind_params)); the code never writes them. One
+/// program serves every material with its graph; each material has its own parameter block.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamSlot {
+    /// The parameter's name.
+    pub name: String,
+    /// Its type.
+    pub ty: FieldType,
+    /// Its first register.
+    pub reg: Reg,
+    /// The value the program was compiled with, one float per component (booleans 0 or 1).
+    pub value: Vec<f32>,
+}
+
+/// Values for the parameters of one program, one float per component in the order of
+/// [`Program::params`] (booleans 0 or 1): what [`Packet::bind_params`](crate::Packet::bind_params)
+/// fills the parameter registers with.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct ParamBlock {
+    values: Vec<f32>,
+}
+
+/// Why a parameter value was refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ParamError {
+    /// The program has no parameter of that name.
+    #[error("the program has no parameter `{0}`")]
+    NoParam(String),
+    /// The value has the wrong number of components.
+    #[error("parameter `{name}` is a {ty}: it takes {expected} values, not {found}")]
+    Components {
+        /// The parameter.
+        name: String,
+        /// Its type's name.
+        ty: &'static str,
+        /// Its component count.
+        expected: usize,
+        /// The values given.
+        found: usize,
+    },
+    /// The block was made for another program (its length differs).
+    #[error("the parameter block holds {found} values; the program's parameters take {expected}")]
+    Layout {
+        /// The program's parameter components.
+        expected: usize,
+        /// The block's.
+        found: usize,
+    },
+}
+
+impl ParamBlock {
+    /// The values `program` was compiled with.
+    pub fn of(program: &Program) -> ParamBlock {
+        ParamBlock {
+            values: program
+                .params
+                .iter()
+                .flat_map(|p| p.value.iter().copied())
+                .collect(),
+        }
+    }
+    /// Sets parameter `name` of `program` (the program this block is for) to `value`.
+    /// An integer parameter takes its value as a float; a boolean 0 or 1 (any non-zero is
+    /// true).
+    pub fn set(&mut self, program: &Program, name: &str, value: &[f32]) -> Result<(), ParamError> {
+        let mut offset = 0;
+        for p in &program.params {
+            let n = p.ty.components();
+            if p.name == name {
+                if value.len() != n {
+                    return Err(ParamError::Components {
+                        name: name.to_string(),
+                        ty: p.ty.name(),
+                        expected: n,
+                        found: value.len(),
+                    });
+                }
+                let found = self.values.len();
+                let dst = self
+                    .values
+                    .get_mut(offset..offset + n)
+                    .ok_or(ParamError::Layout {
+                        expected: program.param_components(),
+                        found,
+                    })?;
+                dst.copy_from_slice(value);
+                return Ok(());
+            }
+            offset += n;
+        }
+        Err(ParamError::NoParam(name.to_string()))
+    }
+    /// The values, in the order of the program's parameters.
+    pub fn values(&self) -> &[f32] {
+        &self.values
+    }
+}
+
 /// A bytecode program: what a compiler produces and what the VM runs once verified.
 ///
-/// Registers `0..regs.len()` hold, by convention, the fields first, then the constants, then
-/// temporaries; only `fields` and `consts` give registers a meaning, so any layout verifies.
+/// Registers `0..regs.len()` hold, by convention, the fields first, then the parameters, then
+/// the constants, then temporaries; only `fields`, `params` and `consts` give registers a
+/// meaning, so any layout verifies.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Program {
     /// The instructions.
@@ -158,6 +260,8 @@ pub struct Program {
     pub consts: Vec<(Reg, f32)>,
     /// Texture file names, indexed by the `tex` ops' slot.
     pub textures: Vec<String>,
+    /// Run-time parameters: registers filled from a parameter block, never written.
+    pub params: Vec<ParamSlot>,
 }
 
 impl Program {
@@ -166,6 +270,16 @@ impl Program {
         self.code
             .iter()
             .fold(Services::NONE, |s, op| s.union(op.service()))
+    }
+
+    /// The parameter named `name`.
+    pub fn param(&self, name: &str) -> Option<&ParamSlot> {
+        self.params.iter().find(|p| p.name == name)
+    }
+
+    /// The number of floats a parameter block of this program holds.
+    pub fn param_components(&self) -> usize {
+        self.params.iter().map(|p| p.ty.components()).sum()
     }
 
     /// The field bound under `name`.

@@ -23,7 +23,7 @@
 //! as `.sHH` in hex instead of `.N`, e.g. `add.s81 r1, r2, r3`.
 
 use crate::op::{Kind, Op};
-use crate::program::{FieldSlot, FieldType, Program, RegType};
+use crate::program::{FieldSlot, FieldType, ParamSlot, Program, RegType};
 use crate::Reg;
 use std::fmt::{self, Write as _};
 use std::str::FromStr;
@@ -89,6 +89,16 @@ pub fn write_program(program: &Program, f: &mut fmt::Formatter<'_>) -> fmt::Resu
     for &(reg, value) in &program.consts {
         write!(f, ".const r{} ", reg.0)?;
         write_f32(value, f)?;
+        f.write_char('\n')?;
+    }
+    for param in &program.params {
+        f.write_str(".param ")?;
+        write_name(&param.name, f)?;
+        write!(f, " {} r{}", param.ty.name(), param.reg.0)?;
+        for &x in &param.value {
+            f.write_char(' ')?;
+            write_f32(x, f)?;
+        }
         f.write_char('\n')?;
     }
     for (slot, path) in program.textures.iter().enumerate() {
@@ -340,6 +350,7 @@ impl Parser {
                 }
             }
             ".field" => self.field(args)?,
+            ".param" => self.param(args)?,
             ".const" => {
                 let [reg, value] = args else {
                     return Err("expected `.const rN VALUE`".into());
@@ -368,7 +379,7 @@ impl Parser {
             other => {
                 return Err(format!(
                     "unknown directive `{other}` (expected .poxel, .regs, .mask, .field, \
-                     .const or .texture)"
+                     .param, .const or .texture)"
                 ))
             }
         }
@@ -408,6 +419,42 @@ impl Parser {
             reg,
             read,
             written,
+        });
+        Ok(())
+    }
+
+    fn param(&mut self, args: &[Token]) -> Result<(), String> {
+        let [name, ty, reg, values @ ..] = args else {
+            return Err("expected `.param NAME TYPE rN VALUE…`".into());
+        };
+        let name = match name {
+            Token::Word(w) => w.to_string(),
+            Token::Quoted(s) => s.clone(),
+        };
+        let ty_name = word(ty, "a parameter type")?;
+        let ty = FieldType::from_name(ty_name).ok_or_else(|| {
+            format!(
+                "unknown parameter type `{ty_name}` (expected float, int, bool, vec2, vec3 or color)"
+            )
+        })?;
+        let reg = register(word(reg, "a register like `r5`")?)?;
+        if values.len() != ty.components() {
+            return Err(format!(
+                "a {} parameter takes {} values, found {}",
+                ty.name(),
+                ty.components(),
+                values.len()
+            ));
+        }
+        let value = values
+            .iter()
+            .map(|v| parse_f32(word(v, "a number")?))
+            .collect::<Result<Vec<f32>, String>>()?;
+        self.program.params.push(ParamSlot {
+            name,
+            ty,
+            reg,
+            value,
         });
         Ok(())
     }

@@ -165,6 +165,44 @@ pub enum Reason {
         /// The register.
         reg: u16,
     },
+    /// An op writes a parameter register.
+    WriteToParam {
+        /// The register.
+        reg: u16,
+    },
+    /// Two parameters have the same name.
+    DuplicateParam {
+        /// The parameter.
+        param: String,
+    },
+    /// A parameter's value has the wrong number of components.
+    ParamValue {
+        /// The parameter.
+        param: String,
+        /// Its type's components.
+        expected: usize,
+        /// The values given.
+        found: usize,
+    },
+    /// A parameter's registers do not exist.
+    ParamOutOfRange {
+        /// The parameter.
+        param: String,
+    },
+    /// A parameter register has the wrong class for its type.
+    ParamClass {
+        /// The parameter.
+        param: String,
+        /// The register.
+        reg: u16,
+    },
+    /// A parameter register belongs to a field, a constant or another parameter.
+    ParamOverlaps {
+        /// The parameter.
+        param: String,
+        /// The register.
+        reg: u16,
+    },
     /// A destination range overlaps a source range in a way that makes the op read a value
     /// it has already overwritten.
     SourceOverlapsDestination {
@@ -319,6 +357,27 @@ impl fmt::Display for Reason {
                 write!(f, "r{reg} is not a {} register", class_name(*expected))
             }
             WriteToConstant { reg } => write!(f, "writes constant register r{reg}"),
+            WriteToParam { reg } => write!(f, "writes parameter register r{reg}"),
+            DuplicateParam { param } => write!(f, "parameter `{param}` is declared twice"),
+            ParamValue {
+                param,
+                expected,
+                found,
+            } => write!(
+                f,
+                "parameter `{param}` has {found} values for its {expected} components"
+            ),
+            ParamOutOfRange { param } => {
+                write!(f, "the registers of parameter `{param}` are outside the register file")
+            }
+            ParamClass { param, reg } => {
+                write!(f, "register r{reg} of parameter `{param}` has the wrong class")
+            }
+            ParamOverlaps { param, reg } => write!(
+                f,
+                "register r{reg} of parameter `{param}` belongs to a field, a constant or \
+                 another parameter"
+            ),
             SourceOverlapsDestination { dst, src } => write!(
                 f,
                 "destination r{dst} overlaps source r{src} (the op would read a component it \
@@ -403,6 +462,27 @@ pub struct VerifiedProgram {
 }
 
 impl VerifiedProgram {
+    /// Makes `block` the parameter values the program binds by itself
+    /// ([`ParamSlot::value`](crate::ParamSlot), what [`Packet::bind`](crate::Packet::bind)
+    /// fills): the program of one graph, given a material's values. The code is unchanged,
+    /// so the program stays verified.
+    pub fn set_param_values(&mut self, block: &crate::ParamBlock) -> Result<(), crate::ParamError> {
+        let expected = self.program.param_components();
+        if block.values().len() != expected {
+            return Err(crate::ParamError::Layout {
+                expected,
+                found: block.values().len(),
+            });
+        }
+        let mut rest = block.values();
+        for slot in &mut self.program.params {
+            let (value, tail) = rest.split_at(slot.value.len());
+            slot.value.copy_from_slice(value);
+            rest = tail;
+        }
+        Ok(())
+    }
+
     /// The verified program.
     pub fn program(&self) -> &Program {
         &self.program
@@ -479,6 +559,7 @@ enum Owner {
     /// Field number `i`.
     Field(usize),
     Const,
+    Param(usize),
 }
 
 /// Checks the register file, fields and constants; returns the owner of every register.
@@ -556,7 +637,44 @@ fn check_layout(p: &Program) -> Result<Vec<Owner>, VerifyError> {
                     },
                 )
             }
-            Owner::Temporary => owners[r] = Owner::Const,
+            // Parameters are placed after the constants (and checked against them there).
+            Owner::Temporary | Owner::Param(_) => owners[r] = Owner::Const,
+        }
+    }
+    let mut param_names = std::collections::HashSet::new();
+    for (pi, param) in p.params.iter().enumerate() {
+        let bad = |reason| err(None, reason);
+        if !param_names.insert(param.name.as_str()) {
+            return bad(Reason::DuplicateParam {
+                param: param.name.clone(),
+            });
+        }
+        let n = param.ty.components();
+        if param.value.len() != n {
+            return bad(Reason::ParamValue {
+                param: param.name.clone(),
+                expected: n,
+                found: param.value.len(),
+            });
+        }
+        let start = param.reg.index();
+        if start + n > count {
+            return bad(Reason::ParamOutOfRange {
+                param: param.name.clone(),
+            });
+        }
+        let regs = &p.regs[start..start + n];
+        for (k, (class, owner)) in regs.iter().zip(&mut owners[start..start + n]).enumerate() {
+            let reg = (start + k) as u16;
+            if *class != param.ty.reg_type() {
+                let param = param.name.clone();
+                return bad(Reason::ParamClass { param, reg });
+            }
+            if *owner != Owner::Temporary {
+                let param = param.name.clone();
+                return bad(Reason::ParamOverlaps { param, reg });
+            }
+            *owner = Owner::Param(pi);
         }
     }
     Ok(owners)
@@ -832,6 +950,11 @@ fn check_operands(p: &Program, owners: &[Owner], op: &Op) -> Result<(), Reason> 
             if let Some(c) = (r.start..r.start + r.width).find(|&x| owners[x] == Owner::Const) {
                 return Err(Reason::WriteToConstant { reg: c as u16 });
             }
+            if let Some(c) =
+                (r.start..r.start + r.width).find(|&x| matches!(owners[x], Owner::Param(_)))
+            {
+                return Err(Reason::WriteToParam { reg: c as u16 });
+            }
         }
     }
     if let Op::Texture { tex, .. } = *op {
@@ -938,7 +1061,7 @@ fn check_assignment(p: &Program, owners: &[Owner]) -> Result<(), VerifyError> {
     let mut assigned = RegSet::new(p.regs.len());
     for (r, owner) in owners.iter().enumerate() {
         let input = match *owner {
-            Owner::Const => true,
+            Owner::Const | Owner::Param(_) => true,
             Owner::Field(fi) => p.fields[fi].read,
             Owner::Temporary => false,
         };

@@ -5,7 +5,7 @@
 mod common;
 
 use poxel_vm::text::{parse_program, TextError};
-use poxel_vm::{FieldSlot, FieldType, Kind, Op, Program, Reg, RegType, Shape};
+use poxel_vm::{FieldSlot, FieldType, Kind, Op, ParamSlot, Program, Reg, RegType, Shape};
 use proptest::prelude::*;
 
 /// `a == b`, comparing constants by their bits (NaN != NaN under `==`).
@@ -100,6 +100,20 @@ fn prints_the_documented_form() {
         ],
         consts: vec![(Reg(4), 0.5), (Reg(5), f32::from_bits(0x7fc0_0001))],
         textures: vec!["tex/wood \"2\".png".into()],
+        params: vec![
+            ParamSlot {
+                name: "base_color".into(),
+                ty: FieldType::Color,
+                reg: Reg(7),
+                value: vec![0.8, 0.5, 0.25],
+            },
+            ParamSlot {
+                name: "thin walled".into(),
+                ty: FieldType::Bool,
+                reg: Reg(13),
+                value: vec![1.0],
+            },
+        ],
     };
     let expected = "\
 .poxel 1
@@ -109,6 +123,8 @@ fn prints_the_documented_form() {
 .field \"my field\" float r3 write
 .const r4 0.5
 .const r5 0x7fc00001
+.param base_color color r7 0.8 0.5 0.25
+.param \"thin walled\" bool r13 1.0
 .texture t0 \"tex/wood \\\"2\\\".png\"
    0: add.3 r6, r0, r4.x
    1: lt r12, r0, r4
@@ -423,6 +439,19 @@ fn arbitrary_program(t: &mut common::Tape) -> Program {
             .map(|_| (Reg(t.next() as u16), f32::from_bits(t.next())))
             .collect(),
         textures: (0..t.below(3)).map(|_| arbitrary_string(t)).collect(),
+        params: (0..t.below(3))
+            .map(|_| {
+                let ty = t.pick(&types);
+                ParamSlot {
+                    name: arbitrary_string(t),
+                    ty,
+                    reg: Reg(t.next() as u16),
+                    value: (0..ty.components())
+                        .map(|_| f32::from_bits(t.next()))
+                        .collect(),
+                }
+            })
+            .collect(),
         code: (0..t.below(30)).map(|_| arbitrary_op(t)).collect(),
     }
 }

@@ -49,6 +49,10 @@ pub struct Value(pub u32);
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
 pub struct FieldId(pub u32);
 
+/// A parameter handle: an index into [`Function::params`].
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct ParamId(pub u32);
+
 /// A local variable handle: an index into [`Function::vars`].
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
 pub struct VarId(pub u32);
@@ -76,6 +80,19 @@ pub struct FieldDecl {
     pub ty: Type,
 }
 
+/// A run-time parameter of the material: a value of its parameter block, the same in every
+/// lane of a run ([`Inst::Param`]). Lowering makes one of each numeric top-level shader
+/// parameter; the optimizer's `specialize_params` replaces its reads by [`ParamDecl::value`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamDecl {
+    /// Its name (the shader parameter's, made unique within the function).
+    pub name: String,
+    /// Its type (numeric or `bool`).
+    pub ty: Type,
+    /// The material's value of it, one float per component (booleans: 0 or 1).
+    pub value: SmallVec<[f32; 4]>,
+}
+
 /// A local variable (a `let` that is assigned again, a loop counter).
 #[derive(Clone, Debug, PartialEq)]
 pub struct VarDecl {
@@ -92,6 +109,8 @@ pub enum Inst {
     Const(SmallVec<[f32; 4]>),
     /// The current contents of a field or variable.
     Load(Storage),
+    /// A parameter's value in the run's parameter block.
+    Param(ParamId),
     /// A computation over values; scalar operands of vector ops are broadcast.
     Op(Opcode, SmallVec<[Value; 3]>),
     /// Components of a value, by flat index (`.x`, `.rgb`, the parts of a light sample;
@@ -155,6 +174,8 @@ pub struct Function {
     pub name: String,
     /// The fields it uses.
     pub fields: Vec<FieldDecl>,
+    /// Its run-time parameters: the layout of its parameter block.
+    pub params: Vec<ParamDecl>,
     /// Its local variables.
     pub vars: Vec<VarDecl>,
     /// Texture files, indexed by [`Inst::Texture`]'s slot.
@@ -207,6 +228,23 @@ impl Function {
             ty,
         });
         FieldId(self.fields.len() as u32 - 1)
+    }
+    /// A new parameter named `name` (made unique: `name.1`, `name.2`, … when taken) with the
+    /// material's value `value`.
+    pub fn param(&mut self, name: &str, ty: Type, value: &[f32]) -> ParamId {
+        let taken = |n: &str, f: &Function| f.params.iter().any(|p| p.name == n);
+        let mut unique = name.to_string();
+        let mut k = 1;
+        while taken(&unique, self) {
+            unique = format!("{name}.{k}");
+            k += 1;
+        }
+        self.params.push(ParamDecl {
+            name: unique,
+            ty,
+            value: value.iter().copied().collect(),
+        });
+        ParamId(self.params.len() as u32 - 1)
     }
     /// A new variable.
     pub fn var(&mut self, name: &str, ty: Type) -> VarId {

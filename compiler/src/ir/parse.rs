@@ -1,7 +1,8 @@
 //! The IR text parser: the inverse of the printer (`Function`'s `Display`, see [`crate::ir`]).
 
 use super::{
-    Block, FieldId, Function, Inst, Opcode, ShaderId, Stmt, Storage, Value, VarDecl, VarId,
+    Block, FieldId, Function, Inst, Opcode, ParamDecl, ParamId, ShaderId, Stmt, Storage, Value,
+    VarDecl, VarId,
 };
 use crate::types::Type;
 use smallvec::SmallVec;
@@ -80,6 +81,30 @@ impl<'t> P<'t> {
                     return err(ln, format!("field `{n}` declared twice"));
                 }
                 self.f.field(n, t);
+            } else if let Some(r) = l.strip_prefix("param ") {
+                let (decl, value) = r
+                    .split_once(" = ")
+                    .ok_or(())
+                    .or_else(|_| err(ln, "expected `param NAME: TYPE = VALUE`"))?;
+                let (n, t) = name_type(ln, decl)?;
+                if self.f.params.iter().any(|p| p.name == n) {
+                    return err(ln, format!("param `{n}` declared twice"));
+                }
+                let mut c = SmallVec::<[f32; 4]>::new();
+                for a in value.split(", ") {
+                    c.push(parse_float(ln, a)?);
+                }
+                if c.len() != t.width() || !t.is_parameter() {
+                    return err(
+                        ln,
+                        format!("a `{t}` parameter has {} components", t.width()),
+                    );
+                }
+                self.f.params.push(ParamDecl {
+                    name: n.to_string(),
+                    ty: t,
+                    value: c,
+                });
             } else if let Some(r) = l.strip_prefix("var ") {
                 let (idx, rest) = r.split_once(' ').unwrap_or((r, ""));
                 if idx != format!("%{}", self.f.vars.len()) {
@@ -261,6 +286,21 @@ impl<'t> P<'t> {
                     return err(ln, "expected `load LOCATION`");
                 }
                 Inst::Load(self.storage(ln, args[0])?)
+            }
+            "param" => {
+                let p = match args[..] {
+                    [name] => self.f.params.iter().position(|p| p.name == name),
+                    _ => None,
+                };
+                match p {
+                    Some(i) => Inst::Param(ParamId(i as u32)),
+                    None => {
+                        return err(
+                            ln,
+                            format!("expected `param NAME` of a declared param, found `{rhs}`"),
+                        )
+                    }
+                }
             }
             "swizzle" => {
                 if args.len() < 2 {

@@ -26,6 +26,14 @@ impl fmt::Display for Function {
         for fd in &self.fields {
             writeln!(f, "  field {}: {}", fd.name, fd.ty)?;
         }
+        for p in &self.params {
+            write!(f, "  param {}: {} =", p.name, p.ty)?;
+            for (i, x) in p.value.iter().enumerate() {
+                f.write_str(if i == 0 { " " } else { ", " })?;
+                write_float(f, *x)?;
+            }
+            writeln!(f)?;
+        }
         for (i, v) in self.vars.iter().enumerate() {
             writeln!(f, "  var %{i} {}: {}", v.name, v.ty)?;
         }
@@ -57,6 +65,7 @@ impl Function {
                             }
                         }
                         Inst::Load(s) => write!(f, "load {}", self.storage_name(*s))?,
+                        Inst::Param(p) => write!(f, "param {}", self.params[p.0 as usize].name)?,
                         Inst::Op(op, args) => {
                             f.write_str(op.mnemonic())?;
                             for (i, a) in args.iter().enumerate() {

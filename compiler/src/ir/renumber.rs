@@ -4,7 +4,7 @@
 //! round trip and the expected-output tests rely on.
 
 use super::walk::{defined_values, for_each_stmt, for_each_stmt_mut, map_operands};
-use super::{FieldId, Function, Inst, Stmt, Storage, Value, VarId};
+use super::{FieldId, Function, Inst, ParamId, Stmt, Storage, Value, VarId};
 
 /// Renumbers `f`'s values in definition order, dropping arena entries no statement defines.
 pub fn renumber(f: &mut Function) {
@@ -33,11 +33,17 @@ pub fn renumber(f: &mut Function) {
 }
 
 /// [`renumber`]s `f` and drops the fields and variables nothing loads or stores (dead field
-/// elimination). The result prints canonically.
+/// elimination), and the parameters nothing reads. The result prints canonically.
 pub fn compact(f: &mut Function) {
     renumber(f);
     let mut field_used = vec![false; f.fields.len()];
     let mut var_used = vec![false; f.vars.len()];
+    let mut param_used = vec![false; f.params.len()];
+    for d in &f.values {
+        if let Inst::Param(p) = d.inst {
+            param_used[p.0 as usize] = true;
+        }
+    }
     let mut mark = |s: &Storage| match s {
         Storage::Field(x) => field_used[x.0 as usize] = true,
         Storage::Var(x) => var_used[x.0 as usize] = true,
@@ -58,9 +64,12 @@ pub fn compact(f: &mut Function) {
         Storage::Field(x) => Storage::Field(FieldId(field_map[x.0 as usize])),
         Storage::Var(x) => Storage::Var(VarId(var_map[x.0 as usize])),
     };
+    let param_map = dense_indices(&param_used);
     for d in &mut f.values {
-        if let Inst::Load(s) = &mut d.inst {
-            *s = remap_storage(*s);
+        match &mut d.inst {
+            Inst::Load(s) => *s = remap_storage(*s),
+            Inst::Param(p) => *p = ParamId(param_map[p.0 as usize]),
+            _ => {}
         }
     }
     for_each_stmt_mut(&mut f.body, &mut |s| {
@@ -70,6 +79,7 @@ pub fn compact(f: &mut Function) {
     });
     f.fields = keep_used(std::mem::take(&mut f.fields), &field_used);
     f.vars = keep_used(std::mem::take(&mut f.vars), &var_used);
+    f.params = keep_used(std::mem::take(&mut f.params), &param_used);
 }
 
 /// For each entry, its index among the used ones (entries not used get the next one's).

@@ -34,6 +34,16 @@ pub enum VerifyError {
         /// The value's type.
         found: Type,
     },
+    /// A parameter read has another type than the parameter.
+    #[error("param {param}: a {found} value reads a {expected} parameter")]
+    ParamType {
+        /// The parameter's name.
+        param: String,
+        /// Its type.
+        expected: Type,
+        /// The value's type.
+        found: Type,
+    },
     /// A condition is not a boolean.
     #[error("condition v{0} is not a bool")]
     Condition(u32),
@@ -111,6 +121,19 @@ fn check_block(
                     }
                     if let Inst::Load(st) = inst {
                         check_storage(f, *st)?;
+                    }
+                    if let Inst::Param(p) = inst {
+                        match f.params.get(p.0 as usize) {
+                            None => return Err(VerifyError::OutOfRange(format!("param {}", p.0))),
+                            Some(d) if d.ty != f.ty(*v) => {
+                                return Err(VerifyError::ParamType {
+                                    param: d.name.clone(),
+                                    expected: d.ty,
+                                    found: f.ty(*v),
+                                })
+                            }
+                            Some(_) => {}
+                        }
                     }
                     if let Inst::Texture(t, ..) = inst {
                         if *t as usize >= f.textures.len() {

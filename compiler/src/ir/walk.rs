@@ -9,7 +9,7 @@ use std::collections::HashMap;
 /// The values an instruction reads.
 pub fn operands(inst: &Inst) -> SmallVec<[Value; 4]> {
     match inst {
-        Inst::Const(_) | Inst::Load(_) => SmallVec::new(),
+        Inst::Const(_) | Inst::Load(_) | Inst::Param(_) => SmallVec::new(),
         Inst::Op(_, args) => args.iter().copied().collect(),
         Inst::Swizzle(a, _) => smallvec::smallvec![*a],
         Inst::Construct(args) => args.iter().copied().collect(),
@@ -20,7 +20,7 @@ pub fn operands(inst: &Inst) -> SmallVec<[Value; 4]> {
 /// Rewrites every operand of `inst` through `f`.
 pub fn map_operands(inst: &mut Inst, mut f: impl FnMut(Value) -> Value) {
     match inst {
-        Inst::Const(_) | Inst::Load(_) => {}
+        Inst::Const(_) | Inst::Load(_) | Inst::Param(_) => {}
         Inst::Op(_, args) => args.iter_mut().for_each(|a| *a = f(*a)),
         Inst::Swizzle(a, _) => *a = f(*a),
         Inst::Construct(args) => args.iter_mut().for_each(|a| *a = f(*a)),

@@ -292,6 +292,64 @@ impl<'a, 's> Lowerer<'a, 's> {
         }
     }
 
+    /// The components of `v` if it is computed from constants alone (a constant, or a
+    /// construction, swizzle or pure op of such), folded exactly as the optimizer folds;
+    /// `None` otherwise or beyond a small depth.
+    fn constant_components(&self, v: Value, depth: usize) -> Option<SmallVec<[f32; 4]>> {
+        if depth > 16 {
+            return None;
+        }
+        let d = self.f.value(v);
+        match &d.inst {
+            Inst::Const(c) => Some(c.clone()),
+            Inst::Swizzle(a, comps) => {
+                let a = self.constant_components(*a, depth + 1)?;
+                comps.iter().map(|&k| a.get(k as usize).copied()).collect()
+            }
+            Inst::Construct(parts) => {
+                let mut out = SmallVec::new();
+                for p in parts {
+                    out.extend(self.constant_components(*p, depth + 1)?);
+                }
+                Some(out)
+            }
+            Inst::Op(op, args) => {
+                let k: Option<SmallVec<[SmallVec<[f32; 4]>; 3]>> = args
+                    .iter()
+                    .map(|a| self.constant_components(*a, depth + 1))
+                    .collect();
+                let k = k?;
+                let refs: SmallVec<[&[f32]; 3]> = k.iter().map(|c| c.as_slice()).collect();
+                crate::ir::eval::eval_op(*op, &refs, d.ty.width()).map(|c| c.into_iter().collect())
+            }
+            _ => None,
+        }
+    }
+
+    /// A top-level parameter bound to a constant becomes a run-time parameter of the
+    /// function (its value the material's), so nothing folds on its value before the
+    /// optimizer's `specialize_params` (-O2) binds it.
+    fn parameterize(&mut self, name: &str, ty: Type, b: Binding<'a>) -> Binding<'a> {
+        let Binding::Val(v) = b else { return b };
+        if self.mode != Mode::Lower || !ty.is_parameter() || self.f.ty(v) != ty {
+            return b;
+        }
+        match self.constant_components(v, 0) {
+            Some(mut c) if c.len() == ty.width() => {
+                if ty == Type::Bool {
+                    c[0] = if crate::ir::eval::truth(c[0]) {
+                        1.0
+                    } else {
+                        0.0
+                    };
+                }
+                let id = self.f.param(name, ty, &c);
+                Binding::Val(self.emit(ty, Inst::Param(id)))
+            }
+            _ => b,
+        }
+    }
+
     fn const_scalar(&self, v: Value) -> Option<f32> {
         match &self.f.value(v).inst {
             Inst::Const(c) if c.len() == 1 => Some(c[0]),
@@ -863,6 +921,11 @@ impl<'a, 's> Lowerer<'a, 's> {
                 );
                 ok = false;
                 Binding::Error
+            };
+            let b = if top {
+                self.parameterize(&p.name.name, ty, b)
+            } else {
+                b
             };
             callee_env.insert_mut(p.name.name.clone(), b);
         }

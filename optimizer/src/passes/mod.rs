@@ -13,4 +13,5 @@ pub mod narrow_visibility;
 pub mod number_values;
 pub mod simplify;
 pub mod specialize_facts;
+pub mod specialize_params;
 pub mod unroll_loops;

@@ -15,6 +15,7 @@ enum Key {
     Swizzle(Value, SmallVec<[u8; 4]>, usize),
     Construct(SmallVec<[Value; 4]>, usize),
     Texture(u16, Value, Value),
+    Param(u32),
 }
 
 /// Opcodes whose operands may be swapped: `a + b == b + a`, `a * b == b * a` (IEEE, up to
@@ -37,6 +38,8 @@ fn key(f: &Function, v: Value) -> Option<Key> {
             f.ty(v) == poxel_compiler::types::Type::Bool,
         ),
         Inst::Load(_) => return None, // memory: `forward_stores` handles loads
+        // A parameter is uniform over the run: two reads are one value.
+        Inst::Param(p) => Key::Param(p.0),
         Inst::Op(op, _) if is_service(*op) => return None,
         Inst::Op(op, args) => {
             let mut args = args.clone();

@@ -11,8 +11,7 @@ use poxel_vm::Services;
 /// `sample`) and `nlights` by `Facts::light_count`.
 ///
 /// Exact given true facts: the replaced call returns exactly that constant for every lane.
-/// Material parameters need no pass: `Session::lower` binds them (and scene overrides) as
-/// constants, and `fold_constants` propagates them.
+/// Material parameters are `specialize_params`'s.
 pub fn specialize_facts(f: &mut Function, cx: &PassContext) {
     let facts = cx.facts;
     for v in defined_values(&f.body) {

@@ -163,7 +163,8 @@ fn run(f: &Function, b: &Block, env: &mut Env, vals: &mut HashMap<Value, Comps>)
                         let p: Option<Vec<Comps>> = parts.iter().map(|a| known(*a, vals)).collect();
                         p.map(|p| p.concat().into_iter().collect())
                     }
-                    Inst::Texture(..) => None,
+                    // Unknown until run time (`specialize_params` binds it first at -O2).
+                    Inst::Texture(..) | Inst::Param(_) => None,
                 };
                 if let Some(r) = r {
                     vals.insert(*v, r);
