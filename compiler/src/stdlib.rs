@@ -12,4 +12,5 @@ pub const FILES: &[(&str, &str)] = &[
     ),
     ("<std>/mtl.pxl", include_str!("../std/mtl.pxl")),
     ("<std>/pathtrace.pxl", include_str!("../std/pathtrace.pxl")),
+    ("<std>/openpbr.pxl", include_str!("../std/openpbr.pxl")),
 ];
