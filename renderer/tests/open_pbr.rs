@@ -11,9 +11,14 @@ use poxel_optimizer::Level;
 use poxel_renderer::film::Film;
 use poxel_renderer::Renderer;
 
-/// `[materials.m]` with `open_pbr_surface()` and the parameter block `params`.
+/// `[materials.NAME]` with `open_pbr_surface()` and the parameter block `params`.
 fn material(name: &str, params: &str) -> String {
-    format!("[materials.{name}]\nshader = \"open_pbr_surface()\"\nparams = {{ {params} }}\n")
+    shaded(name, "open_pbr_surface()", params)
+}
+
+/// `[materials.NAME]` with `shader` and the parameter block `params`.
+fn shaded(name: &str, shader: &str, params: &str) -> String {
+    format!("[materials.{name}]\nshader = \"{shader}\"\nparams = {{ {params} }}\n")
 }
 
 /// The F82-tint conductor Fresnel of the OpenPBR specification, in f64: Schlick's curve of
@@ -95,6 +100,11 @@ material = "gold"
 /// seen whole by an orthographic camera: the mean of the pixels well inside its disc (the rim
 /// excluded, where a pixel mixes sphere and background).
 fn furnace(params: &str, spp: u32) -> f64 {
+    furnace_of("open_pbr_surface()", params, spp)
+}
+
+/// [`furnace`] with `shader` (`open_pbr_surface()` or `path_open_pbr()`).
+fn furnace_of(shader: &str, params: &str, spp: u32) -> f64 {
     let text = format!(
         r#"
 [render]
@@ -115,7 +125,7 @@ radius = 1.0
 rings = 96
 material = "m"
 "#,
-        material("m", params)
+        shaded("m", shader, params)
     );
     let n = 48usize;
     let r = prepare(load(&text, "furnace.toml"), Level::O2);
@@ -193,9 +203,9 @@ fn white_furnace_with_the_layers_on_creates_no_energy() {
     }
 }
 
-/// The scene of the coat and level tests: three spheres of different materials under a quad
-/// light and a dim environment, a floor.
-fn spheres(mats: &[String]) -> String {
+/// The scene of the coat and level tests: spheres of `shader` with the parameter blocks
+/// `mats` under a quad light and a dim environment, a floor.
+fn spheres(shader: &str, mats: &[String]) -> String {
     let mut text = String::from(
         r#"
 [render]
@@ -226,7 +236,7 @@ material = "floor"
 "#,
     );
     for (i, m) in mats.iter().enumerate() {
-        text += &material(&format!("m{i}"), m);
+        text += &shaded(&format!("m{i}"), shader, m);
         text += &format!(
             "[[objects]]\ntype = \"sphere\"\ncenter = [{}, 0.0, 0.0]\nradius = 0.45\nrings = 24\nmaterial = \"m{i}\"\n",
             (i as f64 - (mats.len() as f64 - 1.0) / 2.0) * 1.0
@@ -255,7 +265,10 @@ fn a_coat_of_weight_zero_changes_nothing() {
             .to_string(),
     ];
     let mats: Vec<String> = coats.iter().map(|c| format!("{base}{c}")).collect();
-    let r = prepare(load(&spheres(&mats), "coat.toml"), Level::O2);
+    let r = prepare(
+        load(&spheres("open_pbr_surface()", &mats), "coat.toml"),
+        Level::O2,
+    );
     let program = |i: usize| {
         let m = r
             .materials
@@ -274,12 +287,15 @@ fn a_coat_of_weight_zero_changes_nothing() {
     }
     // The pixels of each material on the same sphere: one scene per coat, each sphere m0.
     let reference = bits(&render(&prepare(
-        load(&spheres(&mats[..1]), "coat.toml"),
+        load(&spheres("open_pbr_surface()", &mats[..1]), "coat.toml"),
         Level::O2,
     )));
     for m in &mats[1..] {
         let film = render(&prepare(
-            load(&spheres(std::slice::from_ref(m)), "coat.toml"),
+            load(
+                &spheres("open_pbr_surface()", std::slice::from_ref(m)),
+                "coat.toml",
+            ),
             Level::O2,
         ));
         assert_eq!(bits(&film), reference, "{m}");
@@ -288,7 +304,10 @@ fn a_coat_of_weight_zero_changes_nothing() {
     // the darkening; the rough coat: its GGX lobe in the light loop).
     for coat in ["coat_roughness = 0.0", "coat_roughness = 0.3"] {
         let coated = format!("{base}, coat_weight = 0.5, {coat}");
-        let rc = prepare(load(&spheres(&[coated]), "coat.toml"), Level::O2);
+        let rc = prepare(
+            load(&spheres("open_pbr_surface()", &[coated]), "coat.toml"),
+            Level::O2,
+        );
         let ops = rc
             .materials
             .iter()
@@ -316,15 +335,45 @@ fn every_exact_level_renders_the_same_pixels() {
         "base_color = [0.6, 0.4, 0.3], base_diffuse_roughness = 0.8, thin_film_weight = 1.0, thin_film_thickness = 0.4, specular_roughness = 0.2",
         "base_color = [0.2, 0.2, 0.2], emission_luminance = 2.0, emission_color = [1.0, 0.5, 0.2], geometry_opacity = 0.6",
     ];
-    for pair in sets.chunks(3) {
+    for (shader, pair) in ["open_pbr_surface()", "path_open_pbr()"]
+        .iter()
+        .flat_map(|s| sets.chunks(3).map(move |c| (*s, c)))
+    {
         let mats: Vec<String> = pair.iter().map(|s| s.to_string()).collect();
-        let text = spheres(&mats);
+        let text = spheres(shader, &mats);
         let o0 = bits(&render(&prepare(load(&text, "levels.toml"), Level::O0)));
         for level in [Level::O1, Level::O2] {
             let film = bits(&render(&prepare(load(&text, "levels.toml"), level)));
-            assert!(film == o0, "{level:?} differs from -O0 for {pair:?}");
+            assert!(
+                film == o0,
+                "{shader}: {level:?} differs from -O0 for {pair:?}"
+            );
         }
         // The image is not black: the materials did something.
         assert!(o0.iter().any(|&b| f32::from_bits(b) > 0.05));
+    }
+}
+
+#[test]
+fn path_traced_variant_agrees_with_light_sampling_in_the_furnace() {
+    // In the furnace every bounce off the convex sphere escapes to the environment, so
+    // `path_open_pbr` (light samples weighted against the lobe mixture's directions, escaping
+    // bounces against the environment light's samples) must give what light sampling alone
+    // gives: both are unbiased only if the mixture's density is the one its directions are
+    // drawn with. Rough gold, white plastic, a rough coat over red paint, velvet.
+    let cases = [
+        "base_color = [1.0, 0.766, 0.336], base_metalness = 1.0, specular_color = [0.995, 0.974, 0.747], specular_roughness = 0.3",
+        "base_color = [1.0, 1.0, 1.0], specular_roughness = 0.5",
+        "base_color = [0.7, 0.1, 0.1], specular_roughness = 0.6, coat_weight = 1.0, coat_roughness = 0.25",
+        "base_color = [0.02, 0.02, 0.02], specular_roughness = 0.8, fuzz_weight = 1.0, fuzz_color = [0.4, 0.4, 0.4]",
+    ];
+    for params in cases {
+        // Light sampling alone is the noisier estimator of glossy lobes: more samples.
+        let direct = furnace_of("open_pbr_surface()", params, 256);
+        let path = furnace_of("path_open_pbr()", params, 64);
+        assert!(
+            (path / direct - 1.0).abs() < 0.01,
+            "{params}: path traced {path}, light sampling {direct}"
+        );
     }
 }
