@@ -377,3 +377,58 @@ fn path_traced_variant_agrees_with_light_sampling_in_the_furnace() {
         );
     }
 }
+
+#[test]
+fn every_lobe_of_weight_zero_compiles_away() {
+    // Each lobe's parameters varied with its weight at 0 (and the parameters the shader
+    // ignores varied): at -O2 the program is the default material's; with the weight on it
+    // grows. Both shaders.
+    let off = [
+        "fuzz_weight = 0.0, fuzz_color = [0.1, 0.9, 0.2], fuzz_roughness = 0.9",
+        "thin_film_weight = 0.0, thin_film_thickness = 0.9, thin_film_ior = 2.0",
+        "transmission_weight = 0.0, transmission_color = [0.2, 0.3, 0.4]",
+        "emission_luminance = 0.0, emission_color = [1.0, 0.0, 0.0]",
+        "subsurface_weight = 0.0, subsurface_color = [0.1, 0.2, 0.9]",
+        "coat_weight = 0.0, coat_color = [0.5, 0.5, 0.1], coat_ior = 1.9",
+        "specular_roughness_anisotropy = 0.8, coat_roughness_anisotropy = 0.5, transmission_depth = 2.0, transmission_scatter = [0.5, 0.5, 0.5], transmission_dispersion_scale = 1.0, subsurface_radius = 3.0, subsurface_radius_scale = [0.2, 0.4, 0.6], subsurface_scatter_anisotropy = 0.3, transmission_scatter_anisotropy = 0.4, transmission_dispersion_abbe_number = 40.0",
+        "geometry_opacity = 1.0, geometry_thin_walled = false",
+    ];
+    let on = [
+        "fuzz_weight = 0.5",
+        "thin_film_weight = 0.5",
+        "transmission_weight = 0.5",
+        "emission_luminance = 1.0",
+        "base_metalness = 0.5",
+        "base_diffuse_roughness = 0.5",
+        "geometry_opacity = 0.5",
+    ];
+    for shader in ["open_pbr_surface()", "path_open_pbr()"] {
+        let mats: Vec<String> = std::iter::once("")
+            .chain(off)
+            .chain(on)
+            .map(str::to_string)
+            .collect();
+        let r = prepare(load(&spheres(shader, &mats), "lobes.toml"), Level::O2);
+        let program = |i: usize| {
+            let name = format!("m{i}");
+            let m = r.materials.iter().find(|m| m.name == name).unwrap();
+            m.program.program().clone()
+        };
+        let default = program(0);
+        for (i, params) in off.iter().enumerate() {
+            assert_eq!(
+                program(i + 1).to_string(),
+                default.to_string(),
+                "{shader}: {params} changed the -O2 program"
+            );
+        }
+        for (i, params) in on.iter().enumerate() {
+            let ops = program(1 + off.len() + i).code.len();
+            assert!(
+                ops > default.code.len(),
+                "{shader}: {params}: {ops} ops, {} without",
+                default.code.len()
+            );
+        }
+    }
+}
