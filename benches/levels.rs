@@ -7,7 +7,11 @@
 //!
 //! The materials are those of the example scenes (`examples/scenes/*.toml`), each distinct
 //! one once, compiled from the source the renderer compiles (MTL materials of OBJ files
-//! mapped to `mtl_material(…) >> mtl_illum(N)`, scene overrides applied).
+//! mapped to `mtl_material(…) >> mtl_illum(N)`, scene overrides applied) — but for the
+//! material library (`material_library.toml`, 200 materials of one `open_pbr_surface`
+//! graph), which has a summary of its own: per material, the generic program at O0 and at
+//! O2 (without `specialize_params`) against the material's specialized O2 program, and the
+//! compile time of the generic program and of each specialization.
 //!
 //! Each material is timed twice: with [`TestHost`] answering the service calls (point lights,
 //! an occluding plane), and "VM only", where a [`Recorded`] host replays the answers TestHost
@@ -48,6 +52,7 @@ fn example_materials() -> Vec<Example> {
         .expect("examples/scenes")
         .map(|e| e.expect("a directory entry").path())
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .filter(|p| p.file_name().is_some_and(|n| n != LIBRARY))
         .collect();
     files.sort();
     let mut by_source: BTreeMap<String, usize> = BTreeMap::new();
@@ -83,6 +88,9 @@ fn example_materials() -> Vec<Example> {
 }
 
 const WIDTH: usize = 64;
+
+/// The material library scene, summarized by [`library_summary`].
+const LIBRARY: &str = "material_library.toml";
 
 fn host() -> TestHost {
     TestHost::two_lights()
@@ -258,7 +266,11 @@ fn programs(e: &Example) -> Vec<(Level, VerifiedProgram, usize)> {
 /// with a [`Recorded`] host. The packet is filled once and not rebound between runs, so every
 /// run sees the same inputs (only `C` accumulates, which changes no timing).
 fn ns_per_sample(p: &VerifiedProgram, vm_only: bool) -> f64 {
-    let mut vm = Vm::new();
+    ns_per_sample_on(Vm::new(), p, vm_only)
+}
+
+/// [`ns_per_sample`] on `vm` (as configured: dynamic branch skipping or not).
+fn ns_per_sample_on(mut vm: Vm, p: &VerifiedProgram, vm_only: bool) -> f64 {
     let mut pk = packet(p);
     if vm_only {
         let mut h = Recorded::new();
@@ -374,9 +386,103 @@ fn ns_per_packet(p: &VerifiedProgram, pk: &mut Packet) -> f64 {
     time_runs(|| vm.run(p, black_box(&mut *pk), &mut h))
 }
 
+/// The `open_pbr_surface` materials of the material library: ns/sample of the generic program
+/// (O0, and O2 without `specialize_params`) and of each material's specialized O2 program,
+/// and what compiling them costs.
+fn library_summary() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples/scenes")
+        .join(LIBRARY);
+    let scene = scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let session = SceneSession::new(&scene).unwrap_or_else(|e| panic!("{e}"));
+    let generic_o2 = Options {
+        disable: vec!["specialize_params".into()],
+        ..options(Level::O2)
+    };
+    let (mut over_o0, mut over_generic, mut vm_over_o0) = (Vec::new(), Vec::new(), Vec::new());
+    let mut static_over_o0 = Vec::new();
+    let static_vm = || {
+        let mut vm = Vm::new();
+        vm.set_dynamic(false);
+        vm
+    };
+    let (mut ops, mut specialize_seconds) = ([0usize; 3], 0.0);
+    let mut generic_seconds = None;
+    for (i, spec) in scene.materials.iter().enumerate() {
+        let MaterialSource::Expr(e) = &spec.source else {
+            continue;
+        };
+        if !e.contains("open_pbr_surface") {
+            continue;
+        }
+        let name = session.material_name(i);
+        let compile = |o: &Options| {
+            let start = Instant::now();
+            let c = compile_material(session.session(), name, &spec.overrides, o)
+                .unwrap_or_else(|d| panic!("{}: {d}", spec.name));
+            (c.program, start.elapsed().as_secs_f64())
+        };
+        let (o0, _) = compile(&options(Level::O0));
+        let (g2, g2_seconds) = compile(&generic_o2);
+        let (s2, s2_seconds) = compile(&options(Level::O2));
+        generic_seconds.get_or_insert(g2_seconds);
+        specialize_seconds += s2_seconds;
+        for (k, p) in [&o0, &g2, &s2].into_iter().enumerate() {
+            ops[k] += p.program().code.len();
+        }
+        let [t0, tg, ts] = [&o0, &g2, &s2].map(|p| ns_per_sample(p, false));
+        if std::env::var_os("POXEL_LIBRARY_DETAIL").is_some() {
+            println!(
+                "{}: ops {}/{}/{} ns {t0:.1}/{tg:.1}/{ts:.1}",
+                spec.name,
+                o0.program().code.len(),
+                g2.program().code.len(),
+                s2.program().code.len()
+            );
+        }
+        over_o0.push(t0 / ts);
+        over_generic.push(tg / ts);
+        vm_over_o0.push(ns_per_sample(&o0, true) / ns_per_sample(&s2, true));
+        static_over_o0.push(
+            ns_per_sample_on(static_vm(), &o0, true) / ns_per_sample_on(static_vm(), &s2, true),
+        );
+    }
+    let n = over_o0.len();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    println!(
+        "\nmaterial library: {n} open_pbr_surface materials; VM ops per material (mean) \
+         generic O0 {} / generic O2 {} / specialized O2 {}",
+        ops[0] / n.max(1),
+        ops[1] / n.max(1),
+        ops[2] / n.max(1)
+    );
+    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    println!(
+        "specialized O2 over generic O0: mean {:.2}× (min {:.2}×, max {:.2}×; VM only {:.2}×; \
+         VM only without uniform-branch skipping {:.2}×); over generic O2: mean {:.2}× (min \
+         {:.2}×)",
+        mean(&over_o0),
+        min(&over_o0),
+        max(&over_o0),
+        mean(&vm_over_o0),
+        mean(&static_over_o0),
+        mean(&over_generic),
+        min(&over_generic)
+    );
+    println!(
+        "compile: the generic program {:.1} ms (once); one specialization {:.1} ms (mean), \
+         {:.0} ms for all {n}",
+        1e3 * generic_seconds.unwrap_or(0.0),
+        1e3 * specialize_seconds / n.max(1) as f64,
+        1e3 * specialize_seconds
+    );
+}
+
 fn bench(c: &mut Criterion) {
     let examples = example_materials();
     summary(&examples);
+    library_summary();
     reshade_summary();
     for e in &examples {
         let mut g = c.benchmark_group(format!("levels/{}", e.name));

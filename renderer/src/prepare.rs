@@ -595,11 +595,12 @@ impl Prepared {
     }
 
     /// Renders as [`Renderer::render_rows`], reporting what `--specialize` did. With
-    /// [`Specialize::Hot`] a second thread specializes meanwhile: it waits until the render
-    /// has shaded [`HOT_SHARE`] of the frame's camera samples (the first tiles), takes the
-    /// materials that shaded most of them ([`HOT_COVER`] of all, most first), compiles each
-    /// specialized and swaps it in; packets started after that run it. The pixels are the
-    /// same, bit for bit, whatever program shades them.
+    /// [`Specialize::Hot`] a second thread specializes meanwhile: once the render has shaded
+    /// [`HOT_SHARE`] of the frame's camera samples (the first tiles), it takes the material
+    /// that has shaded most samples so far and is not specialized yet, compiles it
+    /// specialized and swaps it in (packets started after that run it), and again, until the
+    /// render ends or every material seen is specialized. The pixels are the same, bit for
+    /// bit, whatever program shades them.
     pub fn render_rows(
         &self,
         opts: &crate::RenderOptions,
@@ -666,24 +667,20 @@ impl Prepared {
                 .sum::<u64>()
         };
         let wanted = ((samples as f64 * HOT_SHARE) as u64).max(1);
-        while shaded() < wanted {
-            if done.load(Relaxed) {
-                return Ok((0, 0.0, 0.0));
-            }
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
-        let mut by_samples: Vec<(u64, usize)> = (materials.iter().enumerate())
-            .map(|(i, m)| (m.shaded.load(Relaxed), i))
-            .filter(|&(n, i)| n > 0 && materials[i].specialized.get().is_none())
-            .collect();
-        by_samples.sort_by(|a, b| b.cmp(a));
-        let total: u64 = by_samples.iter().map(|(n, _)| n).sum();
-        let (mut covered, mut count, mut compiling, mut first_swap) = (0u64, 0, 0.0, 0.0);
-        for (n, m) in by_samples {
-            if done.load(Relaxed) || covered as f64 >= HOT_COVER * total as f64 {
-                break;
-            }
-            covered += n;
+        let (mut count, mut compiling, mut first_swap) = (0, 0.0, 0.0);
+        let mut tried = vec![false; materials.len()];
+        while !done.load(Relaxed) {
+            // The hottest material not yet specialized, by the samples shaded so far.
+            let hottest = (materials.iter().enumerate())
+                .filter(|&(i, _)| !tried[i])
+                .map(|(i, m)| (m.shaded.load(Relaxed), i))
+                .filter(|&(n, _)| n > 0)
+                .max();
+            let Some((_, m)) = hottest.filter(|_| shaded() >= wanted) else {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+                continue;
+            };
+            tried[m] = true;
             let generic = &materials[m];
             let spec = &self.renderer.scene.materials[m];
             let t = Instant::now();
@@ -735,10 +732,6 @@ impl Prepared {
 /// The share of a frame's camera samples `--specialize hot` lets the generic programs shade
 /// before it chooses what to specialize (the first tiles).
 pub const HOT_SHARE: f64 = 1.0 / 32.0;
-
-/// The share of the samples shaded so far that the materials `--specialize hot` specializes
-/// account for (the hottest first).
-pub const HOT_COVER: f64 = 0.95;
 
 /// Seconds spent preparing a renderer beyond compiling.
 #[derive(Copy, Clone, Debug, Default, PartialEq)]

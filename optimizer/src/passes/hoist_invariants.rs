@@ -1,7 +1,10 @@
 //! Code motion: pure computations inside an `if` or a loop whose operands come from outside
-//! move before it, where value numbering can share them (`kd / π` of every light).
+//! move before it, where value numbering can share them (`kd / π` of every light). Not out of
+//! an `if` on a uniform condition (one computed from parameters and constants alone): every
+//! lane takes the same side, so the VM skips the other for the whole packet, and code moved
+//! out of it would run for nothing — the lobes of weight 0 of a generic program.
 
-use crate::walk::{is_pure, operands, rebuild, stored_storages};
+use crate::walk::{is_pure, operands, rebuild, stored_storages, uniform_values};
 use crate::PassContext;
 use poxel_compiler::ir::{Block, Function, Stmt, Storage, Value};
 use std::collections::HashSet;
@@ -15,8 +18,10 @@ use std::collections::HashSet;
 /// it. A loop that runs zero times or a branch no lane takes now computes a value nobody
 /// reads, which costs time only.
 pub fn hoist_invariants(f: &mut Function, _cx: &PassContext) {
+    let uniform = uniform_values(f);
     let body = std::mem::take(&mut f.body);
     f.body = rebuild(f, body, &mut |f, s, out| match s {
+        Stmt::If { cond, .. } if uniform[cond.0 as usize] => out.push(s),
         Stmt::If {
             cond,
             then,
