@@ -169,6 +169,7 @@ fn stats(name: &str, level: u8, compiled: &CompiledMaterial) -> serde_json::Valu
                 "instructions_before": p.instructions_before,
                 "instructions_after": p.instructions_after,
                 "shaders_removed": p.shaders_removed,
+                "params_bound": p.params_bound,
                 "seconds": p.seconds,
             })
         })
@@ -180,6 +181,7 @@ fn stats(name: &str, level: u8, compiled: &CompiledMaterial) -> serde_json::Valu
         "instructions": p.code.len(),
         "registers": p.reg_count(),
         "constants": p.consts.len(),
+        "params": p.params.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),
         "fields_read": names(|s| s.read),
         "fields_written": names(|s| s.written),
         "host_calls": host_calls,

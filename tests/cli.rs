@@ -392,3 +392,36 @@ fn light_sampling_is_chosen_on_the_command_line_and_bad_names_exit_2() {
         "{e}"
     );
 }
+
+#[test]
+fn specialize_chooses_the_strategy_reports_it_and_keeps_the_pixels() {
+    let dir = scratch();
+    let render = |args: &[&str]| {
+        run(poxel(dir.path())
+            .args(["render", "scene.toml", "--spp", "2", "--stats"])
+            .args(args))
+    };
+    let mut images = Vec::new();
+    for how in ["none", "all", "hot"] {
+        let out = format!("{how}.png");
+        let o = render(&["--specialize", how, "-o", &out]);
+        assert!(o.status.success(), "{how}: {}", stderr(&o));
+        let stats: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(stats["specialization"]["strategy"], how, "{stats}");
+        images.push(std::fs::read(dir.path().join(out)).unwrap());
+    }
+    assert!(
+        images.iter().all(|i| *i == images[0]),
+        "the strategies differ"
+    );
+    // Specialization is an -O2 pass: asked for at -O0 it is bad input, and so is a typo.
+    for args in [
+        &["-O0", "--specialize", "all"][..],
+        &["--specialize", "some"][..],
+    ] {
+        let o = render(&[args, &["-o", "bad.png"]].concat());
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("specialize"), "{}", stderr(&o));
+        assert!(!dir.path().join("bad.png").exists());
+    }
+}

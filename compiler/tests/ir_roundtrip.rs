@@ -74,6 +74,21 @@ fn random_function(seed: u64) -> Function {
     for i in 0..g.below(4) {
         f.shader_instance(&format!("shader_{i}"));
     }
+    for i in 0..g.below(4) {
+        let ty = [
+            Type::Float,
+            Type::Int,
+            Type::Bool,
+            Type::Vec2,
+            Type::Vec3,
+            Type::Color,
+        ][g.below(6)];
+        let value: Vec<f32> = (0..ty.width())
+            .map(|_| FLOATS[g.below(FLOATS.len())])
+            .collect();
+        // Two parameters of one name get unique names (`p0`, `p0.1`).
+        f.param(&format!("p{}", i / 2), ty, &value);
+    }
     let mut live: Vec<Value> = Vec::new();
     f.body = block(&mut g, &mut f, &mut live, 0);
     // Random provenance on values (stores get theirs when made).
@@ -109,6 +124,12 @@ fn block(g: &mut Gen, f: &mut Function, live: &mut Vec<Value>, depth: usize) -> 
                     })
                     .collect();
                 let v = f.add_value(ty, Inst::Const(c));
+                b.push(Stmt::Def(v));
+                live.push(v);
+            }
+            2 if !f.params.is_empty() && g.below(3) == 0 => {
+                let p = g.below(f.params.len());
+                let v = f.add_value(f.params[p].ty, Inst::Param(ir::ParamId(p as u32)));
                 b.push(Stmt::Def(v));
                 live.push(v);
             }

@@ -73,7 +73,7 @@ pub enum Specialize {
     All,
     /// Generic programs first; the materials that take most of the shading samples of the
     /// first part of the render are specialized meanwhile, each swapped in between packets
-    /// once compiled ([`Prepared::render_specializing`]).
+    /// once compiled ([`Prepared::render_rows`]).
     Hot,
 }
 

@@ -80,7 +80,7 @@ pub const STRATEGIES: &[(&str, &str)] = &[
     ),
     (
         "specialize:none, specialize:all, specialize:hot",
-        "generic programs with parameter blocks, every material specialized, or the hot ones during the render (default: all from -O2 on)",
+        "generic programs with parameter blocks, every material specialized, or the hot ones during the render (from -O2; below, programs are generic)",
     ),
     ("passes:a+b+c", "exactly the passes a, b, c in that order"),
     ("no:a+b", "the level's pipeline without the passes a and b"),
@@ -160,7 +160,11 @@ impl Strategy {
         CompileOptions {
             optimizer: self.options(level),
             scene_facts: self.specialize,
-            specialize: self.params.unwrap_or(Specialize::default_for(level)),
+            // `specialize_params` is an -O2 pass: below, every program is generic.
+            specialize: match self.params {
+                Some(s) if level >= Level::O2 => s,
+                _ => Specialize::default_for(level),
+            },
         }
     }
 
