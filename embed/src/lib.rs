@@ -31,6 +31,71 @@
 //! assert!(c.iter().all(|x| x.is_finite() && *x > 0.0));
 //! ```
 //!
+//! # Parameter blocks: generic or specialized
+//!
+//! Lowering makes every numeric, colour, vector, `int` and `bool` parameter of the material's
+//! top-level shader calls a *run-time parameter* of the program ([`Shader::param_slots`]),
+//! read from registers a packet fills with a parameter block. By default (`-O2`/`-O3`) the
+//! optimizer's `specialize_params` folds the request's values into the code: the fastest
+//! program, one compile per set of values, and no run-time parameters left. A request with
+//! [`Request::generic()`] keeps them (at `-O0`/`-O1` every program is generic anyway): one
+//! program for every material of the graph, each packet given its material's values with
+//! [`ShaderPacket::set_param`]. Either way the results are the same, bit for bit, up to
+//! `-O2` (at `-O3`, whose approximations may treat a folded constant otherwise than a
+//! run-time value, within its error budget):
+//!
+//! ```
+//! use poxel_embed::{Level, Request, Session, Value, Vm};
+//! use poxel_embed::testing::TestHost;
+//!
+//! let mut session = Session::new();
+//! session
+//!     .add_source("scene.pxl", "material plastic = checker(4.0) >> shadowed(lambert());")
+//!     .unwrap();
+//! // One generic program for every colour pair...
+//! let generic = session
+//!     .compile("plastic", &Request::new(Level::O2).generic(true))
+//!     .unwrap();
+//! assert!(!generic.is_specialized());
+//! assert!(generic.param_slot("a").is_some() && generic.param_slot("scale").is_some());
+//!
+//! let shade = |shader: &poxel_embed::Shader, values: &[(&str, [f32; 3])]| {
+//!     let mut packet = shader.packet(8).unwrap();
+//!     for (name, value) in values {
+//!         packet.set_param(name, value).unwrap(); // stays for later runs of this packet
+//!     }
+//!     for lane in 0..8 {
+//!         packet.set("P", lane, &[lane as f32 * 0.3, 0.0, 0.0]).unwrap();
+//!         packet.set("N", lane, &[0.0, 1.0, 0.0]).unwrap();
+//!         packet.set("uv", lane, &[lane as f32 / 8.0, 0.3]).unwrap();
+//!     }
+//!     let mut host = TestHost::two_lights();
+//!     shader.run(&mut Vm::new(), &mut packet, &mut host).unwrap();
+//!     (0..8).flat_map(|lane| packet.get("C", lane).unwrap()).collect::<Vec<f32>>()
+//! };
+//! let red = [("a", [0.9, 0.1, 0.1]), ("b", [0.2, 0.0, 0.0])];
+//! let blue = [("a", [0.1, 0.2, 0.9]), ("b", [0.0, 0.0, 0.3])];
+//! let (generic_red, generic_blue) = (shade(&generic, &red), shade(&generic, &blue));
+//! assert_ne!(generic_red, generic_blue);
+//!
+//! // ...gives the bits of each material compiled specialized on its values.
+//! for (values, generic_result) in [(&red, &generic_red), (&blue, &generic_blue)] {
+//!     let mut request = Request::new(Level::O2);
+//!     for (name, value) in values.iter() {
+//!         request.set_param(name, Value::Vec3(*value));
+//!     }
+//!     let specialized = session.compile("plastic", &request).unwrap();
+//!     assert!(specialized.is_specialized() && specialized.param_slots().is_empty());
+//!     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+//!     assert_eq!(bits(&shade(&specialized, &[])), bits(generic_result));
+//! }
+//! ```
+//!
+//! Choose generic when values change often (an editor, a material library shaded from one
+//! graph, parameters animated per frame) or when compile time counts (many materials, time to
+//! first pixel); choose specialized for the materials that take most of the shading time once
+//! their values are fixed (the specialized program skips what the values switch off).
+//!
 //! Bad input is an [`EmbedError`], never a panic: source with errors (the rendered
 //! diagnostics), an unknown material or parameter, a field the program does not have, a lane
 //! outside the packet, a value with the wrong number of components, a packet of another
@@ -53,7 +118,9 @@ use std::sync::Arc;
 pub use poxel_compiler::{builder, Type, Value};
 pub use poxel_optimizer::{Facts, Level};
 pub use poxel_vm::host::{LaneMask, Vec3Lanes, Vec3LanesMut};
-pub use poxel_vm::{testing, FieldSlot, FieldType, Host, Services, Vm, DEFAULT_WIDTH, WIDTHS};
+pub use poxel_vm::{
+    testing, FieldSlot, FieldType, Host, ParamBlock, ParamSlot, Services, Vm, DEFAULT_WIDTH, WIDTHS,
+};
 
 /// What can go wrong between source and shaded samples.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -105,6 +172,36 @@ pub enum EmbedError {
         /// The packet's width.
         width: usize,
     },
+    /// A run-time parameter the shader does not have (and its material never had).
+    #[error("shader `{material}` has no run-time parameter `{name}` (its parameters: {known})")]
+    NoParam {
+        /// The shader's material.
+        material: String,
+        /// The name asked for.
+        name: String,
+        /// The names it has, comma-separated (`none` if none).
+        known: String,
+    },
+    /// A parameter of the material that the shader folded into its code: it was compiled
+    /// specialized (`-O2`/`-O3` without [`Request::generic()`]).
+    #[error(
+        "parameter `{name}` of `{material}` was compiled specialized (its value is folded into \
+         the program); request a generic program to vary it"
+    )]
+    Specialized {
+        /// The shader's material.
+        material: String,
+        /// The parameter.
+        name: String,
+    },
+    /// A parameter value of the wrong type, number of components or range.
+    #[error("parameter `{name}` {problem}")]
+    ParamValue {
+        /// The parameter.
+        name: String,
+        /// What is wrong, e.g. "is a color (3 components); 2 given".
+        problem: String,
+    },
     /// A packet made by another shader.
     #[error("the packet was made for shader `{packet}`, not for `{shader}`")]
     WrongShader {
@@ -116,16 +213,23 @@ pub enum EmbedError {
 }
 
 /// How to compile a material: the level, the scene facts the optimizer may specialize on
-/// (from `-O2`), and the values of the material's top-level parameters (folded into the
-/// program; a parameter left out keeps its default).
+/// (from `-O2`), the values of the material's top-level parameters (a parameter left out
+/// keeps its default) and whether the program is specialized on them (the default from
+/// `-O2`: folded into the code) or generic (they stay run-time parameters, set per packet).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Request {
     /// The optimization level (`O1`/`O2` are exact: the same bits as `O0`).
     pub level: Level,
     /// What the embedder knows about its scene (all optional).
     pub facts: Facts,
-    /// Parameter values by name.
+    /// Parameter values by name: string (file) parameters and shader arguments are always
+    /// compiled in; the others are folded into a specialized program and are the initial
+    /// values of a generic one's parameters.
     pub params: Vec<(String, Value)>,
+    /// Keep the run-time parameters: at `-O2`/`-O3` the pipeline runs without
+    /// `specialize_params`; at `-O0`/`-O1`, where programs are always generic, it changes
+    /// nothing. False by default.
+    pub generic: bool,
 }
 
 impl Request {
@@ -135,6 +239,20 @@ impl Request {
             level,
             ..Request::default()
         }
+    }
+
+    /// Asks for a generic program (`true`: parameters stay run-time parameters, see
+    /// [`Request::generic()`](struct.Request.html#structfield.generic)) or a specialized one
+    /// (`false`, the default).
+    pub fn generic(mut self, generic: bool) -> Request {
+        self.generic = generic;
+        self
+    }
+
+    /// True if the program will be specialized on the parameter values: `-O2`/`-O3` and not
+    /// `generic`.
+    pub fn specializes(&self) -> bool {
+        self.level >= Level::O2 && !self.generic
     }
 
     /// Sets parameter `name` to `value` (replacing an earlier value of it).
@@ -207,22 +325,36 @@ impl Session {
     /// Compiles `material` as `request` asks — lower, optimize, generate bytecode, verify —
     /// or gives the shader compiled before for the same request.
     pub fn compile(&mut self, material: &str, request: &Request) -> Result<Shader, EmbedError> {
-        let options = Options {
+        let mut options = Options {
             facts: request.facts.clone(),
             ..Options::level(request.level)
         };
+        if request.generic && request.level >= Level::O2 {
+            options.disable.push("specialize_params".to_string());
+        }
         let key = SpecializationKey::new(material, &request.params, &options);
         if let Some(shader) = self.shaders.get(&key) {
             return Ok(shader.clone());
         }
-        let compiled = poxel_optimizer::compile(&self.session, material, &request.params, &options)
+        // `poxel_optimizer::compile`, keeping the lowered function's parameters.
+        let (lowered, stats) = self
+            .session
+            .lower_with_stats(material, &request.params)
             .map_err(|d| EmbedError::Compile(d.render(false)))?;
+        let material_params = lowered
+            .params
+            .iter()
+            .filter_map(|p| Some((p.name.clone(), p.ty.field_type()?)))
+            .collect();
+        let compiled = poxel_optimizer::compile_lowered(lowered, &stats, &options);
         let program = poxel_vm::verify(compiled.program).map_err(EmbedError::Verify)?;
         let shader = Shader(Arc::new(ShaderData {
             id: NEXT_SHADER.fetch_add(1, Ordering::Relaxed),
             material: material.to_string(),
             level: request.level,
+            specialized: request.specializes(),
             params: request.params.clone(),
+            material_params,
             program,
         }));
         self.shaders.insert(key, shader.clone());
@@ -242,7 +374,9 @@ struct ShaderData {
     id: u64,
     material: String,
     level: Level,
+    specialized: bool,
     params: Vec<(String, Value)>,
+    material_params: Vec<(String, FieldType)>,
     program: VerifiedProgram,
 }
 
@@ -257,9 +391,43 @@ impl Shader {
         self.0.level
     }
 
-    /// The parameter values it was specialized on (the others have their defaults).
+    /// The parameter values the request set (the others have their defaults): what a
+    /// specialized shader was specialized on, and the initial values of a generic one's
+    /// run-time parameters ([`Shader::param_slots`] holds those as numbers).
     pub fn params(&self) -> &[(String, Value)] {
         &self.0.params
+    }
+
+    /// True if the parameter values are folded into the code (`-O2`/`-O3` without
+    /// [`Request::generic()`]): the program has no run-time parameters left to set.
+    pub fn is_specialized(&self) -> bool {
+        self.0.specialized
+    }
+
+    /// The program's run-time parameters: name (unique in the program: `kd`, `kd.1`, … when
+    /// two calls have one of the same name), type, first register and the value a new packet
+    /// starts with (one float per component, booleans 0 or 1). Empty for a specialized
+    /// shader; a generic one at `-O2`/`-O3` drops the parameters its code does not read.
+    pub fn param_slots(&self) -> &[ParamSlot] {
+        &self.0.program.program().params
+    }
+
+    /// The run-time parameter named `name`.
+    pub fn param_slot(&self, name: &str) -> Option<&ParamSlot> {
+        self.0.program.program().param(name)
+    }
+
+    /// The run-time parameters of the material's graph as lowering made them, before any
+    /// optimization: name and type. A generic program has each of them in
+    /// [`Shader::param_slots`] (but those it does not read at `-O2`/`-O3`), a specialized one
+    /// none.
+    pub fn material_params(&self) -> &[(String, FieldType)] {
+        &self.0.material_params
+    }
+
+    /// The values a new packet's parameters start with, as a block.
+    pub fn param_block(&self) -> ParamBlock {
+        ParamBlock::of(self.0.program.program())
     }
 
     /// The verified bytecode.
@@ -294,6 +462,7 @@ impl Shader {
         Ok(ShaderPacket {
             packet: Packet::new(&self.0.program, width)?,
             shader: self.clone(),
+            block: None,
         })
     }
 
@@ -316,12 +485,46 @@ impl Shader {
     }
 }
 
+/// `value` checked for a parameter of type `ty`: its components, an `int` integral and at
+/// most 2^24 in magnitude, a `bool` 0 or 1.
+fn checked_value(name: &str, ty: FieldType, value: &[f32]) -> Result<Vec<f32>, EmbedError> {
+    let expected = ty.components();
+    if value.len() != expected {
+        return Err(EmbedError::ParamValue {
+            name: name.to_string(),
+            problem: format!(
+                "is a {} ({expected} component{}); {} given",
+                ty.name(),
+                if expected == 1 { "" } else { "s" },
+                value.len()
+            ),
+        });
+    }
+    match ty {
+        FieldType::Int => {
+            let x = value[0];
+            if x.fract() != 0.0 || !(-16_777_216.0..=16_777_216.0).contains(&x) {
+                return Err(EmbedError::ParamValue {
+                    name: name.to_string(),
+                    problem: format!("is an int; {x} is not an integer of at most 2^24"),
+                });
+            }
+            Ok(vec![x])
+        }
+        FieldType::Bool => Ok(vec![if value[0] != 0.0 { 1.0 } else { 0.0 }]),
+        _ => Ok(value.to_vec()),
+    }
+}
+
 /// The samples of one packet for one [`Shader`]: fields set and read by name, lane by lane or
-/// a component's lanes at once.
+/// a component's lanes at once, and the values of the shader's run-time parameters for its
+/// runs (the shader's own until [`ShaderPacket::set_param`]).
 #[derive(Clone, Debug)]
 pub struct ShaderPacket {
     packet: Packet,
     shader: Shader,
+    /// The parameter values set on this packet, if any (else the shader's own).
+    block: Option<ParamBlock>,
 }
 
 impl ShaderPacket {
@@ -350,9 +553,129 @@ impl ShaderPacket {
         Ok(self.packet.set_len(len)?)
     }
 
-    /// Zeroes every field for the next samples (what [`Shader::packet`] starts with).
+    /// Zeroes every field for the next samples (what [`Shader::packet`] starts with). The
+    /// parameter values set with [`ShaderPacket::set_param`] stay.
     pub fn clear(&mut self) {
-        self.packet.bind(&self.shader.0.program);
+        let program = &self.shader.0.program;
+        self.packet.bind(program);
+        if let Some(block) = &self.block {
+            self.packet
+                .bind_params(program, block)
+                .expect("the block was made for this program");
+        }
+    }
+
+    /// Sets run-time parameter `name` to `value`, one number per component of its type (an
+    /// `int` an integer of at most 2^24 in magnitude; a `bool` non-zero for true), for every
+    /// lane and every later run of this packet, until [`ShaderPacket::reset_params`].
+    ///
+    /// Errors: [`EmbedError::Specialized`] for a parameter the shader folded into its code,
+    /// [`EmbedError::NoParam`] for a name that is no run-time parameter of the material,
+    /// [`EmbedError::ParamValue`] for the wrong number of components or an `int` that is not
+    /// one. A parameter of the material that a generic program at `-O2`/`-O3` does not read
+    /// (so no value of it changes a result) is checked and then ignored.
+    pub fn set_param(&mut self, name: &str, value: &[f32]) -> Result<(), EmbedError> {
+        let ty = self.param_type(name)?;
+        let value = checked_value(name, ty, value)?;
+        let program = &self.shader.0.program;
+        if program.program().param(name).is_none() {
+            return Ok(()); // not read by the code
+        }
+        let block = self
+            .block
+            .get_or_insert_with(|| ParamBlock::of(program.program()));
+        block
+            .set(program.program(), name, &value)
+            .expect("the parameter and its components are checked");
+        self.packet
+            .bind_params(program, block)
+            .expect("the block was made for this program");
+        Ok(())
+    }
+
+    /// As [`ShaderPacket::set_param`], from a typed value: [`Value::Float`] for a `float`,
+    /// [`Value::Int`] for an `int`, [`Value::Bool`] for a `bool`, [`Value::Vec2`] for a `vec2`,
+    /// [`Value::Vec3`] for a `vec3` or a `color`; anything else is [`EmbedError::ParamValue`].
+    pub fn set_param_value(&mut self, name: &str, value: &Value) -> Result<(), EmbedError> {
+        let ty = self.param_type(name)?;
+        let numbers: Vec<f32> = match (value, ty) {
+            (Value::Float(x), FieldType::Float) => vec![*x],
+            (Value::Int(n), FieldType::Int) => vec![*n as f32],
+            (Value::Bool(b), FieldType::Bool) => vec![f32::from(u8::from(*b))],
+            (Value::Vec2(v), FieldType::Vec2) => v.to_vec(),
+            (Value::Vec3(v), FieldType::Vec3 | FieldType::Color) => v.to_vec(),
+            _ => {
+                return Err(EmbedError::ParamValue {
+                    name: name.to_string(),
+                    problem: format!("is a {}; {value:?} given", ty.name()),
+                })
+            }
+        };
+        self.set_param(name, &numbers)
+    }
+
+    /// The value of run-time parameter `name` this packet's runs use, one float per
+    /// component (booleans 0 or 1). Errors as [`ShaderPacket::set_param`]; a parameter the
+    /// code does not read has no value ([`EmbedError::NoParam`]).
+    pub fn param(&self, name: &str) -> Result<Vec<f32>, EmbedError> {
+        self.param_type(name)?;
+        let program = self.shader.0.program.program();
+        let mut offset = 0;
+        for slot in &program.params {
+            let n = slot.ty.components();
+            if slot.name == name {
+                return Ok(match &self.block {
+                    Some(block) => block.values()[offset..offset + n].to_vec(),
+                    None => slot.value.clone(),
+                });
+            }
+            offset += n;
+        }
+        Err(self.no_param(name))
+    }
+
+    /// Gives every run-time parameter the shader's own value again (as a new packet has).
+    pub fn reset_params(&mut self) {
+        if self.block.take().is_some() {
+            let program = &self.shader.0.program;
+            self.packet
+                .bind_params(program, &ParamBlock::of(program.program()))
+                .expect("the shader's own block fits it");
+        }
+    }
+
+    /// The type of run-time parameter `name` of the material, or why it has none to set.
+    fn param_type(&self, name: &str) -> Result<FieldType, EmbedError> {
+        let shader = &self.shader.0;
+        if let Some(slot) = shader.program.program().param(name) {
+            return Ok(slot.ty);
+        }
+        match shader.material_params.iter().find(|(n, _)| n == name) {
+            Some(_) if shader.specialized => Err(EmbedError::Specialized {
+                material: shader.material.clone(),
+                name: name.to_string(),
+            }),
+            Some(&(_, ty)) => Ok(ty),
+            None => Err(self.no_param(name)),
+        }
+    }
+
+    fn no_param(&self, name: &str) -> EmbedError {
+        let names: Vec<&str> = self
+            .shader
+            .param_slots()
+            .iter()
+            .map(|p| p.name.as_str())
+            .collect();
+        EmbedError::NoParam {
+            material: self.shader.material().to_string(),
+            name: name.to_string(),
+            known: if names.is_empty() {
+                "none".to_string()
+            } else {
+                names.join(", ")
+            },
+        }
     }
 
     /// The packet's register file (for a [`Vm`] run by hand and for inspection).
