@@ -9,6 +9,14 @@
  * pxl_packet_new, pxl_packet_set_lanes / pxl_packet_set, pxl_run with your callbacks,
  * pxl_packet_get_lanes / pxl_packet_get; free everything with the pxl_*_free functions.
  *
+ * Parameter blocks: pxl_compile specializes a program on its parameter values at -O2/-O3
+ * (folded into the code: fastest, one compile per material). pxl_compile_generic keeps the
+ * numeric, vector, colour, int and bool parameters as run-time parameters
+ * (pxl_program_param_slot*): one program for every material of a graph, each packet given
+ * its material's values with pxl_packet_set_param (they stay for later runs, through
+ * pxl_packet_clear, until pxl_packet_reset_params). Both give the same bits. Setting a
+ * parameter a specialized program folded away is PXL_STATUS_SPECIALIZED.
+ *
  * Status and errors: every function returns a PxlStatus. On anything but PXL_STATUS_OK the
  * call changed nothing and pxl_last_error() gives the message of this thread's last failure
  * (for source or a material with errors: the rendered diagnostics, with file, line and
@@ -36,6 +44,8 @@
  * thread; its calls are serialized. Callbacks run on the thread that called pxl_run, may call
  * pxl_run on other packets (secondary rays), and must not unwind (no C++ exceptions, no
  * longjmp out of them).
+ * Parameter values live in the packet, not in the program: threads sharing a generic program
+ * give their own packets their own values.
  *
  * Masks: callbacks get the active lanes as a uint64_t, bit i for lane i (packets have at most
  * 64 lanes), and write outputs only there; `visible` returns one such mask.
@@ -147,6 +157,15 @@ typedef enum PxlStatus {
    * An internal error (a bug in poxel), caught before it crossed the boundary.
    */
   PXL_STATUS_PANIC = 11,
+  /**
+   * The program has no run-time parameter of that name (nor did its material).
+   */
+  PXL_STATUS_NO_PARAM = 12,
+  /**
+   * The parameter's value is folded into the program: it was compiled specialized
+   * ([`pxl_compile`] at `-O2`/`-O3`); compile it with [`pxl_compile_generic`] to vary it.
+   */
+  PXL_STATUS_SPECIALIZED = 13,
 } PxlStatus;
 
 /**
@@ -285,6 +304,34 @@ typedef struct PxlField {
    */
   bool written;
 } PxlField;
+
+/**
+ * A run-time parameter of a program: what [`pxl_program_param_slot`] gives.
+ */
+typedef struct PxlParamSlot {
+  /**
+   * The parameter's name, unique in the program (`kd`, `kd.1`, … when two shader calls
+   * have a parameter of the same name; NUL-terminated, valid while the program lives).
+   */
+  const char *name;
+  /**
+   * Its type, a `PxlType` (never `PXL_TYPE_STRING`: file names are compiled in).
+   */
+  uint32_t ty;
+  /**
+   * Its number of components (1 to 3).
+   */
+  uint32_t components;
+  /**
+   * Its first register (components in consecutive registers, the same in every lane).
+   */
+  uint32_t first_register;
+  /**
+   * The value a new packet starts with (`value[0]` for float, int and bool — 0 or 1;
+   * unused components 0).
+   */
+  float value[3];
+} PxlParamSlot;
 
 /**
  * Four lane arrays to write: an RGBA colour per lane.
@@ -483,9 +530,11 @@ enum PxlStatus pxl_session_set_light_loop_bound(struct PxlSession *session, uint
 /**
  * Compiles `material` at `level` (a `PxlLevel`) with the given parameter values (the
  * others keep their defaults) and facts (NULL: nothing known): `*out` gets the program.
- * `PXL_STATUS_COMPILE_ERROR` with the diagnostics if it does not compile. Asking again with
- * the same arguments compiles nothing (the session keeps the programs by what they were
- * specialized on) but gives a new handle.
+ * At `-O2`/`-O3` the program is specialized on the parameter values (they are folded into
+ * its code, which has no run-time parameters left); at `-O0`/`-O1` it is generic, as with
+ * [`pxl_compile_generic`]. `PXL_STATUS_COMPILE_ERROR` with the diagnostics if it does not
+ * compile. Asking again with the same arguments compiles nothing (the session keeps the
+ * programs by what they were specialized on) but gives a new handle.
  *
  * # Safety
  * `material` must be NULL or NUL-terminated; `params` NULL (with `param_count` 0) or
@@ -498,6 +547,25 @@ enum PxlStatus pxl_compile(struct PxlSession *session,
                            size_t param_count,
                            const struct PxlFacts *facts,
                            struct PxlProgram **out);
+
+/**
+ * As [`pxl_compile`], but the program is generic at every level: its numeric, vector,
+ * colour, int and bool parameters stay run-time parameters ([`pxl_program_param_slot`]),
+ * starting at the values given (the others at their defaults), and each packet may be given
+ * other values ([`pxl_packet_set_param`]) without compiling again. One generic program
+ * serves every material of its graph; it gives the same bits as the program specialized on
+ * the same values, usually a little slower (`docs/embedding.md`).
+ *
+ * # Safety
+ * As [`pxl_compile`].
+ */
+enum PxlStatus pxl_compile_generic(struct PxlSession *session,
+                                   const char *material,
+                                   uint32_t level,
+                                   const struct PxlParam *params,
+                                   size_t param_count,
+                                   const struct PxlFacts *facts,
+                                   struct PxlProgram **out);
 
 /**
  * Frees a program handle (NULL: nothing to do). Packets made from it stay valid.
@@ -554,6 +622,35 @@ enum PxlStatus pxl_program_param(const struct PxlProgram *program,
                                  struct PxlParam *out);
 
 /**
+ * `*out` = true if the program was compiled specialized (by [`pxl_compile`] at `-O2`/`-O3`):
+ * its parameter values are folded into its code and it has no run-time parameters.
+ *
+ * # Safety
+ * `out` must be NULL or writable.
+ */
+enum PxlStatus pxl_program_is_specialized(const struct PxlProgram *program, bool *out);
+
+/**
+ * `*out` = the number of run-time parameters of the program (0 for a specialized one; a
+ * generic one at `-O2`/`-O3` leaves out those its code does not read).
+ *
+ * # Safety
+ * `out` must be NULL or writable.
+ */
+enum PxlStatus pxl_program_param_slot_count(const struct PxlProgram *program, size_t *out);
+
+/**
+ * `*out` = run-time parameter `index` (0 to count − 1) of the program: name, type,
+ * registers and the value new packets start with (the name valid while the program lives).
+ *
+ * # Safety
+ * `out` must be NULL or writable.
+ */
+enum PxlStatus pxl_program_param_slot(const struct PxlProgram *program,
+                                      size_t index,
+                                      struct PxlParamSlot *out);
+
+/**
  * `*out` = the number of texture slots of the program (the `texture` callback's slot is an
  * index below it).
  *
@@ -608,12 +705,54 @@ enum PxlStatus pxl_packet_set_len(struct PxlPacket *packet, size_t len);
 enum PxlStatus pxl_packet_width(const struct PxlPacket *packet, size_t *out);
 
 /**
- * Zeroes every field for the next samples (as a new packet starts).
+ * Zeroes every field for the next samples (as a new packet starts); parameter values set
+ * with [`pxl_packet_set_param`] stay.
  *
  * # Safety
  * None beyond the handle rules.
  */
 enum PxlStatus pxl_packet_clear(struct PxlPacket *packet);
+
+/**
+ * Sets run-time parameter `name` of the packet's program to `value`: `count` numbers,
+ * exactly the parameter's components (an int an integer of at most 2^24 in magnitude; a
+ * bool non-zero for true), the same in every lane, for this and every later run of the
+ * packet (`pxl_packet_clear` keeps it) until [`pxl_packet_reset_params`].
+ * `PXL_STATUS_SPECIALIZED` if the program was compiled specialized and has folded the
+ * parameter into its code ([`pxl_compile_generic`] keeps it), `PXL_STATUS_NO_PARAM` if its
+ * material has no such run-time parameter, `PXL_STATUS_OUT_OF_RANGE` for the wrong count or
+ * an int that is not one. A parameter of the material that a generic program at `-O2`/`-O3`
+ * does not read (so no value changes a result) is checked and ignored.
+ *
+ * # Safety
+ * `name` must be NULL or NUL-terminated; `value` NULL or pointing to `count` floats.
+ */
+enum PxlStatus pxl_packet_set_param(struct PxlPacket *packet,
+                                    const char *name,
+                                    const float *value,
+                                    size_t count);
+
+/**
+ * Reads the value of run-time parameter `name` the packet's runs use into `out`: `count`
+ * must be the parameter's components (booleans as 0 or 1). Statuses as
+ * [`pxl_packet_set_param`] (a parameter the program does not read: `PXL_STATUS_NO_PARAM`).
+ *
+ * # Safety
+ * `name` must be NULL or NUL-terminated; `out` NULL or pointing to `count` floats.
+ */
+enum PxlStatus pxl_packet_get_param(const struct PxlPacket *packet,
+                                    const char *name,
+                                    float *out,
+                                    size_t count);
+
+/**
+ * Gives every run-time parameter of the packet the program's own value again (as a new
+ * packet has).
+ *
+ * # Safety
+ * None beyond the handle rules.
+ */
+enum PxlStatus pxl_packet_reset_params(struct PxlPacket *packet);
 
 /**
  * Writes `count` numbers (exactly the field's components) into `field` at `lane`

@@ -64,6 +64,11 @@ pub enum PxlStatus {
     Busy = 10,
     /// An internal error (a bug in poxel), caught before it crossed the boundary.
     Panic = 11,
+    /// The program has no run-time parameter of that name (nor did its material).
+    NoParam = 12,
+    /// The parameter's value is folded into the program: it was compiled specialized
+    /// ([`pxl_compile`] at `-O2`/`-O3`); compile it with [`pxl_compile_generic`] to vary it.
+    Specialized = 13,
 }
 
 /// A session: source files and the programs compiled from them.
@@ -174,6 +179,24 @@ pub struct PxlField {
     pub read: bool,
     /// The program writes it: read it back after a run.
     pub written: bool,
+}
+
+/// A run-time parameter of a program: what [`pxl_program_param_slot`] gives.
+#[repr(C)]
+#[derive(Copy, Clone, Debug)]
+pub struct PxlParamSlot {
+    /// The parameter's name, unique in the program (`kd`, `kd.1`, … when two shader calls
+    /// have a parameter of the same name; NUL-terminated, valid while the program lives).
+    pub name: *const c_char,
+    /// Its type, a `PxlType` (never `PXL_TYPE_STRING`: file names are compiled in).
+    pub ty: u32,
+    /// Its number of components (1 to 3).
+    pub components: u32,
+    /// Its first register (components in consecutive registers, the same in every lane).
+    pub first_register: u32,
+    /// The value a new packet starts with (`value[0]` for float, int and bool — 0 or 1;
+    /// unused components 0).
+    pub value: [f32; 3],
 }
 
 /// Three lane arrays, one per component of a vector (`x[i]`, `y[i]`, `z[i]` for lane `i`).
@@ -313,6 +336,9 @@ impl From<EmbedError> for Failure {
             | EmbedError::Component { .. }
             | EmbedError::Lane { .. } => PxlStatus::OutOfRange,
             EmbedError::NoField(_) => PxlStatus::NoField,
+            EmbedError::NoParam { .. } => PxlStatus::NoParam,
+            EmbedError::Specialized { .. } => PxlStatus::Specialized,
+            EmbedError::ParamValue { .. } => PxlStatus::OutOfRange,
             EmbedError::WrongShader { .. } => PxlStatus::WrongProgram,
         };
         Failure(status, e.to_string())
@@ -467,6 +493,7 @@ impl Object {
 struct ProgramObject {
     shader: Shader,
     field_names: Vec<CString>,
+    slot_names: Vec<CString>,
     param_names: Vec<CString>,
     param_strings: Vec<Option<CString>>,
     textures: Vec<CString>,
@@ -702,9 +729,11 @@ fn level_of(level: u32) -> Result<Level, Failure> {
 
 /// Compiles `material` at `level` (a `PxlLevel`) with the given parameter values (the
 /// others keep their defaults) and facts (NULL: nothing known): `*out` gets the program.
-/// `PXL_STATUS_COMPILE_ERROR` with the diagnostics if it does not compile. Asking again with
-/// the same arguments compiles nothing (the session keeps the programs by what they were
-/// specialized on) but gives a new handle.
+/// At `-O2`/`-O3` the program is specialized on the parameter values (they are folded into
+/// its code, which has no run-time parameters left); at `-O0`/`-O1` it is generic, as with
+/// [`pxl_compile_generic`]. `PXL_STATUS_COMPILE_ERROR` with the diagnostics if it does not
+/// compile. Asking again with the same arguments compiles nothing (the session keeps the
+/// programs by what they were specialized on) but gives a new handle.
 ///
 /// # Safety
 /// `material` must be NULL or NUL-terminated; `params` NULL (with `param_count` 0) or
@@ -719,35 +748,97 @@ pub unsafe extern "C" fn pxl_compile(
     facts: *const PxlFacts,
     out: *mut *mut PxlProgram,
 ) -> PxlStatus {
-    guard(|| {
-        let s = session_of(session)?;
-        // Safety (all four): by the caller's contract, as documented above.
-        let material = unsafe { read_str(material, "material")? };
-        check_ptr(out.cast_const(), "out")?;
-        let mut request = Request::new(level_of(level)?);
-        if param_count > 0 {
-            check_ptr(params, "params")?;
-            // Safety: checked, `param_count` entries by the caller's contract.
-            let params = unsafe { std::slice::from_raw_parts(params, param_count) };
-            for p in params {
-                // Safety: the strings by the caller's contract.
-                let (name, value) = unsafe { param_value(p)? };
-                request.set_param(&name, value);
-            }
-        }
-        if !facts.is_null() {
-            // Safety: non-null, checked for alignment in `read_ptr`; valid by contract.
-            let f = unsafe { read_ptr(facts, "facts")? };
-            request.facts = facts_of(f)?;
-        }
-        let shader = s
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .compile(material, &request)?;
-        let handle = register(Object::Program(Arc::new(program_object(shader))));
-        // Safety: `out` checked above.
-        unsafe { write_out(out, "out", handle as *mut PxlProgram) }
+    // Safety: the caller's contract, passed on.
+    guard(|| unsafe {
+        compile(
+            session,
+            material,
+            level,
+            params,
+            param_count,
+            facts,
+            false,
+            out,
+        )
     })
+}
+
+/// As [`pxl_compile`], but the program is generic at every level: its numeric, vector,
+/// colour, int and bool parameters stay run-time parameters ([`pxl_program_param_slot`]),
+/// starting at the values given (the others at their defaults), and each packet may be given
+/// other values ([`pxl_packet_set_param`]) without compiling again. One generic program
+/// serves every material of its graph; it gives the same bits as the program specialized on
+/// the same values, usually a little slower (`docs/embedding.md`).
+///
+/// # Safety
+/// As [`pxl_compile`].
+#[no_mangle]
+pub unsafe extern "C" fn pxl_compile_generic(
+    session: *mut PxlSession,
+    material: *const c_char,
+    level: u32,
+    params: *const PxlParam,
+    param_count: usize,
+    facts: *const PxlFacts,
+    out: *mut *mut PxlProgram,
+) -> PxlStatus {
+    // Safety: the caller's contract, passed on.
+    guard(|| unsafe {
+        compile(
+            session,
+            material,
+            level,
+            params,
+            param_count,
+            facts,
+            true,
+            out,
+        )
+    })
+}
+
+/// The body of [`pxl_compile`] and [`pxl_compile_generic`].
+///
+/// # Safety
+/// As [`pxl_compile`].
+#[allow(clippy::too_many_arguments)]
+unsafe fn compile(
+    session: *mut PxlSession,
+    material: *const c_char,
+    level: u32,
+    params: *const PxlParam,
+    param_count: usize,
+    facts: *const PxlFacts,
+    generic: bool,
+    out: *mut *mut PxlProgram,
+) -> Outcome {
+    let s = session_of(session)?;
+    // Safety (all four): by the caller's contract, as documented above.
+    let material = unsafe { read_str(material, "material")? };
+    check_ptr(out.cast_const(), "out")?;
+    let mut request = Request::new(level_of(level)?).generic(generic);
+    if param_count > 0 {
+        check_ptr(params, "params")?;
+        // Safety: checked, `param_count` entries by the caller's contract.
+        let params = unsafe { std::slice::from_raw_parts(params, param_count) };
+        for p in params {
+            // Safety: the strings by the caller's contract.
+            let (name, value) = unsafe { param_value(p)? };
+            request.set_param(&name, value);
+        }
+    }
+    if !facts.is_null() {
+        // Safety: non-null, checked for alignment in `read_ptr`; valid by contract.
+        let f = unsafe { read_ptr(facts, "facts")? };
+        request.facts = facts_of(f)?;
+    }
+    let shader = s
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .compile(material, &request)?;
+    let handle = register(Object::Program(Arc::new(program_object(shader))));
+    // Safety: `out` checked above.
+    unsafe { write_out(out, "out", handle as *mut PxlProgram) }
 }
 
 fn facts_of(f: &PxlFacts) -> Result<Facts, Failure> {
@@ -783,6 +874,11 @@ fn c_string(s: &str) -> CString {
 
 fn program_object(shader: Shader) -> ProgramObject {
     let field_names = shader.fields().iter().map(|f| c_string(&f.name)).collect();
+    let slot_names = shader
+        .param_slots()
+        .iter()
+        .map(|p| c_string(&p.name))
+        .collect();
     let param_names = shader.params().iter().map(|(n, _)| c_string(n)).collect();
     let param_strings = shader
         .params()
@@ -796,6 +892,7 @@ fn program_object(shader: Shader) -> ProgramObject {
     ProgramObject {
         shader,
         field_names,
+        slot_names,
         param_names,
         param_strings,
         textures,
@@ -953,6 +1050,79 @@ pub unsafe extern "C" fn pxl_program_param(
     })
 }
 
+/// `*out` = true if the program was compiled specialized (by [`pxl_compile`] at `-O2`/`-O3`):
+/// its parameter values are folded into its code and it has no run-time parameters.
+///
+/// # Safety
+/// `out` must be NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn pxl_program_is_specialized(
+    program: *const PxlProgram,
+    out: *mut bool,
+) -> PxlStatus {
+    guard(|| {
+        let p = program_of(program)?;
+        // Safety: checked in `write_out`; valid by the caller's contract.
+        unsafe { write_out(out, "out", p.shader.is_specialized()) }
+    })
+}
+
+/// `*out` = the number of run-time parameters of the program (0 for a specialized one; a
+/// generic one at `-O2`/`-O3` leaves out those its code does not read).
+///
+/// # Safety
+/// `out` must be NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn pxl_program_param_slot_count(
+    program: *const PxlProgram,
+    out: *mut usize,
+) -> PxlStatus {
+    guard(|| {
+        let p = program_of(program)?;
+        // Safety: checked in `write_out`; valid by the caller's contract.
+        unsafe { write_out(out, "out", p.shader.param_slots().len()) }
+    })
+}
+
+/// `*out` = run-time parameter `index` (0 to count − 1) of the program: name, type,
+/// registers and the value new packets start with (the name valid while the program lives).
+///
+/// # Safety
+/// `out` must be NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn pxl_program_param_slot(
+    program: *const PxlProgram,
+    index: usize,
+    out: *mut PxlParamSlot,
+) -> PxlStatus {
+    guard(|| {
+        let p = program_of(program)?;
+        let slots = p.shader.param_slots();
+        let Some(slot) = slots.get(index) else {
+            return fail(
+                PxlStatus::OutOfRange,
+                format!(
+                    "run-time parameter {index} of a program with {} run-time parameters",
+                    slots.len()
+                ),
+            );
+        };
+        let mut value = [0.0; 3];
+        for (v, x) in value.iter_mut().zip(&slot.value) {
+            *v = *x;
+        }
+        let out_slot = PxlParamSlot {
+            name: p.slot_names[index].as_ptr(),
+            ty: c_type(slot.ty) as u32,
+            components: slot.ty.components() as u32,
+            first_register: u32::from(slot.reg.0),
+            value,
+        };
+        // Safety: checked in `write_out`; valid by the caller's contract.
+        unsafe { write_out(out, "out", out_slot) }
+    })
+}
+
 /// `*out` = the number of texture slots of the program (the `texture` callback's slot is an
 /// index below it).
 ///
@@ -1054,7 +1224,8 @@ pub unsafe extern "C" fn pxl_packet_width(packet: *const PxlPacket, out: *mut us
     })
 }
 
-/// Zeroes every field for the next samples (as a new packet starts).
+/// Zeroes every field for the next samples (as a new packet starts); parameter values set
+/// with [`pxl_packet_set_param`] stay.
 ///
 /// # Safety
 /// None beyond the handle rules.
@@ -1063,6 +1234,81 @@ pub unsafe extern "C" fn pxl_packet_clear(packet: *mut PxlPacket) -> PxlStatus {
     guard(|| {
         with_packet(packet, |p| {
             p.clear();
+            Ok(())
+        })
+    })
+}
+
+/// Sets run-time parameter `name` of the packet's program to `value`: `count` numbers,
+/// exactly the parameter's components (an int an integer of at most 2^24 in magnitude; a
+/// bool non-zero for true), the same in every lane, for this and every later run of the
+/// packet (`pxl_packet_clear` keeps it) until [`pxl_packet_reset_params`].
+/// `PXL_STATUS_SPECIALIZED` if the program was compiled specialized and has folded the
+/// parameter into its code ([`pxl_compile_generic`] keeps it), `PXL_STATUS_NO_PARAM` if its
+/// material has no such run-time parameter, `PXL_STATUS_OUT_OF_RANGE` for the wrong count or
+/// an int that is not one. A parameter of the material that a generic program at `-O2`/`-O3`
+/// does not read (so no value changes a result) is checked and ignored.
+///
+/// # Safety
+/// `name` must be NULL or NUL-terminated; `value` NULL or pointing to `count` floats.
+#[no_mangle]
+pub unsafe extern "C" fn pxl_packet_set_param(
+    packet: *mut PxlPacket,
+    name: *const c_char,
+    value: *const f32,
+    count: usize,
+) -> PxlStatus {
+    guard(|| {
+        // Safety: by the caller's contract.
+        let (name, value) =
+            unsafe { (read_str(name, "name")?, read_floats(value, count, "value")?) };
+        with_packet(packet, |p| Ok(p.set_param(name, value)?))
+    })
+}
+
+/// Reads the value of run-time parameter `name` the packet's runs use into `out`: `count`
+/// must be the parameter's components (booleans as 0 or 1). Statuses as
+/// [`pxl_packet_set_param`] (a parameter the program does not read: `PXL_STATUS_NO_PARAM`).
+///
+/// # Safety
+/// `name` must be NULL or NUL-terminated; `out` NULL or pointing to `count` floats.
+#[no_mangle]
+pub unsafe extern "C" fn pxl_packet_get_param(
+    packet: *const PxlPacket,
+    name: *const c_char,
+    out: *mut f32,
+    count: usize,
+) -> PxlStatus {
+    guard(|| {
+        // Safety: by the caller's contract.
+        let name = unsafe { read_str(name, "name")? };
+        let value = with_packet(packet, |p| Ok(p.param(name)?))?;
+        if count != value.len() {
+            return fail(
+                PxlStatus::OutOfRange,
+                format!(
+                    "parameter `{name}` has {} components; count is {count}",
+                    value.len()
+                ),
+            );
+        }
+        // Safety: by the caller's contract.
+        let out = unsafe { write_floats(out, count, "out")? };
+        out.copy_from_slice(&value);
+        Ok(())
+    })
+}
+
+/// Gives every run-time parameter of the packet the program's own value again (as a new
+/// packet has).
+///
+/// # Safety
+/// None beyond the handle rules.
+#[no_mangle]
+pub unsafe extern "C" fn pxl_packet_reset_params(packet: *mut PxlPacket) -> PxlStatus {
+    guard(|| {
+        with_packet(packet, |p| {
+            p.reset_params();
             Ok(())
         })
     })

@@ -1,6 +1,8 @@
 //! The C example (`examples/c/`), built with the machine's C compiler against this crate's
 //! static library: `render.c` gives, bit for bit, the image `examples/embed.rs` gives through
-//! the Rust API, and `bad_input.c` gets a status and a message for every bad argument.
+//! the Rust API; `params.c` shades several materials with one generic program and gets the
+//! bits of each material's specialized program; `bad_input.c` gets a status and a message
+//! for every bad argument.
 //!
 //! Without a C compiler (`$CC`, else `cc`) the tests say so and pass without running.
 
@@ -147,6 +149,28 @@ fn the_c_renderer_gives_the_bits_of_the_rust_api() {
         .iter()
         .zip(&rust_pixels)
         .all(|(a, b)| a.to_bits() == b.to_bits()));
+}
+
+#[test]
+fn one_generic_program_in_c_gives_the_bits_of_each_specialized_one() {
+    let Some(cc) = c_compiler() else { return };
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let exe = build(&cc, "params", dir.path());
+    let out = Command::new(&exe)
+        .args(["--size", "48x32"])
+        .output()
+        .expect("run params");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "params failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("4 materials: generic == specialized, bit for bit"),
+        "{stdout}"
+    );
+    assert_eq!(stdout.matches("the same bits").count(), 4, "{stdout}");
 }
 
 #[test]

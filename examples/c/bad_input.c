@@ -39,7 +39,8 @@ int main(void) {
     expect("good source",
            pxl_session_add_source(session, "good.pxl",
                                   "material m = shadowed(lambert());\n"
-                                  "material e = emission();\n"),
+                                  "material e = emission();\n"
+                                  "material p = checker(4.0) >> shadowed(lambert());\n"),
            PXL_STATUS_OK, NULL);
 
     PxlProgram *program = NULL, *other = NULL;
@@ -111,6 +112,100 @@ int main(void) {
     expect("free e", pxl_program_free(other), PXL_STATUS_OK, NULL);
     expect("a packet whose program handle is freed", pxl_packet_set_len(foreign, 3), PXL_STATUS_OK,
            NULL);
+    /* Parameter blocks. */
+    PxlProgram *generic = NULL, *special = NULL;
+    expect("a generic level out of range",
+           pxl_compile_generic(session, "p", 4, NULL, 0, NULL, &generic), PXL_STATUS_OUT_OF_RANGE,
+           "level");
+    expect("a generic unknown material",
+           pxl_compile_generic(session, "nope", PXL_LEVEL_O2, NULL, 0, NULL, &generic),
+           PXL_STATUS_COMPILE_ERROR, "nope");
+    expect("a generic NULL out", pxl_compile_generic(session, "p", PXL_LEVEL_O2, NULL, 0, NULL, NULL),
+           PXL_STATUS_NULL_ARGUMENT, "out");
+    expect("compile p generic",
+           pxl_compile_generic(session, "p", PXL_LEVEL_O2, NULL, 0, NULL, &generic), PXL_STATUS_OK,
+           NULL);
+    expect("compile p specialized",
+           pxl_compile(session, "p", PXL_LEVEL_O2, NULL, 0, NULL, &special), PXL_STATUS_OK, NULL);
+    bool is_specialized = true;
+    expect("is_specialized NULL out", pxl_program_is_specialized(generic, NULL),
+           PXL_STATUS_NULL_ARGUMENT, "out");
+    expect("is_specialized of a packet handle",
+           pxl_program_is_specialized((const PxlProgram *)foreign, &is_specialized),
+           PXL_STATUS_INVALID_HANDLE, "a packet");
+    expect("is_specialized of a freed program", pxl_program_is_specialized(program, &is_specialized),
+           PXL_STATUS_INVALID_HANDLE, "not a live");
+    size_t slots = 0;
+    expect("param slot count", pxl_program_param_slot_count(generic, &slots), PXL_STATUS_OK, NULL);
+    PxlParamSlot slot;
+    expect("a param slot index out of range", pxl_program_param_slot(generic, slots, &slot),
+           PXL_STATUS_OUT_OF_RANGE, "run-time parameter");
+    expect("a param slot of a specialized program", pxl_program_param_slot(special, 0, &slot),
+           PXL_STATUS_OUT_OF_RANGE, "0 run-time parameters");
+    expect("a param slot NULL out", pxl_program_param_slot(generic, 0, NULL),
+           PXL_STATUS_NULL_ARGUMENT, "out");
+    expect("param slot count NULL out", pxl_program_param_slot_count(generic, NULL),
+           PXL_STATUS_NULL_ARGUMENT, "out");
+
+    PxlPacket *gp = NULL, *sp = NULL;
+    expect("a generic packet", pxl_packet_new(generic, 8, &gp), PXL_STATUS_OK, NULL);
+    expect("a specialized packet", pxl_packet_new(special, 8, &sp), PXL_STATUS_OK, NULL);
+    float red[4] = {0.9f, 0.1f, 0.1f, 0.0f};
+    expect("set a parameter", pxl_packet_set_param(gp, "a", red, 3), PXL_STATUS_OK, NULL);
+    expect("a parameter folded into a specialized program", pxl_packet_set_param(sp, "a", red, 3),
+           PXL_STATUS_SPECIALIZED, "request a generic program");
+    expect("get a parameter of a specialized program", pxl_packet_get_param(sp, "a", red, 3),
+           PXL_STATUS_SPECIALIZED, "compiled specialized");
+    expect("an unknown parameter", pxl_packet_set_param(gp, "nope", red, 1), PXL_STATUS_NO_PARAM,
+           "nope");
+    expect("an unknown parameter of a specialized program", pxl_packet_set_param(sp, "nope", red, 1),
+           PXL_STATUS_NO_PARAM, "nope");
+    expect("too few parameter components", pxl_packet_set_param(gp, "a", red, 2),
+           PXL_STATUS_OUT_OF_RANGE, "3 components");
+    expect("too many parameter components", pxl_packet_set_param(gp, "scale", red, 3),
+           PXL_STATUS_OUT_OF_RANGE, "1 component)");
+    expect("a NULL parameter name", pxl_packet_set_param(gp, NULL, red, 3),
+           PXL_STATUS_NULL_ARGUMENT, "name");
+    expect("NULL parameter values", pxl_packet_set_param(gp, "a", NULL, 3),
+           PXL_STATUS_NULL_ARGUMENT, "value");
+    expect("misaligned parameter values",
+           pxl_packet_set_param(gp, "a", (const float *)((const char *)red + 1), 3),
+           PXL_STATUS_MISALIGNED, "aligned");
+    expect("a non-UTF-8 parameter name", pxl_packet_set_param(gp, "\xff", red, 1),
+           PXL_STATUS_INVALID_UTF8, "UTF-8");
+    expect("a parameter on a program handle", pxl_packet_set_param((PxlPacket *)generic, "a", red, 3),
+           PXL_STATUS_INVALID_HANDLE, "a program");
+    expect("a parameter on a made-up packet",
+           pxl_packet_set_param((PxlPacket *)(uintptr_t)0x77770, "a", red, 3),
+           PXL_STATUS_INVALID_HANDLE, "not a live");
+    float back[3] = {0};
+    expect("get a parameter with the wrong count", pxl_packet_get_param(gp, "a", back, 1),
+           PXL_STATUS_OUT_OF_RANGE, "count is 1");
+    expect("get a parameter into NULL", pxl_packet_get_param(gp, "a", NULL, 3),
+           PXL_STATUS_NULL_ARGUMENT, "out");
+    expect("clear keeps the value", pxl_packet_clear(gp), PXL_STATUS_OK, NULL);
+    expect("get the parameter", pxl_packet_get_param(gp, "a", back, 3), PXL_STATUS_OK, NULL);
+    expect("the value set reads back", back[0] == red[0] && back[1] == red[1] && back[2] == red[2]
+                                           ? PXL_STATUS_OK : PXL_STATUS_PANIC,
+           PXL_STATUS_OK, NULL);
+    expect("a run with the value", pxl_run(generic, gp, NULL), PXL_STATUS_OK, NULL);
+    expect("reset a NULL packet", pxl_packet_reset_params(NULL), PXL_STATUS_NULL_ARGUMENT, "packet");
+    expect("reset the parameters", pxl_packet_reset_params(gp), PXL_STATUS_OK, NULL);
+    expect("get the reset parameter", pxl_packet_get_param(gp, "a", back, 3), PXL_STATUS_OK, NULL);
+    expect("the reset value is the default", back[0] == 0.9f && back[1] == 0.9f && back[2] == 0.9f
+                                                 ? PXL_STATUS_OK : PXL_STATUS_PANIC,
+           PXL_STATUS_OK, NULL);
+    expect("free the generic packet", pxl_packet_free(gp), PXL_STATUS_OK, NULL);
+    expect("a parameter on a freed packet", pxl_packet_set_param(gp, "a", red, 3),
+           PXL_STATUS_INVALID_HANDLE, "not a live");
+    expect("reset a freed packet", pxl_packet_reset_params(gp), PXL_STATUS_INVALID_HANDLE,
+           "not a live");
+    expect("free the specialized packet", pxl_packet_free(sp), PXL_STATUS_OK, NULL);
+    expect("free the generic program", pxl_program_free(generic), PXL_STATUS_OK, NULL);
+    expect("slots of a freed program", pxl_program_param_slot_count(generic, &slots),
+           PXL_STATUS_INVALID_HANDLE, "not a live");
+    expect("free the specialized program", pxl_program_free(special), PXL_STATUS_OK, NULL);
+
     expect("free the packet of e", pxl_packet_free(foreign), PXL_STATUS_OK, NULL);
     expect("free the session", pxl_session_free(session), PXL_STATUS_OK, NULL);
     expect("a freed session", pxl_session_add_source(session, "a.pxl", "material z = lambert();"),
