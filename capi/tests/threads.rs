@@ -1,6 +1,7 @@
 //! The C API's threading rules, exercised from Rust through the exported functions: a program
-//! shared by threads gives every thread the same bits, and a packet already in use (here: by
-//! the run whose callback touches it) is refused with `PXL_STATUS_BUSY`.
+//! shared by threads gives every thread the same bits, a generic program shared by threads
+//! takes each thread's parameter values on its own packets, and a packet already in use (here:
+//! by the run whose callback touches it) is refused with `PXL_STATUS_BUSY`.
 
 use poxel::*;
 use std::ffi::{c_void, CStr};
@@ -14,6 +15,22 @@ fn ok(status: PxlStatus) {
 
 /// A program compiled from a std material, and its session freed.
 fn program() -> usize {
+    compile(false, None)
+}
+
+/// The program of `program()` compiled generic or specialized, with the checker's first
+/// colour `a` (None: its default).
+fn compile(generic: bool, a: Option<[f32; 3]>) -> usize {
+    let param = a.map(|value| PxlParam {
+        name: c"a".as_ptr(),
+        ty: PxlType::Color as u32,
+        value,
+        string: null(),
+    });
+    let (params, count) = match &param {
+        Some(p) => (p as *const PxlParam, 1),
+        None => (null(), 0),
+    };
     let mut session = std::ptr::null_mut();
     let mut program = std::ptr::null_mut();
     unsafe {
@@ -23,12 +40,17 @@ fn program() -> usize {
             c"t.pxl".as_ptr(),
             c"material m = checker(3.0) >> shadowed(lambert());".as_ptr(),
         ));
-        ok(pxl_compile(
+        let compile = if generic {
+            pxl_compile_generic
+        } else {
+            pxl_compile
+        };
+        ok(compile(
             session,
             c"m".as_ptr(),
             2,
-            null(),
-            0,
+            params,
+            count,
             null(),
             &mut program,
         ));
@@ -81,6 +103,11 @@ fn host(user_data: *mut c_void) -> PxlHost {
 
 /// Shades 64 lanes with `program` on a packet of this thread; the red channel's bits.
 fn shade(program: usize) -> Vec<u32> {
+    shade_with(program, None)
+}
+
+/// As `shade`, the packet's parameter `a` set to `a` first (if given).
+fn shade_with(program: usize, a: Option<[f32; 3]>) -> Vec<u32> {
     let program = program as *const PxlProgram;
     let mut packet = std::ptr::null_mut();
     let xs: Vec<f32> = (0..64).map(|i| i as f32 / 64.0).collect();
@@ -88,6 +115,9 @@ fn shade(program: usize) -> Vec<u32> {
     let mut red = [0.0f32; 64];
     unsafe {
         ok(pxl_packet_new(program, 64, &mut packet));
+        if let Some(a) = a {
+            ok(pxl_packet_set_param(packet, c"a".as_ptr(), a.as_ptr(), 3));
+        }
         for (field, c, v) in [
             (c"uv", 0, &xs[..]),
             (c"uv", 1, &xs[..]),
@@ -129,6 +159,47 @@ fn a_program_shared_by_threads_gives_each_the_same_bits() {
         }
     }
     unsafe { ok(pxl_program_free(program as *mut PxlProgram)) };
+}
+
+#[test]
+fn threads_sharing_a_generic_program_each_get_their_own_parameter_values() {
+    let generic = compile(true, None);
+    let colours: Vec<[f32; 3]> = (0..4).map(|t| [0.2 + 0.2 * t as f32, 0.5, 0.1]).collect();
+    let expected: Vec<Vec<u32>> = colours
+        .iter()
+        .map(|&a| {
+            let own = compile(false, Some(a));
+            let bits = shade(own);
+            unsafe { ok(pxl_program_free(own as *mut PxlProgram)) };
+            bits
+        })
+        .collect();
+    assert!(
+        expected.windows(2).all(|w| w[0] != w[1]),
+        "the colours matter"
+    );
+    let threads: Vec<_> = colours
+        .iter()
+        .map(|&a| {
+            std::thread::spawn(move || {
+                (0..50)
+                    .map(|_| shade_with(generic, Some(a)))
+                    .collect::<Vec<_>>()
+            })
+        })
+        .collect();
+    for (t, want) in threads.into_iter().zip(&expected) {
+        for run in t.join().expect("no thread panics") {
+            assert_eq!(&run, want);
+        }
+    }
+    // The program itself is unchanged: a new packet has the default.
+    let specialized = program();
+    assert_eq!(shade(generic), shade(specialized));
+    unsafe {
+        ok(pxl_program_free(generic as *mut PxlProgram));
+        ok(pxl_program_free(specialized as *mut PxlProgram));
+    }
 }
 
 /// The packet of the running call, for the callback below.

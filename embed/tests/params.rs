@@ -339,3 +339,35 @@ fn bad_parameter_values_are_errors_and_change_nothing() {
     packet.set_param_value("illum", &Value::Int(3)).unwrap();
     assert_eq!(packet.param("illum").unwrap(), vec![3.0]);
 }
+
+#[test]
+fn a_parameter_a_generic_program_does_not_read_is_checked_and_ignored() {
+    let mut s = Session::new();
+    // mtl_material sets `kd` after checker did: the checker's parameters are dead code.
+    s.add_source(
+        "dead.pxl",
+        "material m = checker(4.0) >> mtl_material() >> constant();",
+    )
+    .unwrap();
+    let shader = s
+        .compile("m", &Request::new(Level::O2).generic(true))
+        .unwrap();
+    assert!(shader.material_params().iter().any(|(n, _)| n == "scale"));
+    assert!(shader.param_slot("scale").is_none(), "compact dropped it");
+    let own = shade(&shader, &[]);
+    let mut packet = shader.packet(16).unwrap();
+    packet.set_param("scale", &[2.0]).unwrap();
+    assert!(matches!(
+        packet.set_param("scale", &[2.0, 1.0]),
+        Err(EmbedError::ParamValue { .. })
+    ));
+    assert!(matches!(
+        packet.param("scale"),
+        Err(EmbedError::NoParam { .. })
+    ));
+    fill(&mut packet);
+    shader
+        .run(&mut Vm::new(), &mut packet, &mut TestHost::two_lights())
+        .unwrap();
+    assert_eq!(results(&packet), own);
+}

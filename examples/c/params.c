@@ -135,22 +135,83 @@ static uint64_t visible(void *user, uint64_t active, size_t lanes, PxlLanes3 p, 
     return out;
 }
 
+/* The number of floats a value of PxlType `ty` has. */
+static size_t components_of(uint32_t ty) {
+    return ty == PXL_TYPE_COLOR || ty == PXL_TYPE_VEC3 ? 3 : ty == PXL_TYPE_VEC2 ? 2 : 1;
+}
+
+/* The inputs of the fields a program reads, for every sample: made before the clock starts. */
+typedef struct Input {
+    const char *name;
+    uint32_t components;
+    float *values; /* component c of sample i at values[c * samples + i] */
+} Input;
+
+static size_t inputs_of(const PxlProgram *program, size_t width, size_t height, Input *inputs,
+                        size_t capacity) {
+    size_t field_count = 0, count = 0, samples = width * height;
+    check(pxl_program_field_count(program, &field_count), "pxl_program_field_count");
+    for (size_t f = 0; f < field_count && count < capacity; f++) {
+        PxlField field;
+        check(pxl_program_field(program, f, &field), "pxl_program_field");
+        if (!field.read) continue;
+        Input *in = &inputs[count++];
+        in->name = field.name;
+        in->components = field.components;
+        in->values = malloc(samples * field.components * sizeof(float));
+        for (size_t i = 0; i < samples; i++) {
+            float p[3];
+            sample_point(i % width, i / width, width, height, p);
+            for (uint32_t c = 0; c < field.components; c++)
+                in->values[c * samples + i] = field_value(field.name, p, c);
+        }
+    }
+    return count;
+}
+
 /* Shades the image with `program`; with `material` non-NULL, its values are set on the packet
- * first (the generic program). Returns the seconds spent. */
+ * first (the generic program). Returns the seconds spent: making the packet, setting the
+ * values, filling, running and reading back every packet. */
 static double shade(const PxlProgram *program, const Material *material, size_t width,
                     size_t height, float *image) {
+    Input inputs[32];
+    size_t input_count = inputs_of(program, width, height, inputs, 32);
+    size_t total = width * height;
     double start = now();
     PxlPacket *packet = NULL;
     check(pxl_packet_new(program, PACKET_WIDTH, &packet), "pxl_packet_new");
     if (material) {
         for (size_t k = 0; k < material->count; k++) {
             const PxlParam *v = &material->values[k];
-            size_t components = v->ty == PXL_TYPE_COLOR || v->ty == PXL_TYPE_VEC3 ? 3
-                                : v->ty == PXL_TYPE_VEC2                          ? 2
-                                                                                  : 1;
+            size_t components = components_of(v->ty);
             check(pxl_packet_set_param(packet, v->name, v->value, components),
                   "pxl_packet_set_param");
+        }
+    }
+    PxlHost host = {.visible = visible, .light_count = light_count, .light_sample = light_sample};
+    float lanes[PACKET_WIDTH];
+    for (size_t first = 0; first < total; first += PACKET_WIDTH) {
+        size_t n = total - first < PACKET_WIDTH ? total - first : PACKET_WIDTH;
+        /* The parameter values set above stay through the clear. */
+        check(pxl_packet_clear(packet), "pxl_packet_clear");
+        check(pxl_packet_set_len(packet, n), "pxl_packet_set_len");
+        for (size_t k = 0; k < input_count; k++)
+            for (uint32_t c = 0; c < inputs[k].components; c++)
+                check(pxl_packet_set_lanes(packet, inputs[k].name, c,
+                                           inputs[k].values + c * total + first, n),
+                      "pxl_packet_set_lanes");
+        check(pxl_run(program, packet, &host), "pxl_run");
+        for (size_t c = 0; c < 3; c++) {
+            check(pxl_packet_get_lanes(packet, "C", c, lanes, n), "pxl_packet_get_lanes");
+            for (size_t lane = 0; lane < n; lane++) image[(first + lane) * 3 + c] = lanes[lane];
+        }
+    }
+    double seconds = now() - start;
+    if (material) {
+        for (size_t k = 0; k < material->count; k++) {
+            const PxlParam *v = &material->values[k];
             float back[3];
+            size_t components = components_of(v->ty);
             check(pxl_packet_get_param(packet, v->name, back, components),
                   "pxl_packet_get_param");
             if (memcmp(back, v->value, components * sizeof(float))) {
@@ -159,39 +220,9 @@ static double shade(const PxlProgram *program, const Material *material, size_t 
             }
         }
     }
-    size_t field_count = 0;
-    check(pxl_program_field_count(program, &field_count), "pxl_program_field_count");
-    PxlHost host = {.visible = visible, .light_count = light_count, .light_sample = light_sample};
-    size_t total = width * height;
-    float lanes[PACKET_WIDTH];
-    float points[PACKET_WIDTH][3];
-    for (size_t first = 0; first < total; first += PACKET_WIDTH) {
-        size_t n = total - first < PACKET_WIDTH ? total - first : PACKET_WIDTH;
-        /* The parameter values set above stay through the clear. */
-        check(pxl_packet_clear(packet), "pxl_packet_clear");
-        check(pxl_packet_set_len(packet, n), "pxl_packet_set_len");
-        for (size_t lane = 0; lane < n; lane++)
-            sample_point((first + lane) % width, (first + lane) / width, width, height,
-                         points[lane]);
-        for (size_t f = 0; f < field_count; f++) {
-            PxlField field;
-            check(pxl_program_field(program, f, &field), "pxl_program_field");
-            if (!field.read) continue;
-            for (uint32_t c = 0; c < field.components; c++) {
-                for (size_t lane = 0; lane < n; lane++)
-                    lanes[lane] = field_value(field.name, points[lane], c);
-                check(pxl_packet_set_lanes(packet, field.name, c, lanes, n),
-                      "pxl_packet_set_lanes");
-            }
-        }
-        check(pxl_run(program, packet, &host), "pxl_run");
-        for (size_t c = 0; c < 3; c++) {
-            check(pxl_packet_get_lanes(packet, "C", c, lanes, n), "pxl_packet_get_lanes");
-            for (size_t lane = 0; lane < n; lane++) image[(first + lane) * 3 + c] = lanes[lane];
-        }
-    }
     check(pxl_packet_free(packet), "pxl_packet_free");
-    return now() - start;
+    for (size_t k = 0; k < input_count; k++) free(inputs[k].values);
+    return seconds;
 }
 
 static const char *type_name(uint32_t ty) {
