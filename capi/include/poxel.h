@@ -14,8 +14,9 @@
  * numeric, vector, colour, int and bool parameters as run-time parameters
  * (pxl_program_param_slot*): one program for every material of a graph, each packet given
  * its material's values with pxl_packet_set_param (they stay for later runs, through
- * pxl_packet_clear, until pxl_packet_reset_params). Both give the same bits. Setting a
- * parameter a specialized program folded away is PXL_STATUS_SPECIALIZED.
+ * pxl_packet_clear, until pxl_packet_reset_params). Both give the same bits up to -O2
+ * (-O3: within its error budget). Setting a parameter a specialized program folded away is
+ * PXL_STATUS_SPECIALIZED.
  *
  * Status and errors: every function returns a PxlStatus. On anything but PXL_STATUS_OK the
  * call changed nothing and pxl_last_error() gives the message of this thread's last failure
@@ -554,7 +555,8 @@ enum PxlStatus pxl_compile(struct PxlSession *session,
  * starting at the values given (the others at their defaults), and each packet may be given
  * other values ([`pxl_packet_set_param`]) without compiling again. One generic program
  * serves every material of its graph; it gives the same bits as the program specialized on
- * the same values, usually a little slower (`docs/embedding.md`).
+ * the same values up to `-O2` (at `-O3` within its error budget), usually a little slower
+ * (`docs/embedding.md`).
  *
  * # Safety
  * As [`pxl_compile`].
@@ -603,7 +605,8 @@ enum PxlStatus pxl_program_field(const struct PxlProgram *program,
 enum PxlStatus pxl_program_services(const struct PxlProgram *program, uint32_t *out);
 
 /**
- * `*out` = the number of parameter values the program was compiled with.
+ * `*out` = the number of parameter values the compile call was given (the run-time
+ * parameters of a generic program, defaults included, are [`pxl_program_param_slot`]).
  *
  * # Safety
  * `out` must be NULL or writable.
@@ -611,7 +614,7 @@ enum PxlStatus pxl_program_services(const struct PxlProgram *program, uint32_t *
 enum PxlStatus pxl_program_param_count(const struct PxlProgram *program, size_t *out);
 
 /**
- * `*out` = parameter value `index` the program was compiled with (strings valid while the
+ * `*out` = parameter value `index` the compile call was given (strings valid while the
  * program lives).
  *
  * # Safety

@@ -768,7 +768,8 @@ pub unsafe extern "C" fn pxl_compile(
 /// starting at the values given (the others at their defaults), and each packet may be given
 /// other values ([`pxl_packet_set_param`]) without compiling again. One generic program
 /// serves every material of its graph; it gives the same bits as the program specialized on
-/// the same values, usually a little slower (`docs/embedding.md`).
+/// the same values up to `-O2` (at `-O3` within its error budget), usually a little slower
+/// (`docs/embedding.md`).
 ///
 /// # Safety
 /// As [`pxl_compile`].
@@ -990,7 +991,8 @@ pub unsafe extern "C" fn pxl_program_services(
     })
 }
 
-/// `*out` = the number of parameter values the program was compiled with.
+/// `*out` = the number of parameter values the compile call was given (the run-time
+/// parameters of a generic program, defaults included, are [`pxl_program_param_slot`]).
 ///
 /// # Safety
 /// `out` must be NULL or writable.
@@ -1006,7 +1008,7 @@ pub unsafe extern "C" fn pxl_program_param_count(
     })
 }
 
-/// `*out` = parameter value `index` the program was compiled with (strings valid while the
+/// `*out` = parameter value `index` the compile call was given (strings valid while the
 /// program lives).
 ///
 /// # Safety
