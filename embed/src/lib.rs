@@ -323,7 +323,10 @@ impl Session {
     }
 
     /// Compiles `material` as `request` asks — lower, optimize, generate bytecode, verify —
-    /// or gives the shader compiled before for the same request.
+    /// or gives the shader compiled before for the same request. A generic program is
+    /// compiled once per graph: a generic request that differs from an earlier one only in
+    /// numeric parameter values is lowered (which checks the values) and given the earlier
+    /// program with its own values, without optimizing again.
     pub fn compile(&mut self, material: &str, request: &Request) -> Result<Shader, EmbedError> {
         let mut options = Options {
             facts: request.facts.clone(),
@@ -346,8 +349,41 @@ impl Session {
             .iter()
             .filter_map(|p| Some((p.name.clone(), p.ty.field_type()?)))
             .collect();
-        let compiled = poxel_optimizer::compile_lowered(lowered, &stats, &options);
-        let program = poxel_vm::verify(compiled.program).map_err(EmbedError::Verify)?;
+        // The graph of a generic program depends on the file names only: numeric values are
+        // run-time parameters.
+        let files: Vec<(String, Value)> = (request.params.iter())
+            .filter(|(_, v)| matches!(v, Value::Str(_)))
+            .cloned()
+            .collect();
+        let graph = (!request.specializes()).then(|| {
+            let mut k = SpecializationKey::new(material, &files, &options);
+            k.overrides.push("(generic)".into());
+            k
+        });
+        let program = match graph.as_ref().and_then(|g| self.shaders.get(g)) {
+            Some(same_graph) => {
+                // Same graph, so same parameters: a failure here is a compiler bug.
+                let bug = |e: poxel_vm::ParamError| {
+                    EmbedError::Compile(format!("parameter block of `{material}`: {e}"))
+                };
+                let mut program = same_graph.program().clone();
+                let mut block = poxel_vm::ParamBlock::of(program.program());
+                for p in &lowered.params {
+                    // The optimizer drops parameters nothing reads.
+                    if program.program().param(&p.name).is_some() {
+                        block
+                            .set(program.program(), &p.name, &p.value)
+                            .map_err(bug)?;
+                    }
+                }
+                program.set_param_values(&block).map_err(bug)?;
+                program
+            }
+            None => {
+                let compiled = poxel_optimizer::compile_lowered(lowered, &stats, &options);
+                poxel_vm::verify(compiled.program).map_err(EmbedError::Verify)?
+            }
+        };
         let shader = Shader(Arc::new(ShaderData {
             id: NEXT_SHADER.fetch_add(1, Ordering::Relaxed),
             material: material.to_string(),
@@ -358,6 +394,9 @@ impl Session {
             program,
         }));
         self.shaders.insert(key, shader.clone());
+        if let Some(g) = graph {
+            self.shaders.entry(g).or_insert_with(|| shader.clone());
+        }
         Ok(shader)
     }
 }

@@ -371,3 +371,38 @@ fn a_parameter_a_generic_program_does_not_read_is_checked_and_ignored() {
         .unwrap();
     assert_eq!(results(&packet), own);
 }
+
+#[test]
+fn generic_requests_of_one_graph_share_one_compiled_program() {
+    let mut s = session();
+    let generic = |scale: f32| {
+        Request::new(Level::O2)
+            .generic(true)
+            .param("scale", Value::Float(scale))
+    };
+    let a = s.compile("plastic", &generic(2.0)).unwrap();
+    let b = s.compile("plastic", &generic(5.0)).unwrap();
+    // The same code and layout, each with its own values, each its own shader.
+    assert_eq!(a.program().program().code, b.program().program().code);
+    assert_eq!(a.param_slot("scale").unwrap().value, vec![2.0]);
+    assert_eq!(b.param_slot("scale").unwrap().value, vec![5.0]);
+    assert!(
+        a.packet(8).unwrap().param("scale").unwrap()
+            != b.packet(8).unwrap().param("scale").unwrap()
+    );
+    // Each equals its own fresh compile, bit for bit.
+    let fresh = session().compile("plastic", &generic(5.0)).unwrap();
+    assert_eq!(colour(&shade(&b, &[])), colour(&shade(&fresh, &[])));
+    assert_eq!(b.program().program(), fresh.program().program());
+    // A value of the wrong type is still refused (lowering checks it).
+    let bad = Request::new(Level::O2)
+        .generic(true)
+        .param("scale", Value::Vec3([1.0; 3]));
+    assert!(matches!(
+        s.compile("plastic", &bad),
+        Err(EmbedError::Compile(_))
+    ));
+    // The same request again is the same shader.
+    let again = s.compile("plastic", &generic(5.0)).unwrap();
+    assert_eq!(again.program().program(), b.program().program());
+}
