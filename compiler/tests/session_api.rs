@@ -138,3 +138,27 @@ fn missing_texture_files_are_reported_at_lowering_when_asked() {
     assert_eq!(d.len(), 1);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_deeply_shared_constant_default_becomes_a_parameter_quickly() {
+    // `color(x)` repeats x three times: nested 40 deep, a walk without memory would take 3^40
+    // steps; the value is folded once per node (and beyond the depth limit left a constant).
+    let mut e = "0.5".to_string();
+    for _ in 0..40 {
+        e = format!("color({e}).x");
+    }
+    let mut s = Session::new();
+    s.add_source(
+        "a.pxl",
+        &format!("shader f(k: float = {e}, j: float = color(0.25).y) {{ C = kd * k * j; }}\nmaterial m = f();"),
+    )
+    .unwrap();
+    let f = s.lower("m", &[]).unwrap();
+    // `j` is shallow: a run-time parameter with its folded value.
+    let j = f
+        .params
+        .iter()
+        .find(|p| p.name == "j")
+        .expect("j is a parameter");
+    assert_eq!(j.value.as_slice(), &[0.25]);
+}

@@ -294,36 +294,54 @@ impl<'a, 's> Lowerer<'a, 's> {
 
     /// The components of `v` if it is computed from constants alone (a constant, or a
     /// construction, swizzle or pure op of such), folded exactly as the optimizer folds;
-    /// `None` otherwise or beyond a small depth.
-    fn constant_components(&self, v: Value, depth: usize) -> Option<SmallVec<[f32; 4]>> {
+    /// `None` otherwise or beyond a small depth. `seen` remembers each value's answer, so a
+    /// value used many times (`color(x)` repeats `x`) is folded once.
+    fn constant_components(
+        &self,
+        v: Value,
+        depth: usize,
+        seen: &mut HashMap<Value, Option<SmallVec<[f32; 4]>>>,
+    ) -> Option<SmallVec<[f32; 4]>> {
+        if let Some(known) = seen.get(&v) {
+            return known.clone();
+        }
         if depth > 16 {
             return None;
         }
         let d = self.f.value(v);
-        match &d.inst {
+        let folded = match &d.inst {
             Inst::Const(c) => Some(c.clone()),
-            Inst::Swizzle(a, comps) => {
-                let a = self.constant_components(*a, depth + 1)?;
-                comps.iter().map(|&k| a.get(k as usize).copied()).collect()
-            }
+            Inst::Swizzle(a, comps) => self
+                .constant_components(*a, depth + 1, seen)
+                .and_then(|a| comps.iter().map(|&k| a.get(k as usize).copied()).collect()),
             Inst::Construct(parts) => {
                 let mut out = SmallVec::new();
                 for p in parts {
-                    out.extend(self.constant_components(*p, depth + 1)?);
+                    match self.constant_components(*p, depth + 1, seen) {
+                        Some(c) => out.extend(c),
+                        None => {
+                            seen.insert(v, None);
+                            return None;
+                        }
+                    }
                 }
                 Some(out)
             }
             Inst::Op(op, args) => {
                 let k: Option<SmallVec<[SmallVec<[f32; 4]>; 3]>> = args
                     .iter()
-                    .map(|a| self.constant_components(*a, depth + 1))
+                    .map(|a| self.constant_components(*a, depth + 1, seen))
                     .collect();
-                let k = k?;
-                let refs: SmallVec<[&[f32]; 3]> = k.iter().map(|c| c.as_slice()).collect();
-                crate::ir::eval::eval_op(*op, &refs, d.ty.width()).map(|c| c.into_iter().collect())
+                k.and_then(|k| {
+                    let refs: SmallVec<[&[f32]; 3]> = k.iter().map(|c| c.as_slice()).collect();
+                    crate::ir::eval::eval_op(*op, &refs, d.ty.width())
+                        .map(|c| c.into_iter().collect())
+                })
             }
             _ => None,
-        }
+        };
+        seen.insert(v, folded.clone());
+        folded
     }
 
     /// A top-level parameter bound to a constant becomes a run-time parameter of the
@@ -334,7 +352,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         if self.mode != Mode::Lower || !ty.is_parameter() || self.f.ty(v) != ty {
             return b;
         }
-        match self.constant_components(v, 0) {
+        match self.constant_components(v, 0, &mut HashMap::new()) {
             Some(mut c) if c.len() == ty.width() => {
                 if ty == Type::Bool {
                     c[0] = if crate::ir::eval::truth(c[0]) {
