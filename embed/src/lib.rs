@@ -356,6 +356,8 @@ impl Session {
             .cloned()
             .collect();
         let graph = (!request.specializes()).then(|| {
+            // Marked apart from the exact keys: a request without numeric values has the same
+            // overrides, but its exact entry must keep its own values.
             let mut k = SpecializationKey::new(material, &files, &options);
             k.overrides.push("(generic)".into());
             k
@@ -363,21 +365,16 @@ impl Session {
         let program = match graph.as_ref().and_then(|g| self.shaders.get(g)) {
             Some(same_graph) => {
                 // Same graph, so same parameters: a failure here is a compiler bug.
-                let bug = |e: poxel_vm::ParamError| {
-                    EmbedError::Compile(format!("parameter block of `{material}`: {e}"))
-                };
-                let mut program = same_graph.program().clone();
-                let mut block = poxel_vm::ParamBlock::of(program.program());
-                for p in &lowered.params {
-                    // The optimizer drops parameters nothing reads.
-                    if program.program().param(&p.name).is_some() {
-                        block
-                            .set(program.program(), &p.name, &p.value)
-                            .map_err(bug)?;
-                    }
-                }
-                program.set_param_values(&block).map_err(bug)?;
-                program
+                let values = lowered
+                    .params
+                    .iter()
+                    .map(|p| (p.name.as_str(), &p.value[..]));
+                same_graph
+                    .program()
+                    .with_param_values(values)
+                    .map_err(|e| {
+                        EmbedError::Compile(format!("parameter block of `{material}`: {e}"))
+                    })?
             }
             None => {
                 let compiled = poxel_optimizer::compile_lowered(lowered, &stats, &options);

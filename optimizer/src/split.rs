@@ -281,17 +281,9 @@ pub fn parameterize(
     let mut f = session
         .lower(material, &o)
         .map_err(|d| SplitError::Lower(d.to_string()))?;
-    // Every top-level call with the parameter has a slot of its own (`name`, `name.1`, …);
-    // an override sets them all.
-    let slots: Vec<usize> = (f.params.iter().enumerate())
-        .filter(|(_, p)| {
-            p.name == param
-                || p.name
-                    .strip_prefix(param)
-                    .and_then(|r| r.strip_prefix('.'))
-                    .is_some_and(|k| k.parse::<u32>().is_ok())
-        })
-        .map(|(i, _)| i)
+    // Every top-level call with the parameter has a slot of its own; an override sets them all.
+    let slots: Vec<usize> = (f.params_named(param).iter())
+        .map(|p| p.0 as usize)
         .collect();
     let Some(&slot) = slots.first() else {
         return Err(SplitError::Structural(param.to_string()));

@@ -341,21 +341,9 @@ impl SceneSession {
                     graphs.entry(key).or_insert(c.program)
                 }
             };
-            let mut program = generic.clone();
-            let mut block = poxel_vm::ParamBlock::of(program.program());
-            for p in &f.params {
-                // The optimizer drops parameters nothing reads: those are not in the block.
-                if program.program().param(&p.name).is_some() {
-                    block
-                        .set(program.program(), &p.name, &p.value)
-                        .map_err(|e| SceneError::Material {
-                            material: spec.name.clone(),
-                            message: format!("parameter block (a compiler bug): {e}"),
-                        })?;
-                }
-            }
-            program
-                .set_param_values(&block)
+            let values = f.params.iter().map(|p| (p.name.as_str(), &p.value[..]));
+            let program = generic
+                .with_param_values(values)
                 .map_err(|e| SceneError::Material {
                     material: spec.name.clone(),
                     message: format!("parameter block (a compiler bug): {e}"),

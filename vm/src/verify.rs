@@ -462,25 +462,30 @@ pub struct VerifiedProgram {
 }
 
 impl VerifiedProgram {
-    /// Makes `block` the parameter values the program binds by itself
-    /// ([`ParamSlot::value`](crate::ParamSlot), what [`Packet::bind`](crate::Packet::bind)
-    /// fills): the program of one graph, given a material's values. The code is unchanged,
-    /// so the program stays verified.
-    pub fn set_param_values(&mut self, block: &crate::ParamBlock) -> Result<(), crate::ParamError> {
-        let expected = self.program.param_components();
-        if block.values().len() != expected {
-            return Err(crate::ParamError::Layout {
-                expected,
-                found: block.values().len(),
-            });
-        }
-        let mut rest = block.values();
-        for slot in &mut self.program.params {
-            let (value, tail) = rest.split_at(slot.value.len());
+    /// This program with the values of the parameters `values` names as its own (what
+    /// [`Packet::bind`](crate::Packet::bind) fills): one graph's program given a material's
+    /// values. Names the program has no parameter of are skipped (the optimizer drops
+    /// parameters nothing reads); a value of the wrong length is an error.
+    pub fn with_param_values<'v>(
+        &self,
+        values: impl IntoIterator<Item = (&'v str, &'v [f32])>,
+    ) -> Result<VerifiedProgram, crate::ParamError> {
+        let mut out = self.clone();
+        for (name, value) in values {
+            let Some(slot) = out.program.params.iter_mut().find(|s| s.name == name) else {
+                continue;
+            };
+            if value.len() != slot.value.len() {
+                return Err(crate::ParamError::Components {
+                    name: name.to_string(),
+                    ty: slot.ty.name(),
+                    expected: slot.value.len(),
+                    found: value.len(),
+                });
+            }
             slot.value.copy_from_slice(value);
-            rest = tail;
         }
-        Ok(())
+        Ok(out)
     }
 
     /// The verified program.

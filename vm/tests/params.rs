@@ -90,8 +90,13 @@ fn the_block_fills_the_parameter_registers_of_every_lane() {
     block.set(p.program(), "choose", &[0.0]).unwrap();
     assert_eq!(shade(&p, Some(&block)), [0.25, 0.5, 1.0]);
     // The program's own values can be replaced too (one program, a material's values).
-    let mut q = p.clone();
-    q.set_param_values(&block).unwrap();
+    let q = p
+        .with_param_values([
+            ("gain", &[4.0f32][..]),
+            ("choose", &[0.0][..]),
+            ("gone", &[1.0][..]),
+        ])
+        .unwrap();
     assert_eq!(shade(&q, None), [0.25, 0.5, 1.0]);
     assert_eq!(shade(&p, None), [0.5, 1.0, 2.0]);
 }
@@ -121,8 +126,7 @@ fn a_block_or_value_that_does_not_fit_is_refused() {
             found: 0
         }))
     ));
-    let mut q = p.clone();
-    assert!(q.set_param_values(&other).is_err());
+    assert!(p.with_param_values([("gain", &[1.0f32, 2.0][..])]).is_err());
 }
 
 #[test]

@@ -246,6 +246,20 @@ impl Function {
         });
         ParamId(self.params.len() as u32 - 1)
     }
+    /// The parameters [`Function::param`] made for the shader parameter `name`: one per
+    /// top-level call that has it (`name`, `name.1`, …).
+    pub fn params_named(&self, name: &str) -> Vec<ParamId> {
+        let of_name = |p: &ParamDecl| {
+            p.name == name
+                || (p.name.strip_prefix(name))
+                    .and_then(|rest| rest.strip_prefix('.'))
+                    .is_some_and(|k| k.parse::<u32>().is_ok())
+        };
+        (self.params.iter().enumerate())
+            .filter(|(_, p)| of_name(p))
+            .map(|(i, _)| ParamId(i as u32))
+            .collect()
+    }
     /// A new variable.
     pub fn var(&mut self, name: &str, ty: Type) -> VarId {
         self.vars.push(VarDecl {
