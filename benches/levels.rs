@@ -400,7 +400,7 @@ fn library_summary() {
         ..options(Level::O2)
     };
     let (mut over_o0, mut over_generic, mut vm_over_o0) = (Vec::new(), Vec::new(), Vec::new());
-    let mut static_over_o0 = Vec::new();
+    let (mut static_over_o0, mut o3_over_o0) = (Vec::new(), Vec::new());
     let static_vm = || {
         let mut vm = Vm::new();
         vm.set_dynamic(false);
@@ -425,15 +425,17 @@ fn library_summary() {
         let (o0, _) = compile(&options(Level::O0));
         let (g2, g2_seconds) = compile(&generic_o2);
         let (s2, s2_seconds) = compile(&options(Level::O2));
+        let (s3, _) = compile(&options(Level::O3));
         generic_seconds.get_or_insert(g2_seconds);
         specialize_seconds += s2_seconds;
         for (k, p) in [&o0, &g2, &s2].into_iter().enumerate() {
             ops[k] += p.program().code.len();
         }
-        let [t0, tg, ts] = [&o0, &g2, &s2].map(|p| ns_per_sample(p, false));
+        let [t0, tg, ts, t3] = [&o0, &g2, &s2, &s3].map(|p| ns_per_sample(p, false));
+        let [v0, vs] = [&o0, &s2].map(|p| ns_per_sample(p, true));
         if std::env::var_os("POXEL_LIBRARY_DETAIL").is_some() {
             println!(
-                "{}: ops {}/{}/{} ns {t0:.1}/{tg:.1}/{ts:.1}",
+                "{}: ops {}/{}/{} ns {t0:.1}/{tg:.1}/{ts:.1} O3 {t3:.1} VM only {v0:.1}/{vs:.1}",
                 spec.name,
                 o0.program().code.len(),
                 g2.program().code.len(),
@@ -441,8 +443,9 @@ fn library_summary() {
             );
         }
         over_o0.push(t0 / ts);
+        o3_over_o0.push(t0 / t3);
         over_generic.push(tg / ts);
-        vm_over_o0.push(ns_per_sample(&o0, true) / ns_per_sample(&s2, true));
+        vm_over_o0.push(v0 / vs);
         static_over_o0.push(
             ns_per_sample_on(static_vm(), &o0, true) / ns_per_sample_on(static_vm(), &s2, true),
         );
@@ -461,14 +464,16 @@ fn library_summary() {
     println!(
         "specialized O2 over generic O0: mean {:.2}× (min {:.2}×, max {:.2}×; VM only {:.2}×; \
          VM only without uniform-branch skipping {:.2}×); over generic O2: mean {:.2}× (min \
-         {:.2}×)",
+         {:.2}×); specialized O3 (approximations within the error budget) over generic O0: \
+         mean {:.2}×",
         mean(&over_o0),
         min(&over_o0),
         max(&over_o0),
         mean(&vm_over_o0),
         mean(&static_over_o0),
         mean(&over_generic),
-        min(&over_generic)
+        min(&over_generic),
+        mean(&o3_over_o0)
     );
     println!(
         "compile: the generic program {:.1} ms (once); one specialization {:.1} ms (mean), \
