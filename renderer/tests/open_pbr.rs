@@ -2,7 +2,8 @@
 //! conductor is the F82-tint-weighted mirror; the white furnace of the diffuse base conserves
 //! energy (Lambert and the energy-preserving Oren–Nayar), and the specular and fuzz layers on
 //! top lose a little and create none; a coat of weight 0 leaves the -O2 program and the pixels
-//! exactly as they are without one; and every exact level gives the same pixels.
+//! exactly as they are without one; every exact level gives the same pixels; and a material
+//! without a lit lobe, or a light below the horizon, costs no shadow ray.
 
 mod common;
 
@@ -429,6 +430,73 @@ fn every_lobe_of_weight_zero_compiles_away() {
                 "{shader}: {params}: {ops} ops, {} without",
                 default.code.len()
             );
+        }
+    }
+}
+
+#[test]
+fn no_shadow_ray_without_a_lit_lobe_or_below_the_horizon() {
+    // An orthographic camera looks straight down at a plane: one point light above it (off
+    // to the side, out of the mirror rays' way), one below it. 8×8 pixels, 1 spp: 64 camera
+    // rays, then per sample one shadow ray for the light above if a lobe is lit, none for
+    // the light below (N·L < 0), and one mirror ray if a lobe is traced. The generic programs
+    // (O0) and the specialized ones (O2) trace the same rays.
+    let scene = |params: &str| {
+        format!(
+            r#"
+[render]
+size = [8, 8]
+spp = 1
+background = [0.5, 0.5, 0.5]
+[camera]
+type = "orthographic"
+position = [0.0, 5.0, 0.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, 1.0]
+height = 0.1
+[[lights]]
+type = "point"
+position = [3.0, 2.0, 0.0]
+intensity = [5.0, 5.0, 5.0]
+[[lights]]
+type = "point"
+position = [0.0, -2.0, 0.0]
+intensity = [5.0, 5.0, 5.0]
+{}
+[[objects]]
+type = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+size = 100.0
+material = "m"
+"#,
+            material("m", params)
+        )
+    };
+    let cases = [
+        // A mirror: traced, nothing for the light loop.
+        ("base_metalness = 1.0, specular_roughness = 0.0", 64 + 64),
+        // Clear glass, thin-walled: the mirror ray and the transmitted one.
+        (
+            "transmission_weight = 1.0, specular_roughness = 0.0, geometry_thin_walled = true",
+            64 + 2 * 64,
+        ),
+        // Plastic: one shadow ray, for the light above.
+        (
+            "base_color = [0.5, 0.2, 0.1], specular_roughness = 0.4",
+            64 + 64,
+        ),
+        // A smooth plastic: the shadow ray (diffuse) and the mirror ray.
+        (
+            "base_color = [0.5, 0.2, 0.1], specular_roughness = 0.0",
+            64 + 2 * 64,
+        ),
+    ];
+    for (params, expected) in cases {
+        for level in [Level::O0, Level::O2] {
+            let r = prepare(load(&scene(params), "horizon.toml"), level);
+            let (_, stats) = r.render(&small((8, 8), 1)).unwrap();
+            assert_eq!(stats.rays, expected, "{params} at {level:?}");
         }
     }
 }
