@@ -622,7 +622,14 @@ impl Renderer {
             .map(|m| m.program.program().regs.len() as u64)
             .max()
             .unwrap_or(0);
-        let packets = levels * registers * self.packet_width as u64 * 4;
+        // A worker keeps a packet of every width up to the full one at each depth
+        // (`shade::narrowest_width`).
+        let pooled_lanes: u64 = poxel_vm::WIDTHS
+            .iter()
+            .filter(|&&w| w <= self.packet_width)
+            .map(|&w| w as u64)
+            .sum();
+        let packets = levels * registers * pooled_lanes * 4;
         let batch = crate::render::RAYS_PER_BATCH as u64;
         let counters = batch * 4;
         let scratch = batch * 256 + levels * (nmat * 48 + self.packet_width as u64 * 512);

@@ -70,7 +70,8 @@ pub struct Renderer {
     pub radiosity: Option<radiosity::Solution>,
     /// The light hierarchy, when some program draws lights with `sample_lights`.
     pub light_tree: Option<light_tree::LightTree>,
-    /// Lanes per packet.
+    /// Lanes per full packet, one of [`poxel_vm::WIDTHS`]; fewer samples run in the narrowest
+    /// width that holds them ([`shade::narrowest_width`]).
     pub packet_width: usize,
     /// Dynamic optimization in the VM (skipping regions no lane enters; see
     /// `poxel_vm::Vm::set_dynamic`). On by default; results are the same either way.

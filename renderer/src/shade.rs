@@ -323,6 +323,17 @@ impl WorkerStats {
     }
 }
 
+/// The narrowest packet width of [`poxel_vm::WIDTHS`] that holds `lanes` samples, at most
+/// `max` (one of them): the VM's work per op is the packet's width, not its filled lanes, and
+/// the rays a `trace` shades arrive in buckets of a few lanes per material.
+pub fn narrowest_width(lanes: usize, max: usize) -> usize {
+    poxel_vm::WIDTHS
+        .iter()
+        .copied()
+        .find(|&w| w >= lanes.min(max))
+        .unwrap_or(max)
+}
+
 /// Per-thread scratch: VMs and packets are reused across packets (one in use per ray depth).
 #[derive(Default)]
 pub struct Worker {
@@ -336,6 +347,28 @@ pub struct Worker {
     /// Re-shading hook (`crate::reshade`): record the inputs of the variant program for the
     /// camera-ray hits of one material. `None` in ordinary renders.
     pub(crate) capture: Option<Capture>,
+}
+
+impl Worker {
+    /// A packet for `lanes` samples, of the narrowest width (at most `max`; `max` itself if
+    /// `full`), from the pool or made for `program` (it is bound before each run anyway).
+    fn take_packet(
+        &mut self,
+        lanes: usize,
+        max: usize,
+        full: bool,
+        program: &VerifiedProgram,
+    ) -> Packet {
+        let width = if full {
+            max
+        } else {
+            narrowest_width(lanes, max)
+        };
+        match self.packets.iter().rposition(|p| p.width() == width) {
+            Some(i) => self.packets.swap_remove(i),
+            None => Packet::new(program, width).expect("packet width is checked"),
+        }
+    }
 }
 
 /// What [`Renderer::shade_rays`] records for re-shading (`crate::reshade`): for each packet of
@@ -719,15 +752,20 @@ impl Renderer {
         behind: &mut Behind,
     ) {
         let width = self.packet_width;
-        let mut packet = match worker.packets.pop() {
-            Some(p) if p.width() == width => p,
-            _ => Packet::new(&self.materials[m].program, width).expect("packet width is checked"),
-        };
+        // A recorded packet keeps the full width: the re-shader replays it at that width.
+        let recording = capture.as_ref().is_some_and(|c| c.plan.material == m);
+        let mut packet =
+            worker.take_packet(bucket.len(), width, recording, &self.materials[m].program);
         let mut vm = worker.vms.pop().unwrap_or_default();
         vm.set_dynamic(self.dynamic);
         let mut variant_packet = None;
         let mut lanes: Vec<LaneInfo> = Vec::with_capacity(width);
         for chunk in bucket.chunks(width) {
+            if !recording && packet.width() != narrowest_width(chunk.len(), width) {
+                // The last, partly filled packet of the bucket.
+                worker.packets.push(packet);
+                packet = worker.take_packet(chunk.len(), width, false, &self.materials[m].program);
+            }
             // A specialized program made meanwhile takes over between packets.
             let mat = self.materials[m].current();
             packet.bind(&mat.program);
@@ -1281,4 +1319,27 @@ pub fn per_material(materials: &[Material], counts: &[u64]) -> BTreeMap<String, 
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::narrowest_width;
+
+    #[test]
+    fn the_narrowest_width_holds_the_lanes_up_to_the_full_width() {
+        let cases = [
+            (1, 64, 8),
+            (8, 64, 8),
+            (9, 64, 16),
+            (12, 64, 16),
+            (33, 64, 64),
+        ];
+        for (lanes, max, width) in cases {
+            assert_eq!(narrowest_width(lanes, max), width, "{lanes} of {max}");
+        }
+        assert_eq!(narrowest_width(64, 64), 64);
+        assert_eq!(narrowest_width(100, 32), 32);
+        assert_eq!(narrowest_width(5, 16), 8);
+        assert_eq!(narrowest_width(0, 64), 8);
+    }
 }

@@ -1,5 +1,5 @@
 //! Whole frames through the real pipeline (compiler + optimizer + renderer): tile determinism,
-//! merge byte-identity, thread-count independence, and every example scene rendering without
+//! merge byte-identity, thread-count and packet-width independence, and every example scene rendering without
 //! a non-finite sample, identically at -O0, -O1 and -O2 (with fewer shadow rays at -O2).
 
 mod common;
@@ -90,6 +90,30 @@ fn same_image_on_one_and_two_threads(r: &Renderer) {
         .unwrap()
         .0;
     assert_eq!(one, two);
+}
+
+#[test]
+fn packet_width_does_not_change_the_image() {
+    // The renderer shades a bucket's last, partly filled packet (and the few rays a `trace`
+    // or a bounce brings to one material) in the narrowest packet that holds them; a lane's
+    // result must not depend on the width. The path-traced Cornell box (bounces, small
+    // buckets) and the std shader gallery (every std shader, textures, traced glass).
+    for name in ["cornell_box.toml", "std_shaders.toml"] {
+        let mut r = prepare(example(name), Level::O2);
+        let images: Vec<_> = poxel_vm::WIDTHS
+            .iter()
+            .map(|&w| {
+                r.packet_width = w;
+                bits(&r.render(&small((32, 24), 1)).unwrap().0)
+            })
+            .collect();
+        for (w, image) in poxel_vm::WIDTHS.iter().zip(&images) {
+            assert!(
+                image == &images[0],
+                "{name}: width {w} differs from width 8"
+            );
+        }
+    }
 }
 
 #[test]
