@@ -311,35 +311,61 @@ impl SceneSession {
         .map_err(|e| material_error(&spec.name, e))
     }
 
-    /// Compiles every material of `scene`, in order. With [`Specialize::All`] each on its
-    /// own; else the materials are lowered, grouped by shader graph (equal generic IR but for
-    /// the parameter values), and each graph is optimized and generated once, its program
-    /// given to each of its materials with that material's parameter values.
+    /// Compiles every material of `scene`, in order, on rayon's threads (the programs, and
+    /// the error reported — the first material's that fails — do not depend on them). With
+    /// [`Specialize::All`] each on its own; else the materials are lowered, grouped by shader
+    /// graph (equal generic IR but for the parameter values), and each graph is optimized and
+    /// generated once, its program given to each of its materials with that material's
+    /// parameter values.
     pub fn compile_all(
         &self,
         scene: &Scene,
         options: &CompileOptions,
     ) -> Result<Vec<VerifiedProgram>, SceneError> {
+        use rayon::prelude::*;
         if options.specialize == Specialize::All {
-            return (scene.materials.iter().enumerate())
+            let programs: Vec<_> = (scene.materials.par_iter().enumerate())
                 .map(|(i, spec)| self.compile(i, spec, options))
                 .collect();
+            return programs.into_iter().collect();
         }
+        let lowered: Vec<_> = (scene.materials.par_iter().enumerate())
+            .map(|(i, spec)| {
+                let (f, stats) = (self.session)
+                    .lower_with_stats(self.material_name(i), &spec.overrides)
+                    .map_err(|d| material_error(&spec.name, CompileError::Source(d)))?;
+                let key = graph_key(&f);
+                Ok::<_, SceneError>((f, stats, key))
+            })
+            .collect();
+        // Each graph optimized once, from its first material, the graphs side by side.
         let optimizer = self.optimizer_options(options, false);
-        let mut graphs: std::collections::HashMap<String, VerifiedProgram> = Default::default();
+        let mut firsts: std::collections::HashMap<&str, usize> = Default::default();
+        for (i, l) in lowered.iter().enumerate() {
+            if let Ok((_, _, key)) = l {
+                firsts.entry(key.as_str()).or_insert(i);
+            }
+        }
+        let mut graphs: std::collections::HashMap<String, Result<VerifiedProgram, SceneError>> =
+            (firsts.into_par_iter())
+                .map(|(key, i)| {
+                    let Ok((f, stats, _)) = &lowered[i] else {
+                        unreachable!("only lowered materials start a graph")
+                    };
+                    let program = compile_lowered(f.clone(), stats, &optimizer)
+                        .map(|c| c.program)
+                        .map_err(|e| material_error(&scene.materials[i].name, e));
+                    (key.to_string(), program)
+                })
+                .collect();
+        // In material order, so that the first material that fails is the one reported.
         let mut programs = Vec::with_capacity(scene.materials.len());
-        for (i, spec) in scene.materials.iter().enumerate() {
-            let failed = |e| material_error(&spec.name, e);
-            let (f, lowered) = (self.session)
-                .lower_with_stats(self.material_name(i), &spec.overrides)
-                .map_err(|d| failed(CompileError::Source(d)))?;
-            let key = graph_key(&f);
+        for (spec, lowered) in scene.materials.iter().zip(lowered) {
+            let (f, _, key) = lowered?;
             let generic = match graphs.get(&key) {
-                Some(p) => p,
-                None => {
-                    let c = compile_lowered(f.clone(), &lowered, &optimizer).map_err(failed)?;
-                    graphs.entry(key).or_insert(c.program)
-                }
+                Some(Ok(p)) => p,
+                // This is the graph's first material: its error is the one to report.
+                _ => return Err(graphs.remove(&key).and_then(Result::err).expect("compiled")),
             };
             let values = f.params.iter().map(|p| (p.name.as_str(), &p.value[..]));
             let program = generic

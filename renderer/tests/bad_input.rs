@@ -234,6 +234,34 @@ fn shader_errors_name_the_material() {
 }
 
 #[test]
+fn the_first_failing_material_is_reported_whatever_the_threads() {
+    // Materials compile side by side; the error is still the first failing one's, at the
+    // generic (-O0) and the specializing (-O2) path alike.
+    let mut text = CAMERA.to_string();
+    for i in 0..12 {
+        let shader = match i {
+            3 => "lambert() >> missing_three()".to_string(),
+            9 => "missing_nine()".to_string(),
+            _ => format!("lambert() >> ambient(intensity: color(0.0{i}))"),
+        };
+        text += &format!(
+            "[materials.m{i}]\nshader = \"{shader}\"\n[[objects]]\ntype = \"sphere\"\n\
+             center = [{i}.0, 0.0, 0.0]\nradius = 0.4\nmaterial = \"m{i}\"\n"
+        );
+    }
+    for level in [Level::O0, Level::O2] {
+        for _ in 0..4 {
+            let s = scene::load_str(Path::new("s.toml"), &text).unwrap();
+            let e = prepare_err(s, level).to_string();
+            assert!(
+                e.contains("m3") && e.contains("missing_three"),
+                "{level:?}: {e}"
+            );
+        }
+    }
+}
+
+#[test]
 fn failed_writes_leave_no_file() {
     let tmp = scratch();
     let dir = tmp.path();
