@@ -611,7 +611,7 @@ impl Prepared {
     /// Renders as [`Renderer::render_rows`], reporting what `--specialize` did. With
     /// [`Specialize::Hot`] a second thread specializes meanwhile: once the render has shaded
     /// [`HOT_SHARE`] of the frame's camera samples (the first tiles), it takes the material
-    /// that has shaded most samples so far and is not specialized yet, compiles it
+    /// whose packets took the most time so far and is not specialized yet, compiles it
     /// specialized and swaps it in (packets started after that run it), and again, until the
     /// render ends, every material seen is specialized, or the compiles would take more than
     /// [`HOT_BUDGET`] of the frame's estimated time. The pixels are the same, bit for
@@ -697,11 +697,11 @@ impl Prepared {
         let (mut count, mut compiled, mut compiling, mut first_swap) = (0, 0, 0.0, 0.0);
         let mut tried = vec![false; materials.len()];
         while !done.load(Relaxed) {
-            // The hottest material not yet specialized, by the samples shaded so far.
+            // The hottest material not yet specialized: the one whose packets took the most
+            // time so far.
             let hottest = (materials.iter().enumerate())
-                .filter(|&(i, _)| !tried[i])
-                .map(|(i, m)| (m.shaded.load(Relaxed), i))
-                .filter(|&(n, _)| n > 0)
+                .filter(|&(i, m)| !tried[i] && m.shaded.load(Relaxed) > 0)
+                .map(|(i, m)| (m.shading_nanos.load(Relaxed), i))
                 .max();
             let finished = rows_done.load(Relaxed);
             let Some((_, m)) = hottest.filter(|_| shaded() >= wanted && finished > 0) else {
@@ -746,6 +746,7 @@ impl Prepared {
         for m in &mut self.renderer.materials {
             m.specialized.take();
             *m.shaded.get_mut() = 0;
+            *m.shading_nanos.get_mut() = 0;
         }
     }
 

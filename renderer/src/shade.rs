@@ -200,8 +200,12 @@ pub struct Material {
     /// The material specialized on its parameter values, once a background compile has made
     /// it (`--specialize hot`): packets started after that run it instead.
     pub specialized: std::sync::OnceLock<Box<Material>>,
-    /// Samples shaded so far (all threads), for choosing what to specialize.
+    /// Samples shaded so far (all threads).
     pub shaded: std::sync::atomic::AtomicU64,
+    /// Nanoseconds its packets took so far (all threads), the host services they called
+    /// included but not the other materials' packets a `trace` or a bounce shaded: what
+    /// `--specialize hot` ranks materials by.
+    pub shading_nanos: std::sync::atomic::AtomicU64,
 }
 
 impl Material {
@@ -229,6 +233,7 @@ impl Material {
             may_be_transparent,
             specialized: std::sync::OnceLock::new(),
             shaded: std::sync::atomic::AtomicU64::new(0),
+            shading_nanos: std::sync::atomic::AtomicU64::new(0),
         }
     }
 
@@ -340,6 +345,8 @@ pub struct Worker {
     vms: Vec<Vm>,
     packets: Vec<Packet>,
     in_vm: bool,
+    /// Nanoseconds of the packets run inside the current one (by its `trace`s and bounces).
+    nested_nanos: u64,
     /// The ray budget's counter of each current camera ray's tree: secondary rays traced.
     tree_rays: Vec<u32>,
     /// The counters.
@@ -776,7 +783,9 @@ impl Renderer {
             }
             let outermost = !worker.in_vm;
             worker.in_vm = true;
-            let start = outermost.then(Instant::now);
+            // The nested packets' time (a `trace`'s) is theirs, not this material's.
+            let nested_before = std::mem::take(&mut worker.nested_nanos);
+            let start = Instant::now();
             {
                 let mut host = PacketHost {
                     renderer: self,
@@ -788,8 +797,13 @@ impl Renderer {
                 };
                 vm.run(&mat.program, &mut packet, &mut host);
             }
-            if let Some(start) = start {
-                worker.stats.shade += start.elapsed();
+            let elapsed = start.elapsed();
+            let nanos = u64::try_from(elapsed.as_nanos()).unwrap_or(u64::MAX);
+            let own = nanos.saturating_sub(worker.nested_nanos);
+            worker.nested_nanos = nested_before.saturating_add(nanos);
+            (self.materials[m].shading_nanos).fetch_add(own, std::sync::atomic::Ordering::Relaxed);
+            if outermost {
+                worker.stats.shade += elapsed;
                 worker.in_vm = false;
             }
             worker.stats.samples[m] += chunk.len() as u64;

@@ -184,6 +184,13 @@ fn hot_specializes_during_the_render_and_reports_it() {
         .filter(|m| m.specialized.get().is_some())
         .count();
     assert_eq!(swapped, s.specialized);
+    // What hot ranks materials by: the time of their own packets, counted for every material
+    // that shaded.
+    use std::sync::atomic::Ordering::Relaxed;
+    for m in &p.renderer.materials {
+        let (n, t) = (m.shaded.load(Relaxed), m.shading_nanos.load(Relaxed));
+        assert_eq!(n > 0, t > 0, "{}: {n} samples in {t} ns", m.name);
+    }
     // A reset drops them: the next render starts generic again.
     p.reset_specialization();
     assert!(p
