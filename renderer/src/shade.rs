@@ -800,7 +800,12 @@ impl Renderer {
             let elapsed = start.elapsed();
             let nanos = u64::try_from(elapsed.as_nanos()).unwrap_or(u64::MAX);
             let own = nanos.saturating_sub(worker.nested_nanos);
-            worker.nested_nanos = nested_before.saturating_add(nanos);
+            // The enclosing packet (if any) counts this one as nested.
+            worker.nested_nanos = if outermost {
+                0
+            } else {
+                nested_before.saturating_add(nanos)
+            };
             (self.materials[m].shading_nanos).fetch_add(own, std::sync::atomic::Ordering::Relaxed);
             if outermost {
                 worker.stats.shade += elapsed;
