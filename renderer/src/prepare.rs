@@ -313,10 +313,10 @@ impl SceneSession {
 
     /// Compiles every material of `scene`, in order, on rayon's threads (the programs, and
     /// the error reported — the first material's that fails — do not depend on them). With
-    /// [`Specialize::All`] each on its own; else the materials are lowered, grouped by shader
-    /// graph (equal generic IR but for the parameter values), and each graph is optimized and
-    /// generated once, its program given to each of its materials with that material's
-    /// parameter values.
+    /// [`Specialize::All`] each on its own; else the materials are lowered ([`LOWER_CHUNK`] at
+    /// a time side by side), grouped by shader graph (equal generic IR but for the parameter
+    /// values), and each graph is optimized and generated once, its program given to each of
+    /// its materials with that material's parameter values.
     pub fn compile_all(
         &self,
         scene: &Scene,
@@ -329,52 +329,42 @@ impl SceneSession {
                 .collect();
             return programs.into_iter().collect();
         }
-        let lowered: Vec<_> = (scene.materials.par_iter().enumerate())
-            .map(|(i, spec)| {
-                let (f, stats) = (self.session)
-                    .lower_with_stats(self.material_name(i), &spec.overrides)
-                    .map_err(|d| material_error(&spec.name, CompileError::Source(d)))?;
-                let key = graph_key(&f);
-                Ok::<_, SceneError>((f, stats, key))
-            })
-            .collect();
-        // Each graph optimized once, from its first material, the graphs side by side.
         let optimizer = self.optimizer_options(options, false);
-        let mut firsts: std::collections::HashMap<&str, usize> = Default::default();
-        for (i, l) in lowered.iter().enumerate() {
-            if let Ok((_, _, key)) = l {
-                firsts.entry(key.as_str()).or_insert(i);
-            }
-        }
-        let mut graphs: std::collections::HashMap<String, Result<VerifiedProgram, SceneError>> =
-            (firsts.into_par_iter())
-                .map(|(key, i)| {
-                    let Ok((f, stats, _)) = &lowered[i] else {
-                        unreachable!("only lowered materials start a graph")
-                    };
-                    let program = compile_lowered(f.clone(), stats, &optimizer)
-                        .map(|c| c.program)
-                        .map_err(|e| material_error(&scene.materials[i].name, e));
-                    (key.to_string(), program)
+        let mut graphs: std::collections::HashMap<String, VerifiedProgram> = Default::default();
+        let mut programs = Vec::with_capacity(scene.materials.len());
+        // Lowered a chunk at a time, side by side: the lowered IR of a chunk is all that is
+        // held beside the programs, however many materials the scene has.
+        for (c, chunk) in scene.materials.chunks(LOWER_CHUNK).enumerate() {
+            let lowered: Vec<_> = (chunk.par_iter().enumerate())
+                .map(|(j, spec)| {
+                    let name = self.material_name(c * LOWER_CHUNK + j);
+                    let (f, stats) = (self.session)
+                        .lower_with_stats(name, &spec.overrides)
+                        .map_err(|d| material_error(&spec.name, CompileError::Source(d)))?;
+                    let key = graph_key(&f);
+                    Ok::<_, SceneError>((f, stats, key))
                 })
                 .collect();
-        // In material order, so that the first material that fails is the one reported.
-        let mut programs = Vec::with_capacity(scene.materials.len());
-        for (spec, lowered) in scene.materials.iter().zip(lowered) {
-            let (f, _, key) = lowered?;
-            let generic = match graphs.get(&key) {
-                Some(Ok(p)) => p,
-                // This is the graph's first material: its error is the one to report.
-                _ => return Err(graphs.remove(&key).and_then(Result::err).expect("compiled")),
-            };
-            let values = f.params.iter().map(|p| (p.name.as_str(), &p.value[..]));
-            let program = generic
-                .with_param_values(values)
-                .map_err(|e| SceneError::Material {
-                    material: spec.name.clone(),
-                    message: format!("parameter block (a compiler bug): {e}"),
-                })?;
-            programs.push(program);
+            for (spec, lowered) in chunk.iter().zip(lowered) {
+                let failed = |e| material_error(&spec.name, e);
+                let (f, stats, key) = lowered?;
+                let generic = match graphs.get(&key) {
+                    Some(p) => p,
+                    None => {
+                        let c = compile_lowered(f.clone(), &stats, &optimizer).map_err(failed)?;
+                        graphs.entry(key).or_insert(c.program)
+                    }
+                };
+                let values = f.params.iter().map(|p| (p.name.as_str(), &p.value[..]));
+                let program =
+                    generic
+                        .with_param_values(values)
+                        .map_err(|e| SceneError::Material {
+                            material: spec.name.clone(),
+                            message: format!("parameter block (a compiler bug): {e}"),
+                        })?;
+                programs.push(program);
+            }
         }
         Ok(programs)
     }
@@ -763,6 +753,9 @@ impl Prepared {
         Ok(seconds)
     }
 }
+
+/// How many materials [`SceneSession::compile_all`] lowers side by side before grouping them.
+pub const LOWER_CHUNK: usize = 64;
 
 /// The share of a frame's camera samples `--specialize hot` lets the generic programs shade
 /// before it chooses what to specialize (the first tiles).
