@@ -4,7 +4,8 @@
 //! round trip and the expected-output tests rely on.
 
 use super::walk::{defined_values, for_each_stmt, for_each_stmt_mut, map_operands};
-use super::{FieldId, Function, Inst, ParamId, Stmt, Storage, Value, VarId};
+use super::{FieldId, Function, Inst, ParamId, Stmt, Storage, Value, ValueData, VarId};
+use crate::types::Type;
 
 /// Renumbers `f`'s values in definition order, dropping arena entries no statement defines.
 pub fn renumber(f: &mut Function) {
@@ -19,9 +20,16 @@ pub fn renumber(f: &mut Function) {
         // An undefined value keeps its handle, so that the verifier reports it.
         Value(if n == u32::MAX { v.0 } else { n })
     };
+    // Moved out of the old arena, not cloned: every defined value is taken once.
+    let mut old = std::mem::take(&mut f.values);
+    let taken = || ValueData {
+        ty: Type::Bool,
+        inst: Inst::Param(ParamId(u32::MAX)),
+        shader: None,
+    };
     let mut values = Vec::with_capacity(order.len());
     for v in &order {
-        let mut d = f.value(*v).clone();
+        let mut d = std::mem::replace(&mut old[v.0 as usize], taken());
         map_operands(&mut d.inst, remap);
         values.push(d);
     }
