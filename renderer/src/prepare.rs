@@ -71,9 +71,9 @@ pub enum Specialize {
     /// Every material specialized on its parameter values before rendering (the level's
     /// pipeline, `specialize_params` first).
     All,
-    /// Generic programs first; the materials that take most of the shading samples of the
-    /// first part of the render are specialized meanwhile, each swapped in between packets
-    /// once compiled ([`Prepared::render_rows`]).
+    /// Generic programs first; the materials whose packets take most of the time of the
+    /// render so far are specialized meanwhile, within a share of the frame's time, each
+    /// swapped in between packets once compiled ([`Prepared::render_rows`]).
     Hot,
 }
 
@@ -730,8 +730,9 @@ impl Prepared {
         Ok((count, compiling, first_swap))
     }
 
-    /// Drops the programs `--specialize hot` swapped in and the sample counts it chose them
-    /// by, so the next render starts generic again (benchmarks repeat renders).
+    /// Drops the programs `--specialize hot` swapped in and the counts it chose them by
+    /// (samples and time), so the next render starts generic again (benchmarks repeat
+    /// renders).
     pub fn reset_specialization(&mut self) {
         for m in &mut self.renderer.materials {
             m.specialized.take();

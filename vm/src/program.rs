@@ -159,6 +159,23 @@ pub struct ParamSlot {
     pub value: Vec<f32>,
 }
 
+impl ParamSlot {
+    /// `Ok` if `value` has one float per component of the parameter's type.
+    pub fn check(&self, value: &[f32]) -> Result<(), ParamError> {
+        let expected = self.ty.components();
+        if value.len() == expected {
+            Ok(())
+        } else {
+            Err(ParamError::Components {
+                name: self.name.clone(),
+                ty: self.ty.name(),
+                expected,
+                found: value.len(),
+            })
+        }
+    }
+}
+
 /// Values for the parameters of one program, one float per component in the order of
 /// [`Program::params`] (booleans 0 or 1): what [`Packet::bind_params`](crate::Packet::bind_params)
 /// fills the parameter registers with.
@@ -214,14 +231,7 @@ impl ParamBlock {
         for p in &program.params {
             let n = p.ty.components();
             if p.name == name {
-                if value.len() != n {
-                    return Err(ParamError::Components {
-                        name: name.to_string(),
-                        ty: p.ty.name(),
-                        expected: n,
-                        found: value.len(),
-                    });
-                }
+                p.check(value)?;
                 let found = self.values.len();
                 let dst = self
                     .values

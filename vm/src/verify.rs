@@ -475,14 +475,7 @@ impl VerifiedProgram {
             let Some(slot) = out.program.params.iter_mut().find(|s| s.name == name) else {
                 continue;
             };
-            if value.len() != slot.value.len() {
-                return Err(crate::ParamError::Components {
-                    name: name.to_string(),
-                    ty: slot.ty.name(),
-                    expected: slot.value.len(),
-                    found: value.len(),
-                });
-            }
+            slot.check(value)?;
             slot.value.copy_from_slice(value);
         }
         Ok(out)
