@@ -695,7 +695,7 @@ dispatched! {
 // ---- op_cost -------------------------------------------------------------------------------
 
 /// A program of `OPS` copies of one op over a 64-lane packet: one op's cost per packet, the
-/// figures behind the renderer's frame-time estimate (`poxel_renderer::budget::op_nanoseconds`).
+/// figures behind the renderer's frame-time estimate (`poxel_renderer::shading::cost::op_nanoseconds`).
 /// Makes the op from the temporary (destination and first source), `P` and a constant 1.
 type MakeOp = Box<dyn Fn(Reg, Reg, Reg) -> Op>;
 

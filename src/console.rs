@@ -12,7 +12,8 @@
 //!   with status 1, a runtime failure.
 //!
 //! Messages to stderr go through [`eprint_line`], which never panics: if stderr itself cannot
-//! be written there is nowhere left to report to.
+//! be written there is nowhere left to report to. A render's progress bar
+//! ([`terminal_progress`]) is drawn only on a terminal.
 
 use std::fmt::Display;
 use std::io::{self, BufWriter, Write};
@@ -96,6 +97,27 @@ impl Console {
 pub fn eprint_line(text: impl Display) {
     let mut err = io::stderr().lock();
     let _ = writeln!(err, "{text}");
+}
+
+/// A progress bar on stderr if stderr is a terminal (else `None`, so logs stay clean).
+pub fn terminal_progress() -> Option<Box<dyn Fn(u64, u64) + Send + Sync>> {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar =
+        indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr());
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} tiles {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    Some(Box::new(move |done, total| {
+        bar.set_length(total);
+        bar.set_position(done);
+        if done == total {
+            bar.finish_and_clear();
+        }
+    }))
 }
 
 #[cfg(test)]

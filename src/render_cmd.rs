@@ -424,7 +424,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         spp: args.spp,
         threads: args.threads,
         tile: args.tile,
-        progress: poxel_renderer::render::terminal_progress(),
+        progress: crate::console::terminal_progress(),
     };
     let plan = renderer.plan(&options)?;
     // Rows go to the file as each band of tiles finishes.

@@ -86,8 +86,8 @@ pub enum SceneError {
         "{}: the scene needs about {} ({what}), more than the memory limit of {}; raise \
          --memory-limit or make the scene smaller",
         path.display(),
-        crate::budget::Size(*needed),
-        crate::budget::Size(*limit)
+        crate::units::Size(*needed),
+        crate::units::Size(*limit)
     )]
     MemoryLimit {
         /// The file the item comes from (the scene, an OBJ or a texture).
@@ -104,8 +104,8 @@ pub enum SceneError {
         "{}: the frame may take up to {} on this machine ({what}), more than the limit of {}; \
          lower the loop bounds, max_depth, size or spp, or pass --force to render it anyway",
         path.display(),
-        crate::budget::Seconds(*seconds),
-        crate::budget::Seconds(*limit)
+        crate::units::Seconds(*seconds),
+        crate::units::Seconds(*limit)
     )]
     FrameCost {
         /// The scene file.

@@ -20,12 +20,18 @@
 //! in full (listed in `full_frames` of [`Method::Reshaded`]).
 
 use crate::camera::Camera;
+use crate::error::SceneError;
 use crate::film::Film;
+use crate::frame::pool::in_pool;
+use crate::frame::samples::{accumulate, mean};
+use crate::frame::tiles::tile_rects;
+use crate::frame::RenderOptions;
+use crate::material::Material;
 use crate::prepare::{CompileOptions, Compiled, Prepared, SceneSession};
-use crate::render::{accumulate, in_pool, mean, RenderOptions};
+use crate::renderer::Renderer;
 use crate::scene::Scene;
-use crate::shade::{read_colour, Capture, CapturePlan, CapturedPacket, Material, Worker};
-use crate::{Renderer, SceneError};
+use crate::shading::capture::{Capture, CapturePlan, CapturedPacket};
+use crate::shading::{read_colour, Worker};
 use glam::Vec3;
 use poxel_compiler::Value;
 use poxel_vm::{FieldSlot, Host, Packet, Reg, Services, VerifiedProgram, Vm};
@@ -464,7 +470,7 @@ impl Renderer {
         let frame = self.plan(opts)?;
         let (width, height, spp) = (frame.width, frame.height, frame.spp);
         let camera = self.scene.camera.with_size(width, height);
-        let rects = crate::render::tile_rects(width, (0, height));
+        let rects = tile_rects(width, (0, height));
         let work = || {
             rects
                 .par_iter()

@@ -6,10 +6,10 @@ mod common;
 
 use common::*;
 use poxel_optimizer::Level;
+use poxel_renderer::budget::RayBudget;
 use poxel_renderer::budget::{Limits, MemoryBudget, PROGRAM_BYTES};
 use poxel_renderer::film::Film;
 use poxel_renderer::prepare::CompileOptions;
-use poxel_renderer::shade::RayBudget;
 use poxel_renderer::{scene, RenderOptions, Renderer, SceneError, Stats};
 use std::path::Path;
 
@@ -324,7 +324,7 @@ fn a_huge_sphere_is_refused_before_its_triangles_are_made() {
     let s = load_limited(Path::new("s.toml"), &small, 64 << 20).unwrap();
     assert_eq!(
         s.limits.memory.held(),
-        PROGRAM_BYTES + 32 * 32 * 4 * scene::TRIANGLE_BYTES,
+        PROGRAM_BYTES + 32 * 32 * 4 * poxel_renderer::geometry::TRIANGLE_BYTES,
         "{}",
         s.triangles.len()
     );
@@ -518,7 +518,7 @@ fn a_radiosity_solve_of_a_trillion_rays_is_refused_unless_forced() {
     assert!(e.to_string().contains("max_rays"), "{e}");
     let mut s = scene::load_str(Path::new("rad.toml"), &text).unwrap();
     s.limits.max_frame_seconds = None;
-    poxel_renderer::budget::check_radiosity_time(&s).unwrap();
+    poxel_renderer::radiosity::check_time(&s).unwrap();
 }
 
 #[test]

@@ -199,7 +199,7 @@ fn single_triangle_light(s: &Scene, k: usize) -> Light {
     triangles.retain(|t| t.p == s.triangles[k].p);
     let mut memory = poxel_renderer::budget::MemoryBudget::new(1 << 20);
     let lights = poxel_renderer::lights::mesh_lights(
-        &s.materials,
+        &Scene::emission(&s.materials),
         &triangles,
         &[],
         &mut memory,
@@ -368,7 +368,7 @@ fn lights_to_check() -> Vec<(&'static str, Light, Vec3)> {
     triangles.truncate(2);
     let mut memory = poxel_renderer::budget::MemoryBudget::new(1 << 20);
     let lights = poxel_renderer::lights::mesh_lights(
-        &loose.materials,
+        &Scene::emission(&loose.materials),
         &triangles,
         &[],
         &mut memory,

@@ -8,10 +8,10 @@ mod common;
 use glam::Vec3;
 use poxel_optimizer::Level;
 use poxel_renderer::geometry::Geometry;
+use poxel_renderer::geometry::Triangle;
 use poxel_renderer::radiosity::{
     point_to_patch_form_factor, Part, Patch, Patches, Solution, Stop, BACK, FRONT,
 };
-use poxel_renderer::scene::Triangle;
 
 fn patch(a: Vec3, b: Vec3, c: Vec3) -> Patch {
     let n = (b - a).cross(c - a);

@@ -7,8 +7,8 @@ mod common;
 use common::*;
 use poxel_optimizer::Level;
 use poxel_renderer::prepare::{CompileOptions, Compiled, Prepared, Specialize};
-use poxel_renderer::render::Stats;
 use poxel_renderer::Scene;
+use poxel_renderer::Stats;
 
 /// Six spheres, four sharing one graph (`mtl_material(…) >> mtl_illum(…)`) with their own
 /// parameter values — among them `illum`, which picks the illumination model — and a
@@ -149,13 +149,13 @@ fn generic_programs_are_shared_by_the_materials_of_a_graph() {
     // One program for the four `mtl_material >> mtl_illum` materials, their values apart.
     assert_eq!(red.program.program().code, blue.program.program().code);
     assert_eq!(red.program.program().code, mirror.program.program().code);
-    let illum = |m: &poxel_renderer::shade::Material| {
+    let illum = |m: &poxel_renderer::material::Material| {
         m.program.program().param("illum").unwrap().value.clone()
     };
     assert_eq!((illum(red), illum(mirror)), (vec![2.0], vec![3.0]));
     // Specialized, each has its own: the mirror traces, the others do not.
     let traces =
-        |m: &poxel_renderer::shade::Material| m.services.contains(poxel_vm::Services::TRACE);
+        |m: &poxel_renderer::material::Material| m.services.contains(poxel_vm::Services::TRACE);
     let (red_all, mirror_all) = (
         &all.renderer.materials[by_name(&all, "red")],
         &all.renderer.materials[by_name(&all, "mirror")],

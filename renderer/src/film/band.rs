@@ -1,7 +1,12 @@
 //! [`Band`]: which part of which frame a `--tile I/N` file holds, as written into the file.
 
-use crate::render::band;
-use crate::scene::MAX_IMAGE_SIDE;
+use super::MAX_IMAGE_SIDE;
+
+/// Rows `[start, end)` of band `i` of `n` in an image `height` rows tall.
+pub fn band(i: u32, n: u32, height: u32) -> (u32, u32) {
+    let at = |k: u32| (k as u64 * height as u64 / n as u64) as u32;
+    (at(i), at(i + 1))
+}
 
 /// Band `index` of `count` of a `width × height` frame: rows `y0 .. y1`
 /// (`⌊index·height/count⌋ .. ⌊(index+1)·height/count⌋`).

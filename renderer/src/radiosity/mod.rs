@@ -13,9 +13,11 @@
 //!
 //! Only computed when some program calls `radiosity()`.
 
+mod cost;
 mod patches;
 mod solve;
 
+pub use cost::{check_time, memory_bytes, reserve};
 pub use patches::{Patch, Patches};
 pub use solve::{
     point_to_patch_form_factor, point_to_patch_form_factors, Part, Sides, Solution, Stop, BACK,

@@ -1,7 +1,7 @@
 //! Subdividing triangles into patches: triangle `t` with longest edge `e` becomes `k²`
 //! sub-triangles on a regular barycentric grid, `k = ⌈e / patch_size⌉`.
 
-use crate::scene::Triangle;
+use crate::geometry::Triangle;
 use glam::Vec3;
 
 /// One patch: a sub-triangle.

@@ -16,6 +16,7 @@
 //! stratify ([`SamplerKind`]); the shaders' dimensions `2j` and `2j + 1` are pair `j`.
 
 mod independent;
+pub mod mis;
 mod sobol;
 mod stratified;
 

@@ -2,8 +2,11 @@
 
 use poxel_compiler::input::{read_regular_file, InputError};
 
-use super::{Builder, MaterialFields, MaterialSource, MaterialSpec, MtlMaterial, Triangle};
+use super::build::{within_limit, Builder};
+use super::{MaterialFields, MaterialSource, MaterialSpec, MtlMaterial};
 use crate::error::SceneError;
+use crate::geometry::{Triangle, TRIANGLE_BYTES};
+use crate::units::Count;
 use glam::{Affine3A, Vec2, Vec3};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -194,11 +197,11 @@ fn reserve_for_obj(
         path,
         &format!(
             "{object}: parsing {} face corners with tobj",
-            super::Count(counts.corners)
+            Count(counts.corners)
         ),
         counts
             .tobj_bytes()
-            .saturating_add(counts.triangles.saturating_mul(super::TRIANGLE_BYTES)),
+            .saturating_add(counts.triangles.saturating_mul(TRIANGLE_BYTES)),
     )?;
     b.reserve_triangles_of(path, &object, counts.triangles)
 }
@@ -428,11 +431,6 @@ impl Placement<'_> {
             ));
         }
     }
-}
-
-/// True if every coordinate of `p` is finite and within [`super::MAX_COORDINATE`].
-pub(super) fn within_limit(p: Vec3) -> bool {
-    p.is_finite() && p.abs().max_element() <= super::MAX_COORDINATE
 }
 
 /// The inverse transpose of `xf`'s linear part (normals transform with it).

@@ -13,9 +13,9 @@
 //! emitters can light the point (the angles are conservative), so the estimator
 //! `Cl / pmf` is unbiased; where every emitter's importance is zero nothing can be lit.
 
+use super::{Light, LightSample, LightSampling, PartShape};
 use crate::budget::MemoryBudget;
 use crate::error::SceneError;
-use crate::lights::{Light, LightSample, LightSampling, PartShape};
 use glam::Vec3;
 use std::f64::consts::PI;
 use std::path::Path;

@@ -14,7 +14,7 @@
 //!   once complete and on disk; an error removes it and leaves the old file as it was.
 //!   [`remove_temporary_files`] removes those still open, for a signal handler.
 //! - **Streamed.** [`write_image`] takes rows as they are produced: the renderer hands over
-//!   each row of tiles as it finishes ([`crate::Renderer::render_rows`]), so memory holds a
+//!   each row of tiles as it finishes (`Renderer::render_rows` in [`crate::frame`]), so memory holds a
 //!   few rows of tiles, not the frame; [`merge`] reads one band and one row at a time.
 //!   [`Film`] keeps the pixels in memory for callers that want them.
 //! - **Reproducible.** The bytes depend only on the pixels: fixed compression, blocks in
@@ -46,18 +46,22 @@ mod target;
 mod temp;
 pub mod writer;
 
-pub use band::Band;
+pub use band::{band, Band};
 pub use merge::merge;
 pub use target::OutputTarget;
 pub use temp::remove_temporary_files;
 pub use writer::{write_image, ImageLayout, RowWriter};
 
+use crate::colour::linear_to_srgb;
 use crate::error::SceneError;
-use crate::texture::linear_to_srgb;
 use glam::Vec3;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use temp::TempOutput;
+
+/// The largest image side a film, a band record or a render takes: beyond it a size is more
+/// likely a typo than a request.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
 
 /// Rendered pixels: rows `y0 .. y0 + rows` of a `width × height` frame.
 #[derive(Clone, Debug, PartialEq)]

@@ -1,10 +1,16 @@
 //! [`Geometry`]: the scene's triangles in an obvhs compressed wide BVH (CwBvh), with
 //! closest-hit and occlusion queries and the robust ray offset used for every secondary ray.
+//! It estimates its own memory ([`Geometry::build_bytes`], [`Geometry::kept_bytes`]) and the
+//! time of a query ([`RAY_NANOS`]) for the budgets.
 
-use crate::scene::Triangle;
+use super::triangle::Triangle;
+use crate::budget::MemoryBudget;
+use crate::error::SceneError;
+use crate::units::Count;
 use glam::{Vec3, Vec3A};
 use obvhs::cwbvh::CwBvh;
 use obvhs::ray::{Ray, RayHit};
+use std::path::Path;
 use std::time::Duration;
 
 /// A triangle in intersection layout: `v0` and the edges to `v1` and `v2`.
@@ -56,10 +62,17 @@ pub struct Hit {
 /// Peak bytes per triangle of [`Geometry::build`] beyond the scene's triangles: obvhs'
 /// builder's working memory together with what the build keeps. Measured peaks were 282–374
 /// bytes per triangle (0.26 M and 2.1 M triangles, `VmHWM`), so this leaves some headroom.
-pub const BUILD_BYTES_PER_TRIANGLE: u64 = 400;
+const BUILD_BYTES_PER_TRIANGLE: u64 = 400;
 /// Bytes per triangle a built [`Geometry`] keeps (the BVH nodes, both triangle layouts, the
 /// primitive order); measured 128.
-pub const BYTES_PER_TRIANGLE: u64 = 144;
+const BYTES_PER_TRIANGLE: u64 = 144;
+
+/// Nanoseconds one ray through the BVH (closest hit or occlusion) is assumed to take, for the
+/// time estimates. Calibrated with the renderer's own work per shaded sample
+/// ([`crate::shading::cost`]) on the example scenes (`poxel render … --stats`: 430 ns per ray
+/// in the Cornell box on two threads, everything included), so that the estimates stay above
+/// the real time.
+pub const RAY_NANOS: u64 = 400;
 
 /// The BVH over a scene's triangles.
 pub struct Geometry {
@@ -81,6 +94,30 @@ pub struct Geometry {
 }
 
 impl Geometry {
+    /// Peak bytes of building the BVH of `triangles` triangles, beyond the triangles.
+    pub fn build_bytes(triangles: u64) -> u64 {
+        triangles.saturating_mul(BUILD_BYTES_PER_TRIANGLE)
+    }
+
+    /// Bytes the built BVH of `triangles` triangles keeps.
+    pub fn kept_bytes(triangles: u64) -> u64 {
+        triangles.saturating_mul(BYTES_PER_TRIANGLE)
+    }
+
+    /// [`Geometry::build`] within `memory`: the build's peak checked and what it keeps held
+    /// first (the error names `path`).
+    pub fn build_within(
+        triangles: &[Triangle],
+        memory: &mut MemoryBudget,
+        path: &Path,
+    ) -> Result<Geometry, SceneError> {
+        let n = triangles.len() as u64;
+        let what = format!("the BVH of {} triangles", Count(n));
+        memory.check(path, &what, Geometry::build_bytes(n))?;
+        memory.hold(path, &what, Geometry::kept_bytes(n))?;
+        Ok(Geometry::build(triangles))
+    }
+
     /// Builds the BVH (obvhs' medium-quality preset).
     pub fn build(triangles: &[Triangle]) -> Geometry {
         let start = std::time::Instant::now();
@@ -254,7 +291,6 @@ pub const OFFSET_RELATIVE: f32 = 1.0 / 32768.0;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Triangle;
 
     fn quad_at(scale: f32) -> Vec<Triangle> {
         let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z) * scale;

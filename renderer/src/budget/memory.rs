@@ -1,0 +1,244 @@
+//! [`MemoryBudget`]: memory estimated before it is allocated and held against a limit
+//! (`poxel render --memory-limit SIZE`).
+//!
+//! Every stage that allocates in proportion to its input asks its budget first, with an
+//! estimate it computes itself beside its own constants: the scene loader for each object's
+//! triangles (with the BVH they will need), OBJ parsing for tobj's working memory, textures at
+//! their stored size with mips (and the decoder's buffer, whose limit [`image::Limits`] is set
+//! from what is left), the BVH build, the lights, radiosity patches, the film of the band being
+//! rendered with the renderer's working memory, and the `--vary` caches. What stays allocated
+//! is *held*; working memory is only *checked* (it is freed before the next stage). Over the
+//! limit is an error before anything is allocated ([`SceneError::MemoryLimit`]), with the
+//! estimate and the limit.
+//!
+//! The estimates are upper bounds from sizes in this crate and per-item figures measured on
+//! the libraries (tobj, obvhs, image): the measurements are next to each owner's constants.
+//!
+//! The default limit ([`machine_memory_limit`]) is three quarters of the machine's memory
+//! (`MemTotal` in `/proc/meminfo`), at most what is available now (`MemAvailable`) and at
+//! most a cgroup memory limit if one is set; where `/proc/meminfo` cannot be read it is
+//! [`FALLBACK_MEMORY_LIMIT`].
+
+use crate::error::SceneError;
+use crate::units::Size;
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The limit when the machine's memory cannot be read (no `/proc/meminfo`): 4 GiB.
+pub const FALLBACK_MEMORY_LIMIT: u64 = 4 << 30;
+/// What the program itself takes before any scene (code, the compiled standard library, thread
+/// stacks): a render of the Cornell box peaks at 15 MiB resident in all.
+pub const PROGRAM_BYTES: u64 = 32 << 20;
+
+/// A memory limit and the estimated bytes held against it.
+#[derive(Debug)]
+pub struct MemoryBudget {
+    limit: u64,
+    held: u64,
+    /// The largest item held, for messages.
+    largest: Option<(String, u64)>,
+    /// The largest estimate checked so far (held plus working memory).
+    peak: AtomicU64,
+}
+
+impl Clone for MemoryBudget {
+    fn clone(&self) -> MemoryBudget {
+        MemoryBudget {
+            limit: self.limit,
+            held: self.held,
+            largest: self.largest.clone(),
+            peak: AtomicU64::new(self.peak()),
+        }
+    }
+}
+
+impl MemoryBudget {
+    /// A budget of `limit` bytes with nothing held.
+    pub fn new(limit: u64) -> MemoryBudget {
+        MemoryBudget {
+            limit,
+            held: 0,
+            largest: None,
+            peak: AtomicU64::new(0),
+        }
+    }
+
+    /// A budget of `limit` bytes of which `held` are held already (by the program itself).
+    pub fn with_held(limit: u64, held: u64) -> MemoryBudget {
+        MemoryBudget {
+            held,
+            ..MemoryBudget::new(limit)
+        }
+    }
+
+    /// The limit in bytes.
+    pub fn limit(&self) -> u64 {
+        self.limit
+    }
+
+    /// The bytes held so far.
+    pub fn held(&self) -> u64 {
+        self.held
+    }
+
+    /// The largest estimate that passed a check so far: the estimated peak of the stages
+    /// checked (what `--stats` reports as `memory_bound`).
+    pub fn peak(&self) -> u64 {
+        self.peak.load(Ordering::Relaxed)
+    }
+
+    /// The bytes still free.
+    pub fn remaining(&self) -> u64 {
+        self.limit.saturating_sub(self.held)
+    }
+
+    /// Checks that `bytes` more for `what` fit beside what is held, without holding them
+    /// (working memory). The error names `path` (the file the item comes from) and `what`.
+    pub fn check(&self, path: &Path, what: &str, bytes: u64) -> Result<(), SceneError> {
+        let needed = self.held.saturating_add(bytes);
+        if needed <= self.limit {
+            self.peak.fetch_max(needed, Ordering::Relaxed);
+            return Ok(());
+        }
+        let mut what = format!("{what}: {}", Size(bytes));
+        if let Some((largest, size)) = &self.largest {
+            if *size > bytes / 4 {
+                what.push_str(&format!("; already held: {largest}: {}", Size(*size)));
+            }
+        }
+        Err(SceneError::MemoryLimit {
+            path: path.to_path_buf(),
+            needed,
+            limit: self.limit,
+            what,
+        })
+    }
+
+    /// [`MemoryBudget::check`], then holds the bytes.
+    pub fn hold(&mut self, path: &Path, what: &str, bytes: u64) -> Result<(), SceneError> {
+        self.check(path, what, bytes)?;
+        self.held += bytes;
+        if self.largest.as_ref().is_none_or(|(_, b)| bytes > *b) {
+            self.largest = Some((what.to_string(), bytes));
+        }
+        Ok(())
+    }
+}
+
+/// Parses a memory size: a number of bytes with an optional binary unit `K`, `M`, `G` or `T`
+/// (also written `KB`/`KiB`, any case), e.g. `8G`, `512M`, `1.5G`, `1000000`. At least 1 MiB,
+/// at most 1 EiB.
+pub fn parse_size(text: &str) -> Result<u64, String> {
+    let t = text.trim();
+    let digits = t
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(t.len());
+    let (number, unit) = t.split_at(digits);
+    let number: f64 = number
+        .parse()
+        .map_err(|_| format!("`{text}`: expected a size such as 8G or 512M"))?;
+    let shift = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 0,
+        "k" | "kb" | "kib" => 10,
+        "m" | "mb" | "mib" => 20,
+        "g" | "gb" | "gib" => 30,
+        "t" | "tb" | "tib" => 40,
+        _ => {
+            return Err(format!(
+                "`{text}`: unknown unit `{unit}` (use K, M, G or T)"
+            ))
+        }
+    };
+    let bytes = number * (1u64 << shift) as f64;
+    if !(bytes >= (1u64 << 20) as f64 && bytes <= (1u64 << 60) as f64) {
+        return Err(format!("`{text}`: must be between 1M and 1024P"));
+    }
+    Ok(bytes as u64)
+}
+
+/// The default memory limit: three quarters of `MemTotal`, at most `MemAvailable` and at most
+/// a cgroup limit (v2 `memory.max` or v1 `memory.limit_in_bytes`); [`FALLBACK_MEMORY_LIMIT`]
+/// where `/proc/meminfo` cannot be read.
+pub fn machine_memory_limit() -> u64 {
+    let Ok(info) = std::fs::read_to_string("/proc/meminfo") else {
+        return FALLBACK_MEMORY_LIMIT;
+    };
+    let field = |name: &str| -> Option<u64> {
+        let line = info.lines().find(|l| l.starts_with(name))?;
+        let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kib.saturating_mul(1024))
+    };
+    let Some(total) = field("MemTotal:") else {
+        return FALLBACK_MEMORY_LIMIT;
+    };
+    let mut limit = total / 4 * 3;
+    if let Some(available) = field("MemAvailable:") {
+        limit = limit.min(available);
+    }
+    for cgroup in [
+        "/sys/fs/cgroup/memory.max",
+        "/sys/fs/cgroup/memory/memory.limit_in_bytes",
+    ] {
+        let value = std::fs::read_to_string(cgroup).ok();
+        if let Some(bytes) = value.and_then(|v| v.trim().parse::<u64>().ok()) {
+            limit = limit.min(bytes / 4 * 3);
+        }
+    }
+    limit.max(1 << 20)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_with_binary_units() {
+        assert_eq!(parse_size("8G"), Ok(8 << 30));
+        assert_eq!(parse_size("512M"), Ok(512 << 20));
+        assert_eq!(parse_size("512mib"), Ok(512 << 20));
+        assert_eq!(parse_size("1.5G"), Ok(3 << 29));
+        assert_eq!(parse_size(" 2 GB "), Ok(2 << 30));
+        assert_eq!(parse_size("1048576"), Ok(1 << 20));
+        for bad in [
+            "",
+            "G",
+            "8X",
+            "-1G",
+            "0",
+            "1K",
+            "nanG",
+            "1e30",
+            "99999999999T",
+        ] {
+            assert!(parse_size(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_budget_holds_and_refuses_with_the_estimate() {
+        let mut b = MemoryBudget::new(100 << 20);
+        let path = Path::new("s.toml");
+        b.hold(path, "triangles", 60 << 20).unwrap();
+        b.check(path, "bvh", 40 << 20).unwrap();
+        assert_eq!(b.held(), 60 << 20);
+        let e = b.check(path, "texture t.png", 41 << 20).unwrap_err();
+        let SceneError::MemoryLimit { needed, limit, .. } = &e else {
+            panic!("{e}")
+        };
+        assert_eq!((*needed, *limit), (101 << 20, 100 << 20));
+        let text = e.to_string();
+        assert!(
+            text.contains("101.0 MiB") && text.contains("100.0 MiB"),
+            "{text}"
+        );
+        assert!(
+            text.contains("texture t.png") && text.contains("triangles"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn the_machine_limit_is_positive() {
+        assert!(machine_memory_limit() >= 1 << 20);
+    }
+}
