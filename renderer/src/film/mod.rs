@@ -14,8 +14,9 @@
 //!   once complete and on disk; an error removes it and leaves the old file as it was.
 //!   [`remove_temporary_files`] removes those still open, for a signal handler.
 //! - **Streamed.** [`write_image`] takes rows as they are produced: the renderer hands over
-//!   each row of tiles as it finishes (`Renderer::render_rows` in [`crate::frame`]), so memory holds a
-//!   few rows of tiles, not the frame; [`merge`] reads one band and one row at a time.
+//!   each row of tiles as it finishes (`Renderer::render_rows` in [`crate::frame`]), so
+//!   memory holds a few rows of tiles, not the frame; [`merge`] reads one band and one row
+//!   at a time.
 //!   [`Film`] keeps the pixels in memory for callers that want them.
 //! - **Reproducible.** The bytes depend only on the pixels: fixed compression, blocks in
 //!   increasing order, no time stamps (see [`writer`]).

@@ -122,8 +122,9 @@ impl Renderer {
     /// Checks a render of rows `y0..y1` of a `width × height` frame at `spp` on `threads`
     /// threads against the limits, and returns its estimated cost. Memory: the film and the
     /// renderer's working memory. Time: the worst case ([`Renderer::frame_cost`]); if that
-    /// is over [`Limits::max_frame_seconds`](crate::budget::Limits::max_frame_seconds) but camera rays alone are not, the ray trees are
-    /// measured on a pilot ([`Renderer::pilot_cost`]) and that estimate decides.
+    /// is over [`Limits::max_frame_seconds`](crate::budget::Limits::max_frame_seconds) but
+    /// camera rays alone are not, the ray trees are measured on a pilot
+    /// ([`Renderer::pilot_cost`]) and that estimate decides.
     pub fn check_frame(
         &self,
         width: u32,

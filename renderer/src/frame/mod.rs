@@ -3,9 +3,10 @@
 //! (`samples.rs`) and handed over row by row ([`render`]), and what it did ([`stats`]).
 //!
 //! Every number a camera sample's ray tree draws is a pure function of pixel, sample index,
-//! samples per pixel, seed and what it is for ([`RaySampler`](crate::sampling::RaySampler)), and every pixel sums its
-//! samples in sample order, so a pixel's value depends only on the pixel: a band rendered
-//! alone is bit-identical to the same rows of the full frame.
+//! samples per pixel, seed and what it is for
+//! ([`RaySampler`](crate::sampling::RaySampler)), and every pixel sums its samples in sample
+//! order, so a pixel's value depends only on the pixel: a band rendered alone is
+//! bit-identical to the same rows of the full frame.
 
 pub mod cost;
 pub mod pool;

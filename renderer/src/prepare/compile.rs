@@ -15,8 +15,9 @@ pub struct CompileOptions {
     /// The optimizer's options (level, pass selection, error budget). Their `facts` are not
     /// used: the scene's are given instead, or none.
     pub optimizer: Options,
-    /// Give the optimizer the scene's facts ([`SceneSession::facts`](super::SceneSession::facts)); off only to measure
-    /// what they are worth (`poxel bench --strategies no-specialize`).
+    /// Give the optimizer the scene's facts
+    /// ([`SceneSession::facts`](super::SceneSession::facts)); off only to measure what they
+    /// are worth (`poxel bench --strategies no-specialize`).
     pub scene_facts: bool,
     /// What becomes of the materials' parameter values (`--specialize`).
     pub specialize: Specialize,

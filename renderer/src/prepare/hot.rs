@@ -10,14 +10,14 @@ use crate::material::Material;
 use std::time::Instant;
 
 impl Prepared {
-    /// Renders as [`Renderer::render_rows`](crate::renderer::Renderer::render_rows), reporting what `--specialize` did. With
-    /// [`Specialize::Hot`] a second thread specializes meanwhile: once the render has shaded
-    /// [`HOT_SHARE`] of the frame's camera samples (the first tiles), it takes the material
-    /// whose packets took the most time so far and is not specialized yet, compiles it
-    /// specialized and swaps it in (packets started after that run it), and again, until the
-    /// render ends, every material seen is specialized, or the compiles would take more than
-    /// [`HOT_BUDGET`] of the frame's estimated time. The pixels are the same, bit for
-    /// bit, whatever program shades them.
+    /// Renders as [`Renderer::render_rows`](crate::renderer::Renderer::render_rows), reporting what
+    /// `--specialize` did. With [`Specialize::Hot`] a second thread specializes meanwhile: once the
+    /// render has shaded [`HOT_SHARE`] of the frame's camera samples (the first tiles), it takes
+    /// the material whose packets took the most time so far and is not specialized yet, compiles it
+    /// specialized and swaps it in (packets started after that run it), and again, until the render
+    /// ends, every material seen is specialized, or the compiles would take more than
+    /// [`HOT_BUDGET`] of the frame's estimated time. The pixels are the same, bit for bit, whatever
+    /// program shades them.
     pub fn render_rows(
         &self,
         opts: &RenderOptions,

@@ -5,12 +5,13 @@
 //!    every light loop bounded by the scene's light count (the lights are built once, when
 //!    the scene loads: [`Scene::lights`](crate::scene::Scene::lights));
 //! 2. [`Compiled::new`]: every material through [`compile_material`] with the scene's facts
-//!    ([`SceneSession::facts`]); the files compiling reads join [`Scene::inputs`](crate::scene::Scene::inputs), so a caller
-//!    can check its outputs against them before anything is loaded;
-//! 3. [`Compiled::assemble`] ([`Renderer::from_programs`](crate::renderer::Renderer::from_programs) for programs
-//!    from elsewhere): the
-//!    textures the programs name (each file once), the BVH, and the radiosity solution if a
-//!    program reads it, each checked against the scene's memory budget before it is made.
+//!    ([`SceneSession::facts`]); the files compiling reads join
+//!    [`Scene::inputs`](crate::scene::Scene::inputs), so a caller can check its outputs against
+//!    them before anything is loaded;
+//! 3. [`Compiled::assemble`] ([`Renderer::from_programs`](crate::renderer::Renderer::from_programs)
+//!    for programs from elsewhere): the textures the programs name (each file once), the BVH, and
+//!    the radiosity solution if a program reads it, each checked against the scene's memory budget
+//!    before it is made.
 //!
 //! [`compile_material`] is the pipeline `lower → optimize → codegen → verify`, the only one:
 //! `poxel compile`, the renderer, `poxel bench`'s strategies and the re-shading split

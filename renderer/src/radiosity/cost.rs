@@ -38,11 +38,11 @@ pub fn memory_bytes(triangles: u64) -> (u64, u64) {
     (working, kept)
 }
 
-/// Checks the radiosity solve's worst-case time against [`Limits::max_frame_seconds`](crate::budget::Limits::max_frame_seconds): its
-/// visibility rays are at most `render.radiosity.max_rays`, and at most `rays` per form factor:
-/// one row of form factors per patch when the whole matrix fits the cache (each row is
-/// computed once), else one row per shot (at most 4 per patch), at [`RAY_NANOS`] each on every
-/// core.
+/// Checks the radiosity solve's worst-case time against
+/// [`Limits::max_frame_seconds`](crate::budget::Limits::max_frame_seconds): its visibility rays are
+/// at most `render.radiosity.max_rays`, and at most `rays` per form factor: one row of form factors
+/// per patch when the whole matrix fits the cache (each row is computed once), else one row per
+/// shot (at most 4 per patch), at [`RAY_NANOS`] each on every core.
 pub fn check_time(scene: &Scene) -> Result<(), SceneError> {
     let Some(max) = scene.limits.max_frame_seconds else {
         return Ok(());

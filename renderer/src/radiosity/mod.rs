@@ -1,6 +1,7 @@
 //! Radiosity: the scene's triangles subdivided into patches, form factors from the exact
-//! point-to-polygon contour integral with visibility estimated by ray casting through the BVH, a progressive-refinement (shooting) solver, and the solution
-//! interpolated at patch vertices — what `radiosity()` returns to shaders.
+//! point-to-polygon contour integral with visibility estimated by ray casting through the BVH, a
+//! progressive-refinement (shooting) solver, and the solution interpolated at patch vertices — what
+//! `radiosity()` returns to shaders.
 //!
 //! Units: the solution is the diffuse *radiance* leaving each surface (radiosity / π),
 //! emission included, so `L = Le + ρ Σ F·L` and a closed enclosure of uniform reflectance ρ

@@ -1,9 +1,10 @@
 //! Scenes: the TOML file ([`schema`]), validated and loaded into a [`Scene`] — camera, lights,
 //! material specifications and a flat list of world-space triangles.
 //!
-//! Paths in a scene are relative to the scene file. Bad input gives a [`SceneError`](crate::error::SceneError) naming
-//! the file (and, for TOML syntax and schema errors, the line and column); problems with a
-//! documented fallback become warnings in [`Scene::warnings`]:
+//! Paths in a scene are relative to the scene file. Bad input gives a
+//! [`SceneError`](crate::error::SceneError) naming the file (and, for TOML syntax and schema
+//! errors, the line and column); problems with a documented fallback become warnings in
+//! [`Scene::warnings`]:
 //!
 //! - a zero-area (or non-finite) triangle is dropped;
 //! - a zero or non-finite vertex normal is replaced by the face's geometric normal;

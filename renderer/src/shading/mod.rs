@@ -8,25 +8,27 @@
 //!
 //! # The ray budget
 //!
-//! `max_depth` bounds the depth of a camera sample's ray tree, not its size: two parallel
-//! glass panes grow it ×1.5 per level, `mirror(0.5) >> mirror(0.5)` in a box ×2. So every
-//! camera sample counts the secondary rays of its tree ([`RayBudget`](crate::budget::RayBudget)): the first
-//! [`RayBudget::split`](crate::budget::RayBudget::split) are traced as the shaders ask; beyond them, Russian roulette on the
-//! branching — each `trace` of a shading whose program may call `trace` up to `T` times per
-//! run (its static bound, [`Material::traces`](crate::material::Material::traces)) is traced with probability `p = 1/T` and its
-//! radiance weighted by `1/p`. The estimate stays unbiased, and a shading spawns at most one
-//! secondary ray on average, so the rest of the tree grows like a path instead of a tree
-//! (`mirror(0.5) >> mirror(0.5)` becomes exactly a path tracer: weight 2 × 0.5 per bounce).
-//! Once the tree has traced [`RayBudget::max`](crate::budget::RayBudget::max) secondary rays, `trace` returns black (biased,
-//! but far beyond what the roulette leaves: in a depth-first tree it leaves at most the pending
-//! siblings along one path, each followed by a chain of expected length at most `max_depth`).
+//! `max_depth` bounds the depth of a camera sample's ray tree, not its size: two parallel glass
+//! panes grow it ×1.5 per level, `mirror(0.5) >> mirror(0.5)` in a box ×2. So every camera sample
+//! counts the secondary rays of its tree ([`RayBudget`](crate::budget::RayBudget)): the first
+//! [`RayBudget::split`](crate::budget::RayBudget::split) are traced as the shaders ask; beyond
+//! them, Russian roulette on the branching — each `trace` of a shading whose program may call
+//! `trace` up to `T` times per run (its static bound,
+//! [`Material::traces`](crate::material::Material::traces)) is traced with probability `p = 1/T`
+//! and its radiance weighted by `1/p`. The estimate stays unbiased, and a shading spawns at most
+//! one secondary ray on average, so the rest of the tree grows like a path instead of a tree
+//! (`mirror(0.5) >> mirror(0.5)` becomes exactly a path tracer: weight 2 × 0.5 per bounce). Once
+//! the tree has traced [`RayBudget::max`](crate::budget::RayBudget::max) secondary rays, `trace`
+//! returns black (biased, but far beyond what the roulette leaves: in a depth-first tree it leaves
+//! at most the pending siblings along one path, each followed by a chain of expected length at most
+//! `max_depth`).
 //!
-//! The random numbers of the roulette come from the lane's own stream (the camera sample's,
-//! forked along its tree), and a sample's tree is traced depth-first in the order its own
-//! shaders call `trace`, whatever else shares its packets: a pixel's value still depends only
-//! on the pixel (any thread count, any `--tile`, any optimization level). A tree that stays
-//! within [`RayBudget::split`](crate::budget::RayBudget::split) draws no extra random number and is traced exactly as without a
-//! budget.
+//! The random numbers of the roulette come from the lane's own stream (the camera sample's, forked
+//! along its tree), and a sample's tree is traced depth-first in the order its own shaders call
+//! `trace`, whatever else shares its packets: a pixel's value still depends only on the pixel (any
+//! thread count, any `--tile`, any optimization level). A tree that stays within
+//! [`RayBudget::split`](crate::budget::RayBudget::split) draws no extra random number and is traced
+//! exactly as without a budget.
 
 pub mod capture;
 pub mod cost;

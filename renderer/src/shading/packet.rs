@@ -17,7 +17,8 @@ use std::time::Instant;
 
 impl Renderer {
     /// Radiance along each ray of `rays` at secondary-ray depth `depth`, into `out`. Each ray
-    /// starts its own ray tree (a camera sample) with a fresh [`RayBudget`](crate::budget::RayBudget).
+    /// starts its own ray tree (a camera sample) with a fresh
+    /// [`RayBudget`](crate::budget::RayBudget).
     pub fn shade_rays(&self, worker: &mut Worker, rays: &[RayQuery], depth: u32, out: &mut [Vec3]) {
         worker.tree_rays.clear();
         worker.tree_rays.resize(rays.len(), 0);
