@@ -126,6 +126,49 @@ fn bad_outputs_exit_2_before_any_work_and_no_input_is_overwritten() {
 }
 
 #[test]
+fn an_output_symlink_is_replaced_and_its_target_left_alone() {
+    let dir = scratch();
+    let d = dir.path();
+    let victim = b"not an image";
+    let link = |name: &str| {
+        std::fs::write(d.join(format!("victim_{name}")), victim).unwrap();
+        std::os::unix::fs::symlink(d.join(format!("victim_{name}")), d.join(name)).unwrap();
+    };
+    let plain = |name: &str| {
+        let meta = std::fs::symlink_metadata(d.join(name)).unwrap();
+        assert!(meta.is_file() && !meta.file_type().is_symlink(), "{name}");
+        assert_eq!(
+            std::fs::read(d.join(format!("victim_{name}"))).unwrap(),
+            victim,
+            "{name}"
+        );
+    };
+    // render (PNG, EXR), a band, and merge.
+    for out in ["out.png", "out.exr", "band.png"] {
+        link(out);
+        let tile: &[&str] = if out == "band.png" {
+            &["--tile", "0/1"]
+        } else {
+            &[]
+        };
+        let o = run(poxel(d)
+            .args(["render", "scene.toml", "-o", out])
+            .args(tile));
+        assert!(o.status.success(), "{out}: {}", stderr(&o));
+        plain(out);
+    }
+    link("merged.png");
+    let o = run(poxel(d).args(["merge", "-o", "merged.png", "band.png"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    plain("merged.png");
+    assert_eq!(
+        std::fs::read(d.join("merged.png")).unwrap(),
+        std::fs::read(d.join("out.png")).unwrap()
+    );
+    assert!(temporaries(d).is_empty());
+}
+
+#[test]
 fn vary_writes_every_frame_and_checks_every_frame_path_first() {
     let dir = scratch();
     let d = dir.path();

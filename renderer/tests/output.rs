@@ -111,7 +111,6 @@ fn an_output_is_checked_before_any_work() {
         (d.join("file/x.png"), "cannot create directory"),
         (d.join("ro.png"), "read-only"),
         (fifo.clone(), "not a regular file"),
-        (d.join("dangling.png"), "symbolic link"),
     ] {
         let e = OutputTarget::prepare(&path).unwrap_err();
         assert!(matches!(e, SceneError::Output { .. }), "{e:?}");
@@ -119,6 +118,13 @@ fn an_output_is_checked_before_any_work() {
         assert!(text.contains(&*path.to_string_lossy()), "{text}");
         assert!(text.contains(says), "{text}");
     }
+    // A dangling symbolic link is replaced like any other link (its target is never made).
+    let film = Film::new(2, 2, 0, 2);
+    film.write(&d.join("dangling.png")).unwrap();
+    assert!(std::fs::symlink_metadata(d.join("dangling.png"))
+        .unwrap()
+        .is_file());
+    assert!(!d.join("nowhere").exists());
     // No probe file is left behind.
     assert_eq!(temporaries(d), Vec::<String>::new());
     assert_eq!(temporaries(&d.join("a/b")), Vec::<String>::new());
@@ -152,19 +158,25 @@ fn an_output_that_is_an_input_is_refused_whatever_the_path() {
     let t = OutputTarget::prepare(&d.join("other.png")).unwrap();
     t.refuse_inputs(inputs.iter().map(PathBuf::as_path))
         .unwrap();
-    // A symbolic link is written through: the link stays, its file changes.
+    // A symbolic link is replaced, not written through: the file it pointed to is left as it
+    // was (PNG and EXR alike), and the link's path holds the image.
     let film = Film::new(2, 2, 0, 2);
-    std::fs::write(d.join("target.png"), "old").unwrap();
-    std::os::unix::fs::symlink(d.join("target.png"), d.join("link.png")).unwrap();
-    film.write(&d.join("link.png")).unwrap();
-    assert!(std::fs::symlink_metadata(d.join("link.png"))
-        .unwrap()
-        .file_type()
-        .is_symlink());
-    assert_eq!(
-        std::fs::read(d.join("target.png")).unwrap(),
-        film.encode(Format::Png).unwrap()
-    );
+    for (link, format) in [("link.png", Format::Png), ("link.exr", Format::Exr)] {
+        std::fs::write(d.join("victim.txt"), "old").unwrap();
+        std::os::unix::fs::symlink(d.join("victim.txt"), d.join(link)).unwrap();
+        film.write(&d.join(link)).unwrap();
+        let meta = std::fs::symlink_metadata(d.join(link)).unwrap();
+        assert!(meta.is_file() && !meta.file_type().is_symlink(), "{link}");
+        assert_eq!(
+            std::fs::read(d.join(link)).unwrap(),
+            film.encode(format).unwrap()
+        );
+        assert_eq!(
+            std::fs::read(d.join("victim.txt")).unwrap(),
+            b"old",
+            "{link}"
+        );
+    }
     assert_eq!(std::fs::read(d.join("in.png")).unwrap(), b"input");
 }
 

@@ -11,7 +11,9 @@
 //!   render overwrites its own scene, mesh, texture or shader.
 //! - **Never half written.** Rows are encoded into a temporary file created exclusively (an
 //!   unpredictable name, `O_EXCL`) beside the target, which is renamed over the target only
-//!   once complete and on disk; an error removes it and leaves the old file as it was.
+//!   once complete and on disk; an error removes it and leaves the old file as it was. A
+//!   symbolic link at the output path is replaced by the file, so what it pointed to is never
+//!   written.
 //!   [`remove_temporary_files`] removes those still open, for a signal handler.
 //! - **Streamed.** [`write_image`] takes rows as they are produced: the renderer hands over
 //!   each row of tiles as it finishes (`Renderer::render_rows` in [`crate::frame`]), so

@@ -16,8 +16,9 @@ pub struct OutputTarget {
     pub path: PathBuf,
     /// The file format, from the extension.
     pub format: Format,
-    /// The file written: `path`, or the file a symbolic link at `path` points to (the link is
-    /// kept, as an editor keeps it).
+    /// The file written: `path` itself. A symbolic link there is replaced by the new file (the
+    /// temporary file is renamed onto the link's path, as `install`, `rsync` and atomic-save
+    /// editors do), so the file it pointed to is never written.
     file: PathBuf,
     /// The directory the file is in.
     dir: PathBuf,
@@ -78,8 +79,9 @@ fn dir_or_dot(dir: &Path) -> &Path {
 
 impl OutputTarget {
     /// Checks `path` as an output: a `.png` or `.exr` name; not a directory, device, FIFO or
-    /// read-only file; its directory created if missing and able to take a new file (tried
-    /// with a temporary file, removed at once).
+    /// read-only file (a symbolic link is replaced, whatever it points to); its directory
+    /// created if missing and able to take a new file (tried with a temporary file, removed at
+    /// once).
     pub fn prepare(path: &Path) -> Result<OutputTarget, SceneError> {
         let format = Format::of(path)?;
         let bad = |message: String| SceneError::Output {
@@ -89,21 +91,9 @@ impl OutputTarget {
         if path.file_name().is_none() {
             return Err(bad("not a file name".into()));
         }
-        let file = match std::fs::symlink_metadata(path) {
-            Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).map_err(|e| {
-                bad(format!(
-                    "a symbolic link whose target cannot be resolved ({e})"
-                ))
-            })?,
-            Ok(_) => path.to_path_buf(),
-            // A missing directory (or a file where one should be): reported below, when the
-            // directory is made.
-            Err(e) if matches!(e.kind(), ErrorKind::NotFound | ErrorKind::NotADirectory) => {
-                path.to_path_buf()
-            }
-            Err(e) => return Err(bad(e.to_string())),
-        };
-        match std::fs::metadata(&file) {
+        // What is in the output's place, the link itself if it is one: the rename replaces it.
+        match std::fs::symlink_metadata(path) {
+            Ok(m) if m.file_type().is_symlink() => {}
             Ok(m) if m.is_dir() => return Err(bad("is a directory".into())),
             Ok(m) if !m.is_file() => {
                 return Err(bad(
@@ -112,9 +102,12 @@ impl OutputTarget {
             }
             Ok(m) if m.permissions().readonly() => return Err(bad("the file is read-only".into())),
             Ok(_) => {}
+            // A missing directory (or a file where one should be): reported below, when the
+            // directory is made.
             Err(e) if matches!(e.kind(), ErrorKind::NotFound | ErrorKind::NotADirectory) => {}
             Err(e) => return Err(bad(e.to_string())),
         }
+        let file = path.to_path_buf();
         let dir = dir_or_dot(file.parent().unwrap_or(Path::new("."))).to_path_buf();
         std::fs::create_dir_all(&dir)
             .map_err(|e| bad(format!("cannot create directory {}: {e}", dir.display())))?;
@@ -129,7 +122,7 @@ impl OutputTarget {
         })
     }
 
-    /// The file written (`path`, or where a symbolic link there points).
+    /// The file written: the path given (a symbolic link there is replaced).
     pub fn file(&self) -> &Path {
         &self.file
     }
@@ -140,7 +133,8 @@ impl OutputTarget {
     }
 
     /// An error if the target is the same file as one of `inputs` (compared by identity, so a
-    /// symbolic link, a hard link or `./a/../a.png` is caught).
+    /// symbolic link, a hard link or `./a/../a.png` is caught: a link to an input would not
+    /// overwrite it, but replacing it is most likely not what was meant).
     pub fn refuse_inputs<'a>(
         &self,
         inputs: impl IntoIterator<Item = &'a Path>,
