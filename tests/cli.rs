@@ -169,6 +169,59 @@ fn an_output_symlink_is_replaced_and_its_target_left_alone() {
 }
 
 #[test]
+fn the_default_memory_limit_counts_the_address_space_limit() {
+    // Under `ulimit -v 3G` a sphere of 16.8 M triangles (about 8 GiB with its BVH) fits the
+    // machine's memory but not the address space: refused at once with the estimate, exit 2
+    // (it used to panic in the BVH allocation after seconds).
+    let dir = common::scratch();
+    let d = dir.path();
+    std::fs::write(
+        d.join("s.toml"),
+        "[render]\nsize = [16, 16]\nspp = 1\n\
+         [camera]\nposition = [0.0, 0.0, -5.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 40.0\n\
+         [materials.m]\nshader = \"lambert()\"\n\
+         [[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\n\
+         rings = 2048\nmaterial = \"m\"\n",
+    )
+    .unwrap();
+    let under_ulimit = |kib: u64, args: &[&str]| {
+        let mut c = Command::new("sh");
+        c.current_dir(d).stdin(Stdio::null());
+        c.arg("-c")
+            .arg(format!("ulimit -v {kib} && exec \"$0\" \"$@\""))
+            .arg(env!("CARGO_BIN_EXE_poxel"))
+            .args(args);
+        run(&mut c)
+    };
+    let o = under_ulimit(3 << 20, &["render", "s.toml", "-o", "s.png"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("memory limit"), "{}", stderr(&o));
+    assert!(!d.join("s.png").exists());
+    // A --memory-limit above what the address space allows: the allocation the budget lets
+    // through is refused by the system, reported before it is made (a runtime failure, 1).
+    let o = under_ulimit(
+        3 << 20,
+        &["render", "s.toml", "--memory-limit", "16G", "-o", "s.png"],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("the system cannot give"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!d.join("s.png").exists());
+    // A scene that fits renders as before under the same limit.
+    let small = std::fs::read_to_string(d.join("s.toml")).unwrap();
+    std::fs::write(
+        d.join("small.toml"),
+        small.replace("rings = 2048", "rings = 16"),
+    )
+    .unwrap();
+    let o = under_ulimit(3 << 20, &["render", "small.toml", "-o", "small.png"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
 fn vary_writes_every_frame_and_checks_every_frame_path_first() {
     let dir = scratch();
     let d = dir.path();

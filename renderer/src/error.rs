@@ -6,9 +6,9 @@ use thiserror::Error;
 /// An error loading a scene, compiling its materials, rendering or writing the image.
 ///
 /// Every variant names the file it concerns (and the line where one is known), so the CLI can
-/// print it as is. All are bad input (exit status 2) but [`SceneError::Write`], a runtime
-/// failure, and [`SceneError::Unverified`], a compiler bug (status 1; see
-/// [`SceneError::is_runtime_failure`]).
+/// print it as is. All are bad input (exit status 2) but [`SceneError::Write`] and
+/// [`SceneError::OutOfMemory`], runtime failures, and [`SceneError::Unverified`], a compiler
+/// bug (status 1; see [`SceneError::is_runtime_failure`]).
 #[derive(Debug, Error)]
 pub enum SceneError {
     /// A file could not be read.
@@ -99,6 +99,23 @@ pub enum SceneError {
         /// The item that does not fit, with its size.
         what: String,
     },
+    /// The system refused memory the budget allowed (an address-space limit or the machine's
+    /// memory below `--memory-limit`): a runtime failure, reported before the item is
+    /// allocated instead of an abort.
+    #[error(
+        "{}: the system cannot give {} ({what}) although it is within the memory limit; lower \
+         --memory-limit to what this machine or process may use, or make the scene smaller",
+        path.display(),
+        crate::units::Size(*bytes)
+    )]
+    OutOfMemory {
+        /// The file the item comes from.
+        path: PathBuf,
+        /// The bytes asked for.
+        bytes: u64,
+        /// The item.
+        what: String,
+    },
     /// The frame's estimated worst-case time is above the threshold (`--force` renders it).
     #[error(
         "{}: the frame may take up to {} on this machine ({what}), more than the limit of {}; \
@@ -158,7 +175,9 @@ impl SceneError {
     pub fn is_runtime_failure(&self) -> bool {
         matches!(
             self,
-            SceneError::Write { .. } | SceneError::Unverified { .. }
+            SceneError::Write { .. }
+                | SceneError::OutOfMemory { .. }
+                | SceneError::Unverified { .. }
         )
     }
 

@@ -19,6 +19,7 @@
 //! most a cgroup memory limit if one is set; where `/proc/meminfo` cannot be read it is
 //! [`FALLBACK_MEMORY_LIMIT`].
 
+use super::max_threads;
 use crate::error::SceneError;
 use crate::units::Size;
 use std::path::Path;
@@ -93,10 +94,20 @@ impl MemoryBudget {
     }
 
     /// Checks that `bytes` more for `what` fit beside what is held, without holding them
-    /// (working memory). The error names `path` (the file the item comes from) and `what`.
+    /// (working memory), and that the system can give them now ([`reserve_from_system`]:
+    /// where it cannot, as under an address-space limit below the budget's, the stage fails
+    /// with [`SceneError::OutOfMemory`] before it allocates instead of aborting halfway). The
+    /// error names `path` (the file the item comes from) and `what`.
     pub fn check(&self, path: &Path, what: &str, bytes: u64) -> Result<(), SceneError> {
         let needed = self.held.saturating_add(bytes);
         if needed <= self.limit {
+            if !reserve_from_system(bytes) {
+                return Err(SceneError::OutOfMemory {
+                    path: path.to_path_buf(),
+                    bytes,
+                    what: what.to_string(),
+                });
+            }
             self.peak.fetch_max(needed, Ordering::Relaxed);
             return Ok(());
         }
@@ -123,6 +134,16 @@ impl MemoryBudget {
         }
         Ok(())
     }
+}
+
+/// Whether the system gives `bytes` of address space now: they are reserved and released at
+/// once (an untouched reservation costs no memory).
+pub fn reserve_from_system(bytes: u64) -> bool {
+    let Ok(bytes) = usize::try_from(bytes) else {
+        return false;
+    };
+    let mut probe: Vec<u8> = Vec::new();
+    probe.try_reserve_exact(bytes).is_ok()
 }
 
 /// Parses a memory size: a number of bytes with an optional binary unit `K`, `M`, `G` or `T`
@@ -156,35 +177,90 @@ pub fn parse_size(text: &str) -> Result<u64, String> {
     Ok(bytes as u64)
 }
 
-/// The default memory limit: three quarters of `MemTotal`, at most `MemAvailable` and at most
-/// a cgroup limit (v2 `memory.max` or v1 `memory.limit_in_bytes`); [`FALLBACK_MEMORY_LIMIT`]
-/// where `/proc/meminfo` cannot be read.
+/// The default memory limit: three quarters of `MemTotal`, at most `MemAvailable`, at most a
+/// cgroup limit (v2 `memory.max` or v1 `memory.limit_in_bytes`) and at most what the
+/// address-space limit leaves (`RLIMIT_AS`, `ulimit -v`; [`address_space_share`]);
+/// [`FALLBACK_MEMORY_LIMIT`] where `/proc/meminfo` cannot be read.
 pub fn machine_memory_limit() -> u64 {
-    let Ok(info) = std::fs::read_to_string("/proc/meminfo") else {
-        return FALLBACK_MEMORY_LIMIT;
-    };
+    let info = std::fs::read_to_string("/proc/meminfo").ok();
+    let cgroups = [
+        "/sys/fs/cgroup/memory.max",
+        "/sys/fs/cgroup/memory/memory.limit_in_bytes",
+    ]
+    .map(|f| std::fs::read_to_string(f).ok());
+    default_limit(
+        info.as_deref(),
+        &cgroups,
+        address_space_limit(),
+        max_threads(),
+    )
+}
+
+/// [`machine_memory_limit`] from the text of `/proc/meminfo` (`None`: unreadable), of the
+/// cgroup limit files, the address-space limit and the most threads a render may run.
+fn default_limit(
+    meminfo: Option<&str>,
+    cgroups: &[Option<String>],
+    address_space: Option<u64>,
+    threads: usize,
+) -> u64 {
     let field = |name: &str| -> Option<u64> {
-        let line = info.lines().find(|l| l.starts_with(name))?;
+        let line = meminfo?.lines().find(|l| l.starts_with(name))?;
         let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
         Some(kib.saturating_mul(1024))
     };
-    let Some(total) = field("MemTotal:") else {
-        return FALLBACK_MEMORY_LIMIT;
+    let mut limit = match field("MemTotal:") {
+        Some(total) => total / 4 * 3,
+        None => FALLBACK_MEMORY_LIMIT,
     };
-    let mut limit = total / 4 * 3;
     if let Some(available) = field("MemAvailable:") {
         limit = limit.min(available);
     }
-    for cgroup in [
-        "/sys/fs/cgroup/memory.max",
-        "/sys/fs/cgroup/memory/memory.limit_in_bytes",
-    ] {
-        let value = std::fs::read_to_string(cgroup).ok();
-        if let Some(bytes) = value.and_then(|v| v.trim().parse::<u64>().ok()) {
+    for value in cgroups.iter().flatten() {
+        if let Ok(bytes) = value.trim().parse::<u64>() {
             limit = limit.min(bytes / 4 * 3);
         }
     }
+    if let Some(bytes) = address_space {
+        limit = limit.min(address_space_share(bytes, threads));
+    }
     limit.max(1 << 20)
+}
+
+/// Address space each thread reserves beyond its share of the heap: its stack (the shading
+/// stack, 64 MiB, of which only the pages used are committed) and a malloc arena (glibc
+/// reserves 64 MiB per arena). Measured: a render of the Cornell box maps 530 MiB with 2
+/// threads, 1.2 GiB with 8, for 12–19 MiB resident.
+pub const ADDRESS_SPACE_PER_THREAD: u64 = 160 << 20;
+/// Address space the process maps before any scene: code, libraries, the main thread's stack
+/// and arena, the global thread pool.
+pub const ADDRESS_SPACE_BASE: u64 = 256 << 20;
+
+/// What an address-space limit of `bytes` leaves for the estimates when up to `threads`
+/// threads render: three quarters of what the threads' stacks and arenas and the program's
+/// own mappings ([`ADDRESS_SPACE_BASE`]) leave, as for the machine's memory. Beyond it an
+/// allocation fails where the estimate says it fits, and fails as an abort.
+pub fn address_space_share(bytes: u64, threads: usize) -> u64 {
+    let reserved = ADDRESS_SPACE_BASE
+        .saturating_add(ADDRESS_SPACE_PER_THREAD.saturating_mul(threads as u64 + 1));
+    bytes.saturating_sub(reserved) / 4 * 3
+}
+
+/// The address-space limit of the process (`RLIMIT_AS`), if it has one.
+#[cfg(unix)]
+fn address_space_limit() -> Option<u64> {
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // Safety: `getrlimit` writes one `rlimit` through the pointer, which points to one.
+    let status = unsafe { libc::getrlimit(libc::RLIMIT_AS, &mut limit) };
+    (status == 0 && limit.rlim_cur != libc::RLIM_INFINITY).then_some(limit.rlim_cur as u64)
+}
+
+#[cfg(not(unix))]
+fn address_space_limit() -> Option<u64> {
+    None
 }
 
 #[cfg(test)]
@@ -238,7 +314,46 @@ mod tests {
     }
 
     #[test]
+    fn what_the_system_cannot_give_is_an_error_not_an_abort() {
+        // More than any address space (2^62 bytes), within a budget of 1 EiB.
+        let b = MemoryBudget::new(1 << 62);
+        let e = b
+            .check(Path::new("s.toml"), "the BVH", 1 << 61)
+            .unwrap_err();
+        assert!(matches!(e, SceneError::OutOfMemory { .. }), "{e}");
+        assert!(e.is_runtime_failure());
+        assert!(
+            e.to_string().contains("the BVH") && e.to_string().contains("2.0 EiB"),
+            "{e}"
+        );
+        assert_eq!(b.peak(), 0);
+        assert!(reserve_from_system(64 << 20));
+    }
+
+    #[test]
     fn the_machine_limit_is_positive() {
         assert!(machine_memory_limit() >= 1 << 20);
+    }
+
+    #[test]
+    fn the_default_limit_takes_the_least_of_memory_cgroup_and_address_space() {
+        let info = "MemTotal:       16777216 kB\nMemAvailable:    8388608 kB\n";
+        let none = [None, None];
+        // Three quarters of 16 GiB is 12, available 8: 8 GiB.
+        assert_eq!(default_limit(Some(info), &none, None, 2), 8 << 30);
+        let cgroup = [Some("4294967296\n".to_string()), Some("max\n".to_string())];
+        assert_eq!(default_limit(Some(info), &cgroup, None, 2), 3 << 30);
+        // `ulimit -v 8G` with 8 threads: 8 GiB less 256 MiB and 9 × 160 MiB, three quarters.
+        let share = ((8u64 << 30) - (256 << 20) - 9 * (160 << 20)) / 4 * 3;
+        assert_eq!(address_space_share(8 << 30, 8), share);
+        assert_eq!(default_limit(Some(info), &none, Some(8 << 30), 8), share);
+        // An address space smaller than the threads' reservations leaves the floor.
+        assert_eq!(default_limit(Some(info), &none, Some(1 << 30), 8), 1 << 20);
+        // No /proc/meminfo: the fallback, still bounded by the address space.
+        assert_eq!(default_limit(None, &none, None, 2), FALLBACK_MEMORY_LIMIT);
+        assert_eq!(
+            default_limit(None, &none, Some(2 << 30), 1),
+            address_space_share(2 << 30, 1)
+        );
     }
 }
