@@ -1,5 +1,6 @@
-//! The checked-in header `capi/include/poxel.h` is what cbindgen makes from `src/lib.rs` with
-//! `cbindgen.toml` now. `POXEL_BLESS=1 cargo test -p poxel-capi --test header` rewrites it.
+//! The checked-in header `capi/include/poxel.h` is what cbindgen makes from `src/lib.rs` (and
+//! the modules it declares, which cbindgen follows) with `cbindgen.toml` now.
+//! `POXEL_BLESS=1 cargo test -p poxel-capi --test header` rewrites it.
 
 use std::path::Path;
 
@@ -22,7 +23,7 @@ fn the_checked_in_header_is_what_cbindgen_generates() {
     let checked_in = std::fs::read(&path).unwrap_or_default();
     assert!(
         checked_in == made,
-        "capi/include/poxel.h is out of date with src/lib.rs: run \
+        "capi/include/poxel.h is out of date with src/: run \
          `POXEL_BLESS=1 cargo test -p poxel-capi --test header` and commit the header"
     );
 }
