@@ -18,10 +18,11 @@
  * (-O3: within its error budget). Setting a parameter a specialized program folded away is
  * PXL_STATUS_SPECIALIZED.
  *
- * Status and errors: every function returns a PxlStatus. On anything but PXL_STATUS_OK the
- * call changed nothing and pxl_last_error() gives the message of this thread's last failure
- * (for source or a material with errors: the rendered diagnostics, with file, line and
- * column). No panic crosses the boundary (PXL_STATUS_PANIC reports an internal error).
+ * Status and errors: every function but pxl_last_error and pxl_version returns a PxlStatus.
+ * On anything but PXL_STATUS_OK the call changed nothing and pxl_last_error() gives the
+ * message of this thread's last failure (for source or a material with errors: the rendered
+ * diagnostics, with file, line and column). No panic crosses the boundary (PXL_STATUS_PANIC
+ * reports an internal error).
  *
  * Checked arguments: NULL pointers (PXL_STATUS_NULL_ARGUMENT), misaligned pointers
  * (PXL_STATUS_MISALIGNED), numbers out of range (PXL_STATUS_OUT_OF_RANGE), enum values that
@@ -50,6 +51,16 @@
  *
  * Masks: callbacks get the active lanes as a uint64_t, bit i for lane i (packets have at most
  * 64 lanes), and write outputs only there; `visible` returns one such mask.
+ *
+ * Hosts: a PxlHost has one callback per service method (texture, visible, trace, radiosity,
+ * light_count, light_sample, light_pick, bounce, light_pdf, sample, radiosity_indirect); a
+ * NULL one is a service the host does not have, and pxl_run refuses a program that calls it
+ * (PXL_STATUS_MISSING_SERVICE, naming it; pxl_program_check_host asks beforehand) instead
+ * of answering for the host. Set host.struct_size = sizeof(PxlHost): callbacks added to the
+ * end of PxlHost by later versions count as NULL for a host compiled with an older header.
+ *
+ * Versions: PXL_VERSION_MAJOR, _MINOR, _PATCH and PXL_VERSION are the header's; pxl_version()
+ * is the linked library's (compare them at start-up).
  */
 
 
@@ -61,6 +72,27 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+
+/**
+ * The major version: a caller compiled against another major version may not work.
+ */
+#define PXL_VERSION_MAJOR 0
+
+/**
+ * The minor version (with major version 0, minor versions may change the ABI too).
+ */
+#define PXL_VERSION_MINOR 1
+
+/**
+ * The patch version.
+ */
+#define PXL_VERSION_PATCH 0
+
+/**
+ * The version as one number, `(major << 16) | (minor << 8) | patch`, as `pxl_version`
+ * gives it.
+ */
+#define PXL_VERSION (((PXL_VERSION_MAJOR << 16) | (PXL_VERSION_MINOR << 8)) | PXL_VERSION_PATCH)
 
 /**
  * The program calls `texture`.
@@ -83,7 +115,8 @@
 #define PXL_SERVICE_RADIOSITY 8
 
 /**
- * The program calls `light_count`, `light_sample` or `light_pdf`.
+ * The program calls `light_count`, `light_sample` or `light_pdf` (the light loop and
+ * multiple importance sampling against light sampling).
  */
 #define PXL_SERVICE_LIGHTS 16
 
@@ -93,8 +126,7 @@
 #define PXL_SERVICE_SAMPLER 32
 
 /**
- * The program draws lights by importance (`sample_lights`); a C host answers as an empty
- * scene (no light drawn).
+ * The program draws lights by importance (`sample_lights`): `light_pick`.
  */
 #define PXL_SERVICE_LIGHT_SELECTION 64
 
@@ -167,6 +199,11 @@ typedef enum PxlStatus {
    * ([`pxl_compile`] at `-O2`/`-O3`); compile it with [`pxl_compile_generic`] to vary it.
    */
   PXL_STATUS_SPECIALIZED = 13,
+  /**
+   * The program calls a host callback that the `PxlHost` given to [`pxl_run`] does not
+   * have (NULL, or past its `struct_size`): the message names it. Nothing ran.
+   */
+  PXL_STATUS_MISSING_SERVICE = 14,
 } PxlStatus;
 
 /**
@@ -357,7 +394,7 @@ typedef struct PxlLanes4Mut {
 } PxlLanes4Mut;
 
 /**
- * (NULL: black.) Filtered RGBA lookup of texture slot `texture` at `(u[i], v[i])`, footprint `width[i]`.
+ * Filtered RGBA lookup of texture slot `texture` at `(u[i], v[i])`, footprint `width[i]`.
  */
 typedef void (*PxlTextureFn)(void *user_data,
                              uint32_t texture,
@@ -387,8 +424,8 @@ typedef struct PxlLanes3 {
 } PxlLanes3;
 
 /**
- * (NULL: nothing occludes.) Shadow rays: returns the lanes of `active` where nothing blocks the segment from `p`
- * along the unit direction `l` up to distance `dist` (bit `i` for lane `i`).
+ * Shadow rays: returns the lanes of `active` where nothing blocks the segment from `p` along
+ * the unit direction `l` up to distance `dist` (bit `i` for lane `i`).
  */
 typedef uint64_t (*PxlVisibleFn)(void *user_data,
                                  uint64_t active,
@@ -416,7 +453,7 @@ typedef struct PxlLanes3Mut {
 } PxlLanes3Mut;
 
 /**
- * (NULL: black.) Secondary rays: radiance arriving at `o` from direction `dir`, into `out`.
+ * Secondary rays: radiance arriving at `o` from direction `dir`, into `out`.
  */
 typedef void (*PxlTraceFn)(void *user_data,
                            uint64_t active,
@@ -426,12 +463,24 @@ typedef void (*PxlTraceFn)(void *user_data,
                            struct PxlLanes3Mut out);
 
 /**
- * (NULL: no lights.) The number of lights the light loop visits.
+ * The radiosity solution at `p` with normal `n` (for `radiosity_indirect`: its indirect
+ * part, the light that arrived after at least one reflection), into `out`.
+ */
+typedef void (*PxlRadiosityFn)(void *user_data,
+                               uint64_t active,
+                               size_t lanes,
+                               struct PxlLanes3 p,
+                               struct PxlLanes3 n,
+                               struct PxlLanes3Mut out);
+
+/**
+ * The number of lights the light loop visits (at most the session's light-loop bound,
+ * `PXL_DEFAULT_LIGHT_LOOP_BOUND` unless set).
  */
 typedef uint32_t (*PxlLightCountFn)(void *user_data);
 
 /**
- * (NULL: zeros.) Samples light `index[i]` (an integer-valued float) from `p` with normal `n`: the unit
+ * Samples light `index[i]` (an integer-valued float) from `p` with normal `n`: the unit
  * direction to the light `l`, the light arriving `cl`, the distance `dist` and the
  * solid-angle density `pdf` of the direction (`INFINITY` for point lights).
  */
@@ -447,14 +496,80 @@ typedef void (*PxlLightSampleFn)(void *user_data,
                                  float *pdf);
 
 /**
- * The services a C renderer provides to a run. Each callback gets `user_data`, the active
- * lanes as a bitmask and `lanes`, the length of every array (the packet's width); it writes
- * the outputs of the active lanes (the others are ignored). A NULL callback answers as an
- * empty scene: black textures and traces, nothing occludes, no lights. Services not listed
- * here (radiosity, the sampler, bounce densities) answer as an empty scene too. Callbacks
- * must not unwind (no C++ exception, no `longjmp` out of them).
+ * Samples one light drawn from all of them for choice `slot[i]` (0, 1, … of the shading
+ * point; an integer-valued float), with a probability that follows the lights' importance at
+ * `p` with normal `n`: what `light_sample` writes for the drawn light, with `cl` divided by
+ * the probability of the draw and `pdf` multiplied by it.
+ */
+typedef void (*PxlLightPickFn)(void *user_data,
+                               uint64_t active,
+                               size_t lanes,
+                               const float *slot,
+                               struct PxlLanes3 p,
+                               struct PxlLanes3 n,
+                               struct PxlLanes3Mut l,
+                               struct PxlLanes3Mut cl,
+                               float *dist,
+                               float *pdf);
+
+/**
+ * A secondary ray the shader sampled: radiance arriving at `o` from direction `dir`, drawn
+ * with solid-angle density `pdf[i]` about the normal `n`, into `out` (a host with light
+ * sampling weights the light the ray finds on emitters against it; one without traces it as
+ * `trace` does).
+ */
+typedef void (*PxlBounceFn)(void *user_data,
+                            uint64_t active,
+                            size_t lanes,
+                            struct PxlLanes3 o,
+                            struct PxlLanes3 dir,
+                            struct PxlLanes3 n,
+                            const float *pdf,
+                            struct PxlLanes3Mut out);
+
+/**
+ * The solid-angle density with which light sampling, from the origin of the ray that hit
+ * the shaded point, picks that point (0 where the point is on no light), into `out`.
+ */
+typedef void (*PxlLightPdfFn)(void *user_data, uint64_t active, size_t lanes, float *out);
+
+/**
+ * Dimensions `dim[i]`, `dim[i] + 1` and `dim[i] + 2` of lane `i`'s sample: numbers in
+ * `[0, 1)`, the same whenever the same dimension is asked for, into `out`.
+ */
+typedef void (*PxlSampleFn)(void *user_data,
+                            uint64_t active,
+                            size_t lanes,
+                            const float *dim,
+                            struct PxlLanes3Mut out);
+
+/**
+ * The services a C renderer provides to a run: one callback per method of the Rust `Host`
+ * trait. Set `struct_size` to `sizeof(PxlHost)`: a host compiled against an older, smaller
+ * `PxlHost` (without the callbacks added at its end since) still works, the callbacks beyond
+ * its `struct_size` counting as NULL.
+ *
+ * Each callback gets `user_data`, the active lanes as a bitmask and `lanes`, the length of
+ * every array (the packet's width); it writes the outputs of the active lanes (the others are
+ * ignored). A NULL callback is a service the host does not provide: `pxl_run` refuses
+ * (`PXL_STATUS_MISSING_SERVICE`, naming the callback) a program that calls it, instead of
+ * answering for the host. The callbacks a program may call follow from its services
+ * (`pxl_program_services`): `PXL_SERVICE_TEXTURE` texture; `PXL_SERVICE_VISIBLE` visible;
+ * `PXL_SERVICE_TRACE` trace and bounce; `PXL_SERVICE_RADIOSITY` radiosity and
+ * radiosity_indirect; `PXL_SERVICE_LIGHTS` light_count, light_sample and light_pdf;
+ * `PXL_SERVICE_SAMPLER` sample; `PXL_SERVICE_LIGHT_SELECTION` light_pick
+ * (`pxl_program_check_host` tells before a run). A renderer without a service compiles at
+ * `-O2`/`-O3` with `PxlFacts.services` leaving it out: the program then answers it as an
+ * empty scene in its own code (black, nothing occludes, no lights, the middle of the unit
+ * cube for `sample`) and does not call it. Callbacks must not unwind (no C++ exception, no
+ * `longjmp` out of them).
  */
 typedef struct PxlHost {
+  /**
+   * `sizeof(PxlHost)` as the caller was compiled with (at least the size of `struct_size`
+   * and `user_data`).
+   */
+  size_t struct_size;
   /**
    * Passed to every callback.
    */
@@ -468,9 +583,13 @@ typedef struct PxlHost {
    */
   PxlVisibleFn visible;
   /**
-   * `trace` (and `bounce`), or NULL.
+   * `trace`, or NULL.
    */
   PxlTraceFn trace;
+  /**
+   * `radiosity`, or NULL.
+   */
+  PxlRadiosityFn radiosity;
   /**
    * `light_count`, or NULL.
    */
@@ -479,11 +598,38 @@ typedef struct PxlHost {
    * `light_sample`, or NULL.
    */
   PxlLightSampleFn light_sample;
+  /**
+   * `light_pick`, or NULL.
+   */
+  PxlLightPickFn light_pick;
+  /**
+   * `bounce`, or NULL.
+   */
+  PxlBounceFn bounce;
+  /**
+   * `light_pdf`, or NULL.
+   */
+  PxlLightPdfFn light_pdf;
+  /**
+   * `sample`, or NULL.
+   */
+  PxlSampleFn sample;
+  /**
+   * `radiosity_indirect`, or NULL.
+   */
+  PxlRadiosityFn radiosity_indirect;
 } PxlHost;
 
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+/**
+ * The version of the library linked, as [`PXL_VERSION`] packs it: compare it with the
+ * header's `PXL_VERSION` (a library older than the header may lack what the header
+ * declares). The one function that returns no `PxlStatus`.
+ */
+uint32_t pxl_version(void);
 
 /**
  * The message of the last call on this thread that did not return `PXL_STATUS_OK` (an empty
@@ -810,12 +956,25 @@ enum PxlStatus pxl_packet_get_lanes(const struct PxlPacket *packet,
                                     size_t count);
 
 /**
- * Runs `program` over the first `len` lanes of `packet` (made by this program), calling
- * `host`'s callbacks for services (`host` NULL: an empty scene). Callbacks may run other
- * packets (shading secondary rays), not this one.
+ * Checks that `host` (NULL: no callback) has every callback `program` calls, as
+ * [`pxl_run`] does before it runs: `PXL_STATUS_MISSING_SERVICE` naming the first one missing,
+ * `PXL_STATUS_OUT_OF_RANGE` for a `struct_size` too small to hold `user_data`.
  *
  * # Safety
- * `host` must be NULL or valid for the call, its callbacks of the documented types.
+ * `host` must be NULL or point to `host->struct_size` readable bytes of a `PxlHost`.
+ */
+enum PxlStatus pxl_program_check_host(const struct PxlProgram *program, const struct PxlHost *host);
+
+/**
+ * Runs `program` over the first `len` lanes of `packet` (made by this program), calling
+ * `host`'s callbacks for services. A program that calls a callback the host does not have
+ * (NULL, past its `struct_size`, or `host` NULL) is refused before it runs:
+ * `PXL_STATUS_MISSING_SERVICE` names the callback. Callbacks may run other packets (shading
+ * secondary rays), not this one.
+ *
+ * # Safety
+ * `host` must be NULL or point to `host->struct_size` readable bytes of a `PxlHost`, valid
+ * for the call, its callbacks of the documented types.
  */
 enum PxlStatus pxl_run(const struct PxlProgram *program,
                        struct PxlPacket *packet,

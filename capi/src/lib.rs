@@ -21,7 +21,7 @@
 //!   a time (a second thread using it meanwhile gets `PXL_STATUS_BUSY`); a session may be used
 //!   from any thread, one call at a time (calls are serialized).
 //!
-//! The crate in files, one concern each: `status` (statuses, the last error, the guard),
+//! The crate in files, one concern each: `version`, `status` (statuses, the last error, the guard),
 //! `check` (the argument checks every entry point makes), `handles` (the opaque types and the
 //! table of live handles), `session` (sessions and compiling), `program` (program queries),
 //! `packet` (filling and reading packets) and `host` (the callbacks and `pxl_run`). cbindgen
@@ -31,6 +31,8 @@
 
 // The order of these modules is the header's: cbindgen lists the functions in the order it
 // reads them (a blank line between them keeps rustfmt from sorting them).
+mod version;
+
 mod status;
 
 mod check;
@@ -50,3 +52,4 @@ pub use packet::*;
 pub use program::*;
 pub use session::*;
 pub use status::{pxl_last_error, PxlStatus};
+pub use version::*;

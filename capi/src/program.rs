@@ -17,12 +17,12 @@ pub const PXL_SERVICE_VISIBLE: u32 = 2;
 pub const PXL_SERVICE_TRACE: u32 = 4;
 /// The program calls `radiosity` or `radiosity_indirect`.
 pub const PXL_SERVICE_RADIOSITY: u32 = 8;
-/// The program calls `light_count`, `light_sample` or `light_pdf`.
+/// The program calls `light_count`, `light_sample` or `light_pdf` (the light loop and
+/// multiple importance sampling against light sampling).
 pub const PXL_SERVICE_LIGHTS: u32 = 16;
 /// The program calls `sample`.
 pub const PXL_SERVICE_SAMPLER: u32 = 32;
-/// The program draws lights by importance (`sample_lights`); a C host answers as an empty
-/// scene (no light drawn).
+/// The program draws lights by importance (`sample_lights`): `light_pick`.
 pub const PXL_SERVICE_LIGHT_SELECTION: u32 = 64;
 
 /// A field of a program: what [`pxl_program_field`] gives.

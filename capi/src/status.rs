@@ -42,6 +42,9 @@ pub enum PxlStatus {
     /// The parameter's value is folded into the program: it was compiled specialized
     /// ([`pxl_compile`] at `-O2`/`-O3`); compile it with [`pxl_compile_generic`] to vary it.
     Specialized = 13,
+    /// The program calls a host callback that the `PxlHost` given to [`pxl_run`] does not
+    /// have (NULL, or past its `struct_size`): the message names it. Nothing ran.
+    MissingService = 14,
 }
 
 /// A failed call: its status and message.

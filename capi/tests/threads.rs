@@ -90,14 +90,33 @@ unsafe extern "C" fn overhead_light(
     }
 }
 
+unsafe extern "C" fn nothing_occludes(
+    _: *mut c_void,
+    active: u64,
+    _lanes: usize,
+    _p: PxlLanes3,
+    _l: PxlLanes3,
+    _dist: *const f32,
+) -> u64 {
+    active
+}
+
+/// The services the program calls: one light overhead, nothing in the way.
 fn host(user_data: *mut c_void) -> PxlHost {
     PxlHost {
+        struct_size: size_of::<PxlHost>(),
         user_data,
         texture: None,
-        visible: None,
+        visible: Some(nothing_occludes),
         trace: None,
+        radiosity: None,
         light_count: Some(one_light),
         light_sample: Some(overhead_light),
+        light_pick: None,
+        bounce: None,
+        light_pdf: None,
+        sample: None,
+        radiosity_indirect: None,
     }
 }
 

@@ -108,6 +108,8 @@
 //! the [`Session`] (compiling needs `&mut`).
 #![deny(missing_docs)]
 
+mod host;
+
 use poxel_optimizer::cache::SpecializationKey;
 use poxel_optimizer::Options;
 use poxel_vm::{Packet, PacketError, VerifiedProgram, VerifyError};
@@ -115,6 +117,7 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
+pub use host::HostCall;
 pub use poxel_compiler::{builder, Type, Value};
 pub use poxel_optimizer::{Facts, Level};
 pub use poxel_vm::host::{LaneMask, Vec3Lanes, Vec3LanesMut};
@@ -388,6 +391,7 @@ impl Session {
             specialized: request.specializes(),
             params: request.params.clone(),
             material_params,
+            host_calls: HostCall::in_program(program.program()),
             program,
         }));
         self.shaders.insert(key, shader.clone());
@@ -413,6 +417,8 @@ struct ShaderData {
     specialized: bool,
     params: Vec<(String, Value)>,
     material_params: Vec<(String, FieldType)>,
+    /// The host methods the program calls.
+    host_calls: Vec<HostCall>,
     program: VerifiedProgram,
 }
 
@@ -485,6 +491,13 @@ impl Shader {
     /// The host services the program calls: the [`Host`] methods that must answer.
     pub fn services(&self) -> Services {
         self.0.program.program().services()
+    }
+
+    /// The host methods the program calls, each once, in [`HostCall::ALL`]'s order: finer
+    /// than [`Shader::services`] (an embedder that answers some methods of a service and not
+    /// others can tell whether the program needs them).
+    pub fn host_calls(&self) -> &[HostCall] {
+        &self.0.host_calls
     }
 
     /// The texture names, indexed by the slot [`Host::texture`] is called with.

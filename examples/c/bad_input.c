@@ -5,6 +5,8 @@
  */
 #include "poxel.h"
 
+#include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -18,6 +20,257 @@ static void expect(const char *what, PxlStatus got, PxlStatus want, const char *
            *message ? ": " : "", message);
     if (ok) passed++;
     else failed++;
+}
+
+/* ---- a host with every callback, each counting its calls in user_data ----------------- */
+
+enum { C_TEXTURE, C_VISIBLE, C_TRACE, C_RADIOSITY, C_LIGHT_COUNT, C_LIGHT_SAMPLE, C_LIGHT_PICK,
+       C_BOUNCE, C_LIGHT_PDF, C_SAMPLE, C_RADIOSITY_INDIRECT, C_COUNT };
+
+static void counted(void *user, int which) { ((int *)user)[which]++; }
+
+static void fill(uint64_t active, size_t lanes, PxlLanes3Mut out, float value) {
+    for (size_t i = 0; i < lanes; i++)
+        if (active >> i & 1) out.x[i] = out.y[i] = out.z[i] = value;
+}
+
+static void texture_cb(void *user, uint32_t texture, uint64_t active, size_t lanes, const float *u,
+                       const float *v, const float *width, PxlLanes4Mut out) {
+    (void)texture, (void)u, (void)v, (void)width;
+    counted(user, C_TEXTURE);
+    for (size_t i = 0; i < lanes; i++)
+        if (active >> i & 1) out.r[i] = out.g[i] = out.b[i] = out.a[i] = 1.0f;
+}
+
+static uint64_t visible_cb(void *user, uint64_t active, size_t lanes, PxlLanes3 p, PxlLanes3 l,
+                           const float *dist) {
+    (void)lanes, (void)p, (void)l, (void)dist;
+    counted(user, C_VISIBLE);
+    return active;
+}
+
+static void trace_cb(void *user, uint64_t active, size_t lanes, PxlLanes3 o, PxlLanes3 dir,
+                     PxlLanes3Mut out) {
+    (void)o, (void)dir;
+    counted(user, C_TRACE);
+    fill(active, lanes, out, 0.0f);
+}
+
+static void radiosity_cb(void *user, uint64_t active, size_t lanes, PxlLanes3 p, PxlLanes3 n,
+                         PxlLanes3Mut out) {
+    (void)p, (void)n;
+    counted(user, C_RADIOSITY);
+    fill(active, lanes, out, 0.25f);
+}
+
+static void radiosity_indirect_cb(void *user, uint64_t active, size_t lanes, PxlLanes3 p,
+                                  PxlLanes3 n, PxlLanes3Mut out) {
+    (void)p, (void)n;
+    counted(user, C_RADIOSITY_INDIRECT);
+    fill(active, lanes, out, 0.5f);
+}
+
+static uint32_t light_count_cb(void *user) {
+    counted(user, C_LIGHT_COUNT);
+    return 10;
+}
+
+/* Every light straight above, one unit away. */
+static void overhead(uint64_t active, size_t lanes, PxlLanes3Mut l, PxlLanes3Mut cl, float *dist,
+                     float *pdf) {
+    for (size_t i = 0; i < lanes; i++) {
+        if (!(active >> i & 1)) continue;
+        l.x[i] = 0.0f, l.y[i] = 1.0f, l.z[i] = 0.0f;
+        cl.x[i] = cl.y[i] = cl.z[i] = 1.0f;
+        dist[i] = 1.0f;
+        pdf[i] = INFINITY;
+    }
+}
+
+static void light_sample_cb(void *user, uint64_t active, size_t lanes, const float *index,
+                            PxlLanes3 p, PxlLanes3 n, PxlLanes3Mut l, PxlLanes3Mut cl, float *dist,
+                            float *pdf) {
+    (void)index, (void)p, (void)n;
+    counted(user, C_LIGHT_SAMPLE);
+    overhead(active, lanes, l, cl, dist, pdf);
+}
+
+static void light_pick_cb(void *user, uint64_t active, size_t lanes, const float *slot,
+                          PxlLanes3 p, PxlLanes3 n, PxlLanes3Mut l, PxlLanes3Mut cl, float *dist,
+                          float *pdf) {
+    (void)slot, (void)p, (void)n;
+    counted(user, C_LIGHT_PICK);
+    overhead(active, lanes, l, cl, dist, pdf);
+}
+
+static void bounce_cb(void *user, uint64_t active, size_t lanes, PxlLanes3 o, PxlLanes3 dir,
+                      PxlLanes3 n, const float *pdf, PxlLanes3Mut out) {
+    (void)o, (void)dir, (void)n, (void)pdf;
+    counted(user, C_BOUNCE);
+    fill(active, lanes, out, 0.125f);
+}
+
+static void light_pdf_cb(void *user, uint64_t active, size_t lanes, float *out) {
+    counted(user, C_LIGHT_PDF);
+    for (size_t i = 0; i < lanes; i++)
+        if (active >> i & 1) out[i] = 0.0f;
+}
+
+/* Lane i's sample: a different point of the unit cube in every lane. */
+static void sample_cb(void *user, uint64_t active, size_t lanes, const float *dim,
+                      PxlLanes3Mut out) {
+    (void)dim;
+    counted(user, C_SAMPLE);
+    for (size_t i = 0; i < lanes; i++) {
+        if (!(active >> i & 1)) continue;
+        out.x[i] = ((float)i + 0.5f) / (float)lanes;
+        out.y[i] = 1.0f - out.x[i];
+        out.z[i] = 0.5f;
+    }
+}
+
+static PxlHost every_callback(int *calls) {
+    PxlHost host = {.struct_size = sizeof(PxlHost),
+                    .user_data = calls,
+                    .texture = texture_cb,
+                    .visible = visible_cb,
+                    .trace = trace_cb,
+                    .radiosity = radiosity_cb,
+                    .light_count = light_count_cb,
+                    .light_sample = light_sample_cb,
+                    .light_pick = light_pick_cb,
+                    .bounce = bounce_cb,
+                    .light_pdf = light_pdf_cb,
+                    .sample = sample_cb,
+                    .radiosity_indirect = radiosity_indirect_cb};
+    return host;
+}
+
+/* Runs `program` on a packet of 8 white lanes facing up (N = +y, kd = 1, where it has those
+ * fields) with `host`; C of lane 0 into c (zeros if the run fails). Returns pxl_run's status. */
+static PxlStatus shade(const PxlProgram *program, const PxlHost *host, float c[3]) {
+    PxlPacket *packet = NULL;
+    float ones[8] = {1, 1, 1, 1, 1, 1, 1, 1};
+    c[0] = c[1] = c[2] = 0.0f;
+    if (pxl_packet_new(program, 8, &packet) != PXL_STATUS_OK) return PXL_STATUS_PANIC;
+    /* PXL_STATUS_NO_FIELD for a program without the field: nothing to fill. */
+    pxl_packet_set_lanes(packet, "N", 1, ones, 8);
+    for (size_t k = 0; k < 3; k++) pxl_packet_set_lanes(packet, "kd", k, ones, 8);
+    PxlStatus status = pxl_run(program, packet, host);
+    if (status == PXL_STATUS_OK) pxl_packet_get(packet, "C", 0, c, 3);
+    pxl_packet_free(packet);
+    return status;
+}
+
+/* PXL_STATUS_OK if `holds`, else PXL_STATUS_PANIC: a boolean check as a case. */
+static PxlStatus holds(int holds) { return holds ? PXL_STATUS_OK : PXL_STATUS_PANIC; }
+
+/* The host cases: every callback of the Rust Host trait, a NULL one refused by name, a host
+ * compiled against an older, smaller PxlHost. */
+static void host_cases(PxlSession *session) {
+    expect("the header's version is the library's", holds(pxl_version() == PXL_VERSION),
+           PXL_STATUS_OK, NULL);
+    expect("host source",
+           pxl_session_add_source(session, "host.pxl",
+                                  "material lit = shadowed(lambert());\n"
+                                  "material path = path_lambert();\n"
+                                  "material drawn = sample_lights(4, lambert());\n"
+                                  "material glow = emission();\n"
+                                  "shader rad() { C += radiosity() + radiosity_indirect(); }\n"
+                                  "material rad = rad();\n"),
+           PXL_STATUS_OK, NULL);
+    PxlProgram *lit = NULL, *path = NULL, *drawn = NULL, *glow = NULL, *rad = NULL;
+    expect("compile lit", pxl_compile(session, "lit", PXL_LEVEL_O2, NULL, 0, NULL, &lit),
+           PXL_STATUS_OK, NULL);
+    expect("compile path", pxl_compile(session, "path", PXL_LEVEL_O2, NULL, 0, NULL, &path),
+           PXL_STATUS_OK, NULL);
+    expect("compile drawn", pxl_compile(session, "drawn", PXL_LEVEL_O2, NULL, 0, NULL, &drawn),
+           PXL_STATUS_OK, NULL);
+    expect("compile glow", pxl_compile(session, "glow", PXL_LEVEL_O0, NULL, 0, NULL, &glow),
+           PXL_STATUS_OK, NULL);
+    expect("compile rad", pxl_compile(session, "rad", PXL_LEVEL_O2, NULL, 0, NULL, &rad),
+           PXL_STATUS_OK, NULL);
+
+    int calls[C_COUNT] = {0};
+    PxlHost all = every_callback(calls), host;
+    float c[3];
+    expect("a NULL host for a program that calls services", shade(lit, NULL, c),
+           PXL_STATUS_MISSING_SERVICE, "`visible`");
+    expect("check_host with a NULL host", pxl_program_check_host(lit, NULL),
+           PXL_STATUS_MISSING_SERVICE, "PXL_SERVICE_VISIBLE");
+    expect("check_host with every callback", pxl_program_check_host(lit, &all), PXL_STATUS_OK,
+           NULL);
+    expect("check_host of a NULL program", pxl_program_check_host(NULL, &all),
+           PXL_STATUS_NULL_ARGUMENT, "program");
+    host = all, host.struct_size = 0;
+    expect("a host with struct_size 0", shade(lit, &host, c), PXL_STATUS_OUT_OF_RANGE,
+           "struct_size");
+    host = all, host.struct_size = offsetof(PxlHost, user_data);
+    expect("a host too small for user_data", pxl_program_check_host(lit, &host),
+           PXL_STATUS_OUT_OF_RANGE, "sizeof(PxlHost)");
+    host = all, host.visible = NULL;
+    expect("a host without visible", shade(lit, &host, c), PXL_STATUS_MISSING_SERVICE,
+           "`visible` callback is NULL");
+    host = all, host.light_count = NULL;
+    expect("a host without light_count", shade(lit, &host, c), PXL_STATUS_MISSING_SERVICE,
+           "`light_count`");
+    expect("lit with every callback", shade(lit, &all, c), PXL_STATUS_OK, NULL);
+    expect("lit is lit by the host's lights",
+           holds(c[0] > 0.0f && calls[C_LIGHT_COUNT] > 0 && calls[C_VISIBLE] > 0), PXL_STATUS_OK,
+           NULL);
+
+    /* The path tracer asks the host's sampler and bounce, not a default. */
+    host = all, host.bounce = NULL, host.sample = NULL;
+    expect("a path tracer without bounce", shade(path, &host, c), PXL_STATUS_MISSING_SERVICE,
+           "`bounce` (PXL_SERVICE_TRACE)");
+    host = all, host.sample = NULL;
+    expect("a path tracer without the sampler", shade(path, &host, c),
+           PXL_STATUS_MISSING_SERVICE, "`sample` (PXL_SERVICE_SAMPLER)");
+    expect("a path tracer with every callback", shade(path, &all, c), PXL_STATUS_OK, NULL);
+    expect("the path tracer called sample and bounce",
+           holds(calls[C_SAMPLE] > 0 && calls[C_BOUNCE] > 0), PXL_STATUS_OK, NULL);
+
+    /* Lights drawn by importance: the host's light_pick. */
+    host = all, host.light_pick = NULL;
+    expect("light selection without light_pick", shade(drawn, &host, c),
+           PXL_STATUS_MISSING_SERVICE, "`light_pick` (PXL_SERVICE_LIGHT_SELECTION)");
+    expect("light selection with every callback", shade(drawn, &all, c), PXL_STATUS_OK, NULL);
+    expect("the drawn lights light the point", holds(c[0] > 0.0f && calls[C_LIGHT_PICK] > 0),
+           PXL_STATUS_OK, NULL);
+
+    host = all, host.light_pdf = NULL;
+    expect("emission without light_pdf", shade(glow, &host, c), PXL_STATUS_MISSING_SERVICE,
+           "`light_pdf`");
+    expect("emission with every callback", shade(glow, &all, c), PXL_STATUS_OK, NULL);
+
+    host = all, host.radiosity_indirect = NULL;
+    expect("radiosity without radiosity_indirect", shade(rad, &host, c),
+           PXL_STATUS_MISSING_SERVICE, "`radiosity_indirect`");
+    expect("radiosity with every callback", shade(rad, &all, c), PXL_STATUS_OK, NULL);
+    expect("C is the two radiosity answers", holds(c[0] == 0.75f && c[2] == 0.75f),
+           PXL_STATUS_OK, NULL);
+
+    /* A host compiled against a PxlHost that ended after light_sample: what lies past its
+     * struct_size is not read (here: callbacks that would count), so a program that needs it
+     * is refused and one that does not runs. */
+    int before = calls[C_BOUNCE];
+    host = all, host.struct_size = offsetof(PxlHost, light_pick);
+    expect("an older host runs what it has", shade(lit, &host, c), PXL_STATUS_OK, NULL);
+    expect("an older host lacks bounce", shade(path, &host, c), PXL_STATUS_MISSING_SERVICE,
+           "struct_size");
+    expect("what lies past struct_size is not called", holds(calls[C_BOUNCE] == before),
+           PXL_STATUS_OK, NULL);
+
+    /* A renderer without lights says so in the facts: the program then calls none. */
+    PxlProgram *unlit = NULL;
+    PxlFacts no_lights = {.light_count = -1, .services = PXL_SERVICE_VISIBLE};
+    expect("compile lit for a host without lights",
+           pxl_compile(session, "lit", PXL_LEVEL_O2, NULL, 0, &no_lights, &unlit), PXL_STATUS_OK,
+           NULL);
+    expect("which then runs with no host", shade(unlit, NULL, c), PXL_STATUS_OK, NULL);
+
+    PxlProgram *programs[] = {lit, path, drawn, glow, rad, unlit};
+    for (size_t i = 0; i < sizeof programs / sizeof programs[0]; i++) pxl_program_free(programs[i]);
 }
 
 int main(void) {
@@ -95,9 +348,13 @@ int main(void) {
     expect("more lanes than the width", pxl_packet_set_lanes(packet, "N", 0, many, 65),
            PXL_STATUS_OUT_OF_RANGE, "lane");
     expect("a length past the width", pxl_packet_set_len(packet, 17), PXL_STATUS_OUT_OF_RANGE, "17");
-    expect("a packet of another program", pxl_run(program, foreign, NULL), PXL_STATUS_WRONG_PROGRAM,
-           "`e`");
-    expect("a run with an empty scene", pxl_run(program, packet, NULL), PXL_STATUS_OK, NULL);
+    int calls[C_COUNT] = {0};
+    PxlHost host = every_callback(calls);
+    expect("a packet of another program", pxl_run(program, foreign, &host),
+           PXL_STATUS_WRONG_PROGRAM, "`e`");
+    expect("a run without the services it calls", pxl_run(program, packet, NULL),
+           PXL_STATUS_MISSING_SERVICE, "`visible`");
+    expect("a run with the host's services", pxl_run(program, packet, &host), PXL_STATUS_OK, NULL);
     float c[3];
     expect("C read back", pxl_packet_get(packet, "C", 0, c, 3), PXL_STATUS_OK, NULL);
 
@@ -188,7 +445,7 @@ int main(void) {
     expect("the value set reads back", back[0] == red[0] && back[1] == red[1] && back[2] == red[2]
                                            ? PXL_STATUS_OK : PXL_STATUS_PANIC,
            PXL_STATUS_OK, NULL);
-    expect("a run with the value", pxl_run(generic, gp, NULL), PXL_STATUS_OK, NULL);
+    expect("a run with the value", pxl_run(generic, gp, &host), PXL_STATUS_OK, NULL);
     expect("reset a NULL packet", pxl_packet_reset_params(NULL), PXL_STATUS_NULL_ARGUMENT, "packet");
     expect("reset the parameters", pxl_packet_reset_params(gp), PXL_STATUS_OK, NULL);
     expect("get the reset parameter", pxl_packet_get_param(gp, "a", back, 3), PXL_STATUS_OK, NULL);
@@ -205,6 +462,8 @@ int main(void) {
     expect("slots of a freed program", pxl_program_param_slot_count(generic, &slots),
            PXL_STATUS_INVALID_HANDLE, "not a live");
     expect("free the specialized program", pxl_program_free(special), PXL_STATUS_OK, NULL);
+
+    host_cases(session);
 
     expect("free the packet of e", pxl_packet_free(foreign), PXL_STATUS_OK, NULL);
     expect("free the session", pxl_session_free(session), PXL_STATUS_OK, NULL);

@@ -188,7 +188,10 @@ static double shade(const PxlProgram *program, const Material *material, size_t 
                   "pxl_packet_set_param");
         }
     }
-    PxlHost host = {.visible = visible, .light_count = light_count, .light_sample = light_sample};
+    PxlHost host = {.struct_size = sizeof(PxlHost),
+                    .visible = visible,
+                    .light_count = light_count,
+                    .light_sample = light_sample};
     float lanes[PACKET_WIDTH];
     for (size_t first = 0; first < total; first += PACKET_WIDTH) {
         size_t n = total - first < PACKET_WIDTH ? total - first : PACKET_WIDTH;

@@ -220,12 +220,14 @@ static double render(const PxlProgram *program, size_t width, size_t height, flo
 
     PxlPacket *packet = NULL;
     check(pxl_packet_new(program, PACKET_WIDTH, &packet), "pxl_packet_new");
-    PxlHost host = {.user_data = NULL,
-                    .texture = NULL,
+    /* The services this renderer has; the others stay NULL, and pxl_run refuses a program that
+     * would call them (checked once below rather than at the first packet). struct_size lets a
+     * newer library see which callbacks this renderer was compiled with. */
+    PxlHost host = {.struct_size = sizeof(PxlHost),
                     .visible = visible,
-                    .trace = NULL,
                     .light_count = light_count,
                     .light_sample = light_sample};
+    check(pxl_program_check_host(program, &host), "pxl_program_check_host");
     float lanes[PACKET_WIDTH];
     for (size_t start = 0; start < hit_count; start += PACKET_WIDTH) {
         size_t n = hit_count - start < PACKET_WIDTH ? hit_count - start : PACKET_WIDTH;
@@ -279,6 +281,13 @@ int main(int argc, char **argv) {
     }
     if (repeat == 0) repeat = 1;
 
+    /* The library linked must be the one the header describes (PxlHost and the statuses). */
+    if (pxl_version() >> 8 != PXL_VERSION >> 8) {
+        fprintf(stderr, "render: built with poxel.h %d.%d, linked with libpoxel %u.%u\n",
+                PXL_VERSION_MAJOR, PXL_VERSION_MINOR, pxl_version() >> 16,
+                pxl_version() >> 8 & 0xff);
+        return 1;
+    }
     PxlSession *session = NULL;
     check(pxl_session_new(&session), "pxl_session_new");
     check(pxl_session_add_source(session, "embed.pxl", SOURCE), "pxl_session_add_source");
