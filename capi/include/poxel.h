@@ -95,6 +95,13 @@
 #define PXL_VERSION (((PXL_VERSION_MAJOR << 16) | (PXL_VERSION_MINOR << 8)) | PXL_VERSION_PATCH)
 
 /**
+ * The light-loop bound of a new session: the most lights one `each_light` visits (a host's
+ * `light_count` above it is `PXL_STATUS_TOO_MANY_LIGHTS`) until
+ * [`pxl_session_set_light_loop_bound`] sets another.
+ */
+#define PXL_DEFAULT_LIGHT_LOOP_BOUND 64
+
+/**
  * The program calls `texture`.
  */
 #define PXL_SERVICE_TEXTURE 1
@@ -204,6 +211,14 @@ typedef enum PxlStatus {
    * have (NULL, or past its `struct_size`): the message names it. Nothing ran.
    */
   PXL_STATUS_MISSING_SERVICE = 14,
+  /**
+   * More lights than the program's light loops visit (its session's light-loop bound,
+   * `PXL_DEFAULT_LIGHT_LOOP_BOUND` unless set): the host's `light_count` (from [`pxl_run`],
+   * before anything runs; after the run, its outputs partial, if the answer changed during
+   * it) or `PxlFacts.light_count` (from [`pxl_compile`]). Set a bound that covers it
+   * ([`pxl_session_set_light_loop_bound`]) and compile again.
+   */
+  PXL_STATUS_TOO_MANY_LIGHTS = 15,
 } PxlStatus;
 
 /**
@@ -666,8 +681,10 @@ enum PxlStatus pxl_session_add_source(struct PxlSession *session,
                                       const char *text);
 
 /**
- * Bounds every light loop of programs compiled from now on to `lights` iterations: the most
- * lights the host will ever report.
+ * Bounds every light loop (`each_light`) of programs compiled from now on to `lights`
+ * iterations: the most lights the host will ever report (`PXL_DEFAULT_LIGHT_LOOP_BOUND`, 64,
+ * until set). A run whose host reports more lights than its program's bound is refused with
+ * `PXL_STATUS_TOO_MANY_LIGHTS`, never cut short.
  *
  * # Safety
  * None beyond the handle rules.

@@ -367,5 +367,9 @@ mod tests {
             "a service without a C constant"
         );
         assert_eq!(PXL_MAX_WIDTH, *poxel_embed::WIDTHS.iter().max().unwrap());
+        assert_eq!(
+            crate::PXL_DEFAULT_LIGHT_LOOP_BOUND,
+            poxel_embed::DEFAULT_LIGHT_LOOP_BOUND
+        );
     }
 }

@@ -8,6 +8,11 @@ use poxel_embed::{Facts, Level, Request, Services, Session, Value};
 use std::ffi::c_char;
 use std::sync::{Arc, Mutex};
 
+/// The light-loop bound of a new session: the most lights one `each_light` visits (a host's
+/// `light_count` above it is `PXL_STATUS_TOO_MANY_LIGHTS`) until
+/// [`pxl_session_set_light_loop_bound`] sets another.
+pub const PXL_DEFAULT_LIGHT_LOOP_BOUND: u32 = 64;
+
 /// An optimization level. `O1` and `O2` give the same bits as `O0`.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -109,8 +114,10 @@ pub unsafe extern "C" fn pxl_session_add_source(
     })
 }
 
-/// Bounds every light loop of programs compiled from now on to `lights` iterations: the most
-/// lights the host will ever report.
+/// Bounds every light loop (`each_light`) of programs compiled from now on to `lights`
+/// iterations: the most lights the host will ever report (`PXL_DEFAULT_LIGHT_LOOP_BOUND`, 64,
+/// until set). A run whose host reports more lights than its program's bound is refused with
+/// `PXL_STATUS_TOO_MANY_LIGHTS`, never cut short.
 ///
 /// # Safety
 /// None beyond the handle rules.

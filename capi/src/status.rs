@@ -45,6 +45,12 @@ pub enum PxlStatus {
     /// The program calls a host callback that the `PxlHost` given to [`pxl_run`] does not
     /// have (NULL, or past its `struct_size`): the message names it. Nothing ran.
     MissingService = 14,
+    /// More lights than the program's light loops visit (its session's light-loop bound,
+    /// `PXL_DEFAULT_LIGHT_LOOP_BOUND` unless set): the host's `light_count` (from [`pxl_run`],
+    /// before anything runs; after the run, its outputs partial, if the answer changed during
+    /// it) or `PxlFacts.light_count` (from [`pxl_compile`]). Set a bound that covers it
+    /// ([`pxl_session_set_light_loop_bound`]) and compile again.
+    TooManyLights = 15,
 }
 
 /// A failed call: its status and message.
@@ -65,6 +71,7 @@ impl From<EmbedError> for Failure {
             EmbedError::Specialized { .. } => PxlStatus::Specialized,
             EmbedError::ParamValue { .. } => PxlStatus::OutOfRange,
             EmbedError::WrongShader { .. } => PxlStatus::WrongProgram,
+            EmbedError::TooManyLights { .. } => PxlStatus::TooManyLights,
         };
         Failure(status, e.to_string())
     }

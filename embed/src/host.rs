@@ -1,38 +1,41 @@
-//! What a program calls of its [`Host`](crate::Host): one [`HostCall`] per method, finer than
+//! What a program calls of its [`Host`]: one [`HostCall`] per method, finer than
 //! [`Services`] (the `lights` service is three methods), so that an embedder answering some
-//! methods and not others (a C host with NULL callbacks) can tell which ones a program needs.
+//! methods and not others (a C host with NULL callbacks) can tell which ones a program needs;
+//! and [`LightWatch`], the host a run goes through to catch a light count above the program's
+//! light-loop bound.
 
-use poxel_vm::{Op, Program, Services};
+use poxel_vm::host::{LaneMask, Vec3Lanes, Vec3LanesMut};
+use poxel_vm::{Host, Op, Program, Services};
 
-/// One method of [`Host`](crate::Host), as a program's code calls it.
+/// One method of [`Host`], as a program's code calls it.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum HostCall {
-    /// [`Host::texture`](crate::Host::texture) (op `tex`).
+    /// [`Host::texture`] (op `tex`).
     Texture,
-    /// [`Host::visible`](crate::Host::visible) (op `visible`).
+    /// [`Host::visible`] (op `visible`).
     Visible,
-    /// [`Host::trace`](crate::Host::trace) (op `trace`).
+    /// [`Host::trace`] (op `trace`).
     Trace,
-    /// [`Host::radiosity`](crate::Host::radiosity) (op `radiosity`).
+    /// [`Host::radiosity`] (op `radiosity`).
     Radiosity,
-    /// [`Host::light_count`](crate::Host::light_count) (op `nlights`).
+    /// [`Host::light_count`] (op `nlights`).
     LightCount,
-    /// [`Host::light_sample`](crate::Host::light_sample) (op `light`).
+    /// [`Host::light_sample`] (op `light`).
     LightSample,
-    /// [`Host::light_pick`](crate::Host::light_pick) (op `lightpick`).
+    /// [`Host::light_pick`] (op `lightpick`).
     LightPick,
-    /// [`Host::bounce`](crate::Host::bounce) (op `bounce`).
+    /// [`Host::bounce`] (op `bounce`).
     Bounce,
-    /// [`Host::light_pdf`](crate::Host::light_pdf) (op `lightpdf`).
+    /// [`Host::light_pdf`] (op `lightpdf`).
     LightPdf,
-    /// [`Host::sample`](crate::Host::sample) (op `sample`).
+    /// [`Host::sample`] (op `sample`).
     Sample,
-    /// [`Host::radiosity_indirect`](crate::Host::radiosity_indirect) (op `radind`).
+    /// [`Host::radiosity_indirect`] (op `radind`).
     RadiosityIndirect,
 }
 
 impl HostCall {
-    /// Every method, in the order of the [`Host`](crate::Host) trait.
+    /// Every method, in the order of the [`Host`] trait.
     pub const ALL: [HostCall; 11] = [
         HostCall::Texture,
         HostCall::Visible,
@@ -47,7 +50,7 @@ impl HostCall {
         HostCall::RadiosityIndirect,
     ];
 
-    /// The method's name in [`Host`](crate::Host) (and the name of its C callback).
+    /// The method's name in [`Host`] (and the name of its C callback).
     pub fn name(self) -> &'static str {
         match self {
             HostCall::Texture => "texture",
@@ -101,6 +104,119 @@ impl HostCall {
         calls.sort_unstable();
         calls.dedup();
         calls
+    }
+}
+
+/// The host of a run whose program asks for the light count: `host` itself, noting any
+/// count above `bound` (the most lights the program's light loops visit), which the loops
+/// would silently cut short.
+pub(crate) struct LightWatch<'a> {
+    host: &'a mut dyn Host,
+    bound: u32,
+    /// The largest count above the bound the host gave, if any.
+    pub(crate) over: Option<u32>,
+}
+
+impl<'a> LightWatch<'a> {
+    pub(crate) fn new(host: &'a mut dyn Host, bound: u32) -> LightWatch<'a> {
+        LightWatch {
+            host,
+            bound,
+            over: None,
+        }
+    }
+}
+
+/// Every method but `light_count` passes straight through.
+impl Host for LightWatch<'_> {
+    fn light_count(&mut self) -> u32 {
+        let count = self.host.light_count();
+        if count > self.bound {
+            self.over = self.over.max(Some(count));
+        }
+        count
+    }
+
+    fn texture(
+        &mut self,
+        tex: u32,
+        active: LaneMask,
+        uv: [&[f32]; 2],
+        width: &[f32],
+        out: [&mut [f32]; 4],
+    ) {
+        self.host.texture(tex, active, uv, width, out)
+    }
+
+    fn visible(&mut self, active: LaneMask, p: Vec3Lanes, l: Vec3Lanes, dist: &[f32]) -> LaneMask {
+        self.host.visible(active, p, l, dist)
+    }
+
+    fn trace(&mut self, active: LaneMask, o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
+        self.host.trace(active, o, dir, out)
+    }
+
+    fn radiosity(&mut self, active: LaneMask, p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
+        self.host.radiosity(active, p, n, out)
+    }
+
+    fn light_sample(
+        &mut self,
+        active: LaneMask,
+        index: &[f32],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        l: Vec3LanesMut,
+        cl: Vec3LanesMut,
+        dist: &mut [f32],
+        pdf: &mut [f32],
+    ) {
+        self.host
+            .light_sample(active, index, p, n, l, cl, dist, pdf)
+    }
+
+    fn light_pick(
+        &mut self,
+        active: LaneMask,
+        slot: &[f32],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        l: Vec3LanesMut,
+        cl: Vec3LanesMut,
+        dist: &mut [f32],
+        pdf: &mut [f32],
+    ) {
+        self.host.light_pick(active, slot, p, n, l, cl, dist, pdf)
+    }
+
+    fn bounce(
+        &mut self,
+        active: LaneMask,
+        o: Vec3Lanes,
+        dir: Vec3Lanes,
+        n: Vec3Lanes,
+        pdf: &[f32],
+        out: Vec3LanesMut,
+    ) {
+        self.host.bounce(active, o, dir, n, pdf, out)
+    }
+
+    fn light_pdf(&mut self, active: LaneMask, out: &mut [f32]) {
+        self.host.light_pdf(active, out)
+    }
+
+    fn sample(&mut self, active: LaneMask, dim: &[f32], out: Vec3LanesMut) {
+        self.host.sample(active, dim, out)
+    }
+
+    fn radiosity_indirect(
+        &mut self,
+        active: LaneMask,
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        out: Vec3LanesMut,
+    ) {
+        self.host.radiosity_indirect(active, p, n, out)
     }
 }
 

@@ -117,6 +117,8 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
+use host::LightWatch;
+
 pub use host::HostCall;
 pub use poxel_compiler::{builder, Type, Value};
 pub use poxel_optimizer::{Facts, Level};
@@ -212,6 +214,26 @@ pub enum EmbedError {
         packet: String,
         /// The material of the shader asked to run it.
         shader: String,
+    },
+    /// More lights than the shader's light loops visit ([`Shader::light_loop_bound`]): the
+    /// loops would leave the lights past the bound out. Reported by [`Shader::run`] for the
+    /// count the host gives (before anything runs, or after the run if the host changed its
+    /// answer during it), and by [`Session::compile`] for `facts.light_count`.
+    #[error(
+        "{} {count} lights, but the light loops of `{material}` visit at most {bound}: set the \
+         light-loop bound (Session::set_light_loop_bound, pxl_session_set_light_loop_bound) to \
+         at least {count} and compile again",
+        if *.from_facts { "the facts give" } else { "the host reports" }
+    )]
+    TooManyLights {
+        /// The shader's material.
+        material: String,
+        /// The light count.
+        count: u32,
+        /// The most lights the shader's light loops visit.
+        bound: u32,
+        /// The count came from the request's facts, not from the host.
+        from_facts: bool,
     },
 }
 
@@ -311,7 +333,9 @@ impl Session {
     }
 
     /// Bounds every light loop (`each_light`) to `lights` iterations: the most lights the
-    /// embedder will ever report. Programs already compiled keep their bound.
+    /// embedder will ever report ([`DEFAULT_LIGHT_LOOP_BOUND`] until set). Programs already
+    /// compiled keep their bound; a run whose host reports more lights than its program's
+    /// bound is refused ([`EmbedError::TooManyLights`]), never cut short.
     pub fn set_light_loop_bound(&mut self, lights: u32) {
         if lights != self.session.light_loop_bound() {
             self.session.set_light_loop_bound(lights);
@@ -347,6 +371,16 @@ impl Session {
             .session
             .lower_with_stats(material, &request.params)
             .map_err(|d| EmbedError::Compile(d.render(false)))?;
+        let bound = self.session.light_loop_bound();
+        let over = |&count: &u32| count > bound && asks_light_count(&lowered);
+        if let Some(count) = request.facts.light_count.filter(over) {
+            return Err(EmbedError::TooManyLights {
+                material: material.to_string(),
+                count,
+                bound,
+                from_facts: true,
+            });
+        }
         let material_params = lowered
             .params
             .iter()
@@ -384,6 +418,7 @@ impl Session {
                 poxel_vm::verify(compiled.program).map_err(EmbedError::Verify)?
             }
         };
+        let host_calls = HostCall::in_program(program.program());
         let shader = Shader(Arc::new(ShaderData {
             id: NEXT_SHADER.fetch_add(1, Ordering::Relaxed),
             material: material.to_string(),
@@ -391,7 +426,10 @@ impl Session {
             specialized: request.specializes(),
             params: request.params.clone(),
             material_params,
-            host_calls: HostCall::in_program(program.program()),
+            light_loop_bound: host_calls
+                .contains(&HostCall::LightCount)
+                .then(|| self.session.light_loop_bound()),
+            host_calls,
             program,
         }));
         self.shaders.insert(key, shader.clone());
@@ -401,6 +439,19 @@ impl Session {
         Ok(shader)
     }
 }
+
+/// True if `f` has a light loop that asks the host how many lights there are (`nlights`):
+/// facts that give the count fold it into the loop, whose bound stays.
+fn asks_light_count(f: &poxel_compiler::ir::Function) -> bool {
+    use poxel_compiler::ir::{Inst, Opcode};
+    f.values
+        .iter()
+        .any(|v| matches!(v.inst, Inst::Op(Opcode::LightCount, _)))
+}
+
+/// The light-loop bound of a new [`Session`]: the most lights one `each_light` visits until
+/// [`Session::set_light_loop_bound`] says otherwise.
+pub const DEFAULT_LIGHT_LOOP_BOUND: u32 = poxel_compiler::lower::MAX_LIGHTS;
 
 /// Distinguishes shaders, so a packet of one is refused by another.
 static NEXT_SHADER: AtomicU64 = AtomicU64::new(1);
@@ -419,6 +470,8 @@ struct ShaderData {
     material_params: Vec<(String, FieldType)>,
     /// The host methods the program calls.
     host_calls: Vec<HostCall>,
+    /// The light-loop bound, if the program asks the host for its light count.
+    light_loop_bound: Option<u32>,
     program: VerifiedProgram,
 }
 
@@ -493,6 +546,13 @@ impl Shader {
         self.0.program.program().services()
     }
 
+    /// The most lights the program's light loops (`each_light`) visit, if it asks the host
+    /// how many there are (`Host::light_count`): the session's light-loop bound when it was
+    /// compiled. [`Shader::run`] refuses a host that reports more.
+    pub fn light_loop_bound(&self) -> Option<u32> {
+        self.0.light_loop_bound
+    }
+
     /// The host methods the program calls, each once, in [`HostCall::ALL`]'s order: finer
     /// than [`Shader::services`] (an embedder that answers some methods of a service and not
     /// others can tell whether the program needs them).
@@ -529,8 +589,31 @@ impl Shader {
                 shader: self.material().to_string(),
             });
         }
-        vm.run(&self.0.program, &mut packet.packet, host);
-        Ok(())
+        let Some(bound) = self.0.light_loop_bound else {
+            vm.run(&self.0.program, &mut packet.packet, host);
+            return Ok(());
+        };
+        // Asked once before the run, so that a count over the bound changes nothing; then
+        // watched during it, for a host whose answer changes.
+        let count = host.light_count();
+        if count > bound {
+            return Err(self.too_many_lights(count, bound));
+        }
+        let mut watch = LightWatch::new(host, bound);
+        vm.run(&self.0.program, &mut packet.packet, &mut watch);
+        match watch.over {
+            Some(count) => Err(self.too_many_lights(count, bound)),
+            None => Ok(()),
+        }
+    }
+
+    fn too_many_lights(&self, count: u32, bound: u32) -> EmbedError {
+        EmbedError::TooManyLights {
+            material: self.material().to_string(),
+            count,
+            bound,
+            from_facts: false,
+        }
     }
 }
 

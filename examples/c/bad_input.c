@@ -165,6 +165,43 @@ static PxlStatus shade(const PxlProgram *program, const PxlHost *host, float c[3
 /* PXL_STATUS_OK if `holds`, else PXL_STATUS_PANIC: a boolean check as a case. */
 static PxlStatus holds(int holds) { return holds ? PXL_STATUS_OK : PXL_STATUS_PANIC; }
 
+static uint32_t two_hundred_lights(void *user) {
+    counted(user, C_LIGHT_COUNT);
+    return 200;
+}
+
+/* More lights than a program's light loops visit: refused, never cut short. */
+static void light_count_cases(PxlSession *session) {
+    PxlProgram *lit = NULL, *bounded = NULL;
+    expect("the default light-loop bound is 64", holds(PXL_DEFAULT_LIGHT_LOOP_BOUND == 64),
+           PXL_STATUS_OK, NULL);
+    expect("compile lit", pxl_compile(session, "lit", PXL_LEVEL_O2, NULL, 0, NULL, &lit),
+           PXL_STATUS_OK, NULL);
+    int calls[C_COUNT] = {0};
+    PxlHost host = every_callback(calls);
+    host.light_count = two_hundred_lights;
+    float c[3];
+    expect("a host with more lights than the bound", shade(lit, &host, c),
+           PXL_STATUS_TOO_MANY_LIGHTS, "200 lights, but the light loops of `lit` visit at most 64");
+    expect("nothing ran", holds(calls[C_LIGHT_SAMPLE] == 0), PXL_STATUS_OK, NULL);
+    PxlFacts facts = {.light_count = 100, .services = -1};
+    expect("facts with more lights than the bound",
+           pxl_compile(session, "lit", PXL_LEVEL_O2, NULL, 0, &facts, &bounded),
+           PXL_STATUS_TOO_MANY_LIGHTS, "the facts give 100 lights");
+    expect("a bound for 256 lights", pxl_session_set_light_loop_bound(session, 256), PXL_STATUS_OK,
+           NULL);
+    expect("compile lit for 256 lights",
+           pxl_compile(session, "lit", PXL_LEVEL_O2, NULL, 0, NULL, &bounded), PXL_STATUS_OK, NULL);
+    expect("200 lights within the bound", shade(bounded, &host, c), PXL_STATUS_OK, NULL);
+    /* Each light above adds kd / pi: 200 of them, not 64 (20.4). */
+    expect("all 200 lights visited", holds(c[0] > 63.6f && c[0] < 63.7f), PXL_STATUS_OK, NULL);
+    expect("the bound back to the default",
+           pxl_session_set_light_loop_bound(session, PXL_DEFAULT_LIGHT_LOOP_BOUND), PXL_STATUS_OK,
+           NULL);
+    pxl_program_free(lit);
+    pxl_program_free(bounded);
+}
+
 /* The host cases: every callback of the Rust Host trait, a NULL one refused by name, a host
  * compiled against an older, smaller PxlHost. */
 static void host_cases(PxlSession *session) {
@@ -464,6 +501,7 @@ int main(void) {
     expect("free the specialized program", pxl_program_free(special), PXL_STATUS_OK, NULL);
 
     host_cases(session);
+    light_count_cases(session);
 
     expect("free the packet of e", pxl_packet_free(foreign), PXL_STATUS_OK, NULL);
     expect("free the session", pxl_session_free(session), PXL_STATUS_OK, NULL);
