@@ -102,6 +102,12 @@
 #define PXL_DEFAULT_LIGHT_LOOP_BOUND 64
 
 /**
+ * The largest light-loop bound [`pxl_session_set_light_loop_bound`] takes: the most
+ * iterations the VM lets one loop have.
+ */
+#define PXL_MAX_LIGHT_LOOP_BOUND 65536
+
+/**
  * The program calls `texture`.
  */
 #define PXL_SERVICE_TEXTURE 1
@@ -177,8 +183,9 @@ typedef enum PxlStatus {
    */
   PXL_STATUS_SOURCE_ERROR = 6,
   /**
-   * A material that does not compile (unknown name or parameter, wrong parameter type):
-   * [`pxl_last_error`] has the diagnostics.
+   * A material that does not compile (unknown name or parameter, wrong parameter type, a
+   * program the VM refuses to run — too costly, too many registers): [`pxl_last_error`]
+   * has the diagnostics.
    */
   PXL_STATUS_COMPILE_ERROR = 7,
   /**
@@ -684,7 +691,10 @@ enum PxlStatus pxl_session_add_source(struct PxlSession *session,
  * Bounds every light loop (`each_light`) of programs compiled from now on to `lights`
  * iterations: the most lights the host will ever report (`PXL_DEFAULT_LIGHT_LOOP_BOUND`, 64,
  * until set). A run whose host reports more lights than its program's bound is refused with
- * `PXL_STATUS_TOO_MANY_LIGHTS`, never cut short.
+ * `PXL_STATUS_TOO_MANY_LIGHTS`, never cut short. At most `PXL_MAX_LIGHT_LOOP_BOUND` (the
+ * most iterations the VM lets a loop have; `PXL_STATUS_OUT_OF_RANGE` above it, the session
+ * unchanged); 0 is taken as 1. A material whose loops nest may still be too costly for the VM
+ * at a large bound: its compile gives `PXL_STATUS_COMPILE_ERROR` with the reason.
  *
  * # Safety
  * None beyond the handle rules.

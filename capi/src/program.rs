@@ -371,5 +371,9 @@ mod tests {
             crate::PXL_DEFAULT_LIGHT_LOOP_BOUND,
             poxel_embed::DEFAULT_LIGHT_LOOP_BOUND
         );
+        assert_eq!(
+            crate::PXL_MAX_LIGHT_LOOP_BOUND,
+            poxel_embed::MAX_LIGHT_LOOP_BOUND
+        );
     }
 }

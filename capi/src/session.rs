@@ -13,6 +13,10 @@ use std::sync::{Arc, Mutex};
 /// [`pxl_session_set_light_loop_bound`] sets another.
 pub const PXL_DEFAULT_LIGHT_LOOP_BOUND: u32 = 64;
 
+/// The largest light-loop bound [`pxl_session_set_light_loop_bound`] takes: the most
+/// iterations the VM lets one loop have.
+pub const PXL_MAX_LIGHT_LOOP_BOUND: u32 = 65536;
+
 /// An optimization level. `O1` and `O2` give the same bits as `O0`.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -117,7 +121,10 @@ pub unsafe extern "C" fn pxl_session_add_source(
 /// Bounds every light loop (`each_light`) of programs compiled from now on to `lights`
 /// iterations: the most lights the host will ever report (`PXL_DEFAULT_LIGHT_LOOP_BOUND`, 64,
 /// until set). A run whose host reports more lights than its program's bound is refused with
-/// `PXL_STATUS_TOO_MANY_LIGHTS`, never cut short.
+/// `PXL_STATUS_TOO_MANY_LIGHTS`, never cut short. At most `PXL_MAX_LIGHT_LOOP_BOUND` (the
+/// most iterations the VM lets a loop have; `PXL_STATUS_OUT_OF_RANGE` above it, the session
+/// unchanged); 0 is taken as 1. A material whose loops nest may still be too costly for the VM
+/// at a large bound: its compile gives `PXL_STATUS_COMPILE_ERROR` with the reason.
 ///
 /// # Safety
 /// None beyond the handle rules.
@@ -128,10 +135,8 @@ pub unsafe extern "C" fn pxl_session_set_light_loop_bound(
 ) -> PxlStatus {
     guard(|| {
         let s = session_of(session)?;
-        s.lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .set_light_loop_bound(lights);
-        Ok(())
+        let mut s = s.lock().unwrap_or_else(|e| e.into_inner());
+        Ok(s.set_light_loop_bound(lights)?)
     })
 }
 

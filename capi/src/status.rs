@@ -26,8 +26,9 @@ pub enum PxlStatus {
     WrongProgram = 5,
     /// Source with errors: [`pxl_last_error`] has the diagnostics.
     SourceError = 6,
-    /// A material that does not compile (unknown name or parameter, wrong parameter type):
-    /// [`pxl_last_error`] has the diagnostics.
+    /// A material that does not compile (unknown name or parameter, wrong parameter type, a
+    /// program the VM refuses to run — too costly, too many registers): [`pxl_last_error`]
+    /// has the diagnostics.
     CompileError = 7,
     /// The program has no field of that name.
     NoField = 8,
@@ -61,11 +62,14 @@ impl From<EmbedError> for Failure {
         let status = match &e {
             EmbedError::Source(_) => PxlStatus::SourceError,
             EmbedError::Compile(_) => PxlStatus::CompileError,
-            EmbedError::Verify(_) => PxlStatus::Panic,
+            // The program exceeds a limit of the VM (or a compiler bug made it wrong): the
+            // material does not compile, whatever the cause.
+            EmbedError::Verify(_) => PxlStatus::CompileError,
             EmbedError::Packet(_)
             | EmbedError::Components { .. }
             | EmbedError::Component { .. }
-            | EmbedError::Lane { .. } => PxlStatus::OutOfRange,
+            | EmbedError::Lane { .. }
+            | EmbedError::LightLoopBound { .. } => PxlStatus::OutOfRange,
             EmbedError::NoField(_) => PxlStatus::NoField,
             EmbedError::NoParam { .. } => PxlStatus::NoParam,
             EmbedError::Specialized { .. } => PxlStatus::Specialized,

@@ -138,9 +138,20 @@ pub enum EmbedError {
     /// program too large): the rendered diagnostics.
     #[error("{0}")]
     Compile(String),
-    /// The generated program failed verification (a compiler bug; never run).
+    /// The generated program does not verify, so it never runs: it exceeds a limit of the VM
+    /// (its worst-case cost, its registers, its nesting; a material too large for the VM to
+    /// run safely), or a compiler bug made it wrong.
     #[error("the compiled program does not verify: {0}")]
     Verify(VerifyError),
+    /// A light-loop bound the VM cannot take ([`Session::set_light_loop_bound`]).
+    #[error(
+        "light-loop bound {lights} is above {MAX_LIGHT_LOOP_BOUND}, the most iterations the VM \
+         lets one loop have"
+    )]
+    LightLoopBound {
+        /// The bound asked for.
+        lights: u32,
+    },
     /// A packet width that is not one of [`WIDTHS`], or more lanes than the width.
     #[error(transparent)]
     Packet(#[from] PacketError),
@@ -336,12 +347,21 @@ impl Session {
     /// embedder will ever report ([`DEFAULT_LIGHT_LOOP_BOUND`] until set). Programs already
     /// compiled keep their bound; a run whose host reports more lights than its program's
     /// bound is refused ([`EmbedError::TooManyLights`]), never cut short.
-    pub fn set_light_loop_bound(&mut self, lights: u32) {
+    ///
+    /// At most [`MAX_LIGHT_LOOP_BOUND`] ([`EmbedError::LightLoopBound`] above it, the session
+    /// unchanged); 0 is taken as 1. A material whose loops nest can still be too costly for
+    /// the VM at a large bound: its compile says so ([`EmbedError::Compile`] or
+    /// [`EmbedError::Verify`]).
+    pub fn set_light_loop_bound(&mut self, lights: u32) -> Result<(), EmbedError> {
+        if lights > MAX_LIGHT_LOOP_BOUND {
+            return Err(EmbedError::LightLoopBound { lights });
+        }
         if lights != self.session.light_loop_bound() {
             self.session.set_light_loop_bound(lights);
             // The keys do not hold the bound.
             self.shaders.clear();
         }
+        Ok(())
     }
 
     /// The names of the materials defined so far, in definition order.
@@ -452,6 +472,10 @@ fn asks_light_count(f: &poxel_compiler::ir::Function) -> bool {
 /// The light-loop bound of a new [`Session`]: the most lights one `each_light` visits until
 /// [`Session::set_light_loop_bound`] says otherwise.
 pub const DEFAULT_LIGHT_LOOP_BOUND: u32 = poxel_compiler::lower::MAX_LIGHTS;
+
+/// The largest light-loop bound [`Session::set_light_loop_bound`] takes: the most iterations
+/// the VM's verifier lets a loop have.
+pub const MAX_LIGHT_LOOP_BOUND: u32 = poxel_vm::verify::MAX_LOOP_ITERATIONS;
 
 /// Distinguishes shaders, so a packet of one is refused by another.
 static NEXT_SHADER: AtomicU64 = AtomicU64::new(1);

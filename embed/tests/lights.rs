@@ -4,6 +4,7 @@
 use poxel_embed::testing::{TestHost, TestLight};
 use poxel_embed::{
     EmbedError, Facts, Host, Level, Request, Session, Shader, Vm, DEFAULT_LIGHT_LOOP_BOUND,
+    MAX_LIGHT_LOOP_BOUND,
 };
 
 fn session() -> Session {
@@ -83,7 +84,7 @@ fn the_default_bound_is_64_and_a_host_with_more_lights_is_refused_before_the_run
 #[test]
 fn a_bound_that_covers_the_lights_visits_them_all() {
     let mut s = session();
-    s.set_light_loop_bound(200);
+    s.set_light_loop_bound(200).unwrap();
     let lit = s.compile("lit", &Request::new(Level::O2)).unwrap();
     assert_eq!(lit.light_loop_bound(), Some(200));
     let one = shade(&lit, &mut lights(1)).unwrap();
@@ -170,7 +171,7 @@ fn facts_with_more_lights_than_the_bound_do_not_compile() {
     // A material without a light loop does not care.
     assert!(s.compile("flat", &request).is_ok());
     // Nor does a bound that covers them.
-    s.set_light_loop_bound(100);
+    s.set_light_loop_bound(100).unwrap();
     let lit = s.compile("lit", &request).unwrap();
     let one = {
         let mut s = session();
@@ -181,4 +182,40 @@ fn facts_with_more_lights_than_the_bound_do_not_compile() {
         .unwrap()
     };
     close(shade(&lit, &mut lights(100)).unwrap(), 100.0 * one);
+}
+
+#[test]
+fn the_bound_is_at_most_what_the_vm_takes_and_the_largest_compiles() {
+    assert_eq!(MAX_LIGHT_LOOP_BOUND, 65536);
+    let mut s = session();
+    for lights in [65537, 2_097_151, 4_194_304, u32::MAX] {
+        let e = s.set_light_loop_bound(lights).unwrap_err();
+        assert_eq!(e, EmbedError::LightLoopBound { lights });
+        assert!(e.to_string().contains("above 65536"), "{e}");
+    }
+    // Refused bounds leave the session as it was.
+    let lit = s.compile("lit", &Request::new(Level::O2)).unwrap();
+    assert_eq!(lit.light_loop_bound(), Some(DEFAULT_LIGHT_LOOP_BOUND));
+    s.set_light_loop_bound(MAX_LIGHT_LOOP_BOUND).unwrap();
+    let lit = s.compile("lit", &Request::new(Level::O2)).unwrap();
+    assert_eq!(lit.light_loop_bound(), Some(65536));
+}
+
+/// 1200 statements run up to 65537 × 61 times: a worst case the VM refuses to run.
+fn too_costly() -> String {
+    let mut text = String::from("shader heavy() {\n");
+    for i in 0..1200 {
+        text.push_str(&format!("    C += C * {i}.5;\n"));
+    }
+    text + "}\nmaterial costly = each_light(while C.x < 1e30 max 60 do heavy());\n"
+}
+
+#[test]
+fn a_program_the_verifier_refuses_is_a_verify_error_with_the_reason() {
+    let mut s = Session::new();
+    s.add_source("costly.pxl", &too_costly()).unwrap();
+    s.set_light_loop_bound(MAX_LIGHT_LOOP_BOUND).unwrap();
+    let e = s.compile("costly", &Request::new(Level::O0)).unwrap_err();
+    assert!(matches!(e, EmbedError::Verify(_)), "{e:?}");
+    assert!(e.to_string().contains("does not verify"), "{e}");
 }

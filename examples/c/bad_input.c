@@ -202,6 +202,38 @@ static void light_count_cases(PxlSession *session) {
     pxl_program_free(bounded);
 }
 
+/* Light-loop bounds the VM cannot take are refused by the setter; a program the VM's verifier
+ * refuses is a compile error with the reason, never PXL_STATUS_PANIC. */
+static void bound_cases(PxlSession *session) {
+    expect("a bound of 2097151", pxl_session_set_light_loop_bound(session, 2097151),
+           PXL_STATUS_OUT_OF_RANGE, "above 65536");
+    expect("a bound of 4194304", pxl_session_set_light_loop_bound(session, 4194304),
+           PXL_STATUS_OUT_OF_RANGE, "above 65536");
+    expect("a bound of UINT32_MAX", pxl_session_set_light_loop_bound(session, UINT32_MAX),
+           PXL_STATUS_OUT_OF_RANGE, "most iterations");
+    expect("the largest bound", pxl_session_set_light_loop_bound(session, PXL_MAX_LIGHT_LOOP_BOUND),
+           PXL_STATUS_OK, NULL);
+    PxlProgram *program = NULL;
+    expect("lit at the largest bound",
+           pxl_compile(session, "lit", PXL_LEVEL_O2, NULL, 0, NULL, &program), PXL_STATUS_OK, NULL);
+    pxl_program_free(program);
+    /* 1200 statements run up to 65537 x 61 times: more than the VM's cost bound. */
+    static char text[64 * 1200];
+    size_t at = (size_t)snprintf(text, sizeof text, "shader heavy() {\n");
+    for (int i = 0; i < 1200; i++)
+        at += (size_t)snprintf(text + at, sizeof text - at, "    C += C * %d.5;\n", i);
+    snprintf(text + at, sizeof text - at,
+             "}\nmaterial costly = each_light(while C.x < 1e30 max 60 do heavy());\n");
+    expect("costly source", pxl_session_add_source(session, "costly.pxl", text), PXL_STATUS_OK,
+           NULL);
+    expect("a program the verifier refuses",
+           pxl_compile(session, "costly", PXL_LEVEL_O0, NULL, 0, NULL, &program),
+           PXL_STATUS_COMPILE_ERROR, "does not verify");
+    expect("the bound back to the default",
+           pxl_session_set_light_loop_bound(session, PXL_DEFAULT_LIGHT_LOOP_BOUND), PXL_STATUS_OK,
+           NULL);
+}
+
 /* The host cases: every callback of the Rust Host trait, a NULL one refused by name, a host
  * compiled against an older, smaller PxlHost. */
 static void host_cases(PxlSession *session) {
@@ -502,6 +534,7 @@ int main(void) {
 
     host_cases(session);
     light_count_cases(session);
+    bound_cases(session);
 
     expect("free the packet of e", pxl_packet_free(foreign), PXL_STATUS_OK, NULL);
     expect("free the session", pxl_session_free(session), PXL_STATUS_OK, NULL);
