@@ -29,8 +29,9 @@
  * are none of theirs, non-UTF-8 strings, and handles: a handle is an opaque number looked up
  * in a table of live handles, never dereferenced, never reused, so a freed handle, one of
  * another kind or a made-up one gives PXL_STATUS_INVALID_HANDLE, and a packet of another
- * program PXL_STATUS_WRONG_PROGRAM. Not checkable: that a valid-looking pointer really points
- * to as many values as its count says.
+ * program PXL_STATUS_WRONG_PROGRAM. An array's count is checked against what the call can
+ * take (a value's components, a packet's lanes) before its pointer is used. Not checkable:
+ * that a valid-looking pointer really points to as many values as its count says.
  *
  * Ownership: every handle a pxl_*_new or pxl_compile gives is the caller's until it passes
  * it to the matching pxl_*_free (freeing NULL does nothing; freeing twice is

@@ -1,7 +1,7 @@
 //! Packets: made for a program, filled by field name (a lane at a time or a component's
 //! lanes at once), given run-time parameter values, read back.
 
-use crate::check::{check_ptr, read_slice, read_str, write_floats, write_out};
+use crate::check::{check_ptr, read_slice, read_str, write_floats, write_out, Most};
 use crate::handles::{
     free, program_of, register, with_packet, Kind, Object, PxlPacket, PxlProgram,
 };
@@ -43,27 +43,26 @@ unsafe fn copy_out(
         );
     }
     // Safety: by the caller's contract.
-    let out = unsafe { write_floats(out, count, "out")? };
+    let out = unsafe { write_floats(out, count, Most::Components, "out")? };
     out.copy_from_slice(value);
     Ok(())
 }
 
-/// A name and `count` floats, as the setters take them.
+/// A name and a value of `count` components, as the setters of one value take them.
 ///
 /// # Safety
-/// `name` must be NULL or NUL-terminated; `values` NULL or pointing to `count` floats.
-unsafe fn named_values<'a>(
+/// `name` must be NULL or NUL-terminated; `value` NULL or pointing to `count` floats.
+unsafe fn named_value<'a>(
     name: *const c_char,
     name_what: &str,
-    values: *const f32,
+    value: *const f32,
     count: usize,
-    values_what: &str,
 ) -> Result<(&'a str, &'a [f32]), Failure> {
     // Safety: by the caller's contract.
     unsafe {
         Ok((
             read_str(name, name_what)?,
-            read_slice(values, count, values_what)?,
+            read_slice(value, count, Most::Components, "value")?,
         ))
     }
 }
@@ -154,7 +153,7 @@ pub unsafe extern "C" fn pxl_packet_set_param(
 ) -> PxlStatus {
     guard(|| {
         // Safety: by the caller's contract.
-        let (name, value) = unsafe { named_values(name, "name", value, count, "value")? };
+        let (name, value) = unsafe { named_value(name, "name", value, count)? };
         with_packet(packet, |p| Ok(p.set_param(name, value)?))
     })
 }
@@ -209,7 +208,7 @@ pub unsafe extern "C" fn pxl_packet_set(
 ) -> PxlStatus {
     guard(|| {
         // Safety: by the caller's contract.
-        let (field, value) = unsafe { named_values(field, "field", value, count, "value")? };
+        let (field, value) = unsafe { named_value(field, "field", value, count)? };
         with_packet(packet, |p| Ok(p.set(field, lane, value)?))
     })
 }
@@ -251,8 +250,12 @@ pub unsafe extern "C" fn pxl_packet_set_lanes(
 ) -> PxlStatus {
     guard(|| {
         // Safety: by the caller's contract.
-        let (field, values) = unsafe { named_values(field, "field", values, count, "values")? };
-        with_packet(packet, |p| Ok(p.set_lanes(field, component, values)?))
+        let field = unsafe { read_str(field, "field")? };
+        with_packet(packet, |p| {
+            // Safety: by the caller's contract; the count is checked against the width first.
+            let values = unsafe { read_slice(values, count, Most::Lanes(p.width()), "values")? };
+            Ok(p.set_lanes(field, component, values)?)
+        })
     })
 }
 
@@ -271,7 +274,11 @@ pub unsafe extern "C" fn pxl_packet_get_lanes(
 ) -> PxlStatus {
     guard(|| {
         // Safety: by the caller's contract.
-        let (field, out) = unsafe { (read_str(field, "field")?, write_floats(out, count, "out")?) };
-        with_packet(packet, |p| Ok(p.get_lanes(field, component, out)?))
+        let field = unsafe { read_str(field, "field")? };
+        with_packet(packet, |p| {
+            // Safety: by the caller's contract; the count is checked against the width first.
+            let out = unsafe { write_floats(out, count, Most::Lanes(p.width()), "out")? };
+            Ok(p.get_lanes(field, component, out)?)
+        })
     })
 }

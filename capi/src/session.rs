@@ -1,6 +1,6 @@
 //! Sessions and compiling: sources in, programs out (parameter values, facts, levels).
 
-use crate::check::{check_ptr, read_ptr, read_slice, read_str, write_out};
+use crate::check::{check_ptr, read_ptr, read_slice, read_str, write_out, Most};
 use crate::handles::{free, register, session_of, Kind, Object, PxlProgram, PxlSession};
 use crate::program::program_object;
 use crate::status::{fail, guard, Failure, Outcome, PxlStatus};
@@ -284,7 +284,7 @@ unsafe fn compile(
     check_ptr(out.cast_const(), "out")?;
     let mut request = Request::new(level_of(level)?).generic(generic);
     // Safety: `param_count` entries by the caller's contract.
-    for p in unsafe { read_slice(params, param_count, "params")? } {
+    for p in unsafe { read_slice(params, param_count, Most::Memory, "params")? } {
         // Safety: the strings by the caller's contract.
         let (name, value) = unsafe { param_value(p)? };
         request.set_param(&name, value);

@@ -417,6 +417,22 @@ int main(void) {
     expect("more lanes than the width", pxl_packet_set_lanes(packet, "N", 0, many, 65),
            PXL_STATUS_OUT_OF_RANGE, "lane");
     expect("a length past the width", pxl_packet_set_len(packet, 17), PXL_STATUS_OUT_OF_RANGE, "17");
+    /* Counts no array can match are refused before the pointer is looked at (a slice of the
+     * caller's count made first would be undefined behaviour; a debug build aborts). */
+    expect("set_lanes with a count of SIZE_MAX", pxl_packet_set_lanes(packet, "N", 0, v, SIZE_MAX),
+           PXL_STATUS_OUT_OF_RANGE, "more than the packet's 16 lanes");
+    expect("set_lanes with NULL and SIZE_MAX", pxl_packet_set_lanes(packet, "N", 0, NULL, SIZE_MAX),
+           PXL_STATUS_OUT_OF_RANGE, "count 18446744073709551615");
+    expect("get_lanes with a count of SIZE_MAX", pxl_packet_get_lanes(packet, "N", 0, many, SIZE_MAX),
+           PXL_STATUS_OUT_OF_RANGE, "more than the packet's 16 lanes");
+    expect("set with a count of SIZE_MAX", pxl_packet_set(packet, "N", 0, v, SIZE_MAX),
+           PXL_STATUS_OUT_OF_RANGE, "the 3 components a value has at most");
+    expect("get with a count of SIZE_MAX", pxl_packet_get(packet, "N", 0, many, SIZE_MAX),
+           PXL_STATUS_OUT_OF_RANGE, "count is 18446744073709551615");
+    PxlProgram *unused = NULL;
+    expect("compile with a parameter count of SIZE_MAX",
+           pxl_compile(session, "m", PXL_LEVEL_O2, &unknown, SIZE_MAX, NULL, &unused),
+           PXL_STATUS_OUT_OF_RANGE, "more than an array can hold");
     int calls[C_COUNT] = {0};
     PxlHost host = every_callback(calls);
     expect("a packet of another program", pxl_run(program, foreign, &host),
@@ -486,6 +502,10 @@ int main(void) {
            "nope");
     expect("an unknown parameter of a specialized program", pxl_packet_set_param(sp, "nope", red, 1),
            PXL_STATUS_NO_PARAM, "nope");
+    expect("set_param with a count of SIZE_MAX", pxl_packet_set_param(gp, "a", red, SIZE_MAX),
+           PXL_STATUS_OUT_OF_RANGE, "the 3 components a value has at most");
+    expect("get_param with a count of SIZE_MAX", pxl_packet_get_param(gp, "a", red, SIZE_MAX),
+           PXL_STATUS_OUT_OF_RANGE, "count is 18446744073709551615");
     expect("too few parameter components", pxl_packet_set_param(gp, "a", red, 2),
            PXL_STATUS_OUT_OF_RANGE, "3 components");
     expect("too many parameter components", pxl_packet_set_param(gp, "scale", red, 3),
