@@ -108,6 +108,7 @@
 //! the [`Session`] (compiling needs `&mut`).
 #![deny(missing_docs)]
 
+mod graph;
 mod host;
 
 use poxel_optimizer::cache::SpecializationKey;
@@ -119,6 +120,7 @@ use std::sync::Arc;
 
 use host::LightWatch;
 
+pub use graph::MAX_GRAPH_DEPTH;
 pub use host::HostCall;
 pub use poxel_compiler::{builder, Type, Value};
 pub use poxel_optimizer::{Facts, Level};
@@ -336,8 +338,17 @@ impl Session {
             .map_err(|d| EmbedError::Source(d.render(false)))
     }
 
-    /// Adds a shader graph built in Rust (see [`builder`]).
+    /// Adds a shader graph built in Rust (see [`builder`]). A graph nesting deeper than
+    /// [`MAX_GRAPH_DEPTH`] is refused ([`EmbedError::Source`]) before it is printed as source:
+    /// the printer and the parser recurse once per level, and a deep enough graph would
+    /// overflow the stack.
     pub fn add_graph(&mut self, name: &str, graph: &builder::Graph) -> Result<(), EmbedError> {
+        if let Some(item) = graph::too_deep(graph) {
+            return Err(EmbedError::Source(format!(
+                "error: graph `{name}`: {item} nests deeper than {MAX_GRAPH_DEPTH} levels \
+                 (expressions within expressions); split it with `let` or into several shaders"
+            )));
+        }
         self.session
             .add_graph(name, graph)
             .map_err(|d| EmbedError::Source(d.render(false)))
