@@ -109,6 +109,12 @@
 #define PXL_MAX_LIGHT_LOOP_BOUND 65536
 
 /**
+ * How many compiled programs a new session keeps for requests asked again
+ * ([`pxl_session_set_cache_capacity`]).
+ */
+#define PXL_DEFAULT_CACHE_CAPACITY 256
+
+/**
  * The program calls `texture`.
  */
 #define PXL_SERVICE_TEXTURE 1
@@ -703,13 +709,42 @@ enum PxlStatus pxl_session_add_source(struct PxlSession *session,
 enum PxlStatus pxl_session_set_light_loop_bound(struct PxlSession *session, uint32_t lights);
 
 /**
+ * `*out` = how many compiled programs the session keeps for requests asked again: at most
+ * its cache capacity (`PXL_DEFAULT_CACHE_CAPACITY` until set), the least recently used
+ * dropped first, so that memory stays bounded however many distinct programs it compiles.
+ *
+ * # Safety
+ * `out` must be NULL or writable.
+ */
+enum PxlStatus pxl_session_cached_programs(struct PxlSession *session, size_t *out);
+
+/**
+ * Keeps at most `capacity` compiled programs in the session from now on, dropping the least
+ * recently used beyond it (0: none; every compile compiles). Program handles stay valid.
+ *
+ * # Safety
+ * None beyond the handle rules.
+ */
+enum PxlStatus pxl_session_set_cache_capacity(struct PxlSession *session, size_t capacity);
+
+/**
+ * Drops every compiled program the session keeps (program handles stay valid): the memory of
+ * programs no handle holds goes back.
+ *
+ * # Safety
+ * None beyond the handle rules.
+ */
+enum PxlStatus pxl_session_clear_cache(struct PxlSession *session);
+
+/**
  * Compiles `material` at `level` (a `PxlLevel`) with the given parameter values (the
  * others keep their defaults) and facts (NULL: nothing known): `*out` gets the program.
  * At `-O2`/`-O3` the program is specialized on the parameter values (they are folded into
  * its code, which has no run-time parameters left); at `-O0`/`-O1` it is generic, as with
  * [`pxl_compile_generic`]. `PXL_STATUS_COMPILE_ERROR` with the diagnostics if it does not
- * compile. Asking again with the same arguments compiles nothing (the session keeps the
- * programs by what they were specialized on) but gives a new handle.
+ * compile. Asking again with the same arguments compiles nothing (the session keeps its most
+ * recently used programs by what they were specialized on, up to its cache capacity) but
+ * gives a new handle.
  *
  * # Safety
  * `material` must be NULL or NUL-terminated; `params` NULL (with `param_count` 0) or

@@ -348,7 +348,7 @@ mod tests {
     use poxel_embed::Services;
 
     #[test]
-    fn the_service_bits_are_the_vms() {
+    fn the_c_constants_are_the_rust_ones() {
         let pairs = [
             (PXL_SERVICE_TEXTURE, Services::TEXTURE),
             (PXL_SERVICE_VISIBLE, Services::VISIBLE),

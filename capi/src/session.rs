@@ -17,6 +17,10 @@ pub const PXL_DEFAULT_LIGHT_LOOP_BOUND: u32 = 64;
 /// iterations the VM lets one loop have.
 pub const PXL_MAX_LIGHT_LOOP_BOUND: u32 = 65536;
 
+/// How many compiled programs a new session keeps for requests asked again
+/// ([`pxl_session_set_cache_capacity`]).
+pub const PXL_DEFAULT_CACHE_CAPACITY: usize = 256;
+
 /// An optimization level. `O1` and `O2` give the same bits as `O0`.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -140,6 +144,58 @@ pub unsafe extern "C" fn pxl_session_set_light_loop_bound(
     })
 }
 
+/// `*out` = how many compiled programs the session keeps for requests asked again: at most
+/// its cache capacity (`PXL_DEFAULT_CACHE_CAPACITY` until set), the least recently used
+/// dropped first, so that memory stays bounded however many distinct programs it compiles.
+///
+/// # Safety
+/// `out` must be NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn pxl_session_cached_programs(
+    session: *mut PxlSession,
+    out: *mut usize,
+) -> PxlStatus {
+    guard(|| {
+        let s = session_of(session)?;
+        let count = s.lock().unwrap_or_else(|e| e.into_inner()).cached_shaders();
+        // Safety: checked in `write_out`; valid by the caller's contract.
+        unsafe { write_out(out, "out", count) }
+    })
+}
+
+/// Keeps at most `capacity` compiled programs in the session from now on, dropping the least
+/// recently used beyond it (0: none; every compile compiles). Program handles stay valid.
+///
+/// # Safety
+/// None beyond the handle rules.
+#[no_mangle]
+pub unsafe extern "C" fn pxl_session_set_cache_capacity(
+    session: *mut PxlSession,
+    capacity: usize,
+) -> PxlStatus {
+    guard(|| {
+        let s = session_of(session)?;
+        s.lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .set_cache_capacity(capacity);
+        Ok(())
+    })
+}
+
+/// Drops every compiled program the session keeps (program handles stay valid): the memory of
+/// programs no handle holds goes back.
+///
+/// # Safety
+/// None beyond the handle rules.
+#[no_mangle]
+pub unsafe extern "C" fn pxl_session_clear_cache(session: *mut PxlSession) -> PxlStatus {
+    guard(|| {
+        let s = session_of(session)?;
+        s.lock().unwrap_or_else(|e| e.into_inner()).clear_cache();
+        Ok(())
+    })
+}
+
 /// The value of one [`PxlParam`].
 ///
 /// # Safety
@@ -197,8 +253,9 @@ fn level_of(level: u32) -> Result<Level, Failure> {
 /// At `-O2`/`-O3` the program is specialized on the parameter values (they are folded into
 /// its code, which has no run-time parameters left); at `-O0`/`-O1` it is generic, as with
 /// [`pxl_compile_generic`]. `PXL_STATUS_COMPILE_ERROR` with the diagnostics if it does not
-/// compile. Asking again with the same arguments compiles nothing (the session keeps the
-/// programs by what they were specialized on) but gives a new handle.
+/// compile. Asking again with the same arguments compiles nothing (the session keeps its most
+/// recently used programs by what they were specialized on, up to its cache capacity) but
+/// gives a new handle.
 ///
 /// # Safety
 /// `material` must be NULL or NUL-terminated; `params` NULL (with `param_count` 0) or

@@ -108,18 +108,20 @@
 //! the [`Session`] (compiling needs `&mut`).
 #![deny(missing_docs)]
 
+mod cache;
 mod graph;
 mod host;
 
 use poxel_optimizer::cache::SpecializationKey;
 use poxel_optimizer::Options;
 use poxel_vm::{Packet, PacketError, VerifiedProgram, VerifyError};
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
+use cache::ShaderCache;
 use host::LightWatch;
 
+pub use cache::DEFAULT_CACHE_CAPACITY;
 pub use graph::MAX_GRAPH_DEPTH;
 pub use host::HostCall;
 pub use poxel_compiler::{builder, Type, Value};
@@ -311,9 +313,12 @@ impl Request {
 /// Source files and the shaders compiled from them: the compiler's session (the standard
 /// library always loaded) and the shaders by specialization key, so asking again for the same
 /// material, level, facts and parameter values gives the same [`Shader`] without compiling.
+/// It keeps the [`Session::cache_capacity`] most recently used ones
+/// ([`DEFAULT_CACHE_CAPACITY`]), so that memory stays bounded however many distinct requests
+/// come; [`Session::clear_cache`] drops them all.
 pub struct Session {
     session: poxel_compiler::Session,
-    shaders: HashMap<SpecializationKey, Shader>,
+    shaders: ShaderCache,
 }
 
 impl Default for Session {
@@ -327,7 +332,7 @@ impl Session {
     pub fn new() -> Session {
         Session {
             session: poxel_compiler::Session::new(),
-            shaders: HashMap::new(),
+            shaders: ShaderCache::new(),
         }
     }
 
@@ -375,6 +380,30 @@ impl Session {
         Ok(())
     }
 
+    /// How many shaders the session keeps for requests asked again: at most
+    /// [`Session::cache_capacity`].
+    pub fn cached_shaders(&self) -> usize {
+        self.shaders.len()
+    }
+
+    /// The most shaders the session keeps ([`DEFAULT_CACHE_CAPACITY`] until set).
+    pub fn cache_capacity(&self) -> usize {
+        self.shaders.capacity()
+    }
+
+    /// Keeps at most `capacity` shaders from now on, dropping the least recently used beyond
+    /// it (0: none; every request compiles). A request whose shader was dropped compiles
+    /// again and gives a new shader, the same bits.
+    pub fn set_cache_capacity(&mut self, capacity: usize) {
+        self.shaders.set_capacity(capacity);
+    }
+
+    /// Drops every shader the session keeps (shaders handed out stay valid): the memory of
+    /// programs no one holds any more goes back.
+    pub fn clear_cache(&mut self) {
+        self.shaders.clear();
+    }
+
     /// The names of the materials defined so far, in definition order.
     pub fn materials(&self) -> Vec<String> {
         self.session.materials()
@@ -395,7 +424,7 @@ impl Session {
         }
         let key = SpecializationKey::new(material, &request.params, &options);
         if let Some(shader) = self.shaders.get(&key) {
-            return Ok(shader.clone());
+            return Ok(shader);
         }
         // `poxel_optimizer::compile`, keeping the lowered function's parameters.
         let (lowered, stats) = self
@@ -463,10 +492,12 @@ impl Session {
             host_calls,
             program,
         }));
-        self.shaders.insert(key, shader.clone());
+        // The graph's entry first: when the cache is full, the exact entry of this request is
+        // the last to go.
         if let Some(g) = graph {
-            self.shaders.entry(g).or_insert_with(|| shader.clone());
+            self.shaders.insert(g, &shader, true);
         }
+        self.shaders.insert(key, &shader, false);
         Ok(shader)
     }
 }

@@ -202,6 +202,49 @@ static void light_count_cases(PxlSession *session) {
     pxl_program_free(bounded);
 }
 
+/* Many distinct programs compiled and freed: the session keeps at most its cache capacity of
+ * them (counted, not measured in RSS), and pxl_session_clear_cache drops them all. */
+static void cache_cases(PxlSession *session) {
+    expect("the default cache capacity is 256", holds(PXL_DEFAULT_CACHE_CAPACITY == 256),
+           PXL_STATUS_OK, NULL);
+    size_t cached = 0;
+    expect("cached programs, NULL session", pxl_session_cached_programs(NULL, &cached),
+           PXL_STATUS_NULL_ARGUMENT, "session");
+    expect("cached programs, NULL out", pxl_session_cached_programs(session, NULL),
+           PXL_STATUS_NULL_ARGUMENT, "out");
+    expect("clear the cache of NULL", pxl_session_clear_cache(NULL), PXL_STATUS_NULL_ARGUMENT,
+           "session");
+    int failures = 0;
+    size_t most = 0;
+    for (int i = 0; i < 400; i++) {
+        PxlParam scale = {.name = "scale", .ty = PXL_TYPE_FLOAT, .value = {(float)i + 0.5f}};
+        PxlProgram *program = NULL;
+        failures += pxl_compile_generic(session, "p", PXL_LEVEL_O2, &scale, 1, NULL, &program) !=
+                    PXL_STATUS_OK;
+        failures += pxl_program_free(program) != PXL_STATUS_OK;
+        failures += pxl_session_cached_programs(session, &cached) != PXL_STATUS_OK;
+        if (cached > most) most = cached;
+    }
+    expect("400 distinct generic programs compiled and freed", holds(failures == 0), PXL_STATUS_OK,
+           NULL);
+    expect("the session kept at most 256", holds(most == PXL_DEFAULT_CACHE_CAPACITY),
+           PXL_STATUS_OK, NULL);
+    expect("clear the cache", pxl_session_clear_cache(session), PXL_STATUS_OK, NULL);
+    pxl_session_cached_programs(session, &cached);
+    expect("nothing kept after the clear", holds(cached == 0), PXL_STATUS_OK, NULL);
+    expect("a capacity of 8", pxl_session_set_cache_capacity(session, 8), PXL_STATUS_OK, NULL);
+    for (int i = 0; i < 20; i++) {
+        PxlParam scale = {.name = "scale", .ty = PXL_TYPE_FLOAT, .value = {(float)i + 0.25f}};
+        PxlProgram *program = NULL;
+        pxl_compile_generic(session, "p", PXL_LEVEL_O2, &scale, 1, NULL, &program);
+        pxl_program_free(program);
+    }
+    pxl_session_cached_programs(session, &cached);
+    expect("at most 8 kept", holds(cached == 8), PXL_STATUS_OK, NULL);
+    expect("the capacity back to the default",
+           pxl_session_set_cache_capacity(session, PXL_DEFAULT_CACHE_CAPACITY), PXL_STATUS_OK, NULL);
+}
+
 /* Light-loop bounds the VM cannot take are refused by the setter; a program the VM's verifier
  * refuses is a compile error with the reason, never PXL_STATUS_PANIC. */
 static void bound_cases(PxlSession *session) {
@@ -555,6 +598,7 @@ int main(void) {
     host_cases(session);
     light_count_cases(session);
     bound_cases(session);
+    cache_cases(session);
 
     expect("free the packet of e", pxl_packet_free(foreign), PXL_STATUS_OK, NULL);
     expect("free the session", pxl_session_free(session), PXL_STATUS_OK, NULL);
