@@ -525,21 +525,12 @@ typedef void (*PxlLightSampleFn)(void *user_data,
                                  float *pdf);
 
 /**
- * Samples one light drawn from all of them for choice `slot[i]` (0, 1, … of the shading
+ * Samples one light drawn from all of them for choice `index[i]` (0, 1, … of the shading
  * point; an integer-valued float), with a probability that follows the lights' importance at
  * `p` with normal `n`: what `light_sample` writes for the drawn light, with `cl` divided by
  * the probability of the draw and `pdf` multiplied by it.
  */
-typedef void (*PxlLightPickFn)(void *user_data,
-                               uint64_t active,
-                               size_t lanes,
-                               const float *slot,
-                               struct PxlLanes3 p,
-                               struct PxlLanes3 n,
-                               struct PxlLanes3Mut l,
-                               struct PxlLanes3Mut cl,
-                               float *dist,
-                               float *pdf);
+typedef PxlLightSampleFn PxlLightPickFn;
 
 /**
  * A secondary ray the shader sampled: radiance arriving at `o` from direction `dir`, drawn

@@ -122,24 +122,11 @@ pub type PxlLightSampleFn = Option<
     ),
 >;
 
-/// Samples one light drawn from all of them for choice `slot[i]` (0, 1, … of the shading
+/// Samples one light drawn from all of them for choice `index[i]` (0, 1, … of the shading
 /// point; an integer-valued float), with a probability that follows the lights' importance at
 /// `p` with normal `n`: what `light_sample` writes for the drawn light, with `cl` divided by
 /// the probability of the draw and `pdf` multiplied by it.
-pub type PxlLightPickFn = Option<
-    unsafe extern "C" fn(
-        user_data: *mut c_void,
-        active: u64,
-        lanes: usize,
-        slot: *const f32,
-        p: PxlLanes3,
-        n: PxlLanes3,
-        l: PxlLanes3Mut,
-        cl: PxlLanes3Mut,
-        dist: *mut f32,
-        pdf: *mut f32,
-    ),
->;
+pub type PxlLightPickFn = PxlLightSampleFn;
 
 /// A secondary ray the shader sampled: radiance arriving at `o` from direction `dir`, drawn
 /// with solid-angle density `pdf[i]` about the normal `n`, into `out` (a host with light
@@ -370,6 +357,51 @@ fn lanes3_mut(v: Vec3LanesMut) -> PxlLanes3Mut {
 
 // Safety (every callback below): each array has the `lanes` lanes the callback is told, and
 // the callback is of the documented type by the caller's contract.
+impl CHost {
+    /// `light_sample` or `light_pick` (the same arguments) through `f`, or the zeros of the
+    /// `Host` defaults without it.
+    #[allow(clippy::too_many_arguments)]
+    fn light(
+        &self,
+        f: PxlLightSampleFn,
+        active: LaneMask,
+        which: &[f32],
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        [l, cl]: [Vec3LanesMut; 2],
+        dist: &mut [f32],
+        pdf: &mut [f32],
+    ) {
+        let Some(f) = f else {
+            return EmptyScene.light_sample(active, which, p, n, l, cl, dist, pdf);
+        };
+        let (user, lanes) = (self.host.user_data, which.len());
+        let (p, n, l, cl) = (lanes3(p), lanes3(n), lanes3_mut(l), lanes3_mut(cl));
+        let (which, dist, pdf) = (which.as_ptr(), dist.as_mut_ptr(), pdf.as_mut_ptr());
+        // Safety: see above.
+        unsafe { f(user, active.bits(), lanes, which, p, n, l, cl, dist, pdf) }
+    }
+
+    /// `radiosity` or `radiosity_indirect` (the same arguments) through `f`, or the black of
+    /// the `Host` defaults without it.
+    fn radiosity_of(
+        &self,
+        f: PxlRadiosityFn,
+        active: LaneMask,
+        p: Vec3Lanes,
+        n: Vec3Lanes,
+        out: Vec3LanesMut,
+    ) {
+        let Some(f) = f else {
+            return EmptyScene.radiosity(active, p, n, out);
+        };
+        let (user, lanes) = (self.host.user_data, p[0].len());
+        let (p, n, out) = (lanes3(p), lanes3(n), lanes3_mut(out));
+        // Safety: see above.
+        unsafe { f(user, active.bits(), lanes, p, n, out) }
+    }
+}
+
 impl Host for CHost {
     fn texture(
         &mut self,
@@ -389,21 +421,10 @@ impl Host for CHost {
             b: b.as_mut_ptr(),
             a: a.as_mut_ptr(),
         };
-        let (u, v) = (uv[0].as_ptr(), uv[1].as_ptr());
-        let user = self.host.user_data;
+        let (user, lanes, bits) = (self.host.user_data, width.len(), active.bits());
+        let (u, v, w) = (uv[0].as_ptr(), uv[1].as_ptr(), width.as_ptr());
         // Safety: see above.
-        unsafe {
-            f(
-                user,
-                tex,
-                active.bits(),
-                width.len(),
-                u,
-                v,
-                width.as_ptr(),
-                out,
-            )
-        }
+        unsafe { f(user, tex, bits, lanes, u, v, w, out) }
     }
 
     fn visible(&mut self, active: LaneMask, p: Vec3Lanes, l: Vec3Lanes, dist: &[f32]) -> LaneMask {
@@ -411,18 +432,9 @@ impl Host for CHost {
             return EmptyScene.visible(active, p, l, dist);
         };
         let (user, lanes) = (self.host.user_data, dist.len());
+        let (p, l, dist) = (lanes3(p), lanes3(l), dist.as_ptr());
         // Safety: see above.
-        let bits = unsafe {
-            f(
-                user,
-                active.bits(),
-                lanes,
-                lanes3(p),
-                lanes3(l),
-                dist.as_ptr(),
-            )
-        };
-        LaneMask::from_bits(bits)
+        LaneMask::from_bits(unsafe { f(user, active.bits(), lanes, p, l, dist) })
     }
 
     fn trace(&mut self, active: LaneMask, o: Vec3Lanes, dir: Vec3Lanes, out: Vec3LanesMut) {
@@ -430,35 +442,13 @@ impl Host for CHost {
             return EmptyScene.trace(active, o, dir, out);
         };
         let (user, lanes) = (self.host.user_data, o[0].len());
+        let (o, dir, out) = (lanes3(o), lanes3(dir), lanes3_mut(out));
         // Safety: see above.
-        unsafe {
-            f(
-                user,
-                active.bits(),
-                lanes,
-                lanes3(o),
-                lanes3(dir),
-                lanes3_mut(out),
-            )
-        }
+        unsafe { f(user, active.bits(), lanes, o, dir, out) }
     }
 
     fn radiosity(&mut self, active: LaneMask, p: Vec3Lanes, n: Vec3Lanes, out: Vec3LanesMut) {
-        let Some(f) = self.host.radiosity else {
-            return EmptyScene.radiosity(active, p, n, out);
-        };
-        let (user, lanes) = (self.host.user_data, p[0].len());
-        // Safety: see above.
-        unsafe {
-            f(
-                user,
-                active.bits(),
-                lanes,
-                lanes3(p),
-                lanes3(n),
-                lanes3_mut(out),
-            )
-        }
+        self.radiosity_of(self.host.radiosity, active, p, n, out)
     }
 
     fn light_count(&mut self) -> u32 {
@@ -480,27 +470,8 @@ impl Host for CHost {
         dist: &mut [f32],
         pdf: &mut [f32],
     ) {
-        let Some(f) = self.host.light_sample else {
-            return EmptyScene.light_sample(active, index, p, n, l, cl, dist, pdf);
-        };
-        let (user, lanes) = (self.host.user_data, index.len());
-        let (p, n, l, cl) = (lanes3(p), lanes3(n), lanes3_mut(l), lanes3_mut(cl));
-        let (dist, pdf) = (dist.as_mut_ptr(), pdf.as_mut_ptr());
-        // Safety: see above.
-        unsafe {
-            f(
-                user,
-                active.bits(),
-                lanes,
-                index.as_ptr(),
-                p,
-                n,
-                l,
-                cl,
-                dist,
-                pdf,
-            )
-        }
+        let f = self.host.light_sample;
+        self.light(f, active, index, p, n, [l, cl], dist, pdf)
     }
 
     fn light_pick(
@@ -514,27 +485,8 @@ impl Host for CHost {
         dist: &mut [f32],
         pdf: &mut [f32],
     ) {
-        let Some(f) = self.host.light_pick else {
-            return EmptyScene.light_pick(active, slot, p, n, l, cl, dist, pdf);
-        };
-        let (user, lanes) = (self.host.user_data, slot.len());
-        let (p, n, l, cl) = (lanes3(p), lanes3(n), lanes3_mut(l), lanes3_mut(cl));
-        let (dist, pdf) = (dist.as_mut_ptr(), pdf.as_mut_ptr());
-        // Safety: see above.
-        unsafe {
-            f(
-                user,
-                active.bits(),
-                lanes,
-                slot.as_ptr(),
-                p,
-                n,
-                l,
-                cl,
-                dist,
-                pdf,
-            )
-        }
+        let f = self.host.light_pick;
+        self.light(f, active, slot, p, n, [l, cl], dist, pdf)
     }
 
     fn bounce(
@@ -559,15 +511,9 @@ impl Host for CHost {
         let Some(f) = self.host.light_pdf else {
             return EmptyScene.light_pdf(active, out);
         };
+        let (user, lanes) = (self.host.user_data, out.len());
         // Safety: see above.
-        unsafe {
-            f(
-                self.host.user_data,
-                active.bits(),
-                out.len(),
-                out.as_mut_ptr(),
-            )
-        }
+        unsafe { f(user, active.bits(), lanes, out.as_mut_ptr()) }
     }
 
     fn sample(&mut self, active: LaneMask, dim: &[f32], out: Vec3LanesMut) {
@@ -586,21 +532,7 @@ impl Host for CHost {
         n: Vec3Lanes,
         out: Vec3LanesMut,
     ) {
-        let Some(f) = self.host.radiosity_indirect else {
-            return EmptyScene.radiosity_indirect(active, p, n, out);
-        };
-        let (user, lanes) = (self.host.user_data, p[0].len());
-        // Safety: see above.
-        unsafe {
-            f(
-                user,
-                active.bits(),
-                lanes,
-                lanes3(p),
-                lanes3(n),
-                lanes3_mut(out),
-            )
-        }
+        self.radiosity_of(self.host.radiosity_indirect, active, p, n, out)
     }
 }
 

@@ -114,75 +114,59 @@ unsafe extern "C" fn visible(
     active
 }
 
-unsafe extern "C" fn trace(
-    user: *mut c_void,
-    active: u64,
-    lanes: usize,
-    _: PxlLanes3,
-    _: PxlLanes3,
-    out: PxlLanes3Mut,
-) {
-    unsafe {
-        saw(user, 2, lanes);
-        fill(active, lanes, out, 0.0);
-    }
+/// A callback of `trace`'s signature (also `radiosity`'s and `radiosity_indirect`'s), counted
+/// as callback `$i`, answering black.
+macro_rules! black {
+    ($name:ident, $i:expr) => {
+        unsafe extern "C" fn $name(
+            user: *mut c_void,
+            active: u64,
+            lanes: usize,
+            _: PxlLanes3,
+            _: PxlLanes3,
+            out: PxlLanes3Mut,
+        ) {
+            unsafe {
+                saw(user, $i, lanes);
+                fill(active, lanes, out, 0.0);
+            }
+        }
+    };
 }
+black!(trace, 2);
+black!(radiosity, 3);
+black!(radiosity_indirect, 10);
 
-unsafe extern "C" fn radiosity(
-    user: *mut c_void,
-    active: u64,
-    lanes: usize,
-    _: PxlLanes3,
-    _: PxlLanes3,
-    out: PxlLanes3Mut,
-) {
-    unsafe {
-        saw(user, 3, lanes);
-        fill(active, lanes, out, 0.0);
-    }
+/// A callback of `light_sample`'s signature (also `light_pick`'s), counted as callback `$i`,
+/// answering a light overhead.
+macro_rules! overhead_light {
+    ($name:ident, $i:expr) => {
+        #[allow(clippy::too_many_arguments)]
+        unsafe extern "C" fn $name(
+            user: *mut c_void,
+            active: u64,
+            lanes: usize,
+            _: *const f32,
+            _: PxlLanes3,
+            _: PxlLanes3,
+            l: PxlLanes3Mut,
+            cl: PxlLanes3Mut,
+            dist: *mut f32,
+            pdf: *mut f32,
+        ) {
+            unsafe {
+                saw(user, $i, lanes);
+                overhead(active, lanes, l, cl, dist, pdf);
+            }
+        }
+    };
 }
+overhead_light!(light_sample, 5);
+overhead_light!(light_pick, 6);
 
 unsafe extern "C" fn light_count(user: *mut c_void) -> u32 {
     unsafe { saw(user, 4, 0) };
     2
-}
-
-#[allow(clippy::too_many_arguments)]
-unsafe extern "C" fn light_sample(
-    user: *mut c_void,
-    active: u64,
-    lanes: usize,
-    _: *const f32,
-    _: PxlLanes3,
-    _: PxlLanes3,
-    l: PxlLanes3Mut,
-    cl: PxlLanes3Mut,
-    dist: *mut f32,
-    pdf: *mut f32,
-) {
-    unsafe {
-        saw(user, 5, lanes);
-        overhead(active, lanes, l, cl, dist, pdf);
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-unsafe extern "C" fn light_pick(
-    user: *mut c_void,
-    active: u64,
-    lanes: usize,
-    _: *const f32,
-    _: PxlLanes3,
-    _: PxlLanes3,
-    l: PxlLanes3Mut,
-    cl: PxlLanes3Mut,
-    dist: *mut f32,
-    pdf: *mut f32,
-) {
-    unsafe {
-        saw(user, 6, lanes);
-        overhead(active, lanes, l, cl, dist, pdf);
-    }
 }
 
 /// A light straight above, one unit away.
@@ -271,20 +255,6 @@ unsafe extern "C" fn sample(
             *out.y.add(i) = v;
             *out.z.add(i) = v;
         }
-    }
-}
-
-unsafe extern "C" fn radiosity_indirect(
-    user: *mut c_void,
-    active: u64,
-    lanes: usize,
-    _: PxlLanes3,
-    _: PxlLanes3,
-    out: PxlLanes3Mut,
-) {
-    unsafe {
-        saw(user, 10, lanes);
-        fill(active, lanes, out, 0.0);
     }
 }
 
