@@ -587,7 +587,7 @@ typedef void (*PxlSampleFn)(void *user_data,
 typedef struct PxlHost {
   /**
    * `sizeof(PxlHost)` as the caller was compiled with (at least the size of `struct_size`
-   * and `user_data`).
+   * and `user_data`, at most 4096: anything else is `PXL_STATUS_OUT_OF_RANGE`).
    */
   size_t struct_size;
   /**

@@ -185,7 +185,7 @@ pub type PxlSampleFn = Option<
 #[derive(Copy, Clone, Debug)]
 pub struct PxlHost {
     /// `sizeof(PxlHost)` as the caller was compiled with (at least the size of `struct_size`
-    /// and `user_data`).
+    /// and `user_data`, at most 4096: anything else is `PXL_STATUS_OUT_OF_RANGE`).
     pub struct_size: usize,
     /// Passed to every callback.
     pub user_data: *mut c_void,
@@ -249,6 +249,10 @@ impl PxlHost {
     }
 }
 
+/// The largest `struct_size` taken: room for hundreds of callbacks to come, while a pointer or
+/// garbage where the size belongs (a host that does not set it) is refused.
+const MAX_HOST_SIZE: usize = 4096;
+
 /// The caller's host, as far as its `struct_size` reaches: the callbacks past it (a host
 /// compiled against an older, smaller `PxlHost`) are NULL. NULL `ptr`: no callback.
 ///
@@ -263,11 +267,12 @@ unsafe fn read_host(ptr: *const PxlHost) -> Result<PxlHost, Failure> {
     // version of the struct, so reading it reads no more than the caller has.
     let size = unsafe { ptr.cast::<usize>().read() };
     let smallest = offset_of!(PxlHost, texture);
-    if size < smallest {
+    if !(smallest..=MAX_HOST_SIZE).contains(&size) {
         return fail(
             PxlStatus::OutOfRange,
             format!(
-                "host->struct_size is {size}: set it to sizeof(PxlHost) ({}; at least {smallest})",
+                "host->struct_size is {size}: set it to sizeof(PxlHost) ({}; at least {smallest}, \
+                 at most {MAX_HOST_SIZE})",
                 size_of::<PxlHost>()
             ),
         );

@@ -433,5 +433,9 @@ fn an_older_smaller_host_is_read_only_as_far_as_its_struct_size() {
     host.struct_size = 8;
     assert_eq!(run(program, &host).0, PxlStatus::OutOfRange);
     assert!(message().contains("struct_size is 8"), "{}", message());
+    // A pointer where the size belongs (a host that never set it): refused.
+    host.struct_size = &seen as *const Seen as usize;
+    assert_eq!(run(program, &host).0, PxlStatus::OutOfRange);
+    assert!(message().contains("at most 4096"), "{}", message());
     unsafe { ok(pxl_program_free(program)) };
 }
