@@ -108,13 +108,22 @@
 //! the [`Session`] (compiling needs `&mut`).
 #![deny(missing_docs)]
 
+mod cache;
+mod graph;
+mod host;
+
 use poxel_optimizer::cache::SpecializationKey;
 use poxel_optimizer::Options;
 use poxel_vm::{Packet, PacketError, VerifiedProgram, VerifyError};
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
+use cache::ShaderCache;
+use host::LightWatch;
+
+pub use cache::DEFAULT_CACHE_CAPACITY;
+pub use graph::MAX_GRAPH_DEPTH;
+pub use host::HostCall;
 pub use poxel_compiler::{builder, Type, Value};
 pub use poxel_optimizer::{Facts, Level};
 pub use poxel_vm::host::{LaneMask, Vec3Lanes, Vec3LanesMut};
@@ -133,9 +142,20 @@ pub enum EmbedError {
     /// program too large): the rendered diagnostics.
     #[error("{0}")]
     Compile(String),
-    /// The generated program failed verification (a compiler bug; never run).
+    /// The generated program does not verify, so it never runs: it exceeds a limit of the VM
+    /// (its worst-case cost, its registers, its nesting; a material too large for the VM to
+    /// run safely), or a compiler bug made it wrong.
     #[error("the compiled program does not verify: {0}")]
     Verify(VerifyError),
+    /// A light-loop bound the VM cannot take ([`Session::set_light_loop_bound`]).
+    #[error(
+        "light-loop bound {lights} is above {MAX_LIGHT_LOOP_BOUND}, the most iterations the VM \
+         lets one loop have"
+    )]
+    LightLoopBound {
+        /// The bound asked for.
+        lights: u32,
+    },
     /// A packet width that is not one of [`WIDTHS`], or more lanes than the width.
     #[error(transparent)]
     Packet(#[from] PacketError),
@@ -210,6 +230,26 @@ pub enum EmbedError {
         /// The material of the shader asked to run it.
         shader: String,
     },
+    /// More lights than the shader's light loops visit ([`Shader::light_loop_bound`]): the
+    /// loops would leave the lights past the bound out. Reported by [`Shader::run`] for the
+    /// count the host gives (before anything runs, or after the run if the host changed its
+    /// answer during it), and by [`Session::compile`] for `facts.light_count`.
+    #[error(
+        "{} {count} lights, but the light loops of `{material}` visit at most {bound}: set the \
+         light-loop bound (Session::set_light_loop_bound, pxl_session_set_light_loop_bound) to \
+         at least {count} and compile again",
+        if *.from_facts { "the facts give" } else { "the host reports" }
+    )]
+    TooManyLights {
+        /// The shader's material.
+        material: String,
+        /// The light count.
+        count: u32,
+        /// The most lights the shader's light loops visit.
+        bound: u32,
+        /// The count came from the request's facts, not from the host.
+        from_facts: bool,
+    },
 }
 
 /// How to compile a material: the level, the scene facts the optimizer may specialize on
@@ -273,9 +313,12 @@ impl Request {
 /// Source files and the shaders compiled from them: the compiler's session (the standard
 /// library always loaded) and the shaders by specialization key, so asking again for the same
 /// material, level, facts and parameter values gives the same [`Shader`] without compiling.
+/// It keeps the [`Session::cache_capacity`] most recently used ones
+/// ([`DEFAULT_CACHE_CAPACITY`]), so that memory stays bounded however many distinct requests
+/// come; [`Session::clear_cache`] drops them all.
 pub struct Session {
     session: poxel_compiler::Session,
-    shaders: HashMap<SpecializationKey, Shader>,
+    shaders: ShaderCache,
 }
 
 impl Default for Session {
@@ -289,7 +332,7 @@ impl Session {
     pub fn new() -> Session {
         Session {
             session: poxel_compiler::Session::new(),
-            shaders: HashMap::new(),
+            shaders: ShaderCache::new(),
         }
     }
 
@@ -300,21 +343,65 @@ impl Session {
             .map_err(|d| EmbedError::Source(d.render(false)))
     }
 
-    /// Adds a shader graph built in Rust (see [`builder`]).
+    /// Adds a shader graph built in Rust (see [`builder`]). A graph nesting deeper than
+    /// [`MAX_GRAPH_DEPTH`] is refused ([`EmbedError::Source`]) before it is printed as source:
+    /// the printer and the parser recurse once per level, and a deep enough graph would
+    /// overflow the stack.
     pub fn add_graph(&mut self, name: &str, graph: &builder::Graph) -> Result<(), EmbedError> {
+        if let Some(item) = graph::too_deep(graph) {
+            return Err(EmbedError::Source(format!(
+                "error: graph `{name}`: {item} nests deeper than {MAX_GRAPH_DEPTH} levels \
+                 (expressions within expressions); split it with `let` or into several shaders"
+            )));
+        }
         self.session
             .add_graph(name, graph)
             .map_err(|d| EmbedError::Source(d.render(false)))
     }
 
     /// Bounds every light loop (`each_light`) to `lights` iterations: the most lights the
-    /// embedder will ever report. Programs already compiled keep their bound.
-    pub fn set_light_loop_bound(&mut self, lights: u32) {
+    /// embedder will ever report ([`DEFAULT_LIGHT_LOOP_BOUND`] until set). Programs already
+    /// compiled keep their bound; a run whose host reports more lights than its program's
+    /// bound is refused ([`EmbedError::TooManyLights`]), never cut short.
+    ///
+    /// At most [`MAX_LIGHT_LOOP_BOUND`] ([`EmbedError::LightLoopBound`] above it, the session
+    /// unchanged); 0 is taken as 1. A material whose loops nest can still be too costly for
+    /// the VM at a large bound: its compile says so ([`EmbedError::Compile`] or
+    /// [`EmbedError::Verify`]).
+    pub fn set_light_loop_bound(&mut self, lights: u32) -> Result<(), EmbedError> {
+        if lights > MAX_LIGHT_LOOP_BOUND {
+            return Err(EmbedError::LightLoopBound { lights });
+        }
         if lights != self.session.light_loop_bound() {
             self.session.set_light_loop_bound(lights);
             // The keys do not hold the bound.
             self.shaders.clear();
         }
+        Ok(())
+    }
+
+    /// How many shaders the session keeps for requests asked again: at most
+    /// [`Session::cache_capacity`].
+    pub fn cached_shaders(&self) -> usize {
+        self.shaders.len()
+    }
+
+    /// The most shaders the session keeps ([`DEFAULT_CACHE_CAPACITY`] until set).
+    pub fn cache_capacity(&self) -> usize {
+        self.shaders.capacity()
+    }
+
+    /// Keeps at most `capacity` shaders from now on, dropping the least recently used beyond
+    /// it (0: none; every request compiles). A request whose shader was dropped compiles
+    /// again and gives a new shader, the same bits.
+    pub fn set_cache_capacity(&mut self, capacity: usize) {
+        self.shaders.set_capacity(capacity);
+    }
+
+    /// Drops every shader the session keeps (shaders handed out stay valid): the memory of
+    /// programs no one holds any more goes back.
+    pub fn clear_cache(&mut self) {
+        self.shaders.clear();
     }
 
     /// The names of the materials defined so far, in definition order.
@@ -337,13 +424,23 @@ impl Session {
         }
         let key = SpecializationKey::new(material, &request.params, &options);
         if let Some(shader) = self.shaders.get(&key) {
-            return Ok(shader.clone());
+            return Ok(shader);
         }
         // `poxel_optimizer::compile`, keeping the lowered function's parameters.
         let (lowered, stats) = self
             .session
             .lower_with_stats(material, &request.params)
             .map_err(|d| EmbedError::Compile(d.render(false)))?;
+        let bound = self.session.light_loop_bound();
+        let over = |&count: &u32| count > bound && asks_light_count(&lowered);
+        if let Some(count) = request.facts.light_count.filter(over) {
+            return Err(EmbedError::TooManyLights {
+                material: material.to_string(),
+                count,
+                bound,
+                from_facts: true,
+            });
+        }
         let material_params = lowered
             .params
             .iter()
@@ -381,6 +478,7 @@ impl Session {
                 poxel_vm::verify(compiled.program).map_err(EmbedError::Verify)?
             }
         };
+        let host_calls = HostCall::in_program(program.program());
         let shader = Shader(Arc::new(ShaderData {
             id: NEXT_SHADER.fetch_add(1, Ordering::Relaxed),
             material: material.to_string(),
@@ -388,15 +486,38 @@ impl Session {
             specialized: request.specializes(),
             params: request.params.clone(),
             material_params,
+            light_loop_bound: host_calls
+                .contains(&HostCall::LightCount)
+                .then(|| self.session.light_loop_bound()),
+            host_calls,
             program,
         }));
-        self.shaders.insert(key, shader.clone());
+        // The graph's entry first: when the cache is full, the exact entry of this request is
+        // the last to go.
         if let Some(g) = graph {
-            self.shaders.entry(g).or_insert_with(|| shader.clone());
+            self.shaders.insert(g, &shader, true);
         }
+        self.shaders.insert(key, &shader, false);
         Ok(shader)
     }
 }
+
+/// True if `f` has a light loop that asks the host how many lights there are (`nlights`):
+/// facts that give the count fold it into the loop, whose bound stays.
+fn asks_light_count(f: &poxel_compiler::ir::Function) -> bool {
+    use poxel_compiler::ir::{Inst, Opcode};
+    f.values
+        .iter()
+        .any(|v| matches!(v.inst, Inst::Op(Opcode::LightCount, _)))
+}
+
+/// The light-loop bound of a new [`Session`]: the most lights one `each_light` visits until
+/// [`Session::set_light_loop_bound`] says otherwise.
+pub const DEFAULT_LIGHT_LOOP_BOUND: u32 = poxel_compiler::lower::MAX_LIGHTS;
+
+/// The largest light-loop bound [`Session::set_light_loop_bound`] takes: the most iterations
+/// the VM's verifier lets a loop have.
+pub const MAX_LIGHT_LOOP_BOUND: u32 = poxel_vm::verify::MAX_LOOP_ITERATIONS;
 
 /// Distinguishes shaders, so a packet of one is refused by another.
 static NEXT_SHADER: AtomicU64 = AtomicU64::new(1);
@@ -413,6 +534,10 @@ struct ShaderData {
     specialized: bool,
     params: Vec<(String, Value)>,
     material_params: Vec<(String, FieldType)>,
+    /// The host methods the program calls.
+    host_calls: Vec<HostCall>,
+    /// The light-loop bound, if the program asks the host for its light count.
+    light_loop_bound: Option<u32>,
     program: VerifiedProgram,
 }
 
@@ -487,6 +612,20 @@ impl Shader {
         self.0.program.program().services()
     }
 
+    /// The most lights the program's light loops (`each_light`) visit, if it asks the host
+    /// how many there are (`Host::light_count`): the session's light-loop bound when it was
+    /// compiled. [`Shader::run`] refuses a host that reports more.
+    pub fn light_loop_bound(&self) -> Option<u32> {
+        self.0.light_loop_bound
+    }
+
+    /// The host methods the program calls, each once, in [`HostCall::ALL`]'s order: finer
+    /// than [`Shader::services`] (an embedder that answers some methods of a service and not
+    /// others can tell whether the program needs them).
+    pub fn host_calls(&self) -> &[HostCall] {
+        &self.0.host_calls
+    }
+
     /// The texture names, indexed by the slot [`Host::texture`] is called with.
     pub fn textures(&self) -> &[String] {
         &self.0.program.program().textures
@@ -516,8 +655,31 @@ impl Shader {
                 shader: self.material().to_string(),
             });
         }
-        vm.run(&self.0.program, &mut packet.packet, host);
-        Ok(())
+        let Some(bound) = self.0.light_loop_bound else {
+            vm.run(&self.0.program, &mut packet.packet, host);
+            return Ok(());
+        };
+        // Asked once before the run, so that a count over the bound changes nothing; then
+        // watched during it, for a host whose answer changes.
+        let count = host.light_count();
+        if count > bound {
+            return Err(self.too_many_lights(count, bound));
+        }
+        let mut watch = LightWatch::new(host, bound);
+        vm.run(&self.0.program, &mut packet.packet, &mut watch);
+        match watch.over {
+            Some(count) => Err(self.too_many_lights(count, bound)),
+            None => Ok(()),
+        }
+    }
+
+    fn too_many_lights(&self, count: u32, bound: u32) -> EmbedError {
+        EmbedError::TooManyLights {
+            material: self.material().to_string(),
+            count,
+            bound,
+            from_facts: false,
+        }
     }
 }
 
