@@ -78,9 +78,16 @@ fn parse_specialize(s: &str) -> Result<Specialize, String> {
 }
 
 /// The compile options of `args`: its level, and its `--specialize` (refused with a level
-/// whose pipeline has no `specialize_params`).
+/// whose pipeline has no `specialize_params`, and `hot` with `--vary`).
 fn compile_options(args: &RenderArgs) -> Result<CompileOptions, String> {
     let mut options = CompileOptions::level(args.opt);
+    if let (Some(Specialize::Hot), Some(_)) = (args.specialize, &args.vary) {
+        return Err(
+            "--specialize hot specializes during one render; --vary renders its frames \
+                    from one recording: use none or all"
+                .into(),
+        );
+    }
     if let Some(s) = args.specialize {
         if s != Specialize::None && args.opt < Level::O2 {
             return Err(format!(
@@ -147,6 +154,7 @@ fn render_varying(
     args: &RenderArgs,
     vary: &Vary,
     scene: scene::Scene,
+    compile_options: &CompileOptions,
     targets: &[OutputTarget],
     console: &mut Console,
 ) -> Result<(), SceneError> {
@@ -167,7 +175,7 @@ fn render_varying(
     };
     reshade::render_varying_into(
         scene,
-        &CompileOptions::level(args.opt),
+        compile_options,
         &vary.material,
         &vary.param,
         &vary.values,
@@ -238,6 +246,7 @@ impl FrameSink for FrameWriter<'_> {
             ));
         }
         let value = value_text(&frame.value);
+        warn_nonfinite(&frame.nonfinite);
         eprint_line(format_args!(
             "frame {k} ({}.{} = {value}): {:.3} s{} -> {}",
             vary.material,
@@ -267,6 +276,8 @@ impl FrameSink for FrameWriter<'_> {
                 "seconds": frame.seconds,
                 "method": method,
                 "output": target.path.display().to_string(),
+                "nonfinite": frame.nonfinite.values().sum::<u64>(),
+                "nonfinite_materials": frame.nonfinite,
             }));
         }
         Ok(())
@@ -351,6 +362,16 @@ fn print_warnings(warnings: &[String]) {
     }
 }
 
+/// Warns of the samples each material left out of the image for being NaN or infinite.
+fn warn_nonfinite(counts: &std::collections::BTreeMap<String, u64>) {
+    for (m, n) in counts {
+        eprint_line(format_args!(
+            "warning: material `{m}` produced {n} NaN or infinite sample(s); they were left out \
+             of the image (counted as black)"
+        ));
+    }
+}
+
 /// Prints `e`; exit status 1 for a runtime failure (a write that failed), 2 for bad input.
 fn fail(e: &SceneError) -> ExitCode {
     eprint_line(format_args!("error: {e}"));
@@ -410,7 +431,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     let loaded_warnings = scene.warnings.len();
     refuse_inputs(&targets, &scene.inputs)?;
     if let Some(vary) = &args.vary {
-        return render_varying(args, vary, scene, &targets, console);
+        return render_varying(args, vary, scene, &compile_options, &targets, console);
     }
     let compiled = Compiled::new(scene, compile_options)?;
     refuse_inputs(&targets, &compiled.scene.inputs)?;
@@ -435,12 +456,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     })?;
     let mut stats = stats.expect("the render ran");
     stats.seconds.load = load.max(0.0);
-    for (m, n) in &stats.nonfinite_materials {
-        eprint_line(format_args!(
-            "warning: material `{m}` produced {n} NaN or infinite sample(s); they were left out \
-             of the image (counted as black)"
-        ));
-    }
+    warn_nonfinite(&stats.nonfinite_materials);
     if args.stats {
         console.line(serde_json::to_string(&stats).expect("statistics serialize"));
     }

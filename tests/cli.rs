@@ -222,6 +222,71 @@ fn the_default_memory_limit_counts_the_address_space_limit() {
 }
 
 #[test]
+fn vary_counts_non_finite_samples_takes_specialize_and_refuses_what_scenes_refuse() {
+    let dir = scratch();
+    let d = dir.path();
+    std::fs::write(
+        d.join("root.pxl"),
+        "shader root(x: float = 1.0) {\n    C += color(sqrt(x));\n}\n",
+    )
+    .unwrap();
+    let scene = std::fs::read_to_string(d.join("scene.toml")).unwrap();
+    let scene = scene.replace("checker(scale: 4.0, a: color(0.5)) >> constant()", "root()");
+    std::fs::write(
+        d.join("root.toml"),
+        format!("shaders = [\"root.pxl\"]\n{scene}"),
+    )
+    .unwrap();
+    let vary = |extra: &[&str], out: &str| {
+        run(poxel(d)
+            .args([
+                "render",
+                "root.toml",
+                "--vary",
+                "c.x=-1,4",
+                "--stats",
+                "-o",
+                out,
+            ])
+            .args(extra))
+    };
+    // The NaN frame warns and counts, as a plain render does; the other frame is clean.
+    let o = vary(&[], "all.exr");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning: material `c` produced"),
+        "{}",
+        stderr(&o)
+    );
+    let lines: Vec<serde_json::Value> = (common::text(&o.stdout).lines())
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(lines[0]["nonfinite"].as_u64().unwrap() > 0, "{lines:?}");
+    assert_eq!(lines[0]["nonfinite"], lines[0]["nonfinite_materials"]["c"]);
+    assert_eq!(lines[1]["nonfinite"], 0);
+    // --specialize is honoured, and the frames are the same whatever it says (below -O3).
+    let o = vary(&["--specialize", "none"], "none.exr");
+    assert!(o.status.success(), "{}", stderr(&o));
+    for k in 0..2 {
+        let read = |stem: &str| std::fs::read(d.join(format!("{stem}_{k}.exr"))).unwrap();
+        assert_eq!(read("all"), read("none"), "frame {k}");
+    }
+    let o = vary(&["--specialize", "none", "-O1"], "o1.exr");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = vary(&["--specialize", "hot"], "hot.exr");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--specialize hot"), "{}", stderr(&o));
+    let o = vary(&["--specialize", "all", "-O1"], "o1all.exr");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // Values a scene's `params` would refuse.
+    for values in ["c.x=1e30,1", "c.x=1,3e38"] {
+        let o = run(poxel(d).args(["render", "root.toml", "--vary", values, "-o", "big.png"]));
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("out of range"), "{}", stderr(&o));
+    }
+}
+
+#[test]
 fn vary_writes_every_frame_and_checks_every_frame_path_first() {
     let dir = scratch();
     let d = dir.path();

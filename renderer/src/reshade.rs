@@ -29,14 +29,15 @@ use crate::frame::RenderOptions;
 use crate::material::Material;
 use crate::prepare::{CompileOptions, Compiled, Prepared, SceneSession};
 use crate::renderer::Renderer;
-use crate::scene::Scene;
+use crate::scene::{check_number, Scene};
 use crate::shading::capture::{Capture, CapturePlan, CapturedPacket};
-use crate::shading::{read_colour, Worker};
+use crate::shading::{per_material, read_colour, Worker};
 use glam::Vec3;
 use poxel_compiler::Value;
 use poxel_vm::{FieldSlot, Host, Packet, Reg, Services, VerifiedProgram, Vm};
 use rayon::prelude::*;
 use std::cell::Cell;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -52,6 +53,12 @@ pub struct Frame {
     pub seconds: f64,
     /// How it was made.
     pub kind: FrameKind,
+    /// The samples whose result was NaN or infinite (counted as black), per material, as a
+    /// plain render counts them
+    /// ([`Stats::nonfinite_materials`](crate::frame::Stats::nonfinite_materials)): for a re-shaded frame,
+    /// those of the other materials in the first frame (whose results every frame reuses)
+    /// and those of the varied material at this value.
+    pub nonfinite: BTreeMap<String, u64>,
 }
 
 /// How one frame was made.
@@ -146,14 +153,12 @@ pub struct Varied {
 }
 
 /// Parses the values of `--vary MATERIAL.PARAM=v1,v2,…`: each is a number (a float, or an
-/// integer without a decimal point) or three numbers `r:g:b` (a colour or vector).
+/// integer without a decimal point) or three numbers `r:g:b` (a colour or vector), within the
+/// range a scene's `params` take ([`check_number`]).
 pub fn parse_values(text: &str) -> Result<Vec<Value>, String> {
     let number = |s: &str| -> Result<f32, String> {
-        s.trim()
-            .parse::<f32>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("`{s}` is not a finite number"))
+        let x = (s.trim().parse::<f32>()).map_err(|_| format!("`{s}` is not a number"))?;
+        check_number(x).map_err(|m| format!("`{s}`: {m}"))
     };
     let mut out = Vec::new();
     for item in text.split(',') {
@@ -376,12 +381,13 @@ impl Frames<'_> {
     fn full_frame(&self, prepared: &mut Prepared, value: &Value) -> Result<Frame, SceneError> {
         let start = Instant::now();
         prepared.set_param(self.material, self.param, value.clone())?;
-        let (film, _) = prepared.renderer.render(self.opts)?;
+        let (film, stats) = prepared.renderer.render(self.opts)?;
         Ok(Frame {
             value: value.clone(),
             film,
             seconds: start.elapsed().as_secs_f64(),
             kind: FrameKind::Full,
+            nonfinite: stats.nonfinite_materials,
         })
     }
 
@@ -413,12 +419,17 @@ impl Frames<'_> {
         let mut frame_start = start;
         for (k, v) in self.values.iter().enumerate() {
             let frame = match reshading.frame(cache, v, self.opts)? {
-                Some(film) => Frame {
-                    value: v.clone(),
-                    film,
-                    seconds: frame_start.elapsed().as_secs_f64(),
-                    kind: FrameKind::Reshaded,
-                },
+                Some((film, varied_nonfinite)) => {
+                    let mut counts = cache.nonfinite.clone();
+                    counts[self.material] = varied_nonfinite;
+                    Frame {
+                        value: v.clone(),
+                        film,
+                        seconds: frame_start.elapsed().as_secs_f64(),
+                        kind: FrameKind::Reshaded,
+                        nonfinite: per_material(&prepared.renderer.materials, &counts),
+                    }
+                }
                 None => {
                     // The varied material itself is partly transparent at this value: what
                     // lies behind it was never traced, so this frame is rendered in full.
@@ -446,6 +457,8 @@ struct FrameCache {
     tiles: Vec<TileCache>,
     /// Some camera ray met a partly transparent surface.
     transparent: bool,
+    /// Non-finite results per material in the first frame.
+    nonfinite: Vec<u64>,
 }
 
 struct TileCache {
@@ -475,20 +488,32 @@ impl Renderer {
             rects
                 .par_iter()
                 .map_init(Worker::default, |worker, &rect| {
+                    let before = worker.stats.nonfinite.clone();
                     let (batches, transparent) = self.record_tile(worker, plan, &camera, spp, rect);
-                    (TileCache { rect, batches }, transparent)
+                    let mut nonfinite = worker.stats.nonfinite.clone();
+                    for (n, b) in nonfinite.iter_mut().zip(&before) {
+                        *n -= b;
+                    }
+                    (TileCache { rect, batches }, transparent, nonfinite)
                 })
                 .collect::<Vec<_>>()
         };
         let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
         let results = in_pool(opts.threads, work).map_err(bad)?;
-        let transparent = results.iter().any(|(_, t)| *t);
+        let mut nonfinite = vec![0; self.materials.len()];
+        for (_, _, counts) in &results {
+            for (n, c) in nonfinite.iter_mut().zip(counts) {
+                *n += c;
+            }
+        }
+        let transparent = results.iter().any(|(_, t, _)| *t);
         Ok(FrameCache {
             width,
             height,
             spp,
-            tiles: results.into_iter().map(|(t, _)| t).collect(),
+            tiles: results.into_iter().map(|(t, ..)| t).collect(),
             transparent,
+            nonfinite,
         })
     }
 
@@ -595,14 +620,15 @@ impl Reshading {
     }
 
     /// The frame for `value`: the variant part over every recorded packet, then the film
-    /// accumulated as `Renderer::render_tile` does. `None` if some sample of the varied
-    /// material came out partly transparent (the ordinary path would trace behind it).
+    /// accumulated as `Renderer::render_tile` does, with the varied material's non-finite
+    /// results. `None` if some sample of the varied material came out partly transparent (the
+    /// ordinary path would trace behind it).
     fn frame(
         &self,
         cache: &FrameCache,
         value: &Value,
         opts: &RenderOptions,
-    ) -> Result<Option<Film>, SceneError> {
+    ) -> Result<Option<(Film, u64)>, SceneError> {
         let components = value.components();
         let work = || {
             cache
@@ -622,11 +648,12 @@ impl Reshading {
         };
         let pixels = in_pool(opts.threads, work)
             .map_err(|m| SceneError::invalid("--vary", "render options", m))?;
-        let Some(pixels) = pixels.into_iter().collect::<Option<Vec<_>>>() else {
+        let Some(tiles) = pixels.into_iter().collect::<Option<Vec<_>>>() else {
             return Ok(None);
         };
+        let nonfinite = tiles.iter().map(|(_, n)| n).sum();
         let mut film = Film::new(cache.width, cache.height, 0, cache.height);
-        for (tile, pixels) in cache.tiles.iter().zip(&pixels) {
+        for (tile, (pixels, _)) in cache.tiles.iter().zip(&tiles) {
             let (x0, y0, x1, y1) = tile.rect;
             let mut k = 0;
             for y in y0..y1 {
@@ -636,10 +663,11 @@ impl Reshading {
                 }
             }
         }
-        Ok(Some(film))
+        Ok(Some((film, nonfinite)))
     }
 
-    /// The tile's pixels, or `None` if a varied sample came out partly transparent.
+    /// The tile's pixels and the non-finite results of its varied samples, or `None` if a
+    /// varied sample came out partly transparent.
     fn tile(
         &self,
         vm: &mut Vm,
@@ -647,26 +675,26 @@ impl Reshading {
         tile: &TileCache,
         spp: u32,
         value: &[f32],
-    ) -> Option<Vec<Vec3>> {
+    ) -> Option<(Vec<Vec3>, u64)> {
         let (x0, y0, x1, y1) = tile.rect;
         let npix = ((x1 - x0) * (y1 - y0)) as usize;
         let mut acc = vec![Vec3::ZERO; npix];
         let mut radiance = Vec::new();
+        let mut nonfinite = 0;
         for batch in &tile.batches {
             radiance.clear();
             radiance.extend_from_slice(&batch.radiance);
             for recorded in &batch.packets {
-                if !self.run(vm, packet, recorded, value, &mut radiance) {
-                    return None;
-                }
+                nonfinite += self.run(vm, packet, recorded, value, &mut radiance)?;
             }
             accumulate(&mut acc, &radiance);
         }
-        Some(mean(acc, spp))
+        Some((mean(acc, spp), nonfinite))
     }
 
     /// Runs the variant part over one recorded packet at the parameter `value`, writing each
-    /// lane's radiance into `radiance`; false if a lane came out partly transparent.
+    /// lane's radiance into `radiance`: how many lanes' results were not finite (black), or
+    /// `None` if a lane came out partly transparent.
     fn run(
         &self,
         vm: &mut Vm,
@@ -674,7 +702,7 @@ impl Reshading {
         recorded: &CapturedPacket,
         value: &[f32],
         radiance: &mut [Vec3],
-    ) -> bool {
+    ) -> Option<u64> {
         let program = self.program();
         let n = recorded.rays.len();
         packet.bind(program);
@@ -688,18 +716,24 @@ impl Reshading {
             }
         }
         vm.run(program, packet, &mut NoServices);
+        let mut nonfinite = 0;
         for (lane, &ri) in recorded.rays.iter().enumerate() {
             let c = read_colour(packet, self.c_out, lane);
             // As the ordinary path: a NaN or infinite result counts as black.
-            radiance[ri as usize] = if c.is_finite() { c } else { Vec3::ZERO };
+            radiance[ri as usize] = if c.is_finite() {
+                c
+            } else {
+                nonfinite += 1;
+                Vec3::ZERO
+            };
             // NaN opacity counts as opaque, as in the ordinary path.
             if self
                 .opacity_out
                 .is_some_and(|r| packet.lanes(r)[lane] < 1.0)
             {
-                return false;
+                return None;
             }
         }
-        true
+        Some(nonfinite)
     }
 }

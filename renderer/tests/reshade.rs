@@ -325,3 +325,84 @@ fn frames_are_delivered_one_by_one_after_the_inputs_are_known() {
     );
     assert_eq!(sink.events.len(), 4);
 }
+
+#[test]
+fn frames_count_their_non_finite_samples_as_a_full_render_does() {
+    // `root(x)` is √x: NaN for x < 0. The varied material's count is the frame's own; the
+    // other material's NaN samples (fixed at -1) are in every frame.
+    let dir = scratch();
+    std::fs::write(
+        dir.path().join("root.pxl"),
+        "shader root(x: float = 1.0) {\n    C += color(sqrt(x));\n}\n",
+    )
+    .unwrap();
+    let text = r#"
+shaders = ["root.pxl"]
+[camera]
+position = [0.0, 0.0, -3.0]
+look_at = [0.0, 0.0, 0.0]
+fov = 60.0
+[materials.v]
+shader = "root()"
+[materials.fixed]
+shader = "root(-1.0)"
+[[objects]]
+type = "quad"
+corner = [-2.0, -2.0, 0.0]
+edge_u = [2.0, 0.0, 0.0]
+edge_v = [0.0, 4.0, 0.0]
+material = "v"
+[[objects]]
+type = "quad"
+corner = [0.0, -2.0, 0.0]
+edge_u = [2.0, 0.0, 0.0]
+edge_v = [0.0, 4.0, 0.0]
+material = "fixed"
+"#;
+    // Re-shaded, and (with a mirror in the scene) rendered in full.
+    let mirrored = format!(
+        "{text}[materials.m]\nshader = \"mirror()\"\n[[objects]]\ntype = \"quad\"\n\
+         corner = [-2.0, -2.0, 1.0]\nedge_u = [4.0, 0.0, 0.0]\nedge_v = [0.0, 0.5, 0.0]\n\
+         material = \"m\"\n"
+    );
+    for (name, text, reshaded) in [
+        ("root.toml", text, true),
+        ("mirror.toml", &*mirrored, false),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        let s = poxel_renderer::scene::load(&path).unwrap();
+        let v = vary(&s, "v", "x", "-1,4", Level::O2);
+        assert_eq!(
+            matches!(v.method, Method::Reshaded { .. }),
+            reshaded,
+            "{:?}",
+            v.method
+        );
+        for frame in &v.frames {
+            let reference = {
+                let mut scene = s.clone();
+                let v = scene.materials.iter().position(|m| m.name == "v").unwrap();
+                scene.materials[v].set_override("x", frame.value.clone());
+                let r = prepare(scene, Level::O2);
+                r.render(&small((48, 32), 2)).unwrap().1.nonfinite_materials
+            };
+            assert_eq!(frame.nonfinite, reference, "{:?}", frame.value);
+        }
+        assert!(v.frames[0].nonfinite["v"] > 0 && v.frames[0].nonfinite["fixed"] > 0);
+        assert!(!v.frames[1].nonfinite.contains_key("v"));
+        assert_eq!(
+            v.frames[1].nonfinite["fixed"],
+            v.frames[0].nonfinite["fixed"]
+        );
+    }
+}
+
+#[test]
+fn values_beyond_what_a_scene_takes_are_refused() {
+    for bad in ["1e30", "3e38", "0:0:1e8", "-1.5e7", "nan", "inf"] {
+        let e = parse_values(bad).unwrap_err();
+        assert!(e.contains(bad) || bad == "0:0:1e8", "{bad}: {e}");
+    }
+    assert_eq!(parse_values("1e7").unwrap(), vec![Value::Float(1e7)]);
+}

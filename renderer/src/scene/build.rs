@@ -2,7 +2,7 @@
 //! go through (finite, within the coordinate limit, a known material) and the memory of its
 //! triangles reserved before they are made.
 
-use super::{MaterialSpec, MAX_COORDINATE};
+use super::{check_number, MaterialSpec, MAX_COORDINATE};
 use crate::budget::Limits;
 use crate::error::SceneError;
 use crate::geometry::{Geometry, Triangle, TRIANGLE_BYTES};
@@ -77,15 +77,7 @@ impl Builder {
         v: [f32; N],
     ) -> Result<[f32; N], SceneError> {
         for x in v {
-            if !x.is_finite() {
-                return Err(self.invalid(field, format!("{x} is not a finite number")));
-            }
-            if x.abs() > MAX_COORDINATE {
-                return Err(self.invalid(
-                    field,
-                    format!("{x} is out of range (magnitude above {MAX_COORDINATE:e})"),
-                ));
-            }
+            check_number(x).map_err(|m| self.invalid(field, m))?;
         }
         Ok(v)
     }

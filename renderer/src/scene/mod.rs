@@ -34,8 +34,23 @@ use std::path::PathBuf;
 pub const MAX_SPP: u32 = 1 << 16;
 /// See [`MAX_SPP`].
 pub const MAX_DEPTH: u32 = 64;
-/// Coordinates beyond this magnitude are rejected (the ray offsets assume `f32` headroom).
+/// Coordinates beyond this magnitude are rejected (the ray offsets assume `f32` headroom), and
+/// so is every other number of a scene (parameter values too).
 pub const MAX_COORDINATE: f32 = 1e7;
+
+/// `x` if a scene accepts it as a number: finite, of magnitude at most [`MAX_COORDINATE`];
+/// else why not.
+pub fn check_number(x: f32) -> Result<f32, String> {
+    if !x.is_finite() {
+        return Err(format!("{x} is not a finite number"));
+    }
+    if x.abs() > MAX_COORDINATE {
+        return Err(format!(
+            "{x} is out of range (magnitude above {MAX_COORDINATE:e})"
+        ));
+    }
+    Ok(x)
+}
 
 /// The material fields (group M) the renderer fills before a material's program runs.
 #[derive(Clone, Debug, PartialEq)]
