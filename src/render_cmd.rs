@@ -68,7 +68,10 @@ pub struct RenderArgs {
     /// shader graph, the values in per-material parameter blocks), `all` (every material
     /// specialized on its values before rendering; the default from -O2 on) or `hot` (generic
     /// first, the materials that shade most of the first tiles specialized meanwhile and
-    /// swapped in). The image is the same whatever the choice. `all` and `hot` need -O2 or -O3.
+    /// swapped in). Below -O3 the image is the same, bit for bit, whatever the choice; at -O3 a
+    /// specialized program approximates differently (within the error budget), so `none` and
+    /// `all` differ slightly and `hot` depends on timing (two runs may differ). `all` and
+    /// `hot` need -O2 or -O3.
     #[arg(long, value_name = "HOW", value_parser = parse_specialize)]
     pub specialize: Option<Specialize>,
 }

@@ -1,6 +1,7 @@
 //! `--specialize none|all|hot`: one generic program per shader graph with per-material
 //! parameter blocks, every material specialized, or the hot ones during the render. The
-//! pixels are the same, bit for bit, whatever the strategy and level (`-O3` aside).
+//! pixels are the same, bit for bit, whatever the strategy and level (`-O3` aside: close to
+//! `-O0`, and the same from run to run but with `hot`).
 
 mod common;
 
@@ -128,6 +129,35 @@ fn every_strategy_and_level_gives_the_same_pixels() {
             pixels == reference,
             "{level:?} {specialize:?} differs from -O0"
         );
+    }
+}
+
+/// -O3 is the documented exception: a specialized program approximates differently from the
+/// generic one, so `none` and `all` differ (each repeats exactly), and with `hot` which
+/// packets run the specialized program depends on timing; every one stays within a small
+/// relative error of -O0.
+#[test]
+fn at_o3_none_and_all_repeat_exactly_and_every_strategy_stays_near_o0() {
+    let (reference, _) = render(&mut prepared(Level::O0, Specialize::None), 2);
+    let close = |pixels: &[u32], what: &str| {
+        for (i, (&a, &r)) in pixels.iter().zip(&reference).enumerate() {
+            let (a, r) = (f32::from_bits(a), f32::from_bits(r));
+            let error = (a - r).abs() / r.abs().max(1.0);
+            assert!(
+                error <= 1e-3,
+                "{what}: pixel value {i}: {a} against -O0 {r}"
+            );
+        }
+    };
+    for specialize in [Specialize::None, Specialize::All, Specialize::Hot] {
+        let what = format!("-O3 {specialize:?}");
+        let mut p = prepared(Level::O3, specialize);
+        let (first, _) = render(&mut p, 2);
+        close(&first, &what);
+        if specialize != Specialize::Hot {
+            let (again, _) = render(&mut prepared(Level::O3, specialize), 2);
+            assert!(again == first, "{what} differs between two renders");
+        }
     }
 }
 

@@ -35,8 +35,11 @@ impl CompileOptions {
     }
 }
 
-/// What becomes of the materials' parameter values (`poxel render --specialize`). The image
-/// is the same, bit for bit, whatever the choice: every pass is exact below `-O3`.
+/// What becomes of the materials' parameter values (`poxel render --specialize`). Below `-O3`
+/// the image is the same, bit for bit, whatever the choice: every pass is exact. At `-O3` a
+/// specialized program's approximations differ from the generic program's (each within the
+/// error budget): `None` and `All` differ slightly, each repeating exactly, and `Hot`'s image
+/// depends on when its programs were swapped in, so it may differ between runs.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum Specialize {
     /// Generic programs: one per shader graph, compiled once and shared by every material

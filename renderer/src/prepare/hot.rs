@@ -16,8 +16,9 @@ impl Prepared {
     /// the material whose packets took the most time so far and is not specialized yet, compiles it
     /// specialized and swaps it in (packets started after that run it), and again, until the render
     /// ends, every material seen is specialized, or the compiles would take more than
-    /// [`HOT_BUDGET`] of the frame's estimated time. The pixels are the same, bit for bit, whatever
-    /// program shades them.
+    /// [`HOT_BUDGET`] of the frame's estimated time. Below `-O3` the pixels are the same, bit for
+    /// bit, whatever program shades them; at `-O3` they depend on which packets ran before a
+    /// swap (see [`Specialize`]).
     pub fn render_rows(
         &self,
         opts: &RenderOptions,
