@@ -86,6 +86,28 @@ pub(super) struct PacketHost<'a> {
     pub(super) deeper: ShadeDeeper,
 }
 
+/// The buffers of one `trace` or `bounce` call (the lanes traced, their weights, trees, rays
+/// and radiance), kept by the worker for the next call at any depth.
+#[derive(Default)]
+pub(super) struct SpawnScratch {
+    which: Vec<usize>,
+    weights: Vec<f32>,
+    trees: Vec<u32>,
+    queries: Vec<RayQuery>,
+    radiance: Vec<Vec3>,
+}
+
+impl SpawnScratch {
+    /// Empties every buffer, keeping their capacity.
+    fn clear(&mut self) {
+        self.which.clear();
+        self.weights.clear();
+        self.trees.clear();
+        self.queries.clear();
+        self.radiance.clear();
+    }
+}
+
 /// The outputs of a light sample call, lane by lane.
 struct LightLanes<'a> {
     l: Vec3LanesMut<'a>,
@@ -161,10 +183,15 @@ impl PacketHost<'_> {
     ) {
         let lanes = self.lanes.len();
         let [or, og, ob] = out;
-        let mut which = Vec::new();
-        let mut weights = Vec::new();
-        let mut trees = Vec::new();
-        let mut queries = Vec::new();
+        let mut scratch = self.worker.spawns.pop().unwrap_or_default();
+        scratch.clear();
+        let SpawnScratch {
+            which,
+            weights,
+            trees,
+            queries,
+            radiance,
+        } = &mut scratch;
         let budget = self.renderer.scene.limits.rays;
         let traces = self.shading.traces;
         for i in active.iter().take_while(|&i| i < lanes) {
@@ -217,26 +244,26 @@ impl PacketHost<'_> {
             }
             queries.push(query);
         }
-        if queries.is_empty() {
-            return;
+        if !queries.is_empty() {
+            radiance.resize(queries.len(), Vec3::ZERO);
+            let deeper = self.deeper;
+            deeper(
+                self.renderer,
+                self.worker,
+                queries,
+                trees,
+                self.depth + 1,
+                radiance,
+            );
+            for ((&i, &c), &p) in which.iter().zip(radiance.iter()).zip(weights.iter()) {
+                // Within the budget p is 1 and the radiance is kept as it is.
+                let c = if p < 1.0 { c / p } else { c };
+                or[i] = c.x;
+                og[i] = c.y;
+                ob[i] = c.z;
+            }
         }
-        let mut radiance = vec![Vec3::ZERO; queries.len()];
-        let deeper = self.deeper;
-        deeper(
-            self.renderer,
-            self.worker,
-            &queries,
-            &trees,
-            self.depth + 1,
-            &mut radiance,
-        );
-        for ((&i, c), &p) in which.iter().zip(radiance).zip(&weights) {
-            // Within the budget p is 1 and the radiance is kept as it is.
-            let c = if p < 1.0 { c / p } else { c };
-            or[i] = c.x;
-            og[i] = c.y;
-            ob[i] = c.z;
-        }
+        self.worker.spawns.push(scratch);
     }
 }
 

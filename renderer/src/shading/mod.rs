@@ -130,16 +130,24 @@ pub fn narrowest_width(lanes: usize, max: usize) -> usize {
         .unwrap_or(max)
 }
 
-/// Per-thread scratch: VMs and packets are reused across packets (one in use per ray depth).
+/// Per-thread scratch: VMs, packets and the buffers of every level of the packet path are
+/// reused across packets (one in use per level of a ray tree), so once the pools have grown
+/// to the deepest tree the steady state allocates nothing (`tests/allocations.rs`).
 #[derive(Default)]
 pub struct Worker {
     vms: Vec<Vm>,
     packets: Vec<Packet>,
+    /// The buffers of the packet path's levels not in use.
+    paths: Vec<packet::PathScratch>,
+    /// The buffers of the host's spawns not in use.
+    spawns: Vec<host::SpawnScratch>,
     in_vm: bool,
     /// Nanoseconds of the packets run inside the current one (by its `trace`s and bounces).
     nested_nanos: u64,
     /// The ray budget's counter of each current camera ray's tree: secondary rays traced.
     tree_rays: Vec<u32>,
+    /// The tree of each camera ray of the current batch (ray `i` starts tree `i`).
+    camera_trees: Vec<u32>,
     /// The counters.
     pub stats: WorkerStats,
     /// Re-shading hook ([`crate::reshade`]): record the inputs of the variant program for the

@@ -22,8 +22,11 @@ impl Renderer {
     pub fn shade_rays(&self, worker: &mut Worker, rays: &[RayQuery], depth: u32, out: &mut [Vec3]) {
         worker.tree_rays.clear();
         worker.tree_rays.resize(rays.len(), 0);
-        let trees: Vec<u32> = (0..rays.len() as u32).collect();
+        let mut trees = std::mem::take(&mut worker.camera_trees);
+        trees.clear();
+        trees.extend(0..rays.len() as u32);
         self.shade_tree_rays(worker, rays, &trees, depth, out);
+        worker.camera_trees = trees;
     }
 
     /// [`Renderer::shade_rays`] for rays of the current trees: ray `i` belongs to tree
@@ -50,20 +53,29 @@ impl Renderer {
         } else {
             None
         };
+        let mut scratch = worker.paths.pop().unwrap_or_default();
+        scratch.clear(nmat);
+        let PathScratch {
+            hits,
+            buckets,
+            lanes,
+            behind,
+            radiance,
+        } = &mut scratch;
         // Step 1: closest hits; misses see the background. Hits are bucketed by material.
-        let (hits, buckets) = self.closest_hits(rays, out);
+        self.closest_hits(rays, out, hits, buckets);
         // Step 2: shade each material's hits in packets; collect rays that continue behind
         // partly transparent surfaces.
         let batch = RayBatch {
             rays,
             trees,
-            hits: &hits,
+            hits,
             depth,
         };
-        let mut behind = Behind::default();
         for (m, bucket) in buckets.iter().enumerate() {
             if !bucket.is_empty() {
-                self.shade_material(worker, &batch, m, bucket, &mut capture, out, &mut behind);
+                let shade = (&mut *worker, &mut capture, &mut *lanes, &mut *behind);
+                self.shade_material(shade, &batch, m, bucket, out);
             }
         }
         if capture.is_some() {
@@ -71,25 +83,27 @@ impl Renderer {
         }
         // Step 3: what lies behind transparent surfaces, blended by opacity.
         if !behind.rays.is_empty() {
-            let mut radiance = vec![Vec3::ZERO; behind.rays.len()];
-            self.shade_tree_rays(worker, &behind.rays, &behind.trees, depth, &mut radiance);
-            for (&(ri, opacity), l) in behind.blend.iter().zip(radiance) {
+            radiance.resize(behind.rays.len(), Vec3::ZERO);
+            self.shade_tree_rays(worker, &behind.rays, &behind.trees, depth, radiance);
+            for (&(ri, opacity), &l) in behind.blend.iter().zip(radiance.iter()) {
                 let c = out[ri as usize];
                 out[ri as usize] = c * opacity + l * (1.0 - opacity);
             }
         }
+        worker.paths.push(scratch);
     }
 
-    /// The closest hit of each ray, and the indices of the rays that hit each material; a ray
-    /// that hits nothing sees the background (written to `out`).
+    /// The closest hit of each ray into `hits`, and the indices of the rays that hit each
+    /// material into `buckets` (one per material, empty); a ray that hits nothing sees the
+    /// background (written to `out`).
     fn closest_hits(
         &self,
         rays: &[RayQuery],
         out: &mut [Vec3],
-    ) -> (Vec<Option<Hit>>, Vec<Vec<u32>>) {
+        hits: &mut Vec<Option<Hit>>,
+        buckets: &mut [Vec<u32>],
+    ) {
         let nmat = self.materials.len();
-        let mut hits: Vec<Option<Hit>> = Vec::with_capacity(rays.len());
-        let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); nmat];
         for (i, q) in rays.iter().enumerate() {
             let h = self
                 .geometry
@@ -103,7 +117,6 @@ impl Renderer {
             }
             hits.push(h);
         }
-        (hits, buckets)
     }
 
     /// The radiance of ray `q` that hits nothing: the background, in which the environment
@@ -119,17 +132,15 @@ impl Renderer {
 
     /// Shades the rays of `batch` listed in `bucket`, which hit material `m`, packet by packet
     /// (recording them when `capture` asks for `m`): their radiance into `out`, and the rays
-    /// that continue behind a partly transparent surface into `behind`.
-    #[allow(clippy::too_many_arguments)]
+    /// that continue behind a partly transparent surface into `behind`; `lanes` holds each
+    /// packet's lane information.
     fn shade_material(
         &self,
-        worker: &mut Worker,
+        (worker, capture, lanes, behind): Shading,
         batch: &RayBatch,
         m: usize,
         bucket: &[u32],
-        capture: &mut Option<Capture>,
         out: &mut [Vec3],
-        behind: &mut Behind,
     ) {
         let width = self.packet_width;
         // A recorded packet keeps the full width: the re-shader replays it at that width.
@@ -139,7 +150,6 @@ impl Renderer {
         let mut vm = worker.vms.pop().unwrap_or_default();
         vm.set_dynamic(self.dynamic);
         let mut variant_packet = None;
-        let mut lanes: Vec<LaneInfo> = Vec::with_capacity(width);
         for chunk in bucket.chunks(width) {
             if !recording && packet.width() != narrowest_width(chunk.len(), width) {
                 // The last, partly filled packet of the bucket.
@@ -152,7 +162,7 @@ impl Renderer {
             packet.set_len(chunk.len()).expect("chunk fits the packet");
             lanes.clear();
             for (lane, &ri) in chunk.iter().enumerate() {
-                self.fill_lane(&mut packet, mat, lane, batch, ri as usize, &mut lanes);
+                self.fill_lane(&mut packet, mat, lane, batch, ri as usize, lanes);
             }
             let outermost = !worker.in_vm;
             worker.in_vm = true;
@@ -165,7 +175,7 @@ impl Renderer {
                     worker,
                     material: m,
                     shading: mat,
-                    lanes: &mut lanes,
+                    lanes,
                     depth: batch.depth,
                     deeper: Renderer::shade_tree_rays,
                 };
@@ -259,6 +269,42 @@ impl Renderer {
             dddx: q.ray.dddx,
             dddy: q.ray.dddy,
         });
+    }
+}
+
+/// What shading one material's bucket works with: the worker, the recording (if any), the
+/// lane information of the packet and the rays continuing behind transparent surfaces.
+type Shading<'a> = (
+    &'a mut Worker,
+    &'a mut Option<Capture>,
+    &'a mut Vec<LaneInfo>,
+    &'a mut Behind,
+);
+
+/// The buffers of one level of the packet path (one call of `shade_tree_rays`), kept by the
+/// worker for the next call at any level.
+#[derive(Default)]
+pub(super) struct PathScratch {
+    hits: Vec<Option<Hit>>,
+    /// The rays that hit each material.
+    buckets: Vec<Vec<u32>>,
+    lanes: Vec<LaneInfo>,
+    behind: Behind,
+    /// The radiance of the rays behind transparent surfaces.
+    radiance: Vec<Vec3>,
+}
+
+impl PathScratch {
+    /// Empties every buffer (keeping their capacity), with one bucket per material.
+    fn clear(&mut self, materials: usize) {
+        self.hits.clear();
+        self.buckets.resize_with(materials, Vec::new);
+        self.buckets.iter_mut().for_each(Vec::clear);
+        self.lanes.clear();
+        self.behind.blend.clear();
+        self.behind.rays.clear();
+        self.behind.trees.clear();
+        self.radiance.clear();
     }
 }
 
