@@ -86,8 +86,8 @@ fn random_function(seed: u64) -> Function {
         let value: Vec<f32> = (0..ty.width())
             .map(|_| FLOATS[g.below(FLOATS.len())])
             .collect();
-        // Two parameters of one name get unique names (`p0`, `p0.1`).
-        f.param(&format!("p{}", i / 2), ty, &value);
+        // Two instances of one name get unique names (`p0`, `p0.1`).
+        f.param(&format!("p{}", i / 2), (i % 2) as u32, ty, &value);
     }
     let mut live: Vec<Value> = Vec::new();
     f.body = block(&mut g, &mut f, &mut live, 0);

@@ -229,16 +229,16 @@ impl Function {
         });
         FieldId(self.fields.len() as u32 - 1)
     }
-    /// A new parameter named `name` (made unique: `name.1`, `name.2`, … when taken) with the
-    /// material's value `value`.
-    pub fn param(&mut self, name: &str, ty: Type, value: &[f32]) -> ParamId {
-        let taken = |n: &str, f: &Function| f.params.iter().any(|p| p.name == n);
-        let mut unique = name.to_string();
-        let mut k = 1;
-        while taken(&unique, self) {
-            unique = format!("{name}.{k}");
-            k += 1;
-        }
+    /// A new parameter with the material's value `value`: instance `instance` (counting from
+    /// 0) of the shader parameter `name`, named `name` for the first and `name.K` for
+    /// instance K (as [`Function::params_named`] finds them). The caller counts the
+    /// instances, so that a material calling one shader many times does not search the
+    /// names taken at every call.
+    pub fn param(&mut self, name: &str, instance: u32, ty: Type, value: &[f32]) -> ParamId {
+        let unique = match instance {
+            0 => name.to_string(),
+            k => format!("{name}.{k}"),
+        };
         self.params.push(ParamDecl {
             name: unique,
             ty,

@@ -132,6 +132,9 @@ pub struct Lowerer<'a, 's> {
     light_loop_bound: u32,
     /// The size limit was hit (reported once).
     too_large: bool,
+    /// The run-time parameters made so far of each shader parameter name (the instance
+    /// number of the next one, see [`Function::param`]).
+    param_instances: HashMap<String, u32>,
     /// The product of the bounds (+1) of the loops being lowered.
     loop_iterations: u64,
     /// Where each string literal was first written (texture names resolve against the
@@ -163,6 +166,7 @@ impl<'a, 's> Lowerer<'a, 's> {
             reported: Default::default(),
             light_loop_bound: MAX_LIGHTS,
             too_large: false,
+            param_instances: HashMap::new(),
             loop_iterations: 1,
             string_spans: HashMap::new(),
             texture_files: None,
@@ -361,7 +365,9 @@ impl<'a, 's> Lowerer<'a, 's> {
                         0.0
                     };
                 }
-                let id = self.f.param(name, ty, &c);
+                let instance = self.param_instances.entry(name.to_string()).or_insert(0);
+                let id = self.f.param(name, *instance, ty, &c);
+                *instance += 1;
                 Binding::Val(self.emit(ty, Inst::Param(id)))
             }
             _ => b,
