@@ -130,11 +130,10 @@ pub enum Stmt {
     Expr(Expr),
 }
 
-/// Binary operators, loosest first in the grammar.
+/// Binary operators, loosest first in the grammar (the sequence `>>`, looser still, is
+/// [`ExprKind::Seq`]).
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum BinOp {
-    /// `>>` sequence of shaders
-    Seq,
     /// `||` / `or`
     Or,
     /// `&&` / `and`
@@ -167,7 +166,6 @@ impl BinOp {
     /// The operator as written.
     pub fn symbol(self) -> &'static str {
         match self {
-            BinOp::Seq => ">>",
             BinOp::Or => "||",
             BinOp::And => "&&",
             BinOp::Eq => "==",
@@ -231,6 +229,9 @@ pub enum ExprKind {
     Not(Box<Expr>),
     /// `a op b`
     Binary(BinOp, Box<Expr>, Box<Expr>),
+    /// `a >> b >> …`: two or more shaders run in order. Flat, not a chain of pairs: a
+    /// sequence's length is not nesting, and no walk of the tree recurses per element.
+    Seq(Vec<Expr>),
     /// `if cond then a [else b]`: a shader, or a value when both branches are values.
     If(Box<Expr>, Box<Expr>, Option<Box<Expr>>),
     /// `while cond [max N] do body`

@@ -141,9 +141,15 @@ impl E {
     fn bin(self, op: BinOp, rhs: E) -> E {
         mk(ExprKind::Binary(op, Box::new(self.0), Box::new(rhs.0)))
     }
-    /// `self >> next`: run this shader, then `next`.
+    /// `self >> next`: run this shader, then `next`. `a.then(b).then(c)` is one flat
+    /// sequence of three, as the parser makes of `a >> b >> c`.
     pub fn then(self, next: E) -> E {
-        self.bin(BinOp::Seq, next)
+        let mut parts = match self.0.kind {
+            ExprKind::Seq(parts) => parts,
+            _ => vec![self.0],
+        };
+        parts.push(next.0);
+        mk(ExprKind::Seq(parts))
     }
     /// `self.swizzle`, e.g. `.x` or `.rgb`.
     pub fn swizzle(self, s: &str) -> E {
@@ -491,6 +497,16 @@ pub fn write_expr(f: &mut dyn Write, e: &ast::Expr) -> fmt::Result {
             write_expr(f, a)?;
             write!(f, " {} ", op.symbol())?;
             write_expr(f, b)?;
+            f.write_str(")")
+        }
+        ExprKind::Seq(parts) => {
+            f.write_str("(")?;
+            for (i, part) in parts.iter().enumerate() {
+                if i > 0 {
+                    f.write_str(" >> ")?;
+                }
+                write_expr(f, part)?;
+            }
             f.write_str(")")
         }
         ExprKind::If(c, t, o) => {

@@ -491,18 +491,26 @@ impl Parser<'_> {
         r
     }
 
+    /// `a >> b >> …` as one flat [`ExprKind::Seq`]: every element is parsed at the same
+    /// depth, so a long sequence is accepted (its length is not nesting) while each element's
+    /// own nesting stays bounded.
     fn seq(&mut self) -> PResult<Expr> {
         let base = self.depth;
-        let mut lhs = self.or()?;
-        while self.eat_punct(">>") {
-            self.depth = self.depth.max(base);
-            self.enter()?;
-            let level = self.depth;
-            let rhs = self.or()?;
-            self.depth = level;
-            lhs = bin(BinOp::Seq, lhs, rhs);
+        let first = self.or()?;
+        if !self.is_punct(">>") {
+            return Ok(first);
         }
-        Ok(lhs)
+        let mut parts = vec![first];
+        while self.eat_punct(">>") {
+            self.depth = base;
+            parts.push(self.or()?);
+        }
+        self.depth = base;
+        let span = parts[0].span.to(parts[parts.len() - 1].span);
+        Ok(Expr {
+            kind: ExprKind::Seq(parts),
+            span,
+        })
     }
 
     fn or(&mut self) -> PResult<Expr> {

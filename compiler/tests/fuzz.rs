@@ -250,6 +250,59 @@ fn deep_nesting_is_an_error_not_a_crash() {
 }
 
 #[test]
+fn a_long_flat_sequence_is_not_nesting() {
+    // 250 shaders in a row nest no deeper than one: accepted, lowered and verified.
+    let chain = vec!["lambert()"; 250].join(" >> ");
+    let mut s = Session::new();
+    s.add_source("chain.pxl", &format!("material m = unshadowed({chain});"))
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
+    let f = s.lower("m", &[]).unwrap();
+    poxel_vm::verify(codegen(&f)).unwrap();
+    // 100 000 in a row: parsing, checking and lowering walk the sequence without recursing
+    // per element (a test thread has 2 MiB of stack). Lowering may refuse a program that
+    // large, with a diagnostic.
+    let chain = vec!["emission()"; 100_000].join(" >> ");
+    let mut s = Session::new();
+    s.add_source("long.pxl", &format!("material m = {chain};"))
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
+    if let Ok(f) = s.lower("m", &[]) {
+        poxel_vm::verify(codegen(&f)).unwrap();
+    }
+    let mut s = Session::new();
+    s.add_material_expr("m", &chain, poxel_compiler::ExprOrigin::Standalone)
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
+}
+
+#[test]
+fn sequences_nested_too_deep_are_refused_cleanly() {
+    // Each `(… >> …)` is a level of nesting: 20 000 of them are an error, not a crash.
+    let n = 20_000;
+    let deep = format!(
+        "material m = {}lambert(){};",
+        "(lambert() >> ".repeat(n),
+        ")".repeat(n)
+    );
+    let mut s = Session::new();
+    let d = s.add_source("deep.pxl", &deep).unwrap_err();
+    assert!(
+        d.render(false).contains("nesting too deep"),
+        "{}",
+        d.render(false)
+    );
+    // Just under the limit, the nested sequences lower.
+    let n = 60;
+    let deep = format!(
+        "material m = {}lambert(){};",
+        "(lambert() >> ".repeat(n),
+        ")".repeat(n)
+    );
+    let mut s = Session::new();
+    s.add_source("deep.pxl", &deep)
+        .unwrap_or_else(|d| panic!("{}", d.render(false)));
+    poxel_vm::verify(codegen(&s.lower("m", &[]).unwrap())).unwrap();
+}
+
+#[test]
 fn huge_literals_and_truncations() {
     compile_everything(b"shader s() { C = color(1e39); }");
     compile_everything(b"shader s() { C = color(99999999999999999999999999999); }");

@@ -301,9 +301,10 @@ impl<'a, 's> Lowerer<'a, 's> {
             },
             ExprKind::Binary(op, a, b) => self.binary(*op, a, b, env),
             ExprKind::If(c, t, o) => self.value_if(e, c, t, o.as_deref(), env),
-            ExprKind::While { .. } | ExprKind::EachLight(_) | ExprKind::SampleLights { .. } => {
-                Lowered::Error
-            }
+            ExprKind::Seq(_)
+            | ExprKind::While { .. }
+            | ExprKind::EachLight(_)
+            | ExprKind::SampleLights { .. } => Lowered::Error,
         }
     }
 
@@ -497,7 +498,6 @@ impl<'a, 's> Lowerer<'a, 's> {
 
     fn binary(&mut self, op: BinOp, a: &'a Expr, b: &'a Expr, env: &Env<'a>) -> Lowered<'a> {
         match op {
-            BinOp::Seq => unreachable!("sequences are shaders"),
             BinOp::And | BinOp::Or => {
                 let x = self.value_of(a, env, Type::Bool);
                 let y = self.value_of(b, env, Type::Bool);

@@ -656,7 +656,7 @@ impl<'a, 's> Lowerer<'a, 's> {
     /// True if `e` denotes a shader (decided by its form and the names it uses).
     fn is_shader_expr(&self, e: &Expr, env: &Env<'a>) -> bool {
         match &e.kind {
-            ExprKind::Binary(BinOp::Seq, ..)
+            ExprKind::Seq(_)
             | ExprKind::While { .. }
             | ExprKind::EachLight(_)
             | ExprKind::SampleLights { .. } => true,
@@ -683,9 +683,10 @@ impl<'a, 's> Lowerer<'a, 's> {
     /// Runs a shader expression (already known to be one).
     fn run_shader_expr(&mut self, e: &'a Expr, env: &Env<'a>) {
         match &e.kind {
-            ExprKind::Binary(BinOp::Seq, a, b) => {
-                self.run_expr(a, env);
-                self.run_expr(b, env);
+            ExprKind::Seq(parts) => {
+                for part in parts {
+                    self.run_expr(part, env);
+                }
             }
             ExprKind::If(c, t, o) => {
                 let Some(cond) = self.value_of(c, env, Type::Bool) else {
@@ -1242,6 +1243,7 @@ fn count_shaders(e: &Expr) -> usize {
     match &e.kind {
         ExprKind::Call { .. } | ExprKind::Name(_) => 1,
         ExprKind::Binary(_, a, b) => count_shaders(a) + count_shaders(b),
+        ExprKind::Seq(parts) => parts.iter().map(count_shaders).sum(),
         ExprKind::If(_, t, o) => count_shaders(t) + o.as_ref().map_or(0, |o| count_shaders(o)),
         ExprKind::While { body, .. }
         | ExprKind::EachLight(body)
@@ -1297,6 +1299,11 @@ pub fn shader_refs<'e>(e: &'e Expr, out: &mut Vec<(&'e str, Span)>) {
         ExprKind::Binary(_, a, b) => {
             shader_refs(a, out);
             shader_refs(b, out);
+        }
+        ExprKind::Seq(parts) => {
+            for part in parts {
+                shader_refs(part, out);
+            }
         }
         ExprKind::If(c, t, o) => {
             shader_refs(c, out);
