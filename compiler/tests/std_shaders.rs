@@ -544,6 +544,60 @@ fn mtl_illum_models() {
     }
 }
 
+/// `open_pbr_surface` with a coat or base index at or below 0, near 0 or huge (MaterialX
+/// allows [0, ∞)): every field it writes is finite, with and without transmission, with a
+/// smooth (traced) and a rough coat, at normal incidence (n·v exactly 1) and at an angle. A
+/// coat index of 0 made the darkening's `K = 1 − (1 − F0)/coat_ior²` 0/0, -1 made F0 divide
+/// by zero, and at normal incidence the exact Fresnel of an index below about 1.7e-4 (the
+/// coat's, or the base's modulated index for a `specular_ior` of 0) was 0/0.
+#[test]
+fn open_pbr_indices_out_of_range_give_finite_samples() {
+    let extremes = [
+        0.0f32, -0.0, -1.0, -1.6, 1e-7, -1e-7, 1e-30, 1e-4, 0.5, 1.0, 1e7, 3e38,
+    ];
+    // (coat_weight, coat_ior, specular_ior)
+    let coats = extremes.map(|ior| (1.0, ior, 1.5));
+    let bases = extremes.map(|ior| (0.0, 1.6, ior));
+    let both = [(1.0, 0.0, 0.0), (0.5, 1e-7, 1e-7), (1.0, 3e38, 0.0)];
+    let oblique = f(norm([1.0, 1.0, 0.0]));
+    for (coat_weight, coat_ior, specular_ior) in coats.into_iter().chain(bases).chain(both) {
+        for transmission in [0.0f32, 1.0] {
+            for roughness in [0.0f32, 0.5] {
+                for i in [N_UP, oblique] {
+                    let params = [
+                        ("coat_weight", coat_weight),
+                        ("coat_ior", coat_ior),
+                        ("specular_ior", specular_ior),
+                        ("coat_roughness", roughness),
+                        ("transmission_weight", transmission),
+                    ]
+                    .map(|(name, v)| (name.to_string(), Value::Float(v)));
+                    let r = run_with(
+                        "material m = open_pbr_surface();",
+                        "m",
+                        &params,
+                        &[("N", &N_UP), ("Ng", &N_UP), ("I", &i)],
+                        &mut lit_host(),
+                    );
+                    // Densities are +∞ for point lights by definition.
+                    let written = (r.program.program().fields.iter())
+                        .filter(|s| s.written && !["Lpdf", "ray_pdf"].contains(&s.name.as_str()));
+                    for slot in written {
+                        let v = r.packet.get(slot, 0);
+                        assert!(
+                            v.iter().all(|x| x.is_finite()),
+                            "coat {coat_weight} of index {coat_ior:e}, specular_ior \
+                             {specular_ior:e}, transmission {transmission}, coat roughness \
+                             {roughness}, I {i:?}: {} = {v:?}",
+                            slot.name
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn overrides_replace_top_level_parameters() {
     let r = run_with(
