@@ -3,10 +3,15 @@
 //! printed back in canonical form.
 //!
 //! Both read the file as untrusted input: a regular file of at most [`MAX_PROGRAM_TEXT`]
-//! bytes, UTF-8. Syntax errors and rejections name the file and line; exit status 2.
+//! bytes, UTF-8, with at least one line that is not blank or a comment (an empty file is not
+//! a program, though it parses as one that does nothing). Syntax errors and rejections name
+//! the file and line; exit status 2.
+//! What they print of the file (its name, text quoted in a message) has its control
+//! characters escaped as the listing escapes them in names, so no escape sequence from the
+//! file reaches the terminal.
 
 use crate::console::{eprint_line, Console};
-use poxel_vm::text::{parse_program_with_lines, ParsedProgram};
+use poxel_vm::text::{escape_controls, parse_program_with_lines, ParsedProgram, VERSION};
 use poxel_vm::{verify, VerifiedProgram, VerifyError};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -41,6 +46,16 @@ pub enum ProgramFileError {
         path: PathBuf,
         /// Why.
         message: String,
+    },
+    /// The text has no line that is not blank or a comment.
+    #[error(
+        "{}: no program: the file is empty or holds only comments (program text starts with \
+         the header `.poxel {VERSION}`)",
+        path.display()
+    )]
+    Empty {
+        /// The file.
+        path: PathBuf,
     },
     /// A syntax error in the text.
     #[error("{}:{}: {}", path.display(), error.line, error.message)]
@@ -79,9 +94,23 @@ fn read_text(path: &Path) -> Result<String, ProgramFileError> {
     })
 }
 
+/// True if a line is not blank or a comment. The parser takes an empty text as the program
+/// that does nothing, which the verifier accepts; an empty file given to check is a mistake
+/// (a truncated or never written file), not that program.
+fn has_content(text: &str) -> bool {
+    text.lines()
+        .map(str::trim)
+        .any(|line| !line.is_empty() && !line.starts_with(';'))
+}
+
 /// Parses the program text of `path`.
 pub fn parse_file(path: &Path) -> Result<ParsedProgram, ProgramFileError> {
     let text = read_text(path)?;
+    if !has_content(&text) {
+        return Err(ProgramFileError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
     parse_program_with_lines(&text).map_err(|error| ProgramFileError::Syntax {
         path: path.to_path_buf(),
         error,
@@ -150,7 +179,7 @@ pub fn summary_json(path: &Path, verdict: &Result<VerifiedProgram, ProgramFileEr
             let (line, op) = match e {
                 ProgramFileError::Syntax { error, .. } => (Some(error.line), None),
                 ProgramFileError::Rejected { line, error, .. } => (*line, error.op),
-                ProgramFileError::Read { .. } => (None, None),
+                ProgramFileError::Read { .. } | ProgramFileError::Empty { .. } => (None, None),
             };
             serde_json::json!({
                 "file": path.display().to_string(),
@@ -173,11 +202,17 @@ pub fn run_verify(args: VerifyArgs) -> ExitCode {
         Err(_) => ExitCode::from(2),
     };
     match (&verdict, args.json) {
+        // JSON strings escape control characters themselves.
         (_, true) => console.line(summary_json(&args.file, &verdict)),
-        (Ok(v), false) => console.line(summary(&args.file, v)),
-        (Err(e), false) => eprint_line(format_args!("error: {e}")),
+        (Ok(v), false) => console.line(escape_controls(&summary(&args.file, v))),
+        (Err(e), false) => print_error("error", e),
     }
     console.exit(code)
+}
+
+/// Prints `e` on stderr after `label`, its control characters escaped.
+fn print_error(label: &str, e: &ProgramFileError) {
+    eprint_line(format_args!("{label}: {}", escape_controls(&e.to_string())));
 }
 
 /// Runs `poxel disasm`: the canonical listing (every program that parses prints, verified or
@@ -187,7 +222,7 @@ pub fn run_disasm(args: DisasmArgs) -> ExitCode {
     let parsed = match parse_file(&args.file) {
         Ok(p) => p,
         Err(e) => {
-            eprint_line(format_args!("error: {e}"));
+            print_error("error", &e);
             return console.exit(ExitCode::from(2));
         }
     };
@@ -198,7 +233,7 @@ pub fn run_disasm(args: DisasmArgs) -> ExitCode {
             line: error.op.and_then(|op| parsed.line_of(op)),
             error,
         };
-        eprint_line(format_args!("warning: {rejected}"));
+        print_error("warning", &rejected);
     }
     console.exit(ExitCode::SUCCESS)
 }

@@ -150,3 +150,64 @@ fn a_full_stdout_is_a_failure_and_a_closed_pipe_is_not() {
     let out = child.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
 }
+
+#[test]
+fn an_empty_file_is_not_a_program() {
+    let tmp = scratch();
+    let dir = tmp.path();
+    for (name, content) in [("empty.txt", ""), ("blank.txt", "\n  \n; only a comment\n")] {
+        std::fs::write(dir.join(name), content).unwrap();
+        for cmd in ["verify", "disasm"] {
+            let out = poxel_in(dir, &[cmd, name]);
+            assert_eq!(out.status.code(), Some(2), "{cmd} {name}");
+            let msg = text(&out.stderr);
+            assert!(
+                msg.contains(&format!("{name}: no program: the file is empty")),
+                "{cmd} {name}: {msg}"
+            );
+            assert!(out.stdout.is_empty(), "{cmd} {name}");
+        }
+    }
+    // The header stays optional, as the text format has it.
+    std::fs::write(
+        dir.join("headless.txt"),
+        "; a program\n.regs 2\n.const r0 0.5\nadd.1 r1, r0, r0.x\n",
+    )
+    .unwrap();
+    let out = poxel_in(dir, &["verify", "headless.txt"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+}
+
+#[test]
+fn control_bytes_from_the_file_are_escaped_not_sent_to_the_terminal() {
+    let tmp = scratch();
+    let dir = tmp.path();
+    // An unknown directive, an unknown op, and a file name, each with an escape sequence.
+    let cases = [
+        ("directive.txt", ".poxel 1\n.\u{1b}[31mevil\n"),
+        ("op.txt", ".poxel 1\n.regs 2\n\u{1b}[5m\u{7}blink r1\n"),
+        ("name\u{1b}[2J.txt", ".poxel 1\n.regs 2\n.bogus\n"),
+    ];
+    for (name, content) in cases {
+        std::fs::write(dir.join(name), content).unwrap();
+        for cmd in ["verify", "disasm"] {
+            let out = poxel_in(dir, &[cmd, name]);
+            assert_eq!(out.status.code(), Some(2), "{cmd} {name}");
+            let msg = text(&out.stderr);
+            assert!(
+                !msg.contains('\u{1b}') && !msg.contains('\u{7}'),
+                "{cmd}: {msg:?}"
+            );
+            assert!(msg.contains("\\u{1b}"), "{cmd}: {msg:?}");
+        }
+    }
+    // A verdict naming such a file, and a rejection in a listing.
+    let good = compiled(dir);
+    let odd = dir.join("ok\u{1b}[31m.txt");
+    std::fs::copy(&good, &odd).unwrap();
+    let out = poxel_in(dir, &["verify", odd.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let verdict = text(&out.stdout);
+    assert!(verdict.contains("ok\\u{1b}[31m.txt: ok: "), "{verdict:?}");
+    assert!(!verdict.contains('\u{1b}'), "{verdict:?}");
+}

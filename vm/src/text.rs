@@ -191,14 +191,44 @@ fn write_quoted(s: &str, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match c {
             '"' => f.write_str("\\\"")?,
             '\\' => f.write_str("\\\\")?,
-            '\n' => f.write_str("\\n")?,
-            '\r' => f.write_str("\\r")?,
-            '\t' => f.write_str("\\t")?,
-            c if c.is_control() => write!(f, "\\u{{{:x}}}", c as u32)?,
-            c => f.write_char(c)?,
+            c => write_escaped_control(c, f)?,
         }
     }
     f.write_char('"')
+}
+
+/// Writes `c`, or for a control character its escape in a quoted string (`\n`, `\r`, `\t`,
+/// `\u{1b}`).
+fn write_escaped_control<W: fmt::Write + ?Sized>(c: char, f: &mut W) -> fmt::Result {
+    match c {
+        '\n' => f.write_str("\\n"),
+        '\r' => f.write_str("\\r"),
+        '\t' => f.write_str("\\t"),
+        c if c.is_control() => write!(f, "\\u{{{:x}}}", c as u32),
+        c => f.write_char(c),
+    }
+}
+
+/// `text` with every control character written as a quoted string of the text format
+/// writes it (`\n`, `\r`, `\t`, `\u{1b}`), every other character as it is: safe to show on
+/// a terminal, which would act on an escape sequence echoed from an untrusted file (in a
+/// message quoting its text or naming it).
+///
+/// ```
+/// use poxel_vm::text::escape_controls;
+/// assert_eq!(escape_controls("op `\u{1b}[31mx`"), "op `\\u{1b}[31mx`");
+/// assert_eq!(escape_controls("plain \"text\""), "plain \"text\"");
+/// ```
+pub fn escape_controls(text: &str) -> std::borrow::Cow<'_, str> {
+    if !text.chars().any(char::is_control) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut escaped = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        // Writing to a String cannot fail.
+        let _ = write_escaped_control(c, &mut escaped);
+    }
+    std::borrow::Cow::Owned(escaped)
 }
 
 impl FromStr for Program {
