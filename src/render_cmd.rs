@@ -7,7 +7,7 @@ use poxel_renderer::lights::LightSampling;
 use poxel_renderer::prepare::{CompileOptions, Compiled, Specialize};
 use poxel_renderer::reshade::{self, Frame, FrameKind, FrameSink, Method};
 use poxel_renderer::{scene, RenderOptions, SceneError};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::str::FromStr;
 use std::time::Instant;
@@ -120,14 +120,24 @@ fn parse_vary(s: &str) -> Result<Vary, String> {
     })
 }
 
-/// `out.png` → `out_K.png`.
-fn frame_path(output: &std::path::Path, k: usize) -> PathBuf {
-    let stem = output.file_stem().unwrap_or_default().to_string_lossy();
-    let name = match output.extension() {
-        Some(ext) => format!("{stem}_{k}.{}", ext.to_string_lossy()),
-        None => format!("{stem}_{k}"),
-    };
+/// `out.png` → `out_K.png`. Built from the name's own bytes, which need not be UTF-8.
+fn frame_path(output: &Path, k: usize) -> PathBuf {
+    let mut name = output.file_stem().unwrap_or_default().to_os_string();
+    name.push(format!("_{k}"));
+    if let Some(ext) = output.extension() {
+        name.push(".");
+        name.push(ext);
+    }
     output.with_file_name(name)
+}
+
+/// The output of a render without `-o`: `SCENE-NAME.png` in the working directory, named by
+/// the scene file's own bytes (a lossy UTF-8 name would differ from the scene's, and two
+/// scenes whose names differ in bytes that are not UTF-8 would share it).
+fn default_output(scene: &Path) -> PathBuf {
+    let mut name = scene.file_stem().unwrap_or_default().to_os_string();
+    name.push(".png");
+    PathBuf::from(name)
 }
 
 fn value_text(v: &poxel_compiler::Value) -> String {
@@ -368,10 +378,10 @@ pub fn run(args: RenderArgs) -> ExitCode {
 }
 
 fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
-    let output = args.output.clone().unwrap_or_else(|| {
-        let stem = args.scene.file_stem().unwrap_or_default().to_string_lossy();
-        PathBuf::from(format!("{stem}.png"))
-    });
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| default_output(&args.scene));
     if let Some(0) = args.spp {
         return Err(SceneError::invalid(
             &args.scene,
@@ -474,9 +484,10 @@ mod tests {
         assert!(parse_vary(".ns=1,2").is_err());
         assert!(parse_vary("glossy.ns=1,abc").is_err());
         assert_eq!(
-            frame_path(std::path::Path::new("out/a.png"), 3),
+            frame_path(Path::new("out/a.png"), 3),
             PathBuf::from("out/a_3.png")
         );
+        assert_eq!(frame_path(Path::new("a"), 0), PathBuf::from("a_0"));
     }
 
     #[test]

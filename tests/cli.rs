@@ -158,6 +158,31 @@ fn vary_writes_every_frame_and_checks_every_frame_path_first() {
     assert_eq!(std::fs::read(d.join("tex_1.png")).unwrap(), texture);
 }
 
+#[cfg(unix)]
+#[test]
+fn output_names_keep_the_bytes_of_names_that_are_not_utf8() {
+    use std::ffi::OsStr;
+    use std::os::unix::ffi::OsStrExt;
+    let dir = scratch();
+    let d = dir.path();
+    let name = |bytes: &[u8]| d.join(OsStr::from_bytes(bytes));
+    // Two scenes whose names differ only in bytes that are not UTF-8, rendered without -o:
+    // each output is named after its own scene, neither is the other's.
+    for scene in [&b"\xff.toml"[..], b"\xfe.toml"] {
+        std::fs::copy(d.join("scene.toml"), name(scene)).unwrap();
+        let o = run(poxel(d).arg("render").arg(OsStr::from_bytes(scene)));
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert!(name(b"\xff.png").is_file() && name(b"\xfe.png").is_file());
+    assert!(!name("\u{fffd}.png".as_bytes()).exists());
+    // --vary frames of such an output.
+    let o = run(poxel(d)
+        .args(["render", "scene.toml", "--vary", "c.a=0.1,0.9", "-o"])
+        .arg(OsStr::from_bytes(b"\xff.png")));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(name(b"\xff_0.png").is_file() && name(b"\xff_1.png").is_file());
+}
+
 #[test]
 fn bands_merge_in_shell_glob_order_into_the_single_render() {
     let dir = scratch();

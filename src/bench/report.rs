@@ -66,10 +66,11 @@ fn report(args: &ReportArgs) -> Result<(), String> {
         machine()
     );
     for scene in &scenes {
-        let stem = scene
-            .file_stem()
-            .map_or("scene".into(), |s| s.to_string_lossy().to_string());
-        let out = args.out.join(&stem);
+        // The directory is named by the file's own bytes (two names that differ only in
+        // bytes that are not UTF-8 get two directories); the page shows the name lossily.
+        let file_stem = scene.file_stem().unwrap_or("scene".as_ref());
+        let stem = file_stem.to_string_lossy().into_owned();
+        let out = args.out.join(file_stem);
         let bench_args = BenchArgs {
             scene: scene.clone(),
             levels: ["0", "1", "2", "3"].map(String::from).to_vec(),
