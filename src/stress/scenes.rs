@@ -136,11 +136,20 @@ const NAN_SHADER: &str = "shader nan_source() { C = color(sqrt(-1.0 - kd.x)); }\
 
 /// Renders every stress scene, adding to `report`.
 pub fn run(report: &mut Report) -> Result<(), String> {
-    let dir = std::env::temp_dir().join(format!("poxel-stress-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let result = run_in(&dir, report);
-    let _ = std::fs::remove_dir_all(&dir);
-    result
+    // The scene files go into a new directory of a random name that only this user can
+    // enter (0700), removed when dropped: a name in the shared temporary directory that
+    // another user can guess could be a directory or symbolic links planted there first,
+    // and the scene files would be written through them.
+    let dir = tempfile::Builder::new()
+        .prefix("poxel-stress-")
+        .tempdir()
+        .map_err(|e| {
+            format!(
+                "cannot create a scratch directory in {}: {e}",
+                std::env::temp_dir().display()
+            )
+        })?;
+    run_in(dir.path(), report)
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> Result<std::path::PathBuf, String> {
@@ -209,4 +218,32 @@ fn render(path: &Path) -> Result<(u64, u64), String> {
         .filter(|p| p.iter().any(|c| !c.is_finite()))
         .count() as u64;
     Ok((pixels, stats.nonfinite))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scenes used to go to `poxel-stress-<pid>` in the temporary directory, taken as it
+    /// was if it existed, and written with `fs::write`, which follows symbolic links: another
+    /// user could plant the directory with `nan.pxl` linking to a victim file, which then held
+    /// shader text. A directory planted at that name must not be written through.
+    #[cfg(unix)]
+    #[test]
+    fn a_directory_planted_at_the_guessable_name_is_not_written_through() {
+        let planted = std::env::temp_dir().join(format!("poxel-stress-{}", std::process::id()));
+        std::fs::create_dir_all(&planted).unwrap();
+        let victim = tempfile::NamedTempFile::new().unwrap();
+        std::fs::write(victim.path(), "precious").unwrap();
+        let link = planted.join("nan.pxl");
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink(victim.path(), &link).unwrap();
+        let mut report = Report::default();
+        let result = run(&mut report);
+        let victim_text = std::fs::read_to_string(victim.path()).unwrap();
+        let _ = std::fs::remove_dir_all(&planted);
+        result.unwrap();
+        assert_eq!(victim_text, "precious");
+        assert_eq!(report.scenes, SCALES.len() as u64 + 1);
+    }
 }
