@@ -146,15 +146,60 @@ pub fn run(args: StressArgs) -> ExitCode {
     })
 }
 
+/// Cases compiled in one compiler session before it starts again from the standard
+/// library. Every case adds its source (about 4 KB) to the session, which keeps what it is
+/// given: without a reset, memory grows with the number of cases (100 MB at 24 000).
+pub const CASES_PER_SESSION: u32 = 256;
+
+/// The compiler sessions the cases are compiled in: the standard library and the sources of
+/// at most [`CASES_PER_SESSION`] cases, so memory stays flat over any number of cases.
+struct CaseSessions {
+    /// The standard library alone, copied for each new session (cheaper than loading it).
+    library: Session,
+    current: Session,
+    /// Cases compiled in `current`.
+    cases: u32,
+}
+
+impl CaseSessions {
+    fn new() -> CaseSessions {
+        let library = Session::new();
+        CaseSessions {
+            current: library.clone(),
+            library,
+            cases: 0,
+        }
+    }
+
+    /// The session for the next case: the current one, or a new one once the current one
+    /// holds [`CASES_PER_SESSION`] cases. A case is self-contained (its own material, std
+    /// shaders only), so which session compiles it does not change its result.
+    fn next_case(&mut self) -> &mut Session {
+        if self.cases == CASES_PER_SESSION {
+            self.current = self.library.clone();
+            self.cases = 0;
+        }
+        self.cases += 1;
+        &mut self.current
+    }
+}
+
 /// Runs the whole stress test.
 pub fn stress(seed: u64, cases: u32, with_scenes: bool) -> Result<Report, String> {
     let mut report = Report::default();
     let mut rng = Rng::new(seed);
-    let mut session = Session::new();
+    let mut sessions = CaseSessions::new();
     for case in 0..cases {
         let graph = graphs::random_graph(&mut rng);
         let class = Class::ALL[case as usize % Class::ALL.len()];
-        run_case(&mut session, case, &graph, class, &mut rng, &mut report)?;
+        run_case(
+            sessions.next_case(),
+            case,
+            &graph,
+            class,
+            &mut rng,
+            &mut report,
+        )?;
     }
     if with_scenes {
         scenes::run(&mut report)?;
@@ -294,6 +339,31 @@ mod tests {
         let b = stress(7, 40, false).unwrap();
         assert_eq!(a, b);
         assert_eq!(a.cases, 40);
+    }
+
+    #[test]
+    fn the_session_holds_at_most_one_batch_of_cases() {
+        let mut sessions = CaseSessions::new();
+        let mut rng = Rng::new(9);
+        let mut report = Report::default();
+        let mut most = 0;
+        for case in 0..2 * CASES_PER_SESSION + 3 {
+            let graph = graphs::random_graph(&mut rng);
+            let session = sessions.next_case();
+            run_case(
+                session,
+                case,
+                &graph,
+                Class::Ordinary,
+                &mut rng,
+                &mut report,
+            )
+            .unwrap();
+            most = most.max(session.user_files().count());
+        }
+        assert_eq!(most, CASES_PER_SESSION as usize);
+        assert_eq!(sessions.current.user_files().count(), 3);
+        assert_eq!(report.cases, 2 * CASES_PER_SESSION as u64 + 3);
     }
 
     /// Found by `poxel stress`: the exact Fresnel term was 0/0 at grazing incidence on a
