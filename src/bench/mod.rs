@@ -3,16 +3,18 @@
 //! SVG plot with the Pareto front, and a table on stdout.
 
 pub mod metrics;
+pub mod outputs;
 pub mod plot;
 pub mod report;
 pub mod strategy;
 
 use crate::console::{eprint_line, Console};
 use metrics::{compare, pareto_front, ErrorMetrics};
-use plot::{write_time_error_plot, PlotPoint};
+use outputs::BenchOutputs;
+use plot::{time_error_svg, PlotPoint};
 use poxel_optimizer::Level;
 use poxel_renderer::prepare::Prepared;
-use poxel_renderer::{film, scene, RenderOptions, SceneError};
+use poxel_renderer::{scene, RenderOptions, SceneError};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -109,9 +111,9 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     if args.spp.contains(&0) || args.reference_spp == 0 {
         return Err("samples per pixel must be at least 1".into());
     }
+    // The outputs are checked before any work, as `render` checks its output.
+    let outputs = BenchOutputs::prepare(&args.out)?;
     let scene = scene::load(&args.scene).map_err(|e| e.to_string())?;
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     let options = |spp| RenderOptions {
         size: args.size,
         spp: Some(spp),
@@ -180,7 +182,7 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     for i in pareto_front(&points) {
         runs[i].pareto = true;
     }
-    write_outputs(&args.out, &args.scene, &runs)?;
+    write_outputs(&outputs, &args.scene, &runs)?;
     Ok(runs)
 }
 
@@ -250,14 +252,10 @@ fn table(runs: &[Run]) -> String {
     s
 }
 
-fn write_outputs(dir: &Path, scene: &Path, runs: &[Run]) -> Result<(), String> {
-    let io = |p: &Path, e: SceneError| format!("{}: {e}", p.display());
-    let csv_path = dir.join("runs.csv");
-    film::write_atomically(&csv_path, csv(runs).as_bytes()).map_err(|e| io(&csv_path, e))?;
-    let json_path = dir.join("runs.json");
+fn write_outputs(outputs: &BenchOutputs, scene: &Path, runs: &[Run]) -> Result<(), String> {
+    outputs.write(outputs::CSV, csv(runs).as_bytes())?;
     let json = serde_json::json!({ "scene": scene.display().to_string(), "runs": runs });
-    film::write_atomically(&json_path, json.to_string().as_bytes())
-        .map_err(|e| io(&json_path, e))?;
+    outputs.write(outputs::JSON, json.to_string().as_bytes())?;
     let points: Vec<PlotPoint> = runs
         .iter()
         .map(|r| PlotPoint {
@@ -273,7 +271,7 @@ fn write_outputs(dir: &Path, scene: &Path, runs: &[Run]) -> Result<(), String> {
             .file_stem()
             .map_or("scene".into(), |s| s.to_string_lossy())
     );
-    write_time_error_plot(&dir.join("time_error.svg"), &title, &points)
+    outputs.write(outputs::PLOT, time_error_svg(&title, &points)?.as_bytes())
 }
 
 #[cfg(test)]

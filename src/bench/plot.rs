@@ -2,7 +2,6 @@
 //! the Pareto front joined by a line.
 
 use plotters::prelude::*;
-use std::path::Path;
 
 /// One point of the plot.
 pub struct PlotPoint {
@@ -23,8 +22,9 @@ const LEVEL_COLOURS: [RGBColor; 4] = [
     RGBColor(0xd6, 0x27, 0x28),
 ];
 
-/// Writes the plot to `path` (SVG), log–log, with a title.
-pub fn write_time_error_plot(path: &Path, title: &str, points: &[PlotPoint]) -> Result<(), String> {
+/// The plot as SVG text, log–log, with a title. Drawn in memory: the caller writes it as
+/// the other outputs are written (atomically, never through a link or into a FIFO).
+pub fn time_error_svg(title: &str, points: &[PlotPoint]) -> Result<String, String> {
     let finite: Vec<&PlotPoint> = points
         .iter()
         .filter(|p| p.seconds > 0.0 && p.error > 0.0 && p.error.is_finite())
@@ -40,59 +40,62 @@ pub fn write_time_error_plot(path: &Path, title: &str, points: &[PlotPoint]) -> 
     if finite.is_empty() {
         (t0, t1, e0, e1) = (1e-3, 1.0, 1e-3, 1.0);
     }
-    let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
-    let err = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(
-            (t0 / 1.5..t1 * 1.5).log_scale(),
-            (e0 / 1.5..e1 * 1.5).log_scale(),
-        )
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc("seconds (wall clock)")
-        .y_desc("RMSE against the reference")
-        .draw()
-        .map_err(|e| err(&e))?;
-    let mut front: Vec<(f64, f64)> = finite
-        .iter()
-        .filter(|p| p.on_front)
-        .map(|p| (p.seconds, p.error))
-        .collect();
-    front.sort_by(|a, b| a.0.total_cmp(&b.0));
-    chart
-        .draw_series(LineSeries::new(front, BLACK.stroke_width(1)))
-        .map_err(|e| err(&e))?
-        .label("Pareto front")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK));
-    for level in 0..4u8 {
-        let colour = LEVEL_COLOURS[level as usize];
-        let pts: Vec<&&PlotPoint> = finite.iter().filter(|p| p.level == level).collect();
-        if pts.is_empty() {
-            continue;
+    let mut svg = String::new();
+    let err = |e: &dyn std::fmt::Display| format!("the time-against-error plot: {e}");
+    {
+        let root = SVGBackend::with_string(&mut svg, (720, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(
+                (t0 / 1.5..t1 * 1.5).log_scale(),
+                (e0 / 1.5..e1 * 1.5).log_scale(),
+            )
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("seconds (wall clock)")
+            .y_desc("RMSE against the reference")
+            .draw()
+            .map_err(|e| err(&e))?;
+        let mut front: Vec<(f64, f64)> = finite
+            .iter()
+            .filter(|p| p.on_front)
+            .map(|p| (p.seconds, p.error))
+            .collect();
+        front.sort_by(|a, b| a.0.total_cmp(&b.0));
+        chart
+            .draw_series(LineSeries::new(front, BLACK.stroke_width(1)))
+            .map_err(|e| err(&e))?
+            .label("Pareto front")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK));
+        for level in 0..4u8 {
+            let colour = LEVEL_COLOURS[level as usize];
+            let pts: Vec<&&PlotPoint> = finite.iter().filter(|p| p.level == level).collect();
+            if pts.is_empty() {
+                continue;
+            }
+            chart
+                .draw_series(pts.iter().map(|p| {
+                    let size = if p.on_front { 6 } else { 4 };
+                    Circle::new((p.seconds, p.error), size, colour.filled())
+                }))
+                .map_err(|e| err(&e))?
+                .label(format!("-O{level}"))
+                .legend(move |(x, y)| Circle::new((x + 8, y), 4, colour.filled()));
         }
         chart
-            .draw_series(pts.iter().map(|p| {
-                let size = if p.on_front { 6 } else { 4 };
-                Circle::new((p.seconds, p.error), size, colour.filled())
-            }))
-            .map_err(|e| err(&e))?
-            .label(format!("-O{level}"))
-            .legend(move |(x, y)| Circle::new((x + 8, y), 4, colour.filled()));
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    Ok(svg)
 }
 
 #[cfg(test)]
@@ -100,10 +103,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn writes_an_svg_with_every_point() {
-        let dir = std::env::temp_dir().join(format!("poxel-plot-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("plot.svg");
+    fn draws_an_svg_with_every_point() {
         let points = [
             PlotPoint {
                 seconds: 0.1,
@@ -124,14 +124,13 @@ mod tests {
                 on_front: false,
             },
         ];
-        write_time_error_plot(&path, "test", &points).unwrap();
-        let svg = std::fs::read_to_string(&path).unwrap();
+        let svg = time_error_svg("test", &points).unwrap();
         assert!(svg.starts_with("<svg"));
+        assert!(svg.trim_end().ends_with("</svg>"));
         assert_eq!(
             svg.matches("<circle").count(),
             3 + 3,
             "three points and three legend marks"
         );
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,0 +1,129 @@
+//! `poxel bench` as a user calls it: its outputs written like `render`'s (checked before any
+//! work, atomically, never through a link or into a FIFO).
+
+mod common;
+
+use common::{mkfifo, poxel, stderr};
+use std::path::Path;
+use std::process::{Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// A scratch directory with `scene.toml`: one quad, 8×8 pixels.
+fn scratch() -> tempfile::TempDir {
+    let dir = common::scratch();
+    std::fs::write(
+        dir.path().join("scene.toml"),
+        "[render]\nsize = [8, 8]\nspp = 1\n\
+         [camera]\nposition = [0.0, 0.0, -3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 60.0\n\
+         [materials.c]\nshader = \"checker(scale: 4.0) >> constant()\"\n\
+         [[objects]]\ntype = \"quad\"\ncorner = [-2.0, -2.0, 0.0]\nedge_u = [4.0, 0.0, 0.0]\n\
+         edge_v = [0.0, 4.0, 0.0]\nmaterial = \"c\"\n",
+    )
+    .unwrap();
+    dir
+}
+
+/// `poxel bench scene.toml` in `dir` with a small, quick configuration (-O0, 1 spp, a
+/// reference of 1 spp, unless `args` says otherwise) and `args`, killed
+/// (and the test failed) if it has not finished within a minute: a command that blocks on a
+/// FIFO would otherwise hang the test.
+fn bench(dir: &Path, args: &[&str]) -> Output {
+    let mut command = poxel(dir);
+    command.args(["bench", "scene.toml", "--levels", "0"]);
+    for flag in ["--spp", "--reference-spp"] {
+        if !args.contains(&flag) {
+            command.args([flag, "1"]);
+        }
+    }
+    let child = command
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("poxel bench starts");
+    finish_within_a_minute(child)
+}
+
+fn finish_within_a_minute(mut child: std::process::Child) -> Output {
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(60) {
+            child.kill().unwrap();
+            panic!("poxel bench did not finish within a minute");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// True if the reference render was started (bench announces it on stderr first).
+fn started(o: &Output) -> bool {
+    stderr(o).contains("reference:")
+}
+
+#[test]
+fn a_bench_writes_its_three_outputs() {
+    let tmp = scratch();
+    let o = bench(tmp.path(), &["--out", "out/a"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for name in ["runs.csv", "runs.json", "time_error.svg"] {
+        let text = std::fs::read_to_string(tmp.path().join("out/a").join(name)).unwrap();
+        assert!(!text.is_empty(), "{name}");
+    }
+    let svg = std::fs::read_to_string(tmp.path().join("out/a/time_error.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+}
+
+#[test]
+fn the_plot_replaces_a_link_and_a_fifo_is_refused_before_any_work() {
+    let tmp = scratch();
+    let dir = tmp.path();
+    std::fs::create_dir(dir.join("out")).unwrap();
+    std::fs::write(dir.join("victim.txt"), "precious").unwrap();
+    std::os::unix::fs::symlink("../victim.txt", dir.join("out/time_error.svg")).unwrap();
+    let o = bench(dir, &["--out", "out"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(dir.join("victim.txt")).unwrap(),
+        "precious"
+    );
+    let plot = dir.join("out/time_error.svg");
+    assert!(std::fs::symlink_metadata(&plot).unwrap().is_file());
+    assert!(std::fs::read_to_string(&plot).unwrap().starts_with("<svg"));
+
+    std::fs::remove_file(&plot).unwrap();
+    mkfifo(&plot);
+    let o = bench(dir, &["--out", "out"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("time_error.svg: is not a regular file"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!started(&o), "{}", stderr(&o));
+}
+
+#[test]
+fn an_unusable_output_directory_is_refused_before_the_reference_naming_it_once() {
+    let tmp = scratch();
+    let dir = tmp.path();
+    std::fs::write(dir.join("file"), "").unwrap();
+    let o = bench(dir, &["--out", "file/out"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let message = stderr(&o);
+    assert!(
+        message.contains("cannot create the output directory"),
+        "{message}"
+    );
+    assert_eq!(message.matches("file/out").count(), 1, "{message}");
+    assert!(!started(&o), "{message}");
+    std::fs::create_dir_all(dir.join("out/runs.json")).unwrap();
+    let o = bench(dir, &["--out", "out"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("runs.json: is a directory"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!started(&o), "{}", stderr(&o));
+}
