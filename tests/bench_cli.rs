@@ -1,5 +1,6 @@
 //! `poxel bench` as a user calls it: its outputs written like `render`'s (checked before any
-//! work, atomically, never through a link or into a FIFO).
+//! work, atomically, never through a link or into a FIFO), and every input checked before the
+//! reference is rendered.
 
 mod common;
 
@@ -126,4 +127,28 @@ fn an_unusable_output_directory_is_refused_before_the_reference_naming_it_once()
         stderr(&o)
     );
     assert!(!started(&o), "{}", stderr(&o));
+}
+
+#[test]
+fn every_sample_count_and_the_repeat_count_are_checked_before_the_reference() {
+    let tmp = scratch();
+    let dir = tmp.path();
+    for (args, expect) in [
+        (&["--spp", "1,65537"][..], "--spp 65537"),
+        (&["--spp", "0"][..], "--spp 0"),
+        (&["--reference-spp", "70000"][..], "--reference-spp 70000"),
+        (&["--repeat", "4294967295"][..], "--repeat 4294967295"),
+        (&["--repeat", "0"][..], "--repeat 0"),
+        (
+            &["--size", "20000x8"][..],
+            "image size 20000x8 is out of range",
+        ),
+    ] {
+        let o = bench(dir, &[args, &["--out", "out"]].concat());
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(expect), "{args:?}: {}", stderr(&o));
+        assert!(!started(&o), "{args:?}: {}", stderr(&o));
+    }
+    let o = bench(dir, &["--repeat", "100", "--out", "out"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }

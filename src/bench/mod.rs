@@ -14,6 +14,7 @@ use outputs::BenchOutputs;
 use plot::{time_error_svg, PlotPoint};
 use poxel_optimizer::Level;
 use poxel_renderer::prepare::Prepared;
+use poxel_renderer::scene::MAX_SPP;
 use poxel_renderer::{scene, RenderOptions, SceneError};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -45,13 +46,17 @@ pub struct BenchArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Timed repetitions per run; the fastest counts.
+    /// Timed repetitions per run; the fastest counts (1 to 100).
     #[arg(long, default_value_t = 1)]
     pub repeat: u32,
     /// Output directory for runs.csv, runs.json and time_error.svg.
     #[arg(long)]
     pub out: PathBuf,
 }
+
+/// The most timed repetitions of a run: enough to take the fastest of a noisy machine's
+/// runs, and a bound on the benchmark's time.
+pub const MAX_REPEAT: u32 = 100;
 
 /// One measured run.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -108,10 +113,26 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         .iter()
         .map(|s| Strategy::parse(s))
         .collect::<Result<_, _>>()?;
-    if args.spp.contains(&0) || args.reference_spp == 0 {
-        return Err("samples per pixel must be at least 1".into());
+    // Every input is checked before the reference is rendered: a run that cannot be made
+    // fails before the work of the others, not after it.
+    for (flag, &spp) in args
+        .spp
+        .iter()
+        .map(|spp| ("--spp", spp))
+        .chain([("--reference-spp", &args.reference_spp)])
+    {
+        if !(1..=MAX_SPP).contains(&spp) {
+            return Err(format!(
+                "{flag} {spp}: samples per pixel must be between 1 and {MAX_SPP}"
+            ));
+        }
     }
-    // The outputs are checked before any work, as `render` checks its output.
+    if !(1..=MAX_REPEAT).contains(&args.repeat) {
+        return Err(format!(
+            "--repeat {}: the repetitions must be between 1 and {MAX_REPEAT}",
+            args.repeat
+        ));
+    }
     let outputs = BenchOutputs::prepare(&args.out)?;
     let scene = scene::load(&args.scene).map_err(|e| e.to_string())?;
     let options = |spp| RenderOptions {
@@ -121,13 +142,18 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         ..RenderOptions::default()
     };
 
-    eprint_line(format_args!("reference: -O0, {} spp", args.reference_spp));
     // One renderer for every run: a strategy and level recompile the materials; the
     // triangles, BVH, textures and radiosity are shared.
     let reference_strategy = Strategy::default();
     let mut prepared = Prepared::new(scene, reference_strategy.compile_options(Level::O0))
         .map_err(|e| e.to_string())?;
     reference_strategy.configure(&mut prepared.renderer);
+    // Every run renders the reference's frame (the size is checked here, the samples above).
+    (prepared.renderer)
+        .plan(&options(args.reference_spp))
+        .map_err(|e| e.to_string())?;
+
+    eprint_line(format_args!("reference: -O0, {} spp", args.reference_spp));
     // The reference draws other numbers than the runs (another seed): a run's samples are
     // otherwise the first samples of the reference's, and its error against it is too low.
     let seed = prepared.renderer.scene.settings.seed;
@@ -149,7 +175,7 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
                 .sum();
             for &spp in &args.spp {
                 let mut best: Option<(Vec<f32>, poxel_renderer::Stats)> = None;
-                for _ in 0..args.repeat.max(1) {
+                for _ in 0..args.repeat {
                     let (image, stats) = render(&mut prepared, &options(spp))?;
                     if best
                         .as_ref()
