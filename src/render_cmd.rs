@@ -310,7 +310,7 @@ fn parse_threads(s: &str) -> Result<usize, String> {
     poxel_renderer::budget::check_threads(n)
 }
 
-fn parse_memory(s: &str) -> Result<u64, String> {
+pub(crate) fn parse_memory(s: &str) -> Result<u64, String> {
     poxel_renderer::budget::parse_size(s)
 }
 

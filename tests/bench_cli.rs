@@ -1,6 +1,6 @@
 //! `poxel bench` as a user calls it: its outputs written like `render`'s (checked before any
-//! work, atomically, never through a link or into a FIFO), and every input checked before the
-//! reference is rendered.
+//! work, atomically, never through a link or into a FIFO), every input checked before the
+//! reference is rendered, and the images it holds counted against the memory limit.
 
 mod common;
 
@@ -150,5 +150,34 @@ fn every_sample_count_and_the_repeat_count_are_checked_before_the_reference() {
         assert!(!started(&o), "{args:?}: {}", stderr(&o));
     }
     let o = bench(dir, &["--repeat", "100", "--out", "out"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn the_images_held_are_counted_against_the_memory_limit_before_rendering() {
+    let tmp = scratch();
+    let dir = tmp.path();
+    // Three images of 16384² pixels, 3 GiB each: refused with the estimate, not aborted.
+    let o = bench(
+        dir,
+        &[
+            "--size",
+            "16384x16384",
+            "--memory-limit",
+            "4G",
+            "--out",
+            "out",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let message = stderr(&o);
+    assert!(
+        message.contains("3 images of 268435456 pixels")
+            && message.contains("more than the memory limit of 4.0 GiB"),
+        "{message}"
+    );
+    assert!(!started(&o), "{message}");
+    // The same limit takes a small frame.
+    let o = bench(dir, &["--memory-limit", "4G", "--out", "out"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }

@@ -13,6 +13,7 @@ use metrics::{compare, pareto_front, ErrorMetrics};
 use outputs::BenchOutputs;
 use plot::{time_error_svg, PlotPoint};
 use poxel_optimizer::Level;
+use poxel_renderer::budget::Limits;
 use poxel_renderer::prepare::Prepared;
 use poxel_renderer::scene::MAX_SPP;
 use poxel_renderer::{scene, RenderOptions, SceneError};
@@ -49,6 +50,10 @@ pub struct BenchArgs {
     /// Timed repetitions per run; the fastest counts (1 to 100).
     #[arg(long, default_value_t = 1)]
     pub repeat: u32,
+    /// Memory the benchmark may use, e.g. 8G or 512M, as `render --memory-limit` (default:
+    /// three quarters of the machine's memory). It counts the three images held at once.
+    #[arg(long, value_name = "SIZE", value_parser = crate::render_cmd::parse_memory)]
+    pub memory_limit: Option<u64>,
     /// Output directory for runs.csv, runs.json and time_error.svg.
     #[arg(long)]
     pub out: PathBuf,
@@ -134,7 +139,11 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         ));
     }
     let outputs = BenchOutputs::prepare(&args.out)?;
-    let scene = scene::load(&args.scene).map_err(|e| e.to_string())?;
+    let limits = match args.memory_limit {
+        Some(bytes) => Limits::with_memory(bytes),
+        None => Limits::default(),
+    };
+    let scene = scene::load_with(&args.scene, limits).map_err(|e| e.to_string())?;
     let options = |spp| RenderOptions {
         size: args.size,
         spp: Some(spp),
@@ -149,8 +158,19 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         .map_err(|e| e.to_string())?;
     reference_strategy.configure(&mut prepared.renderer);
     // Every run renders the reference's frame (the size is checked here, the samples above).
-    (prepared.renderer)
+    let plan = (prepared.renderer)
         .plan(&options(args.reference_spp))
+        .map_err(|e| e.to_string())?;
+    let pixels = plan.width as usize * (plan.y1 - plan.y0) as usize;
+    // The reference, the fastest repetition so far and the one being rendered are held at
+    // once, besides what the renderer holds: counted against the limit before any render.
+    let image_bytes = pixels as u64 * 3 * std::mem::size_of::<f32>() as u64;
+    let images = format!(
+        "3 images of {pixels} pixels held by the benchmark (the reference, the fastest \
+         repetition and the current one)"
+    );
+    (prepared.renderer.scene.limits.memory)
+        .hold(&args.scene, &images, 3 * image_bytes)
         .map_err(|e| e.to_string())?;
 
     eprint_line(format_args!("reference: -O0, {} spp", args.reference_spp));
@@ -158,7 +178,7 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     // otherwise the first samples of the reference's, and its error against it is too low.
     let seed = prepared.renderer.scene.settings.seed;
     prepared.renderer.scene.settings.seed = seed ^ REFERENCE_SEED;
-    let (reference, _) = render(&mut prepared, &options(args.reference_spp))?;
+    let (reference, _) = render(&mut prepared, &options(args.reference_spp), pixels)?;
     prepared.renderer.scene.settings.seed = seed;
 
     let mut runs = Vec::new();
@@ -176,7 +196,7 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
             for &spp in &args.spp {
                 let mut best: Option<(Vec<f32>, poxel_renderer::Stats)> = None;
                 for _ in 0..args.repeat {
-                    let (image, stats) = render(&mut prepared, &options(spp))?;
+                    let (image, stats) = render(&mut prepared, &options(spp), pixels)?;
                     if best
                         .as_ref()
                         .is_none_or(|(_, b)| stats.seconds.render < b.seconds.render)
@@ -212,13 +232,23 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     Ok(runs)
 }
 
-/// One render from scratch (what `--specialize hot` swapped in before is dropped first).
+/// One render of `pixels` pixels from scratch (what `--specialize hot` swapped in before is
+/// dropped first).
 fn render(
     prepared: &mut Prepared,
     options: &RenderOptions,
+    pixels: usize,
 ) -> Result<(Vec<f32>, poxel_renderer::Stats), String> {
     prepared.reset_specialization();
     let mut image = Vec::new();
+    // Counted in the memory estimate; should the allocator refuse even so, that is an
+    // error, not an abort.
+    image.try_reserve_exact(pixels * 3).map_err(|e| {
+        format!(
+            "{}: cannot allocate an image of {pixels} pixels: {e}",
+            prepared.renderer.scene.path.display()
+        )
+    })?;
     let stats = prepared
         .render_rows(options, |row| {
             image.extend(row.iter().flatten());

@@ -80,6 +80,7 @@ fn report(args: &ReportArgs) -> Result<(), String> {
             reference_spp: args.reference_spp,
             threads: None,
             repeat: args.repeat,
+            memory_limit: None,
             out: out.clone(),
         };
         eprint_line(format_args!("== {}", scene.display()));
