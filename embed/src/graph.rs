@@ -93,6 +93,7 @@ fn deeper_than<'a>(root: Node<'a>, max: usize) -> bool {
                     | ExprKind::Str(_)
                     | ExprKind::Name(_) => {}
                     ExprKind::Call { args, .. } => args.iter().for_each(|a| push(&a.value)),
+                    ExprKind::Seq(parts) => parts.iter().for_each(push),
                     ExprKind::Swizzle(x, _) | ExprKind::Neg(x) | ExprKind::Not(x) => push(x),
                     ExprKind::EachLight(x) | ExprKind::SampleLights { body: x, .. } => push(x),
                     ExprKind::Binary(_, a, b)

@@ -1,15 +1,15 @@
 //! Graphs built in Rust nesting deeper than the printer and the parser can recurse are
 //! refused before either runs, with a clear error, never a stack overflow.
 
-use poxel_embed::builder::{call, Graph, E};
+use poxel_embed::builder::{call, field, if_then, Graph, E};
 use poxel_embed::{EmbedError, Level, Request, Session, MAX_GRAPH_DEPTH};
 
-/// `lambert() >> lambert() >> …`, `depth` levels deep (the builder nests each `>>` in the
-/// previous one).
+/// `if backface then (if backface then … lambert())`, `depth` levels deep (a sequence
+/// `lambert() >> lambert() >> …` is flat, one level however long).
 fn chain(depth: usize) -> E {
     let mut e = call("lambert", []);
     for _ in 1..depth {
-        e = e.then(call("lambert", []));
+        e = if_then(field("backface"), e, None);
     }
     e
 }

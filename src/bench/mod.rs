@@ -3,16 +3,20 @@
 //! SVG plot with the Pareto front, and a table on stdout.
 
 pub mod metrics;
+pub mod outputs;
 pub mod plot;
 pub mod report;
 pub mod strategy;
 
 use crate::console::{eprint_line, Console};
 use metrics::{compare, pareto_front, ErrorMetrics};
-use plot::{write_time_error_plot, PlotPoint};
+use outputs::BenchOutputs;
+use plot::{time_error_svg, PlotPoint};
 use poxel_optimizer::Level;
+use poxel_renderer::budget::Limits;
 use poxel_renderer::prepare::Prepared;
-use poxel_renderer::{film, scene, RenderOptions, SceneError};
+use poxel_renderer::scene::MAX_SPP;
+use poxel_renderer::{scene, RenderOptions, SceneError};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -43,13 +47,21 @@ pub struct BenchArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Timed repetitions per run; the fastest counts.
+    /// Timed repetitions per run; the fastest counts (1 to 100).
     #[arg(long, default_value_t = 1)]
     pub repeat: u32,
+    /// Memory the benchmark may use, e.g. 8G or 512M, as `render --memory-limit` (default:
+    /// three quarters of the machine's memory). It counts the three images held at once.
+    #[arg(long, value_name = "SIZE", value_parser = crate::render_cmd::parse_memory)]
+    pub memory_limit: Option<u64>,
     /// Output directory for runs.csv, runs.json and time_error.svg.
     #[arg(long)]
     pub out: PathBuf,
 }
+
+/// The most timed repetitions of a run: enough to take the fastest of a noisy machine's
+/// runs, and a bound on the benchmark's time.
+pub const MAX_REPEAT: u32 = 100;
 
 /// One measured run.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -106,12 +118,32 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         .iter()
         .map(|s| Strategy::parse(s))
         .collect::<Result<_, _>>()?;
-    if args.spp.contains(&0) || args.reference_spp == 0 {
-        return Err("samples per pixel must be at least 1".into());
+    // Every input is checked before the reference is rendered: a run that cannot be made
+    // fails before the work of the others, not after it.
+    for (flag, &spp) in args
+        .spp
+        .iter()
+        .map(|spp| ("--spp", spp))
+        .chain([("--reference-spp", &args.reference_spp)])
+    {
+        if !(1..=MAX_SPP).contains(&spp) {
+            return Err(format!(
+                "{flag} {spp}: samples per pixel must be between 1 and {MAX_SPP}"
+            ));
+        }
     }
-    let scene = scene::load(&args.scene).map_err(|e| e.to_string())?;
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    if !(1..=MAX_REPEAT).contains(&args.repeat) {
+        return Err(format!(
+            "--repeat {}: the repetitions must be between 1 and {MAX_REPEAT}",
+            args.repeat
+        ));
+    }
+    let outputs = BenchOutputs::prepare(&args.out)?;
+    let limits = match args.memory_limit {
+        Some(bytes) => Limits::with_memory(bytes),
+        None => Limits::default(),
+    };
+    let scene = scene::load_with(&args.scene, limits).map_err(|e| e.to_string())?;
     let options = |spp| RenderOptions {
         size: args.size,
         spp: Some(spp),
@@ -119,18 +151,34 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         ..RenderOptions::default()
     };
 
-    eprint_line(format_args!("reference: -O0, {} spp", args.reference_spp));
     // One renderer for every run: a strategy and level recompile the materials; the
     // triangles, BVH, textures and radiosity are shared.
     let reference_strategy = Strategy::default();
     let mut prepared = Prepared::new(scene, reference_strategy.compile_options(Level::O0))
         .map_err(|e| e.to_string())?;
     reference_strategy.configure(&mut prepared.renderer);
+    // Every run renders the reference's frame (the size is checked here, the samples above).
+    let plan = (prepared.renderer)
+        .plan(&options(args.reference_spp))
+        .map_err(|e| e.to_string())?;
+    let pixels = plan.width as usize * (plan.y1 - plan.y0) as usize;
+    // The reference, the fastest repetition so far and the one being rendered are held at
+    // once, besides what the renderer holds: counted against the limit before any render.
+    let image_bytes = pixels as u64 * 3 * std::mem::size_of::<f32>() as u64;
+    let images = format!(
+        "3 images of {pixels} pixels held by the benchmark (the reference, the fastest \
+         repetition and the current one)"
+    );
+    (prepared.renderer.scene.limits.memory)
+        .hold(&args.scene, &images, 3 * image_bytes)
+        .map_err(|e| e.to_string())?;
+
+    eprint_line(format_args!("reference: -O0, {} spp", args.reference_spp));
     // The reference draws other numbers than the runs (another seed): a run's samples are
     // otherwise the first samples of the reference's, and its error against it is too low.
     let seed = prepared.renderer.scene.settings.seed;
     prepared.renderer.scene.settings.seed = seed ^ REFERENCE_SEED;
-    let (reference, _) = render(&mut prepared, &options(args.reference_spp))?;
+    let (reference, _) = render(&mut prepared, &options(args.reference_spp), pixels)?;
     prepared.renderer.scene.settings.seed = seed;
 
     let mut runs = Vec::new();
@@ -147,8 +195,8 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
                 .sum();
             for &spp in &args.spp {
                 let mut best: Option<(Vec<f32>, poxel_renderer::Stats)> = None;
-                for _ in 0..args.repeat.max(1) {
-                    let (image, stats) = render(&mut prepared, &options(spp))?;
+                for _ in 0..args.repeat {
+                    let (image, stats) = render(&mut prepared, &options(spp), pixels)?;
                     if best
                         .as_ref()
                         .is_none_or(|(_, b)| stats.seconds.render < b.seconds.render)
@@ -180,17 +228,27 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     for i in pareto_front(&points) {
         runs[i].pareto = true;
     }
-    write_outputs(&args.out, &args.scene, &runs)?;
+    write_outputs(&outputs, &args.scene, &runs)?;
     Ok(runs)
 }
 
-/// One render from scratch (what `--specialize hot` swapped in before is dropped first).
+/// One render of `pixels` pixels from scratch (what `--specialize hot` swapped in before is
+/// dropped first).
 fn render(
     prepared: &mut Prepared,
     options: &RenderOptions,
+    pixels: usize,
 ) -> Result<(Vec<f32>, poxel_renderer::Stats), String> {
     prepared.reset_specialization();
     let mut image = Vec::new();
+    // Counted in the memory estimate; should the allocator refuse even so, that is an
+    // error, not an abort.
+    image.try_reserve_exact(pixels * 3).map_err(|e| {
+        format!(
+            "{}: cannot allocate an image of {pixels} pixels: {e}",
+            prepared.renderer.scene.path.display()
+        )
+    })?;
     let stats = prepared
         .render_rows(options, |row| {
             image.extend(row.iter().flatten());
@@ -250,14 +308,10 @@ fn table(runs: &[Run]) -> String {
     s
 }
 
-fn write_outputs(dir: &Path, scene: &Path, runs: &[Run]) -> Result<(), String> {
-    let io = |p: &Path, e: SceneError| format!("{}: {e}", p.display());
-    let csv_path = dir.join("runs.csv");
-    film::write_atomically(&csv_path, csv(runs).as_bytes()).map_err(|e| io(&csv_path, e))?;
-    let json_path = dir.join("runs.json");
+fn write_outputs(outputs: &BenchOutputs, scene: &Path, runs: &[Run]) -> Result<(), String> {
+    outputs.write(outputs::CSV, csv(runs).as_bytes())?;
     let json = serde_json::json!({ "scene": scene.display().to_string(), "runs": runs });
-    film::write_atomically(&json_path, json.to_string().as_bytes())
-        .map_err(|e| io(&json_path, e))?;
+    outputs.write(outputs::JSON, json.to_string().as_bytes())?;
     let points: Vec<PlotPoint> = runs
         .iter()
         .map(|r| PlotPoint {
@@ -273,7 +327,7 @@ fn write_outputs(dir: &Path, scene: &Path, runs: &[Run]) -> Result<(), String> {
             .file_stem()
             .map_or("scene".into(), |s| s.to_string_lossy())
     );
-    write_time_error_plot(&dir.join("time_error.svg"), &title, &points)
+    outputs.write(outputs::PLOT, time_error_svg(&title, &points)?.as_bytes())
 }
 
 #[cfg(test)]

@@ -132,6 +132,9 @@ pub struct Lowerer<'a, 's> {
     light_loop_bound: u32,
     /// The size limit was hit (reported once).
     too_large: bool,
+    /// The run-time parameters made so far of each shader parameter name (the instance
+    /// number of the next one, see [`Function::param`]).
+    param_instances: HashMap<String, u32>,
     /// The product of the bounds (+1) of the loops being lowered.
     loop_iterations: u64,
     /// Where each string literal was first written (texture names resolve against the
@@ -163,6 +166,7 @@ impl<'a, 's> Lowerer<'a, 's> {
             reported: Default::default(),
             light_loop_bound: MAX_LIGHTS,
             too_large: false,
+            param_instances: HashMap::new(),
             loop_iterations: 1,
             string_spans: HashMap::new(),
             texture_files: None,
@@ -361,7 +365,9 @@ impl<'a, 's> Lowerer<'a, 's> {
                         0.0
                     };
                 }
-                let id = self.f.param(name, ty, &c);
+                let instance = self.param_instances.entry(name.to_string()).or_insert(0);
+                let id = self.f.param(name, *instance, ty, &c);
+                *instance += 1;
                 Binding::Val(self.emit(ty, Inst::Param(id)))
             }
             _ => b,
@@ -650,7 +656,7 @@ impl<'a, 's> Lowerer<'a, 's> {
     /// True if `e` denotes a shader (decided by its form and the names it uses).
     fn is_shader_expr(&self, e: &Expr, env: &Env<'a>) -> bool {
         match &e.kind {
-            ExprKind::Binary(BinOp::Seq, ..)
+            ExprKind::Seq(_)
             | ExprKind::While { .. }
             | ExprKind::EachLight(_)
             | ExprKind::SampleLights { .. } => true,
@@ -677,9 +683,10 @@ impl<'a, 's> Lowerer<'a, 's> {
     /// Runs a shader expression (already known to be one).
     fn run_shader_expr(&mut self, e: &'a Expr, env: &Env<'a>) {
         match &e.kind {
-            ExprKind::Binary(BinOp::Seq, a, b) => {
-                self.run_expr(a, env);
-                self.run_expr(b, env);
+            ExprKind::Seq(parts) => {
+                for part in parts {
+                    self.run_expr(part, env);
+                }
             }
             ExprKind::If(c, t, o) => {
                 let Some(cond) = self.value_of(c, env, Type::Bool) else {
@@ -1236,6 +1243,7 @@ fn count_shaders(e: &Expr) -> usize {
     match &e.kind {
         ExprKind::Call { .. } | ExprKind::Name(_) => 1,
         ExprKind::Binary(_, a, b) => count_shaders(a) + count_shaders(b),
+        ExprKind::Seq(parts) => parts.iter().map(count_shaders).sum(),
         ExprKind::If(_, t, o) => count_shaders(t) + o.as_ref().map_or(0, |o| count_shaders(o)),
         ExprKind::While { body, .. }
         | ExprKind::EachLight(body)
@@ -1291,6 +1299,11 @@ pub fn shader_refs<'e>(e: &'e Expr, out: &mut Vec<(&'e str, Span)>) {
         ExprKind::Binary(_, a, b) => {
             shader_refs(a, out);
             shader_refs(b, out);
+        }
+        ExprKind::Seq(parts) => {
+            for part in parts {
+                shader_refs(part, out);
+            }
         }
         ExprKind::If(c, t, o) => {
             shader_refs(c, out);
