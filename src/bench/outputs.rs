@@ -2,7 +2,7 @@
 //! `time_error.svg`.
 //!
 //! They are checked before any work, with the checks `render` makes of its output
-//! (`poxel_renderer::film::OutputTarget`, which takes only images): the directory is created
+//! (`poxel_renderer::film::check_replaceable`, the check `OutputTarget` makes of an image): the directory is created
 //! if missing and must take a new file (tried with a temporary file, removed at once), and in
 //! the place of each file there may be nothing, a regular writable file or a symbolic link,
 //! but not a directory, device, FIFO or socket. At the end each file is written at once with
@@ -10,7 +10,6 @@
 //! symbolic link there rather than writing through it.
 
 use poxel_renderer::film;
-use std::io::ErrorKind;
 use std::path::{Path, PathBuf};
 
 /// The run table as CSV.
@@ -40,7 +39,8 @@ impl BenchOutputs {
             .tempfile_in(dir)
             .map_err(|e| fail(format!("cannot create a file in the output directory: {e}")))?;
         for name in [CSV, JSON, PLOT] {
-            check_file(&dir.join(name))?;
+            let path = dir.join(name);
+            film::check_replaceable(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         }
         Ok(BenchOutputs {
             dir: dir.to_path_buf(),
@@ -51,23 +51,6 @@ impl BenchOutputs {
     pub fn write(&self, name: &str, bytes: &[u8]) -> Result<(), String> {
         // The error names the file.
         film::write_atomically(&self.dir.join(name), bytes).map_err(|e| e.to_string())
-    }
-}
-
-/// An error if what is at `path` cannot be replaced by an output file.
-fn check_file(path: &Path) -> Result<(), String> {
-    let bad = |what: &str| Err(format!("{}: {what}", path.display()));
-    match std::fs::symlink_metadata(path) {
-        Err(e) if e.kind() == ErrorKind::NotFound => Ok(()),
-        Err(e) => bad(&e.to_string()),
-        // The link is replaced by the file, not followed.
-        Ok(m) if m.file_type().is_symlink() => Ok(()),
-        Ok(m) if m.is_dir() => bad("is a directory"),
-        Ok(m) if !m.is_file() => {
-            bad("is not a regular file (a device, FIFO or socket); write to a file")
-        }
-        Ok(m) if m.permissions().readonly() => bad("the file is read-only"),
-        Ok(_) => Ok(()),
     }
 }
 

@@ -51,7 +51,7 @@ pub mod writer;
 
 pub use band::{band, Band};
 pub use merge::merge;
-pub use target::OutputTarget;
+pub use target::{check_replaceable, OutputTarget};
 pub use temp::remove_temporary_files;
 pub use writer::{write_image, ImageLayout, RowWriter};
 

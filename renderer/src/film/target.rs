@@ -77,6 +77,26 @@ fn dir_or_dot(dir: &Path) -> &Path {
     }
 }
 
+/// An error message if what is at `path` cannot be replaced by an output file: nothing, a
+/// regular writable file or a symbolic link (the link itself, which the rename of a temporary
+/// file replaces) may be there, not a directory, device, FIFO, socket or read-only file. A
+/// missing directory on the way is no error here: making the directory reports it. The one
+/// check of an output's place, for images ([`OutputTarget::prepare`]) and any other file a
+/// command writes with [`super::write_atomically`].
+pub fn check_replaceable(path: &Path) -> Result<(), String> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => Ok(()),
+        Ok(m) if m.is_dir() => Err("is a directory".into()),
+        Ok(m) if !m.is_file() => {
+            Err("is not a regular file (a device, FIFO or socket); write to a file".into())
+        }
+        Ok(m) if m.permissions().readonly() => Err("the file is read-only".into()),
+        Ok(_) => Ok(()),
+        Err(e) if matches!(e.kind(), ErrorKind::NotFound | ErrorKind::NotADirectory) => Ok(()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 impl OutputTarget {
     /// Checks `path` as an output: a `.png` or `.exr` name; not a directory, device, FIFO or
     /// read-only file (a symbolic link is replaced, whatever it points to); its directory
@@ -91,22 +111,7 @@ impl OutputTarget {
         if path.file_name().is_none() {
             return Err(bad("not a file name".into()));
         }
-        // What is in the output's place, the link itself if it is one: the rename replaces it.
-        match std::fs::symlink_metadata(path) {
-            Ok(m) if m.file_type().is_symlink() => {}
-            Ok(m) if m.is_dir() => return Err(bad("is a directory".into())),
-            Ok(m) if !m.is_file() => {
-                return Err(bad(
-                    "is not a regular file (a device, FIFO or socket); write to a file".into(),
-                ))
-            }
-            Ok(m) if m.permissions().readonly() => return Err(bad("the file is read-only".into())),
-            Ok(_) => {}
-            // A missing directory (or a file where one should be): reported below, when the
-            // directory is made.
-            Err(e) if matches!(e.kind(), ErrorKind::NotFound | ErrorKind::NotADirectory) => {}
-            Err(e) => return Err(bad(e.to_string())),
-        }
+        check_replaceable(path).map_err(bad)?;
         let file = path.to_path_buf();
         let dir = dir_or_dot(file.parent().unwrap_or(Path::new("."))).to_path_buf();
         std::fs::create_dir_all(&dir)
