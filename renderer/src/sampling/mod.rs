@@ -119,6 +119,8 @@ struct CameraSample {
     pixel: u64,
     /// The sample index.
     index: u32,
+    /// The sample index's bits reversed (the Sobol sampler works in that order).
+    reversed_index: u32,
     /// Samples per pixel.
     spp: u32,
     /// Columns of the stratified sampler's strata (a divisor of `spp`; the rows are
@@ -146,6 +148,7 @@ impl RaySampler {
             sample: CameraSample {
                 pixel: mix64(mix64(((y as u64) << 32) | x as u64) ^ mix64(seed ^ 0x5eed)),
                 index,
+                reversed_index: index.reverse_bits(),
                 spp,
                 strata_x: stratified::columns(spp),
                 kind,
@@ -212,14 +215,23 @@ impl RaySampler {
         self.pair(Domain::Roulette, n / 2, 0)[(n % 2) as usize]
     }
 
-    /// The pair of dimension id `(path, domain, a, b)`.
+    /// The pair of dimension id `(path, domain, a, b)`: each sampler's pair of the one hash
+    /// of camera sample and dimension id (pixel and path are hashes already, so one more
+    /// round of mixing keys the dimension). Inlined so that `mix64(b)` folds away for the
+    /// constant `b` of most callers (`mix64(0) = 0`).
+    #[inline(always)]
     fn pair(&self, domain: Domain, a: u32, b: u64) -> [f32; 2] {
-        let id = mix64(self.path ^ mix64((domain as u64) << 56 ^ (a as u64) << 24 ^ mix64(b)));
+        let dimension = ((domain as u64) << 56 ^ (a as u64) << 24) ^ mix64(b);
+        self.pair_of(mix64(self.sample.pixel ^ self.path ^ dimension))
+    }
+
+    /// The pair of the dimension hashed with the camera sample as `key`.
+    fn pair_of(&self, key: u64) -> [f32; 2] {
         let s = &self.sample;
         let [u, v] = match s.kind {
-            SamplerKind::Independent => independent::pair(s.pixel, s.index, id),
-            SamplerKind::Stratified => stratified::pair(s.pixel, s.index, s.spp, s.strata_x, id),
-            SamplerKind::Sobol => sobol::pair(s.pixel, s.index, id),
+            SamplerKind::Independent => independent::pair(key, s.index),
+            SamplerKind::Stratified => stratified::pair(key, s.index, s.spp, s.strata_x),
+            SamplerKind::Sobol => sobol::pair(key, s.reversed_index),
         };
         [unit(u), unit(v)]
     }
@@ -276,23 +288,6 @@ pub fn mix64(mut z: u64) -> u64 {
 #[inline]
 fn unit(bits: u32) -> f32 {
     (bits >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
-}
-
-/// Hash-based Owen scrambling of `v` as a binary fraction (bit 31 first): each bit is flipped
-/// by a hash of `seed` and the bits before it, so aligned intervals map onto aligned
-/// intervals of the same size (Burley 2020, "Practical Hash-based Owen Scrambling"; the
-/// constants are those pbrt-v4's `FastOwenScrambler` uses). In the reversed bit order a
-/// multiplication by an even number, or an addition, changes each bit only as a function of
-/// the lower ones; multiplying by an odd number keeps the bit itself.
-#[inline]
-fn owen_scramble(v: u32, seed: u32) -> u32 {
-    let mut v = v.reverse_bits();
-    v ^= v.wrapping_mul(0x3d20_adea);
-    v = v.wrapping_add(seed);
-    v = v.wrapping_mul((seed >> 16) | 1);
-    v ^= v.wrapping_mul(0x0552_6c56);
-    v ^= v.wrapping_mul(0x53a2_2864);
-    v.reverse_bits()
 }
 
 #[cfg(test)]

@@ -7,8 +7,6 @@
 //! permutes the indices `0..2^m` onto one aligned block: the first `2^m` samples of a pixel
 //! keep the (0, m, 2)-net property in every pair, whatever the number of dimensions.
 
-use super::{mix64, owen_scramble};
-
 /// The generator matrices of Sobol's first two dimensions, column `j` the contribution of
 /// bit `j` of the index (bit 31 of a column is the first binary digit): dimension 0 is van der
 /// Corput's radical inverse (the identity in reversed order), dimension 1 comes from the
@@ -43,18 +41,42 @@ pub(super) const fn sobol(index: u32, dim: usize) -> u32 {
     v
 }
 
-/// Dimension 1 of Sobol's sequence by bytes of the index: `BYTES[k][b]` is the XOR of the
-/// columns `8k … 8k + 7` selected by the byte `b` (so a point costs four lookups, not a
-/// branch per index bit).
-static BYTES: [[u32; 256]; 4] = bytes();
+/// The Laine–Karras permutation of `v` in reversed bit order (bit 0 the first binary digit):
+/// each bit is flipped by a hash of `seed` and the bits below it — multiplying by an even
+/// number, or adding, changes a bit only as a function of the lower ones, multiplying by an
+/// odd number keeps the bit itself — so, read as a reversed fraction, aligned intervals map
+/// onto aligned intervals of the same size: Owen scrambling (Burley 2020, "Practical
+/// Hash-based Owen Scrambling"; the constants are those of pbrt-v4's `FastOwenScrambler`).
+#[inline]
+fn laine_karras(mut v: u32, seed: u32) -> u32 {
+    v ^= v.wrapping_mul(0x3d20_adea);
+    v = v.wrapping_add(seed);
+    v = v.wrapping_mul((seed >> 16) | 1);
+    v ^= v.wrapping_mul(0x0552_6c56);
+    v ^= v.wrapping_mul(0x53a2_2864);
+    v
+}
 
-const fn bytes() -> [[u32; 256]; 4] {
+/// Hash-based Owen scrambling of the fraction `v` (bit 31 first): [`laine_karras`] in the
+/// reversed order (the definition [`pair`] is tested against).
+#[cfg(test)]
+pub(super) fn owen_scramble(v: u32, seed: u32) -> u32 {
+    laine_karras(v.reverse_bits(), seed).reverse_bits()
+}
+
+/// Dimension 1 of Sobol's sequence in reversed bit order, by bytes: `REVERSED_BYTES[k][b]` is
+/// `sobol(R(x), 1)` reversed for `x = b << 8k` (`R` the bit reversal), so the dimension of an
+/// index given reversed comes out reversed — ready for [`laine_karras`] — in four lookups,
+/// with neither reversal.
+static REVERSED_BYTES: [[u32; 256]; 4] = reversed_bytes();
+
+const fn reversed_bytes() -> [[u32; 256]; 4] {
     let mut t = [[0; 256]; 4];
     let mut k = 0;
     while k < 4 {
         let mut b = 0;
         while b < 256 {
-            t[k][b] = sobol((b as u32) << (8 * k), 1);
+            t[k][b] = sobol(((b as u32) << (8 * k)).reverse_bits(), 1).reverse_bits();
             b += 1;
         }
         k += 1;
@@ -62,25 +84,33 @@ const fn bytes() -> [[u32; 256]; 4] {
     t
 }
 
-/// Dimensions 0 and 1 of Sobol's point number `index` ([`sobol`], fast): dimension 0 is the
-/// index's bits reversed.
+/// `sobol(R(x), 1)` reversed, for `x` an index's bits reversed.
 #[inline]
-pub(super) fn sobol_pair(index: u32) -> [u32; 2] {
-    let [b0, b1, b2, b3] = index.to_le_bytes();
-    let v = BYTES[0][b0 as usize]
-        ^ BYTES[1][b1 as usize]
-        ^ BYTES[2][b2 as usize]
-        ^ BYTES[3][b3 as usize];
-    [index.reverse_bits(), v]
+pub(super) fn reversed_sobol1(x: u32) -> u32 {
+    let [b0, b1, b2, b3] = x.to_le_bytes();
+    REVERSED_BYTES[0][b0 as usize]
+        ^ REVERSED_BYTES[1][b1 as usize]
+        ^ REVERSED_BYTES[2][b2 as usize]
+        ^ REVERSED_BYTES[3][b3 as usize]
 }
 
-/// The pair of dimension id `id` of sample `index` of the pixel hashed as `pixel`.
-pub(super) fn pair(pixel: u64, index: u32, id: u64) -> [u32; 2] {
-    let h = mix64(pixel ^ id);
-    let shuffle = mix64(h ^ 0x7f4a_7c15_9e37_79b9) as u32;
-    let [u, v] = sobol_pair(owen_scramble(index, shuffle));
-    [
-        owen_scramble(u, h as u32),
-        owen_scramble(v, (h >> 32) as u32),
-    ]
+/// The pair of sample `index` (given as `index.reverse_bits()`) in the dimension hashed with
+/// pixel and seed as `key`: the index shuffled by an Owen scrambling (seed: `key`'s low
+/// half), then dimensions 0 and 1 of Sobol's point of the shuffled index, each
+/// Owen-scrambled (seeds: `key`'s high half and the high half of `key` times an odd
+/// constant). Equal to
+/// `[owen(sobol(i, 0), s₁), owen(sobol(i, 1), s₂)]` with `i = owen(index, s₀)`, computed in
+/// reversed bit order to need two reversals, not six: the shuffled index reversed is
+/// dimension 0's unscrambled point, and dimension 1 is tabulated in that order.
+#[inline]
+pub(super) fn pair(key: u64, reversed_index: u32) -> [u32; 2] {
+    let shuffled = laine_karras(reversed_index, key as u32);
+    let u = laine_karras(shuffled.reverse_bits(), (key >> 32) as u32);
+    let v = laine_karras(
+        reversed_sobol1(shuffled),
+        (key.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32,
+    );
+    // One 64-bit reversal reverses both: `u` lands in the high half, `v` in the low one.
+    let both = (((v as u64) << 32) | u as u64).reverse_bits();
+    [(both >> 32) as u32, both as u32]
 }

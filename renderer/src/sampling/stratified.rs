@@ -15,11 +15,10 @@ pub(super) fn columns(spp: u32) -> u32 {
     nx
 }
 
-/// The pair of dimension id `id` of sample `index` of `spp` (strata `columns × spp /
-/// columns`) of the pixel hashed as `pixel`: each of the `spp` strata holds the point of
-/// exactly one sample index in `0..spp`.
-pub(super) fn pair(pixel: u64, index: u32, spp: u32, columns: u32, id: u64) -> [u32; 2] {
-    let key = mix64(pixel ^ id);
+/// The pair of sample `index` of `spp` (strata `columns × spp / columns`) in the dimension
+/// hashed (with pixel and seed) as `key`: each of the `spp` strata holds the point of exactly
+/// one sample index in `0..spp`.
+pub(super) fn pair(key: u64, index: u32, spp: u32, columns: u32) -> [u32; 2] {
     let stratum = permute(index % spp, spp, key as u32);
     let jitter = mix64(key ^ (index as u64).wrapping_mul(0xd1b5_4a32_d192_ed03));
     let rows = spp / columns;

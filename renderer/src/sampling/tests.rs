@@ -239,13 +239,13 @@ fn the_generator_matrices_are_sobols() {
     for i in [0, 1, 2, 3, 77, 1 << 20, u32::MAX] {
         assert_eq!(sobol::sobol(i, 0), i.reverse_bits());
     }
-    // The byte tables are the matrices.
+    // The byte tables are the matrix in reversed order.
     let mut x = 1u32;
     for _ in 0..10_000 {
         x = x.wrapping_mul(0x9e37_79b9).wrapping_add(0x7f4a_7c15);
         assert_eq!(
-            sobol::sobol_pair(x),
-            [sobol::sobol(x, 0), sobol::sobol(x, 1)]
+            sobol::reversed_sobol1(x.reverse_bits()),
+            sobol::sobol(x, 1).reverse_bits()
         );
     }
     // The first 2^m points of the unscrambled pair are a (0, m, 2)-net.
@@ -256,6 +256,24 @@ fn the_generator_matrices_are_sobols() {
 }
 
 #[test]
+fn the_fast_sobol_pair_is_the_scrambled_sobol_point_of_the_shuffled_index() {
+    let mut key = 7u64;
+    for index in (0..4096).chain([u32::MAX - 1, u32::MAX, 1 << 31]) {
+        key = mix64(key.wrapping_add(index as u64));
+        let shuffled = sobol::owen_scramble(index, key as u32);
+        let seed_v = (key.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
+        assert_eq!(
+            sobol::pair(key, index.reverse_bits()),
+            [
+                sobol::owen_scramble(sobol::sobol(shuffled, 0), (key >> 32) as u32),
+                sobol::owen_scramble(sobol::sobol(shuffled, 1), seed_v),
+            ],
+            "index {index}"
+        );
+    }
+}
+
+#[test]
 fn owen_scrambling_maps_aligned_intervals_onto_aligned_intervals() {
     for seed in [0, 1, 0x1234_5678, u32::MAX] {
         for bits in 1..=8 {
@@ -263,8 +281,8 @@ fn owen_scrambling_maps_aligned_intervals_onto_aligned_intervals() {
             let mut image = std::collections::HashSet::new();
             for cell in 0..1u32 << bits {
                 // Two points of one interval land in one interval of the same size.
-                let a = owen_scramble(cell * size, seed) / size;
-                let b = owen_scramble(cell * size + (size - 1), seed) / size;
+                let a = sobol::owen_scramble(cell * size, seed) / size;
+                let b = sobol::owen_scramble(cell * size + (size - 1), seed) / size;
                 assert_eq!(a, b);
                 image.insert(a);
             }
