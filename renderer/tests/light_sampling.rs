@@ -569,3 +569,196 @@ fn the_method_is_a_render_setting() {
         "{message}"
     );
 }
+
+/// Solid-angle sampling of a parallelogram or triangle pays only where the light is large
+/// seen from the point (its longest extent above the distance to its plane): a small quad far
+/// away is sampled by area (its samples carry the area density `d² / (cos A)`), a large one
+/// near by solid angle (`1 / Ω` for every sample), a triangle likewise; either way the mean
+/// irradiance is the closed form's, within 0.3 %.
+#[test]
+fn the_size_rule_picks_area_far_and_solid_angle_near_without_bias() {
+    let small = Light::quad(
+        Vec3::new(-0.05, 2.0, -0.04),
+        Vec3::new(0.1, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 0.08),
+        Vec3::ONE,
+        false,
+    );
+    let large = Light::quad(
+        Vec3::new(-1.0, 0.3, -0.75),
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 1.5),
+        Vec3::ONE,
+        false,
+    );
+    let skew = Light::quad(
+        Vec3::new(-1.0, 0.3, -0.75),
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.6, 0.0, 1.5),
+        Vec3::ONE,
+        false,
+    );
+    let tri_scene = load(
+        "[[objects]]\ntype = \"quad\"\ncorner = [0.0, 1.0, 0.0]\nedge_u = [1.0, 0.0, 0.0]\nedge_v = [0.0, 0.0, 0.7]\nmaterial = \"lamp\"\n",
+    );
+    let triangle = single_triangle_light(&tri_scene, 0);
+    let verts = |light: &Light| -> Vec<DVec3> {
+        match light {
+            Light::Quad {
+                corner,
+                edge_u,
+                edge_v,
+                ..
+            } => [
+                *corner,
+                *corner + *edge_u,
+                *corner + *edge_u + *edge_v,
+                *corner + *edge_v,
+            ]
+            .map(|v| v.as_dvec3())
+            .to_vec(),
+            Light::Mesh { tris, .. } => {
+                let t = tris[0];
+                [t.v0, t.v0 + t.e1, t.v0 + t.e2]
+                    .map(|v| v.as_dvec3())
+                    .to_vec()
+            }
+            _ => unreachable!(),
+        }
+    };
+    // (light, point, sampled by solid angle there)
+    let cases = [
+        (&small, Vec3::new(0.3, 0.0, -0.2), false),
+        (&small, Vec3::new(0.0, 1.95, 0.0), true),
+        (&large, Vec3::new(0.2, 0.0, 0.1), true),
+        (&large, Vec3::new(0.2, -3.0, 0.1), false),
+        // Grazing, far to the side but near the plane: Cycles' rule says solid angle.
+        (&large, Vec3::new(6.0, 0.25, 0.0), true),
+        (&skew, Vec3::new(0.2, 0.0, 0.1), true),
+        (&skew, Vec3::new(0.2, -5.0, 0.1), false),
+        (&triangle, Vec3::new(0.3, 0.0, 0.1), true),
+        (&triangle, Vec3::new(0.3, -2.0, 0.1), false),
+    ];
+    for (light, p, solid) in cases {
+        let want = polygon_irradiance(p.as_dvec3(), DVec3::Y, &verts(light));
+        let (mean, _) = estimate(light, LightSampling::SolidAngle, p, Vec3::Y, 400_000);
+        assert!(
+            (mean / want - 1.0).abs() < 3e-3,
+            "{p}: {mean} vs {want} (solid angle {solid})"
+        );
+        // Which method sampled: solid angle's density is the same for every sample.
+        let mut u = Uniforms::new(5);
+        let pdfs: Vec<f32> = (0..64)
+            .map(|_| {
+                light
+                    .sample(LightSampling::SolidAngle, p, Vec3::Y, u.three(), 1e6)
+                    .pdf
+            })
+            .filter(|&pdf| pdf > 0.0)
+            .collect();
+        let constant = pdfs.iter().all(|&pdf| pdf == pdfs[0]);
+        assert_eq!(constant, solid, "{p}: densities {:?}", &pdfs[..4]);
+    }
+}
+
+/// The density a bounce's hit gets from `pdf_of_point` is the sampler's at every height
+/// across the size rule's boundary (where the method switches), for a quad light, a quad
+/// mesh and a triangle: multiple importance sampling weighs the same density on both sides.
+#[test]
+fn hit_densities_follow_the_size_rule_across_its_boundary() {
+    let quad = Light::quad(
+        Vec3::new(-0.5, 1.0, -0.4),
+        Vec3::X,
+        Vec3::Z * 0.8,
+        Vec3::ONE,
+        false,
+    );
+    let mesh = load(
+        "[[objects]]\ntype = \"quad\"\ncorner = [-0.5, 1.0, -0.4]\nedge_u = [1.0, 0.0, 0.0]\nedge_v = [0.0, 0.0, 0.8]\nmaterial = \"lamp\"\n",
+    );
+    let Light::Mesh { parts, .. } = &mesh.lights[0] else {
+        panic!()
+    };
+    assert!(matches!(parts[0].shape, PartShape::Parallelogram { .. }));
+    let triangle = single_triangle_light(&mesh, 0);
+    // The diagonal is √1.64 ≈ 1.28, the triangle's longest edge the same.
+    for light in [&quad, &mesh.lights[0], &triangle] {
+        let mut u = Uniforms::new(9);
+        for height in [0.2, 1.0, 1.25, 1.27, 1.29, 1.31, 1.5, 3.0] {
+            let p = Vec3::new(0.1, 1.0 - height, 0.05);
+            for _ in 0..2000 {
+                let s = light.sample(LightSampling::SolidAngle, p, Vec3::Y, u.three(), 1e6);
+                if s.pdf == 0.0 {
+                    continue;
+                }
+                let hit = hit_of(light, p, s.l.as_dvec3().normalize()).expect("meets the light");
+                let pdf = light.pdf_of_point(LightSampling::SolidAngle, &hit);
+                assert!(
+                    (pdf / s.pdf - 1.0).abs() < 2e-3,
+                    "height {height}: sampled {} vs {pdf}",
+                    s.pdf
+                );
+            }
+        }
+    }
+}
+
+/// Extremes stay finite and consistent: a speck far away, a huge light a hair away, grazing
+/// points just off the plane, coordinates of 1e6; the density each sample carries is the one
+/// its point gets.
+#[test]
+fn extreme_lights_sample_finite_consistent_densities() {
+    let speck = Light::quad(
+        Vec3::new(0.0, 1e4, 0.0),
+        Vec3::X * 1e-3,
+        Vec3::Z * 1e-3,
+        Vec3::ONE,
+        true,
+    );
+    let huge = Light::quad(
+        Vec3::new(-1e4, 1e-3, -1e4),
+        Vec3::X * 2e4,
+        Vec3::Z * 2e4,
+        Vec3::ONE,
+        true,
+    );
+    let far = Light::quad(
+        Vec3::new(1e6, 1e6, 1e6),
+        Vec3::X * 3.0,
+        Vec3::Z * 2.0,
+        Vec3::ONE,
+        true,
+    );
+    let points = [
+        Vec3::ZERO,
+        Vec3::new(0.0, -1e-6, 0.0),
+        Vec3::new(3.0, 1e4 - 1e-6, 0.0),
+        Vec3::new(1e6 + 1.0, 1e6 + 1e-3, 1e6 + 1.0),
+        Vec3::new(1e6 + 10.0, 1e6 - 0.5, 1e6),
+        Vec3::new(0.5, 1e-3 + 1e-7, 0.5),
+    ];
+    let mut u = Uniforms::new(13);
+    for light in [&speck, &huge, &far] {
+        for p in points {
+            for _ in 0..500 {
+                let s = light.sample(LightSampling::SolidAngle, p, Vec3::Y, u.three(), 1e6);
+                assert!(
+                    s.l.is_finite() && s.cl.is_finite() && s.pdf.is_finite() && s.dist.is_finite(),
+                    "{p}: {s:?}"
+                );
+                assert!(s.cl.min_element() >= 0.0 && s.pdf >= 0.0, "{s:?}");
+                if s.pdf == 0.0 || s.pdf == f32::MAX {
+                    continue;
+                }
+                if let Some(hit) = hit_of(light, p, s.l.as_dvec3().normalize()) {
+                    let pdf = light.pdf_of_point(LightSampling::SolidAngle, &hit);
+                    assert!(
+                        (pdf / s.pdf - 1.0).abs() < 1e-2,
+                        "{p}: sampled {} vs {pdf}",
+                        s.pdf
+                    );
+                }
+            }
+        }
+    }
+}

@@ -2,7 +2,7 @@
 //! [`Light::Mesh`], split into the parts solid-angle sampling treats as one shape (spheres,
 //! parallelograms, loose triangles).
 
-use super::{EmitterPart, EmitterTri, Light, PartShape};
+use super::{EmitterPart, EmitterTri, Light, PartShape, QuadShape};
 use crate::budget::MemoryBudget;
 use crate::error::SceneError;
 use crate::geometry::Triangle;
@@ -22,10 +22,12 @@ pub struct SphereObject {
     pub triangles: Range<usize>,
 }
 
-/// Bytes a mesh light keeps per emissive triangle: the triangle, its cumulative area and (at
-/// most) one part.
-pub const EMITTER_BYTES: u64 =
-    (std::mem::size_of::<EmitterTri>() + 4 + std::mem::size_of::<EmitterPart>()) as u64;
+/// Bytes a mesh light keeps per emissive triangle: the triangle, its cumulative area, (at
+/// most) one part and half a parallelogram's shape (a parallelogram takes two triangles).
+pub const EMITTER_BYTES: u64 = (std::mem::size_of::<EmitterTri>()
+    + 4
+    + std::mem::size_of::<EmitterPart>()
+    + std::mem::size_of::<QuadShape>().div_ceil(2)) as u64;
 
 /// One mesh light per emissive material with triangles of positive area, in material order:
 /// `emission[m]` is the radiance of material `m`, `None` where it emits nothing. The triangles
@@ -110,7 +112,7 @@ pub fn mesh_lights(
                 triangle: i as u32,
             });
         }
-        let parts = merge_parallelograms(&tris, parts);
+        let (parts, quads) = merge_parallelograms(&tris, parts);
         if !tris.is_empty() {
             out.push(Light::Mesh {
                 material: m as u32,
@@ -119,6 +121,7 @@ pub fn mesh_lights(
                 area,
                 radiance,
                 parts,
+                quads,
             });
         }
     }
@@ -126,9 +129,14 @@ pub fn mesh_lights(
 }
 
 /// `parts` with each pair of consecutive loose triangles `(a, b, c)`, `(a, c, d)` that make
-/// a parallelogram (to a millionth of its edges) merged into one part.
-fn merge_parallelograms(tris: &[EmitterTri], parts: Vec<EmitterPart>) -> Vec<EmitterPart> {
+/// a parallelogram (to a millionth of its edges) merged into one part, and the parallelograms'
+/// shapes.
+fn merge_parallelograms(
+    tris: &[EmitterTri],
+    parts: Vec<EmitterPart>,
+) -> (Vec<EmitterPart>, Vec<QuadShape>) {
     let mut out: Vec<EmitterPart> = Vec::with_capacity(parts.len());
+    let mut quads = Vec::new();
     let mut i = 0;
     while i < parts.len() {
         let part = parts[i];
@@ -147,9 +155,14 @@ fn merge_parallelograms(tris: &[EmitterTri], parts: Vec<EmitterPart>) -> Vec<Emi
                         corner: t.v0,
                         edge_u,
                         edge_v,
+                        quad: quads.len() as u32,
                     },
                     first: part.first,
                     end: next.end,
+                });
+                quads.push(QuadShape {
+                    area: t.area() + n.area(),
+                    ..QuadShape::new(t.v0, edge_u, edge_v)
                 });
                 i += 2;
                 continue;
@@ -158,7 +171,7 @@ fn merge_parallelograms(tris: &[EmitterTri], parts: Vec<EmitterPart>) -> Vec<Emi
         out.push(part);
         i += 1;
     }
-    out
+    (out, quads)
 }
 
 #[cfg(test)]

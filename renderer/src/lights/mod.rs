@@ -16,8 +16,17 @@
 //!   closed form exists ([`spherical`]): spherical rectangles for rectangular quads, two
 //!   spherical triangles for other parallelograms, a spherical triangle per emissive
 //!   triangle, the visible cone for an emissive `sphere` object (the estimate is `Le · Ω`
-//!   whatever the direction). Lights too small for the formulas (below
-//!   [`spherical::MIN_SOLID_ANGLE`]) are sampled by area there.
+//!   whatever the direction) — where the light is large seen from the point. A parallelogram
+//!   or triangle is sampled by area from points where it is small ([`solid_angle_pays`]:
+//!   Cycles' rule, its longest edge — for a parallelogram its longer diagonal — no longer
+//!   than the point's distance to its plane), where area sampling's estimate varies over the
+//!   light by at most about 4× (1.4× straight below) and costs a fraction of the spherical
+//!   formulas; and so are lights too small for the formulas (below
+//!   [`spherical::MIN_SOLID_ANGLE`]). Spheres keep their cone everywhere (it is cheap, and
+//!   area sampling of the tessellation wastes its far side). The rule depends only on the
+//!   point and the light, so [`Light::pdf_of_point`] applies the same one: the density of a
+//!   point found by a bounce is the density of the method that would have sampled it there,
+//!   as multiple importance sampling needs.
 //!
 //! A mesh light in solid-angle mode is a list of parts — its spheres, its pairs of triangles
 //! that make a parallelogram (an OBJ quad: sampled as a quad light is, a rectangle by one
@@ -50,7 +59,7 @@ pub mod tree;
 pub use mesh::{mesh_lights, SphereObject, EMITTER_BYTES};
 
 use glam::{DVec3, Vec3};
-use spherical::{SphereCone, SphericalRectangle, SphericalTriangle};
+use spherical::{RectangleFrame, SphereCone, SphericalRectangle, SphericalTriangle};
 
 /// How area lights are sampled (see the module documentation).
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq, serde::Deserialize)]
@@ -144,6 +153,8 @@ pub enum PartShape {
         edge_u: Vec3,
         /// Second edge.
         edge_v: Vec3,
+        /// Its [`QuadShape`]: an index into the mesh light's `quads`.
+        quad: u32,
     },
     /// The tessellation of a sphere, sampled by its visible cone.
     Sphere {
@@ -205,6 +216,8 @@ pub enum Light {
         radiance: Vec3,
         /// Emits on both sides.
         two_sided: bool,
+        /// What its solid-angle sampling needs of it, computed once.
+        shape: QuadShape,
     },
     /// The emissive triangles of one material.
     Mesh {
@@ -220,7 +233,55 @@ pub enum Light {
         radiance: Vec3,
         /// The triangles as loose triangles and spheres, in order.
         parts: Vec<EmitterPart>,
+        /// The shapes of the parallelogram parts, in order.
+        quads: Vec<QuadShape>,
     },
+}
+
+/// The size rule: solid-angle sampling pays for a light whose longest extent (squared,
+/// `diameter2`) exceeds the distance `height` from the point to its plane (Cycles' rule for
+/// triangles and rectangles). Beyond that height, area sampling's estimate `Le cos A / d²`
+/// (∝ `1 / d³` on the light's plane) varies over the light by at most about 4× — the cubed
+/// ratio of the farthest point's distance to the nearest's, worst at the boundary seen from
+/// beside the light, 1.4× straight below — and costs far less; nearer, it varies without
+/// bound (near an edge, at grazing angles), where the spherical formulas pay.
+pub fn solid_angle_pays(diameter2: f64, height: f64) -> bool {
+    diameter2 > height * height
+}
+
+/// What solid-angle sampling of a parallelogram needs of the light alone, built once with the
+/// light (not per sample): its frame, whether it is a rectangle (one spherical rectangle,
+/// else two spherical triangles) and its longer diagonal squared (for [`solid_angle_pays`]).
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct QuadShape {
+    /// The frame along its edges.
+    pub frame: RectangleFrame,
+    /// Its edges are perpendicular (to a millionth).
+    pub rectangle: bool,
+    /// Its longer diagonal, squared.
+    pub diameter2: f64,
+    /// Its area as area sampling weighs it: for a mesh light's part, the sum of its two
+    /// triangles' areas (in `f32`, as they are summed elsewhere).
+    pub area: f32,
+}
+
+impl QuadShape {
+    /// The shape of `corner + s·edge_u + t·edge_v`.
+    pub fn new(corner: Vec3, edge_u: Vec3, edge_v: Vec3) -> QuadShape {
+        let (c, eu, ev) = (corner.as_dvec3(), edge_u.as_dvec3(), edge_v.as_dvec3());
+        QuadShape {
+            frame: RectangleFrame::new(c, eu, ev),
+            rectangle: eu.dot(ev).abs() <= 1e-6 * eu.length() * ev.length(),
+            diameter2: (eu + ev).length_squared().max((eu - ev).length_squared()),
+            area: edge_u.cross(edge_v).length(),
+        }
+    }
+
+    /// Solid-angle sampling pays from `p` ([`solid_angle_pays`]).
+    fn large_from(&self, p: DVec3) -> bool {
+        let f = &self.frame;
+        solid_angle_pays(self.diameter2, f.z.dot(p - f.corner))
+    }
 }
 
 /// A point a ray found on an emitter, as its light's density needs it.
@@ -272,11 +333,9 @@ impl Light {
             Light::Point { .. } | Light::Directional { .. } => f32::INFINITY,
             Light::Environment { .. } => 0.0,
             Light::Quad {
-                corner,
-                edge_u,
-                edge_v,
                 area,
                 two_sided,
+                shape,
                 ..
             } => {
                 let cos = if *two_sided { hit.cos.abs() } else { hit.cos };
@@ -286,7 +345,7 @@ impl Light {
                 match method {
                     LightSampling::Area => area_pdf(hit.dist, cos, *area),
                     LightSampling::SolidAngle => {
-                        match QuadRegion::new(hit.from.as_dvec3(), *corner, *edge_u, *edge_v) {
+                        match QuadRegion::new(hit.from.as_dvec3(), shape) {
                             Some(region) => (1.0 / region.solid_angle()) as f32,
                             None => area_pdf(hit.dist, cos, *area),
                         }
@@ -294,7 +353,11 @@ impl Light {
                 }
             }
             Light::Mesh {
-                tris, area, parts, ..
+                tris,
+                area,
+                parts,
+                quads,
+                ..
             } => {
                 if hit.cos <= 0.0 {
                     return 0.0;
@@ -324,14 +387,12 @@ impl Light {
                                     None => area_pdf(hit.dist, hit.cos, self.part_area(k)) as f64,
                                 }
                             }
-                            PartShape::Parallelogram {
-                                corner,
-                                edge_u,
-                                edge_v,
-                            } => match QuadRegion::new(p, corner, edge_u, edge_v) {
-                                Some(region) => 1.0 / region.solid_angle(),
-                                None => area_pdf(hit.dist, hit.cos, self.part_area(k)) as f64,
-                            },
+                            PartShape::Parallelogram { quad, .. } => {
+                                match QuadRegion::new(p, &quads[quad as usize]) {
+                                    Some(region) => 1.0 / region.solid_angle(),
+                                    None => area_pdf(hit.dist, hit.cos, self.part_area(k)) as f64,
+                                }
+                            }
                         };
                         finite_f32(chance * within)
                     }
@@ -378,6 +439,7 @@ impl Light {
             area: n.length(),
             radiance,
             two_sided,
+            shape: QuadShape::new(corner, edge_u, edge_v),
         }
     }
 
@@ -459,11 +521,12 @@ impl Light {
                 area,
                 radiance,
                 two_sided,
+                shape,
             } => {
                 let facing = normal.dot(p - *corner);
                 if method == LightSampling::SolidAngle && (*two_sided || facing > 0.0) {
                     let pd = p.as_dvec3();
-                    if let Some(region) = QuadRegion::new(pd, *corner, *edge_u, *edge_v) {
+                    if let Some(region) = QuadRegion::new(pd, shape) {
                         return match region.sample(pd, u) {
                             Some((dir, dist)) => {
                                 solid_angle_sample(dir, dist, region.solid_angle(), *radiance)
@@ -525,6 +588,7 @@ impl Light {
             tris,
             parts,
             radiance,
+            quads,
             ..
         } = self
         else {
@@ -569,15 +633,11 @@ impl Light {
                     None => self.part_area_sample(k, p, [u[0], u[1]], u2),
                 }
             }
-            PartShape::Parallelogram {
-                corner,
-                edge_u,
-                edge_v,
-            } => {
+            PartShape::Parallelogram { quad, .. } => {
                 if !tris[part.first as usize].faces(pd) {
                     return LightSample::NONE;
                 }
-                match QuadRegion::new(pd, corner, edge_u, edge_v) {
+                match QuadRegion::new(pd, &quads[quad as usize]) {
                     Some(region) => match region.sample(pd, [u[0], u[1], u2]) {
                         Some((dir, dist)) => {
                             solid_angle_sample(dir, dist, region.solid_angle(), *radiance)
@@ -610,16 +670,22 @@ impl Light {
         }
     }
 
-    /// The area of part `k` of a mesh light.
+    /// The area of part `k` of a mesh light (a parallelogram's as its shape keeps it).
     fn part_area(&self, k: usize) -> f32 {
-        let Light::Mesh { tris, parts, .. } = self else {
+        let Light::Mesh {
+            tris, parts, quads, ..
+        } = self
+        else {
             return 0.0;
         };
         let part = parts[k];
-        tris[part.first as usize..part.end as usize]
-            .iter()
-            .map(EmitterTri::area)
-            .sum()
+        match part.shape {
+            PartShape::Parallelogram { quad, .. } => quads[quad as usize].area,
+            _ => tris[part.first as usize..part.end as usize]
+                .iter()
+                .map(EmitterTri::area)
+                .sum(),
+        }
     }
 
     /// Part `k` of a mesh light sampled by area from `p`: a triangle chosen by area with
@@ -793,10 +859,18 @@ impl EmitterTri {
     }
 }
 
-/// The spherical triangle of `t` seen from `p`.
+/// The spherical triangle of `t` seen from `p`, where solid-angle sampling pays
+/// ([`solid_angle_pays`] by its longest edge) and the formulas hold.
 fn spherical_triangle(p: DVec3, t: &EmitterTri) -> Option<SphericalTriangle> {
-    let v0 = t.v0.as_dvec3();
-    SphericalTriangle::new(p, [v0, v0 + t.e1.as_dvec3(), v0 + t.e2.as_dvec3()])
+    let (v0, e1, e2) = (t.v0.as_dvec3(), t.e1.as_dvec3(), t.e2.as_dvec3());
+    let longest2 = e1
+        .length_squared()
+        .max(e2.length_squared())
+        .max((e2 - e1).length_squared());
+    if !solid_angle_pays(longest2, t.normal.as_dvec3().dot(p - v0)) {
+        return None;
+    }
+    SphericalTriangle::new(p, [v0, v0 + e1, v0 + e2])
 }
 
 /// The solid angle a parallelogram light subtends from a point, as solid-angle sampling
@@ -812,18 +886,23 @@ enum QuadRegion {
 }
 
 impl QuadRegion {
-    /// The region of `corner + s·edge_u + t·edge_v` from `p`, if the formulas hold there.
-    fn new(p: DVec3, corner: Vec3, edge_u: Vec3, edge_v: Vec3) -> Option<QuadRegion> {
-        let (c, eu, ev) = (corner.as_dvec3(), edge_u.as_dvec3(), edge_v.as_dvec3());
-        if eu.dot(ev).abs() <= 1e-6 * eu.length() * ev.length() {
-            SphericalRectangle::new(p, c, eu, ev).map(QuadRegion::Rectangle)
+    /// The region of the parallelogram `shape` from `p`, where solid-angle sampling pays
+    /// ([`QuadShape::large_from`]) and the formulas hold.
+    fn new(p: DVec3, shape: &QuadShape) -> Option<QuadRegion> {
+        if !shape.large_from(p) {
+            return None;
+        }
+        let f = &shape.frame;
+        if shape.rectangle {
+            SphericalRectangle::from_frame(p, f).map(QuadRegion::Rectangle)
         } else {
+            let (c, eu, ev) = (f.corner, f.x * f.len_x, f.y * f.len_y);
             let far = c + eu + ev;
             let first = SphericalTriangle::new(p, [c, c + eu, far])?;
             let second = SphericalTriangle::new(p, [c, far, c + ev])?;
             Some(QuadRegion::Triangles {
                 halves: [first, second],
-                normal: eu.cross(ev).normalize(),
+                normal: f.z,
                 corner: c,
             })
         }

@@ -28,25 +28,26 @@ pub fn triangle_solid_angle(p: DVec3, v: [DVec3; 3]) -> f64 {
 }
 
 /// The spherical triangle a triangle subtends from a point (Arvo 1995).
+///
+/// As for [`SphericalRectangle`], the interior angles enter as `e^{iα}` (the dot and the
+/// cross product's length of the great circles' normals, accurate near 0 and π, where `acos`
+/// of the dot is not); the excess `α + β + γ − π` is the argument of their product.
 #[derive(Copy, Clone, Debug)]
 pub struct SphericalTriangle {
     /// Unit directions to the three vertices.
     a: DVec3,
     b: DVec3,
     c: DVec3,
-    /// The interior angle at `a`.
-    alpha: f64,
+    /// Cosine and sine of the interior angle α at `a`.
+    cos_alpha: f64,
+    sin_alpha: f64,
     /// The solid angle (the spherical excess α + β + γ − π).
     area: f64,
 }
 
-/// The angle between unit vectors, accurate near 0 and π (unlike `acos` of their dot).
-fn angle_between(v1: DVec3, v2: DVec3) -> f64 {
-    if v1.dot(v2) < 0.0 {
-        PI - 2.0 * ((v1 + v2).length() / 2.0).min(1.0).asin()
-    } else {
-        2.0 * ((v2 - v1).length() / 2.0).min(1.0).asin()
-    }
+/// The cosine and sine of the angle between unit vectors.
+fn angle_between(v1: DVec3, v2: DVec3) -> (f64, f64) {
+    (v1.dot(v2), v1.cross(v2).length())
 }
 
 /// `v` without its component along the unit vector `w`, normalized.
@@ -69,12 +70,18 @@ impl SphericalTriangle {
         let alpha = angle_between(n_ab, -n_ca);
         let beta = angle_between(n_bc, -n_ab);
         let gamma = angle_between(n_ca, -n_bc);
-        let area = alpha + beta + gamma - PI;
+        // e^{iA/2} = −i · e^{iα/2} e^{iβ/2} e^{iγ/2} for A in [0, 2π]: its sine is ≥ 0.
+        let half = complex_mul(
+            complex_mul(half_angle(alpha), half_angle(beta)),
+            half_angle(gamma),
+        );
+        let area = 2.0 * (-half.0).max(0.0).atan2(half.1);
         (area.is_finite() && area >= MIN_SOLID_ANGLE).then_some(SphericalTriangle {
             a,
             b,
             c,
-            alpha,
+            cos_alpha: alpha.0,
+            sin_alpha: alpha.1,
             area,
         })
     }
@@ -88,12 +95,13 @@ impl SphericalTriangle {
     pub fn sample(&self, u: [f64; 2]) -> DVec3 {
         let (a, b, c) = (self.a, self.b, self.c);
         // The sub-triangle a, b, c′ of area u₀·A: c′ on the arc from a to c.
-        let area_u = u[0] * self.area;
-        let (sin_alpha, cos_alpha) = self.alpha.sin_cos();
-        // Arvo's s, t: sine and cosine of Â − α (computed directly, not as π + Â − α, which
-        // would lose Â's digits); u′ = t − cos α, v′ = s + sin α · cos c; q = cos of the arc
-        // from a to c′.
-        let (s, t) = (area_u - self.alpha).sin_cos();
+        let (sin_alpha, cos_alpha) = (self.sin_alpha, self.cos_alpha);
+        // Arvo's s, t: sine and cosine of Â − α (by rotating e^{iÂ} back by α, not as
+        // π + Â − α, which would lose Â's digits); u′ = t − cos α, v′ = s + sin α · cos c;
+        // q = cos of the arc from a to c′.
+        let (sin_u, cos_u) = sin_cos(u[0] * self.area);
+        let s = sin_u * cos_alpha - cos_u * sin_alpha;
+        let t = cos_u * cos_alpha + sin_u * sin_alpha;
         let cos_c = a.dot(b);
         let u_ = t - cos_alpha;
         let v_ = s + sin_alpha * cos_c;
@@ -107,8 +115,50 @@ impl SphericalTriangle {
     }
 }
 
+/// What a spherical rectangle needs of its rectangle alone, computed once per light (not per
+/// shading point): the corner, the unit vectors along the edges and their normal, the edges'
+/// lengths.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct RectangleFrame {
+    /// Corner.
+    pub corner: DVec3,
+    /// Unit vector along the first edge.
+    pub x: DVec3,
+    /// Unit vector along the second edge.
+    pub y: DVec3,
+    /// `x × y` normalized (the frame's z up to its sign, which each point chooses).
+    pub z: DVec3,
+    /// Length of the first edge.
+    pub len_x: f64,
+    /// Length of the second edge.
+    pub len_y: f64,
+}
+
+impl RectangleFrame {
+    /// The frame of `corner + s·ex + t·ey` (s, t in [0, 1]); `ex ⊥ ey` for a rectangle (a
+    /// skew parallelogram keeps its edges' lengths and directions here, for its other uses).
+    pub fn new(corner: DVec3, ex: DVec3, ey: DVec3) -> RectangleFrame {
+        let (len_x, len_y) = (ex.length(), ey.length());
+        let (x, y) = (ex / len_x, ey / len_y);
+        RectangleFrame {
+            corner,
+            x,
+            y,
+            z: x.cross(y).normalize_or_zero(),
+            len_x,
+            len_y,
+        }
+    }
+}
+
 /// The spherical rectangle a rectangle subtends from a point (Ureña, Fajardo & King 2013),
 /// in the rectangle's frame: `x`, `y` along its edges, `z` away from the point.
+///
+/// No inverse cosine: the four interior angles γᵢ enter only as `e^{iγᵢ}`, whose cosine
+/// `−nᵢ·nⱼ` and sine `|nᵢ × nⱼ|` (of neighbouring edge planes' normals) are exact products of
+/// the frame's coordinates; the solid angle `Σγᵢ − 2π` is then the argument of their product
+/// (one `atan2`, of half-angles so that it lands in [0, 2π] unambiguously), and Ureña's
+/// `k = 2π − γ₂ − γ₃` is kept as `e^{ik}` for the sampler's rotation.
 #[derive(Copy, Clone, Debug)]
 pub struct SphericalRectangle {
     o: DVec3,
@@ -122,18 +172,40 @@ pub struct SphericalRectangle {
     y1: f64,
     b0: f64,
     b1: f64,
-    k: f64,
+    /// `cos k`, `sin k`.
+    cos_k: f64,
+    sin_k: f64,
     area: f64,
+}
+
+/// `(a + ib)(c + id)` of complex numbers as pairs.
+fn complex_mul((a, b): (f64, f64), (c, d): (f64, f64)) -> (f64, f64) {
+    (a * c - b * d, a * d + b * c)
+}
+
+/// A vector along the half-angle `e^{iγ/2}` of the angle γ in [0, π] with cosine `c` and sine
+/// `s ≥ 0`: `(1 + c, s)` or, without cancellation for c < 0, the parallel `(s, 1 − c)`.
+fn half_angle((c, s): (f64, f64)) -> (f64, f64) {
+    if c >= 0.0 {
+        (1.0 + c, s)
+    } else {
+        (s, 1.0 - c)
+    }
 }
 
 impl SphericalRectangle {
     /// The spherical rectangle of `corner + s·ex + t·ey` (`ex ⊥ ey`, s, t in [0, 1]) seen from
     /// `o`, from either side, if its solid angle is at least [`MIN_SOLID_ANGLE`].
     pub fn new(o: DVec3, corner: DVec3, ex: DVec3, ey: DVec3) -> Option<SphericalRectangle> {
-        let (exl, eyl) = (ex.length(), ey.length());
-        let (x, y) = (ex / exl, ey / eyl);
-        let mut z = x.cross(y);
-        let d = corner - o;
+        SphericalRectangle::from_frame(o, &RectangleFrame::new(corner, ex, ey))
+    }
+
+    /// The spherical rectangle of the rectangle `frame` seen from `o`, from either side, if
+    /// its solid angle is at least [`MIN_SOLID_ANGLE`].
+    pub fn from_frame(o: DVec3, frame: &RectangleFrame) -> Option<SphericalRectangle> {
+        let (x, y) = (frame.x, frame.y);
+        let mut z = frame.z;
+        let d = frame.corner - o;
         let mut z0 = d.dot(z);
         // The frame's z points from o towards the rectangle's plane (z0 < 0 in it).
         if z0 > 0.0 {
@@ -141,25 +213,38 @@ impl SphericalRectangle {
             z0 = -z0;
         }
         let (x0, y0) = (d.dot(x), d.dot(y));
-        let (x1, y1) = (x0 + exl, y0 + eyl);
+        let (x1, y1) = (x0 + frame.len_x, y0 + frame.len_y);
         // The planes through o and each edge have the normals n0 = (0, z0, −y0) / r0,
         // n1 = (−z0, 0, x1) / r1, n2 = (0, −z0, y1) / r2, n3 = (z0, 0, −x0) / r3; the interior
-        // angles are acos(−nᵢ·nⱼ) of neighbours, whose dots reduce to one product each.
-        let r0 = (z0 * z0 + y0 * y0).sqrt();
-        let r1 = (z0 * z0 + x1 * x1).sqrt();
-        let r2 = (z0 * z0 + y1 * y1).sqrt();
-        let r3 = (z0 * z0 + x0 * x0).sqrt();
+        // angle between neighbours has the cosine −nᵢ·nⱼ (one product each) and the sine
+        // |nᵢ × nⱼ| = |z0| · (distance to their common vertex) / (rᵢ rⱼ).
+        let zz = z0 * z0;
+        let r0 = (zz + y0 * y0).sqrt();
+        let r1 = (zz + x1 * x1).sqrt();
+        let r2 = (zz + y1 * y1).sqrt();
+        let r3 = (zz + x0 * x0).sqrt();
         if z0 == 0.0 || !(r0 > 0.0 && r1 > 0.0 && r2 > 0.0 && r3 > 0.0) {
             return None;
         }
-        let angle = |c: f64| c.clamp(-1.0, 1.0).acos();
-        let g0 = angle(x1 * y0 / (r0 * r1));
-        let g1 = angle(-x1 * y1 / (r1 * r2));
-        let g2 = angle(x0 * y1 / (r2 * r3));
-        let g3 = angle(-x0 * y0 / (r3 * r0));
+        let az = z0.abs();
+        let angle = |along: f64, across: f64, ri: f64, rj: f64| {
+            let inv = 1.0 / (ri * rj);
+            let vertex = (along * along + across * across + zz).sqrt();
+            (along * across * inv, az * vertex * inv)
+        };
+        let g0 = angle(x1, y0, r0, r1);
+        let g1 = angle(-x1, y1, r1, r2);
+        let g2 = angle(x0, y1, r2, r3);
+        let g3 = angle(-x0, y0, r3, r0);
+        // e^{iS/2} = −Π e^{iγᵢ/2} for S = Σγᵢ − 2π in [0, 2π]: its sine is ≥ 0.
+        let half = complex_mul(
+            complex_mul(half_angle(g0), half_angle(g1)),
+            complex_mul(half_angle(g2), half_angle(g3)),
+        );
+        let area = 2.0 * (-half.1).max(0.0).atan2(-half.0);
+        // e^{ik} = conj(e^{iγ₂} e^{iγ₃}).
+        let (cos_k, minus_sin_k) = complex_mul(g2, g3);
         let (b0, b1) = (-y0 / r0, y1 / r2);
-        let k = 2.0 * PI - g2 - g3;
-        let area = g0 + g1 - k;
         let ok = area.is_finite() && area >= MIN_SOLID_ANGLE && x.is_finite() && y.is_finite();
         ok.then_some(SphericalRectangle {
             o,
@@ -173,7 +258,8 @@ impl SphericalRectangle {
             y1,
             b0,
             b1,
-            k,
+            cos_k,
+            sin_k: -minus_sin_k,
             area,
         })
     }
@@ -187,9 +273,11 @@ impl SphericalRectangle {
     /// angle.
     pub fn sample(&self, u: [f64; 2]) -> DVec3 {
         // The x of the sampled direction's plane through o: the sub-rectangle left of it
-        // has solid angle u₀·S.
-        let au = u[0] * self.area + self.k;
-        let (sin_au, cos_au) = au.sin_cos();
+        // has solid angle u₀·S, at the angle au = k + u₀·S (its sine and cosine by rotating
+        // e^{ik}).
+        let (sin_t, cos_t) = sin_cos(u[0] * self.area);
+        let cos_au = self.cos_k * cos_t - self.sin_k * sin_t;
+        let sin_au = self.sin_k * cos_t + self.cos_k * sin_t;
         let fu = (cos_au * self.b0 - self.b1) / sin_au;
         let cu = (1.0 / (fu * fu + self.b0 * self.b0).sqrt()).copysign(fu);
         let cu = cu.clamp(-1.0, 1.0);
@@ -207,6 +295,44 @@ impl SphericalRectangle {
             self.y1
         };
         self.o + self.x * xu + self.y * yv + self.z * self.z0
+    }
+}
+
+/// π/2 in two parts: the first with 33 significant bits (so `q · PIO2_HI` is exact for the
+/// small integers `q` of [`sin_cos`]), the second the rest (fdlibm's `pio2_1`, `pio2_1t`).
+const PIO2_HI: f64 = 1.570_796_326_734_125_6;
+const PIO2_LO: f64 = 6.077_100_506_506_192e-11;
+
+/// `(sin θ, cos θ)` for the angles the samplers rotate by (|θ| up to a few π): reduced to
+/// [−π/4, π/4] by quadrant, then Taylor series to r¹⁵ and r¹⁶, whose truncation error there
+/// is below 5·10⁻¹⁷; in all within 4·10⁻¹⁶ of the correctly rounded values for |θ| ≤ 4π
+/// (tested), and cheaper than libm's general `sin_cos`.
+pub fn sin_cos(theta: f64) -> (f64, f64) {
+    let q = (theta * std::f64::consts::FRAC_2_PI).round();
+    let r = (theta - q * PIO2_HI) - q * PIO2_LO;
+    let z = r * r;
+    let s = r + r
+        * z
+        * (-1.0 / 6.0
+            + z * (1.0 / 120.0
+                + z * (-1.0 / 5040.0
+                    + z * (1.0 / 362_880.0
+                        + z * (-1.0 / 39_916_800.0
+                            + z * (1.0 / 6_227_020_800.0 + z * (-1.0 / 1_307_674_368_000.0)))))));
+    let c = 1.0 - 0.5 * z
+        + z * z
+            * (1.0 / 24.0
+                + z * (-1.0 / 720.0
+                    + z * (1.0 / 40_320.0
+                        + z * (-1.0 / 3_628_800.0
+                            + z * (1.0 / 479_001_600.0
+                                + z * (-1.0 / 87_178_291_200.0
+                                    + z * (1.0 / 20_922_789_888_000.0)))))));
+    match (q as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
     }
 }
 
@@ -255,7 +381,7 @@ impl SphereCone {
         let w = u[0] * self.one_minus_cos;
         let cos = 1.0 - w;
         let sin = (w * (2.0 - w)).max(0.0).sqrt();
-        let (sin_phi, cos_phi) = (2.0 * PI * u[1]).sin_cos();
+        let (sin_phi, cos_phi) = sin_cos(2.0 * PI * u[1]);
         let (t, b) = self.axis.any_orthonormal_pair();
         let dir = (self.axis * cos + (t * cos_phi + b * sin_phi) * sin).normalize();
         // The near intersection: d cos θ − √(r² − d² sin² θ), the root's argument ≥ 0 inside
@@ -386,6 +512,79 @@ mod tests {
         }
         // From its plane: none.
         assert!(SphericalRectangle::new(DVec3::new(3.0, 1.0, 0.0), corner, ex, ey).is_none());
+    }
+
+    /// The polynomial `sin_cos` against libm's over four turns, densely and at the quadrant
+    /// boundaries its reduction switches at.
+    #[test]
+    fn sin_cos_is_within_4e_16_of_libm() {
+        let mut worst: f64 = 0.0;
+        let n = 1_000_000;
+        let boundaries = (-16..=16).flat_map(|k| {
+            let b = k as f64 * std::f64::consts::FRAC_PI_4;
+            [b, b.next_up(), b.next_down()]
+        });
+        let dense = (0..=n).map(|i| -4.0 * PI + 8.0 * PI * i as f64 / n as f64);
+        for theta in dense.chain(boundaries).chain([0.0, 1e-300, -1e-20, 1e-8]) {
+            let (s, c) = sin_cos(theta);
+            let err = (s - theta.sin()).abs().max((c - theta.cos()).abs());
+            assert!(err <= 4e-16, "{theta}: ({s}, {c}) vs {:?}", theta.sin_cos());
+            worst = worst.max(err);
+        }
+        eprintln!("sin_cos: largest error {worst:.2e}");
+    }
+
+    /// The solid angle without `acos` (the argument of the interior angles' product) agrees
+    /// with Van Oosterom's formula for specks far away (relative 1e-8 at 1e-5 sr) and grazing
+    /// views, with the sum of `atan(ab / (h √(a² + b² + h²)))` over the four corner rectangles
+    /// for near hemispheres (2π minus 1e-5, where Van Oosterom's denominator cancels), and
+    /// stays in [0, 2π].
+    #[test]
+    fn spherical_rectangle_solid_angle_holds_at_extremes() {
+        let corner = DVec3::new(-0.5, 0.0, -0.4);
+        let (ex, ey) = (DVec3::X, DVec3::Z * 0.8);
+        let v = [corner, corner + ex, corner + ex + ey, corner + ey];
+        let quad = |p: DVec3| {
+            let (fx, fz, h) = (p.x - corner.x, p.z - corner.z, p.y.abs());
+            if (0.0..=1.0).contains(&fx) && (0.0..=0.8).contains(&fz) && h < 1e-3 {
+                // Straight above: the four rectangles with a corner below p.
+                let part = |a: f64, b: f64| (a * b / (h * (a * a + b * b + h * h).sqrt())).atan();
+                part(fx, fz) + part(1.0 - fx, fz) + part(fx, 0.8 - fz) + part(1.0 - fx, 0.8 - fz)
+            } else {
+                oosterom(p, [v[0], v[1], v[2]]) + oosterom(p, [v[0], v[2], v[3]])
+            }
+        };
+        for (p, rel) in [
+            (DVec3::new(0.0, 250.0, 0.0), 1e-8),
+            (DVec3::new(30.0, -200.0, 90.0), 1e-8),
+            (DVec3::new(0.0, 1e-6, 0.0), 1e-12),
+            (DVec3::new(0.49, -1e-5, 0.39), 1e-12),
+            (DVec3::new(3.0, 0.01, 0.0), 1e-9),
+            (DVec3::new(0.2, 1e-4, 2.0), 1e-9),
+            (DVec3::new(0.7, 0.3, 0.1), 1e-12),
+        ] {
+            let r = SphericalRectangle::new(p, corner, ex, ey).expect("large enough");
+            let want = quad(p);
+            let got = r.solid_angle();
+            assert!(
+                (got - want).abs() <= rel * want && (0.0..=2.0 * PI).contains(&got),
+                "{p}: {got} vs {want}"
+            );
+            // And the spherical triangles of its halves (against Van Oosterom's, which holds
+            // to 1e-10 near the hemisphere).
+            let t = SphericalTriangle::new(p, [v[0], v[1], v[2]]).unwrap();
+            let want = oosterom(p, [v[0], v[1], v[2]]);
+            let rel = rel.max(1e-10);
+            assert!(
+                (t.solid_angle() - want).abs() <= rel * want,
+                "{p}: {t:?} vs {want}"
+            );
+            for u in uniforms(1000) {
+                let q = r.sample(u);
+                assert!(q.is_finite() && q.y.abs() < 1e-9, "{p}: {q}");
+                assert!(t.sample(u).is_finite());
+            }
+        }
     }
 
     #[test]

@@ -16,14 +16,20 @@ fn point_light_falls_off_with_distance_squared() {
 fn small_quad_light_matches_the_disk_form_factor() {
     // Irradiance from a Lambertian emitter of radiance Le seen as a small square straight
     // above at height h: E ≈ Le · π · F with F = R²/(1+R²) → Le · A / h² for small A.
+    let (corner, edge_u, edge_v) = (
+        Vec3::new(-0.005, 1.0, -0.005),
+        Vec3::new(0.0, 0.0, 0.01),
+        Vec3::new(0.01, 0.0, 0.0),
+    );
     let l = Light::Quad {
-        corner: Vec3::new(-0.005, 1.0, -0.005),
-        edge_u: Vec3::new(0.0, 0.0, 0.01),
-        edge_v: Vec3::new(0.01, 0.0, 0.0),
+        corner,
+        edge_u,
+        edge_v,
         normal: -Vec3::Y,
         area: 1e-4,
         radiance: Vec3::ONE,
         two_sided: false,
+        shape: QuadShape::new(corner, edge_u, edge_v),
     };
     let s = l.sample(
         LightSampling::Area,

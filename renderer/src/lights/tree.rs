@@ -228,6 +228,7 @@ impl LightTree {
                     area,
                     radiance,
                     two_sided,
+                    ..
                 } => {
                     let corners = [
                         *corner,
@@ -680,6 +681,7 @@ mod tests {
             area,
             radiance: Vec3::splat(2.0),
             parts,
+            quads: Vec::new(),
         }
     }
 
