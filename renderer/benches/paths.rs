@@ -1,6 +1,6 @@
 //! Camera paths per second: McGuire's CornellBox-Original path traced with `path_lambert()`
-//! (`examples/scenes/cornell_box.toml`: max depth 64, Russian roulette), and the same box lit
-//! directly (`examples/scenes/bench/mcguire_direct.toml`), at -O2 on 1 and 2 threads. The
+//! (`examples/scenes/bench/mcguire_gi.toml`: max depth 64, Russian roulette), and the same box
+//! lit directly (`examples/scenes/bench/mcguire_direct.toml`), at -O2 on 1 and 2 threads. The
 //! throughput is camera paths (pixels × samples): per second and per thread on 1 thread,
 //! divide by 2 on 2. The rays each path traces (camera, shadow, bounce), counted by a pilot
 //! render, are printed first: rays per second are paths per second times that.
@@ -37,7 +37,7 @@ fn options(threads: usize) -> RenderOptions {
 
 fn bench_paths(c: &mut Criterion) {
     for (label, name) in [
-        ("gi", "cornell_box.toml"),
+        ("gi", "bench/mcguire_gi.toml"),
         ("direct", "bench/mcguire_direct.toml"),
     ] {
         let r = prepared(name);

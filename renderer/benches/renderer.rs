@@ -1,5 +1,6 @@
 //! Renderer throughput: rays per second (closest hit and occlusion) on the Cornell box and
-//! `spot` against obvhs' bare traversal of the same rays; shading samples per second for each
+//! `spot`: the renderer's queries, its bare 4-wide BVH and obvhs' bare CwBvh traversal of the
+//! same rays (what the renderer used before); shading samples per second for each
 //! example scene; 1 against 2 threads.
 //!
 //! `cargo bench -p poxel-renderer --bench renderer`
@@ -8,6 +9,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use glam::{Vec3, Vec3A};
 use obvhs::ray::{Ray, RayHit};
 use poxel_optimizer::Level;
+use poxel_renderer::geometry::Geometry;
 use poxel_renderer::prepare::{CompileOptions, Prepared};
 use poxel_renderer::{scene, RenderOptions, Renderer, Scene};
 use std::hint::black_box;
@@ -78,7 +80,9 @@ fn bench_rays(c: &mut Criterion) {
         ("spot", &spot, Vec3::new(1.0, 2.0, 2.0)),
     ] {
         let (primary, shadow) = rays(r, light);
-        let (bvh, tris) = r.geometry.bare_bvh().unwrap();
+        let reference = Geometry::cwbvh_reference(&r.scene.triangles).unwrap();
+        let (bvh, tris) = (&reference.bvh, &reference.rt);
+        let wide = r.geometry.bare_bvh();
         let s = r.geometry.internal_scale();
         let mut g = c.benchmark_group(format!("rays/{name}"));
         g.throughput(Throughput::Elements(primary.len() as u64));
@@ -87,6 +91,21 @@ fn bench_rays(c: &mut Criterion) {
                 let mut n = 0u32;
                 for &(o, d) in &primary {
                     n += r.geometry.closest_hit(o, d, f32::INFINITY).is_some() as u32;
+                }
+                black_box(n)
+            })
+        });
+        g.bench_function("closest_hit/wide", |b| {
+            b.iter(|| {
+                let mut n = 0u32;
+                for &(o, d) in &primary {
+                    let ray = Ray::new(
+                        Vec3A::from(o) * s,
+                        Vec3A::from(d) + Vec3A::ZERO,
+                        0.0,
+                        f32::INFINITY,
+                    );
+                    n += wide.closest_hit(&ray).is_some() as u32;
                 }
                 black_box(n)
             })
@@ -113,6 +132,17 @@ fn bench_rays(c: &mut Criterion) {
                 let mut n = 0u32;
                 for &(o, d, t) in &shadow {
                     n += r.geometry.unoccluded(o, d, t) as u32;
+                }
+                black_box(n)
+            })
+        });
+        g.bench_function("occlusion/wide", |b| {
+            b.iter(|| {
+                let mut n = 0u32;
+                for &(o, d, t) in &shadow {
+                    let ray =
+                        Ray::new(Vec3A::from(o) * s, Vec3A::from(d) + Vec3A::ZERO, 0.0, t * s);
+                    n += wide.unoccluded(&ray) as u32;
                 }
                 black_box(n)
             })

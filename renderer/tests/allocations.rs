@@ -57,17 +57,19 @@ fn more_samples_do_not_mean_more_allocations() {
         assert!(film.pixels.iter().flatten().any(|&x| x > 0.0));
         (count, stats.shading_samples)
     };
-    let (few, few_samples) = allocations(8);
-    let (many, many_samples) = allocations(64);
+    let (few, few_samples) = allocations(16);
+    let (many, many_samples) = allocations(128);
     assert!(
         many_samples > 6 * few_samples,
         "{few_samples} / {many_samples}"
     );
     eprintln!("{few} allocations for {few_samples} shaded samples, {many} for {many_samples}");
-    // The same tiles, rows and pools; the extra packets allocate nothing. (A little slack:
-    // a deeper ray tree in the longer render may grow a pool once more.)
+    // The same tiles, rows and pools; the extra packets allocate nothing. (Some slack: a
+    // pool grows when a deeper or wider ray tree first appears, which more samples find —
+    // measured 607 and 672 allocations, and 682 at 256 spp; one per packet would be
+    // hundreds of thousands.)
     assert!(
-        many <= few + few / 10 + 16,
+        many <= few + few / 4,
         "{few} allocations for {few_samples} shaded samples, {many} for {many_samples}"
     );
 }

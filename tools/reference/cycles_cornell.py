@@ -18,6 +18,16 @@ MTL Kd; the light its MTL Ke as emission from its front side, black from behind 
 `emission()`); the tall box's duplicated front face removed. No denoiser, no adaptive sampling, no clamping, no
 light tree; Russian roulette as Cycles does it by default (from the third bounce on, like
 `path_lambert()`).
+
+`--mesh FILE.obj` adds a mesh (the scale measurement, docs/bench.md "Scale"):
+
+    cargo run --release -p poxel-renderer --example displaced_sphere -- 1000000 /tmp/sphere
+    blender -b -P tools/reference/cycles_cornell.py -- \\
+        examples/scenes/mcguire_cornell/CornellBox-Empty-RG.obj --mesh /tmp/sphere/displaced_sphere.obj \\
+        --size 256 --spp 16 --bounces 64 --threads 2 --out /tmp/cycles_sphere.exr
+
+The JSON line then also gives the mesh's triangles and the seconds of Blender's OBJ import
+(`render()`'s seconds include Cycles' BVH build).
 """
 import argparse
 import json
@@ -39,6 +49,11 @@ def parse_args():
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True)
+    p.add_argument(
+        "--mesh",
+        help="another OBJ (in the box's frame, no MTL needed) drawn as the white Lambertian, "
+        "as tools/displaced_sphere.rs puts its sphere in CornellBox-Empty-RG",
+    )
     return p.parse_args(argv)
 
 
@@ -85,12 +100,25 @@ def main():
     # The OBJ is Y-up; Blender's importer turns it Z-up: (x, y, z) -> (x, -z, y).
     bpy.ops.wm.obj_import(filepath=args.obj, forward_axis="NEGATIVE_Z", up_axis="Y")
     colours = mtl_colours(args.obj)
+    box_objects = list(scene.objects)
     # The OBJ gives the tall box's front face twice (its "bottom face" repeats the front's
     # vertices): Cycles' rays leaving one copy hit the other (it skips only the primitive they
     # left), which darkens the face; poxel's offset rays leave both behind. Drop the copy.
-    for obj in scene.objects:
+    for obj in box_objects:
         if obj.type == "MESH":
             drop_duplicate_faces(obj.data)
+    mesh_seconds, mesh_triangles = 0.0, 0
+    if args.mesh:
+        start = time.perf_counter()
+        bpy.ops.wm.obj_import(filepath=args.mesh, forward_axis="NEGATIVE_Z", up_axis="Y")
+        mesh_seconds = time.perf_counter() - start
+        white = bpy.data.materials.new("mesh")
+        colours["mesh"] = {"Kd": (0.725, 0.71, 0.68), "Ke": (0.0, 0.0, 0.0)}
+        for obj in scene.objects:
+            if obj.type == "MESH" and obj not in box_objects:
+                obj.data.materials.clear()
+                obj.data.materials.append(white)
+                mesh_triangles += sum(len(p.vertices) - 2 for p in obj.data.polygons)
     for obj in scene.objects:
         for slot in obj.material_slots:
             m = slot.material
@@ -183,6 +211,9 @@ def main():
                 "paths": paths,
                 "paths_per_second_per_thread": paths / seconds / args.threads,
                 "output": args.out,
+                "mesh": args.mesh,
+                "mesh_triangles": mesh_triangles,
+                "mesh_import_seconds": mesh_seconds,
                 "blender": bpy.app.version_string,
             }
         ),
