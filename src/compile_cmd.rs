@@ -82,6 +82,10 @@ fn compile(args: &CompileArgs, color: bool, out: &mut Console, err: &mut dyn Wri
         let _ = write!(err, "{}", d.render(color));
         return BAD_INPUT;
     }
+    let warnings = session.warnings();
+    if !warnings.is_empty() {
+        let _ = write!(err, "{}", warnings.render(color));
+    }
     if args.emit == Emit::Ast {
         print_ast(&session, args.material.as_deref(), out);
         return 0;

@@ -375,6 +375,15 @@ fn print_warnings(warnings: &[String]) {
     }
 }
 
+/// Prints the compiler's warnings about the scene's shader files (a user shader or field
+/// shadowing a std one), rendered as `poxel compile` renders them.
+fn print_compiler_warnings(session: &poxel_compiler::Session) {
+    let warnings = session.warnings();
+    if !warnings.is_empty() {
+        eprint_line(format_args!("{}", warnings.to_string().trim_end()));
+    }
+}
+
 /// Warns of the samples each material left out of the image for being NaN or infinite.
 fn warn_nonfinite(counts: &std::collections::BTreeMap<String, u64>) {
     for (m, n) in counts {
@@ -444,9 +453,15 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     let loaded_warnings = scene.warnings.len();
     refuse_inputs(&targets, &scene.inputs)?;
     if let Some(vary) = &args.vary {
+        // Re-shading makes its session inside; one made here only for its warnings (an
+        // error is reported by the render).
+        if let Ok(session) = poxel_renderer::prepare::SceneSession::new(&scene) {
+            print_compiler_warnings(session.session());
+        }
         return render_varying(args, vary, scene, &compile_options, &targets, console);
     }
     let compiled = Compiled::new(scene, compile_options)?;
+    print_compiler_warnings(compiled.session.session());
     refuse_inputs(&targets, &compiled.scene.inputs)?;
     let prepared = compiled.assemble()?;
     let renderer = &prepared.renderer;

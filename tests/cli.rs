@@ -611,3 +611,43 @@ fn specialize_chooses_the_strategy_reports_it_and_keeps_the_pixels() {
         assert!(!dir.path().join("bad.png").exists());
     }
 }
+
+#[test]
+fn a_shader_file_shadowing_a_std_shader_warns_in_compile_and_render() {
+    let dir = scratch();
+    let d = dir.path();
+    // `shadowed` without shadow rays; the scene's material uses it.
+    std::fs::write(
+        d.join("mine.pxl"),
+        "// unshadowed, under the std name\nshader shadowed(lit: shader) = each_light(lit);\n\
+         material m = shadowed(lambert());\n",
+    )
+    .unwrap();
+    let o = run(poxel(d)
+        .env("NO_COLOR", "1")
+        .args(["compile", "mine.pxl", "--emit", "stats"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.starts_with(
+            "Warning: shader `shadowed` shadows the standard library's `shadowed` (mine.pxl:2:8)"
+        ) && err.contains("<std>/lighting.pxl"),
+        "{err}"
+    );
+    let scene = std::fs::read_to_string(d.join("scene.toml")).unwrap();
+    std::fs::write(
+        d.join("shadowing.toml"),
+        format!("shaders = [\"mine.pxl\"]\n{scene}[materials.s]\nshader = \"m\"\n"),
+    )
+    .unwrap();
+    let o = run(poxel(d)
+        .env("NO_COLOR", "1")
+        .args(["render", "shadowing.toml", "-o", "s.png"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o)
+            .contains("shader `shadowed` shadows the standard library's `shadowed` (mine.pxl:2:8)"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -145,6 +145,13 @@ impl Diagnostic {
             note: None,
         }
     }
+    /// A warning at `span` with headline `message` and label `label` (compilation goes on).
+    pub fn warning(span: Span, message: impl Into<String>, label: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            severity: Severity::Warning,
+            ..Diagnostic::error(span, message, label)
+        }
+    }
     /// Adds a hint.
     pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
         self.help = Some(help.into());

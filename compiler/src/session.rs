@@ -4,7 +4,7 @@ use crate::ast::{Ident, Item, ShaderBody, ShaderDecl, TypeName};
 use crate::diag::{Diagnostic, Diagnostics, SourceMap, Span};
 use crate::ir::Function;
 use crate::lower::{Lowerer, Mode, Override};
-use crate::symbols::{definition, ItemRef, SymbolTable, Symbols, Unit};
+use crate::symbols::{definition, ItemRef, Kind, SymbolTable, Symbols, Unit};
 use crate::types::Type;
 use crate::Value;
 use std::collections::{HashMap, HashSet};
@@ -57,6 +57,9 @@ pub struct Session {
     loaded: HashSet<PathBuf>,
     check_textures: bool,
     light_loop_bound: u32,
+    /// The warnings of the units added (a user definition shadowing a std one), with the
+    /// unit each belongs to.
+    warnings: Vec<(u32, Diagnostic)>,
 }
 
 impl Default for Session {
@@ -75,6 +78,7 @@ impl Session {
             loaded: HashSet::new(),
             check_textures: false,
             light_loop_bound: crate::lower::MAX_LIGHTS,
+            warnings: Vec::new(),
         };
         for (name, text) in crate::stdlib::FILES {
             if let Err(d) = s.add_unit(name, text, None, true) {
@@ -104,10 +108,21 @@ impl Session {
         r
     }
 
-    /// Drops units `mark..` and their definitions.
+    /// Drops units `mark..`, their definitions and their warnings.
     fn remove_units_from(&mut self, mark: usize) {
         self.table.forget_units(mark, &self.units);
         self.units.truncate(mark);
+        self.warnings.retain(|(u, _)| (*u as usize) < mark);
+    }
+
+    /// The warnings of every file added so far, in the order found: each user shader or
+    /// field that shadows a std one of its name (the user's definition is used by its file
+    /// and the files added after it; the standard library keeps using its own).
+    pub fn warnings(&self) -> Diagnostics {
+        Diagnostics::new(
+            self.warnings.iter().map(|(_, d)| d.clone()).collect(),
+            &self.sources,
+        )
     }
 
     /// Registers a file that is not source (a scene file) so that material expressions
@@ -159,7 +174,7 @@ impl Session {
             span: body.span,
         };
         let items = vec![Item::Material { name, body }];
-        let r = self.push_unit(unit_name, items, false, errs);
+        let r = self.push_unit(unit_name, file, items, false, errs);
         if r.is_err() {
             self.remove_units_from(mark);
         }
@@ -283,25 +298,30 @@ impl Session {
                 errs.extend(ierrs);
             }
         }
-        self.push_unit(name.to_string(), items, std, errs)
+        self.push_unit(name.to_string(), file, items, std, errs)
     }
 
-    /// Appends a parsed unit, defines its names and checks it; on errors (`errs` and those
-    /// found) it is dropped again.
+    /// Appends a parsed unit whose spans point into `file`, defines its names and checks
+    /// it; on errors (`errs` and those found) it is dropped again.
     fn push_unit(
         &mut self,
         name: String,
+        file: u32,
         items: Vec<Item>,
         std: bool,
         mut errs: Vec<Diagnostic>,
     ) -> Result<(), Diagnostics> {
         let idx = self.units.len();
-        // Earlier definitions win; a later one of the same name is reported below.
-        let mut earlier: Vec<Option<Span>> = Vec::with_capacity(items.len());
+        // A user definition of a std name shadows it (a warning); any other definition of
+        // an earlier unit's name is reported below.
+        let mut earlier: Vec<Option<Earlier>> = Vec::with_capacity(items.len());
         for (i, item) in items.iter().enumerate() {
             let mut prev = None;
             if let Some((kind, n)) = definition(item) {
-                prev = self.table.get(kind, n).filter(|r| (r.unit as usize) < idx);
+                prev = self
+                    .table
+                    .get(kind, n, idx as u32)
+                    .filter(|r| (r.unit as usize) < idx);
                 self.table.define(
                     kind,
                     n,
@@ -311,11 +331,31 @@ impl Session {
                     },
                 );
             }
-            earlier.push(prev.map(|r| self.name_span(r)));
+            earlier.push(prev.map(|r| Earlier {
+                span: self.name_span(r),
+                std: self.units[r.unit as usize].std,
+            }));
         }
-        self.units.push(Arc::new(Unit { name, items, std }));
+        self.units.push(Arc::new(Unit {
+            name,
+            items,
+            std,
+            file,
+        }));
+        self.table.enter_unit(idx as u32, file);
         errs.extend(self.check_unit(idx, &earlier));
         if errs.is_empty() {
+            let unit = self.units[idx].clone();
+            for (i, (item, prev)) in unit.items.iter().zip(&earlier).enumerate() {
+                if let (Some(prev), Some((kind, n)), false) = (prev, definition(item), std) {
+                    let at = self.name_span(ItemRef {
+                        unit: idx as u32,
+                        item: i as u32,
+                    });
+                    self.warnings
+                        .push((idx as u32, shadows(kind, n, at, prev.span)));
+                }
+            }
             Ok(())
         } else {
             self.remove_units_from(idx);
@@ -337,9 +377,9 @@ impl Session {
     }
 
     /// Checks unit `idx` (already defined in the table) against everything before it:
-    /// duplicates, recursion, types. `earlier[i]` is the span of a definition in an earlier
-    /// unit with the name item `i` defines.
-    fn check_unit(&self, idx: usize, earlier: &[Option<Span>]) -> Vec<Diagnostic> {
+    /// duplicates, recursion, types. `earlier[i]` is the definition in an earlier unit of the
+    /// name item `i` defines.
+    fn check_unit(&self, idx: usize, earlier: &[Option<Earlier>]) -> Vec<Diagnostic> {
         let unit = &self.units[idx];
         let syms = self.symbols();
         let mut errs = check_names(unit, earlier);
@@ -429,7 +469,7 @@ impl Session {
 
     /// True if a shader named `name` is defined (std or user).
     pub fn has_shader(&self, name: &str) -> bool {
-        self.symbols().has_shader(name)
+        self.symbols().has_shader(name, Span::NOWHERE)
     }
 
     /// True if a `material` named `name` is defined.
@@ -498,7 +538,7 @@ impl Session {
         l.set_overrides(&ovs);
         if let Some(body) = syms.material(name) {
             l.run_top(body, &Default::default());
-        } else if let Some(decl) = syms.shader(name) {
+        } else if let Some(decl) = syms.shader(name, Span::NOWHERE) {
             if let Some(p) = decl
                 .params
                 .iter()
@@ -565,15 +605,27 @@ impl Session {
     }
 }
 
+/// An earlier unit's definition of a name a new unit defines.
+#[derive(Copy, Clone, Debug)]
+struct Earlier {
+    /// The span of its name.
+    span: Span,
+    /// It is the standard library's (a user definition shadows it).
+    std: bool,
+}
+
 /// The names `unit` defines: no built-in redefined, no duplicate within the unit or of an
-/// earlier unit's (`earlier[i]`, for item `i`), no parameter given twice, fields of field types.
-fn check_names(unit: &Unit, earlier: &[Option<Span>]) -> Vec<Diagnostic> {
+/// earlier unit's (`earlier[i]`, for item `i`; a user's definition of a std shader or field
+/// shadows it instead), no parameter given twice, fields of field types.
+fn check_names(unit: &Unit, earlier: &[Option<Earlier>]) -> Vec<Diagnostic> {
     let mut errs = Vec::new();
+    // The earlier definition that makes item `i` a duplicate.
+    let clash = |i: &Option<Earlier>| i.filter(|e| !e.std || unit.std).map(|e| e.span);
     // The latest definition of each name in this unit, for duplicates within it.
     let mut seen: HashMap<&str, Span> = HashMap::new();
     let mut seen_fields: HashMap<&str, Span> = HashMap::new();
     let mut seen_materials: HashMap<&str, Span> = HashMap::new();
-    for (item, earlier) in unit.items.iter().zip(earlier) {
+    for (item, earlier) in unit.items.iter().zip(earlier.iter().map(clash)) {
         match item {
             Item::Shader(d) => {
                 let n = d.name.name.as_str();
@@ -642,6 +694,25 @@ fn check_field_type(ty: &TypeName) -> Option<Diagnostic> {
     }
 }
 
+/// The warning that the user's definition at `at` shadows the std definition at `std`.
+fn shadows(kind: Kind, name: &str, at: Span, std: Span) -> Diagnostic {
+    let what = match kind {
+        Kind::Shader => "shader",
+        Kind::Field => "field",
+        Kind::Material => "material",
+    };
+    Diagnostic::warning(
+        at,
+        format!("{what} `{name}` shadows the standard library's `{name}`"),
+        "used in this file and the files added after it",
+    )
+    .with_secondary(
+        std,
+        "the standard library's, which the library itself keeps using",
+    )
+    .with_note(format!("rename the {what} to use both"))
+}
+
 fn duplicate(what: &str, name: &str, span: Span, prev: Span) -> Diagnostic {
     Diagnostic::error(
         span,
@@ -681,9 +752,9 @@ fn recursion(items: &[Item], syms: &Symbols<'_>) -> Vec<Diagnostic> {
         let params: HashSet<&str> = d.params.iter().map(|p| p.name.name.as_str()).collect();
         edges.push(
             refs.into_iter()
-                .filter(|(n, _)| {
+                .filter(|&(n, at)| {
                     !params.contains(n)
-                        && syms.has_shader(n)
+                        && syms.has_shader(n, at)
                         && !crate::lower::builtins::is_builtin(n)
                 })
                 .filter_map(|(n, s)| index.get(n).map(|&i| (i, s)))

@@ -1,5 +1,6 @@
-//! Rendered diagnostics, pinned: every `tests/compiler/errors/NAME.pxl` must fail to compile
-//! with exactly the text in `NAME.stderr` (no colour). `POXEL_BLESS=1` rewrites the files.
+//! Rendered diagnostics, pinned: every `tests/compiler/errors/NAME.pxl` must fail to compile,
+//! or compile with warnings, with exactly the text in `NAME.stderr` (no colour).
+//! `POXEL_BLESS=1` rewrites the files.
 
 use poxel_compiler::Session;
 use std::collections::BTreeSet;
@@ -25,7 +26,12 @@ fn render(name: &str, text: &str) -> (String, Vec<String>) {
         }
     });
     match r {
-        Ok(()) => panic!("{name}.pxl compiled without errors"),
+        Ok(()) if !s.warnings().is_empty() => {
+            let w = s.warnings();
+            let heads = w.items.iter().map(|i| i.message.clone()).collect();
+            (w.render(false), heads)
+        }
+        Ok(()) => panic!("{name}.pxl compiled without errors or warnings"),
         Err(d) => {
             let heads = d.items.iter().map(|i| i.message.clone()).collect();
             (d.render(false), heads)

@@ -162,3 +162,101 @@ fn a_deeply_shared_constant_default_becomes_a_parameter_quickly() {
         .expect("j is a parameter");
     assert_eq!(j.value.as_slice(), &[0.25]);
 }
+
+/// Whether the IR of material `m` casts shadow rays.
+fn casts_shadows(s: &Session, m: &str) -> bool {
+    let ir = s.lower(m, &[]).unwrap().to_string();
+    ir.contains("visible")
+}
+
+#[test]
+fn a_user_shader_shadows_the_std_one_of_its_name_with_a_warning() {
+    let mut s = Session::new();
+    assert!(s.warnings().is_empty());
+    s.add_source("early.pxl", "material before = shadowed(lambert());")
+        .unwrap();
+    // `shadowed` without the shadow test.
+    s.add_source(
+        "a.pxl",
+        "shader shadowed(lit: shader) = each_light(lit);\nmaterial mine = shadowed(lambert());\n",
+    )
+    .unwrap_or_else(|d| panic!("{}", d.render(false)));
+    s.add_source(
+        "b.pxl",
+        "material later = shadowed(lambert());\nmaterial lib = mtl_illum(1);",
+    )
+    .unwrap();
+    // The user's definition in its file and later files; the std one in the library
+    // (`mtl_illum(1)` is `shadowed(lambert())` in std) and in the file added before.
+    assert!(!casts_shadows(&s, "mine"));
+    assert!(!casts_shadows(&s, "later"));
+    assert!(casts_shadows(&s, "lib"));
+    assert!(casts_shadows(&s, "before"));
+    // Asked for by name, a shader is the latest definition.
+    assert!(!s
+        .lower("shadowed", &[])
+        .is_ok_and(|f| f.to_string().contains("visible")));
+    let w = s.warnings();
+    assert!(!w.has_errors());
+    assert_eq!(w.len(), 1);
+    let text = w.render(false);
+    assert!(
+        text.contains(
+            "Warning: shader `shadowed` shadows the standard library's `shadowed` (a.pxl:1:8)"
+        ) && text.contains("<std>/lighting.pxl"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_second_user_definition_of_a_std_name_is_still_an_error() {
+    let mut s = Session::new();
+    s.add_source("a.pxl", "shader wood() { C = kd; }").unwrap();
+    let d = s
+        .add_source("b.pxl", "shader wood() { C = ks; }")
+        .unwrap_err()
+        .render(false);
+    assert!(
+        d.contains("shader `wood` is defined twice (b.pxl:1:8)"),
+        "{d}"
+    );
+    // Within one file too, and the failed file leaves no warning behind.
+    let mut s = Session::new();
+    let d = s
+        .add_source(
+            "a.pxl",
+            "shader wood() { C = kd; }\nshader wood() { C = ks; }",
+        )
+        .unwrap_err()
+        .render(false);
+    assert!(
+        d.contains("shader `wood` is defined twice (a.pxl:2:8)"),
+        "{d}"
+    );
+    assert!(s.warnings().is_empty());
+    // The standard library's own definitions are still one per name.
+    assert!(Session::new()
+        .add_source("c.pxl", "material m = wood();")
+        .is_ok());
+}
+
+#[test]
+fn a_user_field_shadows_the_std_field_as_another_variable() {
+    let mut s = Session::new();
+    // std `brdf` is a colour `cook_torrance` writes; the user's is a float of its own.
+    s.add_source(
+        "a.pxl",
+        "field brdf: float = 0.25;\nshader mine() { C = color(brdf); }\nmaterial m = cook_torrance() >> mine();\n",
+    )
+    .unwrap_or_else(|d| panic!("{}", d.render(false)));
+    let ir = s.lower("m", &[]).unwrap().to_string();
+    assert!(
+        ir.contains(" brdf: float") && ir.contains(" brdf: color"),
+        "{ir}"
+    );
+    let text = s.warnings().render(false);
+    assert!(
+        text.contains("field `brdf` shadows the standard library's `brdf` (a.pxl:1:7)"),
+        "{text}"
+    );
+}

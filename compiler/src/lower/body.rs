@@ -95,7 +95,7 @@ impl<'a, 's> Lowerer<'a, 's> {
         let storage = match env.get(&target.name) {
             Some(Binding::Var(v)) => Some(Storage::Var(*v)),
             Some(Binding::Error) => return,
-            Some(_) if !self.is_field(&target.name) => {
+            Some(_) if !self.is_field(&target.name, target.span) => {
                 self.error(
                     Diagnostic::error(
                         target.span,
@@ -117,8 +117,8 @@ impl<'a, 's> Lowerer<'a, 's> {
                 if let Some(b) = poxel_vm::builtin_field(&target.name) {
                     let id = self.f.field(&target.name, Type::of_field(b.ty));
                     Storage::Field(id)
-                } else if self.syms.has_field(&target.name) {
-                    self.field_storage(&target.name)
+                } else if self.syms.has_field(&target.name, target.span) {
+                    self.field_storage(&target.name, target.span)
                 } else {
                     self.unknown_name(&target.name, target.span, env, "field or variable");
                     let _ = self.any_value(value, env);
@@ -320,8 +320,8 @@ impl<'a, 's> Lowerer<'a, 's> {
             Some(Binding::Error) => return Lowered::Error,
             None => {}
         }
-        if self.is_field(n) {
-            return Lowered::Val(self.load_field(n));
+        if self.is_field(n, span) {
+            return Lowered::Val(self.load_field_at(n, span));
         }
         match n {
             "PI" => return Lowered::Val(self.cf(std::f32::consts::PI)),

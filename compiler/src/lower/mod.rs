@@ -122,10 +122,12 @@ pub struct Lowerer<'a, 's> {
     /// The next expression is wanted as a value: a name that is both a built-in and a
     /// shader (`radiosity`) means the built-in.
     prefer_value: std::cell::Cell<bool>,
-    /// User fields used so far and the variables holding them, in order of first use.
-    user_vars: Vec<(String, crate::ir::VarId)>,
-    /// The index in `user_vars` of each user field used.
-    user_var_index: HashMap<String, usize>,
+    /// User fields used so far (the span of the definition's name, which tells a user's
+    /// field from the std field it shadows) and the variables holding them, in order of
+    /// first use.
+    user_vars: Vec<(Span, crate::ir::VarId)>,
+    /// The index in `user_vars` of each user field used, by its definition's name span.
+    user_var_index: HashMap<Span, usize>,
     /// The errors reported, by span and message (each is reported once).
     reported: std::collections::HashSet<(Span, String)>,
     /// The bound of the light loop (see [`crate::Session::set_light_loop_bound`]).
@@ -235,8 +237,8 @@ impl<'a, 's> Lowerer<'a, 's> {
         // User fields start from their declared defaults at the top of the program.
         let user = std::mem::take(&mut self.user_vars);
         self.blocks.push(Vec::new());
-        for (name, var) in user {
-            if let Some((ty, default, _)) = self.syms.field(name.as_str()) {
+        for (def, var) in user {
+            if let Some((ty, default)) = self.syms.field_defined_at(def) {
                 let env = Env::new();
                 if let Some(v) = self.value_of(default, &env, ty) {
                     self.store_to(Storage::Var(var), v);
@@ -409,26 +411,35 @@ impl<'a, 's> Lowerer<'a, 's> {
         self.emit(ty, Inst::Load(s))
     }
 
+    /// Loads the built-in field `name`.
     fn load_field(&mut self, name: &str) -> Value {
-        let s = self.field_storage(name);
+        self.load_field_at(name, Span::NOWHERE)
+    }
+
+    /// Loads the field the name `name` written at `at` denotes.
+    fn load_field_at(&mut self, name: &str, at: Span) -> Value {
+        let s = self.field_storage(name, at);
         self.load(s)
     }
 
-    /// Where field `name` lives: a built-in field's registers, or for a user field a
-    /// variable that starts at the field's default (user fields live for one run of the
-    /// program; the renderer never sees them).
-    pub(crate) fn field_storage(&mut self, name: &str) -> Storage {
+    /// Where the field the name `name` written at `at` denotes lives: a built-in field's
+    /// registers, or for a user field a variable that starts at the field's default (user
+    /// fields live for one run of the program; the renderer never sees them). A user's
+    /// field that shadows a std field is another variable than the std one.
+    pub(crate) fn field_storage(&mut self, name: &str, at: Span) -> Storage {
         if let Some(b) = poxel_vm::builtin_field(name) {
             return Storage::Field(self.f.field(name, Type::of_field(b.ty)));
         }
-        if let Some(&i) = self.user_var_index.get(name) {
+        let (ty, def) = self
+            .syms
+            .field(name, at)
+            .map_or((Type::Float, Span::NOWHERE), |f| (f.0, f.2));
+        if let Some(&i) = self.user_var_index.get(&def) {
             return Storage::Var(self.user_vars[i].1);
         }
-        let ty = self.syms.field(name).map_or(Type::Float, |f| f.0);
         let v = self.f.var(name, ty);
-        self.user_var_index
-            .insert(name.to_string(), self.user_vars.len());
-        self.user_vars.push((name.to_string(), v));
+        self.user_var_index.insert(def, self.user_vars.len());
+        self.user_vars.push((def, v));
         Storage::Var(v)
     }
 
@@ -664,11 +675,11 @@ impl<'a, 's> Lowerer<'a, 's> {
             ExprKind::Name(n) => match env.get(n) {
                 Some(Binding::Shader(_)) => true,
                 Some(_) => false,
-                None => !self.is_field(n) && self.syms.has_shader(n),
+                None => !self.is_field(n, e.span) && self.syms.has_shader(n, e.span),
             },
             ExprKind::Call { callee, .. } => {
                 !env.contains_key(&callee.name)
-                    && self.syms.has_shader(&callee.name)
+                    && self.syms.has_shader(&callee.name, callee.span)
                     && !(self.prefer_value.get()
                         && crate::lower::builtins::is_builtin(&callee.name))
             }
@@ -676,8 +687,9 @@ impl<'a, 's> Lowerer<'a, 's> {
         }
     }
 
-    fn is_field(&self, n: &str) -> bool {
-        poxel_vm::builtin_field(n).is_some() || self.syms.has_field(n)
+    /// True if the name `n` written at `at` denotes a field.
+    fn is_field(&self, n: &str, at: Span) -> bool {
+        poxel_vm::builtin_field(n).is_some() || self.syms.has_field(n, at)
     }
 
     /// Runs a shader expression (already known to be one).
@@ -780,14 +792,14 @@ impl<'a, 's> Lowerer<'a, 's> {
                     self.run_closure(&c)
                 }
                 _ => {
-                    if let Some(decl) = self.syms.shader(n) {
+                    if let Some(decl) = self.syms.shader(n, e.span) {
                         let top = self.overrides.is_some() && self.depth == 0;
                         self.call_shader(decl, &[], e.span, env, top);
                     }
                 }
             },
             ExprKind::Call { callee, args } => {
-                if let Some(decl) = self.syms.shader(&callee.name) {
+                if let Some(decl) = self.syms.shader(&callee.name, callee.span) {
                     let top = self.overrides.is_some() && self.depth == 0;
                     self.call_shader(decl, args, e.span, env, top);
                 }
