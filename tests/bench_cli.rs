@@ -25,14 +25,16 @@ fn scratch() -> tempfile::TempDir {
 }
 
 /// `poxel bench scene.toml` in `dir` with a small, quick configuration (-O0, 1 spp, a
-/// reference of 1 spp, unless `args` says otherwise) and `args`, killed
+/// reference of 1 spp, unless `args` says otherwise or gives `--reference`) and `args`, killed
 /// (and the test failed) if it has not finished within a minute: a command that blocks on a
 /// FIFO would otherwise hang the test.
 fn bench(dir: &Path, args: &[&str]) -> Output {
     let mut command = poxel(dir);
     command.args(["bench", "scene.toml", "--levels", "0"]);
     for flag in ["--spp", "--reference-spp"] {
-        if !args.contains(&flag) {
+        let given =
+            args.contains(&flag) || (flag == "--reference-spp" && args.contains(&"--reference"));
+        if !given {
             command.args([flag, "1"]);
         }
     }
@@ -180,4 +182,114 @@ fn the_images_held_are_counted_against_the_memory_limit_before_rendering() {
     // The same limit takes a small frame.
     let o = bench(dir, &["--memory-limit", "4G", "--out", "out"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+/// Renders `scene.toml` in `dir` to `name` (1 spp, the scene's seed: the runs' own image).
+fn render_reference(dir: &Path, name: &str, size: &str) {
+    let o = common::run(poxel(dir).args([
+        "render",
+        "scene.toml",
+        "--spp",
+        "1",
+        "--size",
+        size,
+        "-o",
+        name,
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn a_reference_file_is_measured_against_and_named_in_every_report() {
+    let tmp = scratch();
+    let dir = tmp.path();
+    render_reference(dir, "ref.exr", "8x8");
+    let o = bench(dir, &["--reference", "ref.exr", "--out", "out"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let table = common::text(&o.stdout);
+    assert!(table.starts_with("reference: ref.exr\n"), "{table}");
+    assert!(
+        stderr(&o).contains("reference: ref.exr (8x8)"),
+        "{}",
+        stderr(&o)
+    );
+    // The same samples as the reference: no error at all.
+    let csv = std::fs::read_to_string(dir.join("out/runs.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = |name: &str| row[header.iter().position(|h| *h == name).unwrap()];
+    assert_eq!(column("rmse").parse::<f64>().unwrap(), 0.0, "{csv}");
+    assert_eq!(column("max_abs").parse::<f64>().unwrap(), 0.0, "{csv}");
+    assert_eq!(column("reference"), "ref.exr");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/runs.json")).unwrap()).unwrap();
+    assert_eq!(json["reference"], serde_json::json!({ "file": "ref.exr" }));
+    // A rendered reference is named by its samples.
+    let o = bench(dir, &["--reference-spp", "2", "--out", "out"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(common::text(&o.stdout).starts_with("reference: -O0, 2 spp\n"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/runs.json")).unwrap()).unwrap();
+    assert_eq!(
+        json["reference"],
+        serde_json::json!({ "level": 0, "spp": 2 })
+    );
+}
+
+#[test]
+fn a_reference_of_another_size_or_not_an_exr_is_refused_before_any_render() {
+    let tmp = scratch();
+    let dir = tmp.path();
+    render_reference(dir, "small.exr", "4x4");
+    render_reference(dir, "ref.png", "8x8");
+    std::fs::create_dir(dir.join("folder.exr")).unwrap();
+    let nan = image::Rgb32FImage::from_fn(8, 8, |x, y| {
+        image::Rgb(if (x, y) == (3, 5) {
+            [0.5, f32::NAN, 0.5]
+        } else {
+            [0.5; 3]
+        })
+    });
+    image::DynamicImage::ImageRgb32F(nan)
+        .save(dir.join("nan.exr"))
+        .unwrap();
+    for (file, expect) in [
+        (
+            "small.exr",
+            "--reference small.exr: the reference is 4x4 but the benchmark renders 8x8",
+        ),
+        ("missing.exr", "--reference missing.exr: No such file"),
+        ("ref.png", "--reference ref.png: not an OpenEXR image"),
+        ("folder.exr", "--reference folder.exr: not a regular file"),
+        (
+            "nan.exr",
+            "--reference nan.exr: pixel (3, 5) is not finite (NaN)",
+        ),
+    ] {
+        let o = bench(dir, &["--reference", file, "--out", "out"]);
+        assert_eq!(o.status.code(), Some(2), "{file}: {}", stderr(&o));
+        assert!(stderr(&o).contains(expect), "{file}: {}", stderr(&o));
+        assert!(!started(&o), "{file}: {}", stderr(&o));
+    }
+    // The size the benchmark renders is what is compared.
+    let o = bench(
+        dir,
+        &["--reference", "small.exr", "--size", "4x4", "--out", "out"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // A file and a sample count for the reference contradict each other.
+    let o = bench(
+        dir,
+        &[
+            "--reference",
+            "small.exr",
+            "--reference-spp",
+            "4",
+            "--out",
+            "out",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("cannot be used with"), "{}", stderr(&o));
 }

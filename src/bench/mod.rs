@@ -1,10 +1,12 @@
-//! `poxel bench`: run time against error. Renders a reference (`-O0`, many samples), then every
-//! strategy × level × spp, and reports time and error against the reference as CSV, JSON, an
-//! SVG plot with the Pareto front, and a table on stdout.
+//! `poxel bench`: run time against error. Renders a reference (`-O0`, many samples) or reads
+//! one (`--reference IMAGE.exr`), then every strategy × level × spp, and reports time and
+//! error against the reference as CSV, JSON, an SVG plot with the Pareto front, and a table on
+//! stdout, each naming the reference.
 
 pub mod metrics;
 pub mod outputs;
 pub mod plot;
+pub mod reference;
 pub mod report;
 pub mod strategy;
 
@@ -17,6 +19,7 @@ use poxel_renderer::budget::Limits;
 use poxel_renderer::prepare::Prepared;
 use poxel_renderer::scene::MAX_SPP;
 use poxel_renderer::{scene, RenderOptions, SceneError};
+use reference::ReferenceFile;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -44,6 +47,10 @@ pub struct BenchArgs {
     /// Samples per pixel of the reference render (rendered at -O0, with another seed).
     #[arg(long, default_value_t = 256)]
     pub reference_spp: u32,
+    /// The reference image instead of a render: an OpenEXR file of linear RGB (e.g. another
+    /// renderer's converged render) of the benchmark's frame size, every pixel finite.
+    #[arg(long, value_name = "IMAGE.exr", conflicts_with = "reference_spp")]
+    pub reference: Option<PathBuf>,
     /// Worker threads (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -90,9 +97,9 @@ pub struct Run {
 /// Runs `poxel bench`.
 pub fn run(args: BenchArgs) -> ExitCode {
     let mut console = Console::stdout();
-    let code = match bench(&args) {
-        Ok(runs) => {
-            console.text(table(&runs));
+    let code = match bench_with_reference(&args) {
+        Ok((runs, reference)) => {
+            console.text(table(&runs, &reference));
             ExitCode::SUCCESS
         }
         Err(e) => {
@@ -103,11 +110,46 @@ pub fn run(args: BenchArgs) -> ExitCode {
     console.exit(code)
 }
 
+/// What the errors are measured against.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Reference {
+    /// A render of the scene at `-O0` with `spp` samples per pixel (and another seed).
+    Rendered {
+        /// Its samples per pixel.
+        spp: u32,
+    },
+    /// The image of a file (`--reference`).
+    File(PathBuf),
+}
+
+impl Reference {
+    /// How the report names it: the file, or `-O0, N spp`.
+    pub fn describe(&self) -> String {
+        match self {
+            Reference::Rendered { spp } => format!("-O0, {spp} spp"),
+            Reference::File(path) => path.display().to_string(),
+        }
+    }
+
+    /// The reference as JSON: `{"file": PATH}` or `{"level": 0, "spp": N}`.
+    fn json(&self) -> serde_json::Value {
+        match self {
+            Reference::Rendered { spp } => serde_json::json!({ "level": 0, "spp": spp }),
+            Reference::File(path) => serde_json::json!({ "file": path.display().to_string() }),
+        }
+    }
+}
+
 /// What the reference's seed differs from the scene's by.
 const REFERENCE_SEED: u64 = 0x7265_6665_7265_6e63;
 
 /// Runs the benchmark of `args` and returns its runs (also written to `args.out`).
 pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
+    bench_with_reference(args).map(|(runs, _)| runs)
+}
+
+/// [`bench`], also returning what the errors are against.
+pub fn bench_with_reference(args: &BenchArgs) -> Result<(Vec<Run>, Reference), String> {
     let levels: Vec<Level> = args
         .levels
         .iter()
@@ -139,6 +181,13 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         ));
     }
     let outputs = BenchOutputs::prepare(&args.out)?;
+    // A reference file is read up to its header now (its size is checked once the frame's is
+    // known, its pixels before any render).
+    let reference_file = args
+        .reference
+        .as_deref()
+        .map(ReferenceFile::open)
+        .transpose()?;
     let limits = match args.memory_limit {
         Some(bytes) => Limits::with_memory(bytes),
         None => Limits::default(),
@@ -162,8 +211,23 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         .plan(&options(args.reference_spp))
         .map_err(|e| e.to_string())?;
     let pixels = plan.width as usize * (plan.y1 - plan.y0) as usize;
+    if let Some(file) = &reference_file {
+        file.check_size(plan.width, plan.y1 - plan.y0)?;
+    }
     // The reference, the fastest repetition so far and the one being rendered are held at
-    // once, besides what the renderer holds: counted against the limit before any render.
+    // once, besides what the renderer holds: counted against the limit before any render. A
+    // reference read from a file counts as the rendered one, and reading it needs its
+    // decoder's copy too for a while (working memory, checked first).
+    if let Some(file) = &reference_file {
+        let what = format!(
+            "reading the reference {} ({pixels} pixels, RGBA and RGB floats)",
+            file.path.display()
+        );
+        let bytes = pixels as u64 * reference::DECODE_BYTES_PER_PIXEL;
+        (prepared.renderer.scene.limits.memory)
+            .check(&args.scene, &what, bytes)
+            .map_err(|e| e.to_string())?;
+    }
     let image_bytes = pixels as u64 * 3 * std::mem::size_of::<f32>() as u64;
     let images = format!(
         "3 images of {pixels} pixels held by the benchmark (the reference, the fastest \
@@ -173,13 +237,31 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
         .hold(&args.scene, &images, 3 * image_bytes)
         .map_err(|e| e.to_string())?;
 
-    eprint_line(format_args!("reference: -O0, {} spp", args.reference_spp));
-    // The reference draws other numbers than the runs (another seed): a run's samples are
-    // otherwise the first samples of the reference's, and its error against it is too low.
-    let seed = prepared.renderer.scene.settings.seed;
-    prepared.renderer.scene.settings.seed = seed ^ REFERENCE_SEED;
-    let (reference, _) = render(&mut prepared, &options(args.reference_spp), pixels)?;
-    prepared.renderer.scene.settings.seed = seed;
+    let (reference, described) = match &reference_file {
+        Some(file) => {
+            let image = file.pixels()?;
+            let described = Reference::File(file.path.clone());
+            eprint_line(format_args!(
+                "reference: {} ({}x{})",
+                described.describe(),
+                file.width,
+                file.height
+            ));
+            (image, described)
+        }
+        None => {
+            eprint_line(format_args!("reference: -O0, {} spp", args.reference_spp));
+            // The reference draws other numbers than the runs (another seed): a run's
+            // samples are otherwise the first samples of the reference's, and its error
+            // against it is too low.
+            let seed = prepared.renderer.scene.settings.seed;
+            prepared.renderer.scene.settings.seed = seed ^ REFERENCE_SEED;
+            let (image, _) = render(&mut prepared, &options(args.reference_spp), pixels)?;
+            prepared.renderer.scene.settings.seed = seed;
+            let spp = args.reference_spp;
+            (image, Reference::Rendered { spp })
+        }
+    };
 
     let mut runs = Vec::new();
     for strategy in &strategies {
@@ -228,8 +310,8 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     for i in pareto_front(&points) {
         runs[i].pareto = true;
     }
-    write_outputs(&outputs, &args.scene, &runs)?;
-    Ok(runs)
+    write_outputs(&outputs, &args.scene, &described, &runs)?;
+    Ok((runs, described))
 }
 
 /// One render of `pixels` pixels from scratch (what `--specialize hot` swapped in before is
@@ -258,15 +340,25 @@ fn render(
     Ok((image, stats))
 }
 
-/// The CSV header and one line per run.
-fn csv(runs: &[Run]) -> String {
+/// `field` as one CSV field: quoted if it has a comma, quote or line break.
+fn csv_field(field: &str) -> String {
+    if field.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", field.replace('"', "\"\""))
+    } else {
+        field.to_string()
+    }
+}
+
+/// The CSV header and one line per run, the last column naming the reference.
+fn csv(runs: &[Run], reference: &Reference) -> String {
     let mut s = String::from(
-        "level,strategy,spp,seconds,shade_seconds,compile_seconds,instructions,rmse,rel_mse,max_abs,psnr,pareto\n",
+        "level,strategy,spp,seconds,shade_seconds,compile_seconds,instructions,rmse,rel_mse,max_abs,psnr,pareto,reference\n",
     );
+    let reference = csv_field(&reference.describe());
     for r in runs {
         let _ = writeln!(
             s,
-            "{},{},{},{:.6},{:.6},{:.6},{},{:.8},{:.8},{:.8},{:.4},{}",
+            "{},{},{},{:.6},{:.6},{:.6},{},{:.8},{:.8},{:.8},{:.4},{},{reference}",
             r.level,
             r.strategy,
             r.spp,
@@ -284,11 +376,20 @@ fn csv(runs: &[Run]) -> String {
     s
 }
 
-/// The table printed on stdout.
-fn table(runs: &[Run]) -> String {
+/// The table printed on stdout, after a line naming the reference.
+fn table(runs: &[Run], reference: &Reference) -> String {
     let mut s = format!(
-        "{:<16} {:>5} {:>5} {:>10} {:>10} {:>10} {:>9} {:>8} {}\n",
-        "strategy", "level", "spp", "seconds", "shade s", "rmse", "max abs", "psnr", "pareto"
+        "reference: {}\n{:<16} {:>5} {:>5} {:>10} {:>10} {:>10} {:>9} {:>8} {}\n",
+        reference.describe(),
+        "strategy",
+        "level",
+        "spp",
+        "seconds",
+        "shade s",
+        "rmse",
+        "max abs",
+        "psnr",
+        "pareto"
     );
     for r in runs {
         let _ = writeln!(
@@ -308,9 +409,18 @@ fn table(runs: &[Run]) -> String {
     s
 }
 
-fn write_outputs(outputs: &BenchOutputs, scene: &Path, runs: &[Run]) -> Result<(), String> {
-    outputs.write(outputs::CSV, csv(runs).as_bytes())?;
-    let json = serde_json::json!({ "scene": scene.display().to_string(), "runs": runs });
+fn write_outputs(
+    outputs: &BenchOutputs,
+    scene: &Path,
+    reference: &Reference,
+    runs: &[Run],
+) -> Result<(), String> {
+    outputs.write(outputs::CSV, csv(runs, reference).as_bytes())?;
+    let json = serde_json::json!({
+        "scene": scene.display().to_string(),
+        "reference": reference.json(),
+        "runs": runs,
+    });
     outputs.write(outputs::JSON, json.to_string().as_bytes())?;
     let points: Vec<PlotPoint> = runs
         .iter()
@@ -355,7 +465,10 @@ mod tests {
 
     #[test]
     fn csv_has_the_required_columns_and_one_row_per_run() {
-        let text = csv(&[run(0, 1.0, 0.1), run(2, 0.5, 0.1)]);
+        let text = csv(
+            &[run(0, 1.0, 0.1), run(2, 0.5, 0.1)],
+            &Reference::Rendered { spp: 64 },
+        );
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
         for column in ["level", "strategy", "spp", "seconds", "rmse"] {
@@ -364,6 +477,26 @@ mod tests {
         let rows: Vec<&str> = lines.collect();
         assert_eq!(rows.len(), 2);
         assert!(rows[1].starts_with("2,default,4,0.500000,"));
-        assert!(rows[1].ends_with(",true"));
+        assert!(rows[1].ends_with(",true,\"-O0, 64 spp\""), "{}", rows[1]);
+    }
+
+    #[test]
+    fn the_csv_and_the_table_name_the_reference() {
+        let file = Reference::File(PathBuf::from("refs/cycles, 4096 spp.exr"));
+        let text = csv(&[run(2, 0.5, 0.1)], &file);
+        assert!(
+            text.lines()
+                .nth(1)
+                .unwrap()
+                .ends_with(",true,\"refs/cycles, 4096 spp.exr\""),
+            "{text}"
+        );
+        let rendered = csv(&[run(2, 0.5, 0.1)], &Reference::Rendered { spp: 64 });
+        assert!(rendered.ends_with(",true,\"-O0, 64 spp\"\n"), "{rendered}");
+        assert!(table(&[], &file).starts_with("reference: refs/cycles, 4096 spp.exr\n"));
+        assert_eq!(
+            file.json(),
+            serde_json::json!({ "file": "refs/cycles, 4096 spp.exr" })
+        );
     }
 }

@@ -78,6 +78,7 @@ fn report(args: &ReportArgs) -> Result<(), String> {
             size: Some(args.size),
             strategies: vec!["default".into()],
             reference_spp: args.reference_spp,
+            reference: None,
             threads: None,
             repeat: args.repeat,
             memory_limit: None,
