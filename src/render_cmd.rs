@@ -31,8 +31,8 @@ pub struct RenderArgs {
     /// Image size WxH (overrides the scene), e.g. 640x480.
     #[arg(long, value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
-    /// Output image: .png (sRGB, clamped) or .exr (linear float). Default: SCENE-NAME.png.
-    /// Missing directories are created; the output must not be one of the render's inputs.
+    /// Output image: .png (sRGB, clamped) or .exr (linear float). Default: SCENE-NAME.png in
+    /// the current directory (its name is printed on stderr). Missing directories are created; the output must not be one of the render's inputs.
     #[arg(short = 'o', long = "output")]
     pub output: Option<PathBuf>,
     /// Worker threads (default: one per core; at most 4 per core).
@@ -485,6 +485,10 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     let mut stats = stats.expect("the render ran");
     stats.seconds.load = load.max(0.0);
     warn_nonfinite(&stats.nonfinite_materials);
+    if args.output.is_none() {
+        // The name was not given, so say it (`--vary` names each frame's file already).
+        eprint_line(format_args!("wrote {}", output.display()));
+    }
     if args.stats {
         console.line(serde_json::to_string(&stats).expect("statistics serialize"));
     }

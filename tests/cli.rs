@@ -651,3 +651,17 @@ fn a_shader_file_shadowing_a_std_shader_warns_in_compile_and_render() {
         stderr(&o)
     );
 }
+
+#[test]
+fn without_an_output_render_says_where_it_wrote_the_image() {
+    let dir = scratch();
+    let d = dir.path();
+    let o = run(poxel(d).args(["render", "scene.toml"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(d.join("scene.png").is_file());
+    assert_eq!(stderr(&o), "wrote scene.png\n");
+    // With -o the name is the user's own: nothing is said.
+    let o = run(poxel(d).args(["render", "scene.toml", "-o", "given.png"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "");
+}
