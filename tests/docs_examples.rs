@@ -1,6 +1,6 @@
-//! Every code example of the documentation (`README.md`, `renderer/README.md`, `docs/*.md`)
-//! is checked, so the docs cannot drift from the code. The info string of a fence says what a
-//! block is, and every fence has one:
+//! Every code example of the documentation (`README.md`, `compiler/README.md`,
+//! `renderer/README.md`, `docs/*.md`) is checked, so the docs cannot drift from the code. The
+//! info string of a fence says what a block is, and every fence has one:
 //!
 //! - ` ```pxl ` — a whole `.pxl` file: added to a session as a user's file (std shadowing
 //!   allowed, with its warning), every material lowered, generated and verified;
@@ -27,7 +27,11 @@ struct Block {
 /// The documents checked, relative to the workspace.
 fn documents() -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut docs = vec![root.join("README.md"), root.join("renderer/README.md")];
+    let mut docs = vec![
+        root.join("README.md"),
+        root.join("compiler/README.md"),
+        root.join("renderer/README.md"),
+    ];
     let mut more: Vec<PathBuf> = std::fs::read_dir(root.join("docs"))
         .unwrap()
         .map(|e| e.unwrap().path())

@@ -352,8 +352,8 @@ impl Session {
                         unit: idx as u32,
                         item: i as u32,
                     });
-                    self.warnings
-                        .push((idx as u32, shadows(kind, n, at, prev.span)));
+                    let place = self.place(prev.span);
+                    (self.warnings).push((idx as u32, shadows(kind, n, at, prev.span, &place)));
                 }
             }
             Ok(())
@@ -361,6 +361,13 @@ impl Session {
             self.remove_units_from(idx);
             Err(Diagnostics::new(errs, &self.sources))
         }
+    }
+
+    /// `FILE:LINE:COLUMN` of the start of `span`.
+    fn place(&self, span: Span) -> String {
+        let (line, col) = self.sources.line_col(span.file, span.start);
+        let file = self.sources.files.get(span.file as usize);
+        format!("{}:{line}:{col}", file.map_or("?", |f| f.name.as_str()))
     }
 
     /// The span of the name a definition defines.
@@ -694,8 +701,9 @@ fn check_field_type(ty: &TypeName) -> Option<Diagnostic> {
     }
 }
 
-/// The warning that the user's definition at `at` shadows the std definition at `std`.
-fn shadows(kind: Kind, name: &str, at: Span, std: Span) -> Diagnostic {
+/// The warning that the user's definition at `at` shadows the std definition at `std`
+/// (`std_place` its file, line and column).
+fn shadows(kind: Kind, name: &str, at: Span, std: Span, std_place: &str) -> Diagnostic {
     let what = match kind {
         Kind::Shader => "shader",
         Kind::Field => "field",
@@ -710,7 +718,9 @@ fn shadows(kind: Kind, name: &str, at: Span, std: Span) -> Diagnostic {
         std,
         "the standard library's, which the library itself keeps using",
     )
-    .with_note(format!("rename the {what} to use both"))
+    .with_note(format!(
+        "the standard library's `{name}` is at {std_place}; rename the {what} to use both"
+    ))
 }
 
 fn duplicate(what: &str, name: &str, span: Span, prev: Span) -> Diagnostic {
