@@ -336,11 +336,31 @@ impl Session {
         }
     }
 
-    /// Adds a `.pxl` file's text under `name` (the name diagnostics show).
+    /// Adds a `.pxl` file's text under `name` (the name diagnostics show). A shader of the
+    /// file that shadows a std one ([`Session::warnings`]) empties the cache: a shader compiled
+    /// by that name before was the std one.
     pub fn add_source(&mut self, name: &str, text: &str) -> Result<(), EmbedError> {
+        let warnings = self.session.warnings().len();
         self.session
             .add_source(name, text)
-            .map_err(|d| EmbedError::Source(d.render(false)))
+            .map_err(|d| EmbedError::Source(d.render(false)))?;
+        self.forget_shadowed(warnings);
+        Ok(())
+    }
+
+    /// Empties the cache if the session has more warnings than `before` (a std name shadowed).
+    fn forget_shadowed(&mut self, before: usize) {
+        if self.session.warnings().len() > before {
+            self.shaders.clear();
+        }
+    }
+
+    /// The warnings of every source added so far, rendered without colour as
+    /// [`EmbedError::Source`] renders errors (file, line and column); empty if there are none.
+    /// Today: each user shader or field that shadows a std one of its name (the user's is used
+    /// by its source and the sources added after it, std keeps using its own).
+    pub fn warnings(&self) -> String {
+        self.session.warnings().render(false)
     }
 
     /// Adds a shader graph built in Rust (see [`builder`]). A graph nesting deeper than
@@ -354,9 +374,12 @@ impl Session {
                  (expressions within expressions); split it with `let` or into several shaders"
             )));
         }
+        let warnings = self.session.warnings().len();
         self.session
             .add_graph(name, graph)
-            .map_err(|d| EmbedError::Source(d.render(false)))
+            .map_err(|d| EmbedError::Source(d.render(false)))?;
+        self.forget_shadowed(warnings);
+        Ok(())
     }
 
     /// Bounds every light loop (`each_light`) to `lights` iterations: the most lights the

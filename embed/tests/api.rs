@@ -26,6 +26,38 @@ fn source_with_errors_gives_the_diagnostics_with_file_line_and_column() {
 }
 
 #[test]
+fn a_source_shadowing_a_std_shader_compiles_with_a_warning() {
+    let mut s = session();
+    assert_eq!(s.warnings(), "");
+    // Compiled by name before and after a source shadows it: the std `wood`, then the user's
+    // (not the cached std one).
+    let std_wood = s.compile("wood", &Request::new(Level::O0)).unwrap();
+    s.add_source("wood.pxl", "shader wood() { kd = color(0.25); }")
+        .unwrap();
+    let user_wood = s.compile("wood", &Request::new(Level::O0)).unwrap();
+    assert_ne!(
+        std_wood.program().program().code.len(),
+        user_wood.program().program().code.len()
+    );
+    s.add_source(
+        "mine.pxl",
+        "shader shadowed(lit: shader) = each_light(lit);\nmaterial m = shadowed(lambert());\n",
+    )
+    .unwrap();
+    let w = s.warnings();
+    assert!(w.contains("shader `wood` shadows"), "{w}");
+    assert!(
+        w.contains("shader `shadowed` shadows the standard library's `shadowed` (mine.pxl:1:8)"),
+        "{w}"
+    );
+    // The user's, without shadow rays; `plastic`, added before, keeps the std one.
+    let m = s.compile("m", &Request::new(Level::O0)).unwrap();
+    let plastic = s.compile("plastic", &Request::new(Level::O0)).unwrap();
+    assert!(!m.services().names().contains(&"visible"));
+    assert!(plastic.services().names().contains(&"visible"));
+}
+
+#[test]
 fn unknown_materials_and_parameters_are_compile_errors() {
     let mut s = session();
     let e = s.compile("nope", &Request::new(Level::O0)).unwrap_err();
