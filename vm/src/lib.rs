@@ -16,7 +16,7 @@ pub mod text;
 pub mod verify;
 
 pub use host::Host;
-pub use interp::{run_scalar, Isa, ScalarError, Vm};
+pub use interp::{run_scalar, Isa, ScalarError, Suspension, Vm};
 pub use op::{Kind, Op, Reg, Section, Services, Shape};
 pub use packet::{Packet, PacketError, DEFAULT_WIDTH, WIDTHS};
 pub use program::{

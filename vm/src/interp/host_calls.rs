@@ -84,6 +84,7 @@ pub(super) fn trace<const W: usize>(m: &mut Machine<'_, W>, d: Reg, o: Reg, dir:
     vec3_call(m, d, |host, active, r, out| {
         host.trace(active, lanes3(r, o), lanes3(r, dir), out)
     });
+    m.stop_after_rays(d);
 }
 
 /// `radiosity`.
@@ -185,6 +186,7 @@ pub(super) fn bounce<const W: usize>(
         let (o, dir, n) = (lanes3(r, o), lanes3(r, dir), lanes3(r, n));
         host.bounce(active, o, dir, n, &r[pdf.index()], out)
     });
+    m.stop_after_rays(d);
 }
 
 /// `lightpdf`.

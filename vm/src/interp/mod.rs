@@ -23,7 +23,7 @@
 
 use crate::host::{Host, LaneMask};
 use crate::math;
-use crate::op::{Op, Services};
+use crate::op::{Op, Reg, Services};
 use crate::packet::Packet;
 use crate::verify::VerifiedProgram;
 use mask::canon;
@@ -106,6 +106,58 @@ impl Vm {
     /// services. The packet must have been bound to this program ([`Packet::new`] or
     /// [`Packet::bind`]); a packet bound to a program with fewer registers panics.
     pub fn run(&mut self, program: &VerifiedProgram, packet: &mut Packet, host: &mut dyn Host) {
+        let stopped = self.run_from(program, packet, host, None, false);
+        debug_assert!(
+            stopped.is_none(),
+            "a run that defers no rays runs to the end"
+        );
+    }
+
+    /// Runs `program` as [`Vm::run`] does, but stops right after each `trace` and `bounce`
+    /// op, so that the host may answer those calls later: a renderer gathers the secondary
+    /// rays of many packets and traces them together. The host's `trace`/`bounce` answer is
+    /// stored in the active lanes as usual; before [`Vm::resume`], the host overwrites the
+    /// lanes it deferred in the [`Suspension::output`] registers with their real answers.
+    /// `None` when the program ran to its end.
+    ///
+    /// The VM keeps the run's control stack until it is resumed: each suspended packet needs
+    /// a VM of its own. The results are bit-identical to [`Vm::run`]'s with a host that
+    /// answered at once.
+    pub fn run_deferring_rays(
+        &mut self,
+        program: &VerifiedProgram,
+        packet: &mut Packet,
+        host: &mut dyn Host,
+    ) -> Option<Suspension> {
+        self.run_from(program, packet, host, None, true)
+    }
+
+    /// Continues a run of [`Vm::run_deferring_rays`] after `suspension`, with the same
+    /// program and packet, until the next `trace` or `bounce` (`Some`) or the end (`None`).
+    /// A packet of another width than the suspended one panics.
+    pub fn resume(
+        &mut self,
+        program: &VerifiedProgram,
+        packet: &mut Packet,
+        host: &mut dyn Host,
+        suspension: Suspension,
+    ) -> Option<Suspension> {
+        assert_eq!(
+            suspension.width,
+            packet.width(),
+            "a run resumes in the packet it stopped in"
+        );
+        self.run_from(program, packet, host, Some(suspension), true)
+    }
+
+    fn run_from(
+        &mut self,
+        program: &VerifiedProgram,
+        packet: &mut Packet,
+        host: &mut dyn Host,
+        from: Option<Suspension>,
+        defer_rays: bool,
+    ) -> Option<Suspension> {
         let nregs = program.program().regs.len();
         assert!(
             packet.registers().len() >= nregs * packet.width(),
@@ -113,14 +165,19 @@ impl Vm {
         );
         let depth = program.max_depth();
         let w = packet.width();
+        // A resumed run finds its frames where it left them (same program, same sizes).
         self.masks.resize(2 * depth.max(1) * w, 0);
         self.counters.resize(depth.max(1), 0);
         let len = packet.len();
+        let run = Run {
+            from: from.as_ref(),
+            defer_rays,
+        };
         match w {
-            8 => self.dispatch::<8>(program, packet, len, host),
-            16 => self.dispatch::<16>(program, packet, len, host),
-            32 => self.dispatch::<32>(program, packet, len, host),
-            64 => self.dispatch::<64>(program, packet, len, host),
+            8 => self.dispatch::<8>(program, packet, len, host, run),
+            16 => self.dispatch::<16>(program, packet, len, host, run),
+            32 => self.dispatch::<32>(program, packet, len, host, run),
+            64 => self.dispatch::<64>(program, packet, len, host, run),
             _ => unreachable!("packet widths are checked when packets are made"),
         }
     }
@@ -131,7 +188,8 @@ impl Vm {
         packet: &mut Packet,
         len: usize,
         host: &mut dyn Host,
-    ) {
+        run: Run,
+    ) -> Option<Suspension> {
         let avx2 = self.use_avx2();
         let lanes = Lanes {
             len,
@@ -142,7 +200,7 @@ impl Vm {
         #[cfg(target_arch = "x86_64")]
         if avx2 {
             // Safety: the CPU supports AVX2 and FMA (checked at run time just above).
-            unsafe {
+            return unsafe {
                 run_avx2::<W>(
                     &program.program().code,
                     regs,
@@ -150,9 +208,9 @@ impl Vm {
                     &mut self.counters,
                     lanes,
                     host,
+                    run,
                 )
             };
-            return;
         }
         run_ops::<W>(
             &program.program().code,
@@ -161,8 +219,51 @@ impl Vm {
             &mut self.counters,
             lanes,
             host,
-        );
+            run,
+        )
     }
+}
+
+/// Where a run of [`Vm::run_deferring_rays`] stopped: right after a `trace` or `bounce` op,
+/// with the control state to continue from ([`Vm::resume`]).
+#[derive(Clone, Debug)]
+pub struct Suspension {
+    /// The op after the call.
+    pc: usize,
+    /// Open control frames (their masks and counters stay in the VM).
+    depth: usize,
+    /// The exec mask at the call (the first `width` lanes).
+    mask: [u32; MAX_WIDTH],
+    full: bool,
+    width: usize,
+    output: Reg,
+}
+
+impl Suspension {
+    /// The first of the three registers (`output`, `output + 1`, `output + 2`) that hold the
+    /// call's answer: the colour each active lane's ray brought back.
+    pub fn output(&self) -> Reg {
+        self.output
+    }
+
+    /// The lanes active at the call (those the host was asked for).
+    pub fn active(&self) -> LaneMask {
+        let mut bits = 0u64;
+        for i in 0..self.width {
+            bits |= u64::from(self.mask[i] >> 31) << i;
+        }
+        LaneMask::from_bits(bits)
+    }
+}
+
+/// The widest packet.
+const MAX_WIDTH: usize = 64;
+
+/// How a run starts and whether it stops at secondary rays.
+#[derive(Copy, Clone)]
+struct Run<'a> {
+    from: Option<&'a Suspension>,
+    defer_rays: bool,
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -174,8 +275,9 @@ unsafe fn run_avx2<const W: usize>(
     counters: &mut [u32],
     lanes: Lanes,
     host: &mut dyn Host,
-) {
-    run_ops::<W>(code, r, masks, counters, lanes, host)
+    run: Run,
+) -> Option<Suspension> {
+    run_ops::<W>(code, r, masks, counters, lanes, host, run)
 }
 
 /// How many lanes hold samples, and whether dynamic optimization is on.
@@ -273,6 +375,23 @@ struct Machine<'a, const W: usize> {
     pc: usize,
     /// The services.
     host: &'a mut dyn Host,
+    /// Stop after each `trace` and `bounce` ([`Vm::run_deferring_rays`]).
+    defer_rays: bool,
+    /// Where the run stopped (the op after the call) and the call's output register.
+    stopped: Option<(usize, Reg)>,
+}
+
+impl<const W: usize> Machine<'_, W> {
+    /// Ends the packet loop after the current op if rays are deferred, remembering where
+    /// to continue and which register the host answers into.
+    #[inline(always)]
+    fn stop_after_rays(&mut self, output: Reg) {
+        if self.defer_rays {
+            self.stopped = Some((self.pc, output));
+            // Past the end: the packet loop's own bound check ends it, at no cost per op.
+            self.pc = usize::MAX;
+        }
+    }
 }
 
 /// The packet loop.
@@ -284,14 +403,15 @@ fn run_ops<const W: usize>(
     counters: &mut [u32],
     lanes: Lanes,
     host: &mut dyn Host,
-) {
+    run: Run,
+) -> Option<Suspension> {
     let len = lanes.len;
     let mut entry = [0u32; W];
     for (i, e) in entry.iter_mut().enumerate() {
         *e = if i < len { u32::MAX } else { 0 };
     }
     if len == 0 {
-        return;
+        return None;
     }
     let mut m = Machine {
         r,
@@ -306,12 +426,31 @@ fn run_ops<const W: usize>(
         depth: 0,
         pc: 0,
         host,
+        defer_rays: run.defer_rays,
+        stopped: None,
     };
+    if let Some(s) = run.from {
+        m.pc = s.pc;
+        m.depth = s.depth;
+        m.ex.mask.copy_from_slice(&s.mask[..W]);
+        m.ex.full = s.full;
+    }
     while m.pc < code.len() {
         let op = code[m.pc];
         m.pc += 1;
         step(&mut m, op);
     }
+    let (pc, output) = m.stopped?;
+    let mut mask = [0u32; MAX_WIDTH];
+    mask[..W].copy_from_slice(&m.ex.mask);
+    Some(Suspension {
+        pc,
+        depth: m.depth,
+        mask,
+        full: m.ex.full,
+        width: W,
+        output,
+    })
 }
 
 /// One row's handler, by the interpreter column of the op table (see
@@ -451,6 +590,8 @@ pub fn run_scalar(op: &Op, registers: &mut [f32]) -> Result<(), ScalarError> {
         depth: 0,
         pc: 0,
         host: &mut NoHost,
+        defer_rays: false,
+        stopped: None,
     };
     step(&mut m, *op);
     Ok(())
