@@ -428,13 +428,14 @@ fn radiosity_the_film_and_vary_caches_are_checked_before_they_are_allocated() {
     );
     let s = load_limited(path, &flat, 64 << 20).unwrap();
     let r = prepare(s, Level::O2);
-    // In memory, the whole film is held; streamed, a few rows of tiles.
+    // In memory, the whole film is held (192 MB); streamed, a few rows of tiles beside each
+    // worker's packets and rays in flight (about 6 MB each at max_depth 5).
     let (_, _, message) = memory_error(r.render(&options(4096, 1)).expect_err("refused"));
     assert!(
         message.contains("in-memory film of 16777216 pixels"),
         "{message}"
     );
-    assert!(r.render_bytes(4096, 4096, 2) < 8 << 20);
+    assert!(r.render_bytes(4096, 4096, 2) < 16 << 20);
     r.check_frame(4096, 4096, (0, 4096), 1, 2).unwrap();
     let (_, _, message) = memory_error(
         r.check_frame(1 << 20, 16, (0, 16), 1, 2)

@@ -117,15 +117,18 @@ pub fn material_costs(materials: &[Material]) -> MaterialCosts {
 
 /// Bytes one worker holds while it shades camera rays in batches of `rays_per_batch` with
 /// `materials`, up to `max_depth` secondary rays deep, in packets of at most `packet_width`
-/// lanes: the packets of every ray depth (a packet of every width up to the full one at each
-/// depth, [`narrowest_width`](super::narrowest_width)), the ray-budget counters and the
-/// per-call material buckets.
+/// lanes: the packets of every ray depth (a group of `PACKETS_IN_FLIGHT` (16) packets in
+/// flight at each depth, all of the full width but the last, which may be of any narrower
+/// width, [`narrowest_width`](super::narrowest_width)), the ray-budget counters, the
+/// per-call material buckets and, per ray a depth may hold, the lanes' information, the
+/// gathered rays and their hits.
 pub fn worker_bytes(
     materials: &[Material],
     max_depth: u32,
     packet_width: usize,
     rays_per_batch: usize,
 ) -> u64 {
+    use std::mem::size_of;
     let nmat = materials.len() as u64;
     let levels = max_depth as u64 + 2;
     let registers = materials
@@ -133,14 +136,23 @@ pub fn worker_bytes(
         .map(|m| m.program.program().regs.len() as u64)
         .max()
         .unwrap_or(0);
-    let pooled_lanes: u64 = poxel_vm::WIDTHS
+    let in_flight = super::packet::PACKETS_IN_FLIGHT as u64;
+    let narrower_lanes: u64 = poxel_vm::WIDTHS
         .iter()
-        .filter(|&&w| w <= packet_width)
+        .filter(|&&w| w < packet_width)
         .map(|&w| w as u64)
         .sum();
-    let packets = levels * registers * pooled_lanes * 4;
+    let group_lanes = in_flight * packet_width as u64;
+    let packets = levels * registers * (group_lanes + narrower_lanes) * 4;
     let batch = rays_per_batch as u64;
     let counters = batch * 4;
-    let scratch = batch * 256 + levels * (nmat * 48 + packet_width as u64 * 512);
+    // A ray of a group: its lane's information, its gathered ray (packet and lane, weight,
+    // tree, query, radiance), and in the level below its hit, bucket entry and the rays
+    // behind it (blend, tree, query, radiance).
+    let per_ray = size_of::<super::host::LaneInfo>()
+        + 2 * (12 + size_of::<super::RayQuery>() + size_of::<glam::Vec3>())
+        + size_of::<Option<crate::geometry::Hit>>()
+        + 4;
+    let scratch = batch * 256 + levels * (nmat * 48 + group_lanes * per_ray as u64);
     packets + counters + scratch
 }

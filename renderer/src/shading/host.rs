@@ -1,8 +1,9 @@
 //! The packet host ([`PacketHost`]): the VM's host services for one packet, answered lane by
 //! lane — textures, shadow rays, light samples, the light hierarchy, radiosity, the sampler —
-//! and the secondary rays of `trace` and `bounce`, which it hands to the packet path one level
-//! deeper ([`ShadeDeeper`], given by the packet path: the host knows nothing of how packets
-//! are made).
+//! and the secondary rays of `trace` and `bounce`, which it gathers ([`Gathered`]) for the
+//! packet path to shade one level deeper together with those of the packets beside it, while
+//! the VM waits at the call (`Vm::run_deferring_rays`). The host knows nothing of how packets
+//! are made.
 
 use super::{RayQuery, Worker};
 use crate::camera::DiffRay;
@@ -16,11 +17,6 @@ use crate::sampling::{Child, LightCalls, RaySampler};
 use glam::Vec3;
 use poxel_vm::host::{LaneMask, Vec3Lanes, Vec3LanesMut};
 use poxel_vm::Host;
-
-/// Shades `rays` (of the camera samples' trees `trees`, one ray per tree) at depth `depth`,
-/// their radiance into `out`: the packet path, as the host's secondary rays re-enter it.
-pub(super) type ShadeDeeper =
-    fn(&Renderer, &mut Worker, rays: &[RayQuery], trees: &[u32], depth: u32, out: &mut [Vec3]);
 
 /// What the host needs to know about one lane of a packet.
 #[derive(Copy, Clone, Debug)]
@@ -82,24 +78,29 @@ pub(super) struct PacketHost<'a> {
     pub(super) shading: &'a Material,
     pub(super) lanes: &'a mut [LaneInfo],
     pub(super) depth: u32,
-    /// Where the secondary rays go.
-    pub(super) deeper: ShadeDeeper,
+    /// Where the secondary rays go, to be shaded with those of the packets beside this one.
+    pub(super) gathered: &'a mut Gathered,
+    /// This packet's number among them.
+    pub(super) packet: u32,
 }
 
-/// The buffers of one `trace` or `bounce` call (the lanes traced, their weights, trees, rays
-/// and radiance), kept by the worker for the next call at any depth.
+/// The secondary rays the `trace` and `bounce` calls of a group of packets asked for, to
+/// shade one level deeper together: which packet and lane asked for each ray, the ray's
+/// weight (`1/p` of the ray budget's roulette), tree and query, and the radiance it brought
+/// back. Kept by the worker for the next group at any depth.
 #[derive(Default)]
-pub(super) struct SpawnScratch {
-    which: Vec<usize>,
-    weights: Vec<f32>,
-    trees: Vec<u32>,
-    queries: Vec<RayQuery>,
-    radiance: Vec<Vec3>,
+pub(super) struct Gathered {
+    /// (packet, lane) of each ray.
+    pub(super) which: Vec<(u32, u32)>,
+    pub(super) weights: Vec<f32>,
+    pub(super) trees: Vec<u32>,
+    pub(super) queries: Vec<RayQuery>,
+    pub(super) radiance: Vec<Vec3>,
 }
 
-impl SpawnScratch {
+impl Gathered {
     /// Empties every buffer, keeping their capacity.
-    fn clear(&mut self) {
+    pub(super) fn clear(&mut self) {
         self.which.clear();
         self.weights.clear();
         self.trees.clear();
@@ -171,8 +172,9 @@ impl PacketHost<'_> {
     }
 
     /// Secondary rays from `o` along `dir` (`trace`, or `bounce` with the normal and density
-    /// of each sampled direction), within the depth limit and the ray budget, shaded one level
-    /// deeper: their radiance into `out`.
+    /// of each sampled direction), within the depth limit and the ray budget, gathered to be
+    /// shaded one level deeper; `out` is black in every active lane until the packet path
+    /// writes the rays' radiance there, before the VM continues.
     fn spawn(
         &mut self,
         active: LaneMask,
@@ -183,15 +185,6 @@ impl PacketHost<'_> {
     ) {
         let lanes = self.lanes.len();
         let [or, og, ob] = out;
-        let mut scratch = self.worker.spawns.pop().unwrap_or_default();
-        scratch.clear();
-        let SpawnScratch {
-            which,
-            weights,
-            trees,
-            queries,
-            radiance,
-        } = &mut scratch;
         let budget = self.renderer.scene.limits.rays;
         let traces = self.shading.traces;
         for i in active.iter().take_while(|&i| i < lanes) {
@@ -222,9 +215,10 @@ impl PacketHost<'_> {
                 continue;
             }
             *traced += 1;
-            which.push(i);
-            weights.push(p);
-            trees.push(lane.tree);
+            let gathered = &mut *self.gathered;
+            gathered.which.push((self.packet, i as u32));
+            gathered.weights.push(p);
+            gathered.trees.push(lane.tree);
             let ray = DiffRay {
                 origin: offset_origin(pos, lane.ng, d),
                 dir: d,
@@ -242,28 +236,8 @@ impl PacketHost<'_> {
                 query.from = pos;
                 query.escape_weight = power_heuristic(pdf, Light::environment_pdf(n, d));
             }
-            queries.push(query);
+            gathered.queries.push(query);
         }
-        if !queries.is_empty() {
-            radiance.resize(queries.len(), Vec3::ZERO);
-            let deeper = self.deeper;
-            deeper(
-                self.renderer,
-                self.worker,
-                queries,
-                trees,
-                self.depth + 1,
-                radiance,
-            );
-            for ((&i, &c), &p) in which.iter().zip(radiance.iter()).zip(weights.iter()) {
-                // Within the budget p is 1 and the radiance is kept as it is.
-                let c = if p < 1.0 { c / p } else { c };
-                or[i] = c.x;
-                og[i] = c.y;
-                ob[i] = c.z;
-            }
-        }
-        self.worker.spawns.push(scratch);
     }
 }
 

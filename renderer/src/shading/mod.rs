@@ -2,8 +2,8 @@
 //! only the fields each program reads filled in (`surface.rs`) → the VM → radiance
 //! ([`Renderer::shade_rays`](crate::renderer::Renderer::shade_rays), in `packet.rs`). Host
 //! services (textures, shadow rays, secondary rays, radiosity, the light loop) are answered
-//! per packet by the packet host (`host.rs`); `trace` re-enters the packet path one level
-//! deeper. [`capture`] records packets for re-shading; [`cost`] is what the estimates need to
+//! per packet by the packet host (`host.rs`); the rays of `trace` and `bounce` are gathered
+//! from a group of packets that wait at the call, and shaded together one level deeper. [`capture`] records packets for re-shading; [`cost`] is what the estimates need to
 //! know of the shading.
 //!
 //! # The ray budget
@@ -96,7 +96,8 @@ pub struct WorkerStats {
     pub samples: Vec<u64>,
     /// Non-finite results, per material.
     pub nonfinite: Vec<u64>,
-    /// Time inside the VM (outermost calls only).
+    /// Time shading camera rays' hits (their packets, with everything their secondary rays
+    /// cost).
     pub shade: Duration,
 }
 
@@ -131,19 +132,21 @@ pub fn narrowest_width(lanes: usize, max: usize) -> usize {
 }
 
 /// Per-thread scratch: VMs, packets and the buffers of every level of the packet path are
-/// reused across packets (one in use per level of a ray tree), so once the pools have grown
-/// to the deepest tree the steady state allocates nothing (`tests/allocations.rs`).
+/// reused across packets (one group of packets in flight per level of a ray tree), so once
+/// the pools have grown to the deepest tree the steady state allocates nothing
+/// (`tests/allocations.rs`).
 #[derive(Default)]
 pub struct Worker {
     vms: Vec<Vm>,
     packets: Vec<Packet>,
+    /// The lane information of packets not in use.
+    lane_lists: Vec<Vec<host::LaneInfo>>,
     /// The buffers of the packet path's levels not in use.
     paths: Vec<packet::PathScratch>,
-    /// The buffers of the host's spawns not in use.
-    spawns: Vec<host::SpawnScratch>,
-    in_vm: bool,
-    /// Nanoseconds of the packets run inside the current one (by its `trace`s and bounces).
-    nested_nanos: u64,
+    /// Groups of packets in flight, not in use.
+    groups: Vec<Vec<packet::InFlight>>,
+    /// The gathered secondary rays of groups, not in use.
+    gathered: Vec<host::Gathered>,
     /// The ray budget's counter of each current camera ray's tree: secondary rays traced.
     tree_rays: Vec<u32>,
     /// The tree of each camera ray of the current batch (ray `i` starts tree `i`).

@@ -3,16 +3,16 @@
 //! transparent surfaces blended in.
 
 use super::capture::Capture;
-use super::host::{LaneInfo, PacketHost};
+use super::host::{Gathered, LaneInfo, PacketHost};
 use super::surface::{fill, read_colour, surface};
-use super::{narrowest_width, RayBatch, RayQuery, Worker, MAX_LAYERS};
+use super::{RayBatch, RayQuery, Worker, MAX_LAYERS};
 use crate::camera::DiffRay;
 use crate::geometry::{offset_origin, Hit, Triangle};
 use crate::material::{FieldRegs, Material};
 use crate::renderer::Renderer;
 use crate::sampling::{Child, LightCalls};
 use glam::Vec3;
-use poxel_vm::Packet;
+use poxel_vm::{Packet, Reg, Suspension, Vm};
 use std::time::Instant;
 
 impl Renderer {
@@ -58,7 +58,6 @@ impl Renderer {
         let PathScratch {
             hits,
             buckets,
-            lanes,
             behind,
             radiance,
         } = &mut scratch;
@@ -74,7 +73,7 @@ impl Renderer {
         };
         for (m, bucket) in buckets.iter().enumerate() {
             if !bucket.is_empty() {
-                let shade = (&mut *worker, &mut capture, &mut *lanes, &mut *behind);
+                let shade = (&mut *worker, &mut capture, &mut *behind);
                 self.shade_material(shade, &batch, m, bucket, out);
             }
         }
@@ -130,13 +129,20 @@ impl Renderer {
         (background - env).max(Vec3::ZERO) + env * q.escape_weight
     }
 
-    /// Shades the rays of `batch` listed in `bucket`, which hit material `m`, packet by packet
-    /// (recording them when `capture` asks for `m`): their radiance into `out`, and the rays
-    /// that continue behind a partly transparent surface into `behind`; `lanes` holds each
-    /// packet's lane information.
+    /// Shades the rays of `batch` listed in `bucket`, which hit material `m`, in groups of
+    /// up to [`PACKETS_IN_FLIGHT`] packets side by side (recording them when `capture` asks
+    /// for `m`): their radiance into `out`, and the rays that continue behind a partly
+    /// transparent surface into `behind`.
+    ///
+    /// The packets of a group run until their first `trace` or `bounce`; the secondary rays
+    /// all of them asked for are shaded together one level deeper (so deep levels still fill
+    /// packets, instead of shading the few rays of one packet at a time), their radiance is
+    /// written into each packet's call, and the packets continue, round after round, until
+    /// every one has finished. Each lane's tree still grows in the order its own shaders ask:
+    /// a pixel's value does not depend on what shares its packets.
     fn shade_material(
         &self,
-        (worker, capture, lanes, behind): Shading,
+        (worker, capture, behind): Shading,
         batch: &RayBatch,
         m: usize,
         bucket: &[u32],
@@ -145,92 +151,163 @@ impl Renderer {
         let width = self.packet_width;
         // A recorded packet keeps the full width: the re-shader replays it at that width.
         let recording = capture.as_ref().is_some_and(|c| c.plan.material == m);
-        let mut packet =
-            worker.take_packet(bucket.len(), width, recording, &self.materials[m].program);
-        let mut vm = worker.vms.pop().unwrap_or_default();
-        vm.set_dynamic(self.dynamic);
+        let mut group = worker.groups.pop().unwrap_or_default();
+        let mut gathered = worker.gathered.pop().unwrap_or_default();
         let mut variant_packet = None;
-        for chunk in bucket.chunks(width) {
-            if !recording && packet.width() != narrowest_width(chunk.len(), width) {
-                // The last, partly filled packet of the bucket.
-                worker.packets.push(packet);
-                packet = worker.take_packet(chunk.len(), width, false, &self.materials[m].program);
-            }
-            // A specialized program made meanwhile takes over between packets.
-            let mat = self.materials[m].current();
-            packet.bind(&mat.program);
-            packet.set_len(chunk.len()).expect("chunk fits the packet");
-            lanes.clear();
-            for (lane, &ri) in chunk.iter().enumerate() {
-                self.fill_lane(&mut packet, mat, lane, batch, ri as usize, lanes);
-            }
-            let outermost = !worker.in_vm;
-            worker.in_vm = true;
-            // The nested packets' time (a `trace`'s) is theirs, not this material's.
-            let nested_before = std::mem::take(&mut worker.nested_nanos);
-            let start = Instant::now();
-            {
-                let mut host = PacketHost {
-                    renderer: self,
-                    worker,
-                    material: m,
-                    shading: mat,
+        let start = Instant::now();
+        for group_rays in bucket.chunks(width * PACKETS_IN_FLIGHT) {
+            // What each packet runs: a specialized program made meanwhile takes over between
+            // packets, never within one.
+            let mut programs = [None; PACKETS_IN_FLIGHT];
+            gathered.clear();
+            for (k, chunk) in group_rays.chunks(width).enumerate() {
+                let mat = self.materials[m].current();
+                programs[k] = Some(mat);
+                let mut packet = worker.take_packet(chunk.len(), width, recording, &mat.program);
+                packet.bind(&mat.program);
+                packet.set_len(chunk.len()).expect("chunk fits the packet");
+                let mut lanes = worker.lane_lists.pop().unwrap_or_default();
+                lanes.clear();
+                for (lane, &ri) in chunk.iter().enumerate() {
+                    self.fill_lane(&mut packet, mat, lane, batch, ri as usize, &mut lanes);
+                }
+                let mut vm = worker.vms.pop().unwrap_or_default();
+                vm.set_dynamic(self.dynamic);
+                group.push(InFlight {
+                    packet,
+                    vm,
                     lanes,
-                    depth: batch.depth,
-                    deeper: Renderer::shade_tree_rays,
-                };
-                vm.run(&mat.program, &mut packet, &mut host);
+                    stop: None,
+                });
+                let flight = group.last_mut().expect("just pushed");
+                let run = (&mut *worker, &mut gathered, k as u32);
+                self.run_in_flight(run, flight, mat, m, batch.depth);
             }
-            let elapsed = start.elapsed();
-            let nanos = u64::try_from(elapsed.as_nanos()).unwrap_or(u64::MAX);
-            let own = nanos.saturating_sub(worker.nested_nanos);
-            // The enclosing packet (if any) counts this one as nested.
-            worker.nested_nanos = if outermost {
-                0
-            } else {
-                nested_before.saturating_add(nanos)
-            };
-            (self.materials[m].shading_nanos).fetch_add(own, std::sync::atomic::Ordering::Relaxed);
-            if outermost {
-                worker.stats.shade += elapsed;
-                worker.in_vm = false;
-            }
-            worker.stats.samples[m] += chunk.len() as u64;
-            (self.materials[m].shaded)
-                .fetch_add(chunk.len() as u64, std::sync::atomic::Ordering::Relaxed);
-            if let Some(cap) = capture.as_mut().filter(|c| c.plan.material == m) {
-                cap.record(
-                    &self.scene.triangles,
-                    &mut variant_packet,
-                    &packet,
-                    chunk,
-                    batch,
-                );
-            }
-            for (lane, &ri) in chunk.iter().enumerate() {
-                let ri = ri as usize;
-                let c = read_colour(&packet, mat.regs.c_out, lane);
-                out[ri] = if c.is_finite() {
-                    c
-                } else {
-                    worker.stats.nonfinite[m] += 1;
-                    Vec3::ZERO
-                };
-                let opacity = match mat.regs.opacity_out {
-                    Some(r) => packet.lanes(r)[lane],
-                    None => mat.fields.opacity,
-                };
-                // NaN opacity counts as opaque (the comparison fails).
-                if opacity < 1.0 && batch.rays[ri].layers < MAX_LAYERS {
-                    if let Some(cap) = capture.as_mut() {
-                        cap.transparent = true;
+            // Round after round: the gathered rays shaded one level deeper, their radiance
+            // answered, the packets resumed, until none waits at a call.
+            while group.iter().any(|f| f.stop.is_some()) {
+                if !gathered.queries.is_empty() {
+                    let Gathered {
+                        which,
+                        weights,
+                        trees,
+                        queries,
+                        radiance,
+                    } = &mut gathered;
+                    radiance.clear();
+                    radiance.resize(queries.len(), Vec3::ZERO);
+                    self.shade_tree_rays(worker, queries, trees, batch.depth + 1, radiance);
+                    for ((&(k, lane), &c), &p) in
+                        which.iter().zip(radiance.iter()).zip(weights.iter())
+                    {
+                        // Within the budget p is 1 and the radiance is kept as it is.
+                        let c = if p < 1.0 { c / p } else { c };
+                        let flight = &mut group[k as usize];
+                        let d = flight
+                            .stop
+                            .as_ref()
+                            .expect("a packet that asked waits")
+                            .output();
+                        for (i, v) in c.to_array().into_iter().enumerate() {
+                            flight.packet.lanes_mut(Reg(d.0 + i as u16))[lane as usize] = v;
+                        }
                     }
-                    behind.push(&self.scene.triangles, batch, ri, opacity.max(0.0));
+                }
+                gathered.clear();
+                for (k, flight) in group.iter_mut().enumerate() {
+                    if flight.stop.is_some() {
+                        let mat = programs[k].expect("every packet of the group has its program");
+                        let run = (&mut *worker, &mut gathered, k as u32);
+                        self.run_in_flight(run, flight, mat, m, batch.depth);
+                    }
                 }
             }
+            // The results, packet by packet in bucket order.
+            for ((flight, chunk), mat) in group.iter().zip(group_rays.chunks(width)).zip(programs) {
+                let mat = mat.expect("every packet of the group has its program");
+                let packet = &flight.packet;
+                worker.stats.samples[m] += chunk.len() as u64;
+                (self.materials[m].shaded)
+                    .fetch_add(chunk.len() as u64, std::sync::atomic::Ordering::Relaxed);
+                if let Some(cap) = capture.as_mut().filter(|c| c.plan.material == m) {
+                    cap.record(
+                        &self.scene.triangles,
+                        &mut variant_packet,
+                        packet,
+                        chunk,
+                        batch,
+                    );
+                }
+                for (lane, &ri) in chunk.iter().enumerate() {
+                    let ri = ri as usize;
+                    let c = read_colour(packet, mat.regs.c_out, lane);
+                    out[ri] = if c.is_finite() {
+                        c
+                    } else {
+                        worker.stats.nonfinite[m] += 1;
+                        Vec3::ZERO
+                    };
+                    let opacity = match mat.regs.opacity_out {
+                        Some(r) => packet.lanes(r)[lane],
+                        None => mat.fields.opacity,
+                    };
+                    // NaN opacity counts as opaque (the comparison fails).
+                    if opacity < 1.0 && batch.rays[ri].layers < MAX_LAYERS {
+                        if let Some(cap) = capture.as_mut() {
+                            cap.transparent = true;
+                        }
+                        behind.push(&self.scene.triangles, batch, ri, opacity.max(0.0));
+                    }
+                }
+            }
+            for flight in group.drain(..) {
+                worker.packets.push(flight.packet);
+                worker.vms.push(flight.vm);
+                worker.lane_lists.push(flight.lanes);
+            }
         }
-        worker.packets.push(packet);
-        worker.vms.push(vm);
+        if batch.depth == 0 {
+            worker.stats.shade += start.elapsed();
+        }
+        worker.groups.push(group);
+        worker.gathered.push(gathered);
+    }
+
+    /// Runs packet `k` of a group (`flight`) with material `mat`'s program, from its start or
+    /// from where it waits, until its next `trace` or `bounce` (the rays it asks for join
+    /// `gathered`) or its end; the time counts for material `m`.
+    fn run_in_flight(
+        &self,
+        (worker, gathered, k): (&mut Worker, &mut Gathered, u32),
+        flight: &mut InFlight,
+        mat: &Material,
+        m: usize,
+        depth: u32,
+    ) {
+        let start = Instant::now();
+        let InFlight {
+            packet,
+            vm,
+            lanes,
+            stop,
+        } = flight;
+        let mut host = PacketHost {
+            renderer: self,
+            worker,
+            material: m,
+            shading: mat,
+            lanes,
+            depth,
+            gathered,
+            packet: k,
+        };
+        *stop = match stop.take() {
+            None => vm.run_deferring_rays(&mat.program, packet, &mut host),
+            Some(s) => vm.resume(&mat.program, packet, &mut host, s),
+        };
+        // The deeper packets run between the calls, so this is the material's own time.
+        let nanos = u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        (self.materials[m].shading_nanos).fetch_add(nanos, std::sync::atomic::Ordering::Relaxed);
     }
 
     /// Fills the fields `mat` reads for ray `ri` of `batch` into `lane` of `packet`, and adds
@@ -272,14 +349,22 @@ impl Renderer {
     }
 }
 
-/// What shading one material's bucket works with: the worker, the recording (if any), the
-/// lane information of the packet and the rays continuing behind transparent surfaces.
-type Shading<'a> = (
-    &'a mut Worker,
-    &'a mut Option<Capture>,
-    &'a mut Vec<LaneInfo>,
-    &'a mut Behind,
-);
+/// What shading one material's bucket works with: the worker, the recording (if any) and the
+/// rays continuing behind transparent surfaces.
+type Shading<'a> = (&'a mut Worker, &'a mut Option<Capture>, &'a mut Behind);
+
+/// How many packets of one material are shaded side by side, their secondary rays traced
+/// together: up to 1024 rays a level with full packets of 64 lanes.
+pub(super) const PACKETS_IN_FLIGHT: usize = 16;
+
+/// A packet of a group in flight: its VM (which keeps the control stack while the packet
+/// waits at a call), its lanes' information and where it waits, if it does.
+pub(super) struct InFlight {
+    packet: Packet,
+    vm: Vm,
+    lanes: Vec<LaneInfo>,
+    stop: Option<Suspension>,
+}
 
 /// The buffers of one level of the packet path (one call of `shade_tree_rays`), kept by the
 /// worker for the next call at any level.
@@ -288,7 +373,6 @@ pub(super) struct PathScratch {
     hits: Vec<Option<Hit>>,
     /// The rays that hit each material.
     buckets: Vec<Vec<u32>>,
-    lanes: Vec<LaneInfo>,
     behind: Behind,
     /// The radiance of the rays behind transparent surfaces.
     radiance: Vec<Vec3>,
@@ -300,7 +384,6 @@ impl PathScratch {
         self.hits.clear();
         self.buckets.resize_with(materials, Vec::new);
         self.buckets.iter_mut().for_each(Vec::clear);
-        self.lanes.clear();
         self.behind.blend.clear();
         self.behind.rays.clear();
         self.behind.trees.clear();
