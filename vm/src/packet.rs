@@ -132,11 +132,13 @@ impl Packet {
     }
 
     /// The number of lanes per register.
+    #[inline]
     pub fn width(&self) -> usize {
         self.width
     }
 
     /// The number of lanes that hold samples (the rest are ignored).
+    #[inline]
     pub fn len(&self) -> usize {
         self.len
     }
@@ -159,18 +161,21 @@ impl Packet {
     }
 
     /// The lanes of register `r`. Panics if `r` is out of range.
+    #[inline]
     pub fn lanes(&self, r: Reg) -> &[f32] {
         let w = self.width;
         &self.regs[r.index() * w..(r.index() + 1) * w]
     }
 
     /// The lanes of register `r`, mutably. Panics if `r` is out of range.
+    #[inline]
     pub fn lanes_mut(&mut self, r: Reg) -> &mut [f32] {
         let w = self.width;
         &mut self.regs[r.index() * w..(r.index() + 1) * w]
     }
 
     /// The whole register file, `width` lanes per register.
+    #[inline]
     pub fn registers(&self) -> &[f32] {
         &self.regs
     }
