@@ -178,11 +178,12 @@ impl RaySampler {
     /// numbers on one ray, and dimension `d + 1` of a query at `d` is dimension `d + 1` of
     /// every other query.
     pub fn shader_dimensions(&self, d: u32) -> [f32; 3] {
-        let first = self.pair(Domain::Shader, d / 2, 0);
-        let next = self.pair(Domain::Shader, d / 2 + 1, 0);
         if d.is_multiple_of(2) {
-            [first[0], first[1], next[0]]
+            let [u, v] = self.pair(Domain::Shader, d / 2, 0);
+            [u, v, self.first(Domain::Shader, d / 2 + 1, 0)]
         } else {
+            let first = self.pair(Domain::Shader, d / 2, 0);
+            let next = self.pair(Domain::Shader, d / 2 + 1, 0);
             [first[1], next[0], next[1]]
         }
     }
@@ -192,16 +193,22 @@ impl RaySampler {
     /// the triangle of a mesh light).
     pub fn light_point(&self, call: u32, light: u32) -> [f32; 3] {
         let [u, v] = self.pair(Domain::LightPoint, call, 2 * light as u64);
-        let [w, _] = self.pair(Domain::LightPoint, call, 2 * light as u64 + 1);
-        [u, v, w]
+        [
+            u,
+            v,
+            self.first(Domain::LightPoint, call, 2 * light as u64 + 1),
+        ]
     }
 
     /// The three numbers of the point on the light drawn for slot `slot` of light-selection
     /// call `call` (as [`RaySampler::light_point`]'s, in their own dimensions).
     pub fn drawn_light_point(&self, call: u32, slot: u32) -> [f32; 3] {
         let [u, v] = self.pair(Domain::DrawnLightPoint, call, 2 * slot as u64);
-        let [w, _] = self.pair(Domain::DrawnLightPoint, call, 2 * slot as u64 + 1);
-        [u, v, w]
+        [
+            u,
+            v,
+            self.first(Domain::DrawnLightPoint, call, 2 * slot as u64 + 1),
+        ]
     }
 
     /// The number choosing the light of slot `slot` in light-selection call `call` (slots
@@ -215,14 +222,32 @@ impl RaySampler {
         self.pair(Domain::Roulette, n / 2, 0)[(n % 2) as usize]
     }
 
-    /// The pair of dimension id `(path, domain, a, b)`: each sampler's pair of the one hash
-    /// of camera sample and dimension id (pixel and path are hashes already, so one more
-    /// round of mixing keys the dimension). Inlined so that `mix64(b)` folds away for the
-    /// constant `b` of most callers (`mix64(0) = 0`).
+    /// The pair of dimension id `(path, domain, a, b)`: each sampler's pair of
+    /// [`RaySampler::key`].
     #[inline(always)]
     fn pair(&self, domain: Domain, a: u32, b: u64) -> [f32; 2] {
+        self.pair_of(self.key(domain, a, b))
+    }
+
+    /// The one hash of camera sample and dimension id `(path, domain, a, b)` (pixel and path
+    /// are hashes already, so one more round of mixing keys the dimension). Inlined so that
+    /// `mix64(b)` folds away for the constant `b` of most callers (`mix64(0) = 0`).
+    #[inline(always)]
+    fn key(&self, domain: Domain, a: u32, b: u64) -> u64 {
         let dimension = ((domain as u64) << 56 ^ (a as u64) << 24) ^ mix64(b);
-        self.pair_of(mix64(self.sample.pixel ^ self.path ^ dimension))
+        mix64(self.sample.pixel ^ self.path ^ dimension)
+    }
+
+    /// The first number of [`RaySampler::pair`]`(domain, a, b)`, computed alone where the
+    /// sampler can (Sobol's dimension 0 needs neither the second dimension's table nor its
+    /// scramble).
+    #[inline(always)]
+    fn first(&self, domain: Domain, a: u32, b: u64) -> f32 {
+        let key = self.key(domain, a, b);
+        match self.sample.kind {
+            SamplerKind::Sobol => unit(sobol::first(key, self.sample.reversed_index)),
+            _ => self.pair_of(key)[0],
+        }
     }
 
     /// The pair of the dimension hashed with the camera sample as `key`.

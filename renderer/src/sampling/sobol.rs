@@ -114,3 +114,11 @@ pub(super) fn pair(key: u64, reversed_index: u32) -> [u32; 2] {
     let both = (((v as u64) << 32) | u as u64).reverse_bits();
     [(both >> 32) as u32, both as u32]
 }
+
+/// The first number of [`pair`] alone (dimension 0 of the same point), for a draw that needs
+/// one more number after whole pairs: half the work.
+#[inline]
+pub(super) fn first(key: u64, reversed_index: u32) -> u32 {
+    let shuffled = laine_karras(reversed_index, key as u32);
+    laine_karras(shuffled.reverse_bits(), (key >> 32) as u32).reverse_bits()
+}

@@ -274,6 +274,20 @@ fn the_fast_sobol_pair_is_the_scrambled_sobol_point_of_the_shuffled_index() {
 }
 
 #[test]
+fn the_first_number_alone_is_the_pairs_first() {
+    let mut key = 11u64;
+    for index in (0..4096).chain([u32::MAX - 1, u32::MAX, 1 << 31]) {
+        key = mix64(key.wrapping_add(index as u64));
+        let reversed = index.reverse_bits();
+        assert_eq!(
+            sobol::first(key, reversed),
+            sobol::pair(key, reversed)[0],
+            "index {index}"
+        );
+    }
+}
+
+#[test]
 fn owen_scrambling_maps_aligned_intervals_onto_aligned_intervals() {
     for seed in [0, 1, 0x1234_5678, u32::MAX] {
         for bits in 1..=8 {
