@@ -148,7 +148,7 @@ pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
     bench_with_reference(args).map(|(runs, _)| runs)
 }
 
-/// [`bench`], also returning what the errors are against.
+/// [`bench()`], also returning what the errors are against.
 pub fn bench_with_reference(args: &BenchArgs) -> Result<(Vec<Run>, Reference), String> {
     let levels: Vec<Level> = args
         .levels
