@@ -9,8 +9,10 @@
 
 renders one image and prints one JSON line (after `CYCLES `): the seconds of the `render()`
 call (scene synchronisation and BVH build included: milliseconds for 36 triangles), the camera
-paths and the paths per second per thread. `--bounces 1` is direct light (Cycles counts the camera ray's hit
-as bounce 0; poxel's direct-light box traces shadow rays from the first hit only).
+paths and the paths per second per thread. `--bounces 0` is direct light, as poxel's
+direct-light box (`bench/mcguire_direct.toml`: shadow rays from the first hit only) renders it:
+Cycles 3.4 counts the camera ray's hit as bounce 0 and still samples lights there, and the means
+agree to 0.13 % at 64 spp; `--bounces 1` adds one diffuse bounce (a mean 12 % higher).
 
 The scene matches poxel's: camera at (0, 1, 3.4) in the OBJ's frame looking at (0, 1, 0),
 vertical field of view 39.3 degrees, a 1-pixel box filter; every surface a Lambertian of its
