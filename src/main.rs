@@ -5,6 +5,7 @@ mod compile_cmd;
 mod console;
 mod program_cmd;
 mod render_cmd;
+mod run_info;
 mod signals;
 mod stress;
 
@@ -13,7 +14,7 @@ use std::process::ExitCode;
 
 /// Poxel: typeless poxel shaders compiled to a packet VM, and a ray tracer that runs them.
 #[derive(Parser)]
-#[command(name = "poxel", version, about)]
+#[command(name = "poxel", version = run_info::LONG_VERSION, about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -1,5 +1,6 @@
 //! `poxel render` and `poxel merge`.
 use crate::console::{eprint_line, Console};
+use crate::run_info::RunInfo;
 use poxel_optimizer::Level;
 use poxel_renderer::budget::Limits;
 use poxel_renderer::film::{self, OutputTarget};
@@ -184,6 +185,7 @@ fn render_varying(
         stats: args.stats,
         console,
         first_seconds: 0.0,
+        run: RunInfo::new(args.threads),
         reshaded: false,
     };
     reshade::render_varying_into(
@@ -207,6 +209,8 @@ struct FrameWriter<'a> {
     stats: bool,
     console: &'a mut Console,
     first_seconds: f64,
+    /// What the frames ran on, for `--stats`.
+    run: RunInfo,
     /// The method is re-shading (a full frame then needs a note).
     reshaded: bool,
 }
@@ -291,6 +295,7 @@ impl FrameSink for FrameWriter<'_> {
                 "output": target.path.display().to_string(),
                 "nonfinite": frame.nonfinite.values().sum::<u64>(),
                 "nonfinite_materials": frame.nonfinite,
+                "run": self.run.json(),
             }));
         }
         Ok(())
@@ -490,9 +495,22 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         eprint_line(format_args!("wrote {}", output.display()));
     }
     if args.stats {
-        console.line(serde_json::to_string(&stats).expect("statistics serialize"));
+        let line = StatsLine {
+            stats: &stats,
+            run: RunInfo::new(args.threads),
+        };
+        console.line(serde_json::to_string(&line).expect("statistics serialize"));
     }
     Ok(())
+}
+
+/// The `--stats` line: the render's statistics and what it ran on (`run`). Serialized as
+/// it is (a `serde_json::Value` would widen the `f32`s to `f64` digits).
+#[derive(serde::Serialize)]
+struct StatsLine<'a> {
+    #[serde(flatten)]
+    stats: &'a poxel_renderer::Stats,
+    run: RunInfo,
 }
 
 /// `poxel merge`.

@@ -78,6 +78,25 @@ fn a_bench_writes_its_three_outputs() {
 }
 
 #[test]
+fn runs_json_names_the_version_commit_cpu_isa_threads_and_os() {
+    let tmp = scratch();
+    let o = bench(tmp.path(), &["--threads", "2", "--out", "out"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("out/runs.json")).unwrap())
+            .unwrap();
+    let run = &json["run"];
+    assert_eq!(run["version"], env!("CARGO_PKG_VERSION"), "{run}");
+    for key in ["commit", "cpu", "isa", "os", "arch"] {
+        assert!(
+            run[key].as_str().is_some_and(|s| !s.is_empty()),
+            "{key}: {run}"
+        );
+    }
+    assert_eq!(run["threads"], 2, "{run}");
+}
+
+#[test]
 fn the_plot_replaces_a_link_and_a_fifo_is_refused_before_any_work() {
     let tmp = scratch();
     let dir = tmp.path();

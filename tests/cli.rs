@@ -665,3 +665,62 @@ fn without_an_output_render_says_where_it_wrote_the_image() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(stderr(&o), "");
 }
+
+/// The run metadata every record of a run carries (`render --stats`, `--vary --stats`,
+/// `bench`'s runs.json): what ran, on what.
+fn assert_run_metadata(run: &serde_json::Value, threads: Option<u64>) {
+    assert_eq!(run["version"], env!("CARGO_PKG_VERSION"), "{run}");
+    for key in ["commit", "cpu", "os", "arch"] {
+        assert!(
+            run[key].as_str().is_some_and(|s| !s.is_empty()),
+            "{key}: {run}"
+        );
+    }
+    assert!(
+        ["avx2+fma", "baseline"].contains(&run["isa"].as_str().unwrap_or("")),
+        "{run}"
+    );
+    assert!(run["threads"].as_u64().is_some_and(|n| n >= 1), "{run}");
+    if let Some(n) = threads {
+        assert_eq!(run["threads"], n, "{run}");
+    }
+}
+
+#[test]
+fn stats_name_the_version_commit_cpu_isa_threads_and_os() {
+    let dir = scratch();
+    let o = run(poxel(dir.path()).args([
+        "render",
+        "scene.toml",
+        "--threads",
+        "2",
+        "--stats",
+        "-o",
+        "a.png",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stats: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_run_metadata(&stats["run"], Some(2));
+    let o = run(poxel(dir.path()).args([
+        "render",
+        "scene.toml",
+        "--vary",
+        "c.a=0.1,0.9",
+        "--stats",
+        "-o",
+        "v.png",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    for line in text.lines() {
+        let frame: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_run_metadata(&frame["run"], None);
+    }
+    // `--version` names the commit too.
+    let o = run(poxel(dir.path()).arg("--version"));
+    let version = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        version.starts_with(&format!("poxel {} (", env!("CARGO_PKG_VERSION"))),
+        "{version}"
+    );
+}

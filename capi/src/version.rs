@@ -37,5 +37,10 @@ mod tests {
             crate_version
         );
         assert_eq!(pxl_version(), 0x00_01_00);
+        assert_eq!(pxl_version(), poxel_embed::version_number());
+        assert_eq!(
+            poxel_embed::version_parts(),
+            (PXL_VERSION_MAJOR, PXL_VERSION_MINOR, PXL_VERSION_PATCH)
+        );
     }
 }

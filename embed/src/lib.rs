@@ -131,6 +131,28 @@ pub use poxel_vm::{
     testing, FieldSlot, FieldType, Host, ParamBlock, ParamSlot, Services, Vm, DEFAULT_WIDTH, WIDTHS,
 };
 
+/// This crate's version, e.g. `0.1.0` (the C API's `pxl_version` packs the same numbers).
+pub fn version() -> &'static str {
+    env!("CARGO_PKG_VERSION")
+}
+
+/// This crate's version as `(major, minor, patch)`.
+pub fn version_parts() -> (u32, u32, u32) {
+    let part = |s: &str| s.parse().expect("Cargo gives numeric version parts");
+    (
+        part(env!("CARGO_PKG_VERSION_MAJOR")),
+        part(env!("CARGO_PKG_VERSION_MINOR")),
+        part(env!("CARGO_PKG_VERSION_PATCH")),
+    )
+}
+
+/// This crate's version as one number, `(major << 16) | (minor << 8) | patch`, as the C API's
+/// `pxl_version` gives it: versions compare as numbers.
+pub fn version_number() -> u32 {
+    let (major, minor, patch) = version_parts();
+    (major << 16) | (minor << 8) | patch
+}
+
 /// What can go wrong between source and shaded samples.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EmbedError {

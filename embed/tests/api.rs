@@ -164,3 +164,14 @@ fn lanes_and_single_values_agree() {
         assert_eq!(r.to_bits(), b.get("C", lane).unwrap()[0].to_bits());
     }
 }
+
+#[test]
+fn the_version_is_the_crates() {
+    assert_eq!(poxel_embed::version(), env!("CARGO_PKG_VERSION"));
+    let (major, minor, patch) = poxel_embed::version_parts();
+    assert_eq!(format!("{major}.{minor}.{patch}"), poxel_embed::version());
+    assert_eq!(
+        poxel_embed::version_number(),
+        (major << 16) | (minor << 8) | patch
+    );
+}

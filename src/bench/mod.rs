@@ -11,6 +11,7 @@ pub mod report;
 pub mod strategy;
 
 use crate::console::{eprint_line, Console};
+use crate::run_info::RunInfo;
 use metrics::{compare, pareto_front, ErrorMetrics};
 use outputs::BenchOutputs;
 use plot::{time_error_svg, PlotPoint};
@@ -310,7 +311,8 @@ pub fn bench_with_reference(args: &BenchArgs) -> Result<(Vec<Run>, Reference), S
     for i in pareto_front(&points) {
         runs[i].pareto = true;
     }
-    write_outputs(&outputs, &args.scene, &described, &runs)?;
+    let run_info = RunInfo::new(args.threads);
+    write_outputs(&outputs, &args.scene, &described, &runs, &run_info)?;
     Ok((runs, described))
 }
 
@@ -414,11 +416,13 @@ fn write_outputs(
     scene: &Path,
     reference: &Reference,
     runs: &[Run],
+    run_info: &RunInfo,
 ) -> Result<(), String> {
     outputs.write(outputs::CSV, csv(runs, reference).as_bytes())?;
     let json = serde_json::json!({
         "scene": scene.display().to_string(),
         "reference": reference.json(),
+        "run": run_info.json(),
         "runs": runs,
     });
     outputs.write(outputs::JSON, json.to_string().as_bytes())?;

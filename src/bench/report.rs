@@ -63,7 +63,7 @@ fn report(args: &ReportArgs) -> Result<(), String> {
         spp.join(", "),
         args.reference_spp,
         args.repeat,
-        machine()
+        crate::run_info::RunInfo::new(None).describe()
     );
     for scene in &scenes {
         // The directory is named by the file's own bytes (two names that differ only in
@@ -137,19 +137,4 @@ fn scene_table(runs: &[Run]) -> String {
         );
     }
     s
-}
-
-/// The CPU model and core count.
-fn machine() -> String {
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|c| {
-            c.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    format!("{model}, {cores} threads")
 }

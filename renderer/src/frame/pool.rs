@@ -7,6 +7,12 @@
 /// with two glass panes), a release build under 1 MiB. Only the pages used are committed.
 pub const SHADING_STACK_BYTES: usize = 64 << 20;
 
+/// The threads a render of `threads` (`RenderOptions::threads`) runs on: that many, or by
+/// default rayon's count (one per core unless `RAYON_NUM_THREADS` says otherwise).
+pub fn thread_count(threads: Option<usize>) -> usize {
+    threads.unwrap_or_else(rayon::current_num_threads).max(1)
+}
+
 /// Runs `work` in a pool made for it, of `threads` threads (default: rayon's count, one per
 /// core), each with a [`SHADING_STACK_BYTES`] stack; the calling thread only waits, so its
 /// stack does not matter. Everything that shades (tiles, the cost pilot, re-shading) runs here.
@@ -14,7 +20,7 @@ pub(crate) fn in_pool<T: Send>(
     threads: Option<usize>,
     work: impl FnOnce() -> T + Send,
 ) -> Result<T, String> {
-    let n = threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    let n = thread_count(threads);
     Ok(rayon::ThreadPoolBuilder::new()
         .num_threads(n)
         .stack_size(SHADING_STACK_BYTES)
