@@ -43,12 +43,27 @@ pub struct CompileArgs {
     /// Switch a pass off (repeatable).
     #[arg(long = "no-pass", value_name = "NAME")]
     pub no_pass: Vec<String>,
-    /// The -O3 error budget (the largest relative error one approximated op may add).
-    #[arg(long, default_value_t = poxel_optimizer::DEFAULT_ERROR_BUDGET)]
+    /// The -O3 error budget (the largest relative error one approximated op may add), from 0
+    /// (approximate nothing) to 1.
+    #[arg(long, default_value_t = poxel_optimizer::DEFAULT_ERROR_BUDGET, value_parser = parse_error_budget)]
     pub error_budget: f32,
     /// What to print.
     #[arg(long, value_enum, default_value_t = Emit::Bytecode)]
     pub emit: Emit,
+}
+
+/// Parses an `--error-budget` (of `compile`, `render` and `bench`'s `budget:` strategy): a
+/// number from 0 to 1, as [`Options::validate`] takes it.
+pub(crate) fn parse_error_budget(s: &str) -> Result<f32, String> {
+    let budget: f32 = s.trim().parse().map_err(|_| {
+        format!("`{s}` is not a number (the error budget is a relative error from 0 to 1)")
+    })?;
+    let options = Options {
+        error_budget: budget,
+        ..Options::default()
+    };
+    options.validate().map_err(|e| e.to_string())?;
+    Ok(budget)
 }
 
 /// Runs `poxel compile`: exit status 0 on success; 2 for bad input (the source has errors, the

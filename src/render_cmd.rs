@@ -75,29 +75,49 @@ pub struct RenderArgs {
     /// `hot` need -O2 or -O3.
     #[arg(long, value_name = "HOW", value_parser = parse_specialize)]
     pub specialize: Option<Specialize>,
+    /// The -O3 error budget: the largest error, relative to its result, one approximated
+    /// operation may add, from 0 (approximate nothing) to 1; default 1e-5 (as `poxel compile
+    /// --error-budget`). Only -O3 approximates, so with another level it is an error (exit
+    /// status 2) rather than silently unused. `--stats` reports the budget used.
+    #[arg(long, value_name = "RELATIVE", value_parser = crate::compile_cmd::parse_error_budget)]
+    pub error_budget: Option<f32>,
 }
 
 fn parse_specialize(s: &str) -> Result<Specialize, String> {
     Specialize::from_name(s).ok_or_else(|| format!("`{s}`: expected none, all or hot"))
 }
 
-/// The compile options of `args`: its level, and its `--specialize` (refused with a level
-/// whose pipeline has no `specialize_params`, and `hot` with `--vary`).
-fn compile_options(args: &RenderArgs) -> Result<CompileOptions, String> {
+/// The compile options of `args`: its level, its `--specialize` (refused with a level whose
+/// pipeline has no `specialize_params`, and `hot` with `--vary`) and its `--error-budget`
+/// (refused below -O3). An error names the flag.
+fn compile_options(args: &RenderArgs) -> Result<CompileOptions, (&'static str, String)> {
     let mut options = CompileOptions::level(args.opt);
+    if let Some(budget) = args.error_budget {
+        if args.opt != Level::O3 {
+            return Err((
+                "--error-budget",
+                format!(
+                    "applies only to -O3 (-O{} approximates nothing; -O0 to -O2 are exact)",
+                    args.opt as u8
+                ),
+            ));
+        }
+        options.optimizer.error_budget = budget;
+    }
+    let specialize = |m: String| ("--specialize", m);
     if let (Some(Specialize::Hot), Some(_)) = (args.specialize, &args.vary) {
-        return Err(
+        return Err(specialize(
             "--specialize hot specializes during one render; --vary renders its frames \
                     from one recording: use none or all"
                 .into(),
-        );
+        ));
     }
     if let Some(s) = args.specialize {
         if s != Specialize::None && args.opt < Level::O2 {
-            return Err(format!(
+            return Err(specialize(format!(
                 "--specialize {} needs -O2 or -O3 (specialize_params is an -O2 pass)",
                 s.name()
-            ));
+            )));
         }
         options.specialize = s;
     }
@@ -186,6 +206,7 @@ fn render_varying(
         console,
         first_seconds: 0.0,
         run: RunInfo::new(args.threads),
+        error_budget: o3_budget(compile_options),
         reshaded: false,
     };
     reshade::render_varying_into(
@@ -211,6 +232,8 @@ struct FrameWriter<'a> {
     first_seconds: f64,
     /// What the frames ran on, for `--stats`.
     run: RunInfo,
+    /// The -O3 error budget, for `--stats`.
+    error_budget: Option<f32>,
     /// The method is re-shading (a full frame then needs a note).
     reshaded: bool,
 }
@@ -295,6 +318,8 @@ impl FrameSink for FrameWriter<'_> {
                 "output": target.path.display().to_string(),
                 "nonfinite": frame.nonfinite.values().sum::<u64>(),
                 "nonfinite_materials": frame.nonfinite,
+                // As its shortest decimal (an f32 widened to f64 shows more digits).
+                "error_budget": self.error_budget.and_then(|b| b.to_string().parse::<f64>().ok()),
                 "run": self.run.json(),
             }));
         }
@@ -428,7 +453,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         ));
     }
     let compile_options =
-        compile_options(args).map_err(|m| SceneError::invalid(&args.scene, "--specialize", m))?;
+        compile_options(args).map_err(|(flag, m)| SceneError::invalid(&args.scene, flag, m))?;
     // The output paths are checked before any work (extension, directory, the kind of file
     // there, not the scene file), against the scene's other files once it is loaded, and
     // against the shader files and textures once the materials are compiled.
@@ -465,6 +490,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         }
         return render_varying(args, vary, scene, &compile_options, &targets, console);
     }
+    let error_budget = o3_budget(&compile_options);
     let compiled = Compiled::new(scene, compile_options)?;
     print_compiler_warnings(compiled.session.session());
     refuse_inputs(&targets, &compiled.scene.inputs)?;
@@ -497,6 +523,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     if args.stats {
         let line = StatsLine {
             stats: &stats,
+            error_budget,
             run: RunInfo::new(args.threads),
         };
         console.line(serde_json::to_string(&line).expect("statistics serialize"));
@@ -510,7 +537,14 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
 struct StatsLine<'a> {
     #[serde(flatten)]
     stats: &'a poxel_renderer::Stats,
+    /// The -O3 error budget (`None`, `null`: another level, nothing approximated).
+    error_budget: Option<f32>,
     run: RunInfo,
+}
+
+/// The error budget `options` approximate within: at -O3 only.
+fn o3_budget(options: &CompileOptions) -> Option<f32> {
+    (options.optimizer.level == Level::O3).then_some(options.optimizer.error_budget)
 }
 
 /// `poxel merge`.

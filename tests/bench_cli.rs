@@ -78,6 +78,54 @@ fn a_bench_writes_its_three_outputs() {
 }
 
 #[test]
+fn a_budget_strategy_sets_the_o3_error_budget_runs_json_records_and_bad_ones_exit_2() {
+    let tmp = scratch();
+    let o = bench(
+        tmp.path(),
+        &[
+            "--levels",
+            "2,3",
+            "--strategies",
+            "budget:1e-3,default",
+            "--out",
+            "out",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("out/runs.json")).unwrap())
+            .unwrap();
+    let budgets: Vec<(String, u64, serde_json::Value)> = json["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            (
+                r["strategy"].as_str().unwrap().to_string(),
+                r["level"].as_u64().unwrap(),
+                r["error_budget"].clone(),
+            )
+        })
+        .collect();
+    let expected = [
+        ("budget:1e-3", 0, serde_json::Value::Null),
+        ("budget:1e-3", 2, serde_json::Value::Null),
+        ("budget:1e-3", 3, serde_json::json!(1e-3)),
+        ("default", 0, serde_json::Value::Null),
+        ("default", 2, serde_json::Value::Null),
+        ("default", 3, serde_json::json!(1e-5)),
+    ]
+    .map(|(s, l, b)| (s.to_string(), l, b));
+    assert_eq!(budgets, expected);
+    for bad in ["budget:2", "budget:nan", "budget:-1"] {
+        let o = bench(tmp.path(), &["--strategies", bad, "--out", "bad"]);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {}", stderr(&o));
+        assert!(stderr(&o).contains("error budget"), "{bad}: {}", stderr(&o));
+        assert!(!started(&o), "{bad}: checked before the reference");
+    }
+}
+
+#[test]
 fn runs_json_names_the_version_commit_cpu_isa_threads_and_os() {
     let tmp = scratch();
     let o = bench(tmp.path(), &["--threads", "2", "--out", "out"]);

@@ -724,3 +724,50 @@ fn stats_name_the_version_commit_cpu_isa_threads_and_os() {
         "{version}"
     );
 }
+
+#[test]
+fn the_error_budget_reaches_the_o3_render_and_is_refused_elsewhere_or_out_of_range() {
+    let dir = common::scratch();
+    let d = dir.path();
+    std::fs::write(
+        d.join("marble.toml"),
+        "[render]\nsize = [16, 16]\nspp = 1\n\
+         [camera]\nposition = [0.0, 0.0, -3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 60.0\n\
+         [materials.m]\nshader = \"marble() >> constant()\"\n\
+         [[objects]]\ntype = \"quad\"\ncorner = [-2.0, -2.0, 0.0]\nedge_u = [4.0, 0.0, 0.0]\n\
+         edge_v = [0.0, 4.0, 0.0]\nmaterial = \"m\"\n",
+    )
+    .unwrap();
+    let render = |args: &[&str]| run(poxel(d).args(["render", "marble.toml"]).args(args));
+    let budget_of = |args: &[&str], out: &str| {
+        let o = render(&[args, &["--stats", "-o", out]].concat());
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let stats: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        stats["error_budget"].clone()
+    };
+    assert_eq!(budget_of(&["-O3", "--error-budget", "0"], "exact.exr"), 0.0);
+    assert_eq!(budget_of(&["-O3", "--error-budget", "1"], "loose.exr"), 1.0);
+    assert_eq!(budget_of(&["-O3", "--error-budget", "1e-3"], "a.exr"), 1e-3);
+    assert_eq!(budget_of(&["-O3"], "default.exr"), 1e-5);
+    assert_eq!(budget_of(&["-O2"], "o2.exr"), serde_json::Value::Null);
+    // The budget reaches the optimizer: budget 0 approximates nothing (the -O2 image, bit for
+    // bit), the largest takes fewer fbm octaves and fast math.
+    let image = |name: &str| std::fs::read(d.join(name)).unwrap();
+    assert_eq!(image("exact.exr"), image("o2.exr"));
+    assert_ne!(image("exact.exr"), image("loose.exr"));
+    // Below -O3 nothing is approximated: the flag is an error there, not silently unused.
+    let o = render(&["-O2", "--error-budget", "1e-3", "-o", "bad.png"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--error-budget") && stderr(&o).contains("only to -O3"),
+        "{}",
+        stderr(&o)
+    );
+    for bad in ["nan", "-1e-3", "1.5", "inf", "abc"] {
+        let flag = format!("--error-budget={bad}");
+        let o = render(&["-O3", &flag, "-o", "bad.png"]);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {}", stderr(&o));
+        assert!(stderr(&o).contains("error budget"), "{bad}: {}", stderr(&o));
+    }
+    assert!(!d.join("bad.png").exists());
+}

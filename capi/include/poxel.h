@@ -109,6 +109,16 @@
 #define PXL_MAX_LIGHT_LOOP_BOUND 65536
 
 /**
+ * The `-O3` error budget of a new session ([`pxl_session_set_error_budget`]).
+ */
+#define PXL_DEFAULT_ERROR_BUDGET 1e-5
+
+/**
+ * The largest error budget [`pxl_session_set_error_budget`] takes (a relative error of 100%).
+ */
+#define PXL_MAX_ERROR_BUDGET 1.0
+
+/**
  * How many compiled programs a new session keeps for requests asked again
  * ([`pxl_session_set_cache_capacity`]).
  */
@@ -252,7 +262,8 @@ typedef enum PxlLevel {
    */
   PXL_LEVEL_O2 = 2,
   /**
-   * `O2` plus approximations within the default error budget.
+   * `O2` plus approximations within the session's error budget
+   * ([`pxl_session_set_error_budget`]).
    */
   PXL_LEVEL_O3 = 3,
 } PxlLevel;
@@ -698,6 +709,18 @@ enum PxlStatus pxl_session_add_source(struct PxlSession *session,
  * None beyond the handle rules.
  */
 enum PxlStatus pxl_session_set_light_loop_bound(struct PxlSession *session, uint32_t lights);
+
+/**
+ * Sets the `-O3` error budget of programs compiled from now on: the largest error, relative
+ * to its result, one approximated operation may add (`PXL_DEFAULT_ERROR_BUDGET`, 1e-5, until
+ * set; 0 approximates nothing). From 0 to `PXL_MAX_ERROR_BUDGET` (`PXL_STATUS_OUT_OF_RANGE`
+ * otherwise, NaN included; the session unchanged). Programs compiled before keep theirs;
+ * below `-O3` it is not used.
+ *
+ * # Safety
+ * None beyond the handle rules.
+ */
+enum PxlStatus pxl_session_set_error_budget(struct PxlSession *session, float budget);
 
 /**
  * `*out` = how many compiled programs the session keeps for requests asked again: at most

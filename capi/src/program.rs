@@ -375,5 +375,10 @@ mod tests {
             crate::PXL_MAX_LIGHT_LOOP_BOUND,
             poxel_embed::MAX_LIGHT_LOOP_BOUND
         );
+        assert_eq!(
+            crate::PXL_DEFAULT_ERROR_BUDGET,
+            poxel_embed::DEFAULT_ERROR_BUDGET
+        );
+        assert_eq!(crate::PXL_MAX_ERROR_BUDGET, poxel_embed::MAX_ERROR_BUDGET);
     }
 }

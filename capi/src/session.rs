@@ -17,6 +17,12 @@ pub const PXL_DEFAULT_LIGHT_LOOP_BOUND: u32 = 64;
 /// iterations the VM lets one loop have.
 pub const PXL_MAX_LIGHT_LOOP_BOUND: u32 = 65536;
 
+/// The `-O3` error budget of a new session ([`pxl_session_set_error_budget`]).
+pub const PXL_DEFAULT_ERROR_BUDGET: f32 = 1e-5;
+
+/// The largest error budget [`pxl_session_set_error_budget`] takes (a relative error of 100%).
+pub const PXL_MAX_ERROR_BUDGET: f32 = 1.0;
+
 /// How many compiled programs a new session keeps for requests asked again
 /// ([`pxl_session_set_cache_capacity`]).
 pub const PXL_DEFAULT_CACHE_CAPACITY: usize = 256;
@@ -31,7 +37,8 @@ pub enum PxlLevel {
     O1 = 1,
     /// Every exact pass plus specialization on the facts.
     O2 = 2,
-    /// `O2` plus approximations within the default error budget.
+    /// `O2` plus approximations within the session's error budget
+    /// ([`pxl_session_set_error_budget`]).
     O3 = 3,
 }
 
@@ -141,6 +148,26 @@ pub unsafe extern "C" fn pxl_session_set_light_loop_bound(
         let s = session_of(session)?;
         let mut s = s.lock().unwrap_or_else(|e| e.into_inner());
         Ok(s.set_light_loop_bound(lights)?)
+    })
+}
+
+/// Sets the `-O3` error budget of programs compiled from now on: the largest error, relative
+/// to its result, one approximated operation may add (`PXL_DEFAULT_ERROR_BUDGET`, 1e-5, until
+/// set; 0 approximates nothing). From 0 to `PXL_MAX_ERROR_BUDGET` (`PXL_STATUS_OUT_OF_RANGE`
+/// otherwise, NaN included; the session unchanged). Programs compiled before keep theirs;
+/// below `-O3` it is not used.
+///
+/// # Safety
+/// None beyond the handle rules.
+#[no_mangle]
+pub unsafe extern "C" fn pxl_session_set_error_budget(
+    session: *mut PxlSession,
+    budget: f32,
+) -> PxlStatus {
+    guard(|| {
+        let s = session_of(session)?;
+        let mut s = s.lock().unwrap_or_else(|e| e.into_inner());
+        Ok(s.set_error_budget(budget)?)
     })
 }
 

@@ -69,7 +69,8 @@ impl From<EmbedError> for Failure {
             | EmbedError::Components { .. }
             | EmbedError::Component { .. }
             | EmbedError::Lane { .. }
-            | EmbedError::LightLoopBound { .. } => PxlStatus::OutOfRange,
+            | EmbedError::LightLoopBound { .. }
+            | EmbedError::ErrorBudget(_) => PxlStatus::OutOfRange,
             EmbedError::NoField(_) => PxlStatus::NoField,
             EmbedError::NoParam { .. } => PxlStatus::NoParam,
             EmbedError::Specialized { .. } => PxlStatus::Specialized,

@@ -125,7 +125,7 @@ pub use cache::DEFAULT_CACHE_CAPACITY;
 pub use graph::MAX_GRAPH_DEPTH;
 pub use host::HostCall;
 pub use poxel_compiler::{builder, Type, Value};
-pub use poxel_optimizer::{Facts, Level};
+pub use poxel_optimizer::{Facts, Level, DEFAULT_ERROR_BUDGET};
 pub use poxel_vm::host::{LaneMask, Vec3Lanes, Vec3LanesMut};
 pub use poxel_vm::{
     testing, FieldSlot, FieldType, Host, ParamBlock, ParamSlot, Services, Vm, DEFAULT_WIDTH, WIDTHS,
@@ -178,6 +178,10 @@ pub enum EmbedError {
         /// The bound asked for.
         lights: u32,
     },
+    /// An `-O3` error budget that is not a number from 0 to [`MAX_ERROR_BUDGET`]
+    /// ([`Request::error_budget`], [`Session::set_error_budget`]).
+    #[error("error budget {0}: must be a number from 0 to 1 (a relative error)")]
+    ErrorBudget(f32),
     /// A packet width that is not one of [`WIDTHS`], or more lanes than the width.
     #[error(transparent)]
     Packet(#[from] PacketError),
@@ -292,6 +296,24 @@ pub struct Request {
     /// `specialize_params`; at `-O0`/`-O1`, where programs are always generic, it changes
     /// nothing. False by default.
     pub generic: bool,
+    /// The `-O3` error budget: the largest error, relative to its result, one approximated
+    /// operation may add (0 to [`MAX_ERROR_BUDGET`]; 0 approximates nothing). `None`: the
+    /// session's ([`Session::set_error_budget`], [`DEFAULT_ERROR_BUDGET`] until set). Below
+    /// `-O3` nothing is approximated and it is not used.
+    pub error_budget: Option<f32>,
+}
+
+/// The largest `-O3` error budget taken: a relative error of 100%.
+pub const MAX_ERROR_BUDGET: f32 = 1.0;
+
+/// Checks that `budget` is an error budget: a number from 0 to [`MAX_ERROR_BUDGET`] (NaN is
+/// not: every comparison with it is false, so no bound would hold).
+fn check_error_budget(budget: f32) -> Result<f32, EmbedError> {
+    if (0.0..=MAX_ERROR_BUDGET).contains(&budget) {
+        Ok(budget)
+    } else {
+        Err(EmbedError::ErrorBudget(budget))
+    }
 }
 
 impl Request {
@@ -308,6 +330,12 @@ impl Request {
     /// (`false`, the default).
     pub fn generic(mut self, generic: bool) -> Request {
         self.generic = generic;
+        self
+    }
+
+    /// Sets the `-O3` error budget ([`Request::error_budget`](struct.Request.html#structfield.error_budget)).
+    pub fn error_budget(mut self, budget: f32) -> Request {
+        self.error_budget = Some(budget);
         self
     }
 
@@ -341,6 +369,8 @@ impl Request {
 pub struct Session {
     session: poxel_compiler::Session,
     shaders: ShaderCache,
+    /// The `-O3` budget of requests that give none.
+    error_budget: f32,
 }
 
 impl Default for Session {
@@ -355,7 +385,21 @@ impl Session {
         Session {
             session: poxel_compiler::Session::new(),
             shaders: ShaderCache::new(),
+            error_budget: DEFAULT_ERROR_BUDGET,
         }
+    }
+
+    /// The `-O3` error budget of requests that give none ([`DEFAULT_ERROR_BUDGET`] until set).
+    pub fn error_budget(&self) -> f32 {
+        self.error_budget
+    }
+
+    /// Sets the `-O3` error budget of requests that give none: from 0 (nothing approximated)
+    /// to [`MAX_ERROR_BUDGET`] ([`EmbedError::ErrorBudget`] otherwise, the session unchanged).
+    /// Shaders compiled before keep theirs (the budget is part of what a shader is cached by).
+    pub fn set_error_budget(&mut self, budget: f32) -> Result<(), EmbedError> {
+        self.error_budget = check_error_budget(budget)?;
+        Ok(())
     }
 
     /// Adds a `.pxl` file's text under `name` (the name diagnostics show). A shader of the
@@ -466,6 +510,11 @@ impl Session {
         };
         if request.generic && request.level >= Level::O2 {
             options.disable.push("specialize_params".to_string());
+        }
+        let budget = check_error_budget(request.error_budget.unwrap_or(self.error_budget))?;
+        // Below -O3 the budget is not used: requests that differ only in it share a shader.
+        if request.level == Level::O3 {
+            options.error_budget = budget;
         }
         let key = SpecializationKey::new(material, &request.params, &options);
         if let Some(shader) = self.shaders.get(&key) {

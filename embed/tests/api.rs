@@ -175,3 +175,50 @@ fn the_version_is_the_crates() {
         (major << 16) | (minor << 8) | patch
     );
 }
+
+#[test]
+fn the_error_budget_reaches_the_o3_optimizer_and_bad_budgets_are_refused() {
+    let mut s = Session::new();
+    s.add_source("m.pxl", "material m = marble() >> constant();\n")
+        .unwrap();
+    let code = |s: &mut Session, request: &Request| {
+        let shader = s.compile("m", request).unwrap();
+        shader.program().program().code.clone()
+    };
+    // Budget 0 approximates nothing; the largest takes fast math and fewer fbm octaves.
+    let exact = code(&mut s, &Request::new(Level::O3).error_budget(0.0));
+    let loose = code(&mut s, &Request::new(Level::O3).error_budget(1.0));
+    let default = code(&mut s, &Request::new(Level::O3));
+    assert_ne!(exact, loose);
+    // The session's budget is the default of requests that give none.
+    assert_eq!(s.error_budget(), poxel_embed::DEFAULT_ERROR_BUDGET);
+    s.set_error_budget(1.0).unwrap();
+    assert_eq!(code(&mut s, &Request::new(Level::O3)), loose);
+    assert_eq!(
+        code(&mut s, &Request::new(Level::O3).error_budget(1e-5)),
+        default
+    );
+    // Below -O3 it is not used: one shader whatever the budget.
+    let a = s
+        .compile("m", &Request::new(Level::O2).error_budget(0.0))
+        .unwrap();
+    let b = s
+        .compile("m", &Request::new(Level::O2).error_budget(0.5))
+        .unwrap();
+    assert_eq!(a.program().program().code, b.program().program().code);
+    for bad in [f32::NAN, -1e-3, 1.5, f32::INFINITY] {
+        let e = s
+            .compile("m", &Request::new(Level::O3).error_budget(bad))
+            .unwrap_err();
+        assert!(
+            matches!(e, EmbedError::ErrorBudget(b) if b.to_bits() == bad.to_bits()),
+            "{bad}: {e}"
+        );
+        assert!(s.set_error_budget(bad).is_err(), "{bad}");
+    }
+    assert_eq!(
+        s.error_budget(),
+        1.0,
+        "a refused budget leaves the session's"
+    );
+}

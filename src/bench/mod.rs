@@ -41,7 +41,8 @@ pub struct BenchArgs {
     #[arg(long, value_parser = crate::render_cmd::parse_size)]
     pub size: Option<(u32, u32)>,
     /// Strategies, comma-separated (see `docs/bench.md`): default, no-fold, no-dce, no-cse,
-    /// no-specialize, no-dynamic, width8 … width64, passes:a+b+c,
+    /// no-specialize, no-dynamic, width8 … width64, passes:a+b+c, budget:E (the -O3 error
+    /// budget, e.g. budget:1e-3),
     /// sampler:independent|stratified|sobol, lights:area|solid-angle.
     #[arg(long, default_value = "default", value_delimiter = ',')]
     pub strategies: Vec<String>,
@@ -88,6 +89,9 @@ pub struct Run {
     pub compile_seconds: f64,
     /// VM instructions over all materials.
     pub instructions: usize,
+    /// The -O3 error budget of the run (`None`: another level, nothing approximated). As
+    /// the shortest decimal of the `f32` the optimizer was given.
+    pub error_budget: Option<f64>,
     /// Errors against the reference.
     #[serde(flatten)]
     pub error: ErrorMetrics,
@@ -301,6 +305,9 @@ pub fn bench_with_reference(args: &BenchArgs) -> Result<(Vec<Run>, Reference), S
                     shade_seconds: stats.seconds.shade,
                     compile_seconds,
                     instructions,
+                    error_budget: strategy
+                        .budget_at(level)
+                        .and_then(|b| b.to_string().parse().ok()),
                     error,
                     pareto: false,
                 });
@@ -457,6 +464,7 @@ mod tests {
             shade_seconds: seconds / 2.0,
             compile_seconds: 0.001,
             instructions: 10,
+            error_budget: None,
             error: ErrorMetrics {
                 rmse,
                 rel_mse: rmse,

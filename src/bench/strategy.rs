@@ -27,6 +27,8 @@ pub struct Strategy {
     pub light_sampling: Option<LightSampling>,
     /// What becomes of parameter values (`None`: the level's default).
     pub params: Option<Specialize>,
+    /// The -O3 error budget (`None`: [`poxel_optimizer::DEFAULT_ERROR_BUDGET`]).
+    pub error_budget: Option<f32>,
 }
 
 impl Default for Strategy {
@@ -41,6 +43,7 @@ impl Default for Strategy {
             sampler: None,
             light_sampling: None,
             params: None,
+            error_budget: None,
         }
     }
 }
@@ -81,6 +84,10 @@ pub const STRATEGIES: &[(&str, &str)] = &[
     (
         "specialize:none, specialize:all, specialize:hot",
         "generic programs with parameter blocks, every material specialized, or the hot ones during the render (from -O2; below, programs are generic)",
+    ),
+    (
+        "budget:E",
+        "the -O3 error budget E (0 to 1, as `compile --error-budget`; default 1e-5; the other levels are exact and do not use it)",
     ),
     ("passes:a+b+c", "exactly the passes a, b, c in that order"),
     ("no:a+b", "the level's pipeline without the passes a and b"),
@@ -129,6 +136,11 @@ impl Strategy {
                     s.params = Some(Specialize::from_name(how).ok_or_else(|| {
                         format!("strategy `{name}`: expected specialize:none, :all or :hot")
                     })?);
+                } else if let Some(budget) = name.strip_prefix("budget:") {
+                    s.error_budget = Some(
+                        crate::compile_cmd::parse_error_budget(budget)
+                            .map_err(|e| format!("strategy `{name}`: {e}"))?,
+                    );
                 } else if let Some(list) = name.strip_prefix("no:") {
                     s.disable = pass_list(list);
                 } else if let Some(list) = name.strip_prefix("passes:") {
@@ -151,8 +163,16 @@ impl Strategy {
         Options {
             passes: self.passes.clone(),
             disable: self.disable.clone(),
+            error_budget: self
+                .error_budget
+                .unwrap_or(poxel_optimizer::DEFAULT_ERROR_BUDGET),
             ..Options::level(level)
         }
+    }
+
+    /// The error budget a run at `level` approximates within: at -O3 only.
+    pub fn budget_at(&self, level: Level) -> Option<f32> {
+        (level == Level::O3).then(|| self.options(level).error_budget)
     }
 
     /// How this strategy compiles a scene's materials at `level`.
@@ -223,6 +243,14 @@ mod tests {
             assert_eq!(s.sampler, Some(kind));
             assert_eq!(s.options(Level::O2), Strategy::default().options(Level::O2));
         }
+        let b = Strategy::parse("budget:1e-3").unwrap();
+        assert_eq!(b.options(Level::O3).error_budget, 1e-3);
+        assert_eq!(b.budget_at(Level::O3), Some(1e-3));
+        assert_eq!(b.budget_at(Level::O2), None);
+        assert_eq!(
+            Strategy::default().budget_at(Level::O3),
+            Some(poxel_optimizer::DEFAULT_ERROR_BUDGET)
+        );
         assert_eq!(
             Strategy::parse("lights:area").unwrap().light_sampling,
             Some(LightSampling::Area)
@@ -252,6 +280,10 @@ mod tests {
         assert!(Strategy::parse("sampler:halton")
             .unwrap_err()
             .contains("unknown sampler `halton`"));
+        for bad in ["budget:2", "budget:-1", "budget:nan", "budget:", "budget:x"] {
+            let e = Strategy::parse(bad).unwrap_err();
+            assert!(e.contains("error budget"), "{bad}: {e}");
+        }
         assert!(Strategy::parse("no:no_such_pass")
             .unwrap_err()
             .contains("unknown pass"));
