@@ -398,19 +398,11 @@ fn parse_tile(s: &str) -> Result<(u32, u32), String> {
     Ok((i, n))
 }
 
-/// Prints a scene's warnings (those of loading, then those preparing the renderer adds).
+/// Prints a scene's warnings (those of loading, then those compiling and preparing the
+/// renderer add).
 fn print_warnings(warnings: &[String]) {
     for w in warnings {
         eprint_line(format_args!("warning: {w}"));
-    }
-}
-
-/// Prints the compiler's warnings about the scene's shader files (a user shader or field
-/// shadowing a std one), rendered as `poxel compile` renders them.
-fn print_compiler_warnings(session: &poxel_compiler::Session) {
-    let warnings = session.warnings();
-    if !warnings.is_empty() {
-        eprint_line(format_args!("{}", warnings.to_string().trim_end()));
     }
 }
 
@@ -483,20 +475,19 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     let loaded_warnings = scene.warnings.len();
     refuse_inputs(&targets, &scene.inputs)?;
     if let Some(vary) = &args.vary {
-        // Re-shading makes its session inside; one made here only for its warnings (an
-        // error is reported by the render).
-        if let Ok(session) = poxel_renderer::prepare::SceneSession::new(&scene) {
-            print_compiler_warnings(session.session());
-        }
+        // The compiler's warnings come with the others preparing adds (`FrameSink::warnings`).
         return render_varying(args, vary, scene, &compile_options, &targets, console);
     }
     let error_budget = o3_budget(&compile_options);
     let compiled = Compiled::new(scene, compile_options)?;
-    print_compiler_warnings(compiled.session.session());
+    // The compiler's warnings (a shader file shadowing a std shader) now, the others
+    // preparing adds (radiosity) once they are known.
+    print_warnings(&compiled.scene.warnings[loaded_warnings..]);
+    let compiled_warnings = compiled.scene.warnings.len();
     refuse_inputs(&targets, &compiled.scene.inputs)?;
     let prepared = compiled.assemble()?;
     let renderer = &prepared.renderer;
-    print_warnings(&renderer.scene.warnings[loaded_warnings..]);
+    print_warnings(&renderer.scene.warnings[compiled_warnings..]);
     let prepare = renderer.prepare_seconds;
     let load = start.elapsed().as_secs_f64() - prepare.bvh - prepare.radiosity;
     let options = RenderOptions {

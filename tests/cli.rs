@@ -640,16 +640,25 @@ fn a_shader_file_shadowing_a_std_shader_warns_in_compile_and_render() {
         format!("shaders = [\"mine.pxl\"]\n{scene}[materials.s]\nshader = \"m\"\n"),
     )
     .unwrap();
-    let o = run(poxel(d)
-        .env("NO_COLOR", "1")
-        .args(["render", "shadowing.toml", "-o", "s.png"]));
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        stderr(&o)
-            .contains("shader `shadowed` shadows the standard library's `shadowed` (mine.pxl:2:8)"),
-        "{}",
-        stderr(&o)
-    );
+    // Once each, from the render's own session (`--vary` makes no second one to print them).
+    for args in [&[][..], &["--vary", "c.a=0.1,0.9"][..]] {
+        let o = run(poxel(d)
+            .env("NO_COLOR", "1")
+            .args(["render", "shadowing.toml", "-o", "s.png"])
+            .args(args));
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert_eq!(
+            err.matches(
+                "warning: shader `shadowed` shadows the standard library's `shadowed` \
+                 (mine.pxl:2:8)"
+            )
+            .count(),
+            1,
+            "{args:?}: {err}"
+        );
+        assert!(err.contains("<std>/lighting.pxl"), "{args:?}: {err}");
+    }
 }
 
 #[test]

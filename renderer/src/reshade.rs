@@ -76,8 +76,9 @@ pub trait FrameSink {
     /// Every input file of the render ([`Scene::inputs`] with what compiling read), once
     /// known: after compiling, before anything is rendered. An error stops the render.
     fn inputs(&mut self, inputs: &[PathBuf]) -> Result<(), SceneError>;
-    /// Warnings preparing the renderer added to the scene's (those of loading are in
-    /// [`Scene::warnings`] already), as they arise: a radiosity solution that did not
+    /// Warnings compiling and preparing the renderer added to the scene's (those of loading
+    /// are in [`Scene::warnings`] already), as they arise: the compiler's (a shader file
+    /// shadowing a std shader, [`SceneSession::warnings`]), a radiosity solution that did not
     /// converge.
     fn warnings(&mut self, warnings: &[String]);
     /// How the frames will be made, before the first one (`full_frames` still empty).

@@ -42,7 +42,8 @@ impl Compiled {
         Ok(compiled)
     }
 
-    /// [`Compiled::new`] in a session already made for `scene`.
+    /// [`Compiled::new`] in a session already made for `scene`. The session's compiler
+    /// warnings ([`SceneSession::warnings`]) are added to [`Scene::warnings`].
     pub fn with_session(
         mut scene: Scene,
         session: SceneSession,
@@ -50,6 +51,7 @@ impl Compiled {
     ) -> Result<Compiled, SceneError> {
         let start = Instant::now();
         let programs = session.compile_all(&scene, &options)?;
+        scene.warnings.extend(session.warnings());
         for f in session.files_read(&scene, &programs) {
             if !scene.inputs.contains(&f) {
                 scene.inputs.push(f);

@@ -11,7 +11,7 @@ use crate::error::SceneError;
 use crate::scene::{source, MaterialSource, MaterialSpec, Scene};
 use crate::texture;
 use poxel_compiler::ir::Function;
-use poxel_compiler::{Session, Value};
+use poxel_compiler::{Diagnostics, Session, Value};
 use poxel_optimizer::{Facts, Level, Options, SplitError};
 use poxel_vm::{Services, VerifiedProgram};
 use std::path::PathBuf;
@@ -72,6 +72,22 @@ impl SceneSession {
     /// The compiler session.
     pub fn session(&self) -> &Session {
         &self.session
+    }
+
+    /// The compiler's warnings about the scene's shader files (a user shader, field or
+    /// material shadowing a std one), one string each: rendered as `poxel compile` renders
+    /// them, without colour and without the leading `Warning: ` (a scene warning is shown
+    /// after `warning: `). [`Compiled`](super::Compiled) adds them to the scene's warnings.
+    pub fn warnings(&self) -> Vec<String> {
+        let all = self.session.warnings();
+        all.items
+            .iter()
+            .map(|d| {
+                let text = Diagnostics::new(vec![d.clone()], all.sources()).render(false);
+                let text = text.trim_end();
+                text.strip_prefix("Warning: ").unwrap_or(text).to_string()
+            })
+            .collect()
     }
 
     /// The name in [`SceneSession::session`] of scene material `material`.
@@ -339,4 +355,42 @@ pub struct SplitMaterial {
     /// The values the split was made for (plain numbers made vectors where the parameter is
     /// one).
     pub values: Vec<Value>,
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::prepare::{CompileOptions, Compiled};
+    use poxel_optimizer::Level;
+
+    #[test]
+    fn compiler_warnings_become_scene_warnings() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("mine.pxl"),
+            "shader shadowed(lit: shader) = each_light(lit);\n",
+        )
+        .unwrap();
+        let scene = crate::scene::load_str(
+            &dir.path().join("scene.toml"),
+            "shaders = [\"mine.pxl\"]\n[render]\nsize = [4, 4]\nspp = 1\n\
+             [camera]\nposition = [0.0, 0.0, -3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 60.0\n\
+             [materials.m]\nshader = \"shadowed(lambert())\"\n\
+             [[objects]]\ntype = \"quad\"\ncorner = [-2.0, -2.0, 0.0]\nedge_u = [4.0, 0.0, 0.0]\n\
+             edge_v = [0.0, 4.0, 0.0]\nmaterial = \"m\"\n",
+        )
+        .unwrap();
+        let loaded = scene.warnings.len();
+        let compiled = Compiled::new(scene, CompileOptions::level(Level::O0)).unwrap();
+        let warnings = &compiled.scene.warnings[loaded..];
+        assert_eq!(warnings, compiled.session.warnings(), "{warnings:?}");
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        assert!(
+            warnings[0]
+                .starts_with("shader `shadowed` shadows the standard library's `shadowed` (")
+                && warnings[0].contains("mine.pxl:1:8)")
+                && warnings[0].contains("<std>/lighting.pxl"),
+            "{}",
+            warnings[0]
+        );
+    }
 }
