@@ -1,5 +1,6 @@
 //! `poxel render` and `poxel merge`.
 use crate::console::{eprint_line, Console};
+use crate::run_info::RunInfo;
 use poxel_optimizer::Level;
 use poxel_renderer::budget::Limits;
 use poxel_renderer::film::{self, OutputTarget};
@@ -74,29 +75,49 @@ pub struct RenderArgs {
     /// `hot` need -O2 or -O3.
     #[arg(long, value_name = "HOW", value_parser = parse_specialize)]
     pub specialize: Option<Specialize>,
+    /// The -O3 error budget: the largest error, relative to its result, one approximated
+    /// operation may add, from 0 (approximate nothing) to 1; default 1e-5 (as `poxel compile
+    /// --error-budget`). Only -O3 approximates, so with another level it is an error (exit
+    /// status 2) rather than silently unused. `--stats` reports the budget used.
+    #[arg(long, value_name = "RELATIVE", value_parser = crate::compile_cmd::parse_error_budget)]
+    pub error_budget: Option<f32>,
 }
 
 fn parse_specialize(s: &str) -> Result<Specialize, String> {
     Specialize::from_name(s).ok_or_else(|| format!("`{s}`: expected none, all or hot"))
 }
 
-/// The compile options of `args`: its level, and its `--specialize` (refused with a level
-/// whose pipeline has no `specialize_params`, and `hot` with `--vary`).
-fn compile_options(args: &RenderArgs) -> Result<CompileOptions, String> {
+/// The compile options of `args`: its level, its `--specialize` (refused with a level whose
+/// pipeline has no `specialize_params`, and `hot` with `--vary`) and its `--error-budget`
+/// (refused below -O3). An error names the flag.
+fn compile_options(args: &RenderArgs) -> Result<CompileOptions, (&'static str, String)> {
     let mut options = CompileOptions::level(args.opt);
+    if let Some(budget) = args.error_budget {
+        if args.opt != Level::O3 {
+            return Err((
+                "--error-budget",
+                format!(
+                    "applies only to -O3 (-O{} approximates nothing; -O0 to -O2 are exact)",
+                    args.opt as u8
+                ),
+            ));
+        }
+        options.optimizer.error_budget = budget;
+    }
+    let specialize = |m: String| ("--specialize", m);
     if let (Some(Specialize::Hot), Some(_)) = (args.specialize, &args.vary) {
-        return Err(
+        return Err(specialize(
             "--specialize hot specializes during one render; --vary renders its frames \
                     from one recording: use none or all"
                 .into(),
-        );
+        ));
     }
     if let Some(s) = args.specialize {
         if s != Specialize::None && args.opt < Level::O2 {
-            return Err(format!(
+            return Err(specialize(format!(
                 "--specialize {} needs -O2 or -O3 (specialize_params is an -O2 pass)",
                 s.name()
-            ));
+            )));
         }
         options.specialize = s;
     }
@@ -184,6 +205,8 @@ fn render_varying(
         stats: args.stats,
         console,
         first_seconds: 0.0,
+        run: RunInfo::new(args.threads),
+        error_budget: o3_budget(compile_options),
         reshaded: false,
     };
     reshade::render_varying_into(
@@ -207,6 +230,10 @@ struct FrameWriter<'a> {
     stats: bool,
     console: &'a mut Console,
     first_seconds: f64,
+    /// What the frames ran on, for `--stats`.
+    run: RunInfo,
+    /// The -O3 error budget, for `--stats`.
+    error_budget: Option<f32>,
     /// The method is re-shading (a full frame then needs a note).
     reshaded: bool,
 }
@@ -291,6 +318,9 @@ impl FrameSink for FrameWriter<'_> {
                 "output": target.path.display().to_string(),
                 "nonfinite": frame.nonfinite.values().sum::<u64>(),
                 "nonfinite_materials": frame.nonfinite,
+                // As its shortest decimal (an f32 widened to f64 shows more digits).
+                "error_budget": self.error_budget.and_then(|b| b.to_string().parse::<f64>().ok()),
+                "run": self.run.json(),
             }));
         }
         Ok(())
@@ -368,19 +398,11 @@ fn parse_tile(s: &str) -> Result<(u32, u32), String> {
     Ok((i, n))
 }
 
-/// Prints a scene's warnings (those of loading, then those preparing the renderer adds).
+/// Prints a scene's warnings (those of loading, then those compiling and preparing the
+/// renderer add).
 fn print_warnings(warnings: &[String]) {
     for w in warnings {
         eprint_line(format_args!("warning: {w}"));
-    }
-}
-
-/// Prints the compiler's warnings about the scene's shader files (a user shader or field
-/// shadowing a std one), rendered as `poxel compile` renders them.
-fn print_compiler_warnings(session: &poxel_compiler::Session) {
-    let warnings = session.warnings();
-    if !warnings.is_empty() {
-        eprint_line(format_args!("{}", warnings.to_string().trim_end()));
     }
 }
 
@@ -423,7 +445,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         ));
     }
     let compile_options =
-        compile_options(args).map_err(|m| SceneError::invalid(&args.scene, "--specialize", m))?;
+        compile_options(args).map_err(|(flag, m)| SceneError::invalid(&args.scene, flag, m))?;
     // The output paths are checked before any work (extension, directory, the kind of file
     // there, not the scene file), against the scene's other files once it is loaded, and
     // against the shader files and textures once the materials are compiled.
@@ -453,19 +475,19 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     let loaded_warnings = scene.warnings.len();
     refuse_inputs(&targets, &scene.inputs)?;
     if let Some(vary) = &args.vary {
-        // Re-shading makes its session inside; one made here only for its warnings (an
-        // error is reported by the render).
-        if let Ok(session) = poxel_renderer::prepare::SceneSession::new(&scene) {
-            print_compiler_warnings(session.session());
-        }
+        // The compiler's warnings come with the others preparing adds (`FrameSink::warnings`).
         return render_varying(args, vary, scene, &compile_options, &targets, console);
     }
+    let error_budget = o3_budget(&compile_options);
     let compiled = Compiled::new(scene, compile_options)?;
-    print_compiler_warnings(compiled.session.session());
+    // The compiler's warnings (a shader file shadowing a std shader) now, the others
+    // preparing adds (radiosity) once they are known.
+    print_warnings(&compiled.scene.warnings[loaded_warnings..]);
+    let compiled_warnings = compiled.scene.warnings.len();
     refuse_inputs(&targets, &compiled.scene.inputs)?;
     let prepared = compiled.assemble()?;
     let renderer = &prepared.renderer;
-    print_warnings(&renderer.scene.warnings[loaded_warnings..]);
+    print_warnings(&renderer.scene.warnings[compiled_warnings..]);
     let prepare = renderer.prepare_seconds;
     let load = start.elapsed().as_secs_f64() - prepare.bvh - prepare.radiosity;
     let options = RenderOptions {
@@ -490,9 +512,30 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         eprint_line(format_args!("wrote {}", output.display()));
     }
     if args.stats {
-        console.line(serde_json::to_string(&stats).expect("statistics serialize"));
+        let line = StatsLine {
+            stats: &stats,
+            error_budget,
+            run: RunInfo::new(args.threads),
+        };
+        console.line(serde_json::to_string(&line).expect("statistics serialize"));
     }
     Ok(())
+}
+
+/// The `--stats` line: the render's statistics and what it ran on (`run`). Serialized as
+/// it is (a `serde_json::Value` would widen the `f32`s to `f64` digits).
+#[derive(serde::Serialize)]
+struct StatsLine<'a> {
+    #[serde(flatten)]
+    stats: &'a poxel_renderer::Stats,
+    /// The -O3 error budget (`None`, `null`: another level, nothing approximated).
+    error_budget: Option<f32>,
+    run: RunInfo,
+}
+
+/// The error budget `options` approximate within: at -O3 only.
+fn o3_budget(options: &CompileOptions) -> Option<f32> {
+    (options.optimizer.level == Level::O3).then_some(options.optimizer.error_budget)
 }
 
 /// `poxel merge`.

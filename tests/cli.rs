@@ -640,16 +640,25 @@ fn a_shader_file_shadowing_a_std_shader_warns_in_compile_and_render() {
         format!("shaders = [\"mine.pxl\"]\n{scene}[materials.s]\nshader = \"m\"\n"),
     )
     .unwrap();
-    let o = run(poxel(d)
-        .env("NO_COLOR", "1")
-        .args(["render", "shadowing.toml", "-o", "s.png"]));
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        stderr(&o)
-            .contains("shader `shadowed` shadows the standard library's `shadowed` (mine.pxl:2:8)"),
-        "{}",
-        stderr(&o)
-    );
+    // Once each, from the render's own session (`--vary` makes no second one to print them).
+    for args in [&[][..], &["--vary", "c.a=0.1,0.9"][..]] {
+        let o = run(poxel(d)
+            .env("NO_COLOR", "1")
+            .args(["render", "shadowing.toml", "-o", "s.png"])
+            .args(args));
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert_eq!(
+            err.matches(
+                "warning: shader `shadowed` shadows the standard library's `shadowed` \
+                 (mine.pxl:2:8)"
+            )
+            .count(),
+            1,
+            "{args:?}: {err}"
+        );
+        assert!(err.contains("<std>/lighting.pxl"), "{args:?}: {err}");
+    }
 }
 
 #[test]
@@ -664,4 +673,110 @@ fn without_an_output_render_says_where_it_wrote_the_image() {
     let o = run(poxel(d).args(["render", "scene.toml", "-o", "given.png"]));
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(stderr(&o), "");
+}
+
+/// The run metadata every record of a run carries (`render --stats`, `--vary --stats`,
+/// `bench`'s runs.json): what ran, on what.
+fn assert_run_metadata(run: &serde_json::Value, threads: Option<u64>) {
+    assert_eq!(run["version"], env!("CARGO_PKG_VERSION"), "{run}");
+    for key in ["commit", "cpu", "os", "arch"] {
+        assert!(
+            run[key].as_str().is_some_and(|s| !s.is_empty()),
+            "{key}: {run}"
+        );
+    }
+    assert!(
+        ["avx2+fma", "baseline"].contains(&run["isa"].as_str().unwrap_or("")),
+        "{run}"
+    );
+    assert!(run["threads"].as_u64().is_some_and(|n| n >= 1), "{run}");
+    if let Some(n) = threads {
+        assert_eq!(run["threads"], n, "{run}");
+    }
+}
+
+#[test]
+fn stats_name_the_version_commit_cpu_isa_threads_and_os() {
+    let dir = scratch();
+    let o = run(poxel(dir.path()).args([
+        "render",
+        "scene.toml",
+        "--threads",
+        "2",
+        "--stats",
+        "-o",
+        "a.png",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stats: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_run_metadata(&stats["run"], Some(2));
+    let o = run(poxel(dir.path()).args([
+        "render",
+        "scene.toml",
+        "--vary",
+        "c.a=0.1,0.9",
+        "--stats",
+        "-o",
+        "v.png",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    for line in text.lines() {
+        let frame: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_run_metadata(&frame["run"], None);
+    }
+    // `--version` names the commit too.
+    let o = run(poxel(dir.path()).arg("--version"));
+    let version = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        version.starts_with(&format!("poxel {} (", env!("CARGO_PKG_VERSION"))),
+        "{version}"
+    );
+}
+
+#[test]
+fn the_error_budget_reaches_the_o3_render_and_is_refused_elsewhere_or_out_of_range() {
+    let dir = common::scratch();
+    let d = dir.path();
+    std::fs::write(
+        d.join("marble.toml"),
+        "[render]\nsize = [16, 16]\nspp = 1\n\
+         [camera]\nposition = [0.0, 0.0, -3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 60.0\n\
+         [materials.m]\nshader = \"marble() >> constant()\"\n\
+         [[objects]]\ntype = \"quad\"\ncorner = [-2.0, -2.0, 0.0]\nedge_u = [4.0, 0.0, 0.0]\n\
+         edge_v = [0.0, 4.0, 0.0]\nmaterial = \"m\"\n",
+    )
+    .unwrap();
+    let render = |args: &[&str]| run(poxel(d).args(["render", "marble.toml"]).args(args));
+    let budget_of = |args: &[&str], out: &str| {
+        let o = render(&[args, &["--stats", "-o", out]].concat());
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let stats: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        stats["error_budget"].clone()
+    };
+    assert_eq!(budget_of(&["-O3", "--error-budget", "0"], "exact.exr"), 0.0);
+    assert_eq!(budget_of(&["-O3", "--error-budget", "1"], "loose.exr"), 1.0);
+    assert_eq!(budget_of(&["-O3", "--error-budget", "1e-3"], "a.exr"), 1e-3);
+    assert_eq!(budget_of(&["-O3"], "default.exr"), 1e-5);
+    assert_eq!(budget_of(&["-O2"], "o2.exr"), serde_json::Value::Null);
+    // The budget reaches the optimizer: budget 0 approximates nothing (the -O2 image, bit for
+    // bit), the largest takes fewer fbm octaves and fast math.
+    let image = |name: &str| std::fs::read(d.join(name)).unwrap();
+    assert_eq!(image("exact.exr"), image("o2.exr"));
+    assert_ne!(image("exact.exr"), image("loose.exr"));
+    // Below -O3 nothing is approximated: the flag is an error there, not silently unused.
+    let o = render(&["-O2", "--error-budget", "1e-3", "-o", "bad.png"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--error-budget") && stderr(&o).contains("only to -O3"),
+        "{}",
+        stderr(&o)
+    );
+    for bad in ["nan", "-1e-3", "1.5", "inf", "abc"] {
+        let flag = format!("--error-budget={bad}");
+        let o = render(&["-O3", &flag, "-o", "bad.png"]);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {}", stderr(&o));
+        assert!(stderr(&o).contains("error budget"), "{bad}: {}", stderr(&o));
+    }
+    assert!(!d.join("bad.png").exists());
 }
