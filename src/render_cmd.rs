@@ -346,7 +346,8 @@ pub struct MergeArgs {
     pub tiles: Vec<PathBuf>,
 }
 
-fn parse_threads(s: &str) -> Result<usize, String> {
+/// A `--threads` value: 1 to 4 per core (the renderer's bound), for `render` and `bench`.
+pub(crate) fn parse_threads(s: &str) -> Result<usize, String> {
     let n: usize = s
         .trim()
         .parse()

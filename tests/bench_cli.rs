@@ -199,7 +199,7 @@ fn an_unusable_output_directory_is_refused_before_the_reference_naming_it_once()
 }
 
 #[test]
-fn every_sample_count_and_the_repeat_count_are_checked_before_the_reference() {
+fn every_sample_count_the_repeat_and_thread_counts_are_checked_before_the_reference() {
     let tmp = scratch();
     let dir = tmp.path();
     for (args, expect) in [
@@ -208,6 +208,11 @@ fn every_sample_count_and_the_repeat_count_are_checked_before_the_reference() {
         (&["--reference-spp", "70000"][..], "--reference-spp 70000"),
         (&["--repeat", "4294967295"][..], "--repeat 4294967295"),
         (&["--repeat", "0"][..], "--repeat 0"),
+        (&["--threads", "0"][..], "--threads must be at least 1"),
+        (
+            &["--threads", "100000"][..],
+            "--threads 100000 is more than",
+        ),
         (
             &["--size", "20000x8"][..],
             "image size 20000x8 is out of range",

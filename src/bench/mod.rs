@@ -53,8 +53,8 @@ pub struct BenchArgs {
     /// renderer's converged render) of the benchmark's frame size, every pixel finite.
     #[arg(long, value_name = "IMAGE.exr", conflicts_with = "reference_spp")]
     pub reference: Option<PathBuf>,
-    /// Worker threads (default: one per core).
-    #[arg(long)]
+    /// Worker threads (default: one per core; at most 4 per core), checked before any work.
+    #[arg(long, value_parser = crate::render_cmd::parse_threads)]
     pub threads: Option<usize>,
     /// Timed repetitions per run; the fastest counts (1 to 100).
     #[arg(long, default_value_t = 1)]
@@ -361,13 +361,13 @@ fn csv_field(field: &str) -> String {
 /// The CSV header and one line per run, the last column naming the reference.
 fn csv(runs: &[Run], reference: &Reference) -> String {
     let mut s = String::from(
-        "level,strategy,spp,seconds,shade_seconds,compile_seconds,instructions,rmse,rel_mse,max_abs,psnr,pareto,reference\n",
+        "level,strategy,spp,seconds,shade_seconds,compile_seconds,instructions,error_budget,rmse,rel_mse,max_abs,psnr,pareto,reference\n",
     );
     let reference = csv_field(&reference.describe());
     for r in runs {
         let _ = writeln!(
             s,
-            "{},{},{},{:.6},{:.6},{:.6},{},{:.8},{:.8},{:.8},{:.4},{},{reference}",
+            "{},{},{},{:.6},{:.6},{:.6},{},{},{:.8},{:.8},{:.8},{:.4},{},{reference}",
             r.level,
             r.strategy,
             r.spp,
@@ -375,6 +375,8 @@ fn csv(runs: &[Run], reference: &Reference) -> String {
             r.shade_seconds,
             r.compile_seconds,
             r.instructions,
+            // Empty below -O3 (nothing approximated), as runs.json's null.
+            r.error_budget.map_or(String::new(), |b| b.to_string()),
             r.error.rmse,
             r.error.rel_mse,
             r.error.max_abs,
@@ -483,12 +485,26 @@ mod tests {
         );
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-        for column in ["level", "strategy", "spp", "seconds", "rmse"] {
+        for column in [
+            "level",
+            "strategy",
+            "spp",
+            "seconds",
+            "error_budget",
+            "rmse",
+        ] {
             assert!(header.contains(&column), "{column}");
         }
         let rows: Vec<&str> = lines.collect();
         assert_eq!(rows.len(), 2);
         assert!(rows[1].starts_with("2,default,4,0.500000,"));
+        let budget = header.iter().position(|&c| c == "error_budget").unwrap();
+        assert_eq!(rows[1].split(',').nth(budget), Some(""), "{}", rows[1]);
+        let mut approximated = run(3, 0.4, 0.1);
+        approximated.error_budget = Some(0.001);
+        let text = csv(&[approximated], &Reference::Rendered { spp: 64 });
+        let row = text.lines().nth(1).unwrap();
+        assert_eq!(row.split(',').nth(budget), Some("0.001"), "{row}");
         assert!(rows[1].ends_with(",true,\"-O0, 64 spp\""), "{}", rows[1]);
     }
 
