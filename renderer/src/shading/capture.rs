@@ -64,7 +64,8 @@ impl Capture {
             let q = &batch.rays[ri as usize];
             let hit = batch.hits[ri as usize].as_ref().expect("bucketed rays hit");
             let tri = &triangles[hit.triangle as usize];
-            let s = surface(tri, hit, &q.ray, &plan.variant.regs);
+            // As the packet path computes them for the variant's fields.
+            let s = surface(tri, hit, &q.ray, &plan.variant.regs, false);
             fill(vp, &plan.variant, lane, &s, q, hit, batch.depth);
         }
         let n = chunk.len();

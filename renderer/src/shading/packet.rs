@@ -22,6 +22,8 @@ impl Renderer {
     pub fn shade_rays(&self, worker: &mut Worker, rays: &[RayQuery], depth: u32, out: &mut [Vec3]) {
         worker.tree_rays.clear();
         worker.tree_rays.resize(rays.len(), 0);
+        // Secondary rays carry their differentials only for materials that read them.
+        worker.differentials = self.materials.iter().any(|m| m.regs.needs_differentials());
         let mut trees = std::mem::take(&mut worker.camera_trees);
         trees.clear();
         trees.extend(0..rays.len() as u32);
@@ -169,7 +171,15 @@ impl Renderer {
                 let mut lanes = worker.lane_lists.pop().unwrap_or_default();
                 lanes.clear();
                 for (lane, &ri) in chunk.iter().enumerate() {
-                    self.fill_lane(&mut packet, mat, lane, batch, ri as usize, &mut lanes);
+                    let carry = worker.differentials;
+                    self.fill_lane(
+                        &mut packet,
+                        mat,
+                        (lane, carry),
+                        batch,
+                        ri as usize,
+                        &mut lanes,
+                    );
                 }
                 let mut vm = worker.vms.pop().unwrap_or_default();
                 vm.set_dynamic(self.dynamic);
@@ -256,7 +266,8 @@ impl Renderer {
                         if let Some(cap) = capture.as_mut() {
                             cap.transparent = true;
                         }
-                        behind.push(&self.scene.triangles, batch, ri, opacity.max(0.0));
+                        let carry = worker.differentials;
+                        behind.push(&self.scene.triangles, batch, ri, opacity.max(0.0), carry);
                     }
                 }
             }
@@ -311,12 +322,13 @@ impl Renderer {
     }
 
     /// Fills the fields `mat` reads for ray `ri` of `batch` into `lane` of `packet`, and adds
-    /// what the host needs to know of the lane to `lanes`.
+    /// what the host needs to know of the lane to `lanes` (the position's differentials with
+    /// it if `carry_differentials`).
     fn fill_lane(
         &self,
         packet: &mut Packet,
         mat: &Material,
-        lane: usize,
+        (lane, carry_differentials): (usize, bool),
         batch: &RayBatch,
         ri: usize,
         lanes: &mut Vec<LaneInfo>,
@@ -324,7 +336,7 @@ impl Renderer {
         let q = &batch.rays[ri];
         let hit = batch.hits[ri].as_ref().expect("bucketed rays hit");
         let tri = &self.scene.triangles[hit.triangle as usize];
-        let s = surface(tri, hit, &q.ray, &mat.regs);
+        let s = surface(tri, hit, &q.ray, &mat.regs, carry_differentials);
         fill(packet, mat, lane, &s, q, hit, batch.depth);
         lanes.push(LaneInfo {
             tree: batch.trees[ri],
@@ -403,11 +415,18 @@ struct Behind {
 impl Behind {
     /// Ray `ri` of `batch`, whose hit has `opacity` (in `[0, 1)`), continues behind its
     /// surface, its sampler the ray's child behind it.
-    fn push(&mut self, triangles: &[Triangle], batch: &RayBatch, ri: usize, opacity: f32) {
+    fn push(
+        &mut self,
+        triangles: &[Triangle],
+        batch: &RayBatch,
+        ri: usize,
+        opacity: f32,
+        carry_differentials: bool,
+    ) {
         let q = &batch.rays[ri];
         let hit = batch.hits[ri].as_ref().expect("shaded rays hit");
         let tri = &triangles[hit.triangle as usize];
-        let s = surface(tri, hit, &q.ray, &FieldRegs::default());
+        let s = surface(tri, hit, &q.ray, &FieldRegs::default(), carry_differentials);
         self.blend.push((ri as u32, opacity));
         self.trees.push(batch.trees[ri]);
         self.rays.push(RayQuery {

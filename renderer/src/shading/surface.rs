@@ -27,8 +27,16 @@ pub(super) struct Surface {
 }
 
 /// The surface of `tri` at `hit` as `ray` sees it (normals facing the ray), with the
-/// attributes `regs` reads.
-pub(super) fn surface(tri: &Triangle, hit: &Hit, ray: &DiffRay, regs: &FieldRegs) -> Surface {
+/// attributes `regs` reads; the position's differentials also when `carry_differentials`
+/// (some material of the scene reads texture-coordinate differentials, so the rays spawned
+/// from here must carry them).
+pub(super) fn surface(
+    tri: &Triangle,
+    hit: &Hit,
+    ray: &DiffRay,
+    regs: &FieldRegs,
+    carry_differentials: bool,
+) -> Surface {
     let (b1, b2) = (hit.b1, hit.b2);
     let b0 = 1.0 - b1 - b2;
     let [p0, p1, p2] = tri.p;
@@ -96,8 +104,11 @@ pub(super) fn surface(tri: &Triangle, hit: &Hit, ray: &DiffRay, regs: &FieldRegs
             Vec3::ZERO
         }
     };
-    s.dpdx = on_plane(ray.origin + ray.dodx, ray.dir + ray.dddx);
-    s.dpdy = on_plane(ray.origin + ray.dody, ray.dir + ray.dddy);
+    // Nothing reads them unless some material reads `duvdx`/`duvdy` (left zero otherwise).
+    if carry_differentials || regs.needs_differentials() {
+        s.dpdx = on_plane(ray.origin + ray.dodx, ray.dir + ray.dddx);
+        s.dpdy = on_plane(ray.origin + ray.dody, ray.dir + ray.dddy);
+    }
     if regs.needs_differentials() {
         let (a, b, c) = (s.dpdu.dot(s.dpdu), s.dpdu.dot(s.dpdv), s.dpdv.dot(s.dpdv));
         let det = a * c - b * b;
