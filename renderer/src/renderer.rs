@@ -37,6 +37,10 @@ pub struct Renderer {
     /// How area lights are sampled: the scene's `[render] light_sampling` unless changed
     /// (results differ by noise only).
     pub light_sampling: LightSampling,
+    /// Some material reads texture-coordinate differentials (`duvdx`/`duvdy`), so rays carry
+    /// their differentials from hit to hit; otherwise nothing computes them. Kept by
+    /// [`Renderer::set_program`](crate::renderer::Renderer::set_program) as programs change.
+    pub carry_differentials: bool,
     /// A distance beyond the whole scene (the distance of directional lights).
     pub far: f32,
     /// The summed radiance of the scene's environment lights (the part of the background

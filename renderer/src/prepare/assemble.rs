@@ -175,7 +175,9 @@ impl Renderer {
             light_tree: None,
             packet_width: poxel_vm::DEFAULT_WIDTH,
             dynamic: true,
+            carry_differentials: false,
         };
+        renderer.carry_differentials = renderer.reads_differentials();
         renderer.solve_radiosity_if_read()?;
         renderer.build_light_tree_if_used()?;
         Ok(renderer)
@@ -192,8 +194,14 @@ impl Renderer {
         let memory = &mut self.scene.limits.memory;
         self.materials[material] =
             Material::load(spec, program, &mut self.textures, &self.scene.dir, memory)?;
+        self.carry_differentials = self.reads_differentials();
         self.solve_radiosity_if_read()?;
         self.build_light_tree_if_used()
+    }
+
+    /// Some material's program reads texture-coordinate differentials.
+    fn reads_differentials(&self) -> bool {
+        self.materials.iter().any(|m| m.regs.needs_differentials())
     }
 
     /// Builds the light hierarchy if some program draws lights from it and it is not built

@@ -147,9 +147,6 @@ pub struct Worker {
     groups: Vec<Vec<packet::InFlight>>,
     /// The gathered secondary rays of groups, not in use.
     gathered: Vec<host::Gathered>,
-    /// Some material reads texture-coordinate differentials, so rays carry theirs (set per
-    /// batch of camera rays).
-    differentials: bool,
     /// The ray budget's counter of each current camera ray's tree: secondary rays traced.
     tree_rays: Vec<u32>,
     /// The tree of each camera ray of the current batch (ray `i` starts tree `i`).

@@ -4,7 +4,7 @@
 
 use super::capture::Capture;
 use super::host::{Gathered, LaneInfo, PacketHost};
-use super::surface::{fill, read_colour, surface};
+use super::surface::{fill, put, read_colour, surface};
 use super::{RayBatch, RayQuery, Worker, MAX_LAYERS};
 use crate::camera::DiffRay;
 use crate::geometry::{offset_origin, Hit, Triangle};
@@ -12,7 +12,7 @@ use crate::material::{FieldRegs, Material};
 use crate::renderer::Renderer;
 use crate::sampling::{Child, LightCalls};
 use glam::Vec3;
-use poxel_vm::{Packet, Reg, Suspension, Vm};
+use poxel_vm::{Packet, Suspension, Vm};
 use std::time::Instant;
 
 impl Renderer {
@@ -22,8 +22,6 @@ impl Renderer {
     pub fn shade_rays(&self, worker: &mut Worker, rays: &[RayQuery], depth: u32, out: &mut [Vec3]) {
         worker.tree_rays.clear();
         worker.tree_rays.resize(rays.len(), 0);
-        // Secondary rays carry their differentials only for materials that read them.
-        worker.differentials = self.materials.iter().any(|m| m.regs.needs_differentials());
         let mut trees = std::mem::take(&mut worker.camera_trees);
         trees.clear();
         trees.extend(0..rays.len() as u32);
@@ -171,15 +169,7 @@ impl Renderer {
                 let mut lanes = worker.lane_lists.pop().unwrap_or_default();
                 lanes.clear();
                 for (lane, &ri) in chunk.iter().enumerate() {
-                    let carry = worker.differentials;
-                    self.fill_lane(
-                        &mut packet,
-                        mat,
-                        (lane, carry),
-                        batch,
-                        ri as usize,
-                        &mut lanes,
-                    );
+                    self.fill_lane(&mut packet, mat, lane, batch, ri as usize, &mut lanes);
                 }
                 let mut vm = worker.vms.pop().unwrap_or_default();
                 vm.set_dynamic(self.dynamic);
@@ -218,9 +208,7 @@ impl Renderer {
                             .as_ref()
                             .expect("a packet that asked waits")
                             .output();
-                        for (i, v) in c.to_array().into_iter().enumerate() {
-                            flight.packet.lanes_mut(Reg(d.0 + i as u16))[lane as usize] = v;
-                        }
+                        put(&mut flight.packet, Some(d), lane as usize, &c.to_array());
                     }
                 }
                 gathered.clear();
@@ -266,7 +254,7 @@ impl Renderer {
                         if let Some(cap) = capture.as_mut() {
                             cap.transparent = true;
                         }
-                        let carry = worker.differentials;
+                        let carry = self.carry_differentials;
                         behind.push(&self.scene.triangles, batch, ri, opacity.max(0.0), carry);
                     }
                 }
@@ -322,13 +310,12 @@ impl Renderer {
     }
 
     /// Fills the fields `mat` reads for ray `ri` of `batch` into `lane` of `packet`, and adds
-    /// what the host needs to know of the lane to `lanes` (the position's differentials with
-    /// it if `carry_differentials`).
+    /// what the host needs to know of the lane to `lanes`.
     fn fill_lane(
         &self,
         packet: &mut Packet,
         mat: &Material,
-        (lane, carry_differentials): (usize, bool),
+        lane: usize,
         batch: &RayBatch,
         ri: usize,
         lanes: &mut Vec<LaneInfo>,
@@ -336,7 +323,7 @@ impl Renderer {
         let q = &batch.rays[ri];
         let hit = batch.hits[ri].as_ref().expect("bucketed rays hit");
         let tri = &self.scene.triangles[hit.triangle as usize];
-        let s = surface(tri, hit, &q.ray, &mat.regs, carry_differentials);
+        let s = surface(tri, hit, &q.ray, &mat.regs, self.carry_differentials);
         fill(packet, mat, lane, &s, q, hit, batch.depth);
         lanes.push(LaneInfo {
             tree: batch.trees[ri],

@@ -177,8 +177,10 @@ pub(crate) fn read_colour(packet: &Packet, r: Option<Reg>, lane: usize) -> Vec3 
     }
 }
 
+/// Writes `v` (one number per component) into registers `r`, `r + 1`, … of `lane` (nothing
+/// without `r`).
 #[inline]
-fn put(p: &mut Packet, r: Option<Reg>, lane: usize, v: &[f32]) {
+pub(super) fn put(p: &mut Packet, r: Option<Reg>, lane: usize, v: &[f32]) {
     if let Some(r) = r {
         for (c, &x) in v.iter().enumerate() {
             p.lanes_mut(Reg(r.0 + c as u16))[lane] = x;
