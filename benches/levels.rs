@@ -66,6 +66,9 @@ fn example_materials() -> Vec<Example> {
             let source = match &spec.source {
                 MaterialSource::Expr(e) => e.trim().to_string(),
                 MaterialSource::Mtl(m) => mtl_source(m),
+                MaterialSource::MaterialX { document, material } => {
+                    format!("{}:{material}", scene.materialx[*document].path.display())
+                }
             };
             let overrides = spec.overrides.clone();
             let key = format!("{source} {overrides:?}");

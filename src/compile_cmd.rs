@@ -93,7 +93,33 @@ fn compile(args: &CompileArgs, color: bool, out: &mut Console, err: &mut dyn Wri
         return BAD_INPUT;
     }
     let mut session = Session::new();
-    if let Err(d) = session.add_file(&args.file) {
+    // A MaterialX document's materials are named as the document names them.
+    let mut material = args.material.clone();
+    if is_materialx(&args.file) {
+        let imported = match poxel_materialx::import_file(&args.file) {
+            Ok(i) => i,
+            Err(e) => {
+                let _ = writeln!(err, "error: {e}");
+                return BAD_INPUT;
+            }
+        };
+        for w in &imported.warnings {
+            let _ = writeln!(err, "warning: {w}");
+        }
+        if let Some(name) = &args.material {
+            match imported.material(Some(name), &args.file) {
+                Ok(m) => material = Some(m.material.clone()),
+                Err(e) => {
+                    let _ = writeln!(err, "error: {e}");
+                    return BAD_INPUT;
+                }
+            }
+        }
+        if let Err(d) = session.add_graph(&args.file.display().to_string(), &imported.graph) {
+            let _ = write!(err, "{}", d.render(color));
+            return BAD_INPUT;
+        }
+    } else if let Err(d) = session.add_file(&args.file) {
         let _ = write!(err, "{}", d.render(color));
         return BAD_INPUT;
     }
@@ -102,11 +128,11 @@ fn compile(args: &CompileArgs, color: bool, out: &mut Console, err: &mut dyn Wri
         let _ = write!(err, "{}", warnings.render(color));
     }
     if args.emit == Emit::Ast {
-        print_ast(&session, args.material.as_deref(), out);
+        print_ast(&session, material.as_deref(), out);
         return 0;
     }
     let (materials, shaders) = definitions(&session);
-    let targets: Vec<String> = match &args.material {
+    let targets: Vec<String> = match &material {
         Some(m) => vec![m.clone()],
         None if !materials.is_empty() => materials,
         None => shaders,
@@ -230,6 +256,12 @@ fn definitions(session: &Session) -> (Vec<String>, Vec<String>) {
         }
     }
     (materials, shaders)
+}
+
+/// Whether `file` is a MaterialX document (by its extension, as MaterialX names them).
+fn is_materialx(file: &std::path::Path) -> bool {
+    file.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mtlx"))
 }
 
 fn item_name(item: &poxel_compiler::ast::Item) -> Option<String> {

@@ -163,9 +163,21 @@ impl E {
     pub fn gt(self, rhs: E) -> E {
         self.bin(BinOp::Gt, rhs)
     }
+    /// `self >= rhs`.
+    pub fn ge(self, rhs: E) -> E {
+        self.bin(BinOp::Ge, rhs)
+    }
+    /// `self <= rhs`.
+    pub fn le(self, rhs: E) -> E {
+        self.bin(BinOp::Le, rhs)
+    }
     /// `self == rhs`.
     pub fn equals(self, rhs: E) -> E {
         self.bin(BinOp::Eq, rhs)
+    }
+    /// `self != rhs`.
+    pub fn not_equals(self, rhs: E) -> E {
+        self.bin(BinOp::Ne, rhs)
     }
     /// `self && rhs`.
     pub fn and(self, rhs: E) -> E {
@@ -191,6 +203,13 @@ arith!(Add, add, Add);
 arith!(Sub, sub, Sub);
 arith!(Mul, mul, Mul);
 arith!(Div, div, Div);
+
+impl ops::Not for E {
+    type Output = E;
+    fn not(self) -> E {
+        mk(ExprKind::Not(Box::new(self.0)))
+    }
+}
 
 impl ops::Neg for E {
     type Output = E;

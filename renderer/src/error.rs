@@ -11,6 +11,10 @@ use thiserror::Error;
 /// bug (status 1; see [`SceneError::is_runtime_failure`]).
 #[derive(Debug, Error)]
 pub enum SceneError {
+    /// A MaterialX document could not be imported (its file, line and column are in the
+    /// message).
+    #[error("{0}")]
+    MaterialX(#[from] poxel_materialx::ImportError),
     /// A file could not be read.
     #[error("{}: cannot read: {source}", path.display())]
     Read {

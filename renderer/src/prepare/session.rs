@@ -42,9 +42,21 @@ impl SceneSession {
                 message: d.to_string(),
             })?;
         }
+        for d in &scene.materialx {
+            session
+                .add_graph(&d.path.display().to_string(), &d.imported.graph)
+                .map_err(|diag| SceneError::Material {
+                    material: format!("(MaterialX document {})", d.path.display()),
+                    message: diag.to_string(),
+                })?;
+        }
         let scene_file = session.add_context_file(&scene.path.display().to_string(), &scene.text);
         let mut names = Vec::with_capacity(scene.materials.len());
         for spec in &scene.materials {
+            if let MaterialSource::MaterialX { material, .. } = &spec.source {
+                names.push(material.clone());
+                continue;
+            }
             if let MaterialSource::Expr(e) = &spec.source {
                 if session.has_material(e.trim()) {
                     names.push(e.trim().to_string());

@@ -2,7 +2,7 @@
 //! go through (finite, within the coordinate limit, a known material) and the memory of its
 //! triangles reserved before they are made.
 
-use super::{check_number, MaterialSpec, MAX_COORDINATE};
+use super::{check_number, MaterialSpec, MaterialxDocument, MAX_COORDINATE};
 use crate::budget::Limits;
 use crate::error::SceneError;
 use crate::geometry::{Geometry, Triangle, TRIANGLE_BYTES};
@@ -24,6 +24,8 @@ pub(super) struct Builder {
     pub(super) spheres: Vec<SphereObject>,
     pub(super) warnings: Vec<String>,
     pub(super) inputs: Vec<PathBuf>,
+    /// The MaterialX documents imported so far (each once, however many materials use it).
+    pub(super) materialx: Vec<MaterialxDocument>,
     pub(super) limits: Limits,
 }
 

@@ -4,8 +4,9 @@
 
 use super::build::Builder;
 use super::{
-    mesh, schema, MaterialFields, MaterialSource, MaterialSpec, RadiositySettings, Scene, Settings,
-    MAX_COORDINATE, MAX_DEPTH, MAX_LIGHTS, MAX_SCENE_BYTES, MAX_SPP,
+    mesh, schema, MaterialFields, MaterialSource, MaterialSpec, MaterialxDocument,
+    RadiositySettings, Scene, Settings, MAX_COORDINATE, MAX_DEPTH, MAX_LIGHTS, MAX_SCENE_BYTES,
+    MAX_SPP,
 };
 use crate::budget::Limits;
 use crate::camera::Camera;
@@ -74,6 +75,7 @@ pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, S
         spheres: Vec::new(),
         warnings: Vec::new(),
         inputs: vec![path.to_path_buf()],
+        materialx: Vec::new(),
         limits,
     };
     let settings = b.settings(&file.render)?;
@@ -117,6 +119,7 @@ pub fn load_str_with(path: &Path, text: &str, limits: Limits) -> Result<Scene, S
         lights,
         materials: b.materials,
         shader_files,
+        materialx: b.materialx,
         triangles: b.triangles,
         warnings: b.warnings,
         text: std::sync::Arc::from(text),
@@ -257,16 +260,68 @@ impl Builder {
         for (k, v) in &m.params {
             overrides.push((k.clone(), self.param(&field(&format!("params.{k}")), v)?));
         }
-        if m.shader.get_ref().trim().is_empty() {
-            return Err(self.invalid(field("shader"), "must not be empty"));
-        }
+        let (source, shader_span) = match (&m.shader, &m.materialx) {
+            (Some(shader), None) => {
+                if shader.get_ref().trim().is_empty() {
+                    return Err(self.invalid(field("shader"), "must not be empty"));
+                }
+                if m.name.is_some() {
+                    return Err(self.invalid(
+                        field("name"),
+                        "names a material of a `materialx` document; this material has none",
+                    ));
+                }
+                (
+                    MaterialSource::Expr(shader.get_ref().clone()),
+                    Some(shader.span()),
+                )
+            }
+            (None, Some(file)) => (self.materialx_material(file, m.name.as_deref())?, None),
+            (Some(_), Some(_)) => {
+                return Err(self.invalid(
+                    field("materialx"),
+                    "give either `shader` or `materialx`, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(self.invalid(
+                    field("shader"),
+                    "missing: a material needs `shader` (a poxel shader expression) or `materialx` (a MaterialX document)",
+                ))
+            }
+        };
         Ok(self.push_material(MaterialSpec {
             name: name.to_string(),
-            source: MaterialSource::Expr(m.shader.get_ref().clone()),
+            source,
             overrides,
-            shader_span: Some(m.shader.span()),
+            shader_span,
             fields,
         }))
+    }
+
+    /// Material `name` (or the only one) of the MaterialX document `file` (relative to the
+    /// scene), the document imported once however many materials use it.
+    fn materialx_material(
+        &mut self,
+        file: &str,
+        name: Option<&str>,
+    ) -> Result<MaterialSource, SceneError> {
+        let path = self.dir.join(file);
+        let document = match self.materialx.iter().position(|d| d.path == path) {
+            Some(i) => i,
+            None => {
+                let imported = poxel_materialx::import_file(&path)?;
+                for w in &imported.warnings {
+                    self.warnings.push(w.clone());
+                }
+                self.inputs.extend(imported.files.iter().cloned());
+                self.materialx.push(MaterialxDocument { path, imported });
+                self.materialx.len() - 1
+            }
+        };
+        let d = &self.materialx[document];
+        let material = d.imported.material(name, &d.path)?.material.clone();
+        Ok(MaterialSource::MaterialX { document, material })
     }
 
     fn light(&mut self, i: usize, l: &schema::LightSection) -> Result<Light, SceneError> {

@@ -147,6 +147,22 @@ pub enum MaterialSource {
     Expr(String),
     /// An MTL material.
     Mtl(MtlMaterial),
+    /// Material `material` (its poxel name) of [`Scene::materialx`] document `document`.
+    MaterialX {
+        /// The index of the document.
+        document: usize,
+        /// The poxel material the document's material became.
+        material: String,
+    },
+}
+
+/// A MaterialX document a scene's materials come from, imported.
+#[derive(Clone, Debug)]
+pub struct MaterialxDocument {
+    /// The document's file.
+    pub path: PathBuf,
+    /// Its materials as poxel shaders.
+    pub imported: poxel_materialx::Imported,
 }
 
 /// A material as the scene specifies it; [`crate::prepare`] compiles it into a program.
@@ -229,6 +245,8 @@ pub struct Scene {
     pub materials: Vec<MaterialSpec>,
     /// Shader files to compile with the std library.
     pub shader_files: Vec<PathBuf>,
+    /// The MaterialX documents of `materialx =` materials.
+    pub materialx: Vec<MaterialxDocument>,
     /// All geometry, in world space.
     pub triangles: Vec<Triangle>,
     /// Problems that had a fallback: those of loading, then those preparing the renderer adds

@@ -240,7 +240,15 @@ pub enum LightSection {
 pub struct MaterialSection {
     /// A poxel shader expression (`shadowed(lambert())`, `mtl_illum(2)`) or the name of a
     /// `material` from a shader file, with its place in the scene file (for diagnostics).
-    pub shader: toml::Spanned<String>,
+    /// Exactly one of `shader` and `materialx` is given.
+    #[serde(default)]
+    pub shader: Option<toml::Spanned<String>>,
+    /// A MaterialX document (relative to the scene file) whose material this is.
+    #[serde(default)]
+    pub materialx: Option<String>,
+    /// The material of the `materialx` document (optional when it has one).
+    #[serde(default)]
+    pub name: Option<String>,
     /// Overrides of the top-level shader's parameters.
     #[serde(default)]
     pub params: BTreeMap<String, toml::Value>,

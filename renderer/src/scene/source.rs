@@ -70,6 +70,8 @@ pub fn shader_source(scene: &Scene, scene_file: u32, spec: &MaterialSpec) -> (St
     match &spec.source {
         MaterialSource::Expr(e) => (e.clone(), expr_origin(scene, scene_file, spec, e)),
         MaterialSource::Mtl(mtl) => (mtl_source(mtl), ExprOrigin::Standalone),
+        // The document's material, as the session has it from the imported graph.
+        MaterialSource::MaterialX { material, .. } => (material.clone(), ExprOrigin::Standalone),
     }
 }
 

@@ -1,0 +1,106 @@
+//! MaterialX materials in scenes: the example scene's documents load, compile at -O0 and -O2
+//! to the same pixels and render finite; a document's problems are scene errors naming the
+//! document's file, line and column.
+
+mod common;
+
+use common::{bits, example, prepare, small};
+use poxel_optimizer::Level;
+
+#[test]
+fn the_materialx_example_renders_the_same_at_o0_and_o2_and_finite() {
+    let render = |level| {
+        let renderer = prepare(example("materialx.toml"), level);
+        let (film, stats) = renderer.render(&small((64, 36), 2)).unwrap();
+        (film, stats)
+    };
+    let (o0, stats) = render(Level::O0);
+    let (o2, _) = render(Level::O2);
+    assert_eq!(bits(&o0), bits(&o2));
+    assert_eq!(stats.nonfinite, 0);
+    assert!(o0.pixels.iter().flatten().all(|c| c.is_finite()));
+    // Every sphere's material was shaded (six documents, the floor).
+    assert_eq!(stats.materials.len(), 7, "{:?}", stats.materials);
+}
+
+#[test]
+fn a_scene_material_names_a_document_and_a_material_of_it() {
+    let dir = common::scratch();
+    let doc = dir.path().join("two.mtlx");
+    std::fs::write(
+        &doc,
+        r#"<?xml version="1.0"?>
+<materialx version="1.39">
+  <open_pbr_surface name="s1" type="surfaceshader">
+    <input name="base_color" type="color3" value="0.8, 0.1, 0.1" />
+  </open_pbr_surface>
+  <open_pbr_surface name="s2" type="surfaceshader" />
+  <surfacematerial name="Red" type="material">
+    <input name="surfaceshader" type="surfaceshader" nodename="s1" />
+  </surfacematerial>
+  <surfacematerial name="Grey" type="material">
+    <input name="surfaceshader" type="surfaceshader" nodename="s2" />
+  </surfacematerial>
+</materialx>
+"#,
+    )
+    .unwrap();
+    let scene = |material: &str| {
+        format!(
+            "[camera]\nposition = [0.0, 0.0, -3.0]\nlook_at = [0.0, 0.0, 0.0]\n\
+             [[lights]]\ntype = \"point\"\nposition = [0.0, 2.0, -2.0]\nintensity = [5.0, 5.0, 5.0]\n\
+             [materials.m]\n{material}\n\
+             [[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"m\"\n"
+        )
+    };
+    let path = dir.path().join("scene.toml");
+    let text = scene("materialx = \"two.mtlx\"\nname = \"Red\"");
+    let loaded = common::load(&text, path.to_str().unwrap());
+    assert!(loaded.inputs.contains(&doc), "{:?}", loaded.inputs);
+    let renderer = prepare(loaded, Level::O2);
+    let (film, _) = renderer.render(&small((16, 16), 1)).unwrap();
+    let centre = film.pixels[8 * 16 + 8];
+    assert!(centre[0] > 2.0 * centre[1], "red: {centre:?}");
+
+    // Two materials: a name is needed, and it must be one of them.
+    let err = |text: &str| {
+        poxel_renderer::scene::load_str(&path, text)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default()
+    };
+    let e = err(&scene("materialx = \"two.mtlx\""));
+    assert!(
+        e.contains("several materials") && e.contains("`Red`"),
+        "{e}"
+    );
+    let e = err(&scene("materialx = \"two.mtlx\"\nname = \"Blue\""));
+    assert!(e.contains("no material `Blue`"), "{e}");
+    let e = err(&scene("materialx = \"two.mtlx\"\nshader = \"lambert()\""));
+    assert!(e.contains("not both"), "{e}");
+    let e = err(&scene("name = \"Red\"\nshader = \"lambert()\""));
+    assert!(e.contains("materials.m.name"), "{e}");
+    let e = err(&scene("kd = [0.5, 0.5, 0.5]"));
+    assert!(e.contains("`shader`") && e.contains("`materialx`"), "{e}");
+    let e = err(&scene("materialx = \"missing.mtlx\""));
+    assert!(
+        e.contains("missing.mtlx") && e.contains("cannot read"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_unsupported_node_is_an_error_at_its_place() {
+    let dir = common::scratch();
+    std::fs::write(
+        dir.path().join("bad.mtlx"),
+        "<?xml version=\"1.0\"?>\n<materialx version=\"1.39\">\n  <nodegraph name=\"NG\">\n    <geomcolor name=\"gc\" type=\"color3\" />\n    <output name=\"out\" type=\"color3\" nodename=\"gc\" />\n  </nodegraph>\n  <open_pbr_surface name=\"s\" type=\"surfaceshader\">\n    <input name=\"base_color\" type=\"color3\" nodegraph=\"NG\" />\n  </open_pbr_surface>\n  <surfacematerial name=\"M\" type=\"material\">\n    <input name=\"surfaceshader\" type=\"surfaceshader\" nodename=\"s\" />\n  </surfacematerial>\n</materialx>\n",
+    )
+    .unwrap();
+    let text = "[camera]\nposition = [0.0, 0.0, -3.0]\nlook_at = [0.0, 0.0, 0.0]\n[materials.m]\nmaterialx = \"bad.mtlx\"\n";
+    let e = poxel_renderer::scene::load_str(&dir.path().join("s.toml"), text)
+        .expect_err("an error")
+        .to_string();
+    assert!(e.contains("bad.mtlx:4:5"), "{e}");
+    assert!(e.contains("`NG/gc`") && e.contains("geomcolor"), "{e}");
+}
