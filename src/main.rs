@@ -1,5 +1,6 @@
 //! `poxel`: the command-line front end (compile shader files, render scenes, merge tiles).
 
+mod bake_cmd;
 mod bench;
 mod compile_cmd;
 mod console;
@@ -36,6 +37,8 @@ enum Command {
     Verify(program_cmd::VerifyArgs),
     /// Print a bytecode program (the VM's text format) in canonical form.
     Disasm(program_cmd::DisasmArgs),
+    /// Evaluate one output of a MaterialX document over texture space into an image.
+    Bake(bake_cmd::BakeArgs),
     /// Stress numerical stability: random shader graphs on extreme poxels, extreme scenes.
     Stress(stress::StressArgs),
 }
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::run(args),
         Command::Report(args) => bench::report::run(args),
         Command::Stress(args) => stress::run(args),
+        Command::Bake(args) => bake_cmd::run(args),
         Command::Verify(args) => program_cmd::run_verify(args),
         Command::Disasm(args) => program_cmd::run_disasm(args),
     }

@@ -154,6 +154,123 @@ pub fn import(doc: &Document) -> Result<Imported, ImportError> {
     })
 }
 
+/// One output of a document, as a shader that writes it to `C` ([`bake_graph`]).
+#[derive(Clone, Debug)]
+pub struct Bake {
+    /// The shader (`shader`) and what it needs.
+    pub graph: Graph,
+    /// The shader's name.
+    pub shader: String,
+    /// The output's type.
+    pub ty: types::MxType,
+    /// Inputs accepted but ignored, each said once.
+    pub warnings: Vec<String>,
+}
+
+/// The output `path` of `doc` — `NODEGRAPH/OUTPUT`, a top-level `<output>`, or a top-level
+/// node (its first output) — as a shader writing it to `C`: a float to every channel, a
+/// `vector2` to red and green, a `vector3` or `color3` to all three.
+pub fn bake_graph(doc: &Document, path: &str) -> Result<Bake, ImportError> {
+    let own = Library::from_documents(vec![doc.clone()]);
+    let shader = "mx_bake".to_string();
+    let mut tr = translate::Translator::new(&own, "mx_bake_");
+    let scope = tr.root_scope(doc);
+    let root = doc.root();
+    let not_found = |message: String| ImportError::NoMaterial {
+        file: doc.file(doc.get(root).file).to_path_buf(),
+        message,
+    };
+    let value = match path.split_once('/') {
+        Some((graph, output)) => {
+            let g = doc
+                .child_of(root, "nodegraph", graph)
+                .ok_or_else(|| not_found(format!("no node graph `{graph}`")))?;
+            let o = doc
+                .child_of(g, "output", output)
+                .ok_or_else(|| not_found(format!("node graph `{graph}` has no output `{output}`")))?;
+            let ty = types::MxType::from_name(doc.get(o).attr("type").unwrap_or(""));
+            tr.graph_output_of(&scope, g, o, ty)
+        }
+        None => match doc.child(root, path) {
+            Some(o) if doc.get(o).category == "output" => {
+                let ty = types::MxType::from_name(doc.get(o).attr("type").unwrap_or(""));
+                tr.connection(&scope, o, ty).unwrap_or_else(|| tr.zero(ty))
+            }
+            Some(n) if !matches!(doc.get(n).category.as_str(), "nodegraph" | "nodedef") => {
+                let ty = types::MxType::from_name(doc.get(n).attr("type").unwrap_or(""));
+                tr.node_output(&scope, n, None, ty)
+            }
+            _ => {
+                return Err(not_found(format!(
+                    "no output or node `{path}` (name `NODEGRAPH/OUTPUT`, a top-level output or a top-level node)"
+                )))
+            }
+        },
+    };
+    if !tr.problems.is_empty() {
+        return Err(ImportError::Unsupported {
+            problems: std::mem::take(&mut tr.problems),
+        });
+    }
+    let e = value.e.clone();
+    let colour = match value.ty {
+        types::MxType::Color3 => e,
+        types::MxType::Float => call("color", [e]),
+        types::MxType::Integer => call("color", [call("float", [e])]),
+        types::MxType::Boolean => call(
+            "color",
+            [call(
+                "select",
+                [
+                    e,
+                    poxel_compiler::builder::float(1.0),
+                    poxel_compiler::builder::float(0.0),
+                ],
+            )],
+        ),
+        types::MxType::Vector2 => call(
+            "color",
+            [
+                e.clone().swizzle("x"),
+                e.swizzle("y"),
+                poxel_compiler::builder::float(0.0),
+            ],
+        ),
+        types::MxType::Vector3 => call(
+            "color",
+            [
+                e.clone().swizzle("x"),
+                e.clone().swizzle("y"),
+                e.swizzle("z"),
+            ],
+        ),
+        other => {
+            return Err(ImportError::Unsupported {
+                problems: vec![Problem {
+                    place: doc.place(root),
+                    path: path.to_string(),
+                    message: format!(
+                        "a {} output cannot be baked (poxel holds no such value)",
+                        types::type_name(other)
+                    ),
+                }],
+            })
+        }
+    };
+    let mut b = poxel_compiler::builder::ShaderBuilder::new(&shader);
+    for (local, e) in std::mem::take(&mut tr.lets) {
+        b = b.let_(&local, e);
+    }
+    let mut graph = Graph::new();
+    graph.shader(b.assign("C", colour));
+    Ok(Bake {
+        graph,
+        shader,
+        ty: value.ty,
+        warnings: tr.warnings,
+    })
+}
+
 /// Whether the importer translates a node of definition `nodedef` (a definition of
 /// MaterialX's standard library), and why not: the definition's node alone, all its inputs
 /// at their defaults, translated as in a document. Outputs of types poxel does not hold

@@ -52,6 +52,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod bake;
 pub mod budget;
 pub mod camera;
 pub mod colour;

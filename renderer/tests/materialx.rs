@@ -104,3 +104,74 @@ fn an_unsupported_node_is_an_error_at_its_place() {
     assert!(e.contains("bad.mtlx:4:5"), "{e}");
     assert!(e.contains("`NG/gc`") && e.contains("geomcolor"), "{e}");
 }
+
+#[test]
+fn a_bake_evaluates_an_output_over_texture_space() {
+    let dir = common::scratch();
+    let doc = dir.path().join("uv.mtlx");
+    std::fs::write(
+        &doc,
+        r#"<?xml version="1.0"?>
+<materialx version="1.39">
+  <nodegraph name="NG">
+    <texcoord name="t" type="vector2" />
+    <position name="p" type="vector3" />
+    <output name="uv" type="vector2" nodename="t" />
+    <output name="pos" type="vector3" nodename="p" />
+  </nodegraph>
+  <multiply name="half" type="float">
+    <input name="in1" type="float" value="0.25" />
+    <input name="in2" type="float" value="2.0" />
+  </multiply>
+</materialx>
+"#,
+    )
+    .unwrap();
+    let bake = |node: &str, level: Level| {
+        let options = poxel_optimizer::Options {
+            level,
+            ..Default::default()
+        };
+        poxel_renderer::bake::bake(&doc, node, (8, 4), &options, Default::default())
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let uv = bake("NG/uv", Level::O0);
+    assert_eq!((uv.width, uv.height, uv.pixels.len()), (8, 4, 32));
+    for (i, px) in uv.pixels.iter().enumerate() {
+        let (x, y) = ((i % 8) as f32, (i / 8) as f32);
+        assert_eq!(
+            *px,
+            [(x + 0.5) / 8.0, 1.0 - (y + 0.5) / 4.0, 0.0],
+            "pixel {i}"
+        );
+    }
+    let pos = bake("NG/pos", Level::O2);
+    assert_eq!(
+        pos.pixels[0],
+        [2.0 * (0.5 / 8.0) - 1.0, 2.0 * (1.0 - 0.5 / 4.0) - 1.0, 0.0]
+    );
+    // A top-level node; a float fills every channel; -O0 and -O2 agree.
+    let a = bake("half", Level::O0);
+    assert!(a.pixels.iter().all(|p| *p == [0.5, 0.5, 0.5]));
+    assert_eq!(bake("NG/uv", Level::O2).pixels, uv.pixels);
+    let err = poxel_renderer::bake::bake(
+        &doc,
+        "NG/missing",
+        (8, 4),
+        &Default::default(),
+        Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("has no output `missing`"), "{err}");
+    let err = poxel_renderer::bake::bake(
+        &doc,
+        "NG/uv",
+        (0, 4),
+        &Default::default(),
+        Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("0x4"), "{err}");
+}
