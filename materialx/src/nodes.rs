@@ -112,7 +112,7 @@ fn component(v: E, ty: MxType, i: usize) -> E {
 
 /// The geometric property `name` (a `defaultgeomprop`), where poxel has it.
 pub fn geomprop(name: &str) -> Option<Val> {
-    let v = |ty, e| Val { ty, e, text: None };
+    let v = Val::number;
     Some(match name {
         "UV0" => v(MxType::Vector2, field("uv")),
         "Pobject" | "Pworld" => v(MxType::Vector3, field("P")),
@@ -130,6 +130,100 @@ fn spatial(cx: &mut NodeCx, world: E) -> Result<Vec<E>, String> {
         cx.ignored("`space` other than world: poxel's geometry is in world space");
     }
     one(world)
+}
+
+/// An address mode of `image` (`uaddressmode`, `vaddressmode`): the coordinate as the
+/// lookup (which repeats) takes it, and whether it is inside the image (for `constant`).
+fn address(cx: &mut NodeCx, input: &str, c: E) -> Result<(E, Option<E>), String> {
+    Ok(match cx.text(input).unwrap_or("periodic") {
+        "periodic" => (c, None),
+        "clamp" => (call("clamp", [c, float(0.0), float(1.0)]), None),
+        // 1 − |mod(c, 2) − 1|: 0 → 0, 1 → 1, 2 → 0, reflected in between.
+        "mirror" => (
+            float(1.0) - call("abs", [call("mod", [c, float(2.0)]) - float(1.0)]),
+            None,
+        ),
+        "constant" => {
+            let c = cx.translator.bind(c);
+            let inside = c.clone().ge(float(0.0)).and(c.clone().le(float(1.0)));
+            (c, Some(inside))
+        }
+        other => {
+            return Err(format!(
+                "`{input}` `{other}` is not an address mode (constant, clamp, periodic, mirror)"
+            ))
+        }
+    })
+}
+
+/// `image`: a lookup of the file in its colour space (`srgb_texture` decoded from sRGB;
+/// `lin_rec709` and `none` as stored); the `default` value where the file cannot be read
+/// (with a warning naming it) and, with address mode `constant`, outside the image.
+fn image(cx: &mut NodeCx) -> Result<Vec<E>, String> {
+    let file = cx.values.get("file").cloned();
+    let default = cx.shared("default")?;
+    let name = file
+        .as_ref()
+        .and_then(|f| f.text.clone())
+        .unwrap_or_default();
+    if name.is_empty() {
+        cx.ignored("`image` without a file: its default value is used");
+        return one(default);
+    }
+    if !std::path::Path::new(&name).is_file() {
+        cx.ignored(&format!(
+            "image file `{name}` cannot be read (not a regular file): its default value is used"
+        ));
+        return one(default);
+    }
+    let prefix = match file.as_ref().and_then(|f| f.colorspace.as_deref()) {
+        None | Some("" | "lin_rec709" | "none") => "linear:",
+        Some("srgb_texture") => "srgb:",
+        Some(other) => {
+            return Err(format!(
+                "colour space `{other}` of `{name}` is not supported (srgb_texture, lin_rec709 and none are)"
+            ))
+        }
+    };
+    for (input, normal) in [("filtertype", "linear"), ("layer", ""), ("framerange", "")] {
+        if cx.text(input).is_some_and(|t| t != normal) {
+            cx.ignored(&format!(
+                "`{input}` of `image` is accepted but ignored (poxel filters trilinearly, one layer, one frame)"
+            ));
+        }
+    }
+    let uv = cx.shared("texcoord")?;
+    let (u, inside_u) = address(cx, "uaddressmode", uv.clone().swizzle("x"))?;
+    let (v, inside_v) = address(cx, "vaddressmode", uv.swizzle("y"))?;
+    let lookup = cx.translator.bind(call(
+        "texture",
+        [
+            poxel_compiler::builder::string(&format!("{prefix}{name}")),
+            call("vec2", [u, v]),
+        ],
+    ));
+    let value = match cx.out_type() {
+        MxType::Color3 => lookup,
+        MxType::Float => lookup.swizzle("r"),
+        MxType::Vector2 => call("vec2", [lookup.clone().swizzle("r"), lookup.swizzle("g")]),
+        MxType::Vector3 => call(
+            "vec3",
+            [
+                lookup.clone().swizzle("r"),
+                lookup.clone().swizzle("g"),
+                lookup.swizzle("b"),
+            ],
+        ),
+        _ => return Err("poxel holds no 4-component value".into()),
+    };
+    let inside = match (inside_u, inside_v) {
+        (Some(a), Some(b)) => Some(a.and(b)),
+        (a, b) => a.or(b),
+    };
+    one(match inside {
+        Some(inside) => call("select", [inside, value, default]),
+        None => value,
+    })
 }
 
 /// Every category poxel implements natively, with its implementation.
@@ -368,6 +462,7 @@ const NATIVE: &[(&str, Native)] = &[
             + call("cross", [v.clone(), axis.clone()]) * s
             + axis.clone() * call("dot", [axis, v]) * (float(1.0) - c))
     }),
+    ("image", image),
     ("position", |cx| spatial(cx, field("P"))),
     ("normal", |cx| spatial(cx, field("N"))),
     ("tangent", |cx| {

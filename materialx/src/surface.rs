@@ -220,11 +220,7 @@ fn inputs<'a>(
                     params.push((input.name.clone(), ty, default));
                     values.insert(
                         input.name.clone(),
-                        Val {
-                            ty: input.ty,
-                            e: field(&input.name),
-                            text: None,
-                        },
+                        Val::number(input.ty, field(&input.name)),
                     );
                 }
                 Err(m) => tr.problem(scope, given.expect("given"), m),
@@ -234,11 +230,7 @@ fn inputs<'a>(
                 if let Ok(e) = parse_value(input.ty, text) {
                     values.insert(
                         input.name.clone(),
-                        Val {
-                            ty: input.ty,
-                            e,
-                            text: Some(text.clone()),
-                        },
+                        Val::written(input.ty, e, Some(text.clone())),
                     );
                 }
             }

@@ -9,8 +9,9 @@ use crate::error::{Place, Problem};
 use crate::library::{resolve, DefInput, Library, NodeDef, Signature};
 use crate::nodes;
 use crate::types::{parse_value, type_name, MxType};
-use poxel_compiler::builder::{call, field, float, E};
+use poxel_compiler::builder::{call, field, float, string, E};
 use std::collections::{HashMap, HashSet};
+use std::path::Path;
 use std::rc::Rc;
 
 /// How deep node graphs may nest as they are expanded (a graph-defined node inside the graph
@@ -31,11 +32,24 @@ pub struct Val {
     /// The text of a value written in the document (a string, a file name, a number): what
     /// uniform inputs are read from.
     pub text: Option<String>,
+    /// The colour space of a file name (its `colorspace`, or the nearest enclosing one).
+    pub colorspace: Option<String>,
 }
 
 impl Val {
-    fn number(ty: MxType, e: E) -> Val {
-        Val { ty, e, text: None }
+    /// A number or vector computed in the graph.
+    pub fn number(ty: MxType, e: E) -> Val {
+        Val::written(ty, e, None)
+    }
+
+    /// A value with the text it was written as (`None`: computed).
+    pub fn written(ty: MxType, e: E, text: Option<String>) -> Val {
+        Val {
+            ty,
+            e,
+            text,
+            colorspace: None,
+        }
     }
 }
 
@@ -187,32 +201,32 @@ impl<'a> Translator<'a> {
         Some(self.literal(scope, id, ty, text))
     }
 
-    /// A value written in the document at `id`: a number or vector, or a string whose
-    /// `fileprefix` applies when it is a file name.
+    /// A value written in the document at `id`: a number or vector, a string, or a file name
+    /// (with the `fileprefix` that applies, made absolute against the directory of the file
+    /// it is written in, and the colour space that applies).
     fn literal(&mut self, scope: &Scope<'a>, id: ElementId, ty: MxType, text: &str) -> Val {
-        if matches!(ty, MxType::String | MxType::Filename) {
-            let mut text = text.to_string();
-            if ty == MxType::Filename {
+        match ty {
+            MxType::String => Val::written(ty, string(text), Some(text.to_string())),
+            MxType::Filename => {
+                let mut name = text.to_string();
                 if let Some(prefix) = scope.doc.inherited(id, "fileprefix") {
-                    text = format!("{prefix}{text}");
+                    name = format!("{prefix}{name}");
+                }
+                if !name.is_empty() && Path::new(&name).is_relative() {
+                    name = scope.doc.dir_of(id).join(&name).display().to_string();
+                }
+                Val {
+                    colorspace: scope.doc.inherited(id, "colorspace").map(str::to_string),
+                    ..Val::written(ty, string(&name), Some(name))
                 }
             }
-            return Val {
-                ty,
-                e: poxel_compiler::builder::string(&text),
-                text: Some(text),
-            };
-        }
-        match parse_value(ty, text) {
-            Ok(e) => Val {
-                ty,
-                e,
-                text: Some(text.trim().to_string()),
+            _ => match parse_value(ty, text) {
+                Ok(e) => Val::written(ty, e, Some(text.trim().to_string())),
+                Err(m) => {
+                    self.problem(scope, id, m);
+                    self.zero(ty)
+                }
             },
-            Err(m) => {
-                self.problem(scope, id, m);
-                self.zero(ty)
-            }
         }
     }
 
@@ -224,11 +238,11 @@ impl<'a> Translator<'a> {
             MxType::String | MxType::Filename => poxel_compiler::builder::string(""),
             _ => ty.splat(float(0.0)).unwrap_or_else(|| float(0.0)),
         };
-        Val {
+        Val::written(
             ty,
             e,
-            text: matches!(ty, MxType::String | MxType::Filename).then(String::new),
-        }
+            matches!(ty, MxType::String | MxType::Filename).then(String::new),
+        )
     }
 
     fn interface(&mut self, scope: &Scope<'a>, name: &str, ty: MxType, at: ElementId) -> Val {
@@ -548,18 +562,10 @@ impl<'a> Translator<'a> {
         match &input.value {
             Some(text) => {
                 if matches!(input.ty, MxType::String | MxType::Filename) {
-                    Val {
-                        ty: input.ty,
-                        e: poxel_compiler::builder::string(text),
-                        text: Some(text.clone()),
-                    }
+                    Val::written(input.ty, string(text), Some(text.clone()))
                 } else {
                     match parse_value(input.ty, text) {
-                        Ok(e) => Val {
-                            ty: input.ty,
-                            e,
-                            text: Some(text.trim().to_string()),
-                        },
+                        Ok(e) => Val::written(input.ty, e, Some(text.trim().to_string())),
                         Err(m) => {
                             self.problem(
                                 scope,

@@ -278,6 +278,6 @@ fn coverage_of_the_standard_library() {
         by_category.len(),
         stdlib.len()
     );
-    assert!(categories >= 86, "{categories} categories");
-    assert!(supported_defs >= 327, "{supported_defs} definitions");
+    assert!(categories >= 90, "{categories} categories");
+    assert!(supported_defs >= 340, "{supported_defs} definitions");
 }

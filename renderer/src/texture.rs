@@ -7,8 +7,9 @@
 //!
 //! Which images are data, not colour: 8-bit images whose file name contains `normal`, `bump`,
 //! `height`, `disp` or `rough` (case-insensitive), or whose name is given with a `linear:`
-//! prefix, are used as stored; all other 8-bit images are decoded from sRGB. Float images
-//! (EXR, HDR) are always linear.
+//! prefix, are used as stored; all other 8-bit images are decoded from sRGB, and a name
+//! given with an `srgb:` prefix always is (MaterialX's `srgb_texture`, whatever the file is
+//! called). Float images (EXR, HDR) are always linear.
 
 use crate::budget::MemoryBudget;
 use crate::colour::srgb_to_linear;
@@ -155,18 +156,32 @@ pub fn check_image(path: &Path) -> Result<(), SceneError> {
     Ok(())
 }
 
-/// Splits an optional `linear:` prefix off a texture name.
-pub fn strip_linear_prefix(name: &str) -> (&str, bool) {
-    match name.strip_prefix("linear:") {
-        Some(rest) => (rest, true),
-        None => (name, false),
+/// How the 8-bit values of a texture are decoded.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Decode {
+    /// From sRGB, unless the file name says data (`normal`, `bump`, …).
+    ByName,
+    /// As stored (`linear:` prefix).
+    Linear,
+    /// From sRGB whatever the name (`srgb:` prefix).
+    Srgb,
+}
+
+/// Splits an optional `linear:` or `srgb:` prefix off a texture name.
+pub fn strip_decode_prefix(name: &str) -> (&str, Decode) {
+    if let Some(rest) = name.strip_prefix("linear:") {
+        (rest, Decode::Linear)
+    } else if let Some(rest) = name.strip_prefix("srgb:") {
+        (rest, Decode::Srgb)
+    } else {
+        (name, Decode::ByName)
     }
 }
 
 /// Where a texture name from a program points: absolute names as they are, relative ones
-/// against the scene's directory; and whether it is data (`linear:` prefix, no sRGB decoding).
-pub fn resolve(scene_dir: &Path, name: &str) -> (PathBuf, bool) {
-    let (name, linear) = strip_linear_prefix(name);
+/// against the scene's directory; and how it is decoded (its prefix).
+pub fn resolve(scene_dir: &Path, name: &str) -> (PathBuf, Decode) {
+    let (name, linear) = strip_decode_prefix(name);
     let p = Path::new(name);
     let path = if p.is_absolute() {
         p.to_path_buf()
@@ -180,7 +195,7 @@ pub fn resolve(scene_dir: &Path, name: &str) -> (PathBuf, bool) {
 #[derive(Debug, Default)]
 pub struct TextureSet {
     textures: Vec<Texture>,
-    slots: std::collections::HashMap<(PathBuf, bool), usize>,
+    slots: std::collections::HashMap<(PathBuf, Decode), usize>,
 }
 
 impl TextureSet {
@@ -225,13 +240,13 @@ fn looks_like_data(path: &Path) -> bool {
 }
 
 impl Texture {
-    /// Loads and decodes `path`; `linear` forces data (no sRGB decoding). The decoded image,
+    /// Loads and decodes `path` as `decode` says. The decoded image,
     /// the stored texture and its mips are checked against `memory` from the image's header
     /// before decoding (the decoder's own limit is what is left of it), and the texture's
     /// memory is held.
     pub fn load(
         path: &Path,
-        linear: bool,
+        decode: Decode,
         memory: &mut MemoryBudget,
     ) -> Result<Texture, SceneError> {
         let err = |message: String| SceneError::Texture {
@@ -269,7 +284,7 @@ impl Texture {
         let what = format!("texture {w}x{h} {color:?} with its mips");
         memory.check(path, &what, peak)?;
         let img = image::DynamicImage::from_decoder(decoder).map_err(|e| err(e.to_string()))?;
-        let texture = Texture::from_image(path, img, linear);
+        let texture = Texture::from_image(path, img, decode);
         memory.hold(
             path,
             &format!("texture {}", path.display()),
@@ -279,13 +294,18 @@ impl Texture {
     }
 
     /// The texture of a decoded image (see [`Texture::load`]).
-    fn from_image(path: &Path, img: image::DynamicImage, linear: bool) -> Texture {
+    fn from_image(path: &Path, img: image::DynamicImage, decode: Decode) -> Texture {
         let (w, h) = (img.width() as usize, img.height() as usize);
         let is_float = matches!(
             img.color(),
             image::ColorType::Rgb32F | image::ColorType::Rgba32F
         );
-        let decode_srgb = !is_float && !linear && !looks_like_data(path);
+        let decode_srgb = !is_float
+            && match decode {
+                Decode::ByName => !looks_like_data(path),
+                Decode::Linear => false,
+                Decode::Srgb => true,
+            };
         let colour = |x: f32| if decode_srgb { srgb_to_linear(x) } else { x };
         let floats = |values: Vec<f32>, layout: Layout| -> (Layout, Texels) {
             let mut values = values;
@@ -567,7 +587,12 @@ mod tests {
                     })
                     .collect();
                 let reference = Texture::from_texels(w as usize, h as usize, reference);
-                let compact = Texture::from_image(Path::new("x.png"), img.clone(), linear);
+                let decode = if linear {
+                    Decode::Linear
+                } else {
+                    Decode::ByName
+                };
+                let compact = Texture::from_image(Path::new("x.png"), img.clone(), decode);
                 assert_eq!(compact.levels(), reference.levels());
                 for k in 0..400 {
                     let (u, vv) = ((k % 20) as f32 / 19.0, (k / 20) as f32 / 19.0 + 0.013);
@@ -590,7 +615,8 @@ mod tests {
     #[test]
     fn missing_files_name_the_file() {
         let mut memory = MemoryBudget::new(1 << 30);
-        let e = Texture::load(Path::new("/nonexistent/x.png"), false, &mut memory).unwrap_err();
+        let e = Texture::load(Path::new("/nonexistent/x.png"), Decode::ByName, &mut memory)
+            .unwrap_err();
         assert!(e.to_string().contains("/nonexistent/x.png"), "{e}");
     }
 }

@@ -175,3 +175,90 @@ fn a_bake_evaluates_an_output_over_texture_space() {
     .to_string();
     assert!(err.contains("0x4"), "{err}");
 }
+
+#[test]
+fn image_nodes_look_up_their_file_in_its_colour_space() {
+    use poxel_renderer::texture::{Decode, Texture};
+    let dir = common::scratch();
+    let checker = common::examples_dir().join("bullet_textured/checker_grid.jpg");
+    std::fs::copy(&checker, dir.path().join("checker.jpg")).unwrap();
+    let doc = dir.path().join("img.mtlx");
+    let write = |colorspace: &str, file: &str, umode: &str| {
+        std::fs::write(
+            &doc,
+            format!(
+                r#"<?xml version="1.0"?>
+<materialx version="1.39" colorspace="{colorspace}">
+  <nodegraph name="NG">
+    <tiledimage name="t" type="color3">
+      <input name="file" type="filename" value="{file}" />
+      <input name="uvtiling" type="vector2" value="2.0, 2.0" />
+    </tiledimage>
+    <image name="i" type="color3">
+      <input name="file" type="filename" value="{file}" />
+      <input name="default" type="color3" value="0.25, 0.5, 0.75" />
+      <input name="uaddressmode" type="string" value="{umode}" />
+    </image>
+    <output name="tiled" type="color3" nodename="t" />
+    <output name="plain" type="color3" nodename="i" />
+  </nodegraph>
+</materialx>
+"#
+            ),
+        )
+        .unwrap();
+    };
+    let bake = |node: &str| {
+        poxel_renderer::bake::bake(&doc, node, (16, 8), &Default::default(), Default::default())
+    };
+    write("srgb_texture", "checker.jpg", "periodic");
+    let tex = Texture::load(
+        &dir.path().join("checker.jpg"),
+        Decode::Srgb,
+        &mut poxel_renderer::budget::Limits::default().memory,
+    )
+    .unwrap();
+    let plain = bake("NG/plain").unwrap();
+    let tiled = bake("NG/tiled").unwrap();
+    for (i, px) in plain.pixels.iter().enumerate() {
+        let (x, y) = ((i % 16) as f32, (i / 16) as f32);
+        let (u, v) = ((x + 0.5) / 16.0, 1.0 - (y + 0.5) / 8.0);
+        let footprint = (1.0f32 / 16.0).max(1.0 / 8.0);
+        let t = tex.sample(u, v, footprint);
+        assert_eq!(*px, [t[0], t[1], t[2]], "pixel {i}");
+        // tiledimage: place2d-like tiling of the same lookup (uvtiling 2).
+        let t2 = tex.sample(u * 2.0, v * 2.0, footprint);
+        let d = (0..3)
+            .map(|c| (tiled.pixels[i][c] - t2[c]).abs())
+            .fold(0.0, f32::max);
+        assert!(d < 1e-5, "tiled pixel {i}: {:?} vs {t2:?}", tiled.pixels[i]);
+    }
+    // lin_rec709: the stored values; with `constant` every pixel centre is inside [0, 1],
+    // so the lookup, not the default.
+    write("lin_rec709", "checker.jpg", "constant");
+    let linear = Texture::load(
+        &dir.path().join("checker.jpg"),
+        Decode::Linear,
+        &mut poxel_renderer::budget::Limits::default().memory,
+    )
+    .unwrap();
+    let stored = bake("NG/plain").unwrap();
+    let t = linear.sample(0.5 / 16.0, 1.0 - 0.5 / 8.0, 1.0 / 8.0);
+    assert_eq!(stored.pixels[0], [t[0], t[1], t[2]]);
+    // A missing file: the default, with a warning naming it.
+    write("srgb_texture", "missing.png", "periodic");
+    let missing = bake("NG/plain").unwrap();
+    assert!(missing.pixels.iter().all(|p| *p == [0.25, 0.5, 0.75]));
+    assert!(
+        missing
+            .warnings
+            .iter()
+            .any(|w| w.contains("missing.png") && w.contains("default")),
+        "{:?}",
+        missing.warnings
+    );
+    // An unknown colour space is an error, not a guess.
+    write("acescg_typo", "checker.jpg", "periodic");
+    let e = bake("NG/plain").unwrap_err().to_string();
+    assert!(e.contains("colour space `acescg_typo`"), "{e}");
+}
