@@ -52,6 +52,27 @@ pub struct Material {
     pub shader: String,
 }
 
+/// One `materialassign` of a look: a material of the document and the geometry it goes to.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Assignment {
+    /// The material's name in the document.
+    pub material: String,
+    /// The geometry names (`geom="/a, /b"`, or a collection's `includegeom`), each without
+    /// its leading `/`.
+    pub geoms: Vec<String>,
+    /// Where the assignment is.
+    pub place: Place,
+}
+
+/// A `look`: materials assigned to geometry.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Look {
+    /// Its name.
+    pub name: String,
+    /// Its assignments, in document order.
+    pub assignments: Vec<Assignment>,
+}
+
 /// A document's materials as poxel items.
 #[derive(Clone, Debug)]
 pub struct Imported {
@@ -59,6 +80,8 @@ pub struct Imported {
     pub graph: Graph,
     /// Each material, in document order.
     pub materials: Vec<Material>,
+    /// The document's looks.
+    pub looks: Vec<Look>,
     /// Inputs accepted but ignored, each said once, with its place.
     pub warnings: Vec<String>,
     /// Every file read (the document and its includes).
@@ -66,6 +89,36 @@ pub struct Imported {
 }
 
 impl Imported {
+    /// The look named `name`; with `None`, the only one.
+    pub fn look(&self, name: Option<&str>, file: &Path) -> Result<&Look, ImportError> {
+        let names = || {
+            self.looks
+                .iter()
+                .map(|l| format!("`{}`", l.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let missing = |message: String| ImportError::NoMaterial {
+            file: file.to_path_buf(),
+            message,
+        };
+        match name {
+            Some(n) => self
+                .looks
+                .iter()
+                .find(|l| l.name == n)
+                .ok_or_else(|| missing(format!("no look `{n}` (the document has {})", names()))),
+            None => match self.looks.as_slice() {
+                [one] => Ok(one),
+                [] => Err(missing("the document has no look".into())),
+                _ => Err(missing(format!(
+                    "the document has several looks: name one of {}",
+                    names()
+                ))),
+            },
+        }
+    }
+
     /// The material named `name` in the document; with `None`, the only one.
     pub fn material(&self, name: Option<&str>, file: &Path) -> Result<&Material, ImportError> {
         let names = || {
@@ -143,12 +196,14 @@ pub fn import(doc: &Document) -> Result<Imported, ImportError> {
             });
         }
     }
+    let looks = looks(doc, &materials, &mut problems);
     if !problems.is_empty() {
         return Err(ImportError::Unsupported { problems });
     }
     Ok(Imported {
         graph,
         materials,
+        looks,
         warnings,
         files: doc.files().to_vec(),
     })
@@ -321,6 +376,72 @@ pub fn supports(nodedef: &str) -> Result<(), String> {
         None => Ok(()),
         Some(p) => Err(p.message.clone()),
     }
+}
+
+/// The looks of `doc`: each `materialassign` with its material (one of `materials`) and its
+/// geometry (`geom`, or the `includegeom` of the `collection` it names).
+fn looks(doc: &Document, materials: &[Material], problems: &mut Vec<Problem>) -> Vec<Look> {
+    let root = doc.root();
+    let split = |list: &str| -> Vec<String> {
+        list.split(',')
+            .map(|g| g.trim().trim_start_matches('/').to_string())
+            .filter(|g| !g.is_empty())
+            .collect()
+    };
+    let mut out = Vec::new();
+    for id in doc.children(root) {
+        let e = doc.get(id);
+        if e.category != "look" {
+            continue;
+        }
+        let mut look = Look {
+            name: e.name.clone(),
+            assignments: Vec::new(),
+        };
+        for a in doc.children(id) {
+            let ae = doc.get(a);
+            if ae.category != "materialassign" {
+                continue;
+            }
+            let mut problem = |message: String| {
+                problems.push(Problem {
+                    place: doc.place(a),
+                    path: format!("{}/{}", e.name, ae.name),
+                    message,
+                })
+            };
+            let Some(material) = ae.attr("material") else {
+                problem("a materialassign without `material`".into());
+                continue;
+            };
+            if !materials.iter().any(|m| m.name == material) {
+                problem(format!("no material `{material}` in the document"));
+                continue;
+            }
+            let mut geoms = ae.attr("geom").map(split).unwrap_or_default();
+            if let Some(c) = ae.attr("collection") {
+                match doc.child_of(root, "collection", c) {
+                    Some(ce) => {
+                        let ce = doc.get(ce);
+                        geoms.extend(ce.attr("includegeom").map(split).unwrap_or_default());
+                        if ce.attr("excludegeom").is_some()
+                            || ce.attr("includecollection").is_some()
+                        {
+                            problem(format!("collection `{c}`: only `includegeom` is supported"));
+                        }
+                    }
+                    None => problem(format!("no collection `{c}`")),
+                }
+            }
+            look.assignments.push(Assignment {
+                material: material.to_string(),
+                geoms,
+                place: doc.place(a),
+            });
+        }
+        out.push(look);
+    }
+    out
 }
 
 /// `name` as a poxel identifier: letters, digits and `_`, not starting with a digit.

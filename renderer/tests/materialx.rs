@@ -262,3 +262,78 @@ fn image_nodes_look_up_their_file_in_its_colour_space() {
     let e = bake("NG/plain").unwrap_err().to_string();
     assert!(e.contains("colour space `acescg_typo`"), "{e}");
 }
+
+#[test]
+fn a_look_assigns_the_documents_materials_to_obj_objects() {
+    let dir = common::scratch();
+    // Two quads side by side facing the camera: objects `left` and `right`.
+    std::fs::write(
+        dir.path().join("two.obj"),
+        "o left\nv -2 -1 0\nv 0 -1 0\nv 0 1 0\nv -2 1 0\nf 1 2 3 4\n\
+         o right\nv 0 -1 0\nv 2 -1 0\nv 2 1 0\nv 0 1 0\nf 5 6 7 8\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("look.mtlx"),
+        r#"<?xml version="1.0"?>
+<materialx version="1.39">
+  <open_pbr_surface name="red_s" type="surfaceshader">
+    <input name="base_color" type="color3" value="0.9, 0.05, 0.05" />
+  </open_pbr_surface>
+  <open_pbr_surface name="blue_s" type="surfaceshader">
+    <input name="base_color" type="color3" value="0.05, 0.05, 0.9" />
+  </open_pbr_surface>
+  <surfacematerial name="Red" type="material">
+    <input name="surfaceshader" type="surfaceshader" nodename="red_s" />
+  </surfacematerial>
+  <surfacematerial name="Blue" type="material">
+    <input name="surfaceshader" type="surfaceshader" nodename="blue_s" />
+  </surfacematerial>
+  <collection name="rights" includegeom="/right" />
+  <look name="default">
+    <materialassign name="ma1" material="Red" geom="/left, /nowhere" />
+    <materialassign name="ma2" material="Blue" collection="rights" />
+  </look>
+</materialx>
+"#,
+    )
+    .unwrap();
+    let text = "[camera]\nposition = [0.0, 0.0, -4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 60.0\n\
+                [[lights]]\ntype = \"point\"\nposition = [0.0, 0.0, -3.0]\nintensity = [10.0, 10.0, 10.0]\n\
+                [[objects]]\ntype = \"obj\"\nfile = \"two.obj\"\nmaterialx = \"look.mtlx\"\n";
+    let path = dir.path().join("scene.toml");
+    let scene = common::load(text, path.to_str().unwrap());
+    let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
+    assert!(
+        names.contains(&"look.mtlx:Red") && names.contains(&"look.mtlx:Blue"),
+        "{names:?}"
+    );
+    assert!(
+        scene.warnings.iter().any(|w| w.contains("`nowhere`")),
+        "{:?}",
+        scene.warnings
+    );
+    let renderer = prepare(scene, Level::O2);
+    let (film, _) = renderer.render(&small((32, 16), 1)).unwrap();
+    // The camera looks along +z, so +x (the `right` object) is on the image's left.
+    let px = |x: usize| film.pixels[8 * 32 + x];
+    let (on_left, on_right) = (px(11), px(21));
+    assert!(
+        on_left[2] > 3.0 * on_left[0],
+        "blue on the left: {on_left:?}"
+    );
+    assert!(
+        on_right[0] > 3.0 * on_right[2],
+        "red on the right: {on_right:?}"
+    );
+    let e = poxel_renderer::scene::load_str(
+        &path,
+        &text.replace(
+            "materialx = \"look.mtlx\"",
+            "materialx = \"look.mtlx\"\nlook = \"other\"",
+        ),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("no look `other`"), "{e}");
+}

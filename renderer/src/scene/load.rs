@@ -299,6 +299,54 @@ impl Builder {
         }))
     }
 
+    /// The assignments of look `name` (or the only one) of the MaterialX document `file`:
+    /// (OBJ object name, scene material), each material of the document made the scene
+    /// material `FILE.mtlx:NAME` once.
+    fn look(
+        &mut self,
+        file: &str,
+        name: Option<&str>,
+    ) -> Result<Vec<mesh::LookedObject>, SceneError> {
+        let document = self.materialx_document(file)?;
+        let d = &self.materialx[document];
+        let look = d.imported.look(name, &d.path)?.clone();
+        let file_name = d
+            .path
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let mut out = Vec::new();
+        for a in &look.assignments {
+            let d = &self.materialx[document];
+            let material = d
+                .imported
+                .material(Some(&a.material), &d.path)?
+                .material
+                .clone();
+            let scene_name = format!("{file_name}:{}", a.material);
+            let id = match self.by_name.get(&scene_name) {
+                Some(&id) => id,
+                None => self.push_material(MaterialSpec {
+                    name: scene_name,
+                    source: MaterialSource::MaterialX { document, material },
+                    overrides: Vec::new(),
+                    shader_span: None,
+                    fields: MaterialFields::default(),
+                }),
+            };
+            for g in &a.geoms {
+                // A geometry path names the OBJ object by its last part (`/body/wheel`).
+                let object = g.rsplit('/').next().unwrap_or(g).to_string();
+                out.push(mesh::LookedObject {
+                    object,
+                    material: id,
+                    assignment: format!("{} ({})", a.material, a.place),
+                });
+            }
+        }
+        Ok(out)
+    }
+
     /// Material `name` (or the only one) of the MaterialX document `file` (relative to the
     /// scene), the document imported once however many materials use it.
     fn materialx_material(
@@ -306,6 +354,15 @@ impl Builder {
         file: &str,
         name: Option<&str>,
     ) -> Result<MaterialSource, SceneError> {
+        let document = self.materialx_document(file)?;
+        let d = &self.materialx[document];
+        let material = d.imported.material(name, &d.path)?.material.clone();
+        Ok(MaterialSource::MaterialX { document, material })
+    }
+
+    /// The index of the MaterialX document `file` (relative to the scene), imported the
+    /// first time it is named.
+    fn materialx_document(&mut self, file: &str) -> Result<usize, SceneError> {
         let path = self.dir.join(file);
         let document = match self.materialx.iter().position(|d| d.path == path) {
             Some(i) => i,
@@ -319,9 +376,7 @@ impl Builder {
                 self.materialx.len() - 1
             }
         };
-        let d = &self.materialx[document];
-        let material = d.imported.material(name, &d.path)?.material.clone();
-        Ok(MaterialSource::MaterialX { document, material })
+        Ok(document)
     }
 
     fn light(&mut self, i: usize, l: &schema::LightSection) -> Result<Light, SceneError> {
@@ -390,6 +445,8 @@ impl Builder {
                 file,
                 material,
                 materials,
+                materialx,
+                look,
                 transform,
             } => {
                 let xf = self.transform(&f("transform"), transform)?;
@@ -404,8 +461,24 @@ impl Builder {
                         self.material_id(&f(&format!("materials.{k}")), v)?,
                     );
                 }
+                let looked =
+                    match materialx {
+                        Some(_) if material.is_some() => return Err(self.invalid(
+                            f("materialx"),
+                            "give either `material` (every face) or `materialx` (a look), not both",
+                        )),
+                        Some(doc) => self.look(doc, look.as_deref())?,
+                        None if look.is_some() => {
+                            return Err(self.invalid(
+                                f("look"),
+                                "names a look of a `materialx` document; this object has none",
+                            ))
+                        }
+                        None => Vec::new(),
+                    };
                 let path = self.dir.join(file);
-                mesh::load_obj(self, &format!("objects[{i}]"), &path, &xf, forced, &mapped)?;
+                let what = format!("objects[{i}]");
+                mesh::load_obj(self, &what, &path, &xf, forced, &mapped, &looked)?;
             }
             schema::ObjectSection::Sphere {
                 center,

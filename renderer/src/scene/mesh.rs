@@ -141,6 +141,7 @@ pub(super) fn load_obj(
     xf: &Affine3A,
     forced: Option<u32>,
     mapped: &BTreeMap<String, u32>,
+    looked: &[LookedObject],
 ) -> Result<(), SceneError> {
     let bytes = read_regular_file(path, MAX_OBJ_BYTES)?;
     b.inputs.push(path.to_path_buf());
@@ -165,6 +166,7 @@ pub(super) fn load_obj(
         mtls,
         forced,
         mapped,
+        looked,
     };
     let mut placement = Placement {
         path,
@@ -180,7 +182,29 @@ pub(super) fn load_obj(
         placement.add_triangles(b, model, material)?;
     }
     placement.warn(b);
+    for l in looked {
+        if !models.iter().any(|m| m.name == l.object) {
+            b.warnings.push(format!(
+                "{}: look assignment {} names `{}`, which is not an object of {}",
+                what,
+                l.assignment,
+                l.object,
+                path.display()
+            ));
+        }
+    }
     Ok(())
+}
+
+/// An OBJ object a MaterialX look assigns a material to.
+#[derive(Clone, Debug)]
+pub(super) struct LookedObject {
+    /// The OBJ object's name (`o`).
+    pub object: String,
+    /// The scene material.
+    pub material: u32,
+    /// The assignment, for messages (`Red (file:line:column)`).
+    pub assignment: String,
 }
 
 /// Checks the memory tobj and the triangles of the OBJ `bytes` will need, before tobj
@@ -264,6 +288,8 @@ struct ObjMaterials<'a> {
     forced: Option<u32>,
     /// MTL material (or OBJ object) name → scene material.
     mapped: &'a BTreeMap<String, u32>,
+    /// OBJ objects a MaterialX look assigns materials to.
+    looked: &'a [LookedObject],
 }
 
 impl ObjMaterials<'_> {
@@ -274,7 +300,12 @@ impl ObjMaterials<'_> {
         if let Some(m) = self.forced {
             return m;
         }
-        let by_object = self.mapped.get(&model.name).copied();
+        let by_object = self.mapped.get(&model.name).copied().or_else(|| {
+            self.looked
+                .iter()
+                .find(|l| l.object == model.name)
+                .map(|l| l.material)
+        });
         let Some(id) = model.mesh.material_id.filter(|&i| i < self.mtls.len()) else {
             return by_object.unwrap_or_else(|| default_material(b));
         };

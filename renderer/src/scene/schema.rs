@@ -301,6 +301,12 @@ pub enum ObjectSection {
         /// MTL material name (or OBJ object name) → scene material.
         #[serde(default)]
         materials: BTreeMap<String, String>,
+        /// A MaterialX document whose look assigns its materials to the OBJ's objects.
+        #[serde(default)]
+        materialx: Option<String>,
+        /// The look of `materialx` (optional when the document has one).
+        #[serde(default)]
+        look: Option<String>,
         /// Placement.
         #[serde(default)]
         transform: TransformSection,
