@@ -226,6 +226,101 @@ fn image(cx: &mut NodeCx) -> Result<Vec<E>, String> {
     })
 }
 
+/// mx_rgbtohsv (Foley & van Dam, as OSL's opcolor): hue in [0, 1), saturation, value.
+fn rgbtohsv(cx: &mut NodeCx) -> Result<Vec<E>, String> {
+    let c = cx.shared("in")?;
+    let t = &mut *cx.translator;
+    let (r, g, b) = (
+        t.bind(c.clone().swizzle("r")),
+        t.bind(c.clone().swizzle("g")),
+        t.bind(c.swizzle("b")),
+    );
+    let sel = |c: E, a: E, b: E| call("select", [c, a, b]);
+    let mincomp = t.bind(call("min", [r.clone(), call("min", [g.clone(), b.clone()])]));
+    let maxcomp = t.bind(call("max", [r.clone(), call("max", [g.clone(), b.clone()])]));
+    let delta = t.bind(maxcomp.clone() - mincomp);
+    let s = t.bind(sel(
+        maxcomp.clone().gt(float(0.0)),
+        delta.clone() / maxcomp.clone(),
+        float(0.0),
+    ));
+    // `h *= (1.0f/6.0f)` after the sector's formula; `h += 1` below zero.
+    let sector = sel(
+        r.clone().ge(maxcomp.clone()),
+        (g.clone() - b.clone()) / delta.clone(),
+        sel(
+            g.clone().ge(maxcomp.clone()),
+            float(2.0) + (b - r.clone()) / delta.clone(),
+            float(4.0) + (r - g) / delta,
+        ),
+    );
+    let h = t.bind(sector * float(1.0 / 6.0));
+    let h = sel(
+        s.clone().le(float(0.0)),
+        float(0.0),
+        sel(h.clone().lt(float(0.0)), h.clone() + float(1.0), h),
+    );
+    one(call("color", [h, s, maxcomp]))
+}
+
+/// mx_hsvtorgb: the colour of hue, saturation and value (grey below saturation 0.0001).
+fn hsvtorgb(cx: &mut NodeCx) -> Result<Vec<E>, String> {
+    let c = cx.shared("in")?;
+    let t = &mut *cx.translator;
+    let (h, s, v) = (
+        t.bind(c.clone().swizzle("r")),
+        t.bind(c.clone().swizzle("g")),
+        t.bind(c.swizzle("b")),
+    );
+    let sel = |c: E, a: E, b: E| call("select", [c, a, b]);
+    // h = 6 (h − floor(h)) in [0, 6); hi = trunc(h), which is floor(h) there.
+    let h6 = t.bind(float(6.0) * (h.clone() - call("floor", [h])));
+    let hi = t.bind(call("floor", [h6.clone()]));
+    let f = t.bind(h6 - hi.clone());
+    let one_ = || float(1.0);
+    let p = t.bind(v.clone() * (one_() - s.clone()));
+    let q = t.bind(v.clone() * (one_() - s.clone() * f.clone()));
+    let tt = t.bind(v.clone() * (one_() - s.clone() * (one_() - f)));
+    let rgb = |a: &E, b: &E, c: &E| call("color", [a.clone(), b.clone(), c.clone()]);
+    let mut out = rgb(&v, &p, &q);
+    for (k, c) in [
+        (4.0, rgb(&tt, &p, &v)),
+        (3.0, rgb(&p, &q, &v)),
+        (2.0, rgb(&p, &v, &tt)),
+        (1.0, rgb(&q, &v, &p)),
+        (0.0, rgb(&v, &tt, &p)),
+    ] {
+        out = sel(hi.clone().equals(float(k)), c, out);
+    }
+    one(sel(s.lt(float(0.0001)), rgb(&v, &v, &v), out))
+}
+
+/// mx_normalmap: a tangent-space normal (`in`, encoded in [0, 1]; zero means unperturbed)
+/// scaled in its tangent directions and turned into world space.
+fn normalmap(cx: &mut NodeCx) -> Result<Vec<E>, String> {
+    let value = cx.shared("in")?;
+    let scale = cx.shared("scale")?;
+    let (sx, sy) = match cx.input_type("scale") {
+        Some(MxType::Vector2) => (scale.clone().swizzle("x"), scale.swizzle("y")),
+        _ => (scale.clone(), scale),
+    };
+    let t = &mut *cx.translator;
+    let decoded = t.bind(call(
+        "select",
+        [
+            call("dot", [value.clone(), value.clone()]).equals(float(0.0)),
+            call("vec3", [float(0.0), float(0.0), float(1.0)]),
+            value * float(2.0) - float(1.0),
+        ],
+    ));
+    one(call(
+        "normalize",
+        [cx.input("tangent")? * decoded.clone().swizzle("x") * sx
+            + cx.input("bitangent")? * decoded.clone().swizzle("y") * sy
+            + cx.input("normal")? * decoded.swizzle("z")],
+    ))
+}
+
 /// Every category poxel implements natively, with its implementation.
 const NATIVE: &[(&str, Native)] = &[
     // `abs({{in}})` and the other one-argument math.
@@ -463,6 +558,9 @@ const NATIVE: &[(&str, Native)] = &[
             + axis.clone() * call("dot", [axis, v]) * (float(1.0) - c))
     }),
     ("image", image),
+    ("rgbtohsv", rgbtohsv),
+    ("hsvtorgb", hsvtorgb),
+    ("normalmap", normalmap),
     ("position", |cx| spatial(cx, field("P"))),
     ("normal", |cx| spatial(cx, field("N"))),
     ("tangent", |cx| {

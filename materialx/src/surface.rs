@@ -88,10 +88,7 @@ pub(crate) fn material_shader<'a>(
     let args: Vec<(String, Val)> = match category.as_str() {
         "open_pbr_surface" => values.into_iter().collect(),
         "standard_surface" => {
-            let translation = Library::standard()
-                .get("ND_standard_surface_to_open_pbr_surface")
-                .expect("the bundled library has the translation");
-            let outputs = tr.expand(&scope, node, translation, values)?;
+            let outputs = tr.expand(&scope, node, translation(), values)?;
             outputs
                 .into_iter()
                 .filter_map(|(name, v)| name.strip_suffix("_out").map(|n| (n.to_string(), v)))
@@ -139,10 +136,17 @@ pub(crate) fn material_shader<'a>(
     Some(b.run(call_args("open_pbr_surface", call_list)))
 }
 
+/// Upstream's translation of `standard_surface` to `open_pbr_surface`.
+fn translation() -> &'static NodeDef {
+    Library::standard()
+        .get("ND_standard_surface_to_open_pbr_surface")
+        .expect("the bundled library has the translation")
+}
+
 /// The warning for an input of the surface std `open_pbr_surface` does not have.
 fn ignored(name: &str) -> String {
     format!(
-        "input `{name}` is accepted but ignored: poxel's open_pbr_surface has no `{name}` (see docs/openpbr.md)"
+        "input `{name}` is accepted but ignored: poxel's open_pbr_surface does not read it (see docs/openpbr.md)"
     )
 }
 
@@ -197,7 +201,14 @@ fn inputs<'a>(
             continue;
         };
         let given = doc.child_of(node, "input", &input.name);
-        if direct && !known.iter().any(|(k, _)| *k == input.name) {
+        // What reads the inputs: std open_pbr_surface's parameters, or the translation
+        // graph's inputs (standard_surface's `normal`, `tangent`, `coat_normal` it has not).
+        let read = if direct {
+            known.iter().any(|(k, _)| *k == input.name)
+        } else {
+            translation().input(&input.name).is_some()
+        };
+        if !read {
             if let Some(i) = given {
                 tr.warn(&doc.place(i), ignored(&input.name));
             }

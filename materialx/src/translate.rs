@@ -66,12 +66,16 @@ pub(crate) struct Scope<'a> {
     interface: Interface<'a>,
     path: String,
     depth: usize,
+    /// The node of the imported document this scope expands (a definition's graph, or
+    /// graphs within it), where messages about its insides point.
+    origin: Option<Place>,
 }
 
 impl Scope<'_> {
-    /// Where element `id` of the scope's document is.
+    /// Where element `id` of the scope's document is, or, inside a definition's graph, the
+    /// node of the imported document that graph expands.
     pub fn place(&self, id: ElementId) -> Place {
-        self.doc.place(id)
+        self.origin.clone().unwrap_or_else(|| self.doc.place(id))
     }
 }
 
@@ -143,13 +147,14 @@ impl<'a> Translator<'a> {
             interface,
             path,
             depth,
+            origin: None,
         }
     }
 
     /// Records a problem at element `id` of `scope`'s document.
     pub fn problem(&mut self, scope: &Scope<'a>, id: ElementId, message: String) {
         let problem = Problem {
-            place: scope.doc.place(id),
+            place: scope.place(id),
             path: element_path(scope, id),
             message,
         };
@@ -342,9 +347,11 @@ impl<'a> Translator<'a> {
                 interface,
                 path,
                 depth: scope.depth + 1,
+                origin: scope.origin.clone(),
             },
             None => {
-                let s = self.scope(doc, graph, interface, path, scope.depth + 1);
+                let mut s = self.scope(doc, graph, interface, path, scope.depth + 1);
+                s.origin = scope.origin.clone();
                 self.graph_scopes.insert((scope.key, graph), s.key);
                 s
             }
@@ -647,13 +654,14 @@ impl<'a> Translator<'a> {
             .find(|l| l.defs().as_ptr_range().contains(&(def as *const NodeDef)))
             .map(|l| &l.documents[d])
             .expect("a definition's graph is in its library");
-        let inner = self.scope(
+        let mut inner = self.scope(
             lib_doc,
             graph,
             Interface::Bound(Rc::new(values)),
             format!("{}/{}", element_path(scope, node), def.name),
             scope.depth + 1,
         );
+        inner.origin = Some(scope.place(node));
         let mut out = Vec::new();
         for o in &def.outputs {
             let Some(oe) = lib_doc.child_of(graph, "output", &o.name) else {
