@@ -54,16 +54,41 @@ pub struct CompileArgs {
 
 /// Parses an `--error-budget` (of `compile`, `render` and `bench`'s `budget:` strategy): a
 /// number from 0 to 1, as [`Options::validate`] takes it.
-pub(crate) fn parse_error_budget(s: &str) -> Result<f32, String> {
+pub fn parse_error_budget(s: &str) -> Result<f32, String> {
     let budget: f32 = s.trim().parse().map_err(|_| {
         format!("`{s}` is not a number (the error budget is a relative error from 0 to 1)")
     })?;
+    check_error_budget(budget)
+}
+
+/// Checks an error budget: a number from 0 to 1, as [`Options::validate`] takes it.
+pub fn check_error_budget(budget: f32) -> Result<f32, String> {
     let options = Options {
         error_budget: budget,
         ..Options::default()
     };
     options.validate().map_err(|e| e.to_string())?;
     Ok(budget)
+}
+
+/// The optimizer options of a compile at `level` (0 to 3), with `passes` instead of the
+/// level's pipeline if given, without the passes of `disable`, within `error_budget` at -O3;
+/// checked (an unknown pass, a budget out of range is an error).
+pub fn optimizer_options(
+    level: Level,
+    passes: Option<Vec<String>>,
+    disable: Vec<String>,
+    error_budget: f32,
+) -> Result<Options, String> {
+    let options = Options {
+        level,
+        passes,
+        disable,
+        error_budget,
+        ..Options::default()
+    };
+    options.validate().map_err(|e| e.to_string())?;
+    Ok(options)
 }
 
 /// Runs `poxel compile`: exit status 0 on success; 2 for bad input (the source has errors, the
@@ -81,17 +106,18 @@ pub fn run(args: CompileArgs) -> ExitCode {
 
 /// [`run`] writing to `out` and `err`; returns the exit code.
 fn compile(args: &CompileArgs, color: bool, out: &mut Console, err: &mut dyn Write) -> u8 {
-    let options = Options {
-        level: [Level::O0, Level::O1, Level::O2, Level::O3][args.opt_level as usize],
-        passes: args.passes.clone(),
-        disable: args.no_pass.clone(),
-        error_budget: args.error_budget,
-        ..Options::default()
+    let options = match optimizer_options(
+        [Level::O0, Level::O1, Level::O2, Level::O3][args.opt_level as usize],
+        args.passes.clone(),
+        args.no_pass.clone(),
+        args.error_budget,
+    ) {
+        Ok(options) => options,
+        Err(e) => {
+            let _ = writeln!(err, "error: {e}");
+            return BAD_INPUT;
+        }
     };
-    if let Err(e) = options.validate() {
-        let _ = writeln!(err, "error: {e}");
-        return BAD_INPUT;
-    }
     let mut session = Session::new();
     if let Err(d) = session.add_file(&args.file) {
         let _ = write!(err, "{}", d.render(color));
@@ -105,12 +131,7 @@ fn compile(args: &CompileArgs, color: bool, out: &mut Console, err: &mut dyn Wri
         print_ast(&session, args.material.as_deref(), out);
         return 0;
     }
-    let (materials, shaders) = definitions(&session);
-    let targets: Vec<String> = match &args.material {
-        Some(m) => vec![m.clone()],
-        None if !materials.is_empty() => materials,
-        None => shaders,
-    };
+    let targets = targets(&session, args.material.as_deref());
     if targets.is_empty() {
         let _ = writeln!(
             err,
@@ -165,7 +186,7 @@ fn print_ast(session: &Session, only: Option<&str>, out: &mut Console) {
 }
 
 /// The `--emit stats` record of material `name` compiled at `level`.
-fn stats(name: &str, level: u8, compiled: &CompiledMaterial) -> serde_json::Value {
+pub fn stats(name: &str, level: u8, compiled: &CompiledMaterial) -> serde_json::Value {
     let p = compiled.program.program();
     let names = |pred: fn(&poxel_vm::FieldSlot) -> bool| -> Vec<&str> {
         p.fields
@@ -212,8 +233,23 @@ fn stats(name: &str, level: u8, compiled: &CompiledMaterial) -> serde_json::Valu
     })
 }
 
-/// The materials of the user files and, for files without materials, the shaders that can
-/// be compiled on their own (every parameter defaulted).
+/// What a compile without `--material` compiles: the materials of the user files or, if they
+/// define none, the shaders that can be compiled on their own (every parameter defaulted);
+/// `material` alone if given.
+pub fn targets(session: &Session, material: Option<&str>) -> Vec<String> {
+    if let Some(m) = material {
+        return vec![m.to_string()];
+    }
+    let (materials, shaders) = definitions(session);
+    if materials.is_empty() {
+        shaders
+    } else {
+        materials
+    }
+}
+
+/// The materials of the user files and the shaders that can be compiled on their own (every
+/// parameter defaulted).
 fn definitions(session: &Session) -> (Vec<String>, Vec<String>) {
     use poxel_compiler::ast::Item;
     let mut materials = Vec::new();

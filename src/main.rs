@@ -1,15 +1,7 @@
 //! `poxel`: the command-line front end (compile shader files, render scenes, merge tiles).
 
-mod bench;
-mod compile_cmd;
-mod console;
-mod program_cmd;
-mod render_cmd;
-mod run_info;
-mod signals;
-mod stress;
-
 use clap::{Parser, Subcommand};
+use poxel::{bench, compile_cmd, program_cmd, render_cmd, run_info, signals, stress};
 use std::process::ExitCode;
 
 /// Poxel: typeless poxel shaders compiled to a packet VM, and a ray tracer that runs them.

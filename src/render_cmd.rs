@@ -5,7 +5,7 @@ use poxel_optimizer::Level;
 use poxel_renderer::budget::Limits;
 use poxel_renderer::film::{self, OutputTarget};
 use poxel_renderer::lights::LightSampling;
-use poxel_renderer::prepare::{CompileOptions, Compiled, Specialize};
+use poxel_renderer::prepare::{CompileOptions, Compiled, Prepared, Specialize};
 use poxel_renderer::reshade::{self, Frame, FrameKind, FrameSink, Method};
 use poxel_renderer::{scene, RenderOptions, SceneError};
 use std::path::{Path, PathBuf};
@@ -81,6 +81,11 @@ pub struct RenderArgs {
     /// status 2) rather than silently unused. `--stats` reports the budget used.
     #[arg(long, value_name = "RELATIVE", value_parser = crate::compile_cmd::parse_error_budget)]
     pub error_budget: Option<f32>,
+    /// The seed of the sampler, every random number of the render (overrides the scene's
+    /// `[render] seed`): another seed gives another independent image of the same
+    /// expectation.
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
 }
 
 fn parse_specialize(s: &str) -> Result<Specialize, String> {
@@ -192,13 +197,7 @@ fn render_varying(
     targets: &[OutputTarget],
     console: &mut Console,
 ) -> Result<(), SceneError> {
-    let options = RenderOptions {
-        size: args.size,
-        spp: args.spp,
-        threads: args.threads,
-        tile: args.tile,
-        progress: None,
-    };
+    let options = render_options(args);
     let mut frames = FrameWriter {
         targets,
         vary,
@@ -347,7 +346,7 @@ pub struct MergeArgs {
 }
 
 /// A `--threads` value: 1 to 4 per core (the renderer's bound), for `render` and `bench`.
-pub(crate) fn parse_threads(s: &str) -> Result<usize, String> {
+pub fn parse_threads(s: &str) -> Result<usize, String> {
     let n: usize = s
         .trim()
         .parse()
@@ -355,7 +354,8 @@ pub(crate) fn parse_threads(s: &str) -> Result<usize, String> {
     poxel_renderer::budget::check_threads(n)
 }
 
-pub(crate) fn parse_memory(s: &str) -> Result<u64, String> {
+/// A `--memory-limit` value: a size such as `8G` or `512M` (binary units).
+pub fn parse_memory(s: &str) -> Result<u64, String> {
     poxel_renderer::budget::parse_size(s)
 }
 
@@ -363,7 +363,8 @@ fn parse_level(s: &str) -> Result<Level, String> {
     Level::from_str(s).map_err(|e| e.to_string())
 }
 
-pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
+/// A `--size` value: `WIDTHxHEIGHT`, both positive.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("`{s}`: expected WIDTHxHEIGHT, e.g. 640x480"))?;
@@ -438,15 +439,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         .output
         .clone()
         .unwrap_or_else(|| default_output(&args.scene));
-    if let Some(0) = args.spp {
-        return Err(SceneError::invalid(
-            &args.scene,
-            "--spp",
-            "must be at least 1",
-        ));
-    }
-    let compile_options =
-        compile_options(args).map_err(|(flag, m)| SceneError::invalid(&args.scene, flag, m))?;
+    let compile_options = check(args)?;
     // The output paths are checked before any work (extension, directory, the kind of file
     // there, not the scene file), against the scene's other files once it is loaded, and
     // against the shader files and textures once the materials are compiled.
@@ -458,6 +451,56 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     };
     refuse_inputs(&targets, std::slice::from_ref(&args.scene))?;
     let start = Instant::now();
+    let scene = load_scene(args, None)?;
+    print_warnings(&scene.warnings);
+    refuse_inputs(&targets, &scene.inputs)?;
+    if let Some(vary) = &args.vary {
+        // The compiler's warnings come with the others preparing adds (`FrameSink::warnings`).
+        return render_varying(args, vary, scene, &compile_options, &targets, console);
+    }
+    let ready = prepare(scene, compile_options, &targets, start, &mut print_warnings)?;
+    let options = RenderOptions {
+        progress: crate::console::terminal_progress(),
+        ..render_options(args)
+    };
+    let plan = ready.prepared.renderer.plan(&options)?;
+    // Rows go to the file as each band of tiles finishes.
+    let mut stats = None;
+    film::write_image(&targets[0], plan.layout(), |rows| {
+        stats = Some(ready.render_rows(&options, |row| rows.linear_row(row))?);
+        Ok(())
+    })?;
+    let stats = stats.expect("the render ran");
+    warn_nonfinite(&stats.nonfinite_materials);
+    if args.output.is_none() {
+        // The name was not given, so say it (`--vary` names each frame's file already).
+        eprint_line(format_args!("wrote {}", output.display()));
+    }
+    if args.stats {
+        let line = StatsLine::new(&stats, ready.error_budget, args.threads);
+        console.line(serde_json::to_string(&line).expect("statistics serialize"));
+    }
+    Ok(())
+}
+
+/// The checks of `args` made before any work: `--spp` and the compile options (the level's
+/// `--specialize` and `--error-budget`), which it returns.
+pub fn check(args: &RenderArgs) -> Result<CompileOptions, SceneError> {
+    if let Some(0) = args.spp {
+        return Err(SceneError::invalid(
+            &args.scene,
+            "--spp",
+            "must be at least 1",
+        ));
+    }
+    compile_options(args).map_err(|(flag, m)| SceneError::invalid(&args.scene, flag, m))
+}
+
+/// Loads the scene of `args` within its limits (`--memory-limit`, `--force`), with its
+/// overrides (`--sampler`, `--light-sampling`, `--seed`). `text`, if given, is the scene's
+/// text instead of the file's (the Python package's TOML string or dict): `args.scene` then
+/// only names it, and relative paths are relative to its directory.
+pub fn load_scene(args: &RenderArgs, text: Option<&str>) -> Result<scene::Scene, SceneError> {
     let mut limits = match args.memory_limit {
         Some(bytes) => Limits::with_memory(bytes),
         None => Limits::default(),
@@ -465,73 +508,112 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     if args.force {
         limits.max_frame_seconds = None;
     }
-    let mut scene = scene::load_with(&args.scene, limits)?;
+    let mut scene = match text {
+        Some(text) => scene::load_str_with(&args.scene, text, limits)?,
+        None => scene::load_with(&args.scene, limits)?,
+    };
     if let Some(sampler) = args.sampler {
         scene.settings.sampler = sampler;
     }
     if let Some(method) = args.light_sampling {
         scene.settings.light_sampling = method;
     }
-    print_warnings(&scene.warnings);
-    let loaded_warnings = scene.warnings.len();
-    refuse_inputs(&targets, &scene.inputs)?;
-    if let Some(vary) = &args.vary {
-        // The compiler's warnings come with the others preparing adds (`FrameSink::warnings`).
-        return render_varying(args, vary, scene, &compile_options, &targets, console);
+    if let Some(seed) = args.seed {
+        scene.settings.seed = seed;
     }
+    Ok(scene)
+}
+
+/// A render ready for its first pixel ([`prepare`]).
+pub struct Ready {
+    /// The compiled materials and the renderer.
+    pub prepared: Prepared,
+    /// Seconds from the start of loading to the renderer, less the BVH and radiosity
+    /// (reported apart).
+    pub load_seconds: f64,
+    /// The -O3 error budget (`None` at another level).
+    pub error_budget: Option<f32>,
+}
+
+/// Compiles the materials of `scene` (loaded since `start`) and prepares the renderer,
+/// checking the files each stage adds against `targets` and handing `warn` the warnings each
+/// stage adds (those of loading are the scene's already).
+pub fn prepare(
+    scene: scene::Scene,
+    compile_options: CompileOptions,
+    targets: &[OutputTarget],
+    start: Instant,
+    warn: &mut dyn FnMut(&[String]),
+) -> Result<Ready, SceneError> {
+    let loaded_warnings = scene.warnings.len();
     let error_budget = o3_budget(&compile_options);
     let compiled = Compiled::new(scene, compile_options)?;
     // The compiler's warnings (a shader file shadowing a std shader) now, the others
     // preparing adds (radiosity) once they are known.
-    print_warnings(&compiled.scene.warnings[loaded_warnings..]);
+    warn(&compiled.scene.warnings[loaded_warnings..]);
     let compiled_warnings = compiled.scene.warnings.len();
-    refuse_inputs(&targets, &compiled.scene.inputs)?;
+    refuse_inputs(targets, &compiled.scene.inputs)?;
     let prepared = compiled.assemble()?;
-    let renderer = &prepared.renderer;
-    print_warnings(&renderer.scene.warnings[compiled_warnings..]);
-    let prepare = renderer.prepare_seconds;
+    warn(&prepared.renderer.scene.warnings[compiled_warnings..]);
+    let prepare = prepared.renderer.prepare_seconds;
     let load = start.elapsed().as_secs_f64() - prepare.bvh - prepare.radiosity;
-    let options = RenderOptions {
+    Ok(Ready {
+        prepared,
+        load_seconds: load.max(0.0),
+        error_budget,
+    })
+}
+
+impl Ready {
+    /// Renders the frame of `options`, handing `sink` its rows from the top (linear RGB).
+    pub fn render_rows(
+        &self,
+        options: &RenderOptions,
+        sink: impl FnMut(&[[f32; 3]]) -> Result<(), SceneError> + Send,
+    ) -> Result<poxel_renderer::Stats, SceneError> {
+        let mut stats = self.prepared.render_rows(options, sink)?;
+        stats.seconds.load = self.load_seconds;
+        Ok(stats)
+    }
+}
+
+/// The render options of `args` (size, samples, threads, band), without a progress bar.
+pub fn render_options(args: &RenderArgs) -> RenderOptions {
+    RenderOptions {
         size: args.size,
         spp: args.spp,
         threads: args.threads,
         tile: args.tile,
-        progress: crate::console::terminal_progress(),
-    };
-    let plan = renderer.plan(&options)?;
-    // Rows go to the file as each band of tiles finishes.
-    let mut stats = None;
-    film::write_image(&targets[0], plan.layout(), |rows| {
-        stats = Some(prepared.render_rows(&options, |row| rows.linear_row(row))?);
-        Ok(())
-    })?;
-    let mut stats = stats.expect("the render ran");
-    stats.seconds.load = load.max(0.0);
-    warn_nonfinite(&stats.nonfinite_materials);
-    if args.output.is_none() {
-        // The name was not given, so say it (`--vary` names each frame's file already).
-        eprint_line(format_args!("wrote {}", output.display()));
+        progress: None,
     }
-    if args.stats {
-        let line = StatsLine {
-            stats: &stats,
-            error_budget,
-            run: RunInfo::new(args.threads),
-        };
-        console.line(serde_json::to_string(&line).expect("statistics serialize"));
-    }
-    Ok(())
 }
 
 /// The `--stats` line: the render's statistics and what it ran on (`run`). Serialized as
 /// it is (a `serde_json::Value` would widen the `f32`s to `f64` digits).
 #[derive(serde::Serialize)]
-struct StatsLine<'a> {
+pub struct StatsLine<'a> {
+    /// The render's statistics.
     #[serde(flatten)]
-    stats: &'a poxel_renderer::Stats,
+    pub stats: &'a poxel_renderer::Stats,
     /// The -O3 error budget (`None`, `null`: another level, nothing approximated).
-    error_budget: Option<f32>,
-    run: RunInfo,
+    pub error_budget: Option<f32>,
+    /// What the render ran on.
+    pub run: RunInfo,
+}
+
+impl StatsLine<'_> {
+    /// The line of `stats`, of a render within `error_budget` on `threads` (`--threads`).
+    pub fn new(
+        stats: &poxel_renderer::Stats,
+        error_budget: Option<f32>,
+        threads: Option<usize>,
+    ) -> StatsLine<'_> {
+        StatsLine {
+            stats,
+            error_budget,
+            run: RunInfo::new(threads),
+        }
+    }
 }
 
 /// The error budget `options` approximate within: at -O3 only.

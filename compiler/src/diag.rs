@@ -169,6 +169,17 @@ impl Diagnostic {
     }
 }
 
+/// A place in a source file, as diagnostics show it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// The file's name (a path, a name given to source text, or `<std>/x.pxl`).
+    pub file: String,
+    /// The 1-based line.
+    pub line: usize,
+    /// The 1-based column, in characters.
+    pub column: usize,
+}
+
 /// A batch of diagnostics with the sources they point into. `Display` renders them with
 /// ariadne (colour only when stderr is a terminal); [`Diagnostics::render`] chooses.
 #[derive(Clone, Debug, Default)]
@@ -208,6 +219,22 @@ impl Diagnostics {
     /// The source map the spans point into.
     pub fn sources(&self) -> &SourceMap {
         &self.sources
+    }
+    /// Where the first error is shown, as rendering shows it: the file's name, the 1-based
+    /// line and column (text decoded from a string of another file at that string). `None`
+    /// for an error without a source position (or no error).
+    pub fn location(&self) -> Option<Location> {
+        let d = self.items.iter().find(|d| d.severity == Severity::Error)?;
+        if self.sources.files.is_empty() || d.span.file == Span::NOWHERE.file {
+            return None;
+        }
+        let (file, range) = resolve(d.span, &self.sources);
+        let (line, column) = self.sources.line_col(file as u32, range.start as u32);
+        Some(Location {
+            file: self.sources.files[file].name.clone(),
+            line,
+            column,
+        })
     }
     /// Renders every item, with colour if `color`.
     pub fn render(&self, color: bool) -> String {
@@ -355,5 +382,26 @@ fn render_one(
     }
     if report.finish().write(&mut *cache, &mut *out).is_err() {
         out.extend_from_slice(format!("error: {}\n", d.message).as_bytes());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_location_is_the_first_errors_as_rendered() {
+        let mut session = crate::Session::new();
+        let d = session
+            .add_source(
+                "shaders/a.pxl",
+                "material ok = lambert();\nmaterial m =\n  lamber();",
+            )
+            .unwrap_err();
+        let at = d.location().expect("a source position");
+        assert_eq!(at.file, "shaders/a.pxl");
+        assert_eq!((at.line, at.column), (3, 3));
+        assert!(d.render(false).contains("(shaders/a.pxl:3:3)"));
+        assert_eq!(Diagnostics::message("no such material").location(), None);
     }
 }

@@ -38,7 +38,7 @@ mod symbols;
 pub mod types;
 
 pub use codegen::{codegen, codegen_plain};
-pub use diag::{Diagnostic, Diagnostics, Span};
+pub use diag::{Diagnostic, Diagnostics, Location, Span};
 pub use session::{ExprOrigin, LowerStats, Session};
 pub use types::Type;
 

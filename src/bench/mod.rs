@@ -63,9 +63,10 @@ pub struct BenchArgs {
     /// three quarters of the machine's memory). It counts the three images held at once.
     #[arg(long, value_name = "SIZE", value_parser = crate::render_cmd::parse_memory)]
     pub memory_limit: Option<u64>,
-    /// Output directory for runs.csv, runs.json and time_error.svg.
-    #[arg(long)]
-    pub out: PathBuf,
+    /// Output directory for runs.csv, runs.json and time_error.svg (required by the command;
+    /// `None`, from the library, writes nothing).
+    #[arg(long, required = true)]
+    pub out: Option<PathBuf>,
 }
 
 /// The most timed repetitions of a run: enough to take the fastest of a noisy machine's
@@ -102,7 +103,7 @@ pub struct Run {
 /// Runs `poxel bench`.
 pub fn run(args: BenchArgs) -> ExitCode {
     let mut console = Console::stdout();
-    let code = match bench_with_reference(&args) {
+    let code = match bench_with_reference(&args, None) {
         Ok((runs, reference)) => {
             console.text(table(&runs, &reference));
             ExitCode::SUCCESS
@@ -150,11 +151,16 @@ const REFERENCE_SEED: u64 = 0x7265_6665_7265_6e63;
 
 /// Runs the benchmark of `args` and returns its runs (also written to `args.out`).
 pub fn bench(args: &BenchArgs) -> Result<Vec<Run>, String> {
-    bench_with_reference(args).map(|(runs, _)| runs)
+    bench_with_reference(args, None).map(|(runs, _)| runs)
 }
 
-/// [`bench()`], also returning what the errors are against.
-pub fn bench_with_reference(args: &BenchArgs) -> Result<(Vec<Run>, Reference), String> {
+/// [`bench()`], also returning what the errors are against. `text`, if given, is the scene's
+/// text instead of the file's (the Python package's TOML string or dict; `args.scene` names
+/// it and anchors its relative paths).
+pub fn bench_with_reference(
+    args: &BenchArgs,
+    text: Option<&str>,
+) -> Result<(Vec<Run>, Reference), String> {
     let levels: Vec<Level> = args
         .levels
         .iter()
@@ -185,7 +191,7 @@ pub fn bench_with_reference(args: &BenchArgs) -> Result<(Vec<Run>, Reference), S
             args.repeat
         ));
     }
-    let outputs = BenchOutputs::prepare(&args.out)?;
+    let outputs = args.out.as_deref().map(BenchOutputs::prepare).transpose()?;
     // A reference file is read up to its header now (its size is checked once the frame's is
     // known, its pixels before any render).
     let reference_file = args
@@ -197,7 +203,11 @@ pub fn bench_with_reference(args: &BenchArgs) -> Result<(Vec<Run>, Reference), S
         Some(bytes) => Limits::with_memory(bytes),
         None => Limits::default(),
     };
-    let scene = scene::load_with(&args.scene, limits).map_err(|e| e.to_string())?;
+    let scene = match text {
+        Some(text) => scene::load_str_with(&args.scene, text, limits),
+        None => scene::load_with(&args.scene, limits),
+    }
+    .map_err(|e| e.to_string())?;
     let options = |spp| RenderOptions {
         size: args.size,
         spp: Some(spp),
@@ -318,8 +328,10 @@ pub fn bench_with_reference(args: &BenchArgs) -> Result<(Vec<Run>, Reference), S
     for i in pareto_front(&points) {
         runs[i].pareto = true;
     }
-    let run_info = RunInfo::new(args.threads);
-    write_outputs(&outputs, &args.scene, &described, &runs, &run_info)?;
+    if let Some(outputs) = &outputs {
+        let run_info = RunInfo::new(args.threads);
+        write_outputs(outputs, &args.scene, &described, &runs, &run_info)?;
+    }
     Ok((runs, described))
 }
 

@@ -82,7 +82,7 @@ fn report(args: &ReportArgs) -> Result<(), String> {
             threads: None,
             repeat: args.repeat,
             memory_limit: None,
-            out: out.clone(),
+            out: Some(out.clone()),
         };
         eprint_line(format_args!("== {}", scene.display()));
         let runs = bench(&bench_args)?;
