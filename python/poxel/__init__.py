@@ -71,7 +71,7 @@ def _scene(scene: Scene) -> Tuple[str, Optional[str]]:
     """The scene's name (its path, or how its text is shown in errors) and its text if it
     was not given as a file."""
     if isinstance(scene, Mapping):
-        return "<dict>", _poxel.scene_toml(scene)
+        return "<dict>", _poxel.scene_toml(dict(scene))
     if isinstance(scene, os.PathLike):
         return os.fspath(scene), None
     if isinstance(scene, str):
