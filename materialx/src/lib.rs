@@ -4,7 +4,7 @@
 //! definition in the document or in MaterialX's own standard library, bundled from upstream
 //! ([`library`]); nodes MaterialX defines by a node graph are expanded from that graph, the
 //! others are poxel's implementations of MaterialX's code ([`nodes`]); each material
-//! (`surfacematerial`) becomes one shader calling std `open_pbr_surface` ([`surface`]). The
+//! (`surfacematerial`) becomes one shader calling std `open_pbr_surface` (`surface.rs`). The
 //! result is a [`builder::Graph`](poxel_compiler::builder::Graph) the compiler checks like a
 //! file.
 //!

@@ -1,9 +1,9 @@
 //! Poxel's implementations of the MaterialX nodes MaterialX implements in shading-language
-//! code (its `genglsl`/`genosl` sources) rather than by a node graph: [`NATIVE`] has one row
+//! code (its `genglsl`/`genosl` sources) rather than by a node graph: `NATIVE` has one row
 //! per node category, each translating the node's inputs as its GLSL implementation computes
 //! them (the source line it follows is quoted). The categories MaterialX defines by a node
 //! graph (`place2d`, `tiledimage`, `ramp4`, …) are not here: their graphs are expanded
-//! ([`crate::translate`]).
+//! (`translate.rs`).
 
 use crate::document::ElementId;
 use crate::library::NodeDef;
