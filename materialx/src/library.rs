@@ -95,6 +95,22 @@ const STANDARD: &[(&str, &str)] = &[
         "libraries/bxdf/translation/standard_surface_to_open_pbr.mtlx",
         include_str!("../libraries/bxdf/translation/standard_surface_to_open_pbr.mtlx"),
     ),
+    (
+        "libraries/bxdf/gltf_pbr.mtlx",
+        include_str!("../libraries/bxdf/gltf_pbr.mtlx"),
+    ),
+    (
+        "libraries/bxdf/usd_preview_surface.mtlx",
+        include_str!("../libraries/bxdf/usd_preview_surface.mtlx"),
+    ),
+    (
+        "libraries/poxel/gltf_pbr_to_open_pbr.mtlx",
+        include_str!("../libraries/poxel/gltf_pbr_to_open_pbr.mtlx"),
+    ),
+    (
+        "libraries/poxel/usd_preview_surface_to_open_pbr.mtlx",
+        include_str!("../libraries/poxel/usd_preview_surface_to_open_pbr.mtlx"),
+    ),
 ];
 
 /// Node definitions by name and by category, over several documents.

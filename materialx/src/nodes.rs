@@ -236,8 +236,14 @@ fn rgbtohsv(cx: &mut NodeCx) -> Result<Vec<E>, String> {
         t.bind(c.swizzle("b")),
     );
     let sel = |c: E, a: E, b: E| call("select", [c, a, b]);
-    let mincomp = t.bind(call("min", [r.clone(), call("min", [g.clone(), b.clone()])]));
-    let maxcomp = t.bind(call("max", [r.clone(), call("max", [g.clone(), b.clone()])]));
+    let mincomp = t.bind(call(
+        "min",
+        [r.clone(), call("min", [g.clone(), b.clone()])],
+    ));
+    let maxcomp = t.bind(call(
+        "max",
+        [r.clone(), call("max", [g.clone(), b.clone()])],
+    ));
     let delta = t.bind(maxcomp.clone() - mincomp);
     let s = t.bind(sel(
         maxcomp.clone().gt(float(0.0)),

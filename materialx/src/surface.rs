@@ -87,8 +87,8 @@ pub(crate) fn material_shader<'a>(
     let values = inputs(tr, &scope, doc, node, def, &mut params);
     let args: Vec<(String, Val)> = match category.as_str() {
         "open_pbr_surface" => values.into_iter().collect(),
-        "standard_surface" => {
-            let outputs = tr.expand(&scope, node, translation(), values)?;
+        other if translation(other).is_some() => {
+            let outputs = tr.expand(&scope, node, translation(other).expect("checked"), values)?;
             outputs
                 .into_iter()
                 .filter_map(|(name, v)| name.strip_suffix("_out").map(|n| (n.to_string(), v)))
@@ -99,7 +99,7 @@ pub(crate) fn material_shader<'a>(
                 &scope,
                 node,
                 format!(
-                    "surface shader `{other}` ({}) is not supported (open_pbr_surface and standard_surface are)",
+                    "surface shader `{other}` ({}) is not supported (open_pbr_surface, standard_surface, gltf_pbr and UsdPreviewSurface are)",
                     def.name
                 ),
             );
@@ -136,11 +136,17 @@ pub(crate) fn material_shader<'a>(
     Some(b.run(call_args("open_pbr_surface", call_list)))
 }
 
-/// Upstream's translation of `standard_surface` to `open_pbr_surface`.
-fn translation() -> &'static NodeDef {
-    Library::standard()
-        .get("ND_standard_surface_to_open_pbr_surface")
-        .expect("the bundled library has the translation")
+/// The translation of surface shader `category` to `open_pbr_surface` inputs: upstream's
+/// for `standard_surface`, poxel's own (`libraries/poxel/`) for `gltf_pbr` and
+/// `UsdPreviewSurface`.
+fn translation(category: &str) -> Option<&'static NodeDef> {
+    let name = match category {
+        "standard_surface" => "ND_standard_surface_to_open_pbr_surface",
+        "gltf_pbr" => "ND_gltf_pbr_to_open_pbr_surface",
+        "UsdPreviewSurface" => "ND_UsdPreviewSurface_to_open_pbr_surface",
+        _ => return None,
+    };
+    Library::standard().get(name)
 }
 
 /// The warning for an input of the surface std `open_pbr_surface` does not have.
@@ -206,7 +212,7 @@ fn inputs<'a>(
         let read = if direct {
             known.iter().any(|(k, _)| *k == input.name)
         } else {
-            translation().input(&input.name).is_some()
+            translation(&doc.get(node).category).is_some_and(|t| t.input(&input.name).is_some())
         };
         if !read {
             if let Some(i) = given {

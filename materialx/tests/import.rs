@@ -281,3 +281,34 @@ fn coverage_of_the_standard_library() {
     assert!(categories >= 90, "{categories} categories");
     assert!(supported_defs >= 340, "{supported_defs} definitions");
 }
+
+/// Upstream's example documents (copied without their textures): each imports, and each of
+/// its materials compiles at -O0 and -O2 (the renderer's tests compare the pixels).
+#[test]
+fn upstream_examples_import_and_compile() {
+    let dir = data("upstream");
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "mtlx") {
+            continue;
+        }
+        let imported = import_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut session = poxel_compiler::Session::new();
+        session.add_graph("doc.mtlx", &imported.graph).unwrap();
+        for m in &imported.materials {
+            for level in [poxel_optimizer::Level::O0, poxel_optimizer::Level::O2] {
+                let options = poxel_optimizer::Options {
+                    level,
+                    ..Default::default()
+                };
+                let (f, lowered) = session.lower_with_stats(&m.material, &[]).unwrap();
+                let compiled = poxel_optimizer::compile_lowered(f, &lowered, &options);
+                poxel_vm::verify(compiled.program)
+                    .unwrap_or_else(|e| panic!("{}: {}: {e}", path.display(), m.name));
+            }
+        }
+        names.push(path.file_name().unwrap().to_string_lossy().into_owned());
+    }
+    assert_eq!(names.len(), 10, "{names:?}");
+}
