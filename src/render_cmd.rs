@@ -81,6 +81,27 @@ pub struct RenderArgs {
     /// status 2) rather than silently unused. `--stats` reports the budget used.
     #[arg(long, value_name = "RELATIVE", value_parser = crate::compile_cmd::parse_error_budget)]
     pub error_budget: Option<f32>,
+    /// Render progressively for about this many seconds (more than 0, at most 30 days): whole
+    /// passes of samples (1, 1, 2, 4, … per pixel, at most 64 a pass), the next one only if it
+    /// fits in the time left, up to --spp (or the scene's spp); the image has the samples
+    /// reached, reported on stderr and in --stats, and the bytes of `--spp` that many. Needs
+    /// the sobol or independent sampler, holds the frame in memory (24 bytes a pixel) and
+    /// does not take --tile or --vary. SIGINT/SIGTERM then write the passes finished (and
+    /// exit 130/143) unless --no-partial.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = parse_time_limit)]
+    pub time_limit: Option<std::time::Duration>,
+    /// With --time-limit: on SIGINT/SIGTERM write nothing (keep an older output as it is)
+    /// instead of the passes finished.
+    #[arg(long)]
+    pub no_partial: bool,
+}
+
+fn parse_time_limit(s: &str) -> Result<std::time::Duration, String> {
+    let seconds: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    poxel_renderer::frame::progressive::check_time_limit(seconds)
 }
 
 fn parse_specialize(s: &str) -> Result<Specialize, String> {
@@ -198,6 +219,7 @@ fn render_varying(
         threads: args.threads,
         tile: args.tile,
         progress: None,
+        stop: None,
     };
     let mut frames = FrameWriter {
         targets,
@@ -427,13 +449,25 @@ fn fail(e: &SceneError) -> ExitCode {
 pub fn run(args: RenderArgs) -> ExitCode {
     let mut console = Console::stdout();
     let code = match render(&args, &mut console) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(None) => ExitCode::SUCCESS,
+        Ok(Some(signal)) => ExitCode::from(128 + signal as u8),
+        Err(SceneError::Stopped { .. }) => {
+            // Only a signal sets the flag of a progressive render.
+            let signal = crate::signals::received().unwrap_or(signal_hook::consts::SIGINT);
+            eprint_line(format_args!(
+                "{}: no pass had finished; no image written",
+                crate::signals::name(signal)
+            ));
+            ExitCode::from(128 + signal as u8)
+        }
         Err(e) => fail(&e),
     };
     console.exit(code)
 }
 
-fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
+/// Renders as `args` say; `Some(signal)` when a signal stopped a progressive render (its
+/// finished passes written, unless none had finished).
+fn render(args: &RenderArgs, console: &mut Console) -> Result<Option<i32>, SceneError> {
     let output = args
         .output
         .clone()
@@ -447,6 +481,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     }
     let compile_options =
         compile_options(args).map_err(|(flag, m)| SceneError::invalid(&args.scene, flag, m))?;
+    check_progressive_flags(args).map_err(|(flag, m)| SceneError::invalid(&args.scene, flag, m))?;
     // The output paths are checked before any work (extension, directory, the kind of file
     // there, not the scene file), against the scene's other files once it is loaded, and
     // against the shader files and textures once the materials are compiled.
@@ -472,12 +507,17 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     if let Some(method) = args.light_sampling {
         scene.settings.light_sampling = method;
     }
+    if args.time_limit.is_some() {
+        poxel_renderer::frame::progressive::check_sampler(scene.settings.sampler)
+            .map_err(|m| SceneError::invalid(&args.scene, "--time-limit", m))?;
+    }
     print_warnings(&scene.warnings);
     let loaded_warnings = scene.warnings.len();
     refuse_inputs(&targets, &scene.inputs)?;
     if let Some(vary) = &args.vary {
         // The compiler's warnings come with the others preparing adds (`FrameSink::warnings`).
-        return render_varying(args, vary, scene, &compile_options, &targets, console);
+        render_varying(args, vary, scene, &compile_options, &targets, console)?;
+        return Ok(None);
     }
     let error_budget = o3_budget(&compile_options);
     let compiled = Compiled::new(scene, compile_options)?;
@@ -491,21 +531,27 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     print_warnings(&renderer.scene.warnings[compiled_warnings..]);
     let prepare = renderer.prepare_seconds;
     let load = start.elapsed().as_secs_f64() - prepare.bvh - prepare.radiosity;
-    let options = RenderOptions {
-        size: args.size,
-        spp: args.spp,
-        threads: args.threads,
-        tile: args.tile,
-        progress: crate::console::terminal_progress(),
+    let (mut stats, interrupted) = match args.time_limit {
+        Some(limit) => render_progressive(args, &prepared, limit, &targets[0])?,
+        None => {
+            let options = RenderOptions {
+                size: args.size,
+                spp: args.spp,
+                threads: args.threads,
+                tile: args.tile,
+                progress: crate::console::terminal_progress(),
+                stop: None,
+            };
+            let plan = renderer.plan(&options)?;
+            // Rows go to the file as each band of tiles finishes.
+            let mut stats = None;
+            film::write_image(&targets[0], plan.layout(), |rows| {
+                stats = Some(prepared.render_rows(&options, |row| rows.linear_row(row))?);
+                Ok(())
+            })?;
+            (stats.expect("the render ran"), None)
+        }
     };
-    let plan = renderer.plan(&options)?;
-    // Rows go to the file as each band of tiles finishes.
-    let mut stats = None;
-    film::write_image(&targets[0], plan.layout(), |rows| {
-        stats = Some(prepared.render_rows(&options, |row| rows.linear_row(row))?);
-        Ok(())
-    })?;
-    let mut stats = stats.expect("the render ran");
     stats.seconds.load = load.max(0.0);
     warn_nonfinite(&stats.nonfinite_materials);
     if args.output.is_none() {
@@ -520,7 +566,99 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         };
         console.line(serde_json::to_string(&line).expect("statistics serialize"));
     }
+    Ok(interrupted)
+}
+
+/// Refuses the progressive flags where they cannot apply (naming the flag): `--time-limit`
+/// with `--tile` (bands could reach different samples per pixel, which `merge` cannot tell)
+/// or `--vary`, and `--no-partial` without `--time-limit` (a render of all samples at once
+/// never writes a partial image).
+fn check_progressive_flags(args: &RenderArgs) -> Result<(), (&'static str, String)> {
+    if args.time_limit.is_some() {
+        if args.tile.is_some() {
+            return Err((
+                "--time-limit",
+                "does not take --tile: bands could reach different samples per pixel, and \
+                 merge cannot tell; give the bands --spp instead"
+                    .into(),
+            ));
+        }
+        if args.vary.is_some() {
+            return Err((
+                "--time-limit",
+                "does not take --vary: its frames are re-shaded from one recording of all \
+                 their samples"
+                    .into(),
+            ));
+        }
+    } else if args.no_partial {
+        return Err((
+            "--no-partial",
+            "applies to a progressive render (--time-limit) only: a render of all samples \
+             at once never writes a partial image"
+                .into(),
+        ));
+    }
     Ok(())
+}
+
+/// `poxel render --time-limit`: passes until the time is spent, the image of the samples
+/// reached written to `target`. Unless `--no-partial`, the first signal stops the render
+/// instead of the process: the passes finished are written and the signal is returned.
+fn render_progressive(
+    args: &RenderArgs,
+    prepared: &poxel_renderer::prepare::Prepared,
+    limit: std::time::Duration,
+    target: &OutputTarget,
+) -> Result<(poxel_renderer::Stats, Option<i32>), SceneError> {
+    use crate::signals;
+    use poxel_renderer::frame::{Ended, Passes, StopFlag};
+    let stop = StopFlag::new();
+    let options = RenderOptions {
+        size: args.size,
+        spp: args.spp,
+        threads: args.threads,
+        tile: None,
+        progress: None,
+        stop: Some(stop.clone()),
+    };
+    let passes = Passes {
+        time_limit: Some(limit),
+        max_passes: None,
+        on_pass: Some(Box::new(|p| {
+            eprint_line(format_args!(
+                "pass {}: {} samples per pixel, {:.2} s",
+                p.passes, p.samples, p.seconds
+            ))
+        })),
+    };
+    let deferred = (!args.no_partial).then(|| signals::stop_renders_on_signal(&stop));
+    // Stopped before the first pass finished: `SceneError::Stopped`, for `run`.
+    let progressed = prepared.render_progressive(&options, &passes)?;
+    // A signal while writing is taken as one during the render: the image is written first.
+    progressed.film.write_to(target)?;
+    drop(deferred);
+    let reached = &progressed.reached;
+    let seconds = progressed.stats.seconds.render;
+    let signal = signals::received();
+    let why = match reached.ended {
+        Ended::AllSamples => "all samples",
+        Ended::TimeLimit => "time limit",
+        Ended::PassLimit => "pass limit",
+        Ended::Stopped => "stopped",
+    };
+    let why = match (signal, reached.ended) {
+        (Some(s), Ended::Stopped) => format!("stopped by {}", signals::name(s)),
+        (Some(s), _) => format!("{why}; {} received", signals::name(s)),
+        (None, _) => why.to_string(),
+    };
+    eprint_line(format_args!(
+        "reached {} samples per pixel in {seconds:.1} s ({} passes; {why}) -> {}",
+        reached.samples,
+        reached.passes,
+        target.path.display()
+    ));
+    Ok((progressed.stats, signal))
 }
 
 /// The `--stats` line: the render's statistics and what it ran on (`run`). Serialized as

@@ -780,3 +780,173 @@ fn the_error_budget_reaches_the_o3_render_and_is_refused_elsewhere_or_out_of_ran
     }
     assert!(!d.join("bad.png").exists());
 }
+
+// ---- progressive rendering (--time-limit) ------------------------------------------------
+
+#[test]
+fn a_progressive_render_reports_its_samples_and_has_the_bytes_of_that_many() {
+    let dir = scratch();
+    let d = dir.path();
+    // A limit far above what 6 samples take: the render ends with all of them (1, 1, 2, 2).
+    let o = run(poxel(d).args([
+        "render",
+        "scene.toml",
+        "--spp",
+        "6",
+        "--time-limit",
+        "600",
+        "--stats",
+        "-o",
+        "progressive.exr",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("pass 1: 1 samples per pixel"), "{err}");
+    assert!(
+        err.contains("reached 6 samples per pixel in") && err.contains("4 passes; all samples"),
+        "{err}"
+    );
+    let stats: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(stats["progressive"]["samples"], 6, "{stats}");
+    assert_eq!(stats["progressive"]["passes"], 4, "{stats}");
+    assert_eq!(stats["progressive"]["ended"], "all_samples", "{stats}");
+    assert_eq!(stats["progressive"]["time_limit"], 600.0, "{stats}");
+    let o = run(poxel(d).args(["render", "scene.toml", "--spp", "6", "-o", "direct.exr"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(d.join("progressive.exr")).unwrap(),
+        std::fs::read(d.join("direct.exr")).unwrap()
+    );
+}
+
+#[test]
+fn progressive_flags_that_cannot_apply_exit_2() {
+    let dir = scratch();
+    let d = dir.path();
+    let cases: &[(&[&str], &str)] = &[
+        (&["--time-limit", "0"], "more than 0 seconds"),
+        (&["--time-limit", "-3"], "more than 0 seconds"),
+        (&["--time-limit", "nan"], "more than 0 seconds"),
+        (&["--time-limit", "1e12"], "at most 2592000 s"),
+        (&["--time-limit", "inf"], "at most 2592000 s"),
+        (&["--time-limit", "ten"], "not a number of seconds"),
+        (
+            &["--time-limit", "5", "--sampler", "stratified"],
+            "sobol (the default) or independent, not stratified",
+        ),
+        (
+            &["--time-limit", "5", "--tile", "0/2"],
+            "does not take --tile",
+        ),
+        (
+            &["--time-limit", "5", "--vary", "c.a=0.1,0.2"],
+            "does not take --vary",
+        ),
+        (&["--no-partial"], "applies to a progressive render"),
+    ];
+    for (args, message) in cases {
+        let o = run(poxel(d)
+            .args(["render", "scene.toml", "-o", "bad.png"])
+            .args(*args));
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+        assert!(!d.join("bad.png").exists(), "{args:?}");
+    }
+}
+
+/// Starts a progressive render of `out` that would take hours (`args` added), waits until
+/// its stderr reports the first finished pass, sends `signal`, and returns the exit status and
+/// everything it wrote on stderr.
+fn interrupt_after_the_first_pass(
+    d: &Path,
+    signal: &str,
+    out: &str,
+    args: &[&str],
+) -> (std::process::ExitStatus, String) {
+    use std::io::BufRead;
+    let mut child = poxel(d)
+        .args([
+            "render",
+            "scene.toml",
+            "--size",
+            "512x512",
+            "--spp",
+            "65536",
+            "--time-limit",
+            "36000",
+            "-o",
+            out,
+        ])
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
+    let mut err = String::new();
+    // Blocks on the pipe until a line comes: no sleeps, no timing.
+    for line in lines.by_ref() {
+        let line = line.unwrap();
+        err.push_str(&line);
+        err.push('\n');
+        if line.starts_with("pass 1:") {
+            break;
+        }
+    }
+    assert!(err.contains("pass 1:"), "no pass finished: {err}");
+    let kill = Command::new("kill")
+        .args(["-s", signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    for line in lines {
+        err.push_str(&line.unwrap());
+        err.push('\n');
+    }
+    (child.wait().unwrap(), err)
+}
+
+#[test]
+fn a_signal_writes_the_passes_finished_of_a_progressive_render() {
+    let dir = scratch();
+    let d = dir.path();
+    for (signal, status) in [("INT", 130), ("TERM", 143)] {
+        std::fs::write(d.join("partial.exr"), "old").unwrap();
+        let (exit, err) = interrupt_after_the_first_pass(d, signal, "partial.exr", &[]);
+        assert_eq!(exit.code(), Some(status), "SIG{signal}: {err}");
+        assert!(temporaries(d).is_empty(), "{:?}", temporaries(d));
+        // "reached N samples per pixel in … (K passes; stopped by SIGINT)"
+        let reached = err
+            .lines()
+            .find_map(|l| l.strip_prefix("reached "))
+            .unwrap_or_else(|| panic!("no samples reported: {err}"));
+        assert!(
+            reached.contains(&format!("stopped by SIG{signal}")),
+            "{err}"
+        );
+        let n: u32 = reached.split(' ').next().unwrap().parse().unwrap();
+        assert!(n >= 1, "{err}");
+        // The partial image is that of a render of the samples it reached.
+        let o = run(poxel(d)
+            .args(["render", "scene.toml", "--size", "512x512"])
+            .args(["--spp", &n.to_string(), "-o", "direct.exr"]));
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(
+            std::fs::read(d.join("partial.exr")).unwrap(),
+            std::fs::read(d.join("direct.exr")).unwrap(),
+            "SIG{signal}, {n} samples"
+        );
+    }
+}
+
+#[test]
+fn no_partial_writes_nothing_on_a_signal() {
+    let dir = scratch();
+    let d = dir.path();
+    std::fs::write(d.join("partial.exr"), "old").unwrap();
+    let (exit, err) = interrupt_after_the_first_pass(d, "INT", "partial.exr", &["--no-partial"]);
+    assert_eq!(exit.code(), Some(130), "{err}");
+    assert!(!err.contains("reached "), "{err}");
+    assert!(temporaries(d).is_empty(), "{:?}", temporaries(d));
+    assert_eq!(std::fs::read(d.join("partial.exr")).unwrap(), b"old");
+}

@@ -159,6 +159,14 @@ pub enum SceneError {
         /// Why.
         source: std::io::Error,
     },
+    /// The render was stopped by its [`StopFlag`](crate::frame::StopFlag) before it had a
+    /// complete image (neither bad input nor a failure: the command line exits with the
+    /// status of the signal that set the flag).
+    #[error("{}: the render was stopped before an image was complete", path.display())]
+    Stopped {
+        /// The scene file.
+        path: PathBuf,
+    },
     /// A file given to `poxel merge` is not a band that fits with the others.
     #[error("{}: cannot merge: {message}", path.display())]
     Band {

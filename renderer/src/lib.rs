@@ -12,7 +12,9 @@
 //!    radiosity solution ([`radiosity`]) if a program needs them, into a [`Renderer`];
 //! 3. [`Renderer::render_rows`] traces camera rays tile by tile ([`frame`]), shades hits in
 //!    packets sorted by material ([`shading`]) and hands the rows over band by band
-//!    ([`Renderer::render`] collects them into a [`film::Film`]);
+//!    ([`Renderer::render`] collects them into a [`film::Film`]); or
+//!    [`Renderer::render_progressive`] renders whole passes of samples until a time limit or a
+//!    [`StopFlag`] ends it ([`frame::progressive`]);
 //! 4. [`film`] streams them to PNG (clamped, sRGB) or OpenEXR (linear), atomically.
 //!
 //! Accepted input stays within bounds ([`budget`]): memory is estimated before each stage
@@ -45,7 +47,7 @@
 //! radiosity                                its own memory and time estimates
 //! material, renderer                       the compiled material; the prepared renderer
 //! shading (surface, host, capture, packet, cost)
-//! frame (tiles, pool, samples, cost, stats, render)
+//! frame (tiles, pool, samples, cost, stats, stop, render, progressive)
 //! prepare (compile, session, assemble, hot)
 //! reshade
 //! lib                                      the module list and re-exports only
@@ -72,6 +74,6 @@ pub mod texture;
 pub mod units;
 
 pub use error::SceneError;
-pub use frame::{RenderOptions, Stats};
+pub use frame::{RenderOptions, Stats, StopFlag};
 pub use renderer::Renderer;
 pub use scene::Scene;

@@ -10,13 +10,17 @@
 
 pub mod cost;
 pub mod pool;
+pub mod progressive;
 pub mod render;
 pub(crate) mod samples;
 pub mod stats;
+mod stop;
 pub mod tiles;
 
 pub use cost::FrameCost;
-pub use stats::{RadiosityStats, SpecializationStats, Stats};
+pub use progressive::{Ended, PassDone, Passes, Progressed};
+pub use stats::{ProgressiveStats, RadiosityStats, SpecializationStats, Stats};
+pub use stop::StopFlag;
 
 use crate::error::SceneError;
 use crate::film::{band, Band, ImageLayout, MAX_IMAGE_SIDE};
@@ -34,8 +38,11 @@ pub struct RenderOptions {
     pub threads: Option<usize>,
     /// Render only band `index` (0-based) of `count` horizontal bands.
     pub tile: Option<(u32, u32)>,
-    /// Called with (tiles done, tiles in total) as tiles finish.
+    /// Called with (tiles done, tiles in total) as tiles finish (in a progressive render:
+    /// of the pass being rendered).
     pub progress: Option<Box<dyn Fn(u64, u64) + Send + Sync>>,
+    /// Stops the render early when set ([`StopFlag`]: checked before each tile).
+    pub stop: Option<StopFlag>,
 }
 
 /// What a render covers: the frame, its samples per pixel and the rows rendered (all of them,

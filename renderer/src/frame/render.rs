@@ -5,7 +5,7 @@
 
 use super::cost::FrameCost;
 use super::pool::in_pool;
-use super::stats::{subtract, RadiosityStats, Seconds, Stats};
+use super::stats::{subtract, Stats};
 use super::tiles::{
     tile_rect, Next, StopOnPanic, Tile, TileQueue, AHEAD_ROWS, AHEAD_TILES_PER_THREAD, TILE,
 };
@@ -14,7 +14,7 @@ use crate::budget::check_threads;
 use crate::error::SceneError;
 use crate::film::Film;
 use crate::renderer::Renderer;
-use crate::shading::{per_material, Worker, WorkerStats};
+use crate::shading::{Worker, WorkerStats};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
@@ -64,6 +64,7 @@ impl Renderer {
         let total = tiles_per_row * tile_rows;
         let rect = |i: usize| tile_rect(width, (y0, y1), i);
         let done = AtomicU64::new(0);
+        let stopped = || opts.stop.as_ref().is_some_and(|s| s.is_stopped());
         let render = |i: usize, worker: &mut Worker| -> Tile {
             let before = worker.stats.clone();
             let pixels = self.render_tile(worker, &camera, spp, rect(i));
@@ -91,6 +92,10 @@ impl Renderer {
                     let _stop = StopOnPanic(&queue);
                     let mut worker = Worker::default();
                     while let Some(i) = queue.claim() {
+                        if stopped() {
+                            queue.stop();
+                            break;
+                        }
                         queue.finish(i, render(i, &mut worker));
                     }
                 });
@@ -103,8 +108,20 @@ impl Renderer {
                     let tiles = loop {
                         match queue.next_row(first, tiles_per_row) {
                             Next::Row(tiles) => break tiles,
+                            Next::Claimed(_) if stopped() => {
+                                queue.stop();
+                                return Err(SceneError::Stopped {
+                                    path: self.scene.path.clone(),
+                                });
+                            }
                             Next::Claimed(i) => queue.finish(i, render(i, &mut worker)),
-                            // A thread panicked; the scope passes the panic on.
+                            // The stop flag, or a thread panicked (the scope passes the
+                            // panic on).
+                            Next::Stopped if stopped() => {
+                                return Err(SceneError::Stopped {
+                                    path: self.scene.path.clone(),
+                                })
+                            }
                             Next::Stopped => return Ok(stats),
                         }
                     };
@@ -139,24 +156,6 @@ impl Renderer {
         let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
         let (cost, render_seconds, first_row, stats) =
             in_pool(opts.threads, work).map_err(bad)??;
-        Ok(Stats {
-            seconds: Seconds {
-                load: 0.0,
-                bvh: self.prepare_seconds.bvh,
-                radiosity: self.prepare_seconds.radiosity,
-                render: render_seconds,
-                render_bound: cost.seconds,
-                shade: stats.shade.as_secs_f64(),
-                first_row,
-            },
-            rays: stats.rays,
-            shading_samples: stats.samples.iter().sum(),
-            materials: per_material(&self.materials, &stats.samples),
-            nonfinite: stats.nonfinite.iter().sum(),
-            nonfinite_materials: per_material(&self.materials, &stats.nonfinite),
-            memory_bound: self.scene.limits.memory.peak(),
-            radiosity: self.radiosity.as_ref().map(RadiosityStats::of),
-            specialization: None,
-        })
+        Ok(self.stats_of(&cost, render_seconds, first_row, &stats))
     }
 }

@@ -7,6 +7,7 @@ use crate::renderer::Renderer;
 use crate::sampling::{RaySampler, SamplerKind};
 use crate::shading::{RayQuery, Worker};
 use glam::Vec3;
+use std::ops::Range;
 
 /// About how many camera rays are shaded together (per tile, per batch of samples).
 pub(crate) const RAYS_PER_BATCH: usize = 4096;
@@ -22,10 +23,26 @@ impl Renderer {
     ) -> Vec<Vec3> {
         let (x0, y0, x1, y1) = rect;
         let mut acc = vec![Vec3::ZERO; ((x1 - x0) * (y1 - y0)) as usize];
-        self.shade_tile(worker, camera, spp, rect, |_, radiance| {
-            accumulate(&mut acc, radiance)
-        });
+        self.add_samples(worker, camera, spp, rect, 0..spp, &mut acc);
         mean(acc, spp)
+    }
+
+    /// Adds samples `samples` (of `spp`) of each pixel of the tile `x0..x1 × y0..y1` to the
+    /// pixel's sum in `acc` (row by row), in increasing sample order: summing `0..a` into
+    /// zeros, then `a..b` into those sums, is the same additions in the same order as summing
+    /// `0..b` at once, bit for bit.
+    pub(super) fn add_samples(
+        &self,
+        worker: &mut Worker,
+        camera: &Camera,
+        spp: u32,
+        rect: (u32, u32, u32, u32),
+        samples: Range<u32>,
+        acc: &mut [Vec3],
+    ) {
+        self.shade_samples(worker, camera, spp, rect, samples, |_, radiance| {
+            accumulate(acc, radiance)
+        });
     }
 
     /// Shades the `spp` camera samples of each pixel of the tile `x0..x1 × y0..y1` in batches
@@ -37,7 +54,21 @@ impl Renderer {
         worker: &mut Worker,
         camera: &Camera,
         spp: u32,
+        rect: (u32, u32, u32, u32),
+        batch: impl FnMut(&mut Worker, &[Vec3]),
+    ) {
+        self.shade_samples(worker, camera, spp, rect, 0..spp, batch)
+    }
+
+    /// [`Renderer::shade_tile`] for the samples `samples` of `spp` only (batches from
+    /// `samples.start`).
+    fn shade_samples(
+        &self,
+        worker: &mut Worker,
+        camera: &Camera,
+        spp: u32,
         (x0, y0, x1, y1): (u32, u32, u32, u32),
+        samples: Range<u32>,
         mut batch: impl FnMut(&mut Worker, &[Vec3]),
     ) {
         let npix = ((x1 - x0) * (y1 - y0)) as usize;
@@ -45,9 +76,9 @@ impl Renderer {
         let mut queries = Vec::with_capacity(npix * per_batch as usize);
         let mut radiance = Vec::new();
         let (seed, sampler) = (self.scene.settings.seed, self.sampler);
-        let mut s0 = 0;
-        while s0 < spp {
-            let s1 = (s0 + per_batch).min(spp);
+        let mut s0 = samples.start;
+        while s0 < samples.end {
+            let s1 = (s0 + per_batch).min(samples.end);
             queries.clear();
             for s in s0..s1 {
                 for y in y0..y1 {

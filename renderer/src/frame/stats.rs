@@ -1,7 +1,10 @@
 //! What a render did ([`Stats`], for `--stats`): time per stage, rays, samples per material,
 //! non-finite results, the memory estimate, how radiosity and specialization went.
 
+use super::cost::FrameCost;
 use crate::radiosity::{Solution, Stop};
+use crate::renderer::Renderer;
+use crate::shading::per_material;
 use crate::shading::WorkerStats;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -22,7 +25,7 @@ pub struct Seconds {
     /// Inside the VM, summed over threads (includes the host services it calls).
     pub shade: f64,
     /// From the start of rendering to the first finished row (with `load`: the time to the
-    /// first pixel).
+    /// first pixel); in a progressive render, to the first finished pass.
     pub first_row: f64,
 }
 
@@ -49,6 +52,36 @@ pub struct Stats {
     /// What became of the materials' parameters (`--specialize`), when the render was made
     /// by `Prepared::render_rows` ([`crate::prepare`]).
     pub specialization: Option<SpecializationStats>,
+    /// How a progressive render went ([`super::progressive`]); `None` for a render of all its
+    /// samples at once.
+    pub progressive: Option<ProgressiveStats>,
+}
+
+/// Why a progressive render ended.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ended {
+    /// Every sample per pixel was rendered.
+    AllSamples,
+    /// The time limit was reached ([`Passes::time_limit`]).
+    TimeLimit,
+    /// The pass limit was reached ([`Passes::max_passes`]).
+    PassLimit,
+    /// The [`StopFlag`](super::StopFlag) was set; the pass in flight was dropped.
+    Stopped,
+}
+
+/// How a progressive render went, for `--stats`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ProgressiveStats {
+    /// Samples per pixel reached: the image has the bytes of a render of this many.
+    pub samples: u32,
+    /// Passes finished.
+    pub passes: u32,
+    /// Why it ended.
+    pub ended: Ended,
+    /// The time limit in seconds, if there was one.
+    pub time_limit: Option<f64>,
 }
 
 /// What `--specialize` did, for `--stats`.
@@ -90,6 +123,39 @@ impl RadiosityStats {
             residual: solution.residual,
             tolerance: solution.tolerance,
             stop: solution.stop,
+        }
+    }
+}
+
+impl Renderer {
+    /// The [`Stats`] of a render with estimated cost `cost`, `render` seconds of rendering,
+    /// `first_row` seconds to its first finished row (or pass) and the workers' counters.
+    pub(super) fn stats_of(
+        &self,
+        cost: &FrameCost,
+        render: f64,
+        first_row: f64,
+        stats: &WorkerStats,
+    ) -> Stats {
+        Stats {
+            seconds: Seconds {
+                load: 0.0,
+                bvh: self.prepare_seconds.bvh,
+                radiosity: self.prepare_seconds.radiosity,
+                render,
+                render_bound: cost.seconds,
+                shade: stats.shade.as_secs_f64(),
+                first_row,
+            },
+            rays: stats.rays,
+            shading_samples: stats.samples.iter().sum(),
+            materials: per_material(&self.materials, &stats.samples),
+            nonfinite: stats.nonfinite.iter().sum(),
+            nonfinite_materials: per_material(&self.materials, &stats.nonfinite),
+            memory_bound: self.scene.limits.memory.peak(),
+            radiosity: self.radiosity.as_ref().map(RadiosityStats::of),
+            specialization: None,
+            progressive: None,
         }
     }
 }

@@ -5,7 +5,7 @@
 use super::assemble::Prepared;
 use super::compile::Specialize;
 use crate::error::SceneError;
-use crate::frame::{RenderOptions, SpecializationStats, Stats};
+use crate::frame::{Passes, Progressed, RenderOptions, SpecializationStats, Stats};
 use crate::material::Material;
 use std::time::Instant;
 
@@ -24,22 +24,7 @@ impl Prepared {
         opts: &RenderOptions,
         sink: impl FnMut(&[[f32; 3]]) -> Result<(), SceneError> + Send,
     ) -> Result<Stats, SceneError> {
-        let mut programs: Vec<&poxel_vm::Program> = Vec::new();
-        for m in &self.renderer.materials {
-            let code = m.program.program();
-            if !programs
-                .iter()
-                .any(|p| p.code == code.code && p.consts == code.consts)
-            {
-                programs.push(code);
-            }
-        }
-        let mut report = SpecializationStats {
-            strategy: self.options.specialize.name().into(),
-            programs: programs.len(),
-            compile_seconds: self.compile_seconds,
-            ..Default::default()
-        };
+        let mut report = self.specialization_report();
         let mut stats = if self.options.specialize == Specialize::Hot {
             let plan = self.renderer.plan(opts)?;
             let rows = (plan.y1 - plan.y0) as u64;
@@ -76,6 +61,51 @@ impl Prepared {
         };
         stats.specialization = Some(report);
         Ok(stats)
+    }
+
+    /// Renders progressively as
+    /// [`Renderer::render_progressive`](crate::renderer::Renderer::render_progressive),
+    /// reporting what `--specialize` did. [`Specialize::Hot`] is refused: it picks the
+    /// materials to specialize from the first rows of tiles, which a progressive render
+    /// finishes only at its end.
+    pub fn render_progressive(
+        &self,
+        opts: &RenderOptions,
+        passes: &Passes,
+    ) -> Result<Progressed, SceneError> {
+        if self.options.specialize == Specialize::Hot {
+            return Err(SceneError::invalid(
+                &self.renderer.scene.path,
+                "render options",
+                "--specialize hot works with a render of all samples at once, not a \
+                 progressive one (a time limit): use none or all",
+            ));
+        }
+        let report = self.specialization_report();
+        let mut progressed = self.renderer.render_progressive(opts, passes)?;
+        progressed.stats.specialization = Some(report);
+        Ok(progressed)
+    }
+
+    /// What `--specialize` made of the materials before the render: the strategy, the distinct
+    /// programs and the seconds compiling them.
+    fn specialization_report(&self) -> SpecializationStats {
+        let mut programs: Vec<&poxel_vm::Program> = Vec::new();
+        for m in &self.renderer.materials {
+            let code = m.program.program();
+            if !programs
+                .iter()
+                .any(|p| p.code == code.code && p.consts == code.consts)
+            {
+                programs.push(code);
+            }
+        }
+        SpecializationStats {
+            strategy: self.options.specialize.name().into(),
+            programs: programs.len(),
+            compile_seconds: self.compile_seconds,
+            ..Default::default()
+        }
     }
 
     /// The specializing thread of [`Prepared::render_rows`]: (materials specialized, seconds
