@@ -63,9 +63,9 @@ pub struct Stats {
 pub enum Ended {
     /// Every sample per pixel was rendered.
     AllSamples,
-    /// The time limit was reached ([`Passes::time_limit`]).
+    /// The time limit was reached ([`Passes::time_limit`](super::Passes::time_limit)).
     TimeLimit,
-    /// The pass limit was reached ([`Passes::max_passes`]).
+    /// The pass limit was reached ([`Passes::max_passes`](super::Passes::max_passes)).
     PassLimit,
     /// The [`StopFlag`](super::StopFlag) was set; the pass in flight was dropped.
     Stopped,
