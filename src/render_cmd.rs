@@ -86,6 +86,27 @@ pub struct RenderArgs {
     /// expectation.
     #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
+    /// Render progressively for about this many seconds (more than 0, at most 30 days): whole
+    /// passes of samples (1, 1, 2, 4, … per pixel, at most 64 a pass), the next one only if it
+    /// fits in the time left, up to --spp (or the scene's spp); the image has the samples
+    /// reached, reported on stderr and in --stats, and the bytes of `--spp` that many. Needs
+    /// the sobol or independent sampler, holds the frame in memory (24 bytes a pixel) and
+    /// does not take --tile or --vary. SIGINT/SIGTERM then write the passes finished (and
+    /// exit 130/143) unless --no-partial.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = parse_time_limit)]
+    pub time_limit: Option<std::time::Duration>,
+    /// With --time-limit: on SIGINT/SIGTERM write nothing (keep an older output as it is)
+    /// instead of the passes finished.
+    #[arg(long)]
+    pub no_partial: bool,
+}
+
+fn parse_time_limit(s: &str) -> Result<std::time::Duration, String> {
+    let seconds: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    poxel_renderer::frame::progressive::check_time_limit(seconds)
 }
 
 fn parse_specialize(s: &str) -> Result<Specialize, String> {
@@ -428,13 +449,25 @@ fn fail(e: &SceneError) -> ExitCode {
 pub fn run(args: RenderArgs) -> ExitCode {
     let mut console = Console::stdout();
     let code = match render(&args, &mut console) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(None) => ExitCode::SUCCESS,
+        Ok(Some(signal)) => ExitCode::from(128 + signal as u8),
+        Err(SceneError::Stopped { .. }) => {
+            // Only a signal sets the flag of a progressive render.
+            let signal = crate::signals::received().unwrap_or(signal_hook::consts::SIGINT);
+            eprint_line(format_args!(
+                "{}: no pass had finished; no image written",
+                crate::signals::name(signal)
+            ));
+            ExitCode::from(128 + signal as u8)
+        }
         Err(e) => fail(&e),
     };
     console.exit(code)
 }
 
-fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
+/// Renders as `args` say; `Some(signal)` when a signal stopped a progressive render (its
+/// finished passes written, unless none had finished).
+fn render(args: &RenderArgs, console: &mut Console) -> Result<Option<i32>, SceneError> {
     let output = args
         .output
         .clone()
@@ -456,21 +489,32 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
     refuse_inputs(&targets, &scene.inputs)?;
     if let Some(vary) = &args.vary {
         // The compiler's warnings come with the others preparing adds (`FrameSink::warnings`).
-        return render_varying(args, vary, scene, &compile_options, &targets, console);
+        render_varying(args, vary, scene, &compile_options, &targets, console)?;
+        return Ok(None);
     }
     let ready = prepare(scene, compile_options, &targets, start, &mut print_warnings)?;
-    let options = RenderOptions {
-        progress: crate::console::terminal_progress(),
-        ..render_options(args)
+    let (stats, interrupted) = match args.time_limit {
+        Some(limit) => {
+            let (mut stats, signal) =
+                render_progressive(args, &ready.prepared, limit, &targets[0])?;
+            stats.seconds.load = ready.load_seconds;
+            (stats, signal)
+        }
+        None => {
+            let options = RenderOptions {
+                progress: crate::console::terminal_progress(),
+                ..render_options(args)
+            };
+            let plan = ready.prepared.renderer.plan(&options)?;
+            // Rows go to the file as each band of tiles finishes.
+            let mut stats = None;
+            film::write_image(&targets[0], plan.layout(), |rows| {
+                stats = Some(ready.render_rows(&options, |row| rows.linear_row(row))?);
+                Ok(())
+            })?;
+            (stats.expect("the render ran"), None)
+        }
     };
-    let plan = ready.prepared.renderer.plan(&options)?;
-    // Rows go to the file as each band of tiles finishes.
-    let mut stats = None;
-    film::write_image(&targets[0], plan.layout(), |rows| {
-        stats = Some(ready.render_rows(&options, |row| rows.linear_row(row))?);
-        Ok(())
-    })?;
-    let stats = stats.expect("the render ran");
     warn_nonfinite(&stats.nonfinite_materials);
     if args.output.is_none() {
         // The name was not given, so say it (`--vary` names each frame's file already).
@@ -480,11 +524,11 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<(), SceneError> {
         let line = StatsLine::new(&stats, ready.error_budget, args.threads);
         console.line(serde_json::to_string(&line).expect("statistics serialize"));
     }
-    Ok(())
+    Ok(interrupted)
 }
 
-/// The checks of `args` made before any work: `--spp` and the compile options (the level's
-/// `--specialize` and `--error-budget`), which it returns.
+/// The checks of `args` made before any work: `--spp`, the compile options (the level's
+/// `--specialize` and `--error-budget`), which it returns, and the progressive flags.
 pub fn check(args: &RenderArgs) -> Result<CompileOptions, SceneError> {
     if let Some(0) = args.spp {
         return Err(SceneError::invalid(
@@ -493,7 +537,10 @@ pub fn check(args: &RenderArgs) -> Result<CompileOptions, SceneError> {
             "must be at least 1",
         ));
     }
-    compile_options(args).map_err(|(flag, m)| SceneError::invalid(&args.scene, flag, m))
+    let options =
+        compile_options(args).map_err(|(flag, m)| SceneError::invalid(&args.scene, flag, m))?;
+    check_progressive_flags(args).map_err(|(flag, m)| SceneError::invalid(&args.scene, flag, m))?;
+    Ok(options)
 }
 
 /// Loads the scene of `args` within its limits (`--memory-limit`, `--force`), with its
@@ -521,7 +568,103 @@ pub fn load_scene(args: &RenderArgs, text: Option<&str>) -> Result<scene::Scene,
     if let Some(seed) = args.seed {
         scene.settings.seed = seed;
     }
+    if args.time_limit.is_some() {
+        poxel_renderer::frame::progressive::check_sampler(scene.settings.sampler)
+            .map_err(|m| SceneError::invalid(&args.scene, "--time-limit", m))?;
+    }
     Ok(scene)
+}
+
+/// Refuses the progressive flags where they cannot apply (naming the flag): `--time-limit`
+/// with `--tile` (bands could reach different samples per pixel, which `merge` cannot tell)
+/// or `--vary`, and `--no-partial` without `--time-limit` (a render of all samples at once
+/// never writes a partial image).
+fn check_progressive_flags(args: &RenderArgs) -> Result<(), (&'static str, String)> {
+    if args.time_limit.is_some() {
+        if args.tile.is_some() {
+            return Err((
+                "--time-limit",
+                "does not take --tile: bands could reach different samples per pixel, and \
+                 merge cannot tell; give the bands --spp instead"
+                    .into(),
+            ));
+        }
+        if args.vary.is_some() {
+            return Err((
+                "--time-limit",
+                "does not take --vary: its frames are re-shaded from one recording of all \
+                 their samples"
+                    .into(),
+            ));
+        }
+    } else if args.no_partial {
+        return Err((
+            "--no-partial",
+            "applies to a progressive render (--time-limit) only: a render of all samples \
+             at once never writes a partial image"
+                .into(),
+        ));
+    }
+    Ok(())
+}
+
+/// `poxel render --time-limit`: passes until the time is spent, the image of the samples
+/// reached written to `target`. Unless `--no-partial`, the first signal stops the render
+/// instead of the process: the passes finished are written and the signal is returned.
+fn render_progressive(
+    args: &RenderArgs,
+    prepared: &poxel_renderer::prepare::Prepared,
+    limit: std::time::Duration,
+    target: &OutputTarget,
+) -> Result<(poxel_renderer::Stats, Option<i32>), SceneError> {
+    use crate::signals;
+    use poxel_renderer::frame::{Ended, Passes, StopFlag};
+    let stop = StopFlag::new();
+    let options = RenderOptions {
+        size: args.size,
+        spp: args.spp,
+        threads: args.threads,
+        tile: None,
+        progress: None,
+        stop: Some(stop.clone()),
+    };
+    let passes = Passes {
+        time_limit: Some(limit),
+        max_passes: None,
+        on_pass: Some(Box::new(|p| {
+            eprint_line(format_args!(
+                "pass {}: {} samples per pixel, {:.2} s",
+                p.passes, p.samples, p.seconds
+            ))
+        })),
+    };
+    let deferred = (!args.no_partial).then(|| signals::stop_renders_on_signal(&stop));
+    // Stopped before the first pass finished: `SceneError::Stopped`, for `run`.
+    let progressed = prepared.render_progressive(&options, &passes)?;
+    // A signal while writing is taken as one during the render: the image is written first.
+    progressed.film.write_to(target)?;
+    drop(deferred);
+    let reached = &progressed.reached;
+    let seconds = progressed.stats.seconds.render;
+    let signal = signals::received();
+    let why = match reached.ended {
+        Ended::AllSamples => "all samples",
+        Ended::TimeLimit => "time limit",
+        Ended::PassLimit => "pass limit",
+        Ended::Stopped => "stopped",
+    };
+    let why = match (signal, reached.ended) {
+        (Some(s), Ended::Stopped) => format!("stopped by {}", signals::name(s)),
+        (Some(s), _) => format!("{why}; {} received", signals::name(s)),
+        (None, _) => why.to_string(),
+    };
+    eprint_line(format_args!(
+        "reached {} samples per pixel in {seconds:.1} s ({} passes; {why}) -> {}",
+        reached.samples,
+        reached.passes,
+        target.path.display()
+    ));
+    Ok((progressed.stats, signal))
 }
 
 /// A render ready for its first pixel ([`prepare`]).
@@ -585,6 +728,7 @@ pub fn render_options(args: &RenderArgs) -> RenderOptions {
         threads: args.threads,
         tile: args.tile,
         progress: None,
+        stop: None,
     }
 }
 

@@ -133,12 +133,14 @@ def render(
     scene's; ``level`` is the optimization level (``-O``), ``threads``, ``specialize``
     (``"none"``, ``"all"``, ``"hot"``), ``error_budget`` (level 3 only), ``memory_limit``
     (bytes or ``"8G"``) and ``force`` are ``poxel render``'s options of those names.
-    ``time_limit`` and ``aovs`` are not supported yet (a value other than the default is a
-    :class:`ValueError`). A relative path in a scene given as text or a dict is relative to
+    ``time_limit`` (seconds) renders whole passes until the time is spent, up to ``spp``, the
+    image with the bytes of a render of the samples reached (``stats["progressive"]``).
+    ``aovs`` is not supported yet (a value other than the default is a :class:`ValueError`).
+    A relative path in a scene given as text or a dict is relative to
     the current directory.
 
-    The GIL is released while the scene renders; a Ctrl-C meanwhile raises
-    :class:`KeyboardInterrupt` once the render has finished.
+    The GIL is released while the scene renders; a Ctrl-C meanwhile stops the render and
+    raises :class:`KeyboardInterrupt`.
     """
     name, text = _scene(scene)
     image, stats, warnings = _poxel.render(

@@ -14,7 +14,9 @@ use errors::{bench_error, scene_error, value_error};
 use numpy::{PyArray1, PyArrayMethods};
 use poxel::render_cmd::{self, RenderArgs, StatsLine};
 use poxel_optimizer::Level;
+use poxel_renderer::frame::{Passes, StopFlag};
 use poxel_renderer::prepare::Specialize;
+use poxel_renderer::RenderOptions;
 use poxel_renderer::SceneError;
 use pyo3::prelude::*;
 use std::path::PathBuf;
@@ -49,11 +51,8 @@ impl RenderRequest {
     /// The command line's options for this request: the one place the Python options become
     /// `poxel render`'s.
     fn render_args(&self) -> PyResult<RenderArgs> {
-        // Both come with `poxel render --time-limit` and `--aov`; until then they are refused
-        // rather than ignored.
-        if self.time_limit.is_some() {
-            return Err(value_error("time_limit: not supported yet"));
-        }
+        // AOVs come with `poxel render --aov`; until then they are refused rather than
+        // ignored.
         if !self.aovs.is_empty() {
             return Err(value_error("aovs: not supported yet"));
         }
@@ -92,6 +91,14 @@ impl RenderRequest {
         let memory_limit = (self.memory_limit.as_deref())
             .map(|s| parsed("memory_limit", render_cmd::parse_memory(s)))
             .transpose()?;
+        let time_limit = (self.time_limit)
+            .map(|t| {
+                parsed(
+                    "time_limit",
+                    poxel_renderer::frame::progressive::check_time_limit(t),
+                )
+            })
+            .transpose()?;
         let error_budget = (self.error_budget)
             .map(|b| parsed("error_budget", poxel::compile_cmd::check_error_budget(b)))
             .transpose()?;
@@ -112,6 +119,8 @@ impl RenderRequest {
             specialize,
             error_budget,
             seed: self.seed,
+            time_limit,
+            no_partial: false,
         })
     }
 }
@@ -132,13 +141,20 @@ struct Rendered {
 
 /// `poxel render` into memory: the command's steps (checks, scene, compile, renderer, render)
 /// with the rows kept instead of written to a file.
-fn render_image(args: &RenderArgs, text: Option<&str>) -> Result<Rendered, SceneError> {
+fn render_image(
+    args: &RenderArgs,
+    text: Option<&str>,
+    stop: &StopFlag,
+) -> Result<Rendered, SceneError> {
     let compile_options = render_cmd::check(args)?;
     let start = Instant::now();
     let scene = render_cmd::load_scene(args, text)?;
     // The warnings are the scene's, read once it is ready.
     let mut ready = render_cmd::prepare(scene, compile_options, &[], start, &mut |_| {})?;
-    let options = render_cmd::render_options(args);
+    let options = RenderOptions {
+        stop: Some(stop.clone()),
+        ..render_cmd::render_options(args)
+    };
     let plan = ready.prepared.renderer.plan(&options)?;
     let (width, height) = (plan.width as usize, (plan.y1 - plan.y0) as usize);
     let pixels = width * height;
@@ -154,10 +170,26 @@ fn render_image(args: &RenderArgs, text: Option<&str>) -> Result<Rendered, Scene
             bytes,
             what,
         })?;
-    let stats = ready.render_rows(&options, |row| {
-        image.extend(row.iter().flatten());
-        Ok(())
-    })?;
+    let stats = match args.time_limit {
+        // Whole passes until the time is spent, the image of the samples reached (its bytes
+        // those of `spp` that many).
+        Some(limit) => {
+            let passes = Passes {
+                time_limit: Some(limit),
+                max_passes: None,
+                on_pass: None,
+            };
+            let progressed = ready.prepared.render_progressive(&options, &passes)?;
+            image.extend(progressed.film.pixels.iter().flatten());
+            let mut stats = progressed.stats;
+            stats.seconds.load = ready.load_seconds;
+            stats
+        }
+        None => ready.render_rows(&options, |row| {
+            image.extend(row.iter().flatten());
+            Ok(())
+        })?,
+    };
     let line = StatsLine::new(&stats, ready.error_budget, args.threads);
     Ok(Rendered {
         image,
@@ -176,8 +208,33 @@ fn render<'py>(
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Vec<String>)> {
     let args = request.render_args()?;
     py.check_signals()?;
-    let result = py.detach(|| render_image(&args, request.text.as_deref()));
-    // A Ctrl-C during the render is raised now (the render itself runs to its end).
+    // The render runs on a thread of its own without the GIL; this thread, Python's main
+    // one (the only one signals reach), looks for a Ctrl-C every 50 ms and stops the render
+    // on one (the render returns at its next tile), then raises it.
+    let stop = StopFlag::new();
+    let text = request.text.as_deref();
+    let (result, interrupted) = py.detach(|| {
+        std::thread::scope(|scope| {
+            let worker = scope.spawn(|| render_image(&args, text, &stop));
+            let mut interrupted = None;
+            while !worker.is_finished() {
+                std::thread::sleep(std::time::Duration::from_millis(50));
+                if interrupted.is_none() {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        stop.stop();
+                        interrupted = Some(e);
+                    }
+                }
+            }
+            let result = worker
+                .join()
+                .unwrap_or_else(|p| std::panic::resume_unwind(p));
+            (result, interrupted)
+        })
+    });
+    if let Some(e) = interrupted {
+        return Err(e);
+    }
     py.check_signals()?;
     let rendered = result.map_err(|e| scene_error(py, &e))?;
     let image = PyArray1::from_vec(py, rendered.image)

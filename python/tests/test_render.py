@@ -112,7 +112,8 @@ def test_bad_scenes_raise_scene_error():
 @pytest.mark.parametrize(
     "options, message",
     [
-        ({"time_limit": 2.0}, "time_limit: not supported yet"),
+        ({"time_limit": 0.0}, "time_limit"),
+        ({"time_limit": float("nan")}, "time_limit"),
         ({"aovs": ["normal"]}, "aovs: not supported yet"),
         ({"level": 7}, "level"),
         ({"threads": 0}, "threads"),
@@ -193,14 +194,20 @@ def test_the_gil_is_released_while_rendering():
     assert len(during) > 10
 
 
-def test_ctrl_c_during_a_render_raises_keyboard_interrupt():
+def test_ctrl_c_during_a_render_stops_it_and_raises_keyboard_interrupt():
+    # The whole render takes seconds; a Ctrl-C after 0.1 s stops it at its next tile.
+    full_start = time.perf_counter()
+    poxel.render(CORNELL, size=(96, 96), spp=16, threads=1)
+    full = time.perf_counter() - full_start
     timer = threading.Timer(0.1, lambda: os.kill(os.getpid(), signal.SIGINT))
     start = time.perf_counter()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
         poxel.render(CORNELL, size=(96, 96), spp=16, threads=1)
     timer.join()
-    assert time.perf_counter() - start > 0.1
+    stopped = time.perf_counter() - start
+    assert stopped > 0.1
+    assert stopped < 0.5 * full, f"stopped after {stopped:.2f} s of a {full:.2f} s render"
     # The next render is not disturbed.
     assert poxel.render(INVISIBLE, size=(8, 8), spp=1).image.shape == (8, 8, 3)
 
@@ -214,3 +221,14 @@ def test_warnings_are_issued_and_returned(tmp_path):
         result = poxel.render(scene, size=(8, 8), spp=1)
     assert any("shadows" in w for w in result.warnings)
     assert result.aovs == {}
+
+
+def test_a_time_limit_renders_whole_passes_with_the_bytes_of_their_samples():
+    result = poxel.render(CORNELL, size=(32, 32), spp=4, time_limit=60.0, sampler="sobol")
+    reached = result.stats["progressive"]
+    # A minute is plenty for 4 samples of 32x32: every pass, then the same bytes as spp=4.
+    assert reached["samples"] == 4 and reached["ended"] == "all_samples", reached
+    full = poxel.render(CORNELL, size=(32, 32), spp=4, sampler="sobol")
+    assert result.image.tobytes() == full.image.tobytes()
+    with pytest.raises(poxel.SceneError, match="time-limit"):
+        poxel.render(CORNELL, size=(8, 8), spp=1, time_limit=1.0, sampler="stratified")
