@@ -197,13 +197,13 @@ def test_the_gil_is_released_while_rendering():
 def test_ctrl_c_during_a_render_stops_it_and_raises_keyboard_interrupt():
     # The whole render takes seconds; a Ctrl-C after 0.1 s stops it at its next tile.
     full_start = time.perf_counter()
-    poxel.render(CORNELL, size=(96, 96), spp=16, threads=1)
+    poxel.render(CORNELL, size=(192, 192), spp=64, threads=1)
     full = time.perf_counter() - full_start
     timer = threading.Timer(0.1, lambda: os.kill(os.getpid(), signal.SIGINT))
     start = time.perf_counter()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
-        poxel.render(CORNELL, size=(96, 96), spp=16, threads=1)
+        poxel.render(CORNELL, size=(192, 192), spp=64, threads=1)
     timer.join()
     stopped = time.perf_counter() - start
     assert stopped > 0.1
@@ -230,5 +230,5 @@ def test_a_time_limit_renders_whole_passes_with_the_bytes_of_their_samples():
     assert reached["samples"] == 4 and reached["ended"] == "all_samples", reached
     full = poxel.render(CORNELL, size=(32, 32), spp=4, sampler="sobol")
     assert result.image.tobytes() == full.image.tobytes()
-    with pytest.raises(poxel.SceneError, match="time-limit"):
+    with pytest.raises(ValueError, match="not stratified"):
         poxel.render(CORNELL, size=(8, 8), spp=1, time_limit=1.0, sampler="stratified")
