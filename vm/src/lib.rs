@@ -7,6 +7,7 @@ pub mod asm;
 pub mod host;
 mod interp;
 pub mod math;
+pub mod mx_noise;
 pub mod noise;
 pub mod op;
 pub mod packet;

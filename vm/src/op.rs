@@ -440,6 +440,47 @@ macro_rules! for_each_op {
                     nan: "as `noise`; NaN octaves count as 0",
                     => handler(procedural::fbm);
 
+                // ---- MaterialX's noise (`mx_noise`, exactly as MaterialX 1.39 computes it) --
+                /// `d = mx_perlin_noise_float(p)`: MaterialX's signed Perlin noise of a 2-D or
+                /// 3-D position (`s.n()`), in about `[-1, 1]`.
+                MxNoise = "mxnoise" { s: Shape, d: F1D, p: FS }
+                    nan: "a NaN coordinate gives NaN, an infinite one NaN or ±Inf",
+                    => handler(procedural::mx_noise);
+                /// `d = mx_perlin_noise_vec3(p)`: three channels of MaterialX's Perlin noise of a
+                /// 2-D or 3-D position.
+                MxNoise3 = "mxnoise3" { s: Shape, d: V3D, p: FS }
+                    nan: "a NaN coordinate gives NaN, an infinite one NaN or ±Inf",
+                    => handler(procedural::mx_noise3);
+                /// `d = mx_cell_noise_float(p)`: MaterialX's cell noise of a 1-D to 3-D
+                /// position, in `[0, 1]`, constant on each unit cell.
+                MxCell = "mxcell" { s: Shape, d: F1D, p: FS }
+                    nan: "NaN counts as cell 0, ±Inf and |p| ≥ 2^31 as the extreme cells",
+                    => handler(procedural::mx_cell);
+                /// `d = mx_fractal_noise_float(p, octaves, lacunarity, diminish)`: the sum over
+                /// octaves `i = 0, 1, …` while `i < octaves` (at most 16) of `diminish^i ·
+                /// mx_perlin_noise_float(lacunarity^i · p)`, 2-D or 3-D.
+                MxFractal = "mxfractal" { s: Shape, d: F1D, p: FS, octaves: F1S, lacunarity: F1S, diminish: F1S }
+                    nan: "as `mxnoise` (an octave's position past ±2^31 gives NaN or ±Inf); NaN octaves sum none (+0)",
+                    => handler(procedural::mx_fractal);
+                /// `d = mx_fractal_noise_vec3(p, octaves, lacunarity, diminish)`: as
+                /// `mxfractal`, of `mx_perlin_noise_vec3`.
+                MxFractal3 = "mxfractal3" { s: Shape, d: V3D, p: FS, octaves: F1S, lacunarity: F1S, diminish: F1S }
+                    nan: "as `mxnoise` (an octave's position past ±2^31 gives NaN or ±Inf); NaN octaves sum none (+0)",
+                    => handler(procedural::mx_fractal3);
+                /// `d = mx_worley_noise_float(p, jitter, style, metric)`: MaterialX's Worley
+                /// noise of a 2-D or 3-D position: the distance to the nearest feature point
+                /// (`style` 0) or its cell's noise (`style` 1); `metric` 0 Euclidean, 1 its
+                /// square, 2 Manhattan, 3 Chebyshev.
+                MxWorley = "mxworley" { s: Shape, d: F1D, p: FS, jitter: F1S, style: F1S, metric: F1S }
+                    nan: "a NaN coordinate finds no point: the distance 1e6 (1000 for metric 0)",
+                    => handler(procedural::mx_worley);
+                /// `d = mx_worley_noise_vec3(p, jitter, style, metric)`: the three smallest
+                /// distances (`style` 0) or the nearest point's three-channel cell noise
+                /// (`style` 1); the first two are `mx_worley_noise_vec2`.
+                MxWorley3 = "mxworley3" { s: Shape, d: V3D, p: FS, jitter: F1S, style: F1S, metric: F1S }
+                    nan: "a NaN coordinate finds no point: distances 1e6 (1000 for metric 0)",
+                    => handler(procedural::mx_worley3);
+
                 // ---- comparisons and masks -----------------------------------------------
                 /// `d = a < b`.
                 Lt = "lt" { d: MD, a: F1S, b: F1S }
@@ -772,6 +813,22 @@ impl Op {
             Op::Sample { .. } => Services::SAMPLER,
             Op::LightPick { .. } => Services::LIGHT_SELECTION,
             _ => Services::NONE,
+        }
+    }
+
+    /// The component counts the op's shape may have: `1..=4` for component-wise ops, the
+    /// dimensions of a position for the noises (`noise`, `fbm` and `mxcell` 1 to 3, the other
+    /// MaterialX noises 2 or 3, as MaterialX defines them).
+    pub fn shape_counts(&self) -> std::ops::RangeInclusive<usize> {
+        match self {
+            Op::Noise { .. } | Op::Fbm { .. } | Op::MxCell { .. } => 1..=3,
+            Op::MxNoise { .. }
+            | Op::MxNoise3 { .. }
+            | Op::MxFractal { .. }
+            | Op::MxFractal3 { .. }
+            | Op::MxWorley { .. }
+            | Op::MxWorley3 { .. } => 2..=3,
+            _ => 1..=4,
         }
     }
 

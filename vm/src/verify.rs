@@ -22,13 +22,14 @@
 //! do not share registers with each other or with constants; a constant register is listed once
 //! and never written.
 //!
-//! *Shapes.* A component-wise op has `1..=4` components (`noise` and `fbm`: `1..=3`), and
+//! *Shapes.* A component-wise op has `1..=4` components (`noise`, `fbm` and `mxcell`: `1..=3`;
+//! the other MaterialX noises `2..=3`, [`Op::shape_counts`]), and
 //! broadcast bits only on float sources the op has.
 //!
 //! *Overlap.* Component-wise ops read and write one component at a time, so a destination
 //! range may coincide with a source range (same first register) or be disjoint from it, but
 //! not overlap it partially, and a broadcast source may lie inside the destination only for one
-//! component. `cross`, `refract`, `reflect`, `norm`, `dot`, `len`, `noise`, `fbm`, the
+//! component. `cross`, `refract`, `reflect`, `norm`, `dot`, `len`, the noises, the
 //! comparisons, mask ops and host services read all their sources before writing anything, so
 //! any overlap with them is fine; `faceforward` reads `i` and `nref` first but `n`
 //! component by component, so only `n` follows the component-wise rule. The four
@@ -130,12 +131,20 @@ pub enum Reason {
         /// The count.
         n: usize,
     },
-    /// `noise`/`fbm` with more components than they take.
+    /// A noise with more components than it takes ([`Op::shape_counts`]).
     ShapeTooWide {
         /// The count.
         n: usize,
         /// The most the op takes.
         max: usize,
+    },
+    /// A noise with fewer components than it takes (the MaterialX noises of 2-D and 3-D
+    /// positions, [`Op::shape_counts`]).
+    ShapeTooNarrow {
+        /// The count.
+        n: usize,
+        /// The fewest the op takes.
+        min: usize,
     },
     /// A broadcast bit for a float source the op does not have.
     StrayBroadcast {
@@ -338,6 +347,9 @@ impl fmt::Display for Reason {
             ShapeCount { n } => write!(f, "component count {n} (must be 1 to 4)"),
             ShapeTooWide { n, max } => {
                 write!(f, "component count {n} (this op takes 1 to {max})")
+            }
+            ShapeTooNarrow { n, min } => {
+                write!(f, "component count {n} (this op takes {min} to 3)")
             }
             StrayBroadcast { source } => write!(
                 f,
@@ -914,8 +926,18 @@ fn check_operands(p: &Program, owners: &[Owner], op: &Op) -> Result<(), Reason> 
         if !(1..=4).contains(&n) {
             return Err(Reason::ShapeCount { n });
         }
-        if matches!(op, Op::Noise { .. } | Op::Fbm { .. }) && n > 3 {
-            return Err(Reason::ShapeTooWide { n, max: 3 });
+        let counts = op.shape_counts();
+        if n > *counts.end() {
+            return Err(Reason::ShapeTooWide {
+                n,
+                max: *counts.end(),
+            });
+        }
+        if n < *counts.start() {
+            return Err(Reason::ShapeTooNarrow {
+                n,
+                min: *counts.start(),
+            });
         }
         let float_sources = operands.iter().filter(|o| o.kind == Kind::FS).count();
         if let Some(source) = (float_sources..5).find(|&s| shape.broadcast(s)) {

@@ -829,7 +829,8 @@ fn random_programs_cover_both_outcomes() {
     let mut outcomes = Outcomes::default();
     let mut reasons = std::collections::BTreeSet::new();
     let mut state = 0x1234_5678_9abc_def0u64;
-    for _ in 0..2000 {
+    // 2500 programs: enough for every outcome now that the table has the MaterialX noises.
+    for _ in 0..2500 {
         let tape: Vec<u32> = (0..600)
             .map(|_| {
                 state = state

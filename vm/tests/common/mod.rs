@@ -208,11 +208,11 @@ fn compute_op(t: &mut Tape, regs: &Regs, textures: usize) -> Op {
         m = "mov";
     }
     let kinds = Op::signature(m).expect("listed mnemonic");
-    let mut n = if matches!(m, "noise" | "fbm") {
-        1 + t.below(3)
-    } else {
-        1 + t.below(4)
-    };
+    // The component counts the op takes (`noise` 1 to 3, the MaterialX noises 2 or 3, …).
+    let counts = Op::from_operands(m, &vec![0; kinds.len()])
+        .expect("zero operands fit every op")
+        .shape_counts();
+    let mut n = counts.start() + t.below(counts.end() - counts.start() + 1);
     if t.chance(regs.slips) {
         n = t.pick(&[0, 4, 5, 7]);
     }
