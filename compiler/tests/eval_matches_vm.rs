@@ -29,9 +29,9 @@ const SPECIAL: [f32; 16] = [
 
 const LANES: usize = 64;
 
-/// The operand and result types of `op` at `width` (1 or 3): the VM kinds decide.
+/// The operand and result types of `op` at `width` (1, 2 or 3): the VM kinds decide.
 fn types(op: Opcode, width: usize, scalar_operand: Option<usize>) -> (Vec<Type>, Type) {
-    let vec = if width == 1 { Type::Float } else { Type::Vec3 };
+    let vec = [Type::Float, Type::Vec2, Type::Vec3][width - 1];
     let mut operands = Vec::new();
     let mut result = Type::Float;
     for &kind in op.vm_signature() {
@@ -159,12 +159,33 @@ fn every_folded_opcode_matches_the_interpreter_on_special_values() {
             );
             continue;
         }
-        assert!(check(op, 1, None) > 0);
+        // The component counts the VM op takes (the MaterialX noises: 2-D and 3-D positions).
+        let regs = [poxel_vm::Reg(0); 4];
+        let counts = op
+            .vm_op(
+                poxel_vm::Reg(0),
+                &regs[..op.arity()],
+                &[1; 4][..op.arity()],
+                1,
+            )
+            .shape_counts();
+        if counts.contains(&1) {
+            assert!(check(op, 1, None) > 0);
+        }
         let component_wise = op.vm_signature().contains(&Kind::Shape);
         if component_wise {
+            if *counts.start() == 2 {
+                assert!(check(op, 2, None) > 0);
+            }
             assert!(check(op, 3, None) > 0);
             let float_sources = op.vm_signature().iter().filter(|k| **k == Kind::FS).count();
-            for broadcast in 0..float_sources {
+            // A broadcast position is one component: only for the noises that take one.
+            let broadcasts = if counts.contains(&1) {
+                float_sources
+            } else {
+                0
+            };
+            for broadcast in 0..broadcasts {
                 assert!(check(op, 3, Some(broadcast)) > 0);
             }
         }

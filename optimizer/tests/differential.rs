@@ -177,13 +177,32 @@ impl Builder {
             }
             4 => {
                 let (a, b2) = (Self::pick(&self.vecs, i), Self::pick(&self.vecs, j));
-                match k % 7 {
+                match k % 9 {
                     0 => self.op(Type::Float, Opcode::Dot, &[a, b2]),
                     1 => self.op(Type::Float, Opcode::Length, &[a]),
                     2 => self.op(Type::Vec3, Opcode::Normalize, &[a]),
                     3 => self.op(Type::Vec3, Opcode::Cross, &[a, b2]),
                     4 => self.op(Type::Vec3, Opcode::Reflect, &[a, b2]),
                     5 => self.def(Type::Float, Inst::Swizzle(a, smallvec![j % 3])),
+                    // MaterialX's noises of a 3-D position (float operands: octaves and
+                    // lacunarity, jitter and style, …).
+                    7 => {
+                        let (x, y, z) = (fv(self, i / 2), fv(self, j), fv(self, k / 9));
+                        match (k / 9) % 4 {
+                            0 => self.op(Type::Float, Opcode::MxNoise, &[a]),
+                            1 => self.op(Type::Float, Opcode::MxCell, &[a]),
+                            2 => self.op(Type::Float, Opcode::MxFractal, &[a, x, y, z]),
+                            _ => self.op(Type::Float, Opcode::MxWorley, &[a, x, y, z]),
+                        }
+                    }
+                    8 => {
+                        let (x, y, z) = (fv(self, i / 2), fv(self, j), fv(self, k / 9));
+                        match (k / 9) % 3 {
+                            0 => self.op(Type::Vec3, Opcode::MxNoise3, &[a]),
+                            1 => self.op(Type::Vec3, Opcode::MxFractal3, &[a, x, y, z]),
+                            _ => self.op(Type::Vec3, Opcode::MxWorley3, &[a, x, y, z]),
+                        }
+                    }
                     _ => {
                         let (x, y) = (fv(self, i), fv(self, j));
                         self.def(Type::Vec3, Inst::Construct(smallvec![x, y, x]))

@@ -17,7 +17,7 @@ pub type Comps = SmallVec<[f32; 4]>;
 /// Registers per operand: the widest IR value (`vec4`).
 const SLOT: usize = 4;
 /// The most operands an opcode takes.
-const MAX_ARITY: usize = 3;
+const MAX_ARITY: usize = 4;
 
 /// Evaluates `op` over operand components `args`, giving the op's result components (`width`,
 /// the result type's width, for component-wise ops). `None` for host services, for
@@ -47,7 +47,7 @@ pub fn eval_op(op: Opcode, args: &[&[f32]], width: usize) -> Option<Comps> {
             regs[SLOT * (i + 1) + c] = if kind.is_mask() { mask(truth(x)) } else { x };
         }
     }
-    let slots = [Reg(SLOT as u16), Reg(2 * SLOT as u16), Reg(3 * SLOT as u16)];
+    let slots = [1, 2, 3, 4].map(|i| Reg((i * SLOT) as u16));
     let vm_op = op.vm_op(Reg(0), &slots[..arity], &widths[..arity], width);
     run_scalar(&vm_op, &mut regs).ok()?;
     let mut out = Comps::new();

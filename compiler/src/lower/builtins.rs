@@ -90,6 +90,14 @@ builtins! {
     // Noise.
     "noise" "(p)" => Special(noise);
     "fbm" "(p, octaves)" => Special(fbm);
+    // MaterialX's noises, exactly as MaterialX computes them (`mx_noise.glsl`).
+    "mx_noise" "(p)" => Special(mx_noise);
+    "mx_noise3" "(p)" => Special(mx_noise);
+    "mx_cellnoise" "(p)" => Special(mx_cellnoise);
+    "mx_fractal" "(p, octaves, lacunarity, diminish)" => Special(mx_fractal);
+    "mx_fractal3" "(p, octaves, lacunarity, diminish)" => Special(mx_fractal);
+    "mx_worley" "(p, jitter, style[, metric])" => Special(mx_worley);
+    "mx_worley3" "(p, jitter, style[, metric])" => Special(mx_worley);
     // Host services.
     "texture" "(file[, uv])" => Special(texture);
     "texture_alpha" "(file[, uv])" => Special(texture);
@@ -484,6 +492,87 @@ fn fbm(l: &mut Lowerer, call: &Call) -> Option<Value> {
         return None;
     }
     Some(l.op(Opcode::Fbm, Type::Float, &[call.arg(0), call.arg(1)]))
+}
+
+/// A position of MaterialX's 2-D and 3-D noises: a vec2 or vec3.
+fn planar_or_solid(t: Type) -> bool {
+    matches!(t, Type::Vec2 | Type::Vec3)
+}
+
+/// `mx_noise(p)` (`mx_perlin_noise_float`) and `mx_noise3(p)` (`mx_perlin_noise_vec3`).
+fn mx_noise(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 1) || !l.expect_arg(call, 0, planar_or_solid, "a vec2 or vec3 position") {
+        return None;
+    }
+    Some(if call.name == "mx_noise3" {
+        l.op(Opcode::MxNoise3, Type::Vec3, &[call.arg(0)])
+    } else {
+        l.op(Opcode::MxNoise, Type::Float, &[call.arg(0)])
+    })
+}
+
+/// `mx_cellnoise(p)` (`mx_cell_noise_float`) of a float, vec2 or vec3.
+fn mx_cellnoise(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 1) || !l.expect_arg(call, 0, position, "a float, vec2 or vec3 position") {
+        return None;
+    }
+    Some(l.op(Opcode::MxCell, Type::Float, &[call.arg(0)]))
+}
+
+/// `mx_fractal(p, octaves, lacunarity, diminish)` (`mx_fractal2d/3d_noise_float`) and
+/// `mx_fractal3` (`…_vec3`).
+fn mx_fractal(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !l.want(call, 4) || !l.expect_arg(call, 0, planar_or_solid, "a vec2 or vec3 position") {
+        return None;
+    }
+    for (i, what) in [
+        (1, "a number of octaves"),
+        (2, "a `float` lacunarity"),
+        (3, "a `float` diminish"),
+    ] {
+        if !l.expect_arg(call, i, |t| t.is_scalar(), what) {
+            return None;
+        }
+    }
+    let args = [call.arg(0), call.arg(1), call.arg(2), call.arg(3)];
+    Some(if call.name == "mx_fractal3" {
+        l.op(Opcode::MxFractal3, Type::Vec3, &args)
+    } else {
+        l.op(Opcode::MxFractal, Type::Float, &args)
+    })
+}
+
+/// `mx_worley(p, jitter, style[, metric])` (`mx_worley_noise_float`) and `mx_worley3`
+/// (`mx_worley_noise_vec3`; `mx_worley_noise_vec2` is its `.xy`). The metric defaults to 0
+/// (Euclidean), as MaterialX's nodes pass it.
+fn mx_worley(l: &mut Lowerer, call: &Call) -> Option<Value> {
+    if !(3..=4).contains(&call.n()) {
+        l.arity(call.name, call.span, call.n());
+        return None;
+    }
+    if !l.expect_arg(call, 0, planar_or_solid, "a vec2 or vec3 position") {
+        return None;
+    }
+    for (i, what) in [
+        (1, "a `float` jitter"),
+        (2, "an `int` style"),
+        (3, "an `int` metric"),
+    ] {
+        if i < call.n() && !l.expect_arg(call, i, |t| t.is_scalar(), what) {
+            return None;
+        }
+    }
+    let metric = if call.n() == 4 {
+        call.arg(3)
+    } else {
+        l.cf(0.0)
+    };
+    let args = [call.arg(0), call.arg(1), call.arg(2), metric];
+    Some(if call.name == "mx_worley3" {
+        l.op(Opcode::MxWorley3, Type::Vec3, &args)
+    } else {
+        l.op(Opcode::MxWorley, Type::Float, &args)
+    })
 }
 
 // ---- host services ---------------------------------------------------------------------------
