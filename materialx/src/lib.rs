@@ -30,6 +30,7 @@ pub mod document;
 pub mod error;
 pub mod library;
 pub mod nodes;
+mod noise;
 mod surface;
 mod translate;
 pub mod types;

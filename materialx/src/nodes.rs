@@ -66,12 +66,16 @@ pub type Native = fn(&mut NodeCx) -> Result<Vec<E>, String>;
 
 /// The implementation of nodes of category `node`, if poxel has one.
 pub fn native(node: &str) -> Option<Native> {
-    NATIVE.iter().find(|(n, _)| *n == node).map(|(_, f)| *f)
+    NATIVE
+        .iter()
+        .chain(crate::noise::NOISE)
+        .find(|(n, _)| *n == node)
+        .map(|(_, f)| *f)
 }
 
 /// The categories poxel implements, for coverage lists.
 pub fn native_categories() -> impl Iterator<Item = &'static str> {
-    NATIVE.iter().map(|(n, _)| *n)
+    NATIVE.iter().chain(crate::noise::NOISE).map(|(n, _)| *n)
 }
 
 fn one(e: E) -> Result<Vec<E>, String> {

@@ -245,6 +245,113 @@ fn includes_merge_and_cycles_are_refused() {
     assert!(e.to_string().contains("not a regular file"), "{e}");
 }
 
+/// A document whose material shows output `ty` of a `category` node with `inputs` (as
+/// `<input>` elements): a colour as the base colour, a float as the specular roughness, a
+/// vector through `magnitude`.
+fn showing(category: &str, ty: &str, inputs: &str) -> String {
+    let (shown, extra) = match ty {
+        "color3" => ("n", String::new()),
+        "float" => ("n", String::new()),
+        _ => (
+            "m",
+            format!(
+                "    <magnitude name=\"m\" type=\"float\"><input name=\"in\" type=\"{ty}\" nodename=\"n\" /></magnitude>\n"
+            ),
+        ),
+    };
+    let (out_ty, target) = if ty == "color3" {
+        ("color3", "base_color")
+    } else {
+        ("float", "specular_roughness")
+    };
+    doc(&material_of(&format!(
+        r#"  <nodegraph name="NG">
+    <{category} name="n" type="{ty}">{inputs}</{category}>
+{extra}    <output name="o" type="{out_ty}" nodename="{shown}" />
+  </nodegraph>
+  <open_pbr_surface name="s" type="surfaceshader">
+    <input name="{target}" type="{out_ty}" nodegraph="NG" output="o" />
+  </open_pbr_surface>"#
+    )))
+}
+
+#[test]
+fn every_noise_node_poxel_holds_compiles() {
+    let mut n = 0;
+    for category in ["noise2d", "noise3d", "fractal2d", "fractal3d"] {
+        let pivot = if category.starts_with("noise") {
+            r#"<input name="pivot" type="float" value="0.5" />"#
+        } else {
+            r#"<input name="octaves" type="integer" value="5" /><input name="lacunarity" type="float" value="2.1" />"#
+        };
+        for (ty, amplitude) in [
+            ("float", "float\" value=\"0.7"),
+            ("vector2", "vector2\" value=\"0.7, 0.3"),
+            ("vector3", "vector3\" value=\"0.7, 0.3, 1.0"),
+            ("color3", "vector3\" value=\"0.7, 0.3, 1.0"),
+            ("vector2", "float\" value=\"0.7"),
+            ("vector3", "float\" value=\"0.7"),
+            ("color3", "float\" value=\"0.7"),
+        ] {
+            let inputs = format!(r#"<input name="amplitude" type="{amplitude}" />{pivot}"#);
+            compiles(&showing(category, ty, &inputs));
+            n += 1;
+        }
+    }
+    for category in [
+        "cellnoise2d",
+        "cellnoise3d",
+        "randomfloat",
+        "unifiednoise2d",
+        "unifiednoise3d",
+    ] {
+        compiles(&showing(category, "float", ""));
+        n += 1;
+    }
+    for category in ["worleynoise2d", "worleynoise3d"] {
+        for ty in ["float", "vector2", "vector3"] {
+            let inputs = r#"<input name="jitter" type="float" value="0.8" /><input name="style" type="integer" value="1" />"#;
+            compiles(&showing(category, ty, inputs));
+            n += 1;
+        }
+    }
+    assert_eq!(n, 39);
+}
+
+#[test]
+fn noise_nodes_compute_as_materialxs_glsl() {
+    // mx_noise2d_float: value * amplitude + pivot, of the texture coordinates by default.
+    let text = compiles(&showing(
+        "noise2d",
+        "float",
+        r#"<input name="amplitude" type="float" value="2.0" /><input name="pivot" type="float" value="0.5" />"#,
+    ));
+    assert!(text.contains("((mx_noise(uv) * 2.0) + 0.5)"), "{text}");
+    // mx_noise3d_vector2: value.xy * amplitude + pivot, of the position by default.
+    let text = compiles(&showing("noise3d", "vector2", ""));
+    assert!(
+        text.contains("(((mx_noise3(P)).xy * vec2(1.0, 1.0)) + 0.0)"),
+        "{text}"
+    );
+    // mx_fractal2d_vector2: two float fractals, the second at texcoord + (19, 193); no pivot.
+    let text = compiles(&showing("fractal2d", "vector2", ""));
+    assert!(
+        text.contains("vec2(mx_fractal(mx_M_0, 3, 2.0, 0.5), mx_fractal((mx_M_0 + vec2(19.0, 193.0)), 3, 2.0, 0.5)) * vec2(1.0, 1.0)"),
+        "{text}"
+    );
+    // mx_worleynoise3d_vector3: mx_worley_noise_vec3(position, jitter, style, 0).
+    let text = compiles(&showing("worleynoise3d", "vector3", ""));
+    assert!(text.contains("mx_worley3(P, 1.0, 0)"), "{text}");
+    // Four components are refused with the reason.
+    let e = import_text(&showing(
+        "noise2d",
+        "vector4",
+        r#"<input name="amplitude" type="vector4" value="1, 1, 1, 1" />"#,
+    ))
+    .unwrap_err();
+    assert!(e.to_string().contains("vector4"), "{e}");
+}
+
 /// The standard library's coverage: which definitions the importer translates (printed with
 /// `--nocapture`), and a floor under their number so coverage cannot shrink unnoticed.
 #[test]
@@ -278,6 +385,6 @@ fn coverage_of_the_standard_library() {
         by_category.len(),
         stdlib.len()
     );
-    assert!(categories >= 86, "{categories} categories");
-    assert!(supported_defs >= 327, "{supported_defs} definitions");
+    assert!(categories >= 97, "{categories} categories");
+    assert!(supported_defs >= 367, "{supported_defs} definitions");
 }
