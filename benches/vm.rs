@@ -725,7 +725,8 @@ const OPS: usize = 256;
 
 fn bench_op_cost(c: &mut Criterion) {
     let s3 = Shape::VEC3;
-    let cases: [(&str, MakeOp); 7] = [
+    let s2 = Shape::new(2);
+    let cases: [(&str, MakeOp); 15] = [
         (
             "add.1",
             Box::new(|t, p, _| Op::Add {
@@ -766,6 +767,68 @@ fn bench_op_cost(c: &mut Criterion) {
                 d: t,
                 p,
                 octaves: o,
+            }),
+        ),
+        // MaterialX's noises (the constant 1 is every other operand: one fractal octave,
+        // Worley jitter 1, style 1 (the nearest cell's noise), metric 1 (squared distance)).
+        (
+            "mxnoise.2",
+            Box::new(move |t, p, _| Op::MxNoise { s: s2, d: t, p }),
+        ),
+        (
+            "mxnoise.3",
+            Box::new(move |t, p, _| Op::MxNoise { s: s3, d: t, p }),
+        ),
+        (
+            "mxnoise3.3",
+            Box::new(move |t, p, _| Op::MxNoise3 { s: s3, d: t, p }),
+        ),
+        (
+            "mxcell.3",
+            Box::new(move |t, p, _| Op::MxCell { s: s3, d: t, p }),
+        ),
+        (
+            "mxfractal.3 (1 octave)",
+            Box::new(move |t, p, o| Op::MxFractal {
+                s: s3,
+                d: t,
+                p,
+                octaves: o,
+                lacunarity: o,
+                diminish: o,
+            }),
+        ),
+        (
+            "mxworley.2",
+            Box::new(move |t, p, o| Op::MxWorley {
+                s: s2,
+                d: t,
+                p,
+                jitter: o,
+                style: o,
+                metric: o,
+            }),
+        ),
+        (
+            "mxworley.3",
+            Box::new(move |t, p, o| Op::MxWorley {
+                s: s3,
+                d: t,
+                p,
+                jitter: o,
+                style: o,
+                metric: o,
+            }),
+        ),
+        (
+            "mxworley3.3",
+            Box::new(move |t, p, o| Op::MxWorley3 {
+                s: s3,
+                d: t,
+                p,
+                jitter: o,
+                style: o,
+                metric: o,
             }),
         ),
     ];

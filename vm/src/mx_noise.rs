@@ -106,20 +106,6 @@ fn hash3(x: i32, y: i32, z: i32) -> u32 {
     )
 }
 
-/// `mx_hash_vec3(x, y)`: three 8-bit hashes from one.
-#[inline(always)]
-fn hash_vec3_2(x: i32, y: i32) -> [u32; 3] {
-    let h = hash2(x, y);
-    [h & 0xff, (h >> 8) & 0xff, (h >> 16) & 0xff]
-}
-
-/// `mx_hash_vec3(x, y, z)`.
-#[inline(always)]
-fn hash_vec3_3(x: i32, y: i32, z: i32) -> [u32; 3] {
-    let h = hash3(x, y, z);
-    [h & 0xff, (h >> 8) & 0xff, (h >> 16) & 0xff]
-}
-
 /// `mx_bits_to_01`: `float(bits) / float(0xffffffff)` (the divisor rounds to 2^32).
 #[inline(always)]
 fn bits_to_01(bits: u32) -> f32 {
@@ -205,41 +191,21 @@ fn trilerp(v: [f32; 8], s: f32, t: f32, r: f32) -> f32 {
 
 // ---- Perlin noise -----------------------------------------------------------------------------
 
-/// The corners of a 2-D cell: their lattice offsets and the position relative to each.
-#[inline(always)]
-fn corners2(fx: f32, fy: f32) -> [(i32, i32, f32, f32); 4] {
-    [
-        (0, 0, fx, fy),
-        (1, 0, fx - 1.0, fy),
-        (0, 1, fx, fy - 1.0),
-        (1, 1, fx - 1.0, fy - 1.0),
-    ]
-}
-
-/// The corners of a 3-D cell, in `mx_trilerp`'s order.
-#[inline(always)]
-fn corners3(fx: f32, fy: f32, fz: f32) -> [(i32, i32, i32, f32, f32, f32); 8] {
-    let (gx, gy, gz) = (fx - 1.0, fy - 1.0, fz - 1.0);
-    [
-        (0, 0, 0, fx, fy, fz),
-        (1, 0, 0, gx, fy, fz),
-        (0, 1, 0, fx, gy, fz),
-        (1, 1, 0, gx, gy, fz),
-        (0, 0, 1, fx, fy, gz),
-        (1, 0, 1, gx, fy, gz),
-        (0, 1, 1, fx, gy, gz),
-        (1, 1, 1, gx, gy, gz),
-    ]
-}
-
-/// `mx_perlin_noise_float(vec2)`.
+/// `mx_perlin_noise_float(vec2)`, written out corner by corner (straight-line code, which the
+/// lane loops vectorize).
 #[inline(always)]
 fn perlin2(x: f32, y: f32) -> f32 {
     let (ix, fx) = floorfrac(x);
     let (iy, fy) = floorfrac(y);
     let (u, v) = (fade(fx), fade(fy));
-    let g = corners2(fx, fy)
-        .map(|(dx, dy, x, y)| gradient2(hash2(ix.wrapping_add(dx), iy.wrapping_add(dy)), x, y));
+    let (jx, jy) = (ix.wrapping_add(1), iy.wrapping_add(1));
+    let (gx, gy) = (fx - 1.0, fy - 1.0);
+    let g = [
+        gradient2(hash2(ix, iy), fx, fy),
+        gradient2(hash2(jx, iy), gx, fy),
+        gradient2(hash2(ix, jy), fx, gy),
+        gradient2(hash2(jx, jy), gx, gy),
+    ];
     SCALE_2D * bilerp(g, u, v)
 }
 
@@ -250,48 +216,67 @@ fn perlin3(x: f32, y: f32, z: f32) -> f32 {
     let (iy, fy) = floorfrac(y);
     let (iz, fz) = floorfrac(z);
     let (u, v, w) = (fade(fx), fade(fy), fade(fz));
-    let g = corners3(fx, fy, fz).map(|(dx, dy, dz, x, y, z)| {
-        let h = hash3(
-            ix.wrapping_add(dx),
-            iy.wrapping_add(dy),
-            iz.wrapping_add(dz),
-        );
-        gradient3(h, x, y, z)
-    });
+    let (jx, jy, jz) = (ix.wrapping_add(1), iy.wrapping_add(1), iz.wrapping_add(1));
+    let (gx, gy, gz) = (fx - 1.0, fy - 1.0, fz - 1.0);
+    let g = [
+        gradient3(hash3(ix, iy, iz), fx, fy, fz),
+        gradient3(hash3(jx, iy, iz), gx, fy, fz),
+        gradient3(hash3(ix, jy, iz), fx, gy, fz),
+        gradient3(hash3(jx, jy, iz), gx, gy, fz),
+        gradient3(hash3(ix, iy, jz), fx, fy, gz),
+        gradient3(hash3(jx, iy, jz), gx, fy, gz),
+        gradient3(hash3(ix, jy, jz), fx, gy, gz),
+        gradient3(hash3(jx, jy, jz), gx, gy, gz),
+    ];
     SCALE_3D * trilerp(g, u, v, w)
 }
 
-/// `mx_perlin_noise_vec3(vec2)`: three channels from the three bytes of one hash
-/// (`mx_bilerp` of vectors is the scalar one per component).
+/// Channel `c` (0, 1, 2) of `mx_hash_vec3`: byte `c` of the hash (three 8-bit hashes from
+/// one).
 #[inline(always)]
-fn perlin_vec3_2(x: f32, y: f32) -> [f32; 3] {
+fn byte(h: u32, c: u32) -> u32 {
+    (h >> (8 * c)) & 0xff
+}
+
+/// Channel `c` of `mx_perlin_noise_vec3(vec2)`: the three channels come from the three low
+/// bytes of one hash (`mx_hash_vec3`; `mx_bilerp` of vectors is the scalar one per
+/// component).
+#[inline(always)]
+fn perlin_vec3_2(x: f32, y: f32, c: u32) -> f32 {
     let (ix, fx) = floorfrac(x);
     let (iy, fy) = floorfrac(y);
     let (u, v) = (fade(fx), fade(fy));
-    let h = corners2(fx, fy)
-        .map(|(dx, dy, x, y)| (hash_vec3_2(ix.wrapping_add(dx), iy.wrapping_add(dy)), x, y));
-    [0, 1, 2].map(|c| SCALE_2D * bilerp(h.map(|(h, x, y)| gradient2(h[c], x, y)), u, v))
+    let (jx, jy) = (ix.wrapping_add(1), iy.wrapping_add(1));
+    let (gx, gy) = (fx - 1.0, fy - 1.0);
+    let g = [
+        gradient2(byte(hash2(ix, iy), c), fx, fy),
+        gradient2(byte(hash2(jx, iy), c), gx, fy),
+        gradient2(byte(hash2(ix, jy), c), fx, gy),
+        gradient2(byte(hash2(jx, jy), c), gx, gy),
+    ];
+    SCALE_2D * bilerp(g, u, v)
 }
 
-/// `mx_perlin_noise_vec3(vec3)`.
+/// Channel `c` of `mx_perlin_noise_vec3(vec3)`.
 #[inline(always)]
-fn perlin_vec3_3(x: f32, y: f32, z: f32) -> [f32; 3] {
+fn perlin_vec3_3(x: f32, y: f32, z: f32, c: u32) -> f32 {
     let (ix, fx) = floorfrac(x);
     let (iy, fy) = floorfrac(y);
     let (iz, fz) = floorfrac(z);
     let (u, v, w) = (fade(fx), fade(fy), fade(fz));
-    let h = corners3(fx, fy, fz).map(|(dx, dy, dz, x, y, z)| {
-        let h = hash_vec3_3(
-            ix.wrapping_add(dx),
-            iy.wrapping_add(dy),
-            iz.wrapping_add(dz),
-        );
-        (h, x, y, z)
-    });
-    [0, 1, 2].map(|c| {
-        let g = h.map(|(h, x, y, z)| gradient3(h[c], x, y, z));
-        SCALE_3D * trilerp(g, u, v, w)
-    })
+    let (jx, jy, jz) = (ix.wrapping_add(1), iy.wrapping_add(1), iz.wrapping_add(1));
+    let (gx, gy, gz) = (fx - 1.0, fy - 1.0, fz - 1.0);
+    let g = [
+        gradient3(byte(hash3(ix, iy, iz), c), fx, fy, fz),
+        gradient3(byte(hash3(jx, iy, iz), c), gx, fy, fz),
+        gradient3(byte(hash3(ix, jy, iz), c), fx, gy, fz),
+        gradient3(byte(hash3(jx, jy, iz), c), gx, gy, fz),
+        gradient3(byte(hash3(ix, iy, jz), c), fx, fy, gz),
+        gradient3(byte(hash3(jx, iy, jz), c), gx, fy, gz),
+        gradient3(byte(hash3(ix, jy, jz), c), fx, gy, gz),
+        gradient3(byte(hash3(jx, jy, jz), c), gx, gy, gz),
+    ];
+    SCALE_3D * trilerp(g, u, v, w)
 }
 
 // ---- cell noise -------------------------------------------------------------------------------
@@ -337,60 +322,30 @@ fn cell_vec3_3(x: f32, y: f32, z: f32) -> [f32; 3] {
 // ---- Worley noise -----------------------------------------------------------------------------
 
 /// `mx_worley_distance`'s metric of the difference `d` between a feature point and the
-/// position: 2 Manhattan, 3 Chebyshev, else (0 Euclidean, 1 its square) the squared length.
+/// position: 2 Manhattan, 3 Chebyshev, else (0 Euclidean, 1 its square) the squared length
+/// (`dot(diff, diff)`). All three are computed and one chosen, so that lanes of different
+/// metrics vectorize; each is the GLSL's expression.
 #[inline(always)]
-fn metric_of<const N: usize>(d: [f32; N], metric: f32) -> f32 {
-    let mut acc = if metric == 2.0 || metric == 3.0 {
-        d[0].abs()
-    } else {
-        d[0] * d[0]
-    };
+fn metric_of<const D: usize>(d: [f32; D], metric: f32) -> f32 {
+    let mut manhattan = d[0].abs();
+    let mut chebyshev = d[0].abs();
+    let mut squared = d[0] * d[0];
     for &x in &d[1..] {
-        acc = if metric == 2.0 {
-            acc + x.abs()
-        } else if metric == 3.0 {
-            // GLSL's max(a, b).
-            if acc < x.abs() {
-                x.abs()
-            } else {
-                acc
-            }
+        manhattan += x.abs();
+        // GLSL's max(a, b).
+        chebyshev = if chebyshev < x.abs() {
+            x.abs()
         } else {
-            acc + x * x
+            chebyshev
         };
+        squared += x * x;
     }
-    acc
-}
-
-/// The three smallest distances of a Worley search and the offset of the nearest feature
-/// point from the position in its cell (`minpos`), updated as the GLSL's `if`/`else if`
-/// chain does (a NaN distance changes nothing).
-#[derive(Copy, Clone)]
-struct Nearest<const N: usize> {
-    dist: [f32; 3],
-    offset: [f32; N],
-}
-
-impl<const N: usize> Nearest<N> {
-    #[inline(always)]
-    fn new() -> Self {
-        Nearest {
-            dist: [WORLEY_FAR; 3],
-            offset: [0.0; N],
-        }
-    }
-
-    #[inline(always)]
-    fn visit(&mut self, d: f32, offset: [f32; N]) {
-        let [s0, s1, s2] = self.dist;
-        if d < s0 {
-            self.dist = [d, s0, s1];
-            self.offset = offset;
-        } else if d < s1 {
-            self.dist = [s0, d, s1];
-        } else if d < s2 {
-            self.dist = [s0, s1, d];
-        }
+    if metric == 2.0 {
+        manhattan
+    } else if metric == 3.0 {
+        chebyshev
+    } else {
+        squared
     }
 }
 
@@ -400,108 +355,123 @@ fn jittered(v: f32, jitter: f32) -> f32 {
     (v - 0.5) * jitter + 0.5
 }
 
-/// The 2-D search: the 3 × 3 cells around `p`'s.
+/// `mx_cell_noise_vec3` of a 2-D or 3-D position.
 #[inline(always)]
-fn worley_search2(x: f32, y: f32, jitter: f32, metric: f32) -> Nearest<2> {
-    let (cx, lx) = floorfrac(x);
-    let (cy, ly) = floorfrac(y);
-    let mut near = Nearest::new();
-    for i in -1i32..=1 {
-        for j in -1i32..=1 {
-            // mx_worley_cell_position: the cell's noise at vec2(i + X, j + Y).
-            let tmp = cell_vec3_2(i.wrapping_add(cx) as f32, j.wrapping_add(cy) as f32);
-            let cell = [
-                i as f32 + jittered(tmp[0], jitter),
-                j as f32 + jittered(tmp[1], jitter),
-            ];
-            // `cellpos - p` in mx_worley_distance and `cellpos - localpos` are the same.
-            let diff = [cell[0] - lx, cell[1] - ly];
-            near.visit(metric_of(diff, metric), diff);
-        }
+fn cell_vec3_of<const D: usize>(q: [f32; D]) -> [f32; 3] {
+    if D == 2 {
+        cell_vec3_2(q[0], q[1])
+    } else {
+        cell_vec3_3(q[0], q[1], q[D - 1])
     }
-    near
 }
 
-/// The 3-D search: the 3 × 3 × 3 cells around `p`'s.
+/// `mx_cell_noise_float` of a 2-D or 3-D position.
 #[inline(always)]
-fn worley_search3(x: f32, y: f32, z: f32, jitter: f32, metric: f32) -> Nearest<3> {
-    let (cx, lx) = floorfrac(x);
-    let (cy, ly) = floorfrac(y);
-    let (cz, lz) = floorfrac(z);
-    let mut near = Nearest::new();
-    for i in -1i32..=1 {
-        for j in -1i32..=1 {
-            for k in -1i32..=1 {
-                let off = cell_vec3_3(
-                    i.wrapping_add(cx) as f32,
-                    j.wrapping_add(cy) as f32,
-                    k.wrapping_add(cz) as f32,
-                );
-                let cell = [
-                    i as f32 + jittered(off[0], jitter),
-                    j as f32 + jittered(off[1], jitter),
-                    k as f32 + jittered(off[2], jitter),
-                ];
-                let diff = [cell[0] - lx, cell[1] - ly, cell[2] - lz];
-                near.visit(metric_of(diff, metric), diff);
+fn cell_of<const D: usize>(q: [f32; D]) -> f32 {
+    if D == 2 {
+        cell2(q[0], q[1])
+    } else {
+        cell3(q[0], q[1], q[D - 1])
+    }
+}
+
+/// Lanes per block of the Worley lane functions (their scratch size).
+const WORLEY_BLOCK: usize = 64;
+
+/// `mx_worley_noise_float` (`C` = 1) or `mx_worley_noise_vec3` (`C` = 3) of `D`-dimensional
+/// positions over lanes. The search runs cell by cell for all the lanes of a block, in the
+/// GLSL's loop order (x outermost), each lane keeping its three smallest distances and the
+/// offset of the nearest feature point (`minpos`). The GLSL's `if (dist < sqdist.x) … else
+/// if (dist < sqdist.y) … else if (dist < sqdist.z)` chain is written as selects: the
+/// distances stay sorted (they start equal, and each insertion keeps the order), so `dist <
+/// sqdist.x` implies the other two tests, and a NaN distance changes nothing.
+#[inline(always)]
+fn worley_blocks<const D: usize, const C: usize>(
+    p: [&[f32]; 3],
+    jitter: &[f32],
+    style: &[f32],
+    metric: &[f32],
+    out: [&mut [f32]; C],
+) {
+    let n = out[0].len();
+    let (jitter, style, metric) = (&jitter[..n], &style[..n], &metric[..n]);
+    let mut start = 0;
+    while start < n {
+        let len = WORLEY_BLOCK.min(n - start);
+        let lanes = start..start + len;
+        let mut cell = [[0i32; WORLEY_BLOCK]; D];
+        let mut local = [[0.0f32; WORLEY_BLOCK]; D];
+        for d in 0..D {
+            let src = &p[d][lanes.clone()];
+            for i in 0..len {
+                (cell[d][i], local[d][i]) = floorfrac(src[i]);
             }
         }
-    }
-    near
-}
-
-/// The distances as the Worley functions return them: square roots for metric 0.
-#[inline(always)]
-fn distances(d: [f32; 3], metric: f32) -> [f32; 3] {
-    if metric == 0.0 {
-        d.map(f32::sqrt)
-    } else {
-        d
-    }
-}
-
-/// `mx_worley_noise_float(vec2 p, jitter, style, metric)`.
-#[inline(always)]
-fn worley1_2(x: f32, y: f32, jitter: f32, style: f32, metric: f32) -> f32 {
-    let n = worley_search2(x, y, jitter, metric);
-    if style == 1.0 {
-        cell2(n.offset[0] + x, n.offset[1] + y)
-    } else {
-        distances(n.dist, metric)[0]
-    }
-}
-
-/// `mx_worley_noise_vec3(vec2 p, jitter, style, metric)`; `mx_worley_noise_vec2` is its
-/// first two components (the same updates of the two nearest, the same cell noise).
-#[inline(always)]
-fn worley3_2(x: f32, y: f32, jitter: f32, style: f32, metric: f32) -> [f32; 3] {
-    let n = worley_search2(x, y, jitter, metric);
-    if style == 1.0 {
-        cell_vec3_2(n.offset[0] + x, n.offset[1] + y)
-    } else {
-        distances(n.dist, metric)
-    }
-}
-
-/// `mx_worley_noise_float(vec3 p, jitter, style, metric)`.
-#[inline(always)]
-fn worley1_3(x: f32, y: f32, z: f32, jitter: f32, style: f32, metric: f32) -> f32 {
-    let n = worley_search3(x, y, z, jitter, metric);
-    if style == 1.0 {
-        cell3(n.offset[0] + x, n.offset[1] + y, n.offset[2] + z)
-    } else {
-        distances(n.dist, metric)[0]
-    }
-}
-
-/// `mx_worley_noise_vec3(vec3 p, jitter, style, metric)`.
-#[inline(always)]
-fn worley3_3(x: f32, y: f32, z: f32, jitter: f32, style: f32, metric: f32) -> [f32; 3] {
-    let n = worley_search3(x, y, z, jitter, metric);
-    if style == 1.0 {
-        cell_vec3_3(n.offset[0] + x, n.offset[1] + y, n.offset[2] + z)
-    } else {
-        distances(n.dist, metric)
+        let (jitter, metric, style) = (
+            &jitter[lanes.clone()],
+            &metric[lanes.clone()],
+            &style[lanes.clone()],
+        );
+        let mut dist = [[WORLEY_FAR; WORLEY_BLOCK]; 3];
+        let mut nearest = [[0.0f32; WORLEY_BLOCK]; D];
+        for o in 0..3usize.pow(D as u32) {
+            // The neighbour's offset, -1..=1 per axis, the first axis the outermost loop.
+            let off: [i32; D] =
+                core::array::from_fn(|d| (o / 3usize.pow((D - 1 - d) as u32) % 3) as i32 - 1);
+            for i in 0..len {
+                // mx_worley_cell_position: the cell noise at vec(off + cell), jittered, as an
+                // offset from the position's cell.
+                let q: [f32; D] = core::array::from_fn(|d| off[d].wrapping_add(cell[d][i]) as f32);
+                let noise = cell_vec3_of(q);
+                let diff: [f32; D] = core::array::from_fn(|d| {
+                    (off[d] as f32 + jittered(noise[d], jitter[i])) - local[d][i]
+                });
+                let x = metric_of(diff, metric[i]);
+                let [s0, s1, s2] = [dist[0][i], dist[1][i], dist[2][i]];
+                let (lt0, lt1, lt2) = (x < s0, x < s1, x < s2);
+                dist[2][i] = if lt1 {
+                    s1
+                } else if lt2 {
+                    x
+                } else {
+                    s2
+                };
+                dist[1][i] = if lt0 {
+                    s0
+                } else if lt1 {
+                    x
+                } else {
+                    s1
+                };
+                dist[0][i] = if lt0 { x } else { s0 };
+                for d in 0..D {
+                    nearest[d][i] = if lt0 { diff[d] } else { nearest[d][i] };
+                }
+            }
+        }
+        for i in 0..len {
+            // Style 1: the cell noise at `minpos + p`; else the distances, square roots for
+            // metric 0.
+            let at: [f32; D] = core::array::from_fn(|d| nearest[d][i] + p[d][start + i]);
+            let solid = style[i] == 1.0;
+            let root = metric[i] == 0.0;
+            let distance = |c: usize| {
+                if root {
+                    dist[c][i].sqrt()
+                } else {
+                    dist[c][i]
+                }
+            };
+            if C == 1 {
+                out[0][start + i] = if solid { cell_of(at) } else { distance(0) };
+            } else {
+                let v = cell_vec3_of(at);
+                for c in 0..C {
+                    out[c][start + i] = if solid { v[c] } else { distance(c) };
+                }
+            }
+        }
+        start += len;
     }
 }
 
@@ -536,18 +506,21 @@ pub fn perlin_lanes(p: [&[f32]; 3], dims: usize, out: &mut [f32]) {
 /// length). `p` and `dims` as in [`perlin_lanes`].
 #[inline(always)]
 pub fn perlin_vec3_lanes(p: [&[f32]; 3], dims: usize, out: [&mut [f32]; 3]) {
-    let [o0, o1, o2] = out;
-    let n = o0.len();
-    let (o1, o2) = (&mut o1[..n], &mut o2[..n]);
-    for i in 0..n {
-        let v = if planar(dims) {
-            perlin_vec3_2(p[0][i], p[1][i])
+    // One channel at a time: each loop is the float noise's, on another byte of the hash
+    // (recomputing the hashes costs less than a loop that does not vectorize).
+    for (c, o) in (0u32..).zip(out) {
+        let n = o.len();
+        if planar(dims) {
+            let (x, y) = (&p[0][..n], &p[1][..n]);
+            for i in 0..n {
+                o[i] = perlin_vec3_2(x[i], y[i], c);
+            }
         } else {
-            perlin_vec3_3(p[0][i], p[1][i], p[2][i])
-        };
-        o0[i] = v[0];
-        o1[i] = v[1];
-        o2[i] = v[2];
+            let (x, y, z) = (&p[0][..n], &p[1][..n], &p[2][..n]);
+            for i in 0..n {
+                o[i] = perlin_vec3_3(x[i], y[i], z[i], c);
+            }
+        }
     }
 }
 
@@ -692,25 +665,17 @@ pub fn worley_lanes(
     metric: &[f32],
     out: &mut [f32],
 ) {
-    let n = out.len();
-    let (jitter, style, metric) = (&jitter[..n], &style[..n], &metric[..n]);
     if planar(dims) {
-        let (x, y) = (&p[0][..n], &p[1][..n]);
-        for i in 0..n {
-            out[i] = worley1_2(x[i], y[i], jitter[i], style[i], metric[i]);
-        }
+        worley_blocks::<2, 1>(p, jitter, style, metric, [out]);
     } else {
-        let (x, y, z) = (&p[0][..n], &p[1][..n], &p[2][..n]);
-        for i in 0..n {
-            out[i] = worley1_3(x[i], y[i], z[i], jitter[i], style[i], metric[i]);
-        }
+        worley_blocks::<3, 1>(p, jitter, style, metric, [out]);
     }
 }
 
 /// `mx_worley_noise_vec3(p, jitter, style, metric)` over lanes, into three component slices
 /// of equal length: the three smallest distances (`style` 0) or the three-channel cell noise
-/// of the nearest point's cell (`style` 1). `mx_worley_noise_vec2` is the first two.
-/// Otherwise as [`worley_lanes`].
+/// of the nearest point's cell (`style` 1). `mx_worley_noise_vec2` is the first two (the
+/// same updates of the two nearest, the same cell noise). Otherwise as [`worley_lanes`].
 #[inline(always)]
 pub fn worley_vec3_lanes(
     p: [&[f32]; 3],
@@ -720,18 +685,10 @@ pub fn worley_vec3_lanes(
     metric: &[f32],
     out: [&mut [f32]; 3],
 ) {
-    let [o0, o1, o2] = out;
-    let n = o0.len();
-    let (o1, o2) = (&mut o1[..n], &mut o2[..n]);
-    for i in 0..n {
-        let v = if planar(dims) {
-            worley3_2(p[0][i], p[1][i], jitter[i], style[i], metric[i])
-        } else {
-            worley3_3(p[0][i], p[1][i], p[2][i], jitter[i], style[i], metric[i])
-        };
-        o0[i] = v[0];
-        o1[i] = v[1];
-        o2[i] = v[2];
+    if planar(dims) {
+        worley_blocks::<2, 3>(p, jitter, style, metric, out);
+    } else {
+        worley_blocks::<3, 3>(p, jitter, style, metric, out);
     }
 }
 

@@ -11,8 +11,9 @@ use poxel_vm::Op;
 /// Nanoseconds one op costs over a full packet of 64 lanes, measured on the development
 /// machine (`cargo bench --bench vm -- op_cost`: 21 ns for `add`, 142 for `sin`, 155 for
 /// `exp`, 548 for `pow` with a different exponent per lane, 800 for 3-d `noise`, 970 for one
-/// 3-d `fbm` octave), for the frame estimate. Host services count their per-lane work (a
-/// texture lookup, a shadow ray, the BVH query of a secondary ray; the shading of the
+/// 3-d `fbm` octave; the MaterialX noises at their constants), for the frame estimate. Host
+/// services count their per-lane work (a texture lookup, a shadow ray, the BVH query of a
+/// secondary ray; the shading of the
 /// secondary ray is counted separately). `program` is the op's program (an `fbm` whose
 /// octave count is a constant costs that many octaves, otherwise 16, the interpreter's
 /// clamp).
@@ -24,6 +25,21 @@ pub fn op_nanoseconds(program: &poxel_vm::Program, op: &Op) -> u64 {
             let constant = program.consts.iter().find(|(r, _)| r == octaves);
             let octaves = constant.map_or(16.0, |&(_, v)| v.clamp(0.0, 16.0).ceil()) as u64;
             octaves.max(1) * NOISE_NS * n(s)
+        }
+        Op::MxNoise { s, .. } | Op::MxCell { s, .. } => MX_NOISE_NS * n(s),
+        Op::MxNoise3 { s, .. } => 3 * MX_NOISE_NS * n(s),
+        Op::MxFractal { s, octaves, .. } | Op::MxFractal3 { s, octaves, .. } => {
+            let channels = if matches!(op, Op::MxFractal3 { .. }) {
+                3
+            } else {
+                1
+            };
+            let constant = program.consts.iter().find(|(r, _)| r == octaves);
+            let octaves = constant.map_or(16.0, |&(_, v)| v.clamp(0.0, 16.0).ceil()) as u64;
+            octaves.max(1) * channels * MX_NOISE_NS * n(s)
+        }
+        Op::MxWorley { s, .. } | Op::MxWorley3 { s, .. } => {
+            MX_WORLEY_CELL_NS * 3u64.pow(s.n() as u32)
         }
         Op::Pow { s, .. } => POW_NS * n(s),
         Op::Atan2 { s, .. }
@@ -53,6 +69,13 @@ const TRANSCENDENTAL_NS: u64 = 200;
 const POW_NS: u64 = 600;
 /// One noise octave, per dimension.
 const NOISE_NS: u64 = 350;
+/// One octave of MaterialX's Perlin noise (`mxnoise`, `mxfractal`), per dimension and channel
+/// (measured on an AMD EPYC: 556 ns 2-D, 940 3-D; `mxfractal` 1171 an octave in 3-D;
+/// `mxnoise3` 3007 in 3-D; `mxcell` 437 in 3-D).
+const MX_NOISE_NS: u64 = 450;
+/// One cell of a MaterialX Worley search (`mxworley`, 9 cells in 2-D, 27 in 3-D; measured
+/// 7514 ns 2-D, 29 660 3-D, 30 490 `mxworley3` 3-D).
+const MX_WORLEY_CELL_NS: u64 = 1_200;
 /// A trilinear texture lookup in every lane.
 const TEXTURE_NS: u64 = 4_000;
 /// A light sample in every lane.
