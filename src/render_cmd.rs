@@ -3,7 +3,7 @@ use crate::console::{eprint_line, Console};
 use crate::run_info::RunInfo;
 use poxel_optimizer::Level;
 use poxel_renderer::budget::Limits;
-use poxel_renderer::film::{self, OutputTarget};
+use poxel_renderer::film::{self, AovSet, OutputTarget};
 use poxel_renderer::lights::LightSampling;
 use poxel_renderer::prepare::{CompileOptions, Compiled, Specialize};
 use poxel_renderer::reshade::{self, Frame, FrameKind, FrameSink, Method};
@@ -90,10 +90,21 @@ pub struct RenderArgs {
     /// exit 130/143) unless --no-partial.
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = parse_time_limit)]
     pub time_limit: Option<std::time::Duration>,
+    /// AOVs beside the image, e.g. --aov albedo,normal: albedo, normal, depth, position,
+    /// material_id (overrides the scene's `[render] aovs`). First-hit values of the camera
+    /// rays, averaged per pixel: channels of an EXR (albedo.R/G/B, N.X/Y/Z, Z, P.X/Y/Z,
+    /// material_id beside R/G/B), or one 8-bit preview PNG each beside a PNG image
+    /// (OUT.albedo.png, …). Not with --tile, --time-limit or --vary.
+    #[arg(long, value_name = "LIST", value_parser = parse_aovs)]
+    pub aov: Option<AovSet>,
     /// With --time-limit: on SIGINT/SIGTERM write nothing (keep an older output as it is)
     /// instead of the passes finished.
     #[arg(long)]
     pub no_partial: bool,
+}
+
+fn parse_aovs(s: &str) -> Result<AovSet, String> {
+    AovSet::parse_list(s)
 }
 
 fn parse_time_limit(s: &str) -> Result<std::time::Duration, String> {
@@ -511,6 +522,25 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<Option<i32>, Scene
         poxel_renderer::frame::progressive::check_sampler(scene.settings.sampler)
             .map_err(|m| SceneError::invalid(&args.scene, "--time-limit", m))?;
     }
+    if let Some(aovs) = args.aov {
+        scene.settings.aovs = aovs;
+    }
+    check_aov_flags(args, scene.settings.aovs)
+        .map_err(|(flag, m)| SceneError::invalid(&args.scene, flag, m))?;
+    // A PNG image's AOVs are files beside it, checked as the image is.
+    let layer_targets = match targets[0].format {
+        film::Format::Png => (scene.settings.aovs.iter())
+            .map(|aov| {
+                Ok((
+                    aov,
+                    OutputTarget::prepare(&film::aov::layer_path(&output, aov))?,
+                ))
+            })
+            .collect::<Result<Vec<_>, SceneError>>()?,
+        film::Format::Exr => Vec::new(),
+    };
+    let layer_files: Vec<OutputTarget> = layer_targets.iter().map(|(_, t)| t.clone()).collect();
+    let targets: Vec<OutputTarget> = targets.into_iter().chain(layer_files).collect();
     print_warnings(&scene.warnings);
     let loaded_warnings = scene.warnings.len();
     refuse_inputs(&targets, &scene.inputs)?;
@@ -543,13 +573,30 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<Option<i32>, Scene
                 stop: None,
             };
             let plan = renderer.plan(&options)?;
-            // Rows go to the file as each band of tiles finishes.
-            let mut stats = None;
-            film::write_image(&targets[0], plan.layout(), |rows| {
-                stats = Some(prepared.render_rows(&options, |row| rows.linear_row(row))?);
-                Ok(())
-            })?;
-            (stats.expect("the render ran"), None)
+            if layer_targets.is_empty() {
+                // Rows (and the AOV channels of an EXR) go to the file as each band of tiles
+                // finishes.
+                let mut stats = None;
+                film::write_image(&targets[0], plan.layout(), |rows| {
+                    let sink = |row: &[[f32; 3]], aovs: &[f32]| rows.layered_row(row, aovs);
+                    stats = Some(prepared.render_rows(&options, sink)?);
+                    Ok(())
+                })?;
+                (stats.expect("the render ran"), None)
+            } else {
+                // The previews of a PNG's AOVs are scaled to the frame's range: in memory.
+                let mut frame = renderer.film_for(&plan)?;
+                let stats = prepared.render_rows(&options, frame.row_sink())?;
+                frame.write_to(&targets[0])?;
+                for (aov, target) in &layer_targets {
+                    frame.write_aov_preview(*aov, target)?;
+                }
+                let names: Vec<String> = (layer_targets.iter())
+                    .map(|(_, t)| t.path.display().to_string())
+                    .collect();
+                eprint_line(format_args!("wrote the AOVs: {}", names.join(", ")));
+                (stats, None)
+            }
         }
     };
     stats.seconds.load = load.max(0.0);
@@ -567,6 +614,30 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<Option<i32>, Scene
         console.line(serde_json::to_string(&line).expect("statistics serialize"));
     }
     Ok(interrupted)
+}
+
+/// Refuses AOVs (`aovs`, from `--aov` or the scene) with what does not write them, naming
+/// where they came from: `--tile` (`merge` takes bands of R, G, B only), `--time-limit` and
+/// `--vary`.
+fn check_aov_flags(args: &RenderArgs, aovs: AovSet) -> Result<(), (&'static str, String)> {
+    if aovs.is_empty() {
+        return Ok(());
+    }
+    let from = if args.aov.is_some() {
+        "--aov"
+    } else {
+        "render.aovs"
+    };
+    let other = if args.tile.is_some() {
+        "--tile (merge takes bands of R, G, B only)"
+    } else if args.time_limit.is_some() {
+        "--time-limit (a progressive render computes no AOVs yet)"
+    } else if args.vary.is_some() {
+        "--vary (its frames are re-shaded from a recording of the image only)"
+    } else {
+        return Ok(());
+    };
+    Err((from, format!("AOVs cannot be written with {other}")))
 }
 
 /// Refuses the progressive flags where they cannot apply (naming the flag): `--time-limit`

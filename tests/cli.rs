@@ -950,3 +950,81 @@ fn no_partial_writes_nothing_on_a_signal() {
     assert!(temporaries(d).is_empty(), "{:?}", temporaries(d));
     assert_eq!(std::fs::read(d.join("partial.exr")).unwrap(), b"old");
 }
+
+// ---- AOVs ------------------------------------------------------------------------------------
+
+#[test]
+fn aovs_go_beside_a_png_and_into_an_exr() {
+    let dir = scratch();
+    let d = dir.path();
+    let render = |args: &[&str]| {
+        let o = run(poxel(d)
+            .args(["render", "scene.toml", "--spp", "2"])
+            .args(args));
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        o
+    };
+    // A PNG: one 8-bit preview per AOV beside it; the image itself as without AOVs.
+    let o = render(&["--aov", "albedo,depth,material_id", "-o", "a.png"]);
+    assert!(
+        stderr(&o).contains("wrote the AOVs: a.albedo.png, a.depth.png, a.material_id.png"),
+        "{}",
+        stderr(&o)
+    );
+    for name in ["a.albedo.png", "a.depth.png", "a.material_id.png"] {
+        let layer = image::open(d.join(name)).unwrap();
+        assert_eq!((layer.width(), layer.height()), (32, 24), "{name}");
+    }
+    assert!(!d.join("a.normal.png").exists());
+    render(&["-o", "plain.png"]);
+    assert_eq!(
+        std::fs::read(d.join("a.png")).unwrap(),
+        std::fs::read(d.join("plain.png")).unwrap()
+    );
+    // The scene's `[render] aovs`, into an EXR's channels.
+    let text = std::fs::read_to_string(d.join("scene.toml")).unwrap();
+    let text = text.replace("spp = 1\n", "spp = 1\naovs = [\"normal\", \"position\"]\n");
+    std::fs::write(d.join("aovs.toml"), text).unwrap();
+    let o = run(poxel(d).args(["render", "aovs.toml", "-o", "a.exr"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let exr = std::fs::read(d.join("a.exr")).unwrap();
+    let has = |name: &str| {
+        let mut n = name.as_bytes().to_vec();
+        n.push(0);
+        exr.windows(n.len()).any(|w| w == n)
+    };
+    assert!(has("N.X") && has("N.Z") && has("P.Y") && has("R"));
+    assert!(!has("albedo.R") && !has("material_id"));
+}
+
+#[test]
+fn unknown_aovs_and_aovs_that_cannot_be_written_exit_2() {
+    let dir = scratch();
+    let d = dir.path();
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["--aov", "albedo,normals"],
+            "unknown AOV `normals` (did you mean `normal`?)",
+        ),
+        (
+            &["--aov", "depth", "--tile", "0/2"],
+            "AOVs cannot be written with --tile",
+        ),
+        (
+            &["--aov", "depth", "--time-limit", "5"],
+            "AOVs cannot be written with --time-limit",
+        ),
+        (
+            &["--aov", "depth", "--vary", "c.a=0.1,0.2"],
+            "AOVs cannot be written with --vary",
+        ),
+    ];
+    for (args, message) in cases {
+        let o = run(poxel(d)
+            .args(["render", "scene.toml", "-o", "bad.png"])
+            .args(*args));
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+        assert!(!d.join("bad.png").exists(), "{args:?}");
+    }
+}

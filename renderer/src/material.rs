@@ -38,6 +38,10 @@ pub struct FieldRegs {
     pub(crate) c_out: Option<Reg>,
     /// `opacity`, if the program writes it.
     pub(crate) opacity_out: Option<Reg>,
+    /// `kd`, if the program writes it (the albedo AOV reads it back).
+    pub(crate) kd_out: Option<Reg>,
+    /// `N`, if the program writes it (the normal AOV reads it back).
+    pub(crate) n_out: Option<Reg>,
 }
 
 impl FieldRegs {
@@ -53,6 +57,8 @@ impl FieldRegs {
                 match slot.name.as_str() {
                     "C" => f.c_out = Some(slot.reg),
                     "opacity" => f.opacity_out = Some(slot.reg),
+                    "kd" => f.kd_out = Some(slot.reg),
+                    "N" => f.n_out = Some(slot.reg),
                     _ => {}
                 }
             }

@@ -41,6 +41,11 @@ pub struct Renderer {
     /// their differentials from hit to hit; otherwise nothing computes them. Kept by
     /// [`Renderer::set_program`](crate::renderer::Renderer::set_program) as programs change.
     pub carry_differentials: bool,
+    /// The AOVs renders compute beside the image ([`crate::film::aov`]): the scene's
+    /// `[render] aovs`. Set them in the scene's settings before compiling: from `-O2` on the
+    /// programs keep their final `kd` and `N` (which the albedo and normal AOVs read) only
+    /// when the scene asks for them. Empty: nothing beyond the image is computed.
+    pub aovs: crate::film::AovSet,
     /// A distance beyond the whole scene (the distance of directional lights).
     pub far: f32,
     /// The summed radiance of the scene's environment lights (the part of the background

@@ -202,6 +202,7 @@ fn a_failed_write_leaves_the_old_file_and_no_temporary() {
         width: 4,
         rows: 3,
         band: None,
+        aovs: Default::default(),
     };
     // The producer fails half way (as a render would).
     let e = film::write_image(&target, layout, |rows| {
@@ -249,7 +250,7 @@ fn rows_stream_in_order_and_a_failing_sink_stops_the_render() {
     };
     let (film, _) = r.render(&opts).unwrap();
     let mut rows = Vec::new();
-    r.render_rows(&opts, |row| {
+    r.render_rows(&opts, |row, _| {
         rows.extend_from_slice(row);
         Ok(())
     })
@@ -262,7 +263,7 @@ fn rows_stream_in_order_and_a_failing_sink_stops_the_render() {
     );
     let mut seen = 0;
     let e = r
-        .render_rows(&opts, |_| {
+        .render_rows(&opts, |_, _| {
             seen += 1;
             if seen == 3 {
                 Err(SceneError::invalid("x", "sink", "full"))

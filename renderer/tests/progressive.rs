@@ -161,7 +161,7 @@ fn a_render_stopped_before_it_has_an_image_says_so() {
     // A render of all samples at once has no smaller complete image.
     let e = r.render(&opts).unwrap_err();
     assert!(matches!(e, SceneError::Stopped { .. }), "{e}");
-    let e = r.render_rows(&opts, |_| Ok(())).unwrap_err();
+    let e = r.render_rows(&opts, |_, _| Ok(())).unwrap_err();
     assert!(matches!(e, SceneError::Stopped { .. }), "{e}");
 }
 

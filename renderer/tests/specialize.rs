@@ -106,7 +106,7 @@ fn render(p: &mut Prepared, spp: u32) -> (Vec<u32>, Stats) {
     p.reset_specialization();
     let mut pixels = Vec::new();
     let stats = p
-        .render_rows(&small((64, 48), spp), |row| {
+        .render_rows(&small((64, 48), spp), |row, _| {
             pixels.extend(row.iter().flatten().map(|x| x.to_bits()));
             Ok(())
         })

@@ -341,7 +341,7 @@ fn render(
         )
     })?;
     let stats = prepared
-        .render_rows(options, |row| {
+        .render_rows(options, |row, _| {
             image.extend(row.iter().flatten());
             Ok(())
         })

@@ -5,6 +5,7 @@
 //! itself and refuses a set that is not exactly bands `0 .. N` of one frame. The output holds
 //! no band metadata, so it is the file a single render of the frame writes, byte for byte.
 
+use super::aov::AovSet;
 use super::band::{self, Band};
 use super::target::OutputTarget;
 use super::writer::{write_image, ImageLayout, RowWriter};
@@ -307,6 +308,7 @@ pub fn merge(tiles: &[PathBuf], out: &Path) -> Result<(), SceneError> {
         width: first.width,
         rows: first.height,
         band: None,
+        aovs: AovSet::NONE,
     };
     write_image(&target, layout, |rows| {
         files

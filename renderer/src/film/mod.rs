@@ -43,12 +43,14 @@
 //!
 //! or with GNU parallel: `parallel poxel render scene.toml --tile {}/8 -o bands/{}.png ::: {0..7}`.
 
+pub mod aov;
 mod band;
 mod merge;
 mod target;
 mod temp;
 pub mod writer;
 
+pub use aov::{Aov, AovSet};
 pub use band::{band, Band};
 pub use merge::merge;
 pub use target::{check_replaceable, OutputTarget};
@@ -82,6 +84,11 @@ pub struct Film {
     pub tile: Option<(u32, u32)>,
     /// Linear RGB radiance, row by row.
     pub pixels: Vec<[f32; 3]>,
+    /// The AOVs held beside the image ([`aov`]; none by default).
+    pub aovs: AovSet,
+    /// Their values: per pixel, row by row, the components of each AOV of [`Film::aovs`] in
+    /// [`AovSet::iter`] order ([`AovSet::components`] a pixel).
+    pub aov_values: Vec<f32>,
 }
 
 /// The output formats.
@@ -135,7 +142,66 @@ impl Film {
             rows,
             tile: None,
             pixels: vec![[0.0; 3]; width as usize * rows as usize],
+            aovs: AovSet::NONE,
+            aov_values: Vec::new(),
         }
+    }
+
+    /// A sink for `Renderer::render_rows` that fills the film's rows (radiance and AOV values)
+    /// in order, top to bottom.
+    pub fn row_sink(
+        &mut self,
+    ) -> impl FnMut(&[[f32; 3]], &[f32]) -> Result<(), SceneError> + Send + '_ {
+        let mut at = 0;
+        move |row, aovs| {
+            self.pixels[at..at + row.len()].copy_from_slice(row);
+            at += row.len();
+            self.aov_values.extend_from_slice(aovs);
+            Ok(())
+        }
+    }
+
+    /// The values of AOV `aov` of pixel `(x, y)` (frame coordinates), if the film holds it.
+    pub fn aov(&self, aov: Aov, x: u32, y: u32) -> Option<&[f32]> {
+        if !self.aovs.contains(aov) {
+            return None;
+        }
+        let n = self.aovs.components();
+        let offset: usize = (self.aovs.iter())
+            .take_while(|&a| a != aov)
+            .map(|a| a.channels().len())
+            .sum();
+        let i = ((y - self.y0) * self.width + x) as usize * n + offset;
+        Some(&self.aov_values[i..i + aov.channels().len()])
+    }
+
+    /// Writes AOV `aov` as its 8-bit preview PNG ([`aov::preview_row`]) to `target`,
+    /// atomically (with the band record of a band).
+    pub fn write_aov_preview(&self, aov: Aov, target: &OutputTarget) -> Result<(), SceneError> {
+        let n = self.aovs.components();
+        let k = aov.channels().len();
+        let offset: usize = (self.aovs.iter())
+            .take_while(|&a| a != aov)
+            .map(|a| a.channels().len())
+            .sum();
+        let values: Vec<f32> = self
+            .aov_values
+            .chunks(n.max(1))
+            .flat_map(|px| px[offset..offset + k].iter().copied())
+            .collect();
+        let range = aov::preview_range(aov, &values);
+        let layout = ImageLayout {
+            aovs: AovSet::NONE,
+            ..self.layout()
+        };
+        let mut bytes = Vec::new();
+        write_image(target, layout, |rows| {
+            for row in values.chunks(self.width.max(1) as usize * k) {
+                aov::preview_row(aov, row, &range, &mut bytes);
+                rows.srgb8_row(&bytes)?;
+            }
+            Ok(())
+        })
     }
 
     /// Sets pixel `(x, y)` (frame coordinates).
@@ -162,25 +228,42 @@ impl Film {
             band: self
                 .tile
                 .and_then(|(i, n)| Band::new(i, n, self.width, self.height)),
+            aovs: self.aovs,
         }
     }
 
-    fn fill(&self, rows: &mut dyn RowWriter) -> Result<(), SceneError> {
+    /// The layout of the image file of this film in `format`: a PNG holds no AOV channels
+    /// (its AOVs are preview files of their own, [`Film::write_aov_preview`]).
+    fn layout_for(&self, format: Format) -> ImageLayout {
+        let mut layout = self.layout();
+        if format == Format::Png {
+            layout.aovs = AovSet::NONE;
+        }
+        layout
+    }
+
+    fn fill(&self, layout: ImageLayout, rows: &mut dyn RowWriter) -> Result<(), SceneError> {
+        let w = self.width.max(1) as usize;
+        if layout.aovs.is_empty() {
+            return self
+                .pixels
+                .chunks(w)
+                .try_for_each(|row| rows.linear_row(row));
+        }
+        let n = self.aovs.components();
         self.pixels
-            .chunks(self.width.max(1) as usize)
-            .try_for_each(|row| rows.linear_row(row))
+            .chunks(w)
+            .zip(self.aov_values.chunks(w * n))
+            .try_for_each(|(row, aovs)| rows.layered_row(row, aovs))
     }
 
     /// The file [`Film::write`] writes, in memory.
     pub fn encode(&self, format: Format) -> Result<Vec<u8>, SceneError> {
         let mut bytes = std::io::Cursor::new(Vec::new());
-        writer::encode(
-            &mut bytes,
-            format,
-            self.layout(),
-            Path::new("<memory>"),
-            |rows| self.fill(rows),
-        )?;
+        let layout = self.layout_for(format);
+        writer::encode(&mut bytes, format, layout, Path::new("<memory>"), |rows| {
+            self.fill(layout, rows)
+        })?;
         Ok(bytes.into_inner())
     }
 
@@ -189,9 +272,11 @@ impl Film {
         self.write_to(&OutputTarget::prepare(path)?)
     }
 
-    /// Writes the film to a checked output, atomically.
+    /// Writes the film to a checked output, atomically (an EXR with the film's AOVs as
+    /// channels; a PNG the image only).
     pub fn write_to(&self, target: &OutputTarget) -> Result<(), SceneError> {
-        write_image(target, self.layout(), |rows| self.fill(rows))
+        let layout = self.layout_for(target.format);
+        write_image(target, layout, |rows| self.fill(layout, rows))
     }
 }
 

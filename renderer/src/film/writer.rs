@@ -4,9 +4,11 @@
 //! The bytes depend only on the pixels and the [`ImageLayout`]: PNG through the `png` crate
 //! (8-bit sRGB RGB, balanced deflate, no time chunk); EXR through the `exr` crate (one layer,
 //! channels B, G, R as 32-bit floats, ZIP compression in 16-scanline blocks written in
-//! increasing order, no time or software attributes). A band of `--tile I/N` adds its
+//! increasing order, no time or software attributes; AOVs as further channels of the one part,
+//! [`super::aov`]). A band of `--tile I/N` adds its
 //! [`Band`] as a PNG `tEXt` chunk or an EXR string attribute.
 
+use super::aov::AovSet;
 use super::band::{self, Band};
 use super::target::OutputTarget;
 use super::temp::TempOutput;
@@ -34,12 +36,19 @@ pub struct ImageLayout {
     pub rows: u32,
     /// The band of a frame the file holds (`--tile I/N`); `None` for a whole frame.
     pub band: Option<Band>,
+    /// The AOVs beside the image: channels of an EXR ([`RowWriter::layered_row`] hands
+    /// over their values); a PNG takes none (its AOVs are files of their own).
+    pub aovs: AovSet,
 }
 
 /// Where the rows of an image being written go, top to bottom.
 pub trait RowWriter: Send {
     /// Appends a row of linear radiance (`width` pixels; PNG encodes it as clamped sRGB).
     fn linear_row(&mut self, row: &[[f32; 3]]) -> Result<(), SceneError>;
+    /// Appends a row of linear radiance and the values of the layout's AOVs
+    /// ([`ImageLayout::aovs`]: their components per pixel, in [`AovSet::iter`] order). EXR
+    /// only, when the layout has AOVs.
+    fn layered_row(&mut self, row: &[[f32; 3]], aovs: &[f32]) -> Result<(), SceneError>;
     /// Appends a row already encoded as 8-bit sRGB RGB (`3·width` bytes, as decoded from a
     /// PNG band). PNG only.
     fn srgb8_row(&mut self, row: &[u8]) -> Result<(), SceneError>;
@@ -72,6 +81,12 @@ pub fn encode<W: Write + Seek + Send>(
 ) -> Result<(), SceneError> {
     if let Some(b) = layout.band {
         debug_assert!(b.width == layout.width && b.rows() == layout.rows);
+    }
+    if format == Format::Png && !layout.aovs.is_empty() {
+        return Err(shape_error(
+            path,
+            "a PNG image has no AOV channels (its AOVs are files of their own)".into(),
+        ));
     }
     match format {
         Format::Png => encode_png(&mut *out, layout, path, fill)?,
@@ -175,6 +190,16 @@ impl<W: Write + Send> RowWriter for PngRows<'_, W> {
         r
     }
 
+    fn layered_row(&mut self, row: &[[f32; 3]], aovs: &[f32]) -> Result<(), SceneError> {
+        if !aovs.is_empty() {
+            return Err(shape_error(
+                &self.count.path,
+                "AOV values cannot go into a PNG image (its AOVs are files of their own)".into(),
+            ));
+        }
+        self.linear_row(row)
+    }
+
     fn srgb8_row(&mut self, row: &[u8]) -> Result<(), SceneError> {
         self.count.take(row.len(), 3)?;
         self.stream
@@ -221,11 +246,37 @@ fn encode_png<W: Write + Send>(
     writer.finish().map_err(|e| png_error(path, e))
 }
 
+/// The channels of an EXR file of `layout`, in the file's (alphabetical) order, each with
+/// where its value comes from.
+fn exr_channels(layout: ImageLayout) -> Vec<(&'static str, Source)> {
+    let mut channels = vec![
+        ("R", Source::Rgb(0)),
+        ("G", Source::Rgb(1)),
+        ("B", Source::Rgb(2)),
+    ];
+    let aov_channels = layout
+        .aovs
+        .iter()
+        .flat_map(|a| a.channels().iter().copied());
+    channels.extend(aov_channels.enumerate().map(|(i, c)| (c, Source::Aov(i))));
+    channels.sort_by_key(|&(name, _)| name);
+    channels
+}
+
+/// Where the value of an EXR channel comes from.
+#[derive(Copy, Clone, Debug)]
+enum Source {
+    /// A component of the radiance.
+    Rgb(usize),
+    /// A component of the pixel's AOV values.
+    Aov(usize),
+}
+
 /// The header of every EXR file written.
 fn exr_header(layout: ImageLayout) -> Header {
-    let channels: SmallVec<[ChannelDescription; 5]> = ["B", "G", "R"]
+    let channels: SmallVec<[ChannelDescription; 5]> = exr_channels(layout)
         .into_iter()
-        .map(|c| ChannelDescription::named(c, SampleType::F32))
+        .map(|(c, _)| ChannelDescription::named(c, SampleType::F32))
         .collect();
     let size = Vec2(layout.width as usize, layout.rows as usize);
     let mut header = Header::new(Text::from("rgb"), size, channels).with_encoding(
@@ -247,7 +298,12 @@ struct ExrRows<'a, C: ChunksWriter> {
     chunks: &'a mut C,
     headers: &'a [Header],
     count: RowCount,
-    /// The block being filled: per line, all B samples, then G, then R (native endian).
+    /// The channels in the file's order, with their sources.
+    channels: Vec<(&'static str, Source)>,
+    /// AOV values per pixel.
+    aov_components: usize,
+    /// The block being filled: per line, each channel's samples in the file's channel order
+    /// (B, G, R without AOVs), native endian.
     block: Vec<u8>,
     lines: usize,
 }
@@ -278,10 +334,35 @@ impl<C: ChunksWriter> ExrRows<'_, C> {
 
 impl<C: ChunksWriter + Send> RowWriter for ExrRows<'_, C> {
     fn linear_row(&mut self, row: &[[f32; 3]]) -> Result<(), SceneError> {
+        self.layered_row(row, &[])
+    }
+
+    fn layered_row(&mut self, row: &[[f32; 3]], aovs: &[f32]) -> Result<(), SceneError> {
         self.count.take(row.len(), 1)?;
-        for channel in [2, 1, 0] {
-            for p in row {
-                self.block.extend_from_slice(&p[channel].to_ne_bytes());
+        if aovs.len() != row.len() * self.aov_components {
+            return Err(shape_error(
+                &self.count.path,
+                format!(
+                    "{} AOV values for a row of {} pixels with {} AOV components each",
+                    aovs.len(),
+                    row.len(),
+                    self.aov_components
+                ),
+            ));
+        }
+        let n = self.aov_components;
+        for &(_, source) in &self.channels {
+            match source {
+                Source::Rgb(c) => {
+                    for p in row {
+                        self.block.extend_from_slice(&p[c].to_ne_bytes());
+                    }
+                }
+                Source::Aov(c) => {
+                    for px in aovs.chunks(n) {
+                        self.block.extend_from_slice(&px[c].to_ne_bytes());
+                    }
+                }
             }
         }
         self.lines += 1;
@@ -318,7 +399,11 @@ fn encode_exr<W: Write + Seek + Send>(
                 written: 0,
                 path: path.to_path_buf(),
             },
-            block: Vec::with_capacity(layout.width as usize * 12 * EXR_BLOCK_LINES),
+            channels: exr_channels(layout),
+            aov_components: layout.aovs.components(),
+            block: Vec::with_capacity(
+                layout.width as usize * 4 * (3 + layout.aovs.components()) * EXR_BLOCK_LINES,
+            ),
             lines: 0,
         };
         match fill(&mut rows).and_then(|()| rows.count.finish()) {

@@ -192,6 +192,7 @@ impl Renderer {
             self.packet_width,
             RAYS_PER_BATCH,
         );
-        held_bytes(width, rows, threads, materials.len()) + threads as u64 * worker
+        let aovs = self.aovs.components();
+        held_bytes(width, rows, threads, materials.len(), aovs) + threads as u64 * worker
     }
 }

@@ -23,7 +23,7 @@ pub use stats::{ProgressiveStats, RadiosityStats, SpecializationStats, Stats};
 pub use stop::StopFlag;
 
 use crate::error::SceneError;
-use crate::film::{band, Band, ImageLayout, MAX_IMAGE_SIDE};
+use crate::film::{band, AovSet, Band, ImageLayout, MAX_IMAGE_SIDE};
 use crate::renderer::Renderer;
 use crate::scene::MAX_SPP;
 
@@ -61,6 +61,8 @@ pub struct FramePlan {
     pub y1: u32,
     /// The band (index, count), when only one is rendered.
     pub tile: Option<(u32, u32)>,
+    /// The AOVs computed beside the image (the renderer's, [`Renderer::aovs`]).
+    pub aovs: AovSet,
 }
 
 impl FramePlan {
@@ -72,6 +74,7 @@ impl FramePlan {
             band: self
                 .tile
                 .and_then(|(i, n)| Band::new(i, n, self.width, self.height)),
+            aovs: self.aovs,
         }
     }
 }
@@ -115,6 +118,7 @@ impl Renderer {
             y0,
             y1,
             tile: opts.tile,
+            aovs: self.aovs,
         })
     }
 }

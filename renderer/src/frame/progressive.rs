@@ -155,6 +155,13 @@ impl Renderer {
         } = plan;
         let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
         check_sampler(self.sampler).map_err(bad)?;
+        if !self.aovs.is_empty() {
+            return Err(bad(
+                "a progressive render does not compute AOVs (yet): render them with all \
+                 samples at once"
+                    .into(),
+            ));
+        }
         if let Some(limit) = passes.time_limit {
             check_time_limit(limit.as_secs_f64()).map_err(bad)?;
         }

@@ -19,35 +19,45 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 impl Renderer {
-    /// Renders the frame, or band `opts.tile` of it, into memory.
+    /// Renders the frame, or band `opts.tile` of it, into memory (with the AOVs of
+    /// [`Renderer::aovs`] in [`Film::aovs`]).
     pub fn render(&self, opts: &RenderOptions) -> Result<(Film, Stats), SceneError> {
         let plan = self.plan(opts)?;
+        let mut film = self.film_for(&plan)?;
+        let stats = self.render_rows(opts, film.row_sink())?;
+        Ok((film, stats))
+    }
+
+    /// A black film for the rows of `plan`, with room for its AOVs, checked against the
+    /// memory limit first.
+    pub fn film_for(&self, plan: &FramePlan) -> Result<Film, SceneError> {
         let pixels = plan.width as u64 * (plan.y1 - plan.y0) as u64;
+        let per_pixel = 12 + 4 * plan.aovs.components() as u64;
         self.scene.limits.memory.check(
             &self.scene.path,
             &format!("an in-memory film of {pixels} pixels"),
-            pixels * 12,
+            pixels * per_pixel,
         )?;
         let mut film = Film::new(plan.width, plan.height, plan.y0, plan.y1 - plan.y0);
         film.tile = plan.tile;
-        let mut at = 0;
-        let stats = self.render_rows(opts, |row| {
-            film.pixels[at..at + row.len()].copy_from_slice(row);
-            at += row.len();
-            Ok(())
-        })?;
-        Ok((film, stats))
+        film.aovs = plan.aovs;
+        film.aov_values = Vec::with_capacity(pixels as usize * plan.aovs.components());
+        Ok(film)
     }
 
     /// Renders the frame, or band `opts.tile` of it, handing each finished row to `sink`, top
     /// to bottom, as soon as its row of 16×16 tiles is done. Threads take tiles in order (row
     /// by row, left to right) and may run at most a few rows of tiles ahead of the oldest
     /// unfinished one, so memory holds those rows, never the frame, and no thread waits for
-    /// the others at the end of a row. An error from `sink` stops the render.
+    /// the others at the end of a row. `sink` takes each row's radiance and its AOV values
+    /// (the components of [`Renderer::aovs`] per pixel, in [`AovSet::iter`] order; empty
+    /// without AOVs). An error from `sink` stops the render.
+    ///
+    /// [`AovSet::iter`]: crate::film::AovSet::iter
     pub fn render_rows(
         &self,
         opts: &RenderOptions,
-        mut sink: impl FnMut(&[[f32; 3]]) -> Result<(), SceneError> + Send,
+        mut sink: impl FnMut(&[[f32; 3]], &[f32]) -> Result<(), SceneError> + Send,
     ) -> Result<Stats, SceneError> {
         let plan = self.plan(opts)?;
         let FramePlan {
@@ -103,6 +113,8 @@ impl Renderer {
                 let mut worker = Worker::default();
                 let mut stats = WorkerStats::default();
                 let mut row = vec![[0.0f32; 3]; width as usize];
+                let nc = self.aovs.components();
+                let mut aov_row = vec![0.0f32; width as usize * nc];
                 for r in 0..tile_rows {
                     let first = r * tiles_per_row;
                     let tiles = loop {
@@ -133,13 +145,15 @@ impl Renderer {
                             let from = (y - ty0) as usize * w;
                             for (dst, src) in row[x0 as usize..x1 as usize]
                                 .iter_mut()
-                                .zip(&pixels[from..from + w])
+                                .zip(&pixels.radiance[from..from + w])
                             {
                                 *dst = src.to_array();
                             }
+                            aov_row[x0 as usize * nc..x1 as usize * nc]
+                                .copy_from_slice(&pixels.aovs[from * nc..(from + w) * nc]);
                         }
                         first_row.get_or_insert_with(|| start.elapsed().as_secs_f64());
-                        if let Err(e) = sink(&row) {
+                        if let Err(e) = sink(&row, &aov_row) {
                             queue.stop();
                             return Err(e);
                         }

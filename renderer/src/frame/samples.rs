@@ -3,9 +3,10 @@
 //! order, and summed into the pixel's mean.
 
 use crate::camera::Camera;
+use crate::film::{Aov, AovSet};
 use crate::renderer::Renderer;
 use crate::sampling::{RaySampler, SamplerKind};
-use crate::shading::{RayQuery, Worker};
+use crate::shading::{FirstHit, RayQuery, Worker};
 use glam::Vec3;
 use std::ops::Range;
 
@@ -13,18 +14,41 @@ use std::ops::Range;
 pub(crate) const RAYS_PER_BATCH: usize = 4096;
 
 impl Renderer {
-    /// The mean radiance of each pixel of the tile `x0..x1 × y0..y1`, row by row.
+    /// The mean radiance of each pixel of the tile `x0..x1 × y0..y1`, row by row, and the
+    /// values of the renderer's AOVs ([`Renderer::aovs`]; empty without).
     pub(super) fn render_tile(
         &self,
         worker: &mut Worker,
         camera: &Camera,
         spp: u32,
         rect: (u32, u32, u32, u32),
-    ) -> Vec<Vec3> {
+    ) -> TilePixels {
         let (x0, y0, x1, y1) = rect;
-        let mut acc = vec![Vec3::ZERO; ((x1 - x0) * (y1 - y0)) as usize];
-        self.add_samples(worker, camera, spp, rect, 0..spp, &mut acc);
-        mean(acc, spp)
+        let npix = ((x1 - x0) * (y1 - y0)) as usize;
+        let mut acc = vec![Vec3::ZERO; npix];
+        if self.aovs.is_empty() {
+            worker.first_hits = None;
+            self.add_samples(worker, camera, spp, rect, 0..spp, &mut acc);
+            return TilePixels {
+                radiance: mean(acc, spp),
+                aovs: Vec::new(),
+            };
+        }
+        worker.first_hits.get_or_insert_with(Vec::new);
+        let mut hits = vec![HitSum::default(); npix];
+        let mut s0 = 0;
+        self.shade_samples(worker, camera, spp, rect, 0..spp, |worker, radiance| {
+            accumulate(&mut acc, radiance);
+            let first = worker.first_hits.as_deref().unwrap_or_default();
+            for (k, f) in first.iter().enumerate() {
+                hits[k % npix].add(f, s0 + (k / npix) as u32);
+            }
+            s0 += (radiance.len() / npix) as u32;
+        });
+        TilePixels {
+            radiance: mean(acc, spp),
+            aovs: hits.iter().flat_map(|h| h.values(self.aovs, spp)).collect(),
+        }
     }
 
     /// Adds samples `samples` (of `spp`) of each pixel of the tile `x0..x1 × y0..y1` to the
@@ -62,7 +86,7 @@ impl Renderer {
 
     /// [`Renderer::shade_tile`] for the samples `samples` of `spp` only (batches from
     /// `samples.start`).
-    fn shade_samples(
+    pub(super) fn shade_samples(
         &self,
         worker: &mut Worker,
         camera: &Camera,
@@ -117,6 +141,61 @@ pub(crate) fn accumulate(acc: &mut [Vec3], radiance: &[Vec3]) {
         for (a, c) in acc.iter_mut().zip(chunk) {
             *a += *c;
         }
+    }
+}
+
+/// A rendered tile's pixels: mean radiance, row by row, and the AOVs' values per pixel
+/// ([`crate::film::aov`]; empty without AOVs).
+pub(crate) struct TilePixels {
+    pub(crate) radiance: Vec<Vec3>,
+    pub(crate) aovs: Vec<f32>,
+}
+
+/// A pixel's first hits summed over its samples, for the AOVs.
+#[derive(Copy, Clone, Debug, Default)]
+struct HitSum {
+    albedo: Vec3,
+    normal: Vec3,
+    position: Vec3,
+    /// The positions and depths of the samples that hit, and how many did.
+    depth: f32,
+    hits: u32,
+    /// Sample 0's material (-1 for a miss).
+    material: f32,
+}
+
+impl HitSum {
+    /// Adds sample `s`'s first hit.
+    fn add(&mut self, f: &FirstHit, s: u32) {
+        self.albedo += f.albedo;
+        self.normal += f.normal;
+        if f.depth.is_finite() {
+            self.position += f.position;
+            self.depth += f.depth;
+            self.hits += 1;
+        }
+        if s == 0 {
+            self.material = f.material as f32;
+        }
+    }
+
+    /// The values of the AOVs of `set` of a pixel of `spp` samples, in [`AovSet::iter`]
+    /// order: the means (albedo and normal over all samples, a miss counting 0; depth and
+    /// position over the samples that hit, `+inf` and 0 if none did) and sample 0's material.
+    fn values(&self, set: AovSet, spp: u32) -> impl Iterator<Item = f32> + '_ {
+        let inv = 1.0 / spp as f32;
+        set.iter().flat_map(move |aov| {
+            let v: [f32; 3] = match aov {
+                Aov::Albedo => (self.albedo * inv).to_array(),
+                Aov::Normal => (self.normal * inv).to_array(),
+                Aov::Position if self.hits == 0 => [0.0; 3],
+                Aov::Position => (self.position / self.hits as f32).to_array(),
+                Aov::Depth if self.hits == 0 => [f32::INFINITY; 3],
+                Aov::Depth => [self.depth / self.hits as f32; 3],
+                Aov::MaterialId => [self.material; 3],
+            };
+            v.into_iter().take(aov.channels().len())
+        })
     }
 }
 

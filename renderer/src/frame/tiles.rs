@@ -2,8 +2,8 @@
 //! threads and collected until their row of tiles is complete (`TileQueue`), so memory holds
 //! a few rows of tiles ([`held_bytes`]), never the frame.
 
+use super::samples::TilePixels;
 use crate::shading::WorkerStats;
-use glam::Vec3;
 use std::collections::BTreeMap;
 use std::sync::{Condvar, Mutex, MutexGuard};
 
@@ -33,8 +33,8 @@ pub(crate) fn tile_rects(width: u32, (y0, y1): (u32, u32)) -> Vec<(u32, u32, u32
     (0..count).map(|i| tile_rect(width, (y0, y1), i)).collect()
 }
 
-/// A rendered tile: its pixels, row by row, and the counters it added.
-pub(super) type Tile = (Vec<Vec3>, WorkerStats);
+/// A rendered tile: its pixels (and AOV values), row by row, and the counters it added.
+pub(super) type Tile = (TilePixels, WorkerStats);
 
 /// The tiles of a render, handed out in order to the threads, collected until their row of
 /// tiles is complete.
@@ -156,11 +156,18 @@ impl TileQueue {
 }
 
 /// What the tiles and rows of a render of `rows` rows of `width` pixels on `threads` threads
-/// with `materials` materials hold at once: the finished tiles waiting for their row (at most
-/// the rows of tiles the threads may run ahead, plus the row being assembled; 12 bytes per
-/// pixel and each tile's counters), the row handed to the sink and the encoder's block of 16
-/// rows (12 bytes per pixel each, EXR).
-pub fn held_bytes(width: u32, rows: u32, threads: usize, materials: usize) -> u64 {
+/// with `materials` materials and `aov_components` AOV values a pixel hold at once: the
+/// finished tiles waiting for their row (at most the rows of tiles the threads may run ahead,
+/// plus the row being assembled; 12 bytes per pixel, 4 per AOV value, and each tile's
+/// counters), the row handed to the sink and the encoder's block of 16 rows (as many bytes
+/// per pixel each, EXR).
+pub fn held_bytes(
+    width: u32,
+    rows: u32,
+    threads: usize,
+    materials: usize,
+    aov_components: usize,
+) -> u64 {
     let tile = TILE as u64;
     let tiles_per_row = (width as u64).div_ceil(tile);
     let tile_rows = (rows as u64).div_ceil(tile);
@@ -168,6 +175,7 @@ pub fn held_bytes(width: u32, rows: u32, threads: usize, materials: usize) -> u6
         + AHEAD_TILES_PER_THREAD as u64 * threads as u64)
         .min(tiles_per_row * tile_rows);
     let nmat = materials as u64;
-    let rows_held = width as u64 * 12 * (1 + 16);
-    held_tiles * (tile * tile * 12 + nmat * 16 + 128) + rows_held
+    let per_pixel = 12 + 4 * aov_components as u64;
+    let rows_held = width as u64 * per_pixel * (1 + 16);
+    held_tiles * (tile * tile * per_pixel + nmat * 16 + 128) + rows_held
 }

@@ -167,6 +167,7 @@ impl Renderer {
             environment: environment_radiance(&scene.lights),
             sampler: scene.settings.sampler,
             light_sampling: scene.settings.light_sampling,
+            aovs: scene.settings.aovs,
             scene,
             geometry,
             materials,

@@ -22,7 +22,7 @@ impl Prepared {
     pub fn render_rows(
         &self,
         opts: &RenderOptions,
-        sink: impl FnMut(&[[f32; 3]]) -> Result<(), SceneError> + Send,
+        sink: impl FnMut(&[[f32; 3]], &[f32]) -> Result<(), SceneError> + Send,
     ) -> Result<Stats, SceneError> {
         let mut report = self.specialization_report();
         let mut stats = if self.options.specialize == Specialize::Hot {
@@ -36,9 +36,9 @@ impl Prepared {
                 start: Instant::now(),
             };
             let mut sink = sink;
-            let counting_sink = |row: &[[f32; 3]]| {
+            let counting_sink = |row: &[[f32; 3]], aovs: &[f32]| {
                 (frame.rows_done).fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                sink(row)
+                sink(row, aovs)
             };
             let (stats, hot) = std::thread::scope(|s| {
                 let specializer = s.spawn(|| self.specialize_hot(&frame));

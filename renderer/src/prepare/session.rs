@@ -8,6 +8,7 @@ use super::compile::{
     Specialize,
 };
 use crate::error::SceneError;
+use crate::film::{Aov, AovSet};
 use crate::scene::{source, MaterialSource, MaterialSpec, Scene};
 use crate::texture;
 use poxel_compiler::ir::Function;
@@ -26,6 +27,8 @@ pub struct SceneSession {
     names: Vec<String>,
     /// The scene's light count.
     light_count: u32,
+    /// The scene's AOVs (the fields they read back are outputs too).
+    aovs: AovSet,
 }
 
 impl SceneSession {
@@ -66,6 +69,7 @@ impl SceneSession {
             session,
             names,
             light_count,
+            aovs: scene.settings.aovs,
         })
     }
 
@@ -96,15 +100,23 @@ impl SceneSession {
     }
 
     /// What the optimizer may assume of every program of the scene: the light count, every
-    /// service, that only `C` and `opacity` are read back, and whether `visible` is worth a
-    /// test before asking (`costly_visibility`; `PacketHost::visible` traces a ray per lane).
+    /// service, that only `C` and `opacity` are read back (and `kd`, `N` for the albedo and
+    /// normal AOVs), and whether `visible` is worth a test before asking
+    /// (`costly_visibility`; `PacketHost::visible` traces a ray per lane).
     pub fn facts(&self, costly_visibility: bool) -> Facts {
+        let mut outputs = vec!["C".to_string(), "opacity".to_string()];
+        if self.aovs.contains(Aov::Albedo) {
+            outputs.push("kd".into());
+        }
+        if self.aovs.contains(Aov::Normal) {
+            outputs.push("N".into());
+        }
         Facts {
             light_count: Some(self.light_count),
             services: Some(Services(
                 Services::ALL.iter().fold(0, |acc, (s, _)| acc | s.0),
             )),
-            outputs: Some(vec!["C".into(), "opacity".into()]),
+            outputs: Some(outputs),
             costly_visibility,
         }
     }

@@ -10,6 +10,7 @@ use super::{
 use crate::budget::Limits;
 use crate::camera::Camera;
 use crate::error::SceneError;
+use crate::film::AovSet;
 use crate::film::MAX_IMAGE_SIDE;
 use crate::lights::{self, Light, SphereObject};
 use glam::Vec3;
@@ -168,7 +169,9 @@ impl Builder {
         if rad.max_rays == 0 || rad.max_rays > 1 << 40 {
             return Err(self.invalid("render.radiosity.max_rays", "must be in 1..=2^40"));
         }
+        let aovs = AovSet::of_names(&r.aovs).map_err(|m| self.invalid("render.aovs", m))?;
         Ok(Settings {
+            aovs,
             width: w,
             height: h,
             spp: r.spp,

@@ -208,6 +208,8 @@ pub struct Settings {
     pub light_sampling: lights::LightSampling,
     /// Radiosity settings.
     pub radiosity: RadiositySettings,
+    /// The AOVs written beside the image ([`crate::film::aov`]).
+    pub aovs: crate::film::AovSet,
 }
 
 /// A loaded, validated scene.

@@ -79,6 +79,10 @@ pub struct RenderSection {
     /// Radiosity settings (used only when some material reads `radiosity()`).
     #[serde(default)]
     pub radiosity: RadiositySection,
+    /// AOVs written beside the image (`"albedo"`, `"normal"`, `"depth"`, `"position"`,
+    /// `"material_id"`).
+    #[serde(default)]
+    pub aovs: Vec<String>,
 }
 
 impl Default for RenderSection {
@@ -92,6 +96,7 @@ impl Default for RenderSection {
             sampler: Default::default(),
             light_sampling: crate::lights::LightSampling::default(),
             radiosity: RadiositySection::default(),
+            aovs: Vec::new(),
         }
     }
 }

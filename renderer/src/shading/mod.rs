@@ -87,6 +87,35 @@ impl RayQuery {
     }
 }
 
+/// What a camera ray's first hit was, for the AOVs ([`crate::film::aov`]): the front surface
+/// the ray met, whatever its opacity.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct FirstHit {
+    /// The material's `kd` after its program ran (its initial `kd` if the program does not
+    /// write it).
+    pub albedo: Vec3,
+    /// The shading normal `N` after the program (the interpolated vertex normal if the
+    /// program does not write it), facing the camera.
+    pub normal: Vec3,
+    /// The hit point, world space.
+    pub position: Vec3,
+    /// The hit's distance along the camera's view axis; `+inf` for a miss.
+    pub depth: f32,
+    /// The material's index; -1 for a miss.
+    pub material: i32,
+}
+
+impl FirstHit {
+    /// A camera ray that hit nothing.
+    pub const MISS: FirstHit = FirstHit {
+        albedo: Vec3::ZERO,
+        normal: Vec3::ZERO,
+        position: Vec3::ZERO,
+        depth: f32::INFINITY,
+        material: -1,
+    };
+}
+
 /// Counters and timers of one worker, summed over workers at the end.
 #[derive(Clone, Debug, Default)]
 pub struct WorkerStats {
@@ -156,6 +185,10 @@ pub struct Worker {
     /// Re-shading hook ([`crate::reshade`]): record the inputs of the variant program for the
     /// camera-ray hits of one material. `None` in ordinary renders.
     pub(crate) capture: Option<Capture>,
+    /// The AOVs' hook: `Some` when a render computes AOVs, then
+    /// [`Renderer::shade_rays`](crate::renderer::Renderer::shade_rays) at depth 0 leaves the
+    /// first hit of each of its rays here. `None` otherwise: nothing is recorded.
+    pub(crate) first_hits: Option<Vec<FirstHit>>,
 }
 
 impl Worker {
@@ -186,6 +219,8 @@ struct RayBatch<'a> {
     trees: &'a [u32],
     hits: &'a [Option<Hit>],
     depth: u32,
+    /// The rays are camera rays whose first hits the AOVs record ([`Worker::first_hits`]).
+    record_first_hits: bool,
 }
 
 /// The names and counts of materials with non-zero counters.

@@ -4,8 +4,8 @@
 
 use super::capture::Capture;
 use super::host::{Gathered, LaneInfo, PacketHost};
-use super::surface::{fill, put, read_colour, surface};
-use super::{RayBatch, RayQuery, Worker, MAX_LAYERS};
+use super::surface::{fill, point_and_normal, put, read_colour, surface, vertex_normal};
+use super::{FirstHit, RayBatch, RayQuery, Worker, MAX_LAYERS};
 use crate::camera::DiffRay;
 use crate::geometry::{offset_origin, Hit, Triangle};
 use crate::material::{FieldRegs, Material};
@@ -25,7 +25,12 @@ impl Renderer {
         let mut trees = std::mem::take(&mut worker.camera_trees);
         trees.clear();
         trees.extend(0..rays.len() as u32);
-        self.shade_tree_rays(worker, rays, &trees, depth, out);
+        let record = depth == 0 && worker.first_hits.is_some();
+        if let Some(first) = worker.first_hits.as_mut().filter(|_| record) {
+            first.clear();
+            first.resize(rays.len(), FirstHit::MISS);
+        }
+        self.shade_level(worker, rays, &trees, depth, out, record);
         worker.camera_trees = trees;
     }
 
@@ -38,6 +43,20 @@ impl Renderer {
         trees: &[u32],
         depth: u32,
         out: &mut [Vec3],
+    ) {
+        self.shade_level(worker, rays, trees, depth, out, false)
+    }
+
+    /// [`Renderer::shade_tree_rays`], recording each ray's first hit in
+    /// [`Worker::first_hits`] if `record_first_hits` (camera rays of a render with AOVs).
+    fn shade_level(
+        &self,
+        worker: &mut Worker,
+        rays: &[RayQuery],
+        trees: &[u32],
+        depth: u32,
+        out: &mut [Vec3],
+        record_first_hits: bool,
     ) {
         debug_assert_eq!(rays.len(), out.len());
         debug_assert_eq!(rays.len(), trees.len());
@@ -70,6 +89,7 @@ impl Renderer {
             trees,
             hits,
             depth,
+            record_first_hits,
         };
         for (m, bucket) in buckets.iter().enumerate() {
             if !bucket.is_empty() {
@@ -249,6 +269,12 @@ impl Renderer {
                         Some(r) => packet.lanes(r)[lane],
                         None => mat.fields.opacity,
                     };
+                    if batch.record_first_hits {
+                        let first = self.first_hit(mat, m, packet, lane, batch, ri);
+                        if let Some(hits) = worker.first_hits.as_mut() {
+                            hits[ri] = first;
+                        }
+                    }
                     // NaN opacity counts as opaque (the comparison fails).
                     if opacity < 1.0 && batch.rays[ri].layers < MAX_LAYERS {
                         if let Some(cap) = capture.as_mut() {
@@ -307,6 +333,41 @@ impl Renderer {
         // The deeper packets run between the calls, so this is the material's own time.
         let nanos = u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX);
         (self.materials[m].shading_nanos).fetch_add(nanos, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// What ray `ri` of `batch` met at its hit, shaded by `mat` (material `m`) in `lane` of
+    /// `packet` (the program has run): the AOVs' values ([`FirstHit`]; an albedo or normal
+    /// that is not finite as 0).
+    fn first_hit(
+        &self,
+        mat: &Material,
+        m: usize,
+        packet: &Packet,
+        lane: usize,
+        batch: &RayBatch,
+        ri: usize,
+    ) -> FirstHit {
+        let q = &batch.rays[ri];
+        let hit = batch.hits[ri].as_ref().expect("shaded rays hit");
+        let tri = &self.scene.triangles[hit.triangle as usize];
+        let (position, ng, flip) = point_and_normal(tri, hit, q.ray.dir);
+        let albedo = match mat.regs.kd_out {
+            Some(r) => read_colour(packet, Some(r), lane),
+            None => Vec3::from(mat.fields.kd),
+        };
+        let normal = match mat.regs.n_out {
+            Some(r) => read_colour(packet, Some(r), lane),
+            None => vertex_normal(tri, hit, ng, flip),
+        };
+        let camera = &self.scene.camera;
+        let finite = |v: Vec3| if v.is_finite() { v } else { Vec3::ZERO };
+        FirstHit {
+            albedo: finite(albedo),
+            normal: finite(normal),
+            position,
+            depth: (position - camera.position).dot(camera.forward),
+            material: m as i32,
+        }
     }
 
     /// Fills the fields `mat` reads for ray `ri` of `batch` into `lane` of `packet`, and adds

@@ -40,25 +40,11 @@ pub(super) fn surface(
     let (b1, b2) = (hit.b1, hit.b2);
     let b0 = 1.0 - b1 - b2;
     let [p0, p1, p2] = tri.p;
-    let p = p0 * b0 + p1 * b1 + p2 * b2;
-    let mut ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
-    // Face the viewer: the shading normal is flipped with the geometric one.
-    let flip = ng.dot(ray.dir) > 0.0;
-    if flip {
-        ng = -ng;
-    }
-    let n = match tri.n {
-        Some([n0, n1, n2]) if regs.n.is_some() || regs.needs_tangents() => {
-            let n = (n0 * b0 + n1 * b1 + n2 * b2).normalize_or_zero();
-            if n == Vec3::ZERO {
-                ng
-            } else if flip {
-                -n
-            } else {
-                n
-            }
-        }
-        _ => ng,
+    let (p, ng, flip) = point_and_normal(tri, hit, ray.dir);
+    let n = if regs.n.is_some() || regs.needs_tangents() {
+        vertex_normal(tri, hit, ng, flip)
+    } else {
+        ng
     };
     let mut s = Surface {
         p,
@@ -125,6 +111,42 @@ pub(super) fn surface(
         s.duvdy = solve(s.dpdy);
     }
     s
+}
+
+/// The point of `tri` at `hit`, its geometric normal facing a ray of direction `dir`, and
+/// whether that normal was flipped to face it.
+pub(super) fn point_and_normal(tri: &Triangle, hit: &Hit, dir: Vec3) -> (Vec3, Vec3, bool) {
+    let (b1, b2) = (hit.b1, hit.b2);
+    let b0 = 1.0 - b1 - b2;
+    let [p0, p1, p2] = tri.p;
+    let p = p0 * b0 + p1 * b1 + p2 * b2;
+    let mut ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+    // Face the viewer: the shading normal is flipped with the geometric one.
+    let flip = ng.dot(dir) > 0.0;
+    if flip {
+        ng = -ng;
+    }
+    (p, ng, flip)
+}
+
+/// The shading normal of `tri` at `hit` before any shader: its vertex normals interpolated
+/// (flipped with the geometric normal `ng` when `flip`), or `ng` where it has none.
+pub(super) fn vertex_normal(tri: &Triangle, hit: &Hit, ng: Vec3, flip: bool) -> Vec3 {
+    let (b1, b2) = (hit.b1, hit.b2);
+    let b0 = 1.0 - b1 - b2;
+    match tri.n {
+        Some([n0, n1, n2]) => {
+            let n = (n0 * b0 + n1 * b1 + n2 * b2).normalize_or_zero();
+            if n == Vec3::ZERO {
+                ng
+            } else if flip {
+                -n
+            } else {
+                n
+            }
+        }
+        None => ng,
+    }
 }
 
 /// Writes the fields `mat` reads for one lane.
