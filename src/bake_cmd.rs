@@ -61,6 +61,7 @@ fn bake(args: &BakeArgs) -> Result<(), SceneError> {
         width: baked.width,
         rows: baked.height,
         band: None,
+        aovs: Default::default(),
     };
     film::write_image(&target, layout, |rows| {
         for row in baked.pixels.chunks(baked.width as usize) {

@@ -135,7 +135,9 @@ def render(
     (bytes or ``"8G"``) and ``force`` are ``poxel render``'s options of those names.
     ``time_limit`` (seconds) renders whole passes until the time is spent, up to ``spp``, the
     image with the bytes of a render of the samples reached (``stats["progressive"]``).
-    ``aovs`` is not supported yet (a value other than the default is a :class:`ValueError`).
+    ``aovs`` names the first-hit values to return beside the image (``"albedo"``,
+    ``"normal"``, ``"depth"``, ``"position"``, ``"material_id"``: ``poxel render --aov``), each
+    a float32 array H×W (depth, material_id) or H×W×3 in ``.aovs``.
     A relative path in a scene given as text or a dict is relative to
     the current directory.
 
@@ -143,7 +145,7 @@ def render(
     raises :class:`KeyboardInterrupt`.
     """
     name, text = _scene(scene)
-    image, stats, warnings = _poxel.render(
+    image, stats, warnings, aovs = _poxel.render(
         {
             "scene": name,
             "text": text,
@@ -163,7 +165,7 @@ def render(
         }
     )
     _warn(warnings)
-    return RenderResult(image=image, aovs={}, stats=stats, warnings=tuple(warnings))
+    return RenderResult(image=image, aovs=dict(aovs), stats=stats, warnings=tuple(warnings))
 
 
 class Program:

@@ -51,11 +51,9 @@ impl RenderRequest {
     /// The command line's options for this request: the one place the Python options become
     /// `poxel render`'s.
     fn render_args(&self) -> PyResult<RenderArgs> {
-        // AOVs come with `poxel render --aov`; until then they are refused rather than
-        // ignored.
-        if !self.aovs.is_empty() {
-            return Err(value_error("aovs: not supported yet"));
-        }
+        let aov = (!self.aovs.is_empty())
+            .then(|| parsed("aovs", poxel_renderer::film::AovSet::of_names(&self.aovs)))
+            .transpose()?;
         let size = self
             .size
             .map(|(w, h)| parsed("size", render_cmd::parse_size(&format!("{w}x{h}"))))
@@ -121,6 +119,7 @@ impl RenderRequest {
             seed: self.seed,
             time_limit,
             no_partial: false,
+            aov,
         })
     }
 }
@@ -133,6 +132,8 @@ fn parsed<T>(name: &str, r: Result<T, String>) -> PyResult<T> {
 /// A finished render: linear RGB rows from the top, the `--stats` line and the warnings.
 struct Rendered {
     image: Vec<f32>,
+    /// Each AOV asked for: its name, its components per pixel and its values, pixel by pixel.
+    aovs: Vec<(String, usize, Vec<f32>)>,
     width: usize,
     height: usize,
     stats: String,
@@ -162,6 +163,14 @@ fn render_image(
     let what = format!("the image of {pixels} pixels returned to Python (RGB floats)");
     let bytes = pixels as u64 * 3 * std::mem::size_of::<f32>() as u64;
     (ready.prepared.renderer.scene.limits.memory).hold(&args.scene, &what, bytes)?;
+    let aov_set = ready.prepared.renderer.scene.settings.aovs;
+    let aov_bytes = pixels as u64 * aov_set.components() as u64 * 4;
+    (ready.prepared.renderer.scene.limits.memory).hold(
+        &args.scene,
+        "the AOVs returned to Python",
+        aov_bytes,
+    )?;
+    let mut aov_values: Vec<f32> = Vec::new();
     let mut image = Vec::new();
     image
         .try_reserve_exact(pixels * 3)
@@ -185,14 +194,32 @@ fn render_image(
             stats.seconds.load = ready.load_seconds;
             stats
         }
-        None => ready.render_rows(&options, |row| {
+        None => ready.render_rows(&options, |row, aovs| {
             image.extend(row.iter().flatten());
+            aov_values.extend_from_slice(aovs);
             Ok(())
         })?,
     };
+    // The values come pixel by pixel, every AOV's components in turn: one array each.
+    let n = aov_set.components();
+    let mut aovs = Vec::new();
+    let mut offset = 0;
+    for aov in aov_set.iter() {
+        let k = aov.channels().len();
+        let values = (0..pixels)
+            .flat_map(|p| {
+                aov_values[p * n + offset..p * n + offset + k]
+                    .iter()
+                    .copied()
+            })
+            .collect();
+        aovs.push((aov.name().to_string(), k, values));
+        offset += k;
+    }
     let line = StatsLine::new(&stats, ready.error_budget, args.threads);
     Ok(Rendered {
         image,
+        aovs,
         width,
         height,
         stats: serde_json::to_string(&line).expect("statistics serialize"),
@@ -200,12 +227,20 @@ fn render_image(
     })
 }
 
-/// Renders a scene: `(image H×W×3 float32, stats dict, warnings)`.
+/// The AOVs of a render, by name: float32 arrays H×W (one component) or H×W×k.
+type AovArrays<'py> = Vec<(String, Bound<'py, PyAny>)>;
+
+/// Renders a scene: `(image H×W×3 float32, stats dict, warnings, AOVs)`.
 #[pyfunction]
 fn render<'py>(
     py: Python<'py>,
     request: RenderRequest,
-) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Vec<String>)> {
+) -> PyResult<(
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    Vec<String>,
+    AovArrays<'py>,
+)> {
     let args = request.render_args()?;
     py.check_signals()?;
     // The render runs on a thread of its own without the GIL; this thread, Python's main
@@ -241,7 +276,17 @@ fn render<'py>(
         .reshape([rendered.height, rendered.width, 3])?
         .into_any();
     let stats = convert::json_loads(py, &rendered.stats)?;
-    Ok((image, stats, rendered.warnings))
+    let mut aovs = Vec::new();
+    for (name, k, values) in rendered.aovs {
+        let array = PyArray1::from_vec(py, values);
+        let array = if k == 1 {
+            array.reshape([rendered.height, rendered.width])?
+        } else {
+            array.reshape([rendered.height, rendered.width, k])?
+        };
+        aovs.push((name, array.into_any()));
+    }
+    Ok((image, stats, rendered.warnings, aovs))
 }
 
 /// Turns a scene given as a dict into TOML text.

@@ -114,7 +114,7 @@ def test_bad_scenes_raise_scene_error():
     [
         ({"time_limit": 0.0}, "time_limit"),
         ({"time_limit": float("nan")}, "time_limit"),
-        ({"aovs": ["normal"]}, "aovs: not supported yet"),
+        ({"aovs": ["normals"]}, "aovs"),
         ({"level": 7}, "level"),
         ({"threads": 0}, "threads"),
         ({"spp": 0}, "spp: must be at least 1"),
@@ -232,3 +232,16 @@ def test_a_time_limit_renders_whole_passes_with_the_bytes_of_their_samples():
     assert result.image.tobytes() == full.image.tobytes()
     with pytest.raises(ValueError, match="not stratified"):
         poxel.render(CORNELL, size=(8, 8), spp=1, time_limit=1.0, sampler="stratified")
+
+
+def test_aovs_come_beside_the_image_as_the_command_writes_them():
+    result = poxel.render(CORNELL, size=(16, 12), spp=2, aovs=("albedo", "depth", "material_id"))
+    assert set(result.aovs) == {"albedo", "depth", "material_id"}
+    assert result.aovs["albedo"].shape == (12, 16, 3)
+    assert result.aovs["depth"].shape == (12, 16)
+    assert result.aovs["depth"].dtype == np.float32
+    # The image is the same with or without AOVs; material ids are whole numbers (-1: a miss).
+    plain = poxel.render(CORNELL, size=(16, 12), spp=2)
+    assert result.image.tobytes() == plain.image.tobytes()
+    ids = result.aovs["material_id"]
+    assert np.all(ids == np.round(ids)) and ids.min() >= -1
