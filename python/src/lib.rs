@@ -230,17 +230,17 @@ fn render_image(
 /// The AOVs of a render, by name: float32 arrays H×W (one component) or H×W×k.
 type AovArrays<'py> = Vec<(String, Bound<'py, PyAny>)>;
 
-/// Renders a scene: `(image H×W×3 float32, stats dict, warnings, AOVs)`.
-#[pyfunction]
-fn render<'py>(
-    py: Python<'py>,
-    request: RenderRequest,
-) -> PyResult<(
+/// What `render` returns to the Python side: image, stats, warnings, AOVs.
+type RenderTuple<'py> = (
     Bound<'py, PyAny>,
     Bound<'py, PyAny>,
     Vec<String>,
     AovArrays<'py>,
-)> {
+);
+
+/// Renders a scene: `(image H×W×3 float32, stats dict, warnings, AOVs)`.
+#[pyfunction]
+fn render<'py>(py: Python<'py>, request: RenderRequest) -> PyResult<RenderTuple<'py>> {
     let args = request.render_args()?;
     py.check_signals()?;
     // The render runs on a thread of its own without the GIL; this thread, Python's main
@@ -280,11 +280,13 @@ fn render<'py>(
     for (name, k, values) in rendered.aovs {
         let array = PyArray1::from_vec(py, values);
         let array = if k == 1 {
-            array.reshape([rendered.height, rendered.width])?
+            array.reshape([rendered.height, rendered.width])?.into_any()
         } else {
-            array.reshape([rendered.height, rendered.width, k])?
+            array
+                .reshape([rendered.height, rendered.width, k])?
+                .into_any()
         };
-        aovs.push((name, array.into_any()));
+        aovs.push((name, array));
     }
     Ok((image, stats, rendered.warnings, aovs))
 }

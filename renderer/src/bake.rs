@@ -157,15 +157,8 @@ impl Host for BakeHost<'_> {
         width: &[f32],
         out: [&mut [f32]; 4],
     ) {
-        let texture = self.textures.get(tex as usize);
-        let [r, g, b, a] = out;
-        let lanes = r.len();
-        for i in active.iter().take_while(|&i| i < lanes) {
-            let v = texture.map_or([0.0; 4], |t| t.sample(uv[0][i], uv[1][i], width[i]));
-            r[i] = v[0];
-            g[i] = v[1];
-            b[i] = v[2];
-            a[i] = v[3];
-        }
+        let texture = self.textures.get(tex as usize).copied();
+        let lanes = out[0].len();
+        crate::texture::sample_lanes(texture, active, lanes, uv, width, out);
     }
 }

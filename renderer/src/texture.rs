@@ -167,6 +167,27 @@ pub enum Decode {
     Srgb,
 }
 
+/// The lookups of one host `texture` call: for each active lane below `lanes`, `texture`
+/// sampled at the lane's `uv` with its footprint `width` into `out` (black and transparent
+/// for a slot without a texture).
+pub fn sample_lanes(
+    texture: Option<&Texture>,
+    active: poxel_vm::host::LaneMask,
+    lanes: usize,
+    uv: [&[f32]; 2],
+    width: &[f32],
+    out: [&mut [f32]; 4],
+) {
+    let [r, g, b, a] = out;
+    for i in active.iter().take_while(|&i| i < lanes) {
+        let v = texture.map_or([0.0; 4], |t| t.sample(uv[0][i], uv[1][i], width[i]));
+        r[i] = v[0];
+        g[i] = v[1];
+        b[i] = v[2];
+        a[i] = v[3];
+    }
+}
+
 /// Splits an optional `linear:` or `srgb:` prefix off a texture name.
 pub fn strip_decode_prefix(name: &str) -> (&str, Decode) {
     if let Some(rest) = name.strip_prefix("linear:") {

@@ -255,15 +255,7 @@ impl Host for PacketHost<'_> {
             .textures
             .get(tex as usize)
             .and_then(|&t| self.renderer.textures.get(t));
-        let [r, g, b, a] = out;
-        let lanes = self.lanes.len();
-        for i in active.iter().take_while(|&i| i < lanes) {
-            let v = texture.map_or([0.0; 4], |t| t.sample(uv[0][i], uv[1][i], width[i]));
-            r[i] = v[0];
-            g[i] = v[1];
-            b[i] = v[2];
-            a[i] = v[3];
-        }
+        crate::texture::sample_lanes(texture, active, self.lanes.len(), uv, width, out);
     }
 
     fn visible(&mut self, active: LaneMask, p: Vec3Lanes, l: Vec3Lanes, dist: &[f32]) -> LaneMask {
