@@ -385,8 +385,8 @@ fn coverage_of_the_standard_library() {
         by_category.len(),
         stdlib.len()
     );
-    assert!(categories >= 97, "{categories} categories");
-    assert!(supported_defs >= 367, "{supported_defs} definitions");
+    assert!(categories >= 114, "{categories} categories");
+    assert!(supported_defs >= 397, "{supported_defs} definitions");
 }
 
 /// Upstream's example documents (copied without their textures): each imports, and each of
