@@ -230,16 +230,25 @@ fn image(cx: &mut NodeCx) -> Result<Vec<E>, String> {
     })
 }
 
+/// `cond ? a : b`.
+fn select(cond: E, a: E, b: E) -> E {
+    call("select", [cond, a, b])
+}
+
+/// The three channels of colour `c`, each bound to a local.
+fn channels(t: &mut Translator, c: E) -> (E, E, E) {
+    (
+        t.bind(c.clone().swizzle("r")),
+        t.bind(c.clone().swizzle("g")),
+        t.bind(c.swizzle("b")),
+    )
+}
+
 /// mx_rgbtohsv (Foley & van Dam, as OSL's opcolor): hue in [0, 1), saturation, value.
 fn rgbtohsv(cx: &mut NodeCx) -> Result<Vec<E>, String> {
     let c = cx.shared("in")?;
     let t = &mut *cx.translator;
-    let (r, g, b) = (
-        t.bind(c.clone().swizzle("r")),
-        t.bind(c.clone().swizzle("g")),
-        t.bind(c.swizzle("b")),
-    );
-    let sel = |c: E, a: E, b: E| call("select", [c, a, b]);
+    let (r, g, b) = channels(t, c);
     let mincomp = t.bind(call(
         "min",
         [r.clone(), call("min", [g.clone(), b.clone()])],
@@ -249,26 +258,26 @@ fn rgbtohsv(cx: &mut NodeCx) -> Result<Vec<E>, String> {
         [r.clone(), call("max", [g.clone(), b.clone()])],
     ));
     let delta = t.bind(maxcomp.clone() - mincomp);
-    let s = t.bind(sel(
+    let s = t.bind(select(
         maxcomp.clone().gt(float(0.0)),
         delta.clone() / maxcomp.clone(),
         float(0.0),
     ));
     // `h *= (1.0f/6.0f)` after the sector's formula; `h += 1` below zero.
-    let sector = sel(
+    let sector = select(
         r.clone().ge(maxcomp.clone()),
         (g.clone() - b.clone()) / delta.clone(),
-        sel(
+        select(
             g.clone().ge(maxcomp.clone()),
             float(2.0) + (b - r.clone()) / delta.clone(),
             float(4.0) + (r - g) / delta,
         ),
     );
     let h = t.bind(sector * float(1.0 / 6.0));
-    let h = sel(
+    let h = select(
         s.clone().le(float(0.0)),
         float(0.0),
-        sel(h.clone().lt(float(0.0)), h.clone() + float(1.0), h),
+        select(h.clone().lt(float(0.0)), h.clone() + float(1.0), h),
     );
     one(call("color", [h, s, maxcomp]))
 }
@@ -277,12 +286,7 @@ fn rgbtohsv(cx: &mut NodeCx) -> Result<Vec<E>, String> {
 fn hsvtorgb(cx: &mut NodeCx) -> Result<Vec<E>, String> {
     let c = cx.shared("in")?;
     let t = &mut *cx.translator;
-    let (h, s, v) = (
-        t.bind(c.clone().swizzle("r")),
-        t.bind(c.clone().swizzle("g")),
-        t.bind(c.swizzle("b")),
-    );
-    let sel = |c: E, a: E, b: E| call("select", [c, a, b]);
+    let (h, s, v) = channels(t, c);
     // h = 6 (h − floor(h)) in [0, 6); hi = trunc(h), which is floor(h) there.
     let h6 = t.bind(float(6.0) * (h.clone() - call("floor", [h])));
     let hi = t.bind(call("floor", [h6.clone()]));
@@ -300,9 +304,9 @@ fn hsvtorgb(cx: &mut NodeCx) -> Result<Vec<E>, String> {
         (1.0, rgb(&q, &v, &p)),
         (0.0, rgb(&v, &tt, &p)),
     ] {
-        out = sel(hi.clone().equals(float(k)), c, out);
+        out = select(hi.clone().equals(float(k)), c, out);
     }
-    one(sel(s.lt(float(0.0001)), rgb(&v, &v, &v), out))
+    one(select(s.lt(float(0.0001)), rgb(&v, &v, &v), out))
 }
 
 /// mx_normalmap: a tangent-space normal (`in`, encoded in [0, 1]; zero means unperturbed)
