@@ -200,3 +200,44 @@ fn a_progressive_render_refuses_aovs() {
         .unwrap_err();
     assert!(e.to_string().contains("AOVs"), "{e}");
 }
+
+/// The albedo of `open_pbr_surface` (which writes `kd` as the sum of its lobes' reflectance
+/// at the view angle): a diffuse base without specular is its base colour times its weight;
+/// a metal seen head-on is about its colour (Schlick's curve rises only at grazing angles);
+/// a plain dielectric adds its Fresnel reflectance to the base beneath it.
+#[test]
+fn open_pbr_surface_writes_its_albedo() {
+    let albedo_at_centre = |params: &str| {
+        let text = format!(
+            "[render]\nsize = [16, 16]\nspp = 1\naovs = [\"albedo\"]\n\
+             [camera]\nposition = [0.0, 0.0, -3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 20.0\n\
+             [[lights]]\ntype = \"point\"\nposition = [0.0, 0.0, -2.0]\nintensity = [5.0, 5.0, 5.0]\n\
+             [materials.m]\nshader = \"open_pbr_surface({params})\"\n\
+             [[objects]]\ntype = \"quad\"\ncorner = [-4.0, -4.0, 0.0]\nedge_u = [8.0, 0.0, 0.0]\n\
+             edge_v = [0.0, 8.0, 0.0]\nmaterial = \"m\"\n"
+        );
+        let mut values = Vec::new();
+        for level in [Level::O0, Level::O2] {
+            let r = prepare(load(&text, "opbr_aov.toml"), level);
+            let (film, _) = r.render(&small((16, 16), 1)).unwrap();
+            values.push(film.aov(Aov::Albedo, 8, 8).unwrap().to_vec());
+        }
+        assert_eq!(values[0], values[1], "{params}");
+        values.remove(0)
+    };
+    let near = |a: &[f32], b: [f32; 3], tol: f32| {
+        a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
+    };
+    let diffuse = albedo_at_centre(
+        "base_weight: 0.5, base_color: color(0.2, 0.4, 0.8), specular_weight: 0.0",
+    );
+    assert!(near(&diffuse, [0.1, 0.2, 0.4], 1e-6), "{diffuse:?}");
+    let metal = albedo_at_centre(
+        "base_metalness: 1.0, base_color: color(0.9, 0.6, 0.3), specular_roughness: 0.5",
+    );
+    assert!(near(&metal, [0.9, 0.6, 0.3], 1e-3), "{metal:?}");
+    // Index 1.5 head-on: F = 0.04 of specular, the base gets the remaining 0.96.
+    let plastic = albedo_at_centre("base_color: color(0.5, 0.5, 0.5), specular_ior: 1.5");
+    let expect = 0.04 + 0.96 * 0.5;
+    assert!(near(&plastic, [expect; 3], 2e-3), "{plastic:?}");
+}
