@@ -3,7 +3,7 @@ use crate::console::{eprint_line, Console};
 use crate::run_info::RunInfo;
 use poxel_optimizer::Level;
 use poxel_renderer::budget::Limits;
-use poxel_renderer::film::{self, AovSet, OutputTarget};
+use poxel_renderer::film::{self, Aov, AovSet, Film, OutputTarget};
 use poxel_renderer::lights::LightSampling;
 use poxel_renderer::prepare::{CompileOptions, Compiled, Prepared, Specialize};
 use poxel_renderer::reshade::{self, Frame, FrameKind, FrameSink, Method};
@@ -99,7 +99,8 @@ pub struct RenderArgs {
     /// material_id (overrides the scene's `[render] aovs`). First-hit values of the camera
     /// rays, averaged per pixel: channels of an EXR (albedo.R/G/B, N.X/Y/Z, Z, P.X/Y/Z,
     /// material_id beside R/G/B), or one 8-bit preview PNG each beside a PNG image
-    /// (OUT.albedo.png, …). Not with --tile, --time-limit or --vary.
+    /// (OUT.albedo.png, …). Bands (--tile) need .exr (merge stacks their AOV channels);
+    /// --vary then renders every frame in full.
     #[arg(long, value_name = "LIST", value_parser = parse_aovs)]
     pub aov: Option<AovSet>,
     /// With --time-limit: on SIGINT/SIGTERM write nothing (keep an older output as it is)
@@ -199,6 +200,34 @@ fn frame_path(output: &Path, k: usize) -> PathBuf {
     output.with_file_name(name)
 }
 
+/// The checked files of the 8-bit previews of `aovs` beside the PNG image `image`.
+fn aov_layer_targets(image: &Path, aovs: AovSet) -> Result<Vec<(Aov, OutputTarget)>, SceneError> {
+    (aovs.iter())
+        .map(|aov| {
+            Ok((
+                aov,
+                OutputTarget::prepare(&film::aov::layer_path(image, aov))?,
+            ))
+        })
+        .collect()
+}
+
+/// Writes the previews of `film`'s AOVs to `layers` (none for an EXR, whose channels hold
+/// them) and says where they went.
+fn write_aov_previews(film: &Film, layers: &[(Aov, OutputTarget)]) -> Result<(), SceneError> {
+    if layers.is_empty() {
+        return Ok(());
+    }
+    for (aov, target) in layers {
+        film.write_aov_preview(*aov, target)?;
+    }
+    let names: Vec<String> = (layers.iter())
+        .map(|(_, t)| t.path.display().to_string())
+        .collect();
+    eprint_line(format_args!("wrote the AOVs: {}", names.join(", ")));
+    Ok(())
+}
+
 /// The output of a render without `-o`: `SCENE-NAME.png` in the working directory, named by
 /// the scene file's own bytes (a lossy UTF-8 name would differ from the scene's, and two
 /// scenes whose names differ in bytes that are not UTF-8 would share it).
@@ -227,11 +256,13 @@ fn render_varying(
     scene: scene::Scene,
     compile_options: &CompileOptions,
     targets: &[OutputTarget],
+    layers: &[Vec<(Aov, OutputTarget)>],
     console: &mut Console,
 ) -> Result<(), SceneError> {
     let options = render_options(args);
     let mut frames = FrameWriter {
         targets,
+        layers,
         vary,
         stats: args.stats,
         console,
@@ -255,8 +286,10 @@ fn render_varying(
 /// Writes the frames of `--vary` to OUT_0, OUT_1, … as they come, with a line on stderr (and
 /// one JSON record with `--stats`) per frame.
 struct FrameWriter<'a> {
-    /// One checked output per value.
+    /// One checked output per value (and then the AOV previews' files: `layers`).
     targets: &'a [OutputTarget],
+    /// Per value, the checked files of its AOVs' previews (a PNG's; none for an EXR).
+    layers: &'a [Vec<(Aov, OutputTarget)>],
     vary: &'a Vary,
     stats: bool,
     console: &'a mut Console,
@@ -306,6 +339,7 @@ impl FrameSink for FrameWriter<'_> {
     fn frame(&mut self, k: usize, frame: Frame) -> Result<(), SceneError> {
         let target = &self.targets[k];
         frame.film.write_to(target)?;
+        write_aov_previews(&frame.film, &self.layers[k])?;
         let vary = self.vary;
         if k == 0 {
             self.first_seconds = frame.seconds;
@@ -487,41 +521,48 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<Option<i32>, Scene
     // The output paths are checked before any work (extension, directory, the kind of file
     // there, not the scene file), against the scene's other files once it is loaded, and
     // against the shader files and textures once the materials are compiled.
-    let targets = match &args.vary {
+    let images = match &args.vary {
         Some(vary) => (0..vary.values.len())
-            .map(|k| OutputTarget::prepare(&frame_path(&output, k)))
-            .collect::<Result<Vec<_>, _>>()?,
-        None => vec![OutputTarget::prepare(&output)?],
+            .map(|k| frame_path(&output, k))
+            .collect(),
+        None => vec![output.clone()],
     };
+    let targets = (images.iter())
+        .map(|path| OutputTarget::prepare(path))
+        .collect::<Result<Vec<_>, _>>()?;
     refuse_inputs(&targets, std::slice::from_ref(&args.scene))?;
     let start = Instant::now();
     let scene = load_scene(args, None)?;
-    // A PNG image's AOVs are files beside it, checked as the image is.
-    let layer_targets = match targets[0].format {
-        film::Format::Png => (scene.settings.aovs.iter())
-            .map(|aov| {
-                Ok((
-                    aov,
-                    OutputTarget::prepare(&film::aov::layer_path(&output, aov))?,
-                ))
-            })
+    // A PNG image's AOVs are files beside it (per image), checked as the image is.
+    let layers = match targets[0].format {
+        film::Format::Png => (images.iter())
+            .map(|image| aov_layer_targets(image, scene.settings.aovs))
             .collect::<Result<Vec<_>, SceneError>>()?,
-        film::Format::Exr => Vec::new(),
+        film::Format::Exr => vec![Vec::new(); images.len()],
     };
-    let layer_files: Vec<OutputTarget> = layer_targets.iter().map(|(_, t)| t.clone()).collect();
-    let targets: Vec<OutputTarget> = targets.into_iter().chain(layer_files).collect();
+    let layer_files = layers.iter().flatten().map(|(_, t)| t.clone());
+    let targets: Vec<OutputTarget> = targets.iter().cloned().chain(layer_files).collect();
     print_warnings(&scene.warnings);
     refuse_inputs(&targets, &scene.inputs)?;
     if let Some(vary) = &args.vary {
         // The compiler's warnings come with the others preparing adds (`FrameSink::warnings`).
-        render_varying(args, vary, scene, &compile_options, &targets, console)?;
+        render_varying(
+            args,
+            vary,
+            scene,
+            &compile_options,
+            &targets,
+            &layers,
+            console,
+        )?;
         return Ok(None);
     }
+    let layer_targets = &layers[0];
     let ready = prepare(scene, compile_options, &targets, start, &mut print_warnings)?;
     let (stats, interrupted) = match args.time_limit {
         Some(limit) => {
             let (mut stats, signal) =
-                render_progressive(args, &ready.prepared, limit, &targets[0])?;
+                render_progressive(args, &ready.prepared, limit, &targets[0], layer_targets)?;
             stats.seconds.load = ready.load_seconds;
             (stats, signal)
         }
@@ -546,13 +587,7 @@ fn render(args: &RenderArgs, console: &mut Console) -> Result<Option<i32>, Scene
                 let mut frame = ready.prepared.renderer.film_for(&plan)?;
                 let stats = ready.render_rows(&options, frame.row_sink())?;
                 frame.write_to(&targets[0])?;
-                for (aov, target) in &layer_targets {
-                    frame.write_aov_preview(*aov, target)?;
-                }
-                let names: Vec<String> = (layer_targets.iter())
-                    .map(|(_, t)| t.path.display().to_string())
-                    .collect();
-                eprint_line(format_args!("wrote the AOVs: {}", names.join(", ")));
+                write_aov_previews(&frame, layer_targets)?;
                 (stats, None)
             }
         }
@@ -622,11 +657,11 @@ pub fn load_scene(args: &RenderArgs, text: Option<&str>) -> Result<scene::Scene,
     Ok(scene)
 }
 
-/// Refuses AOVs (`aovs`, from `--aov` or the scene) with what does not write them, naming
-/// where they came from: `--tile` (`merge` takes bands of R, G, B only), `--time-limit` and
-/// `--vary`.
+/// Refuses AOVs (`aovs`, from `--aov` or the scene) where they cannot be written, naming
+/// where they came from: bands (`--tile`) of a PNG image, whose AOV previews are scaled to
+/// the range of the whole frame (EXR bands hold them as channels, and `merge` stacks those).
 fn check_aov_flags(args: &RenderArgs, aovs: AovSet) -> Result<(), (&'static str, String)> {
-    if aovs.is_empty() {
+    if aovs.is_empty() || args.tile.is_none() {
         return Ok(());
     }
     let from = if args.aov.is_some() {
@@ -634,16 +669,19 @@ fn check_aov_flags(args: &RenderArgs, aovs: AovSet) -> Result<(), (&'static str,
     } else {
         "render.aovs"
     };
-    let other = if args.tile.is_some() {
-        "--tile (merge takes bands of R, G, B only)"
-    } else if args.time_limit.is_some() {
-        "--time-limit (a progressive render computes no AOVs yet)"
-    } else if args.vary.is_some() {
-        "--vary (its frames are re-shaded from a recording of the image only)"
-    } else {
+    let png = args
+        .output
+        .as_deref()
+        .is_none_or(|o| film::Format::of(o).is_ok_and(|f| f == film::Format::Png));
+    if !png {
         return Ok(());
-    };
-    Err((from, format!("AOVs cannot be written with {other}")))
+    }
+    Err((
+        from,
+        "AOVs of bands (--tile) need an EXR output: a PNG's AOV previews are scaled to the \
+         whole frame's range, which a band does not know; render the bands to .exr"
+            .into(),
+    ))
 }
 
 /// Refuses the progressive flags where they cannot apply (naming the flag): `--time-limit`
@@ -687,6 +725,7 @@ fn render_progressive(
     prepared: &poxel_renderer::prepare::Prepared,
     limit: std::time::Duration,
     target: &OutputTarget,
+    layers: &[(Aov, OutputTarget)],
 ) -> Result<(poxel_renderer::Stats, Option<i32>), SceneError> {
     use crate::signals;
     use poxel_renderer::frame::{Ended, Passes, StopFlag};
@@ -714,6 +753,7 @@ fn render_progressive(
     let progressed = prepared.render_progressive(&options, &passes)?;
     // A signal while writing is taken as one during the render: the image is written first.
     progressed.film.write_to(target)?;
+    write_aov_previews(&progressed.film, layers)?;
     drop(deferred);
     let reached = &progressed.reached;
     let seconds = progressed.stats.seconds.render;

@@ -997,6 +997,87 @@ fn aovs_go_beside_a_png_and_into_an_exr() {
     assert!(!has("albedo.R") && !has("material_id"));
 }
 
+/// AOVs with the other ways of rendering: EXR bands merged into the whole frame's file byte
+/// for byte, a progressive render with the AOVs of its samples, `--vary` frames (rendered in
+/// full) each with its previews.
+#[test]
+fn aovs_come_through_bands_progressive_renders_and_varied_frames() {
+    let dir = scratch();
+    let d = dir.path();
+    let render = |args: &[&str]| {
+        let o = run(poxel(d)
+            .args([
+                "render",
+                "scene.toml",
+                "--spp",
+                "2",
+                "--aov",
+                "albedo,depth",
+            ])
+            .args(args));
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        o
+    };
+    render(&["-o", "whole.exr"]);
+    render(&["--tile", "1/2", "-o", "b1.exr"]);
+    render(&["--tile", "0/2", "-o", "b0.exr"]);
+    let o = run(poxel(d).args(["merge", "-o", "merged.exr", "b1.exr", "b0.exr"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(d.join("merged.exr")).unwrap(),
+        std::fs::read(d.join("whole.exr")).unwrap()
+    );
+    // Bands of different AOVs are not one render's.
+    let o = run(poxel(d).args([
+        "render",
+        "scene.toml",
+        "--spp",
+        "2",
+        "--aov",
+        "depth",
+        "--tile",
+        "1/2",
+        "-o",
+        "c1.exr",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(poxel(d).args(["merge", "-o", "bad.exr", "b0.exr", "c1.exr"]));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("holds the AOVs [depth]"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!d.join("bad.exr").exists());
+    // A progressive render that reaches all its samples: the bytes of the render above.
+    let o = render(&["--time-limit", "600", "-o", "progressive.exr"]);
+    assert!(
+        stderr(&o).contains("reached 2 samples per pixel"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read(d.join("progressive.exr")).unwrap(),
+        std::fs::read(d.join("whole.exr")).unwrap()
+    );
+    let o = render(&["--time-limit", "600", "-o", "progressive.png"]);
+    assert!(
+        stderr(&o).contains("wrote the AOVs: progressive.albedo.png, progressive.depth.png"),
+        "{}",
+        stderr(&o)
+    );
+    // --vary: every frame in full, each with its previews.
+    let o = render(&["--vary", "c.a=0.1,0.2", "-o", "v.png"]);
+    assert!(
+        stderr(&o).contains("rendering every frame in full: AOVs are asked for"),
+        "{}",
+        stderr(&o)
+    );
+    for name in ["v_0.png", "v_1.png", "v_0.albedo.png", "v_1.depth.png"] {
+        assert!(d.join(name).exists(), "{name}: {}", stderr(&o));
+    }
+}
+
 #[test]
 fn unknown_aovs_and_aovs_that_cannot_be_written_exit_2() {
     let dir = scratch();
@@ -1008,15 +1089,7 @@ fn unknown_aovs_and_aovs_that_cannot_be_written_exit_2() {
         ),
         (
             &["--aov", "depth", "--tile", "0/2"],
-            "AOVs cannot be written with --tile",
-        ),
-        (
-            &["--aov", "depth", "--time-limit", "5"],
-            "AOVs cannot be written with --time-limit",
-        ),
-        (
-            &["--aov", "depth", "--vary", "c.a=0.1,0.2"],
-            "AOVs cannot be written with --vary",
+            "AOVs of bands (--tile) need an EXR output",
         ),
     ];
     for (args, message) in cases {

@@ -190,6 +190,7 @@ fn render_image(
             };
             let progressed = ready.prepared.render_progressive(&options, &passes)?;
             image.extend(progressed.film.pixels.iter().flatten());
+            aov_values.extend_from_slice(&progressed.film.aov_values);
             let mut stats = progressed.stats;
             stats.seconds.load = ready.load_seconds;
             stats

@@ -230,6 +230,12 @@ def test_a_time_limit_renders_whole_passes_with_the_bytes_of_their_samples():
     assert reached["samples"] == 4 and reached["ended"] == "all_samples", reached
     full = poxel.render(CORNELL, size=(32, 32), spp=4, sampler="sobol")
     assert result.image.tobytes() == full.image.tobytes()
+    # The AOVs likewise.
+    aovs = ("albedo", "depth")
+    result = poxel.render(CORNELL, size=(32, 32), spp=4, time_limit=60.0, aovs=aovs)
+    full = poxel.render(CORNELL, size=(32, 32), spp=4, aovs=aovs)
+    for name in aovs:
+        assert result.aovs[name].tobytes() == full.aovs[name].tobytes(), name
     with pytest.raises(ValueError, match="not stratified"):
         poxel.render(CORNELL, size=(8, 8), spp=1, time_limit=1.0, sampler="stratified")
 

@@ -121,6 +121,9 @@ pub enum FullRenderReason {
     /// A camera ray met a partly transparent surface, behind which the varied material may
     /// be seen.
     Transparency,
+    /// AOVs are asked for: the first frame records the image's samples only, not the first
+    /// hits a frame's AOVs need (the albedo and normal may depend on the parameter).
+    Aovs,
 }
 
 impl std::fmt::Display for FullRenderReason {
@@ -139,6 +142,9 @@ impl std::fmt::Display for FullRenderReason {
                 "a camera ray met a partly transparent surface, behind which the varied \
                  material may be seen",
             ),
+            FullRenderReason::Aovs => {
+                f.write_str("AOVs are asked for, and re-shading records the image's samples only")
+            }
         }
     }
 }
@@ -304,6 +310,9 @@ fn full_render_reason(
     programs: &[VerifiedProgram],
     variant: &VerifiedProgram,
 ) -> Option<FullRenderReason> {
+    if !scene.settings.aovs.is_empty() {
+        return Some(FullRenderReason::Aovs);
+    }
     for (spec, p) in scene.materials.iter().zip(programs) {
         if p.program().services().contains(Services::TRACE) {
             return Some(FullRenderReason::Traces(spec.name.clone()));
@@ -314,11 +323,12 @@ fn full_render_reason(
 }
 
 /// Checks the memory `--vary` holds beyond what one render holds (which the renderer checks):
-/// the film of the frame being made (12 bytes per pixel; each frame is handed to the sink as
-/// soon as it is made) and, when re-shading with a variant part reading `inputs` registers,
-/// the first frame's cache: per camera sample its radiance (12 bytes) and, for the samples of
-/// the varied material (at most all of them), the variant's inputs and the sample's index.
-/// Every frame shares the renderer's triangles, BVH and textures.
+/// the film of the frame being made (12 bytes per pixel and 4 per AOV value; each frame is
+/// handed to the sink as soon as it is made) and, when re-shading with a variant part
+/// reading `inputs` registers, the first frame's cache: per camera sample its radiance (12
+/// bytes) and, for the samples of the varied material (at most all of them), the variant's
+/// inputs and the sample's index. Every frame shares the renderer's triangles, BVH and
+/// textures.
 fn check_vary_memory(
     renderer: &Renderer,
     opts: &RenderOptions,
@@ -327,7 +337,7 @@ fn check_vary_memory(
     let (w, h, spp) = renderer.frame_settings(opts);
     let pixels = w as u64 * h as u64;
     let samples = pixels * spp as u64;
-    let film = pixels * 12;
+    let film = pixels * (12 + 4 * renderer.aovs.components() as u64);
     let cache = inputs.map_or(0, |n| samples * (12 + 4 + 4 * n as u64));
     let scene = &renderer.scene;
     scene.limits.memory.check(
@@ -690,7 +700,7 @@ impl Reshading {
             }
             accumulate(&mut acc, &radiance);
         }
-        Some((mean(acc, spp), nonfinite))
+        Some((mean(&acc, spp), nonfinite))
     }
 
     /// Runs the variant part over one recorded packet at the parameter `value`, writing each

@@ -192,14 +192,32 @@ fn unknown_aov_names_are_refused_with_a_suggestion() {
     );
 }
 
+/// A progressive render sums the first hits across passes as it sums the radiance: after
+/// passes reaching N samples its AOVs (and image) have the bits of a render of N samples.
 #[test]
-fn a_progressive_render_refuses_aovs() {
-    let r = renderer("\"depth\"", Level::O0);
-    let e = r
-        .render_progressive(&small((8, 8), 2), &Default::default())
-        .unwrap_err();
-    assert!(e.to_string().contains("AOVs"), "{e}");
+fn a_progressive_render_has_the_aovs_of_a_render_of_its_samples() {
+    use poxel_renderer::frame::Passes;
+    for level in [Level::O0, Level::O2] {
+        let r = renderer(ALL, level);
+        // Passes of 1, 1, 2 samples: 4 samples.
+        let passes = Passes {
+            max_passes: Some(3),
+            ..Default::default()
+        };
+        let progressed = r.render_progressive(&small((32, 24), 16), &passes).unwrap();
+        assert_eq!(progressed.reached.samples, 4);
+        let (once, _) = r.render(&small((32, 24), 4)).unwrap();
+        let film = &progressed.film;
+        assert_eq!(film.aovs, once.aovs);
+        assert_eq!(bits(film), bits(&once), "{level:?}");
+        let aov_bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(aov_bits(&film.aov_values), aov_bits(&once.aov_values));
+        assert_eq!(film.aov_values.len(), 32 * 24 * ALL_COMPONENTS);
+    }
 }
+
+/// albedo, normal and position (3 each), depth and material_id (1 each).
+const ALL_COMPONENTS: usize = 11;
 
 /// The albedo of `open_pbr_surface` (which writes `kd` as the sum of its lobes' reflectance
 /// at the view angle): a diffuse base without specular is its base colour times its weight;
@@ -225,9 +243,8 @@ fn open_pbr_surface_writes_its_albedo() {
         assert_eq!(values[0], values[1], "{params}");
         values.remove(0)
     };
-    let near = |a: &[f32], b: [f32; 3], tol: f32| {
-        a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
-    };
+    let near =
+        |a: &[f32], b: [f32; 3], tol: f32| a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol);
     let diffuse = albedo_at_centre(
         "base_weight: 0.5, base_color: color(0.2, 0.4, 0.8), specular_weight: 0.0",
     );

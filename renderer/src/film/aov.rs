@@ -7,7 +7,7 @@
 //!
 //! | AOV | EXR channels | value |
 //! |---|---|---|
-//! | `albedo` | `albedo.R`, `albedo.G`, `albedo.B` | the material's `kd` (diffuse colour) after its shader ran, the mean over the pixel's samples (a miss counts 0) |
+//! | `albedo` | `albedo.R`, `albedo.G`, `albedo.B` | the material's `kd` (diffuse colour; std's `open_pbr_surface` writes its lobes' reflectance there) after its shader ran, the mean over the pixel's samples (a miss counts 0) |
 //! | `normal` | `N.X`, `N.Y`, `N.Z` | the world-space shading normal `N` after the shader (a normal or bump map included), facing the camera, the mean over the samples (a miss counts 0; not renormalized) |
 //! | `depth` | `Z` | the distance of the hit along the camera's view axis (Cycles' `Depth` pass, not the distance along the ray), the mean over the samples that hit; `+inf` where none did |
 //! | `position` | `P.X`, `P.Y`, `P.Z` | the world-space hit point, the mean over the samples that hit; 0 where none did |

@@ -3,12 +3,13 @@
 //!
 //! Every band file names its place ([`Band`]); merge reads those first, orders the bands
 //! itself and refuses a set that is not exactly bands `0 .. N` of one frame. The output holds
-//! no band metadata, so it is the file a single render of the frame writes, byte for byte.
+//! no band metadata, so it is the file a single render of the frame writes, byte for byte
+//! (an EXR's AOV channels included: the bands must hold the same AOVs).
 
-use super::aov::AovSet;
+use super::aov::{Aov, AovSet};
 use super::band::{self, Band};
 use super::target::OutputTarget;
-use super::writer::{write_image, ImageLayout, RowWriter};
+use super::writer::{exr_channels, write_image, ImageLayout, RowWriter, Source};
 use super::Format;
 use crate::error::SceneError;
 use std::fs::File;
@@ -92,7 +93,7 @@ fn no_band(path: &Path) -> SceneError {
 
 type ExrReader = exr::block::reader::Reader<BufReader<File>>;
 
-fn exr_reader(path: &Path) -> Result<(ExrReader, Band), SceneError> {
+fn exr_reader(path: &Path) -> Result<(ExrReader, Band, AovSet), SceneError> {
     use exr::meta::attribute::{AttributeValue, SampleType, Text};
     let reader = exr::block::read(open_regular(path)?, true)
         .map_err(|e| band_error(path, format!("not a readable EXR: {e}")))?;
@@ -121,9 +122,21 @@ fn exr_reader(path: &Path) -> Result<(ExrReader, Band), SceneError> {
             )
         })
         .collect();
-    let expected: Vec<_> = ["B", "G", "R"]
+    // The AOVs whose channels are all there; then the file must be exactly what a render
+    // with them writes.
+    let has = |name: &str| channels.iter().any(|(n, _, _)| n == name);
+    let aovs = (Aov::ALL.into_iter())
+        .filter(|a| a.channels().iter().all(|c| has(c)))
+        .fold(AovSet::NONE, AovSet::with);
+    let layout = ImageLayout {
+        width: band.width,
+        rows: band.rows(),
+        band: Some(band),
+        aovs,
+    };
+    let expected: Vec<_> = exr_channels(layout)
         .iter()
-        .map(|n| (n.to_string(), SampleType::F32, (1, 1)))
+        .map(|(n, _)| (n.to_string(), SampleType::F32, (1, 1)))
         .collect();
     if channels != expected
         || header.deep
@@ -132,25 +145,36 @@ fn exr_reader(path: &Path) -> Result<(ExrReader, Band), SceneError> {
     {
         return Err(band_error(
             path,
-            "not a float RGB scanline EXR as `poxel render` writes",
+            "not a float scanline EXR as `poxel render` writes (R, G, B and AOV channels)",
         ));
     }
     check_size(path, &band, header.layer_size.0, header.layer_size.1)?;
-    Ok((reader, band))
+    Ok((reader, band, aovs))
 }
 
 /// A band file whose metadata has been read.
 struct BandFile {
     path: PathBuf,
     band: Band,
+    /// The AOV channels of an EXR band (none for PNG).
+    aovs: AovSet,
 }
 
-/// The band a file holds (format from `format`, checked against the file's content).
-fn read_band(path: &Path, format: Format) -> Result<Band, SceneError> {
+/// The band a file holds and its AOVs (format from `format`, checked against the file's
+/// content).
+fn read_band(path: &Path, format: Format) -> Result<(Band, AovSet), SceneError> {
     Ok(match format {
-        Format::Png => png_reader(path)?.1,
-        Format::Exr => exr_reader(path)?.1,
+        Format::Png => (png_reader(path)?.1, AovSet::NONE),
+        Format::Exr => {
+            let (_, band, aovs) = exr_reader(path)?;
+            (band, aovs)
+        }
     })
+}
+
+/// The names of the AOVs of `set`, comma-separated.
+fn names(set: AovSet) -> String {
+    set.iter().map(Aov::name).collect::<Vec<_>>().join(", ")
 }
 
 /// The error for a band file that changed since its metadata was read.
@@ -179,14 +203,24 @@ fn copy_rows(file: &BandFile, format: Format, out: &mut dyn RowWriter) -> Result
         }
         Format::Exr => {
             use exr::block::reader::ChunksReader;
-            let (reader, band) = exr_reader(path)?;
-            if band != file.band {
+            let (reader, band, aovs) = exr_reader(path)?;
+            if band != file.band || aovs != file.aovs {
                 return Err(changed(path));
             }
             let decode = |e: exr::error::Error| band_error(path, format!("bad EXR data: {e}"));
             let width = band.width as usize;
+            let layout = ImageLayout {
+                width: band.width,
+                rows: band.rows(),
+                band: Some(band),
+                aovs,
+            };
+            let channels = exr_channels(layout);
+            let line_bytes = width * 4 * channels.len();
+            let n = aovs.components();
             let mut next_y = 0;
             let mut row = vec![[0.0f32; 3]; width];
+            let mut aov_row = vec![0.0f32; width * n];
             for block in reader
                 .all_chunks(true)
                 .map_err(decode)?
@@ -195,22 +229,27 @@ fn copy_rows(file: &BandFile, format: Format, out: &mut dyn RowWriter) -> Result
                 let block = block.map_err(decode)?;
                 let (x, y) = (block.index.pixel_position.0, block.index.pixel_position.1);
                 let (w, lines) = (block.index.pixel_size.0, block.index.pixel_size.1);
-                if x != 0 || w != width || y != next_y || block.data.len() != w * lines * 12 {
+                if x != 0 || w != width || y != next_y || block.data.len() != lines * line_bytes {
                     return Err(band_error(
                         path,
                         "its blocks are not whole rows in increasing order",
                     ));
                 }
-                for line in block.data.chunks_exact(width * 12) {
-                    let plane = |c: usize, i: usize| {
-                        let at = (c * width + i) * 4;
-                        f32::from_ne_bytes(line[at..at + 4].try_into().expect("4 bytes"))
-                    };
-                    for (i, p) in row.iter_mut().enumerate() {
-                        // Planes are B, G, R.
-                        *p = [plane(2, i), plane(1, i), plane(0, i)];
+                for line in block.data.chunks_exact(line_bytes) {
+                    // Each channel's plane in the file's order, to where its values go.
+                    for (plane, &(_, source)) in line.chunks_exact(width * 4).zip(&channels) {
+                        let values = plane
+                            .chunks_exact(4)
+                            .map(|b| f32::from_ne_bytes(b.try_into().expect("4 bytes")));
+                        match source {
+                            Source::Rgb(c) => {
+                                row.iter_mut().zip(values).for_each(|(p, v)| p[c] = v)
+                            }
+                            Source::Aov(c) => (aov_row.chunks_exact_mut(n).zip(values))
+                                .for_each(|(p, v)| p[c] = v),
+                        }
                     }
-                    out.linear_row(&row)?;
+                    out.layered_row(&row, &aov_row)?;
                 }
                 next_y += lines;
             }
@@ -246,13 +285,26 @@ pub fn merge(tiles: &[PathBuf], out: &Path) -> Result<(), SceneError> {
                 ),
             ));
         }
+        let (band, aovs) = read_band(path, format)?;
         files.push(BandFile {
-            band: read_band(path, format)?,
+            band,
+            aovs,
             path: path.clone(),
         });
     }
     let first = files[0].band;
     for f in &files {
+        if f.aovs != files[0].aovs {
+            return Err(band_error(
+                &f.path,
+                format!(
+                    "holds the AOVs [{}] but {} holds [{}]: bands of one render hold the same",
+                    names(f.aovs),
+                    files[0].path.display(),
+                    names(files[0].aovs)
+                ),
+            ));
+        }
         let b = f.band;
         if (b.count, b.width, b.height) != (first.count, first.width, first.height) {
             return Err(band_error(
@@ -308,7 +360,7 @@ pub fn merge(tiles: &[PathBuf], out: &Path) -> Result<(), SceneError> {
         width: first.width,
         rows: first.height,
         band: None,
-        aovs: AovSet::NONE,
+        aovs: files[0].aovs,
     };
     write_image(&target, layout, |rows| {
         files

@@ -247,8 +247,8 @@ fn encode_png<W: Write + Send>(
 }
 
 /// The channels of an EXR file of `layout`, in the file's (alphabetical) order, each with
-/// where its value comes from.
-fn exr_channels(layout: ImageLayout) -> Vec<(&'static str, Source)> {
+/// where its value comes from (merge reads bands back by it).
+pub(super) fn exr_channels(layout: ImageLayout) -> Vec<(&'static str, Source)> {
     let mut channels = vec![
         ("R", Source::Rgb(0)),
         ("G", Source::Rgb(1)),
@@ -265,7 +265,7 @@ fn exr_channels(layout: ImageLayout) -> Vec<(&'static str, Source)> {
 
 /// Where the value of an EXR channel comes from.
 #[derive(Copy, Clone, Debug)]
-enum Source {
+pub(super) enum Source {
     /// A component of the radiance.
     Rgb(usize),
     /// A component of the pixel's AOV values.

@@ -9,7 +9,8 @@
 //! Each pixel keeps the sum of its samples across passes, and a pass adds its samples to it in
 //! increasing order (`Renderer::add_samples`), so after passes reaching `N` samples the sum
 //! is the same additions in the same order as a render of `N` samples makes in one go; the
-//! film is that sum times `1 / N`, the render's own mean. A sample is a pure function of
+//! film is that sum times `1 / N`, the render's own mean. The first hits the AOVs average are
+//! summed the same way beside the radiance, so the AOVs have the bytes of `--spp N`'s too. A sample is a pure function of
 //! pixel, sample index, seed — and, for the stratified sampler only, of the samples per pixel
 //! (its strata are `spp` cells). So with the Sobol and independent samplers an image that
 //! reached `N` samples progressively has the bytes of `--spp N`; the stratified sampler's
@@ -20,14 +21,15 @@
 //!
 //! The sums of every pixel of the frame (or band) are held across passes, and a pass writes
 //! its tiles' new sums beside them, kept only once the whole pass is done (a pass stopped
-//! halfway is dropped, leaving the passes before it intact): two sums per pixel, 24 bytes,
-//! checked against the memory limit before anything is allocated. Rows cannot be streamed to
+//! halfway is dropped, leaving the passes before it intact): two sums per pixel, 24 bytes
+//! (120 with AOVs: the first hits' sums), checked against the memory limit before anything
+//! is allocated. Rows cannot be streamed to
 //! the file as they finish, as [`Renderer::render_rows`] does: huge frames that need the
 //! streaming render take `--spp`.
 
 use super::cost::FrameCost;
 use super::pool::in_pool;
-use super::samples::mean;
+use super::samples::TileSums;
 pub use super::stats::Ended;
 use super::stats::{ProgressiveStats, Stats};
 use super::tiles::tile_rects;
@@ -38,7 +40,6 @@ use crate::film::Film;
 use crate::renderer::Renderer;
 use crate::sampling::SamplerKind;
 use crate::shading::{Worker, WorkerStats};
-use glam::Vec3;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -155,13 +156,6 @@ impl Renderer {
         } = plan;
         let bad = |m: String| SceneError::invalid(&self.scene.path, "render options", m);
         check_sampler(self.sampler).map_err(bad)?;
-        if !self.aovs.is_empty() {
-            return Err(bad(
-                "a progressive render does not compute AOVs (yet): render them with all \
-                 samples at once"
-                    .into(),
-            ));
-        }
         if let Some(limit) = passes.time_limit {
             check_time_limit(limit.as_secs_f64()).map_err(bad)?;
         }
@@ -178,7 +172,7 @@ impl Renderer {
                 "the sample sums of a progressive render of {pixels} pixels (the passes \
                  finished and the pass in flight)"
             ),
-            pixels * 24,
+            pixels * 2 * TileSums::bytes_per_pixel(self.aovs),
         )?;
         let camera = self.scene.camera.with_size(width, height);
         let rects = tile_rects(width, (y0, y1));
@@ -196,9 +190,11 @@ impl Renderer {
             let workers: Vec<Mutex<Worker>> = (0..threads)
                 .map(|_| Mutex::new(Worker::default()))
                 .collect();
-            let mut sums: Vec<Vec<Vec3>> = rects
+            let mut sums: Vec<TileSums> = rects
                 .iter()
-                .map(|&(x0, ty0, x1, ty1)| vec![Vec3::ZERO; ((x1 - x0) * (ty1 - ty0)) as usize])
+                .map(|&(x0, ty0, x1, ty1)| {
+                    TileSums::new(((x1 - x0) * (ty1 - ty0)) as usize, self.aovs)
+                })
                 .collect();
             let (mut reached, mut done, mut first_pass) = (0u32, 0u32, 0.0);
             let mut last_pass_rate: Option<f64> = None;
@@ -274,13 +270,19 @@ impl Renderer {
         }
         let mut film = Film::new(width, height, y0, y1 - y0);
         film.tile = plan.tile;
+        film.aovs = self.aovs;
+        let nc = self.aovs.components();
+        film.aov_values = vec![0.0; pixels as usize * nc];
         for (&(x0, ty0, x1, _), tile) in rects.iter().zip(sums) {
             let w = (x1 - x0) as usize;
-            for (k, row) in mean(tile, reached).chunks(w).enumerate() {
+            let pixels = tile.pixels(self.aovs, reached);
+            for (k, row) in pixels.radiance.chunks(w).enumerate() {
                 let at = ((ty0 - y0) as usize + k) * width as usize + x0 as usize;
                 for (dst, src) in film.pixels[at..at + w].iter_mut().zip(row) {
                     *dst = src.to_array();
                 }
+                film.aov_values[at * nc..(at + w) * nc]
+                    .copy_from_slice(&pixels.aovs[k * w * nc..(k + 1) * w * nc]);
             }
         }
         let progress = ProgressiveStats {
@@ -309,14 +311,14 @@ impl Renderer {
         camera: &crate::camera::Camera,
         spp: u32,
         rects: &[(u32, u32, u32, u32)],
-        sums: &[Vec<Vec3>],
+        sums: &[TileSums],
         samples: std::ops::Range<u32>,
-    ) -> Option<Vec<Vec<Vec3>>> {
+    ) -> Option<Vec<TileSums>> {
         let stopped = || opts.stop.as_ref().is_some_and(|s| s.is_stopped());
         let next = AtomicUsize::new(0);
         // A thread that panicked: the others take no more tiles (the panic is passed on).
         let failed = AtomicBool::new(false);
-        let results: Vec<Mutex<Option<Vec<Vec3>>>> =
+        let results: Vec<Mutex<Option<TileSums>>> =
             rects.iter().map(|_| Mutex::new(None)).collect();
         let total = rects.len() as u64;
         let finished = std::sync::atomic::AtomicU64::new(0);
@@ -356,7 +358,7 @@ struct Run {
     first_pass: f64,
     stats: WorkerStats,
     /// Each tile's sums of samples `0..reached`.
-    sums: Vec<Vec<Vec3>>,
+    sums: Vec<TileSums>,
     reached: u32,
     /// Passes finished.
     done: u32,

@@ -24,37 +24,15 @@ impl Renderer {
         rect: (u32, u32, u32, u32),
     ) -> TilePixels {
         let (x0, y0, x1, y1) = rect;
-        let npix = ((x1 - x0) * (y1 - y0)) as usize;
-        let mut acc = vec![Vec3::ZERO; npix];
-        if self.aovs.is_empty() {
-            worker.first_hits = None;
-            self.add_samples(worker, camera, spp, rect, 0..spp, &mut acc);
-            return TilePixels {
-                radiance: mean(acc, spp),
-                aovs: Vec::new(),
-            };
-        }
-        worker.first_hits.get_or_insert_with(Vec::new);
-        let mut hits = vec![HitSum::default(); npix];
-        let mut s0 = 0;
-        self.shade_samples(worker, camera, spp, rect, 0..spp, |worker, radiance| {
-            accumulate(&mut acc, radiance);
-            let first = worker.first_hits.as_deref().unwrap_or_default();
-            for (k, f) in first.iter().enumerate() {
-                hits[k % npix].add(f, s0 + (k / npix) as u32);
-            }
-            s0 += (radiance.len() / npix) as u32;
-        });
-        TilePixels {
-            radiance: mean(acc, spp),
-            aovs: hits.iter().flat_map(|h| h.values(self.aovs, spp)).collect(),
-        }
+        let mut sums = TileSums::new(((x1 - x0) * (y1 - y0)) as usize, self.aovs);
+        self.add_samples(worker, camera, spp, rect, 0..spp, &mut sums);
+        sums.pixels(self.aovs, spp)
     }
 
     /// Adds samples `samples` (of `spp`) of each pixel of the tile `x0..x1 × y0..y1` to the
-    /// pixel's sum in `acc` (row by row), in increasing sample order: summing `0..a` into
-    /// zeros, then `a..b` into those sums, is the same additions in the same order as summing
-    /// `0..b` at once, bit for bit.
+    /// pixel's sums in `sums` (row by row; the first hits too if `sums` has room for them),
+    /// in increasing sample order: summing `0..a` into zeros, then `a..b` into those sums, is
+    /// the same additions in the same order as summing `0..b` at once, bit for bit.
     pub(super) fn add_samples(
         &self,
         worker: &mut Worker,
@@ -62,10 +40,26 @@ impl Renderer {
         spp: u32,
         rect: (u32, u32, u32, u32),
         samples: Range<u32>,
-        acc: &mut [Vec3],
+        sums: &mut TileSums,
     ) {
-        self.shade_samples(worker, camera, spp, rect, samples, |_, radiance| {
-            accumulate(acc, radiance)
+        let TileSums { radiance, hits } = sums;
+        if hits.is_empty() {
+            worker.first_hits = None;
+            self.shade_samples(worker, camera, spp, rect, samples, |_, batch| {
+                accumulate(radiance, batch)
+            });
+            return;
+        }
+        worker.first_hits.get_or_insert_with(Vec::new);
+        let npix = radiance.len();
+        let mut s0 = samples.start;
+        self.shade_samples(worker, camera, spp, rect, samples, |worker, batch| {
+            accumulate(radiance, batch);
+            let first = worker.first_hits.as_deref().unwrap_or_default();
+            for (k, f) in first.iter().enumerate() {
+                hits[k % npix].add(f, s0 + (k / npix) as u32);
+            }
+            s0 += (batch.len() / npix) as u32;
         });
     }
 
@@ -144,6 +138,45 @@ pub(crate) fn accumulate(acc: &mut [Vec3], radiance: &[Vec3]) {
     }
 }
 
+/// A tile's pixels' sums of samples, row by row: radiance, and the first hits when the
+/// renderer has AOVs (else `hits` is empty).
+#[derive(Clone, Debug)]
+pub(crate) struct TileSums {
+    radiance: Vec<Vec3>,
+    hits: Vec<HitSum>,
+}
+
+impl TileSums {
+    /// Zero sums for `pixels` pixels, with room for the first hits if `aovs` is not empty.
+    pub(crate) fn new(pixels: usize, aovs: AovSet) -> TileSums {
+        let hits = if aovs.is_empty() { 0 } else { pixels };
+        TileSums {
+            radiance: vec![Vec3::ZERO; pixels],
+            hits: vec![HitSum::default(); hits],
+        }
+    }
+
+    /// The bytes one pixel's sums take with or without AOVs (for memory checks).
+    pub(crate) fn bytes_per_pixel(aovs: AovSet) -> u64 {
+        let hits = if aovs.is_empty() {
+            0
+        } else {
+            size_of::<HitSum>()
+        };
+        (size_of::<Vec3>() + hits) as u64
+    }
+
+    /// The pixels of sums of `spp` samples: means, and the values of the AOVs of `aovs`.
+    pub(crate) fn pixels(&self, aovs: AovSet, spp: u32) -> TilePixels {
+        TilePixels {
+            radiance: mean(&self.radiance, spp),
+            aovs: (self.hits.iter())
+                .flat_map(|h| h.values(aovs, spp))
+                .collect(),
+        }
+    }
+}
+
 /// A rendered tile's pixels: mean radiance, row by row, and the AOVs' values per pixel
 /// ([`crate::film::aov`]; empty without AOVs).
 pub(crate) struct TilePixels {
@@ -200,7 +233,7 @@ impl HitSum {
 }
 
 /// Per-pixel sums of `spp` samples as means.
-pub(crate) fn mean(acc: Vec<Vec3>, spp: u32) -> Vec<Vec3> {
+pub(crate) fn mean(acc: &[Vec3], spp: u32) -> Vec<Vec3> {
     let inv = 1.0 / spp as f32;
-    acc.into_iter().map(|a| a * inv).collect()
+    acc.iter().map(|&a| a * inv).collect()
 }
