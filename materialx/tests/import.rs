@@ -389,15 +389,33 @@ fn coverage_of_the_standard_library() {
     assert!(supported_defs >= 397, "{supported_defs} definitions");
 }
 
-/// Upstream's example documents (copied without their textures): each imports, and each of
-/// its materials compiles at -O0 and -O2 (the renderer's tests compare the pixels).
+/// Upstream's example documents (all 50 of resources/Materials/Examples, copied without their
+/// textures): each imports, and each of its materials compiles at -O0 and -O2 (the renderer's
+/// tests compare the pixels) — but the eight poxel refuses, each with the reason it gives.
 #[test]
 fn upstream_examples_import_and_compile() {
+    let refused = [
+        ("disney_principled_carpaint.mtlx", "`disney_principled`"),
+        ("disney_principled_default.mtlx", "`disney_principled`"),
+        ("disney_principled_glass.mtlx", "`disney_principled`"),
+        ("disney_principled_gold.mtlx", "`disney_principled`"),
+        ("disney_principled_plastic.mtlx", "`disney_principled`"),
+        ("gltf_pbr_boombox.mtlx", "color4"),
+        ("simple_hair_default.mtlx", "surface shader `simple_hair`"),
+        ("standard_surface_onyx_hextiled.mtlx", "`hextiledimage`"),
+    ];
     let dir = data("upstream");
-    let mut names = Vec::new();
+    let (mut imported_names, mut refused_names) = (Vec::new(), Vec::new());
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_none_or(|e| e != "mtlx") {
+            continue;
+        }
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if let Some((_, reason)) = refused.iter().find(|(n, _)| *n == name) {
+            let e = import_file(&path).unwrap_err().to_string();
+            assert!(e.contains(reason), "{name}: {e}");
+            refused_names.push(name);
             continue;
         }
         let imported = import_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -415,7 +433,8 @@ fn upstream_examples_import_and_compile() {
                     .unwrap_or_else(|e| panic!("{}: {}: {e}", path.display(), m.name));
             }
         }
-        names.push(path.file_name().unwrap().to_string_lossy().into_owned());
+        imported_names.push(name);
     }
-    assert_eq!(names.len(), 10, "{names:?}");
+    assert_eq!(refused_names.len(), refused.len(), "{refused_names:?}");
+    assert_eq!(imported_names.len(), 42, "{imported_names:?}");
 }

@@ -23,6 +23,64 @@ fn the_materialx_example_renders_the_same_at_o0_and_o2_and_finite() {
     assert_eq!(stats.materials.len(), 7, "{:?}", stats.materials);
 }
 
+/// Every upstream example document copied into the repository (all of MaterialX's
+/// resources/Materials/Examples but the eight poxel refuses), each of its materials on a
+/// sphere over a floor, lit by a quad and the environment: the same pixels at
+/// -O0 and -O2, every one finite. (Their textures are not copied: the image nodes take their
+/// defaults, with a warning.)
+#[test]
+fn the_upstream_example_documents_render_the_same_at_o0_and_o2_and_finite() {
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../materialx/tests/data/upstream");
+    let mut docs: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "mtlx"))
+        .collect();
+    docs.sort();
+    assert_eq!(docs.len(), 50, "{docs:?}");
+    let mut rendered = 0;
+    for doc in &docs {
+        // The documents poxel refuses (materialx/tests/import.rs names them and the reasons).
+        let Ok(imported) = poxel_materialx::import_file(doc) else {
+            continue;
+        };
+        for material in &imported.materials {
+            let text = format!(
+                "[render]\nsize = [24, 24]\nspp = 2\nmax_depth = 4\n\
+                 [camera]\nposition = [0.0, 1.0, -3.0]\nlook_at = [0.0, 0.5, 0.0]\nfov = 40.0\n\
+                 [[lights]]\ntype = \"environment\"\nradiance = [0.3, 0.3, 0.3]\n\
+                 [[lights]]\ntype = \"quad\"\ncorner = [-1.0, 3.0, -1.0]\nedge_u = [2.0, 0.0, 0.0]\n\
+                 edge_v = [0.0, 0.0, 2.0]\nradiance = [5.0, 5.0, 5.0]\n\
+                 [materials.m]\nmaterialx = {:?}\nname = {:?}\n\
+                 [materials.floor]\nshader = \"open_pbr_surface()\"\n\
+                 [[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.5, 0.0]\nradius = 0.5\nmaterial = \"m\"\n\
+                 [[objects]]\ntype = \"plane\"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 1.0, 0.0]\n\
+                 size = 10.0\nmaterial = \"floor\"\n",
+                doc.display().to_string(),
+                material.name
+            );
+            let render = |level| {
+                let renderer = prepare(common::load(&text, "upstream.toml"), level);
+                renderer.render(&small((24, 24), 2)).unwrap()
+            };
+            let (o0, stats) = render(Level::O0);
+            let (o2, _) = render(Level::O2);
+            let what = format!("{}: {}", doc.display(), material.name);
+            assert_eq!(bits(&o0), bits(&o2), "{what}");
+            assert_eq!(stats.nonfinite, 0, "{what}");
+            assert!(o0.pixels.iter().flatten().all(|c| c.is_finite()), "{what}");
+            assert!(
+                stats.materials.contains_key("m"),
+                "{what}: {:?}",
+                stats.materials
+            );
+            rendered += 1;
+        }
+    }
+    assert!(rendered >= 42, "{rendered}");
+}
+
 #[test]
 fn a_scene_material_names_a_document_and_a_material_of_it() {
     let dir = common::scratch();
