@@ -19,8 +19,8 @@ fn the_materialx_example_renders_the_same_at_o0_and_o2_and_finite() {
     assert_eq!(bits(&o0), bits(&o2));
     assert_eq!(stats.nonfinite, 0);
     assert!(o0.pixels.iter().flatten().all(|c| c.is_finite()));
-    // Every sphere's material was shaded (six documents, the floor).
-    assert_eq!(stats.materials.len(), 7, "{:?}", stats.materials);
+    // Every sphere's material was shaded (seven documents, the floor).
+    assert_eq!(stats.materials.len(), 8, "{:?}", stats.materials);
 }
 
 /// Every upstream example document copied into the repository (all of MaterialX's
