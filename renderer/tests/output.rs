@@ -203,6 +203,7 @@ fn a_failed_write_leaves_the_old_file_and_no_temporary() {
         rows: 3,
         band: None,
         aovs: Default::default(),
+        alpha: false,
     };
     // The producer fails half way (as a render would).
     let e = film::write_image(&target, layout, |rows| {

@@ -309,6 +309,7 @@ pub fn merge(tiles: &[PathBuf], out: &Path) -> Result<(), SceneError> {
         rows: first.height,
         band: None,
         aovs: AovSet::NONE,
+        alpha: false,
     };
     write_image(&target, layout, |rows| {
         files

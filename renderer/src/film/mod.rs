@@ -229,6 +229,7 @@ impl Film {
                 .tile
                 .and_then(|(i, n)| Band::new(i, n, self.width, self.height)),
             aovs: self.aovs,
+            alpha: false,
         }
     }
 

@@ -5,7 +5,9 @@
 //! (8-bit sRGB RGB, balanced deflate, no time chunk); EXR through the `exr` crate (one layer,
 //! channels B, G, R as 32-bit floats, ZIP compression in 16-scanline blocks written in
 //! increasing order, no time or software attributes; AOVs as further channels of the one part,
-//! [`super::aov`]). A band of `--tile I/N` adds its
+//! [`super::aov`]). An image with alpha ([`ImageLayout::alpha`], a baked four-component
+//! output) adds an EXR channel A, or makes the PNG 8-bit RGBA (alpha clamped to [0, 1], not
+//! sRGB-encoded). A band of `--tile I/N` adds its
 //! [`Band`] as a PNG `tEXt` chunk or an EXR string attribute.
 
 use super::aov::AovSet;
@@ -39,6 +41,9 @@ pub struct ImageLayout {
     /// The AOVs beside the image: channels of an EXR ([`RowWriter::layered_row`] hands
     /// over their values); a PNG takes none (its AOVs are files of their own).
     pub aovs: AovSet,
+    /// Whether each pixel has an alpha value beside its colour ([`RowWriter::alpha_row`]
+    /// hands them over): an EXR channel A, a PNG's fourth channel.
+    pub alpha: bool,
 }
 
 /// Where the rows of an image being written go, top to bottom.
@@ -52,6 +57,9 @@ pub trait RowWriter: Send {
     /// Appends a row already encoded as 8-bit sRGB RGB (`3·width` bytes, as decoded from a
     /// PNG band). PNG only.
     fn srgb8_row(&mut self, row: &[u8]) -> Result<(), SceneError>;
+    /// Appends a row of linear colour and each pixel's alpha, when the layout has alpha
+    /// ([`ImageLayout::alpha`]; then the only way rows go in).
+    fn alpha_row(&mut self, row: &[[f32; 3]], alpha: &[f32]) -> Result<(), SceneError>;
 }
 
 /// Writes an image of `layout` to `target`: `fill` hands over the rows, they are encoded as
@@ -81,6 +89,12 @@ pub fn encode<W: Write + Seek + Send>(
 ) -> Result<(), SceneError> {
     if let Some(b) = layout.band {
         debug_assert!(b.width == layout.width && b.rows() == layout.rows);
+    }
+    if layout.alpha && !layout.aovs.is_empty() {
+        return Err(shape_error(
+            path,
+            "an image with alpha takes no AOV channels".into(),
+        ));
     }
     if format == Format::Png && !layout.aovs.is_empty() {
         return Err(shape_error(
@@ -178,6 +192,29 @@ struct PngRows<'a, W: Write> {
     stream: png::StreamWriter<'a, W>,
     count: RowCount,
     encoded: Vec<u8>,
+    alpha: bool,
+}
+
+impl<W: Write> PngRows<'_, W> {
+    /// Appends an encoded row of `per_pixel` bytes a pixel, which the layout must have.
+    fn encoded_row(&mut self, row: &[u8], per_pixel: usize) -> Result<(), SceneError> {
+        if per_pixel != if self.alpha { 4 } else { 3 } {
+            return Err(shape_error(
+                &self.count.path,
+                format!(
+                    "a row of {per_pixel} values a pixel for a PNG image {} alpha",
+                    if self.alpha { "with" } else { "without" }
+                ),
+            ));
+        }
+        self.count.take(row.len(), per_pixel)?;
+        self.stream
+            .write_all(row)
+            .map_err(|source| SceneError::Write {
+                path: self.count.path.clone(),
+                source,
+            })
+    }
 }
 
 impl<W: Write + Send> RowWriter for PngRows<'_, W> {
@@ -201,14 +238,36 @@ impl<W: Write + Send> RowWriter for PngRows<'_, W> {
     }
 
     fn srgb8_row(&mut self, row: &[u8]) -> Result<(), SceneError> {
-        self.count.take(row.len(), 3)?;
-        self.stream
-            .write_all(row)
-            .map_err(|source| SceneError::Write {
-                path: self.count.path.clone(),
-                source,
-            })
+        self.encoded_row(row, 3)
     }
+
+    fn alpha_row(&mut self, row: &[[f32; 3]], alpha: &[f32]) -> Result<(), SceneError> {
+        if alpha.len() != row.len() {
+            return Err(alpha_error(&self.count.path, alpha.len(), row.len()));
+        }
+        self.encoded.clear();
+        for (p, &a) in row.iter().zip(alpha) {
+            self.encoded.extend(p.map(srgb8));
+            self.encoded.push(unorm8(a));
+        }
+        let encoded = std::mem::take(&mut self.encoded);
+        let r = self.encoded_row(&encoded, 4);
+        self.encoded = encoded;
+        r
+    }
+}
+
+/// An alpha value as 8 bits: clamped to [0, 1] (NaN → 0), not sRGB-encoded.
+fn unorm8(a: f32) -> u8 {
+    let a = if a.is_nan() { 0.0 } else { a.clamp(0.0, 1.0) };
+    (a * 255.0 + 0.5) as u8
+}
+
+fn alpha_error(path: &Path, alpha: usize, pixels: usize) -> SceneError {
+    shape_error(
+        path,
+        format!("{alpha} alpha values for a row of {pixels} pixels"),
+    )
 }
 
 fn encode_png<W: Write + Send>(
@@ -218,7 +277,11 @@ fn encode_png<W: Write + Send>(
     fill: impl FnOnce(&mut dyn RowWriter) -> Result<(), SceneError>,
 ) -> Result<(), SceneError> {
     let mut encoder = png::Encoder::new(out, layout.width, layout.rows);
-    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_color(if layout.alpha {
+        png::ColorType::Rgba
+    } else {
+        png::ColorType::Rgb
+    });
     encoder.set_depth(png::BitDepth::Eight);
     encoder.set_compression(png::Compression::Balanced);
     if let Some(b) = layout.band {
@@ -237,7 +300,8 @@ fn encode_png<W: Write + Send>(
                 written: 0,
                 path: path.to_path_buf(),
             },
-            encoded: Vec::with_capacity(layout.width as usize * 3),
+            encoded: Vec::with_capacity(layout.width as usize * 4),
+            alpha: layout.alpha,
         };
         fill(&mut rows)?;
         rows.count.finish()?;
@@ -259,6 +323,9 @@ fn exr_channels(layout: ImageLayout) -> Vec<(&'static str, Source)> {
         .iter()
         .flat_map(|a| a.channels().iter().copied());
     channels.extend(aov_channels.enumerate().map(|(i, c)| (c, Source::Aov(i))));
+    if layout.alpha {
+        channels.push(("A", Source::Alpha));
+    }
     channels.sort_by_key(|&(name, _)| name);
     channels
 }
@@ -270,6 +337,8 @@ enum Source {
     Rgb(usize),
     /// A component of the pixel's AOV values.
     Aov(usize),
+    /// The pixel's alpha.
+    Alpha,
 }
 
 /// The header of every EXR file written.
@@ -302,6 +371,8 @@ struct ExrRows<'a, C: ChunksWriter> {
     channels: Vec<(&'static str, Source)>,
     /// AOV values per pixel.
     aov_components: usize,
+    /// Whether the rows have alpha.
+    alpha: bool,
     /// The block being filled: per line, each channel's samples in the file's channel order
     /// (B, G, R without AOVs), native endian.
     block: Vec<u8>,
@@ -338,6 +409,42 @@ impl<C: ChunksWriter + Send> RowWriter for ExrRows<'_, C> {
     }
 
     fn layered_row(&mut self, row: &[[f32; 3]], aovs: &[f32]) -> Result<(), SceneError> {
+        self.row(row, aovs, None)
+    }
+
+    fn srgb8_row(&mut self, _: &[u8]) -> Result<(), SceneError> {
+        Err(shape_error(
+            &self.count.path,
+            "8-bit rows cannot go into an EXR file".into(),
+        ))
+    }
+
+    fn alpha_row(&mut self, row: &[[f32; 3]], alpha: &[f32]) -> Result<(), SceneError> {
+        self.row(row, &[], Some(alpha))
+    }
+}
+
+impl<C: ChunksWriter> ExrRows<'_, C> {
+    /// Appends a row: colour, AOV values, and alpha, which the layout must have.
+    fn row(
+        &mut self,
+        row: &[[f32; 3]],
+        aovs: &[f32],
+        alpha: Option<&[f32]>,
+    ) -> Result<(), SceneError> {
+        if alpha.is_some() != self.alpha {
+            return Err(shape_error(
+                &self.count.path,
+                format!(
+                    "a row {} alpha for an EXR image {} alpha",
+                    if alpha.is_some() { "with" } else { "without" },
+                    if self.alpha { "with" } else { "without" }
+                ),
+            ));
+        }
+        if let Some(a) = alpha.filter(|a| a.len() != row.len()) {
+            return Err(alpha_error(&self.count.path, a.len(), row.len()));
+        }
         self.count.take(row.len(), 1)?;
         if aovs.len() != row.len() * self.aov_components {
             return Err(shape_error(
@@ -363,6 +470,11 @@ impl<C: ChunksWriter + Send> RowWriter for ExrRows<'_, C> {
                         self.block.extend_from_slice(&px[c].to_ne_bytes());
                     }
                 }
+                Source::Alpha => {
+                    for a in alpha.unwrap_or_default() {
+                        self.block.extend_from_slice(&a.to_ne_bytes());
+                    }
+                }
             }
         }
         self.lines += 1;
@@ -370,13 +482,6 @@ impl<C: ChunksWriter + Send> RowWriter for ExrRows<'_, C> {
             self.write_block()?;
         }
         Ok(())
-    }
-
-    fn srgb8_row(&mut self, _: &[u8]) -> Result<(), SceneError> {
-        Err(shape_error(
-            &self.count.path,
-            "8-bit rows cannot go into an EXR file".into(),
-        ))
     }
 }
 
@@ -401,8 +506,12 @@ fn encode_exr<W: Write + Seek + Send>(
             },
             channels: exr_channels(layout),
             aov_components: layout.aovs.components(),
+            alpha: layout.alpha,
             block: Vec::with_capacity(
-                layout.width as usize * 4 * (3 + layout.aovs.components()) * EXR_BLOCK_LINES,
+                layout.width as usize
+                    * 4
+                    * (3 + layout.aovs.components() + usize::from(layout.alpha))
+                    * EXR_BLOCK_LINES,
             ),
             lines: 0,
         };

@@ -75,6 +75,7 @@ impl FramePlan {
                 .tile
                 .and_then(|(i, n)| Band::new(i, n, self.width, self.height)),
             aovs: self.aovs,
+            alpha: false,
         }
     }
 }
