@@ -23,7 +23,8 @@ pub struct BakeArgs {
     /// Optimization level 0–2 (the same pixels at each).
     #[arg(short = 'O', default_value_t = 2, value_parser = clap::value_parser!(u8).range(0..=2))]
     pub opt_level: u8,
-    /// The image: .exr (float32, linear, no colour transform) or .png (sRGB, 8 bit).
+    /// The image: .exr (float32, linear, no colour transform) or .png (sRGB, 8 bit); a
+    /// color4 or vector4 output adds its fourth component as alpha (EXR channel A, RGBA PNG).
     #[arg(short, long)]
     pub output: PathBuf,
 }
@@ -62,10 +63,15 @@ fn bake(args: &BakeArgs) -> Result<(), SceneError> {
         rows: baked.height,
         band: None,
         aovs: Default::default(),
+        alpha: baked.alpha.is_some(),
     };
+    let width = baked.width as usize;
     film::write_image(&target, layout, |rows| {
-        for row in baked.pixels.chunks(baked.width as usize) {
-            rows.linear_row(row)?;
+        for (y, row) in baked.pixels.chunks(width).enumerate() {
+            match &baked.alpha {
+                Some(alpha) => rows.alpha_row(row, &alpha[y * width..(y + 1) * width])?,
+                None => rows.linear_row(row)?,
+            }
         }
         Ok(())
     })

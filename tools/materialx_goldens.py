@@ -27,7 +27,9 @@ sample poxel bake evaluates (docs/materialx.md). (MaterialX's `renderTextureSpac
 position and texture coordinates the same way but binds no normal or tangent, so a quad mesh
 is drawn instead.) The framebuffer is float32; captured rows run bottom-up and are written
 top row first. Channels: `GRAPH/OUTPUT.R`, `.G`, `.B` — a float output in all three, a vector2
-in R and G (B = 0), a color3 or vector3 in R, G, B.
+in R and G (B = 0), a color3 or vector3 in R, G, B; a color4 or vector4 output adds its fourth
+component as `GRAPH/OUTPUT.A` (as `poxel bake` writes alpha). Alpha blending is off, so the
+framebuffer's alpha is the output's fourth component as computed.
 """
 
 import argparse
@@ -107,17 +109,19 @@ class Oracle:
         return doc
 
     def render(self, output):
-        """The output's pixels, top row first, as an array (height, width, 3) of float32."""
+        """The output's pixels, top row first, as an array (height, width, 3) of float32, or
+        (height, width, 4) for a color4 or vector4 output."""
         shader = self.generator.generate("golden", output, self.context())
         self.renderer.createProgram(shader)
         self.renderer.render()
         image = self.renderer.captureImage(None)
         assert (image.getWidth(), image.getHeight()) == (self.width, self.height)
-        pixels = np.empty((self.height, self.width, 3), dtype=np.float32)
+        n = 4 if output.getType() in ("color4", "vector4") else 3
+        pixels = np.empty((self.height, self.width, n), dtype=np.float32)
         for y in range(self.height):
             for x in range(self.width):
                 # Captured rows run bottom-up.
-                pixels[self.height - 1 - y, x] = image.getTexelColor(x, y).asTuple()[:3]
+                pixels[self.height - 1 - y, x] = image.getTexelColor(x, y).asTuple()[:n]
         return pixels
 
 
@@ -164,7 +168,7 @@ def render_document(oracle, path):
 def write_golden(path, outputs, width, height):
     channels = {}
     for name, pixels in outputs.items():
-        for i, c in enumerate("RGB"):
+        for i, c in enumerate("RGBA"[:pixels.shape[2]]):
             channels[f"{name}.{c}"] = np.ascontiguousarray(pixels[:, :, i])
     header = {
         "compression": OpenEXR.ZIP_COMPRESSION,
@@ -180,7 +184,8 @@ def read_golden(path):
     with OpenEXR.File(path, separate_channels=True) as f:
         channels = f.channels()
         names = sorted({n.rsplit(".", 1)[0] for n in channels})
-        return {n: np.stack([channels[f"{n}.{c}"].pixels for c in "RGB"], axis=-1)
+        return {n: np.stack([channels[f"{n}.{c}"].pixels for c in "RGBA"
+                             if f"{n}.{c}" in channels], axis=-1)
                 for n in names}
 
 

@@ -210,7 +210,8 @@ pub fn import(doc: &Document) -> Result<Imported, ImportError> {
     })
 }
 
-/// One output of a document, as a shader that writes it to `C` ([`bake_graph`]).
+/// One output of a document, as a shader that writes it to `C` (and the fourth component of
+/// a `color4` or `vector4` to `opacity`) ([`bake_graph`]).
 #[derive(Clone, Debug)]
 pub struct Bake {
     /// The shader (`shader`) and what it needs.
@@ -225,7 +226,8 @@ pub struct Bake {
 
 /// The output `path` of `doc` — `NODEGRAPH/OUTPUT`, a top-level `<output>`, or a top-level
 /// node (its first output) — as a shader writing it to `C`: a float to every channel, a
-/// `vector2` to red and green, a `vector3` or `color3` to all three.
+/// `vector2` to red and green, a `vector3` or `color3` to all three; a `color4` or
+/// `vector4` its first three components to `C` and its fourth to `opacity`.
 pub fn bake_graph(doc: &Document, path: &str) -> Result<Bake, ImportError> {
     let own = Library::from_documents(vec![doc.clone()]);
     let shader = "mx_bake".to_string();
@@ -270,7 +272,7 @@ pub fn bake_graph(doc: &Document, path: &str) -> Result<Bake, ImportError> {
     }
     let e = value.e.clone();
     let colour = match value.ty {
-        types::MxType::Color3 => e,
+        types::MxType::Color3 | types::MxType::Color4 => e,
         types::MxType::Float => call("color", [e]),
         types::MxType::Integer => call("color", [call("float", [e])]),
         types::MxType::Boolean => call(
@@ -292,7 +294,7 @@ pub fn bake_graph(doc: &Document, path: &str) -> Result<Bake, ImportError> {
                 poxel_compiler::builder::float(0.0),
             ],
         ),
-        types::MxType::Vector3 => call(
+        types::MxType::Vector3 | types::MxType::Vector4 => call(
             "color",
             [
                 e.clone().swizzle("x"),
@@ -317,8 +319,12 @@ pub fn bake_graph(doc: &Document, path: &str) -> Result<Bake, ImportError> {
     for (local, e) in std::mem::take(&mut tr.lets) {
         b = b.let_(&local, e);
     }
+    b = b.assign("C", colour);
+    if let Some(w) = value.w.clone() {
+        b = b.assign("opacity", w);
+    }
     let mut graph = Graph::new();
-    graph.shader(b.assign("C", colour));
+    graph.shader(b);
     Ok(Bake {
         graph,
         shader,
@@ -330,7 +336,7 @@ pub fn bake_graph(doc: &Document, path: &str) -> Result<Bake, ImportError> {
 /// Whether the importer translates a node of definition `nodedef` (a definition of
 /// MaterialX's standard library), and why not: the definition's node alone, all its inputs
 /// at their defaults, translated as in a document. Outputs of types poxel does not hold
-/// (`color4`, matrices, BSDFs) are not translated.
+/// (matrices, BSDFs) are not translated.
 pub fn supports(nodedef: &str) -> Result<(), String> {
     let def = Library::standard()
         .get(nodedef)
@@ -363,7 +369,7 @@ pub fn supports(nodedef: &str) -> Result<(), String> {
     let scope = tr.root_scope(&doc);
     let graph = doc.child(doc.root(), "g").expect("the graph");
     for o in &def.outputs {
-        if o.ty.poxel().is_none() {
+        if !o.ty.held() {
             return Err(format!(
                 "its output `{}` is a {}",
                 o.name,

@@ -233,7 +233,7 @@ fn inputs<'a>(
             }
         } else if let (Some(text), false) = (value, ty == Type::Str) {
             match parse_value(input.ty, text) {
-                Ok(default) => {
+                Ok((default, _)) => {
                     params.push((input.name.clone(), ty, default));
                     values.insert(
                         input.name.clone(),
@@ -244,7 +244,7 @@ fn inputs<'a>(
             }
         } else if !direct {
             if let Some(text) = &input.value {
-                if let Ok(e) = parse_value(input.ty, text) {
+                if let Ok((e, _)) = parse_value(input.ty, text) {
                     values.insert(
                         input.name.clone(),
                         Val::written(input.ty, e, Some(text.clone())),

@@ -22,13 +22,17 @@ pub const MAX_DEPTH: usize = 64;
 pub const MAX_LETS: usize = 1 << 16;
 
 /// A value in a graph: its MaterialX type and the poxel expression holding it (for strings
-/// and file names, also the text).
+/// and file names, also the text); a four-component value is two expressions, its first
+/// three components and its fourth ([`crate::types`]).
 #[derive(Clone, Debug)]
 pub struct Val {
     /// The MaterialX type.
     pub ty: MxType,
-    /// The expression (a local, a literal or a field).
+    /// The expression (a local, a literal or a field); of a `color4` or `vector4`, its first
+    /// three components (a `color` or `vec3`).
     pub e: E,
+    /// The fourth component of a `color4` or `vector4` (a `float`); `None` for other types.
+    pub w: Option<E>,
     /// The text of a value written in the document (a string, a file name, a number): what
     /// uniform inputs are read from.
     pub text: Option<String>,
@@ -47,8 +51,44 @@ impl Val {
         Val {
             ty,
             e,
+            w: None,
             text,
             colorspace: None,
+        }
+    }
+
+    /// A four-component value computed in the graph: its first three components `e` and
+    /// its fourth `w`.
+    pub fn four(ty: MxType, e: E, w: E) -> Val {
+        Val {
+            w: Some(w),
+            ..Val::number(ty, e)
+        }
+    }
+
+    /// A value parsed from `text` ([`parse_value`]), with its text.
+    fn parsed(ty: MxType, (e, w): (E, Option<E>), text: &str) -> Val {
+        Val {
+            w,
+            ..Val::written(ty, e, Some(text.trim().to_string()))
+        }
+    }
+
+    /// The first three components of a four-component value, as a value of their own; any
+    /// other value as it is.
+    pub fn first_three(&self) -> Val {
+        match self.ty.first_three() {
+            Some(ty) => Val::number(ty, self.e.clone()),
+            None => self.clone(),
+        }
+    }
+
+    /// The fourth component of a four-component value, as a `float`; any other value as it
+    /// is.
+    pub fn fourth(&self) -> Val {
+        match &self.w {
+            Some(w) => Val::number(MxType::Float, w.clone()),
+            None => self.clone(),
         }
     }
 }
@@ -226,7 +266,7 @@ impl<'a> Translator<'a> {
                 }
             }
             _ => match parse_value(ty, text) {
-                Ok(e) => Val::written(ty, e, Some(text.trim().to_string())),
+                Ok(parsed) => Val::parsed(ty, parsed, text),
                 Err(m) => {
                     self.problem(scope, id, m);
                     self.zero(ty)
@@ -237,6 +277,10 @@ impl<'a> Translator<'a> {
 
     /// A value of type `ty` standing in where none could be made (its problem recorded).
     pub fn zero(&self, ty: MxType) -> Val {
+        if let Some(three) = ty.first_three() {
+            let zero = three.splat(float(0.0)).expect("a three-component type");
+            return Val::four(ty, zero, float(0.0));
+        }
         let e = match ty {
             MxType::Integer => poxel_compiler::builder::int(0),
             MxType::Boolean => poxel_compiler::builder::boolean(false),
@@ -498,7 +542,7 @@ impl<'a> Translator<'a> {
         let before = self.problems.len();
         let mut values = HashMap::new();
         for input in &def.inputs {
-            let Some(ty) = input.ty.poxel().map(|_| input.ty) else {
+            let Some(ty) = input.ty.held().then_some(input.ty) else {
                 // Inputs of types poxel does not hold (BSDFs, matrices, …) matter only
                 // when the implementation reads them; it says so then.
                 continue;
@@ -572,7 +616,7 @@ impl<'a> Translator<'a> {
                     Val::written(input.ty, string(text), Some(text.clone()))
                 } else {
                     match parse_value(input.ty, text) {
-                        Ok(e) => Val::written(input.ty, e, Some(text.trim().to_string())),
+                        Ok(parsed) => Val::parsed(input.ty, parsed, text),
                         Err(m) => {
                             self.problem(
                                 scope,
@@ -611,29 +655,82 @@ impl<'a> Translator<'a> {
             );
             return None;
         };
-        let mut cx = nodes::NodeCx {
-            def,
-            values: &values,
-            translator: self,
-            scope,
-            node,
-        };
-        match native(&mut cx) {
-            Ok(outs) => Some(
-                def.outputs
-                    .iter()
-                    .zip(outs)
-                    .map(|(o, e)| {
-                        let e = self.bind(e);
-                        (o.name.clone(), Val::number(o.ty, e))
-                    })
-                    .collect(),
-            ),
+        match self.run_native(scope, node, def, native, &values) {
+            Ok(outs) => Some(outs),
             Err(m) => {
                 self.problem(scope, node, format!("`{}` ({}): {m}", def.node, def.name));
                 None
             }
         }
+    }
+
+    /// The outputs of `node` by poxel's implementation `native`, each output bound to a
+    /// local (a four-component output to two). A channel-wise implementation of a node with
+    /// four-component values runs twice: on the first three components of each such value,
+    /// then on the fourth.
+    fn run_native(
+        &mut self,
+        scope: &Scope<'a>,
+        node: ElementId,
+        def: &'a NodeDef,
+        native: nodes::Native,
+        values: &HashMap<String, Val>,
+    ) -> Result<Vec<(String, Val)>, String> {
+        let four = def.outputs.iter().any(|o| o.ty.first_three().is_some())
+            || values.values().any(|v| v.w.is_some());
+        let run = |tr: &mut Self, values: &HashMap<String, Val>, outputs: Vec<MxType>| {
+            let f = native.function();
+            f(&mut nodes::NodeCx {
+                def,
+                values,
+                outputs,
+                translator: tr,
+                scope,
+                node,
+            })
+        };
+        let types = |part: fn(MxType) -> MxType| def.outputs.iter().map(|o| part(o.ty)).collect();
+        let parts: Vec<E> = match native {
+            nodes::Native::Channelwise(_) if four => {
+                if def.outputs.iter().any(|o| o.ty.first_three().is_none()) {
+                    return Err("a channel-wise implementation needs four-component outputs".into());
+                }
+                let split = |part: fn(&Val) -> Val| -> HashMap<String, Val> {
+                    values.iter().map(|(k, v)| (k.clone(), part(v))).collect()
+                };
+                let first = run(
+                    self,
+                    &split(Val::first_three),
+                    types(|t| t.first_three().unwrap_or(t)),
+                )?;
+                let fourth = run(self, &split(Val::fourth), types(|_| MxType::Float))?;
+                first
+                    .into_iter()
+                    .zip(fourth)
+                    .flat_map(|(a, b)| [a, b])
+                    .collect()
+            }
+            _ => run(self, values, types(|t| t))?,
+        };
+        let mut parts = parts.into_iter();
+        let mut outs = Vec::new();
+        for o in &def.outputs {
+            let mut next = || {
+                parts
+                    .next()
+                    .ok_or_else(|| format!("no value for output `{}`", o.name))
+            };
+            let e = next()?;
+            let e = self.bind(e);
+            let v = if o.ty.first_three().is_some() {
+                let w = next()?;
+                Val::four(o.ty, e, self.bind(w))
+            } else {
+                Val::number(o.ty, e)
+            };
+            outs.push((o.name.clone(), v));
+        }
+        Ok(outs)
     }
     /// The outputs of `node` by the graph implementing `def`, its interface bound to
     /// `values`.

@@ -1,5 +1,10 @@
 //! MaterialX data types, how poxel holds each, and values written in documents
 //! (`value="0.1, 0.2, 0.3"`) as poxel expressions.
+//!
+//! Poxel's values hold at most three components, so the importer holds a four-component
+//! value (`color4`, `vector4`) as two: its first three components (a `color3` or `vector3`,
+//! [`MxType::first_three`]) and its fourth (a `float`), each its own expression
+//! (`translate::Val`'s `e` and `w`).
 
 use poxel_compiler::builder::{boolean, call, float, int, string, E};
 use poxel_compiler::Type;
@@ -70,6 +75,23 @@ impl MxType {
         })
     }
 
+    /// The type of the first three components of a four-component type (`color3` of a
+    /// `color4`, `vector3` of a `vector4`), which the importer holds apart from the fourth
+    /// (a `float`); `None` for the other types.
+    pub fn first_three(self) -> Option<MxType> {
+        match self {
+            MxType::Color4 => Some(MxType::Color3),
+            MxType::Vector4 => Some(MxType::Vector3),
+            _ => None,
+        }
+    }
+
+    /// Whether the importer holds values of this type: as one poxel value
+    /// ([`MxType::poxel`]), or a four-component one as two ([`MxType::first_three`]).
+    pub fn held(self) -> bool {
+        self.poxel().is_some() || self.first_three().is_some()
+    }
+
     /// The number of float components (0 for non-numeric types).
     pub fn components(self) -> usize {
         match self {
@@ -96,8 +118,9 @@ impl MxType {
     }
 }
 
-/// `text` (a document's `value=`) as an expression of type `ty`, or why it is not one.
-pub fn parse_value(ty: MxType, text: &str) -> Result<E, String> {
+/// `text` (a document's `value=`) as an expression of type `ty`, or why it is not one; of a
+/// four-component type, the expression of its first three components and that of its fourth.
+pub fn parse_value(ty: MxType, text: &str) -> Result<(E, Option<E>), String> {
     let numbers = || -> Result<Vec<f64>, String> {
         text.split(',')
             .map(|p| {
@@ -121,35 +144,48 @@ pub fn parse_value(ty: MxType, text: &str) -> Result<E, String> {
             ))
         }
     };
-    Ok(match ty {
-        MxType::Float => float(exactly(1)?[0]),
-        MxType::Integer => {
-            let t = text.trim();
-            let n: i32 = t
-                .parse()
-                .map_err(|_| format!("`{t}` is not a 32-bit integer"))?;
-            int(n as i64)
-        }
-        MxType::Boolean => match text.trim() {
-            "true" => boolean(true),
-            "false" => boolean(false),
-            t => return Err(format!("`{t}` is not a boolean (true or false)")),
+    if let Some(three) = ty.first_three() {
+        let v = exactly(4)?;
+        let f = if three == MxType::Color3 {
+            "color"
+        } else {
+            "vec3"
+        };
+        let first = call(f, [float(v[0]), float(v[1]), float(v[2])]);
+        return Ok((first, Some(float(v[3]))));
+    }
+    Ok((
+        match ty {
+            MxType::Float => float(exactly(1)?[0]),
+            MxType::Integer => {
+                let t = text.trim();
+                let n: i32 = t
+                    .parse()
+                    .map_err(|_| format!("`{t}` is not a 32-bit integer"))?;
+                int(n as i64)
+            }
+            MxType::Boolean => match text.trim() {
+                "true" => boolean(true),
+                "false" => boolean(false),
+                t => return Err(format!("`{t}` is not a boolean (true or false)")),
+            },
+            MxType::Color3 => {
+                let v = exactly(3)?;
+                call("color", [float(v[0]), float(v[1]), float(v[2])])
+            }
+            MxType::Vector3 => {
+                let v = exactly(3)?;
+                call("vec3", [float(v[0]), float(v[1]), float(v[2])])
+            }
+            MxType::Vector2 => {
+                let v = exactly(2)?;
+                call("vec2", [float(v[0]), float(v[1])])
+            }
+            MxType::String | MxType::Filename => string(text),
+            other => return Err(format!("poxel holds no {} value", type_name(other))),
         },
-        MxType::Color3 => {
-            let v = exactly(3)?;
-            call("color", [float(v[0]), float(v[1]), float(v[2])])
-        }
-        MxType::Vector3 => {
-            let v = exactly(3)?;
-            call("vec3", [float(v[0]), float(v[1]), float(v[2])])
-        }
-        MxType::Vector2 => {
-            let v = exactly(2)?;
-            call("vec2", [float(v[0]), float(v[1])])
-        }
-        MxType::String | MxType::Filename => string(text),
-        other => return Err(format!("poxel holds no {} value", type_name(other))),
-    })
+        None,
+    ))
 }
 
 /// The document's name of `ty`.

@@ -2,7 +2,8 @@
 //! MaterialX's texture baker does. Pixel `(x, y)`, row 0 at the top, is the sample at texture
 //! coordinates `u = (x + 0.5)/W`, `v = 1 − (y + 0.5)/H` on a unit quad: position (2u − 1,
 //! 2v − 1, 0), normal (0, 0, 1), tangent (1, 0, 0), bitangent (0, 1, 0), seen head-on; a
-//! texture lookup's footprint is one pixel.
+//! texture lookup's footprint is one pixel. A `color4` or `vector4` output has its fourth
+//! component beside the pixels ([`Baked::alpha`]).
 
 use crate::budget::Limits;
 use crate::error::SceneError;
@@ -28,6 +29,9 @@ pub struct Baked {
     pub height: u32,
     /// The pixels, row by row from the top.
     pub pixels: Vec<[f32; 3]>,
+    /// The fourth component of each pixel of a `color4` or `vector4` output (its alpha),
+    /// in the pixels' order; `None` for an output of fewer components.
+    pub alpha: Option<Vec<f32>>,
     /// The importer's warnings (inputs accepted but ignored), each once.
     pub warnings: Vec<String>,
     /// Every file read (the document, its includes, the textures).
@@ -53,7 +57,7 @@ pub fn bake(
     limits.memory.check(
         path,
         &format!("a baked image of {pixels} pixels"),
-        pixels.saturating_mul(12),
+        pixels.saturating_mul(16),
     )?;
     let doc = poxel_materialx::Document::load(path)?;
     let baked = poxel_materialx::bake_graph(&doc, node)?;
@@ -93,8 +97,12 @@ pub fn bake(
     let mut vm = Vm::new();
     let fields = program.program().fields.clone();
     let colour = fields.iter().find(|f| f.name == "C").cloned();
+    let four = baked.ty.first_three().is_some();
+    // The bake's shader writes a four-component output's fourth component to `opacity`.
+    let opacity = fields.iter().find(|f| four && f.name == "opacity").cloned();
     let (w, h) = (width as usize, height as usize);
     let mut out = vec![[0.0f32; 3]; w * h];
+    let mut alpha = four.then(|| vec![0.0f32; w * h]);
     let (du, dv) = (1.0 / width as f32, 1.0 / height as f32);
     for start in (0..w * h).step_by(LANES) {
         let n = LANES.min(w * h - start);
@@ -116,11 +124,17 @@ pub fn bake(
                 out[start + lane] = packet.get(c, lane);
             }
         }
+        if let (Some(o), Some(alpha)) = (&opacity, &mut alpha) {
+            for lane in 0..n {
+                alpha[start + lane] = packet.get(o, lane)[0];
+            }
+        }
     }
     Ok(Baked {
         width,
         height,
         pixels: out,
+        alpha,
         warnings: baked.warnings,
         inputs,
     })

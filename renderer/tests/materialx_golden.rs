@@ -2,7 +2,8 @@
 //! materialx/tests/golden/ is baked with [`poxel_renderer::bake::bake`] at its golden's size and
 //! compared per pixel with the golden MaterialX's own GLSL implementation rendered
 //! (tools/materialx_goldens.py made them; this test needs no Python). A pixel passes when
-//! `|poxel − MaterialX| ≤ 1e-4 + 1e-4·|MaterialX|` in each channel.
+//! `|poxel − MaterialX| ≤ 1e-4 + 1e-4·|MaterialX|` in each channel (the alpha of a `color4`
+//! or `vector4` output included).
 
 use poxel_optimizer::{Level, Options};
 use poxel_renderer::bake::bake;
@@ -31,14 +32,16 @@ fn golden_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../materialx/tests/golden")
 }
 
-/// A golden image: every output's pixels, row by row from the top, as RGB.
+/// A golden image: every output's pixels, row by row from the top, as RGBA (alpha NaN
+/// where the output has none).
 struct Golden {
     width: usize,
     height: usize,
-    outputs: BTreeMap<String, Vec<[f32; 3]>>,
+    outputs: BTreeMap<String, Vec<[f32; 4]>>,
 }
 
-/// Reads `NAME.exr`: channels `GRAPH/OUTPUT.R`, `.G`, `.B`, float32.
+/// Reads `NAME.exr`: channels `GRAPH/OUTPUT.R`, `.G`, `.B` (and `.A` for a four-component
+/// output), float32.
 fn read_golden(path: &Path) -> Golden {
     use exr::prelude::*;
     let image = read()
@@ -51,31 +54,37 @@ fn read_golden(path: &Path) -> Golden {
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let layer = image.layer_data;
     let (width, height) = (layer.size.width(), layer.size.height());
-    let mut outputs: BTreeMap<String, Vec<[f32; 3]>> = BTreeMap::new();
+    let mut outputs: BTreeMap<String, Vec<[f32; 4]>> = BTreeMap::new();
+    let mut with_alpha = std::collections::BTreeSet::new();
     for channel in &layer.channel_data.list {
         let name = channel.name.to_string();
-        let (output, c) = name
-            .rsplit_once('.')
-            .unwrap_or_else(|| panic!("{}: channel `{name}` is not OUTPUT.R/G/B", path.display()));
+        let (output, c) = name.rsplit_once('.').unwrap_or_else(|| {
+            panic!("{}: channel `{name}` is not OUTPUT.R/G/B/A", path.display())
+        });
         let c = match c {
             "R" => 0,
             "G" => 1,
             "B" => 2,
-            _ => panic!("{}: channel `{name}` is not OUTPUT.R/G/B", path.display()),
+            "A" => {
+                with_alpha.insert(output.to_string());
+                3
+            }
+            _ => panic!("{}: channel `{name}` is not OUTPUT.R/G/B/A", path.display()),
         };
         let FlatSamples::F32(samples) = &channel.sample_data else {
             panic!("{}: channel `{name}` is not float32", path.display());
         };
         let pixels = outputs
             .entry(output.to_string())
-            .or_insert_with(|| vec![[f32::NAN; 3]; width * height]);
+            .or_insert_with(|| vec![[f32::NAN; 4]; width * height]);
         for (p, &s) in pixels.iter_mut().zip(samples) {
             p[c] = s;
         }
     }
     for (output, pixels) in &outputs {
+        let n = if with_alpha.contains(output) { 4 } else { 3 };
         assert!(
-            pixels.iter().flatten().all(|v| !v.is_nan()),
+            pixels.iter().all(|p| p[..n].iter().all(|v| !v.is_nan())),
             "{}: `{output}` lacks a channel or holds NaN",
             path.display()
         );
@@ -122,8 +131,11 @@ fn only_noise_unsupported(e: &SceneError) -> bool {
 struct Entry {
     output: String,
     pixel: (usize, usize),
-    poxel: [f32; 3],
-    materialx: [f32; 3],
+    /// RGBA (alpha NaN where the output has none).
+    poxel: [f32; 4],
+    materialx: [f32; 4],
+    /// The output's channels: 3, or 4 with alpha.
+    channels: usize,
     /// |diff| over its tolerance: above 1 fails.
     excess: f32,
     diff: f32,
@@ -175,14 +187,26 @@ fn check(name: &str, noise_may_be_missing: bool) {
         };
         let want = &golden.outputs[output];
         assert_eq!(baked.pixels.len(), want.len());
-        for (i, (got, want)) in baked.pixels.iter().zip(want).enumerate() {
-            for c in 0..3 {
+        let golden_alpha = !want[0][3].is_nan();
+        assert_eq!(
+            baked.alpha.is_some(),
+            golden_alpha,
+            "{name}.mtlx: `{output}`: poxel bakes {} alpha, MaterialX's golden has {}",
+            if baked.alpha.is_some() { "an" } else { "no" },
+            if golden_alpha { "one" } else { "none" }
+        );
+        let channels = if golden_alpha { 4 } else { 3 };
+        for (i, (rgb, want)) in baked.pixels.iter().zip(want).enumerate() {
+            let alpha = baked.alpha.as_ref().map_or(f32::NAN, |a| a[i]);
+            let got = [rgb[0], rgb[1], rgb[2], alpha];
+            for c in 0..channels {
                 let (e, diff) = excess(got[c], want[c]);
                 let entry = || Entry {
                     output: output.clone(),
                     pixel: (i % golden.width, i / golden.width),
-                    poxel: *got,
+                    poxel: got,
                     materialx: *want,
+                    channels,
                     excess: e,
                     diff,
                 };
@@ -210,8 +234,8 @@ fn check(name: &str, noise_may_be_missing: bool) {
             outputs.len() - skipped.len(),
             w.output,
             w.pixel,
-            w.poxel,
-            w.materialx,
+            &w.poxel[..w.channels],
+            &w.materialx[..w.channels],
             w.diff,
             w.excess
         );
@@ -227,7 +251,9 @@ fn check(name: &str, noise_may_be_missing: bool) {
             .map(|(output, (n, f))| {
                 format!(
                     "  `{output}`: {n} pixels, first {:?}: poxel {:?}, MaterialX {:?}",
-                    f.pixel, f.poxel, f.materialx
+                    f.pixel,
+                    &f.poxel[..f.channels],
+                    &f.materialx[..f.channels]
                 )
             })
             .collect();
@@ -251,7 +277,16 @@ macro_rules! golden_tests {
     };
 }
 
-golden_tests!(math, conditional, channel, colour, place2d, shapes, vector);
+golden_tests!(
+    math,
+    conditional,
+    channel,
+    colour,
+    place2d,
+    shapes,
+    vector,
+    four
+);
 
 #[test]
 fn noise() {
