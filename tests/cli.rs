@@ -1028,3 +1028,41 @@ fn unknown_aovs_and_aovs_that_cannot_be_written_exit_2() {
         assert!(!d.join("bad.png").exists(), "{args:?}");
     }
 }
+
+#[test]
+fn a_baked_color4_keeps_its_alpha_in_exr_and_png() {
+    let dir = common::scratch();
+    std::fs::write(
+        dir.path().join("c4.mtlx"),
+        r#"<?xml version="1.0"?>
+<materialx version="1.39">
+  <nodegraph name="NG">
+    <premult name="p" type="color4">
+      <input name="in" type="color4" value="0.5, 1.0, 0.25, 0.5" />
+    </premult>
+    <output name="out" type="color4" nodename="p" />
+  </nodegraph>
+</materialx>
+"#,
+    )
+    .unwrap();
+    let bake = |out: &str| {
+        run(poxel(dir.path()).args([
+            "bake", "c4.mtlx", "--node", "NG/out", "--size", "4x2", "-o", out,
+        ]))
+    };
+    let o = bake("c4.exr");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let exr = image::open(dir.path().join("c4.exr"))
+        .unwrap()
+        .into_rgba32f();
+    assert!(exr.pixels().all(|p| p.0 == [0.25, 0.5, 0.125, 0.5]));
+    let o = bake("c4.png");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = image::open(dir.path().join("c4.png")).unwrap();
+    assert_eq!(png.color(), image::ColorType::Rgba8);
+    // sRGB colour, linear alpha (0.5 → 128).
+    let srgb = |c: f32| poxel_renderer::film::srgb8(c);
+    let want = [srgb(0.25), srgb(0.5), srgb(0.125), 128];
+    assert!(png.into_rgba8().pixels().all(|p| p.0 == want));
+}

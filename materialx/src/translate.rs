@@ -732,6 +732,7 @@ impl<'a> Translator<'a> {
         }
         Ok(outs)
     }
+
     /// The outputs of `node` by the graph implementing `def`, its interface bound to
     /// `values`.
     pub fn expand(

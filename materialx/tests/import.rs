@@ -174,6 +174,57 @@ fn every_unsupported_node_is_reported_at_once_with_its_place_and_path() {
 }
 
 #[test]
+fn four_component_values_reach_a_surface_through_explicit_conversions_only() {
+    // A color4 converted to the color3 a surface input takes: its first three components.
+    let text = compiles(&doc(&material_of(
+        r#"  <over name="o" type="color4">
+    <input name="fg" type="color4" value="0.5, 0.25, 0.125, 0.5" />
+    <input name="bg" type="color4" value="0.1, 0.2, 0.3, 1.0" />
+  </over>
+  <convert name="c" type="color3">
+    <input name="in" type="color4" nodename="o" />
+  </convert>
+  <open_pbr_surface name="s" type="surfaceshader">
+    <input name="base_color" type="color3" nodename="c" />
+  </open_pbr_surface>"#,
+    )));
+    assert!(text.contains("color(0.5, 0.25, 0.125)"), "{text}");
+    // Connected directly, a color4 is the wrong type, as in MaterialX.
+    let e = import_text(&doc(&material_of(
+        r#"  <constant name="k" type="color4">
+    <input name="value" type="color4" value="0.5, 0.25, 0.125, 0.5" />
+  </constant>
+  <open_pbr_surface name="s" type="surfaceshader">
+    <input name="base_color" type="color3" nodename="k" />
+  </open_pbr_surface>"#,
+    )))
+    .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("a color4 is connected where a color3 is expected"),
+        "{e}"
+    );
+    // A color4 value needs four numbers.
+    let e = import_text(&doc(&material_of(
+        r#"  <constant name="k" type="color4">
+    <input name="value" type="color4" value="0.5, 0.25, 0.125" />
+  </constant>
+  <convert name="c" type="color3">
+    <input name="in" type="color4" nodename="k" />
+  </convert>
+  <open_pbr_surface name="s" type="surfaceshader">
+    <input name="base_color" type="color3" nodename="c" />
+  </open_pbr_surface>"#,
+    )))
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("a color4 needs 4 numbers")
+            && e.to_string().contains("test.mtlx:4:5"),
+        "{e}"
+    );
+}
+
+#[test]
 fn a_cycle_of_nodes_is_an_error() {
     let e = import_text(&doc(&material_of(
         r#"  <add name="a" type="float"><input name="in1" type="float" nodename="b" /></add>
@@ -292,6 +343,8 @@ fn every_noise_node_poxel_holds_compiles() {
             ("vector2", "float\" value=\"0.7"),
             ("vector3", "float\" value=\"0.7"),
             ("color3", "float\" value=\"0.7"),
+            ("vector4", "vector4\" value=\"0.7, 0.3, 1.0, 0.5"),
+            ("vector4", "float\" value=\"0.7"),
         ] {
             let inputs = format!(r#"<input name="amplitude" type="{amplitude}" />{pivot}"#);
             compiles(&showing(category, ty, &inputs));
@@ -315,7 +368,7 @@ fn every_noise_node_poxel_holds_compiles() {
             n += 1;
         }
     }
-    assert_eq!(n, 39);
+    assert_eq!(n, 47);
 }
 
 #[test]
@@ -342,14 +395,18 @@ fn noise_nodes_compute_as_materialxs_glsl() {
     // mx_worleynoise3d_vector3: mx_worley_noise_vec3(position, jitter, style, 0).
     let text = compiles(&showing("worleynoise3d", "vector3", ""));
     assert!(text.contains("mx_worley3(P, 1.0, 0)"), "{text}");
-    // Four components are refused with the reason.
-    let e = import_text(&showing(
+    // mx_noise2d_vector4: vec4(mx_perlin_noise_vec3(texcoord), mx_perlin_noise_float(texcoord
+    // + vec2(19, 73))) * amplitude + pivot, the fourth component apart.
+    let text = compiles(&showing(
         "noise2d",
         "vector4",
-        r#"<input name="amplitude" type="vector4" value="1, 1, 1, 1" />"#,
-    ))
-    .unwrap_err();
-    assert!(e.to_string().contains("vector4"), "{e}");
+        r#"<input name="amplitude" type="vector4" value="1, 2, 3, 4" />"#,
+    ));
+    assert!(
+        text.contains("((mx_noise3(mx_M_0) * vec3(1.0, 2.0, 3.0)) + mx_M_1)")
+            && text.contains("((mx_noise((mx_M_0 + vec2(19.0, 73.0))) * 4.0) + mx_M_1)"),
+        "{text}"
+    );
 }
 
 /// The standard library's coverage: which definitions the importer translates (printed with
@@ -385,8 +442,8 @@ fn coverage_of_the_standard_library() {
         by_category.len(),
         stdlib.len()
     );
-    assert!(categories >= 114, "{categories} categories");
-    assert!(supported_defs >= 397, "{supported_defs} definitions");
+    assert!(categories >= 132, "{categories} categories");
+    assert!(supported_defs >= 604, "{supported_defs} definitions");
 }
 
 /// Upstream's example documents (copied without their textures): each imports, and each of
@@ -417,5 +474,5 @@ fn upstream_examples_import_and_compile() {
         }
         names.push(path.file_name().unwrap().to_string_lossy().into_owned());
     }
-    assert_eq!(names.len(), 10, "{names:?}");
+    assert_eq!(names.len(), 11, "{names:?}");
 }

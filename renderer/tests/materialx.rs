@@ -264,6 +264,87 @@ fn image_nodes_look_up_their_file_in_its_colour_space() {
 }
 
 #[test]
+fn a_color4_image_has_the_files_alpha_and_one_without() {
+    use poxel_renderer::texture::{Decode, Texture};
+    let dir = common::scratch();
+    let rgba = dir.path().join("rgba.png");
+    let img = image::RgbaImage::from_fn(4, 4, |x, y| {
+        image::Rgba([
+            (x * 60) as u8,
+            (y * 60) as u8,
+            200,
+            (30 + 50 * x + 5 * y) as u8,
+        ])
+    });
+    img.save(&rgba).unwrap();
+    let checker = common::examples_dir().join("bullet_textured/checker_grid.jpg");
+    std::fs::copy(&checker, dir.path().join("checker.jpg")).unwrap();
+    let doc = dir.path().join("img4.mtlx");
+    std::fs::write(
+        &doc,
+        r#"<?xml version="1.0"?>
+<materialx version="1.39" colorspace="lin_rec709">
+  <nodegraph name="NG">
+    <image name="i" type="color4">
+      <input name="file" type="filename" value="rgba.png" />
+    </image>
+    <image name="j" type="vector4">
+      <input name="file" type="filename" value="checker.jpg" />
+    </image>
+    <image name="k" type="color4">
+      <input name="file" type="filename" value="rgba.png" />
+      <input name="default" type="color4" value="0.25, 0.5, 0.75, 0.3" />
+      <input name="texcoord" type="vector2" value="1.5, 0.5" />
+      <input name="uaddressmode" type="string" value="constant" />
+    </image>
+    <output name="rgba" type="color4" nodename="i" />
+    <output name="opaque" type="vector4" nodename="j" />
+    <output name="outside" type="color4" nodename="k" />
+  </nodegraph>
+</materialx>
+"#,
+    )
+    .unwrap();
+    let bake = |node: &str, level: Level| {
+        let options = poxel_optimizer::Options {
+            level,
+            ..Default::default()
+        };
+        poxel_renderer::bake::bake(&doc, node, (16, 8), &options, Default::default())
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let memory = &mut poxel_renderer::budget::Limits::default().memory;
+    let tex = Texture::load(&rgba, Decode::Linear, memory).unwrap();
+    let baked = bake("NG/rgba", Level::O0);
+    let alpha = baked.alpha.as_ref().expect("a color4 bakes its alpha");
+    for (i, px) in baked.pixels.iter().enumerate() {
+        let (x, y) = ((i % 16) as f32, (i / 16) as f32);
+        let (u, v) = ((x + 0.5) / 16.0, 1.0 - (y + 0.5) / 8.0);
+        let t = tex.sample(u, v, (1.0f32 / 16.0).max(1.0 / 8.0));
+        assert_eq!((*px, alpha[i]), ([t[0], t[1], t[2]], t[3]), "pixel {i}");
+    }
+    assert!(alpha.iter().any(|&a| a < 0.5) && alpha.iter().any(|&a| a > 0.5));
+    // -O2 gives the same pixels and alpha.
+    let o2 = bake("NG/rgba", Level::O2);
+    assert_eq!((&o2.pixels, &o2.alpha), (&baked.pixels, &baked.alpha));
+    // A file without alpha: alpha 1.
+    let opaque = bake("NG/opaque", Level::O2);
+    assert!(opaque.alpha.unwrap().iter().all(|&a| a == 1.0));
+    // Outside the image with address mode `constant`: the default, alpha included.
+    let outside = bake("NG/outside", Level::O0);
+    assert!(outside.pixels.iter().all(|p| *p == [0.25, 0.5, 0.75]));
+    assert!(outside.alpha.unwrap().iter().all(|&a| a == 0.3));
+    // A color3 output has no alpha.
+    std::fs::write(
+        &doc,
+        r#"<?xml version="1.0"?>
+<materialx version="1.39"><constant name="c" type="color3" /></materialx>"#,
+    )
+    .unwrap();
+    assert!(bake("c", Level::O0).alpha.is_none());
+}
+
+#[test]
 fn a_look_assigns_the_documents_materials_to_obj_objects() {
     let dir = common::scratch();
     // Two quads side by side facing the camera: objects `left` and `right`.

@@ -285,7 +285,8 @@ golden_tests!(
     place2d,
     shapes,
     vector,
-    four
+    four,
+    four_composite
 );
 
 #[test]
