@@ -255,7 +255,11 @@ pub fn bake_graph(doc: &Document, path: &str) -> Result<Bake, ImportError> {
                 tr.connection(&scope, o, ty).unwrap_or_else(|| tr.zero(ty))
             }
             Some(n) if !matches!(doc.get(n).category.as_str(), "nodegraph" | "nodedef") => {
-                let ty = types::MxType::from_name(doc.get(n).attr("type").unwrap_or(""));
+                // A multi-output node's first output, of whatever type it has.
+                let ty = match types::MxType::from_name(doc.get(n).attr("type").unwrap_or("")) {
+                    types::MxType::MultiOutput => types::MxType::Other,
+                    ty => ty,
+                };
                 tr.node_output(&scope, n, None, ty)
             }
             _ => {

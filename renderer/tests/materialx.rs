@@ -123,6 +123,9 @@ fn a_bake_evaluates_an_output_over_texture_space() {
     <input name="in1" type="float" value="0.25" />
     <input name="in2" type="float" value="2.0" />
   </multiply>
+  <separate3 name="parts" type="multioutput">
+    <input name="in" type="vector3" value="0.25, 0.5, 0.75" />
+  </separate3>
 </materialx>
 "#,
     )
@@ -153,6 +156,9 @@ fn a_bake_evaluates_an_output_over_texture_space() {
     // A top-level node; a float fills every channel; -O0 and -O2 agree.
     let a = bake("half", Level::O0);
     assert!(a.pixels.iter().all(|p| *p == [0.5, 0.5, 0.5]));
+    // A top-level multi-output node: its first output.
+    let parts = bake("parts", Level::O2);
+    assert!(parts.pixels.iter().all(|p| *p == [0.25, 0.25, 0.25]));
     assert_eq!(bake("NG/uv", Level::O2).pixels, uv.pixels);
     let err = poxel_renderer::bake::bake(
         &doc,
