@@ -133,6 +133,7 @@ fn exr_reader(path: &Path) -> Result<(ExrReader, Band, AovSet), SceneError> {
         rows: band.rows(),
         band: Some(band),
         aovs,
+        alpha: false,
     };
     let expected: Vec<_> = exr_channels(layout)
         .iter()
@@ -214,6 +215,7 @@ fn copy_rows(file: &BandFile, format: Format, out: &mut dyn RowWriter) -> Result
                 rows: band.rows(),
                 band: Some(band),
                 aovs,
+                alpha: false,
             };
             let channels = exr_channels(layout);
             let line_bytes = width * 4 * channels.len();
@@ -247,6 +249,9 @@ fn copy_rows(file: &BandFile, format: Format, out: &mut dyn RowWriter) -> Result
                             }
                             Source::Aov(c) => (aov_row.chunks_exact_mut(n).zip(values))
                                 .for_each(|(p, v)| p[c] = v),
+                            // A render's bands have no alpha: their layout has none, so
+                            // `exr_channels` lists no `A`.
+                            Source::Alpha => {}
                         }
                     }
                     out.layered_row(&row, &aov_row)?;
@@ -361,6 +366,7 @@ pub fn merge(tiles: &[PathBuf], out: &Path) -> Result<(), SceneError> {
         rows: first.height,
         band: None,
         aovs: files[0].aovs,
+        alpha: false,
     };
     write_image(&target, layout, |rows| {
         files
