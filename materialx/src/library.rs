@@ -318,7 +318,12 @@ pub fn resolve<'l>(libraries: &[&'l Library], sig: &Signature) -> Result<&'l Nod
             .flat_map(|l| l.of_category(sig.category))
             .count();
         if any == 0 {
-            format!("`{}` is not a MaterialX node category", sig.category)
+            format!(
+                "`{}` has no definition in the bundled libraries (MaterialX's standard library \
+                 and the OpenPBR, Standard Surface, glTF PBR and UsdPreviewSurface shaders) or \
+                 in the document",
+                sig.category
+            )
         } else {
             let inputs: Vec<String> = sig
                 .inputs

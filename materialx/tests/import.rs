@@ -169,7 +169,7 @@ fn every_unsupported_node_is_reported_at_once_with_its_place_and_path() {
     assert!(
         problems[1]
             .message
-            .contains("not a MaterialX node category"),
+            .contains("has no definition in the bundled libraries"),
         "{e}"
     );
 }
