@@ -120,10 +120,9 @@ pub fn parse_file(path: &Path) -> Result<ParsedProgram, ProgramFileError> {
 /// Parses and verifies the program text of `path`.
 pub fn verify_file(path: &Path) -> Result<VerifiedProgram, ProgramFileError> {
     let parsed = parse_file(path)?;
-    let lines = parsed.op_lines;
-    verify(parsed.program).map_err(|error| ProgramFileError::Rejected {
+    verify(parsed.program.clone()).map_err(|error| ProgramFileError::Rejected {
         path: path.to_path_buf(),
-        line: error.op.and_then(|op| lines.get(op).copied()),
+        line: parsed.line_of_error(&error),
         error,
     })
 }
@@ -132,9 +131,17 @@ pub fn verify_file(path: &Path) -> Result<VerifiedProgram, ProgramFileError> {
 pub fn summary(path: &Path, v: &VerifiedProgram) -> String {
     let p = v.program();
     let services = p.services().names();
+    // Only a program with a prologue says so: the summary of the others is unchanged.
+    let prologue = match p.prologue.len() {
+        0 => String::new(),
+        n => format!(
+            "; prologue: {n} ops once per parameter block, {} uniform registers",
+            v.uniform_registers().len()
+        ),
+    };
     format!(
         "{}: ok: {} ops, {} registers ({} fields, {} constants), {} textures; at most {} op \
-         runs per packet, control depth {}; services: {}",
+         runs per packet, control depth {}; services: {}{}",
         path.display(),
         p.code.len(),
         p.regs.len(),
@@ -147,7 +154,8 @@ pub fn summary(path: &Path, v: &VerifiedProgram) -> String {
             "none".to_string()
         } else {
             services.join(", ")
-        }
+        },
+        prologue
     )
 }
 
@@ -160,6 +168,8 @@ pub fn summary_json(path: &Path, verdict: &Result<VerifiedProgram, ProgramFileEr
                 "file": path.display().to_string(),
                 "ok": true,
                 "ops": p.code.len(),
+                "prologue_ops": p.prologue.len(),
+                "uniform_registers": v.uniform_registers().len(),
                 "registers": p.regs.len(),
                 "constants": p.consts.len(),
                 "textures": p.textures,
@@ -230,7 +240,7 @@ pub fn run_disasm(args: DisasmArgs) -> ExitCode {
     if let Err(error) = verify(parsed.program.clone()) {
         let rejected = ProgramFileError::Rejected {
             path: args.file.clone(),
-            line: error.op.and_then(|op| parsed.line_of(op)),
+            line: parsed.line_of_error(&error),
             error,
         };
         print_error("warning", &rejected);

@@ -201,6 +201,7 @@ pub fn run_case(corpus: &[String], rng: &mut Rng, tally: &mut Tally) {
         }
     };
     assert_eq!(parsed.op_lines.len(), parsed.program.code.len());
+    assert_eq!(parsed.prologue_lines.len(), parsed.program.prologue.len());
     let canonical = parsed.program.to_string();
     let reparsed = parse_program_with_lines(&canonical).expect("canonical text parses");
     assert_eq!(
@@ -211,8 +212,11 @@ pub fn run_case(corpus: &[String], rng: &mut Rng, tally: &mut Tally) {
     let verified = match verify(parsed.program) {
         Ok(v) => v,
         Err(e) => {
-            if let Some(op) = e.op {
-                assert!(op < parsed.op_lines.len(), "{e} names no op of the program");
+            if e.op.is_some() {
+                assert!(
+                    parsed.line_of_error(&e).is_some(),
+                    "{e} names no op of the program"
+                );
             }
             tally.rejected += 1;
             return;

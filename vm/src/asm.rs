@@ -121,6 +121,26 @@ impl Assembler {
         self.program.code.len() - 1
     }
 
+    /// Appends an op to the prologue (run once per parameter block, see
+    /// [`Program::prologue`]) and returns its index there.
+    pub fn push_prologue(&mut self, op: Op) -> usize {
+        self.program.prologue.push(op);
+        self.program.prologue.len() - 1
+    }
+
+    /// Binds run-time parameter `name` of type `ty`, compiled with `value` (one float per
+    /// component), to fresh registers.
+    pub fn param(&mut self, name: &str, ty: FieldType, value: &[f32]) -> Reg {
+        let reg = self.regs(ty.components(), ty.reg_type());
+        self.program.params.push(crate::ParamSlot {
+            name: name.to_string(),
+            ty,
+            reg,
+            value: value.to_vec(),
+        });
+        reg
+    }
+
     /// The index the next op will get.
     pub fn pc(&self) -> u32 {
         self.program.code.len() as u32

@@ -43,6 +43,9 @@ pub struct Packet {
     width: usize,
     len: usize,
     regs: Vec<f32>,
+    /// One lane of registers the prologue runs in ([`Packet::bind_params`]), kept to reuse
+    /// its allocation.
+    uniform_scratch: Vec<f32>,
 }
 
 impl Packet {
@@ -55,6 +58,7 @@ impl Packet {
             width,
             len: width,
             regs: Vec::new(),
+            uniform_scratch: Vec::new(),
         };
         p.bind(program);
         Ok(p)
@@ -67,6 +71,10 @@ impl Packet {
     ///
     /// * **Constants** and **parameters**: filled here (the parameters with the values the
     ///   program was compiled with; [`Packet::bind_params`] gives others).
+    /// * **Uniform registers** (the prologue's results): filled here with the values the
+    ///   prologue computed for the program's own parameters when it was verified
+    ///   ([`VerifiedProgram::uniform_values`]); [`Packet::bind_params`] runs it again for
+    ///   another block.
     /// * **Fields**, read or written, in every lane: zeroed here. The host fills the fields a
     ///   program reads, but perhaps not all of them nor every lane; and a written field keeps
     ///   its pre-run value in every lane its writes skip (writes inside an `if` are masked),
@@ -97,10 +105,19 @@ impl Packet {
         for slot in &p.params {
             self.fill_param(slot, &slot.value);
         }
+        for (&r, &v) in program
+            .uniform_registers()
+            .iter()
+            .zip(program.uniform_values())
+        {
+            self.lanes_mut(r).fill(v);
+        }
     }
 
     /// Fills the parameter registers of `program` (the program this packet is bound to) with
-    /// `block`: uniform values, the same in every lane, until the next bind.
+    /// `block`, and the uniform registers with what the program's prologue computes from it
+    /// (run here, once, on one lane): uniform values, the same in every lane, until the next
+    /// bind.
     pub fn bind_params(
         &mut self,
         program: &VerifiedProgram,
@@ -120,6 +137,12 @@ impl Packet {
             self.fill_param(slot, &block.values()[offset..offset + n]);
             offset += n;
         }
+        let mut scratch = std::mem::take(&mut self.uniform_scratch);
+        let values = program.eval_prologue(block.values(), &mut scratch);
+        for (&r, &v) in program.uniform_registers().iter().zip(values) {
+            self.lanes_mut(r).fill(v);
+        }
+        self.uniform_scratch = scratch;
         Ok(())
     }
 

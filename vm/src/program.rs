@@ -256,12 +256,21 @@ impl ParamBlock {
 /// A bytecode program: what a compiler produces and what the VM runs once verified.
 ///
 /// Registers `0..regs.len()` hold, by convention, the fields first, then the parameters, then
-/// the constants, then temporaries; only `fields`, `params` and `consts` give registers a
-/// meaning, so any layout verifies.
+/// the constants, then the prologue's results, then temporaries; only `fields`, `params`,
+/// `consts` and `prologue` give registers a meaning, so any layout verifies.
+///
+/// Two sections of code: the **prologue** runs once per parameter block (when a packet is
+/// bound, on one lane, with the interpreter's own handlers), the **code** once per packet.
+/// The prologue is straight-line and pure: it reads parameters, constants and its own
+/// results, calls no host service, and the registers it writes (its *uniform registers*)
+/// hold the same value in every lane of a bound packet; the code only reads them.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Program {
-    /// The instructions.
+    /// The instructions run once per packet.
     pub code: Vec<Op>,
+    /// The instructions run once per parameter block (see the type's documentation): what
+    /// depends only on parameters and constants. Empty for a program without one.
+    pub prologue: Vec<Op>,
     /// The class of every register.
     pub regs: Vec<RegType>,
     /// Fields bound to registers.
@@ -277,8 +286,9 @@ pub struct Program {
 impl Program {
     /// The host services the code calls.
     pub fn services(&self) -> Services {
-        self.code
+        self.prologue
             .iter()
+            .chain(&self.code)
             .fold(Services::NONE, |s, op| s.union(op.service()))
     }
 
@@ -302,7 +312,7 @@ impl Program {
     pub fn derive_field_access(&mut self) {
         let mut read = vec![false; self.regs.len()];
         let mut written = vec![false; self.regs.len()];
-        for op in &self.code {
+        for op in self.prologue.iter().chain(&self.code) {
             op.for_each_reg(|r, n, kind| {
                 for i in r.index()..(r.index() + n).min(self.regs.len()) {
                     if kind.is_def() {

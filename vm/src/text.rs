@@ -14,9 +14,15 @@
 //! .const r4 0.5                   ; f32 as Rust's `{:?}` prints it (-0.0, inf, NaN, 1e-45)
 //! .const r5 0x7fc00001            ; a NaN other than the canonical one, as its bits
 //! .texture t0 "tex/wood \"2\".png" ; slots in order; \" \\ \n \r \t \u{..} escapes
-//!    0: add.3 r6, r0, r4.x        ; code: [index:] op as `Op`'s Display writes it
+//! .prologue                       ; the prologue's ops follow (only if it has any) ...
+//!    0: mul.1 r7, r4, r4          ;   [index:] op, indices from 0
+//! .code                           ; ... and the code's (per packet)
+//!    0: add.3 r8, r0, r7.x        ; code: [index:] op as `Op`'s Display writes it
 //!    1: lt r12, r0, r4
 //! ```
+//!
+//! Ops before any `.prologue` line belong to the code; `.prologue` and `.code` switch the
+//! section the following ops go to (each section's indices count from 0).
 //!
 //! Comments run from `;` to the end of the line. A component-wise op whose shape has broadcast
 //! bits for float sources it does not have (only invalid programs do) prints its raw shape byte
@@ -106,7 +112,17 @@ pub fn write_program(program: &Program, f: &mut fmt::Formatter<'_>) -> fmt::Resu
         write_quoted(path, f)?;
         f.write_char('\n')?;
     }
-    for (i, op) in program.code.iter().enumerate() {
+    if !program.prologue.is_empty() {
+        f.write_str(".prologue\n")?;
+        write_ops(&program.prologue, f)?;
+        f.write_str(".code\n")?;
+    }
+    write_ops(&program.code, f)
+}
+
+/// Writes `code` one op a line, each after its index.
+fn write_ops(code: &[Op], f: &mut fmt::Formatter<'_>) -> fmt::Result {
+    for (i, op) in code.iter().enumerate() {
         write!(f, "{i:4}: ")?;
         write_op(op, ShapeForm::Exact, f)?;
         f.write_char('\n')?;
@@ -262,12 +278,25 @@ pub struct ParsedProgram {
     pub program: Program,
     /// The 1-based line of each op of `program.code`.
     pub op_lines: Vec<usize>,
+    /// The 1-based line of each op of `program.prologue`.
+    pub prologue_lines: Vec<usize>,
 }
 
 impl ParsedProgram {
-    /// The line op `op` was written on (`None` for an index past the code).
+    /// The line op `op` of the code was written on (`None` for an index past the code).
     pub fn line_of(&self, op: usize) -> Option<usize> {
         self.op_lines.get(op).copied()
+    }
+
+    /// The line of the op a verifier error names, in its section (`None` for a
+    /// program-level error).
+    pub fn line_of_error(&self, error: &crate::VerifyError) -> Option<usize> {
+        let lines = if error.prologue {
+            &self.prologue_lines
+        } else {
+            &self.op_lines
+        };
+        error.op.and_then(|op| lines.get(op).copied())
     }
 }
 
@@ -275,6 +304,7 @@ impl ParsedProgram {
 pub fn parse_program_with_lines(text: &str) -> Result<ParsedProgram, TextError> {
     let mut parser = Parser::default();
     let mut op_lines = Vec::new();
+    let mut prologue_lines = Vec::new();
     for (n, raw) in text.lines().enumerate() {
         let line = n + 1;
         let fail = |message: String| TextError { line, message };
@@ -285,7 +315,11 @@ pub fn parse_program_with_lines(text: &str) -> Result<ParsedProgram, TextError> 
         let result = if content.starts_with('.') {
             parser.directive(content)
         } else {
-            op_lines.push(line);
+            if parser.in_prologue {
+                prologue_lines.push(line);
+            } else {
+                op_lines.push(line);
+            }
             parser.code_line(content)
         };
         result.map_err(fail)?;
@@ -294,6 +328,7 @@ pub fn parse_program_with_lines(text: &str) -> Result<ParsedProgram, TextError> 
     Ok(ParsedProgram {
         program: parser.program,
         op_lines,
+        prologue_lines,
     })
 }
 
@@ -302,6 +337,10 @@ struct Parser {
     program: Program,
     seen_regs: bool,
     seen_line: bool,
+    /// Ops go to the prologue (after `.prologue`, until `.code`).
+    in_prologue: bool,
+    /// A `.prologue` line was seen.
+    seen_prologue: bool,
 }
 
 /// A token of a directive line.
@@ -379,6 +418,30 @@ impl Parser {
                     }
                 }
             }
+            ".prologue" => {
+                if !args.is_empty() {
+                    return Err("`.prologue` takes no arguments".into());
+                }
+                if self.seen_prologue {
+                    return Err("`.prologue` given twice".into());
+                }
+                if !self.program.code.is_empty() {
+                    return Err(
+                        "`.prologue` after ops of the code (the prologue comes first)".into(),
+                    );
+                }
+                self.seen_prologue = true;
+                self.in_prologue = true;
+            }
+            ".code" => {
+                if !args.is_empty() {
+                    return Err("`.code` takes no arguments".into());
+                }
+                if !self.in_prologue {
+                    return Err("`.code` without a `.prologue` before it".into());
+                }
+                self.in_prologue = false;
+            }
             ".field" => self.field(args)?,
             ".param" => self.param(args)?,
             ".const" => {
@@ -409,7 +472,7 @@ impl Parser {
             other => {
                 return Err(format!(
                     "unknown directive `{other}` (expected .poxel, .regs, .mask, .field, \
-                     .param, .const or .texture)"
+                     .param, .const, .texture, .prologue or .code)"
                 ))
             }
         }
@@ -490,7 +553,12 @@ impl Parser {
     }
 
     fn code_line(&mut self, content: &str) -> Result<(), String> {
-        let expected = self.program.code.len();
+        let section = if self.in_prologue {
+            &mut self.program.prologue
+        } else {
+            &mut self.program.code
+        };
+        let expected = section.len();
         let body = match content.split_once(':') {
             Some((index, body)) => {
                 let index = index.trim();
@@ -504,7 +572,7 @@ impl Parser {
             }
             None => content,
         };
-        self.program.code.push(parse_op(body)?);
+        section.push(parse_op(body)?);
         Ok(())
     }
 }

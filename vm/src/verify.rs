@@ -46,14 +46,20 @@
 //! body runs at most `max + 1` times per entry. The bound is the sum over all ops of the
 //! product of `max + 1` over the loops enclosing the op.
 //!
-//! *Definite assignment.* Constants and the fields marked `read` (the host fills them) hold
-//! values on entry; every other register — temporaries and fields the program only writes —
+//! *Prologue.* The ops of [`Program::prologue`] are computations on registers (no control
+//! flow, no host service) checked as any op is (registers, classes, shapes, overlap); they read
+//! only parameters, constants and registers an earlier prologue op wrote, and write no field,
+//! constant or parameter. The registers the prologue writes are its *uniform registers*
+//! ([`VerifiedProgram::uniform_registers`]): the code reads them and never writes them.
+//!
+//! *Definite assignment.* Constants, parameters, uniform registers and the fields marked `read`
+//! (the host fills them) hold values on entry; every other register — temporaries and fields the program only writes —
 //! must be written before it is read on every path. Writes in one branch of an `if` count
 //! after the `endif` only if the other branch writes too; a loop body is checked from the state
 //! at loop entry, and after the loop only the writes made before its `loopif` count (the ops
 //! before the `loopif` always run once, for every lane that entered the loop).
 
-use crate::op::{Kind, Op};
+use crate::op::{Kind, Op, Reg};
 use crate::program::{Program, RegType};
 use std::fmt;
 use thiserror::Error;
@@ -304,6 +310,32 @@ pub enum Reason {
         /// The register.
         reg: u16,
     },
+    /// A prologue op that is control flow or calls a host service: the prologue is
+    /// straight-line code over parameters and constants, run once per parameter block.
+    PrologueOp {
+        /// The op's mnemonic.
+        mnemonic: &'static str,
+    },
+    /// A prologue op reads a register that is neither a parameter, a constant nor one the
+    /// prologue wrote before (a field or a temporary of the code, which differ per lane).
+    PrologueReadsVarying {
+        /// The register.
+        reg: u16,
+    },
+    /// A prologue op writes a field register (the prologue's results are uniform registers
+    /// of their own; fields belong to the host and the code).
+    PrologueWritesField {
+        /// The register.
+        reg: u16,
+        /// The field.
+        field: String,
+    },
+    /// The code writes a uniform register (one the prologue writes): it would hold values
+    /// that differ per lane and per packet, and the next bind would not restore them.
+    WriteToUniform {
+        /// The register.
+        reg: u16,
+    },
 }
 
 fn class_name(c: RegType) -> &'static str {
@@ -443,22 +475,59 @@ impl fmt::Display for Reason {
                 f,
                 "reads r{reg} of field `{field}` before writing it, but the field is not marked read"
             ),
+            PrologueOp { mnemonic } => write!(
+                f,
+                "`{mnemonic}` in the prologue (it holds only computations on registers: no \
+                 control flow, no host service)"
+            ),
+            PrologueReadsVarying { reg } => write!(
+                f,
+                "the prologue reads r{reg}, which is not a parameter, a constant or a register \
+                 the prologue wrote before"
+            ),
+            PrologueWritesField { reg, field } => write!(
+                f,
+                "the prologue writes r{reg} of field `{field}`"
+            ),
+            WriteToUniform { reg } => write!(
+                f,
+                "writes r{reg}, a uniform register (the prologue's result)"
+            ),
         }
     }
 }
 
-/// Why a program was rejected: the op index (if any) and the reason.
+/// Why a program was rejected: the op index (if any), its section and the reason.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
-#[error("{}: {reason}", match .op { Some(i) => format!("op {i}"), None => "program".to_string() })]
+#[error("{}: {reason}", match (.op, .prologue) {
+    (Some(i), false) => format!("op {i}"),
+    (Some(i), true) => format!("prologue op {i}"),
+    (None, _) => "program".to_string(),
+})]
 pub struct VerifyError {
-    /// Index of the offending op, `None` for program-level problems.
+    /// Index of the offending op (in [`Program::code`], or in [`Program::prologue`] when
+    /// `prologue` is set), `None` for program-level problems.
     pub op: Option<usize>,
+    /// The op is one of the prologue's.
+    pub prologue: bool,
     /// What is wrong.
     pub reason: Reason,
 }
 
 fn err<T>(op: Option<usize>, reason: Reason) -> Result<T, VerifyError> {
-    Err(VerifyError { op, reason })
+    Err(VerifyError {
+        op,
+        prologue: false,
+        reason,
+    })
+}
+
+fn prologue_err<T>(op: usize, reason: Reason) -> Result<T, VerifyError> {
+    Err(VerifyError {
+        op: Some(op),
+        prologue: true,
+        reason,
+    })
 }
 
 /// A program that passed [`verify`]: the interpreter runs only these.
@@ -471,6 +540,12 @@ pub struct VerifiedProgram {
     ///
     /// [`Packet::bind`]: crate::Packet::bind
     field_runs: Vec<std::ops::Range<usize>>,
+    /// The registers the prologue writes, in increasing order.
+    uniform_regs: Vec<Reg>,
+    /// Their values for the program's own parameter values (what [`Packet::bind`] fills).
+    ///
+    /// [`Packet::bind`]: crate::Packet::bind
+    uniform_values: Vec<f32>,
 }
 
 impl VerifiedProgram {
@@ -490,7 +565,60 @@ impl VerifiedProgram {
             slot.check(value)?;
             slot.value.copy_from_slice(value);
         }
+        // The prologue runs once here, for every packet bound to the program later.
+        let own = crate::ParamBlock::of(&out.program);
+        let mut scratch = Vec::new();
+        out.uniform_values = out.eval_prologue(own.values(), &mut scratch).to_vec();
         Ok(out)
+    }
+
+    /// Runs the prologue for the parameter values `params` (one float per component, in the
+    /// order of [`Program::params`]; booleans 0 or 1) on one lane in `scratch` (grown to the
+    /// register count) and returns the values of the [uniform
+    /// registers](VerifiedProgram::uniform_registers), in their order. The interpreter's own
+    /// handlers compute them, so they are the bits every lane of a packet would compute.
+    /// `params` must hold [`Program::param_components`] values.
+    pub(crate) fn eval_prologue<'s>(&self, params: &[f32], scratch: &'s mut Vec<f32>) -> &'s [f32] {
+        let p = &self.program;
+        scratch.resize(p.regs.len(), 0.0);
+        if p.prologue.is_empty() {
+            return &scratch[..0];
+        }
+        for &(r, v) in &p.consts {
+            scratch[r.index()] = v;
+        }
+        let mut offset = 0;
+        for slot in &p.params {
+            let n = slot.ty.components();
+            let mask = slot.ty == crate::FieldType::Bool;
+            for (k, &x) in params[offset..offset + n].iter().enumerate() {
+                scratch[slot.reg.index() + k] = if mask {
+                    crate::packet::mask_value(x != 0.0)
+                } else {
+                    x
+                };
+            }
+            offset += n;
+        }
+        crate::interp::run_uniform(&p.prologue, scratch);
+        // Gathered to the front: the uniform registers are sorted, each at or after its slot.
+        for (k, r) in self.uniform_regs.iter().enumerate() {
+            scratch[k] = scratch[r.index()];
+        }
+        &scratch[..self.uniform_regs.len()]
+    }
+
+    /// The registers the prologue writes, in increasing order: the same value in every lane
+    /// of a bound packet, never written by the code.
+    pub fn uniform_registers(&self) -> &[Reg] {
+        &self.uniform_regs
+    }
+
+    /// The values of the [uniform registers](VerifiedProgram::uniform_registers) for the
+    /// program's own parameter values, in their order (computed once, when the program was
+    /// verified or given its values).
+    pub fn uniform_values(&self) -> &[f32] {
+        &self.uniform_values
     }
 
     /// The verified program.
@@ -541,7 +669,11 @@ impl VerifiedProgram {
 /// assert_eq!(e.to_string(), "op 0: writes constant register r0");
 /// ```
 pub fn verify(program: Program) -> Result<VerifiedProgram, VerifyError> {
-    let owners = check_layout(&program)?;
+    let mut owners = check_layout(&program)?;
+    let uniform_regs = check_prologue(&program, &owners)?;
+    for r in &uniform_regs {
+        owners[r.index()] = Owner::Uniform;
+    }
     let (max_depth, cost_bound) = check_code(&program, &owners)?;
     check_assignment(&program, &owners)?;
     let mut field_runs: Vec<std::ops::Range<usize>> = Vec::new();
@@ -554,12 +686,63 @@ pub fn verify(program: Program) -> Result<VerifiedProgram, VerifyError> {
             _ => field_runs.push(r..r + 1),
         }
     }
-    Ok(VerifiedProgram {
+    let mut verified = VerifiedProgram {
         program,
         max_depth,
         cost_bound,
         field_runs,
-    })
+        uniform_regs,
+        uniform_values: Vec::new(),
+    };
+    let own = crate::ParamBlock::of(&verified.program);
+    let mut scratch = Vec::new();
+    verified.uniform_values = verified.eval_prologue(own.values(), &mut scratch).to_vec();
+    Ok(verified)
+}
+
+/// Checks the prologue: pure straight-line ops (each checked as any op is) that read only
+/// parameters, constants and registers the prologue wrote before, and write no field.
+/// Returns the registers it writes, in increasing order.
+fn check_prologue(p: &Program, owners: &[Owner]) -> Result<Vec<Reg>, VerifyError> {
+    let mut written = vec![false; p.regs.len()];
+    for (i, op) in p.prologue.iter().enumerate() {
+        if op.is_control() || op.service() != crate::Services::NONE {
+            return prologue_err(
+                i,
+                Reason::PrologueOp {
+                    mnemonic: op.mnemonic(),
+                },
+            );
+        }
+        check_operands(p, owners, op).or_else(|reason| prologue_err(i, reason))?;
+        let regs = ranges(op);
+        for r in regs.iter().filter(|r| !r.kind.is_def()) {
+            let varying = (r.start..r.start + r.width)
+                .find(|&x| !written[x] && !matches!(owners[x], Owner::Const | Owner::Param(_)));
+            if let Some(reg) = varying {
+                return prologue_err(i, Reason::PrologueReadsVarying { reg: reg as u16 });
+            }
+        }
+        for r in regs.iter().filter(|r| r.kind.is_def()) {
+            for x in r.start..r.start + r.width {
+                if let Owner::Field(fi) = owners[x] {
+                    let field = p.fields[fi].name.clone();
+                    return prologue_err(
+                        i,
+                        Reason::PrologueWritesField {
+                            reg: x as u16,
+                            field,
+                        },
+                    );
+                }
+                written[x] = true;
+            }
+        }
+    }
+    Ok((0..written.len())
+        .filter(|&r| written[r])
+        .map(|r| Reg(r as u16))
+        .collect())
 }
 
 /// What a register is, for the checks that care.
@@ -570,6 +753,8 @@ enum Owner {
     Field(usize),
     Const,
     Param(usize),
+    /// Written by the prologue.
+    Uniform,
 }
 
 /// Checks the register file, fields and constants; returns the owner of every register.
@@ -648,7 +833,7 @@ fn check_layout(p: &Program) -> Result<Vec<Owner>, VerifyError> {
                 )
             }
             // Parameters are placed after the constants (and checked against them there).
-            Owner::Temporary | Owner::Param(_) => owners[r] = Owner::Const,
+            Owner::Temporary | Owner::Param(_) | Owner::Uniform => owners[r] = Owner::Const,
         }
     }
     let mut param_names = std::collections::HashSet::new();
@@ -704,6 +889,7 @@ fn check_code(p: &Program, owners: &[Owner]) -> Result<(usize, u64), VerifyError
     for (i, op) in p.code.iter().enumerate() {
         check_operands(p, owners, op).map_err(|reason| VerifyError {
             op: Some(i),
+            prologue: false,
             reason,
         })?;
         let at = Some(i);
@@ -975,6 +1161,9 @@ fn check_operands(p: &Program, owners: &[Owner], op: &Op) -> Result<(), Reason> 
             {
                 return Err(Reason::WriteToParam { reg: c as u16 });
             }
+            if let Some(c) = (r.start..r.start + r.width).find(|&x| owners[x] == Owner::Uniform) {
+                return Err(Reason::WriteToUniform { reg: c as u16 });
+            }
         }
     }
     if let Op::Texture { tex, .. } = *op {
@@ -1081,7 +1270,7 @@ fn check_assignment(p: &Program, owners: &[Owner]) -> Result<(), VerifyError> {
     let mut assigned = RegSet::new(p.regs.len());
     for (r, owner) in owners.iter().enumerate() {
         let input = match *owner {
-            Owner::Const | Owner::Param(_) => true,
+            Owner::Const | Owner::Param(_) | Owner::Uniform => true,
             Owner::Field(fi) => p.fields[fi].read,
             Owner::Temporary => false,
         };

@@ -17,6 +17,7 @@ fn program() -> Program {
         written,
     };
     Program {
+        prologue: Vec::new(),
         code: vec![
             Op::Mul {
                 s: Shape::new(3).with_broadcast(1),

@@ -57,6 +57,7 @@ fn fails(text: &str, line: usize, contains: &str) {
 #[test]
 fn prints_the_documented_form() {
     let p = Program {
+        prologue: Vec::new(),
         code: vec![
             Op::Add {
                 s: Shape::new(3).with_broadcast(1),
@@ -417,6 +418,7 @@ fn arbitrary_program(t: &mut common::Tape) -> Program {
         FieldType::Color,
     ];
     Program {
+        prologue: Vec::new(),
         regs: (0..regs)
             .map(|_| {
                 if t.chance(30) {

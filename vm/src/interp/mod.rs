@@ -575,6 +575,15 @@ pub fn run_scalar(op: &Op, registers: &mut [f32]) -> Result<(), ScalarError> {
             count,
         });
     }
+    run_uniform(std::slice::from_ref(op), registers);
+    Ok(())
+}
+
+/// Runs `code` — computations on registers only, every register in range (a verified
+/// prologue, or one op [`run_scalar`] checked) — on a single lane of `registers`, with the
+/// interpreter's own handlers: each result has the bits the VM computes in every lane of a
+/// packet.
+pub(crate) fn run_uniform(code: &[Op], registers: &mut [f32]) {
     let (r, _) = registers.as_chunks_mut::<1>();
     let entry = [u32::MAX];
     let mut m = Machine {
@@ -593,6 +602,7 @@ pub fn run_scalar(op: &Op, registers: &mut [f32]) -> Result<(), ScalarError> {
         defer_rays: false,
         stopped: None,
     };
-    step(&mut m, *op);
-    Ok(())
+    for op in code {
+        step(&mut m, *op);
+    }
 }
