@@ -245,6 +245,8 @@ pub fn stats(name: &str, level: u8, compiled: &CompiledMaterial) -> serde_json::
         "level": level,
         "optimized": !passes.is_empty(),
         "instructions": p.code.len(),
+        "prologue_instructions": p.prologue.len(),
+        "uniform_registers": compiled.program.uniform_registers().len(),
         "registers": p.reg_count(),
         "constants": p.consts.len(),
         "params": p.params.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),

@@ -15,11 +15,18 @@
 //!    class that are free before its definition, so dead registers are reused. A destination
 //!    never overlaps a source of the same op (sources die only after the op).
 //! 4. Emit ops, patching the jump targets of structured control flow.
+//!
+//! With a prologue ([`codegen_with_prologue`]), step 2 also picks the *uniform* values — those
+//! computed from parameters and constants alone, by ops that call no host service — wherever
+//! they are defined; step 3 gives them registers of their own after the constants (a value the
+//! code reads keeps its registers for the whole program, one only the prologue reads frees
+//! them for a later prologue value), and step 4 emits their ops, in program order, into the
+//! program's prologue, which the VM runs once per parameter block instead of once per packet.
 
-use crate::ir::walk::operands;
+use crate::ir::walk::{for_each_stmt, operands, uniform_values_where};
 use crate::ir::{Block, Function, Inst, Opcode, Stmt, Storage, Value};
 use crate::types::Type;
-use poxel_vm::{FieldSlot, Op, ParamSlot, Program, Reg, RegType, Shape};
+use poxel_vm::{FieldSlot, Op, ParamSlot, Program, Reg, RegType, Services, Shape};
 use smallvec::SmallVec;
 use std::collections::HashMap;
 
@@ -66,19 +73,28 @@ fn class(ty: Type) -> RegType {
 /// produce it: every op has [`Opcode::arity`] operands, each value is defined before it is
 /// used and is used only inside the block that defines it (or blocks nested in it).
 pub fn codegen(f: &Function) -> Program {
-    generate(f, true)
+    generate(f, true, false)
+}
+
+/// As [`codegen`], with the work that depends only on parameters and constants in the
+/// program's prologue (see the module documentation). The same bits in every lane: the VM
+/// runs the prologue's ops with the handlers the code's would run with. The arena should be
+/// in definition order (as the optimizer's `compact` leaves it); a value defined before an
+/// operand stays in the code.
+pub fn codegen_with_prologue(f: &Function) -> Program {
+    generate(f, true, true)
 }
 
 /// Codegen without the copy-avoiding locations of step 2: every value gets registers of its
 /// own and every load and store is a move. The result computes the same bits as
 /// [`codegen`]'s; tests compare the two.
 pub fn codegen_plain(f: &Function) -> Program {
-    generate(f, false)
+    generate(f, false, false)
 }
 
-fn generate(f: &Function, aliases: bool) -> Program {
+fn generate(f: &Function, aliases: bool, prologue: bool) -> Program {
     let mut a = analyse_function(f);
-    let locations = locate(f, &mut a, aliases);
+    let locations = locate(f, &mut a, aliases, prologue);
     let registers = allocate(f, &a, &locations);
     emit(f, &locations, registers)
 }
@@ -115,17 +131,78 @@ struct Locations {
     zero_const: Option<usize>,
     /// Effective last uses: a root's include those of everything aliasing it.
     eff: Vec<usize>,
+    /// The values computed in the prologue.
+    in_prologue: Vec<bool>,
+    /// Of those, the ones the code reads (directly or through an alias).
+    read_by_code: Vec<bool>,
 }
 
 /// Step 2: locations without code where possible.
-fn locate(f: &Function, a: &mut Analysis, aliases: bool) -> Locations {
+fn locate(f: &Function, a: &mut Analysis, aliases: bool, prologue: bool) -> Locations {
     let mut locations = pool_constants(f, a, aliases);
     locations.eff = effective_last_uses(a, &locations.loc);
+    if prologue {
+        pick_prologue(f, a, &mut locations);
+    }
     if aliases {
         alias_loads(f, a, &mut locations);
-        coalesce_stores(f, a, &locations.eff, &mut locations.loc);
+        let Locations {
+            loc,
+            eff,
+            in_prologue,
+            ..
+        } = &mut locations;
+        coalesce_stores(f, a, eff, in_prologue, loc);
     }
     locations
+}
+
+/// The prologue's values: uniform ones (from parameters and constants, no host service) in
+/// registers of their own, with code (an op, a copy or a boolean constant). Also marks those
+/// the code reads.
+fn pick_prologue(f: &Function, a: &Analysis, locations: &mut Locations) {
+    let uniform = uniform_values_where(f, |op| op.service() != Services::NONE);
+    let n = f.values.len();
+    locations.in_prologue = (0..n)
+        .map(|i| {
+            let d = &f.values[i];
+            uniform[i]
+                && a.def[i] > 0
+                && locations.loc[i] == Loc::Own
+                && match d.inst {
+                    Inst::Op(..) | Inst::Swizzle(..) | Inst::Construct(_) => true,
+                    Inst::Const(_) => d.ty == Type::Bool,
+                    Inst::Load(_) | Inst::Param(_) | Inst::Texture(..) => false,
+                }
+        })
+        .collect();
+    let mut read = vec![false; n];
+    let loc = &locations.loc;
+    let in_prologue = &locations.in_prologue;
+    // The value whose registers `v` reads (through swizzle aliases).
+    let root = |mut v: Value| {
+        while let Loc::Value(src, _) = loc[v.0 as usize] {
+            v = src;
+        }
+        v.0 as usize
+    };
+    let mut mark = |v: Value| {
+        let r = root(v);
+        if in_prologue[r] {
+            read[r] = true;
+        }
+    };
+    for_each_stmt(&f.body, &mut |s| match s {
+        Stmt::Def(v) if !in_prologue[v.0 as usize] => {
+            // An alias is no code: its readers are the code's uses.
+            if !matches!(loc[v.0 as usize], Loc::Value(..)) {
+                operands(&f.value(*v).inst).into_iter().for_each(&mut mark);
+            }
+        }
+        Stmt::Def(_) => {}
+        Stmt::Store(_, v, _) | Stmt::If { cond: v, .. } | Stmt::Loop { cond: v, .. } => mark(*v),
+    });
+    locations.read_by_code = read;
 }
 
 /// Constants go to the pool (deduplicated by bit pattern; one nothing reads takes no register,
@@ -169,11 +246,14 @@ fn pool_constants(f: &Function, a: &Analysis, aliases: bool) -> Locations {
             _ => {}
         }
     }
+    let n = loc.len();
     Locations {
         loc,
         consts,
         zero_const,
         eff: Vec::new(),
+        in_prologue: vec![false; n],
+        read_by_code: vec![false; n],
     }
 }
 
@@ -288,7 +368,12 @@ fn allocate(f: &Function, a: &Analysis, locations: &Locations) -> Registers {
         value_reg: vec![u16::MAX; f.values.len()],
         var_reg: vec![u16::MAX; f.vars.len()],
     };
-    assign_temporaries(&mut registers, live_intervals(f, a, locations));
+    let (prologue, code) = live_intervals(f, a, locations)
+        .into_iter()
+        .partition(|iv| matches!(iv.who, Who::Val(i) if locations.in_prologue[i]));
+    // The prologue's registers first, apart: the code never writes them.
+    assign_temporaries(&mut registers, prologue);
+    assign_temporaries(&mut registers, code);
     registers
 }
 
@@ -323,6 +408,14 @@ fn live_intervals(f: &Function, a: &Analysis, locations: &Locations) -> Vec<Inte
     // Variables are live over loops like values.
     for iv in &mut intervals {
         iv.end = a.loop_tree.live_end(iv.start, iv.end);
+    }
+    // The prologue's results the code reads hold for the whole run.
+    for iv in &mut intervals {
+        if let Who::Val(i) = iv.who {
+            if locations.read_by_code[i] {
+                iv.end = usize::MAX;
+            }
+        }
     }
     intervals.sort_by_key(|x| (x.start, x.end));
     intervals
@@ -373,11 +466,12 @@ fn emit(f: &Function, locations: &Locations, registers: Registers) -> Program {
         f,
         zero_reg,
         code: Vec::new(),
+        prologue: Vec::new(),
         locations,
         registers: &registers,
     };
     e.block(&f.body);
-    let code = e.code;
+    let (code, prologue) = (e.code, e.prologue);
     let fields = f
         .fields
         .iter()
@@ -407,6 +501,7 @@ fn emit(f: &Function, locations: &Locations, registers: Registers) -> Program {
         .collect();
     let mut program = Program {
         code,
+        prologue,
         regs: registers.regs,
         fields,
         consts: registers.pool,
@@ -656,6 +751,7 @@ struct Emitter<'e> {
     f: &'e Function,
     zero_reg: Option<Reg>,
     code: Vec<Op>,
+    prologue: Vec<Op>,
     locations: &'e Locations,
     registers: &'e Registers,
 }
@@ -782,6 +878,17 @@ impl Emitter<'_> {
         if !matches!(self.locations.loc[v.0 as usize], Loc::Own | Loc::Into(_)) {
             return;
         }
+        if self.locations.in_prologue[v.0 as usize] {
+            std::mem::swap(&mut self.code, &mut self.prologue);
+            self.def_ops(v);
+            std::mem::swap(&mut self.code, &mut self.prologue);
+        } else {
+            self.def_ops(v);
+        }
+    }
+
+    /// Emits the ops computing `v` into `self.code`.
+    fn def_ops(&mut self, v: Value) {
         let d = self.reg_of(v);
         let data = self.f.value(v);
         let ty = data.ty;
@@ -885,14 +992,21 @@ fn storage_root(v: Value, loc: &[Loc]) -> Option<(Storage, u16)> {
 /// unobservable: same block, `v` used no later than the store, nothing stores to or loads
 /// from S in between, no value aliasing S is live across the definition except an operand
 /// covering S exactly (component-wise ops read component c before writing it).
-fn coalesce_stores(f: &Function, a: &Analysis, eff: &[usize], loc: &mut [Loc]) {
+fn coalesce_stores(
+    f: &Function,
+    a: &Analysis,
+    eff: &[usize],
+    in_prologue: &[bool],
+    loc: &mut [Loc],
+) {
     // Store positions, in program order, with their block-local definitions.
     let touching = Touching::new(f, a, eff, loc);
     let loc0 = loc.to_vec();
     for &(v, s, store_pos) in &a.stored_defs {
         let vi = v.0 as usize;
         let d = f.value(v);
-        if loc[vi] != Loc::Own || !matches!(d.inst, Inst::Op(..)) {
+        // A prologue value has registers of its own; the code copies it.
+        if loc[vi] != Loc::Own || in_prologue[vi] || !matches!(d.inst, Inst::Op(..)) {
             continue;
         }
         let sty = f.storage_ty(s);

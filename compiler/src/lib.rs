@@ -37,7 +37,7 @@ pub mod stdlib;
 mod symbols;
 pub mod types;
 
-pub use codegen::{codegen, codegen_plain};
+pub use codegen::{codegen, codegen_plain, codegen_with_prologue};
 pub use diag::{Diagnostic, Diagnostics, Location, Span};
 pub use session::{ExprOrigin, LowerStats, Session};
 pub use types::Type;

@@ -96,6 +96,11 @@ pub struct Options {
     pub error_budget: f32,
     /// Scene facts (used from `-O2` on, or when `passes` is given).
     pub facts: Facts,
+    /// From `-O2` on, codegen puts the work that depends only on run-time parameters and
+    /// constants in the program's prologue, run once per parameter block instead of once per
+    /// packet (`poxel_compiler::codegen_with_prologue`; the same bits). On by default; off
+    /// for measuring what it saves.
+    pub prologue: bool,
 }
 
 impl Default for Options {
@@ -106,6 +111,7 @@ impl Default for Options {
             disable: Vec::new(),
             error_budget: DEFAULT_ERROR_BUDGET,
             facts: Facts::default(),
+            prologue: true,
         }
     }
 }
@@ -134,6 +140,10 @@ impl Options {
             level,
             ..Options::default()
         }
+    }
+    /// True if codegen makes a prologue: [`Options::prologue`] at `-O2` and above.
+    pub fn uses_prologue(&self) -> bool {
+        self.prologue && self.level >= Level::O2
     }
     /// Checks that every name in `passes` and `disable` is a pass and that the error budget is
     /// in `[0, 1]` (the CLI calls this; [`optimize`] skips unknown names).
@@ -248,7 +258,11 @@ pub fn compile_lowered(
 ) -> Compiled {
     let working = stats::working_shaders(&f);
     let (f, passes) = optimize(f, options);
-    let program = poxel_compiler::codegen(&f);
+    let program = if options.uses_prologue() {
+        poxel_compiler::codegen_with_prologue(&f)
+    } else {
+        poxel_compiler::codegen(&f)
+    };
     let removed_by_passes = working.difference(&stats::working_shaders(&f)).count();
     let shaders_removed = lowered.shaders_removed + removed_by_passes;
     Compiled {

@@ -5,7 +5,7 @@
 
 pub use poxel_compiler::ir::compact;
 pub use poxel_compiler::ir::walk::*;
-use poxel_compiler::ir::{Block, Function, Inst, Opcode, Stmt, Storage, Value};
+use poxel_compiler::ir::{Block, Function, Inst, Opcode, Stmt, Storage};
 use poxel_compiler::types::Type;
 use poxel_vm::Services;
 
@@ -35,24 +35,10 @@ pub fn is_pure(inst: &Inst, stored: &[Storage]) -> bool {
 }
 
 /// Which values are *uniform*: computed from constants and run-time parameters alone (no
-/// field, variable, texture or host service), so every lane of a run has the same value. The
-/// arena must be in definition order (as `compact` leaves it).
+/// field, variable, texture or host service but the light count), so every lane of a run
+/// has the same value. The arena must be in definition order (as `compact` leaves it).
 pub fn uniform_values(f: &Function) -> Vec<bool> {
-    let mut uniform = vec![false; f.values.len()];
-    for (i, d) in f.values.iter().enumerate() {
-        let from_uniform = |args: &[Value]| {
-            args.iter()
-                .all(|a| uniform.get(a.0 as usize) == Some(&true))
-        };
-        uniform[i] = match &d.inst {
-            Inst::Const(_) | Inst::Param(_) => true,
-            Inst::Op(op, args) => !is_service(*op) && from_uniform(args),
-            Inst::Swizzle(a, _) => from_uniform(&[*a]),
-            Inst::Construct(args) => from_uniform(args),
-            Inst::Load(_) | Inst::Texture(..) => false,
-        };
-    }
-    uniform
+    uniform_values_where(f, is_service)
 }
 
 /// For a block of only definitions and stores, whose definitions are pure (no host service, no

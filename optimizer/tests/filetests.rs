@@ -12,7 +12,9 @@
 //! - `// ; error-budget: X` — the `-O3` budget.
 //!
 //! Sections: `before` (the lowered IR), `after PASS (a -> b instructions…)` for each pass
-//! that changed it, and `shaders removed: N`.
+//! that changed it, `shaders removed: N`, and for a program with a prologue (parameters not
+//! bound, from `-O2` on) `prologue (N ops, M uniform registers)` with its bytecode. The
+//! program with its prologue runs too: the same bits as the unoptimized one.
 
 mod common;
 #[path = "../../tests/filetest/mod.rs"]
@@ -129,6 +131,20 @@ fn render(
         current = g;
     }
     out.section(&format!("shaders removed: {total_removed}"));
+    if pipeline.options.uses_prologue() {
+        let p = poxel_vm::verify(poxel_compiler::codegen_with_prologue(&current))
+            .map_err(|e| format!("the program with its prologue does not verify: {e}"))?;
+        let prologue = &p.program().prologue;
+        if !prologue.is_empty() {
+            out.section(&format!(
+                "prologue ({} ops, {} uniform registers)",
+                prologue.len(),
+                p.uniform_registers().len()
+            ));
+            let text: Vec<String> = prologue.iter().map(|op| op.to_string()).collect();
+            out.lines(&text.join("\n"));
+        }
+    }
     Ok((out, f, current))
 }
 
@@ -149,6 +165,9 @@ fn produce(case: &Case) -> Result<Output, String> {
         let r0 = common::run_on(&p0, &samples, &mut common::host_for(facts));
         let r1 = common::run_on(&p1, &samples, &mut common::host_for(facts));
         common::compare_exact(&r0, &r1, &outputs)?;
+        let p2 = poxel_compiler::codegen_with_prologue(&after);
+        let r2 = common::run_on(&p2, &samples, &mut common::host_for(facts));
+        common::compare_exact(&r0, &r2, &outputs).map_err(|e| format!("with the prologue: {e}"))?;
     }
     Ok(out)
 }

@@ -2,7 +2,8 @@
 //! (nothing folds on its value at -O0); `specialize_params` (-O2) binds the material's values.
 //! For random parameter values — extreme ones included — the generic program at O0 and O1,
 //! the generic program optimized at O2 without `specialize_params`, and the specialized O2
-//! program compute the same bits.
+//! program compute the same bits; so does the generic O2 program compiled once, with its
+//! prologue (what depends only on parameters) run for each block when it is bound.
 
 mod common;
 
@@ -37,7 +38,11 @@ fn compile(f: &Function, level: Level, specialize: bool, facts: &Facts) -> poxel
     }
     let (g, _) = optimize_verified(f.clone(), &o)
         .unwrap_or_else(|(p, e)| panic!("{}: verify after {p}: {e}", f.name));
-    poxel_compiler::codegen(&g)
+    if o.uses_prologue() {
+        poxel_compiler::codegen_with_prologue(&g)
+    } else {
+        poxel_compiler::codegen(&g)
+    }
 }
 
 #[test]
@@ -48,7 +53,7 @@ fn specialized_and_generic_programs_agree_bit_for_bit_for_random_parameter_value
         ..Facts::default()
     };
     let mut rng = common::Rng(0x2545_f491_4f6c_dd1d);
-    let (mut tested, mut failures) = (0, Vec::new());
+    let (mut tested, mut failures, mut with_prologue) = (0, Vec::new(), 0);
     for (name, _) in session.std_shaders() {
         let Ok(f) = session.lower(&name, &[]) else {
             continue; // a parameter without a default
@@ -57,6 +62,9 @@ fn specialized_and_generic_programs_agree_bit_for_bit_for_random_parameter_value
             continue;
         }
         tested += 1;
+        // One generic program for every block: its prologue runs when a block is bound.
+        let bound = compile(&f, Level::O2, false, &facts);
+        with_prologue += usize::from(!bound.prologue.is_empty());
         for _ in 0..6 {
             let g = with_random_values(&f, &mut rng);
             let generic = poxel_compiler::codegen(&g);
@@ -65,6 +73,20 @@ fn specialized_and_generic_programs_agree_bit_for_bit_for_random_parameter_value
             let run =
                 |p: &poxel_vm::Program| common::run_on(p, &samples, &mut common::host_for(&facts));
             let r0 = run(&generic);
+            let block: Vec<(String, Vec<f32>)> = (g.params.iter())
+                .map(|p| (p.name.clone(), p.value.to_vec()))
+                .collect();
+            let r = common::run_with_params(
+                &bound,
+                &samples,
+                &mut common::host_for(&facts),
+                Some(&block),
+            );
+            if let Err(e) = common::compare_exact(&r0, &r, &outputs) {
+                failures.push(format!(
+                    "{name} generic O2 with a bound block {block:?}: {e}"
+                ));
+            }
             for (level, specialize) in [(Level::O1, false), (Level::O2, false), (Level::O2, true)] {
                 let p = compile(&g, level, specialize, &facts);
                 if let Err(e) = common::compare_exact(&r0, &run(&p), &outputs) {
@@ -82,6 +104,10 @@ fn specialized_and_generic_programs_agree_bit_for_bit_for_random_parameter_value
         }
     }
     assert!(tested >= 10, "only {tested} std shaders have parameters");
+    assert!(
+        with_prologue >= 10,
+        "only {with_prologue} of {tested} generic programs have a prologue"
+    );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 

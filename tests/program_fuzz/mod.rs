@@ -209,7 +209,7 @@ pub fn run_case(corpus: &[String], rng: &mut Rng, tally: &mut Tally) {
         canonical,
         "canonical text is a fixed point"
     );
-    let verified = match verify(parsed.program) {
+    let verified = match verify(parsed.program.clone()) {
         Ok(v) => v,
         Err(e) => {
             if e.op.is_some() {

@@ -293,3 +293,24 @@ pub fn insert_before(b: &mut Block, before: Value, new: Value) -> bool {
     }
     false
 }
+
+/// Which values are *uniform*: computed from constants and run-time parameters alone (no
+/// field, variable, texture, and no op for which `varying(op)` holds), so every lane of a run
+/// has the same value. The arena must be in definition order (as `compact` leaves it).
+pub fn uniform_values_where(f: &Function, varying: impl Fn(super::Opcode) -> bool) -> Vec<bool> {
+    let mut uniform = vec![false; f.values.len()];
+    for (i, d) in f.values.iter().enumerate() {
+        let from_uniform = |args: &[Value]| {
+            args.iter()
+                .all(|a| uniform.get(a.0 as usize) == Some(&true))
+        };
+        uniform[i] = match &d.inst {
+            Inst::Const(_) | Inst::Param(_) => true,
+            Inst::Op(op, args) => !varying(*op) && from_uniform(args),
+            Inst::Swizzle(a, _) => from_uniform(&[*a]),
+            Inst::Construct(args) => from_uniform(args),
+            Inst::Load(_) | Inst::Texture(..) => false,
+        };
+    }
+    uniform
+}

@@ -95,12 +95,37 @@ pub fn run_on(
     samples: &[Vec<(String, Vec<f32>)>],
     h: &mut dyn Host,
 ) -> Vec<Vec<(String, Vec<f32>)>> {
+    run_with_params(p, samples, h, None)
+}
+
+/// As [`run_on`], with the parameters `params` names (those `p` has) bound from a parameter
+/// block ([`Packet::bind_params`], which runs the prologue) instead of the program's own.
+pub fn run_with_params(
+    p: &Program,
+    samples: &[Vec<(String, Vec<f32>)>],
+    h: &mut dyn Host,
+    params: Option<&[(String, Vec<f32>)]>,
+) -> Vec<Vec<(String, Vec<f32>)>> {
     let vp = poxel_vm::verify(p.clone()).expect("the program verifies");
     let mut packet = Packet::new(&vp, 8).expect("a packet");
+    let block = params.map(|values| {
+        let mut block = poxel_vm::ParamBlock::of(p);
+        for (name, v) in values {
+            if p.param(name).is_some() {
+                block
+                    .set(p, name, v)
+                    .expect("a value of the parameter's type");
+            }
+        }
+        block
+    });
     let mut out = Vec::new();
     let mut vm = Vm::new();
     for chunk in samples.chunks(8) {
         packet.bind(&vp);
+        if let Some(block) = &block {
+            packet.bind_params(&vp, block).expect("the block fits");
+        }
         packet.set_len(chunk.len()).unwrap();
         for (lane, s) in chunk.iter().enumerate() {
             for (name, v) in s {

@@ -93,10 +93,9 @@ impl Prepared {
         let mut programs: Vec<&poxel_vm::Program> = Vec::new();
         for m in &self.renderer.materials {
             let code = m.program.program();
-            if !programs
-                .iter()
-                .any(|p| p.code == code.code && p.consts == code.consts)
-            {
+            if !programs.iter().any(|p| {
+                p.code == code.code && p.prologue == code.prologue && p.consts == code.consts
+            }) {
                 programs.push(code);
             }
         }
