@@ -402,6 +402,13 @@ fn library_summary() {
         disable: vec!["specialize_params".into()],
         ..options(Level::O2)
     };
+    // The generic program as it was before the prologue, timed beside it.
+    let generic_o2_without_prologue = Options {
+        prologue: false,
+        ..generic_o2.clone()
+    };
+    let (mut prologue_gain, mut over_prologue) = (Vec::new(), Vec::new());
+    let mut prologue_ops = 0;
     let (mut over_o0, mut over_generic, mut vm_over_o0) = (Vec::new(), Vec::new(), Vec::new());
     let (mut static_over_o0, mut o3_over_o0) = (Vec::new(), Vec::new());
     let static_vm = || {
@@ -427,6 +434,8 @@ fn library_summary() {
         };
         let (o0, _) = compile(&options(Level::O0));
         let (g2, g2_seconds) = compile(&generic_o2);
+        let (g2_old, _) = compile(&generic_o2_without_prologue);
+        prologue_ops += g2.program().prologue.len();
         let (s2, s2_seconds) = compile(&options(Level::O2));
         let (s3, _) = compile(&options(Level::O3));
         generic_seconds.get_or_insert(g2_seconds);
@@ -434,11 +443,15 @@ fn library_summary() {
         for (k, p) in [&o0, &g2, &s2].into_iter().enumerate() {
             ops[k] += p.program().code.len();
         }
-        let [t0, tg, ts, t3] = [&o0, &g2, &s2, &s3].map(|p| ns_per_sample(p, false));
+        let [t0, tg_old, tg, ts, t3] =
+            [&o0, &g2_old, &g2, &s2, &s3].map(|p| ns_per_sample(p, false));
+        prologue_gain.push(tg_old / tg);
+        over_prologue.push(tg / ts);
         let [v0, vs] = [&o0, &s2].map(|p| ns_per_sample(p, true));
         if std::env::var_os("POXEL_LIBRARY_DETAIL").is_some() {
             println!(
-                "{}: ops {}/{}/{} ns {t0:.1}/{tg:.1}/{ts:.1} O3 {t3:.1} VM only {v0:.1}/{vs:.1}",
+                "{}: ops {}/{}/{} ns {t0:.1}/{tg:.1}/{ts:.1} O3 {t3:.1} VM only {v0:.1}/{vs:.1}; \
+                 generic O2 without the prologue {tg_old:.1}",
                 spec.name,
                 o0.program().code.len(),
                 g2.program().code.len(),
@@ -478,6 +491,27 @@ fn library_summary() {
         min(&over_generic),
         mean(&o3_over_o0)
     );
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    let four = |v: &[f64]| {
+        format!(
+            "mean {:.2}×, median {:.2}×, min {:.2}×, max {:.2}×",
+            mean(v),
+            median(v),
+            min(v),
+            max(v)
+        )
+    };
+    println!(
+        "prologue: {} ops per generic O2 program (mean) run once per parameter block; generic O2 \
+         with it over generic O2 without: {}; specialized O2 over generic O2 with it: {}",
+        prologue_ops / n.max(1),
+        four(&prologue_gain),
+        four(&over_prologue)
+    );
     println!(
         "compile: the generic program {:.1} ms (once); one specialization {:.1} ms (mean), \
          {:.0} ms for all {n}",
@@ -488,6 +522,11 @@ fn library_summary() {
 }
 
 fn bench(c: &mut Criterion) {
+    // `POXEL_LEVELS_ONLY=library`: the material library's summary alone.
+    if std::env::var("POXEL_LEVELS_ONLY").is_ok_and(|v| v == "library") {
+        library_summary();
+        return;
+    }
     let examples = example_materials();
     summary(&examples);
     library_summary();
@@ -510,5 +549,55 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// Binding a parameter block to a packet of `open_pbr_surface`'s generic O2 program
+/// (`bind/open_pbr_surface/…`): `bind_params` runs the prologue for the block on one lane and
+/// fills the parameter and uniform registers of every lane; `bind` fills the constants, the
+/// parameters and the uniform values computed once for the program's own block, and zeroes the
+/// fields. Beside them, `bind_params` of the program without a prologue (parameters only).
+fn bench_bind(c: &mut Criterion) {
+    let mut session = Session::new();
+    session
+        .add_source("bind.pxl", "material m = open_pbr_surface();")
+        .unwrap();
+    let generic = Options {
+        disable: vec!["specialize_params".into()],
+        ..options(Level::O2)
+    };
+    let with = compile_material(&session, "m", &[], &generic)
+        .unwrap()
+        .program;
+    let without = Options {
+        prologue: false,
+        ..generic.clone()
+    };
+    let without = compile_material(&session, "m", &[], &without)
+        .unwrap()
+        .program;
+    let mut block = poxel_vm::ParamBlock::of(with.program());
+    block.set(with.program(), "specular_ior", &[1.7]).unwrap();
+    block
+        .set(with.program(), "base_color", &[0.7, 0.4, 0.2])
+        .unwrap();
+    let old_block = poxel_vm::ParamBlock::of(without.program());
+    let mut g = c.benchmark_group("bind/open_pbr_surface");
+    let mut pk = Packet::new(&with, WIDTH).unwrap();
+    g.bench_function(
+        format!(
+            "bind_params ({} prologue ops)",
+            with.program().prologue.len()
+        ),
+        |b| b.iter(|| pk.bind_params(&with, black_box(&block)).unwrap()),
+    );
+    g.bench_function("bind", |b| b.iter(|| pk.bind(black_box(&with))));
+    let mut pk = Packet::new(&without, WIDTH).unwrap();
+    g.bench_function("bind_params without prologue", |b| {
+        b.iter(|| pk.bind_params(&without, black_box(&old_block)).unwrap())
+    });
+    g.bench_function("bind without prologue", |b| {
+        b.iter(|| pk.bind(black_box(&without)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_bind, bench);
 criterion_main!(benches);

@@ -1,13 +1,26 @@
-//! Register allocation and copy avoidance change no result: every std shader, example and
-//! fuzzed program computes the same bits with `codegen` as with `codegen_plain` (every value
-//! in its own registers, every load and store a move), on random field values.
+//! Register allocation, copy avoidance and the prologue change no result: every std shader,
+//! example and fuzzed program computes the same bits with `codegen` as with `codegen_plain`
+//! (every value in its own registers, every load and store a move) and as with
+//! `codegen_with_prologue` (what depends only on parameters and constants run once per
+//! parameter block), on random field values.
 
-use poxel_compiler::{codegen, codegen_plain, ir::Function, Session};
+use poxel_compiler::{codegen, codegen_plain, codegen_with_prologue, ir::Function, Session};
 use poxel_vm::{Packet, TestHost, Vm};
 use proptest::prelude::*;
 
-fn outputs(f: &Function, plain: bool, seed: u64) -> Vec<(String, Vec<u32>)> {
-    let p = if plain { codegen_plain(f) } else { codegen(f) };
+#[derive(Copy, Clone, Debug)]
+enum Codegen {
+    Plain,
+    Default,
+    Prologue,
+}
+
+fn outputs(f: &Function, how: Codegen, seed: u64) -> Vec<(String, Vec<u32>)> {
+    let p = match how {
+        Codegen::Plain => codegen_plain(f),
+        Codegen::Default => codegen(f),
+        Codegen::Prologue => codegen_with_prologue(f),
+    };
     let vp = poxel_vm::verify(p).unwrap_or_else(|e| panic!("{e}\n{f}"));
     let mut packet = Packet::new(&vp, 8).unwrap();
     let mut x = seed | 1;
@@ -45,20 +58,32 @@ fn outputs(f: &Function, plain: bool, seed: u64) -> Vec<(String, Vec<u32>)> {
 }
 
 fn check(f: &Function, seed: u64) {
-    assert_eq!(outputs(f, false, seed), outputs(f, true, seed), "{f}");
+    let plain = outputs(f, Codegen::Plain, seed);
+    assert_eq!(outputs(f, Codegen::Default, seed), plain, "{f}");
+    assert_eq!(
+        outputs(f, Codegen::Prologue, seed),
+        plain,
+        "with the prologue: {f}"
+    );
 }
 
 #[test]
 fn std_shaders_and_examples_agree() {
     let s = Session::new();
+    let mut with_prologue = 0;
     for (name, params) in s.std_shaders() {
         if params.iter().all(|(_, t)| t != "shader" && t != "string") {
             let f = s.lower(&name, &[]).unwrap();
+            with_prologue += usize::from(!codegen_with_prologue(&f).prologue.is_empty());
             for seed in 0..4 {
                 check(&f, seed);
             }
         }
     }
+    assert!(
+        with_prologue >= 10,
+        "{with_prologue} std shaders have a prologue"
+    );
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/compiler");
     for e in std::fs::read_dir(dir).unwrap().flatten() {
         let p = e.path();
@@ -127,5 +152,34 @@ fn boolean_select_from_hand_written_ir() {
         p.set(vp.program().field("N").unwrap(), 0, &n);
         Vm::new().run(&vp, &mut p, &mut TestHost::default());
         assert_eq!(p.get(vp.program().field("C").unwrap(), 0)[0], want, "{n:?}");
+    }
+}
+
+#[test]
+fn uniform_booleans_and_selects_go_to_the_prologue() {
+    // From the parameters alone: a comparison, a boolean constant, a select on masks, a
+    // swizzle that is no alias; the code reads the results under an `if` on one of them.
+    let text = "function f {\n  field N: vec3\n  field C: color\n  param a: float = 0.25\n  param t: color = 0.5, 0.25, 0.125\n  v0: float = param a\n  v1: color = param t\n  v2: float = const 0.5\n  v3: bool = gt v0, v2\n  v4: bool = const 1.0\n  v5: bool = sel v3, v4, v3\n  v6: float = swizzle v1, 2\n  v7: color = construct v6, v0, v6\n  v8: vec3 = load N\n  v9: float = swizzle v8, 0\n  v10: bool = gt v9, v6\n  v11: bool = and v10, v5\n  if v11 {\n    v12: color = mul v7, v8\n    store C, v12\n  }\n}\n";
+    let f = poxel_compiler::ir::parse(text).unwrap_or_else(|e| panic!("{e}"));
+    let p = poxel_vm::verify(codegen_with_prologue(&f)).unwrap();
+    let mnemonics: Vec<&str> = p
+        .program()
+        .prologue
+        .iter()
+        .map(|op| op.mnemonic())
+        .collect();
+    assert!(
+        mnemonics.contains(&"gt") && mnemonics.contains(&"xor"),
+        "{mnemonics:?}"
+    );
+    assert!(!p.program().code.iter().any(|op| op.mnemonic() == "xor"));
+    for a in [0.25f32, 0.75] {
+        let g = poxel_compiler::ir::parse(
+            &text.replace("0.25\n  param t", &format!("{a:?}\n  param t")),
+        )
+        .unwrap();
+        for seed in 0..4 {
+            check(&g, seed);
+        }
     }
 }

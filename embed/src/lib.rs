@@ -848,13 +848,8 @@ impl ShaderPacket {
     /// Zeroes every field for the next samples (what [`Shader::packet`] starts with). The
     /// parameter values set with [`ShaderPacket::set_param`] stay.
     pub fn clear(&mut self) {
-        let program = &self.shader.0.program;
-        self.packet.bind(program);
-        if let Some(block) = &self.block {
-            self.packet
-                .bind_params(program, block)
-                .expect("the block was made for this program");
-        }
+        // The parameters and the prologue's results for them stay: the code never writes them.
+        self.packet.clear_fields(&self.shader.0.program);
     }
 
     /// Sets run-time parameter `name` to `value`, one number per component of its type (an

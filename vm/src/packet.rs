@@ -114,6 +114,17 @@ impl Packet {
         }
     }
 
+    /// Zeroes every field register of `program` (the program this packet is bound to) for the
+    /// next samples, as [`Packet::bind`] does, and keeps everything else binding filled: the
+    /// constants, the parameters and the uniform registers (the code never writes them), so
+    /// a block bound with [`Packet::bind_params`] stays without running the prologue again.
+    pub fn clear_fields(&mut self, program: &VerifiedProgram) {
+        let w = self.width;
+        for run in program.field_runs() {
+            self.regs[run.start * w..run.end * w].fill(0.0);
+        }
+    }
+
     /// Fills the parameter registers of `program` (the program this packet is bound to) with
     /// `block`, and the uniform registers with what the program's prologue computes from it
     /// (run here, once, on one lane): uniform values, the same in every lane, until the next
