@@ -186,16 +186,20 @@ pub fn summary_json(path: &Path, verdict: &Result<VerifiedProgram, ProgramFileEr
             })
         }
         Err(e) => {
-            let (line, op) = match e {
-                ProgramFileError::Syntax { error, .. } => (Some(error.line), None),
-                ProgramFileError::Rejected { line, error, .. } => (*line, error.op),
-                ProgramFileError::Read { .. } | ProgramFileError::Empty { .. } => (None, None),
+            let (line, op, prologue) = match e {
+                ProgramFileError::Syntax { error, .. } => (Some(error.line), None, false),
+                ProgramFileError::Rejected { line, error, .. } => (*line, error.op, error.prologue),
+                ProgramFileError::Read { .. } | ProgramFileError::Empty { .. } => {
+                    (None, None, false)
+                }
             };
             serde_json::json!({
                 "file": path.display().to_string(),
                 "ok": false,
                 "line": line,
                 "op": op,
+                // `op` counts in the prologue's ops when this is set.
+                "in_prologue": prologue,
                 "error": e.to_string(),
             })
         }

@@ -211,3 +211,53 @@ fn control_bytes_from_the_file_are_escaped_not_sent_to_the_terminal() {
     assert!(verdict.contains("ok\\u{1b}[31m.txt: ok: "), "{verdict:?}");
     assert!(!verdict.contains('\u{1b}'), "{verdict:?}");
 }
+
+#[test]
+fn a_generic_program_shows_its_prologue_and_its_rejections_name_the_prologue_line() {
+    let tmp = scratch();
+    let dir = tmp.path();
+    let src = dir.join("g.pxl");
+    std::fs::write(&src, "material m = open_pbr_surface();\n").unwrap();
+    let args = [
+        "compile",
+        src.to_str().unwrap(),
+        "-O2",
+        "--no-pass",
+        "specialize_params",
+    ];
+    let out = poxel_in(dir, &[&args[..], &["--emit", "bytecode"]].concat());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let listing = text(&out.stdout);
+    assert!(listing.contains("\n.prologue\n") && listing.contains("\n.code\n"));
+    let path = dir.join("g.txt");
+    std::fs::write(&path, &out.stdout).unwrap();
+    let verdict = text(&poxel_in(dir, &["verify", path.to_str().unwrap()]).stdout);
+    assert!(
+        verdict.contains("ops once per parameter block"),
+        "{verdict}"
+    );
+    let stats = poxel_in(dir, &[&args[..], &["--emit", "stats"]].concat());
+    let v: serde_json::Value = serde_json::from_slice(&stats.stdout).unwrap();
+    assert!(v["prologue_instructions"].as_u64().unwrap() > 50, "{v}");
+    // A prologue op that reads a field (kd differs per lane): rejected, its line named.
+    let bad = dir.join("bad.txt");
+    std::fs::write(
+        &bad,
+        ".regs 6\n.field C float r0 write\n.field kd float r1 read\n.param a float r2 1.5\n\
+         .prologue\nmul.1 r4, r2, r2\nadd.1 r5, r1, r4\n.code\nmov.1 r0, r5\n",
+    )
+    .unwrap();
+    let out = poxel_in(dir, &["verify", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let msg = text(&out.stderr);
+    assert!(
+        msg.contains("bad.txt:7: rejected: prologue op 1: the prologue reads r1"),
+        "{msg}"
+    );
+    let json = poxel_in(dir, &["verify", "--json", bad.to_str().unwrap()]);
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(
+        (v["op"].clone(), v["in_prologue"].clone(), v["line"].clone()),
+        (1.into(), true.into(), 7.into())
+    );
+}
