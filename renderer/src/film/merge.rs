@@ -128,14 +128,7 @@ fn exr_reader(path: &Path) -> Result<(ExrReader, Band, AovSet), SceneError> {
     let aovs = (Aov::ALL.into_iter())
         .filter(|a| a.channels().iter().all(|c| has(c)))
         .fold(AovSet::NONE, AovSet::with);
-    let layout = ImageLayout {
-        width: band.width,
-        rows: band.rows(),
-        band: Some(band),
-        aovs,
-        alpha: false,
-    };
-    let expected: Vec<_> = exr_channels(layout)
+    let expected: Vec<_> = exr_channels(band_layout(band, aovs))
         .iter()
         .map(|(n, _)| (n.to_string(), SampleType::F32, (1, 1)))
         .collect();
@@ -151,6 +144,18 @@ fn exr_reader(path: &Path) -> Result<(ExrReader, Band, AovSet), SceneError> {
     }
     check_size(path, &band, header.layer_size.0, header.layer_size.1)?;
     Ok((reader, band, aovs))
+}
+
+/// The layout `poxel render --tile` writes band `band` in, with the AOVs `aovs` (a render's
+/// bands have no alpha).
+fn band_layout(band: Band, aovs: AovSet) -> ImageLayout {
+    ImageLayout {
+        width: band.width,
+        rows: band.rows(),
+        band: Some(band),
+        aovs,
+        alpha: false,
+    }
 }
 
 /// A band file whose metadata has been read.
@@ -210,14 +215,7 @@ fn copy_rows(file: &BandFile, format: Format, out: &mut dyn RowWriter) -> Result
             }
             let decode = |e: exr::error::Error| band_error(path, format!("bad EXR data: {e}"));
             let width = band.width as usize;
-            let layout = ImageLayout {
-                width: band.width,
-                rows: band.rows(),
-                band: Some(band),
-                aovs,
-                alpha: false,
-            };
-            let channels = exr_channels(layout);
+            let channels = exr_channels(band_layout(band, aovs));
             let line_bytes = width * 4 * channels.len();
             let n = aovs.components();
             let mut next_y = 0;
@@ -249,8 +247,7 @@ fn copy_rows(file: &BandFile, format: Format, out: &mut dyn RowWriter) -> Result
                             }
                             Source::Aov(c) => (aov_row.chunks_exact_mut(n).zip(values))
                                 .for_each(|(p, v)| p[c] = v),
-                            // A render's bands have no alpha: their layout has none, so
-                            // `exr_channels` lists no `A`.
+                            // A band's layout has no alpha (`band_layout`): no `A` listed.
                             Source::Alpha => {}
                         }
                     }
